@@ -1,0 +1,136 @@
+"""One result type for every solver (analytic, Pinocchio, MuJoCo).
+
+Sign conventions of the reported element states (documented in docs/conventions.md):
+
+========================  ==========================================  =========================================
+element type              ``deformation``                             ``force``
+========================  ==========================================  =========================================
+spring                    L_free - L  [mm], compression > 0           k (L_free - L) [N], compression > 0
+bump_stop                 max(0, L_contact - L) [mm]                  eq. (42) force >= 0 [N], pushes Q off Q0
+rebound_stop              max(0, L - L_contact) [mm]                  eq. (42) force >= 0 [N], pulls Q to Q0
+bushing                   arm rotation theta from design [rad],       restoring torque k*theta [N*mm]
+                          > 0 when the arm's carrier joint moves up
+anti_roll_bar             phi_left - phi_right [rad], phi > 0 when    twist torque k*(phi_l - phi_r) [N*mm]
+                          the lever end W moves up
+========================  ==========================================  =========================================
+
+Angles: theta and phi are right-hand rotations about the pivot axis (SR arm: the unit
+vector chassis_points[0] -> chassis_points[1]; lever: its mirrored ``axis``), multiplied by
+the sign s = sign(((u x (P - A)) . z)) evaluated at design, where P is the arm's carrier
+joint (or the lever end W) and A a point on the axis; so that theta, phi > 0 means "up".
+
+Element keys are ``"<element>_<side>"`` for per-side elements (``"spring_left"``) and the
+bare name for the anti-roll bar (``"anti_roll_bar"``).  ``length_mm`` is the current
+length of a line element (between its two points), None otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class ElementState:
+    name: str                 # key, e.g. "spring_left"
+    element: str              # element name in the model, e.g. "spring"
+    type: str                 # spring | bump_stop | rebound_stop | bushing | anti_roll_bar
+    side: str | None          # "left" | "right" | None (anti-roll bar)
+    deformation: float        # mm or rad, see table above
+    force: float              # N or N*mm, see table above
+    energy: float             # N*mm
+    active: bool              # False for a stop out of contact
+    length_mm: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class SideState:
+    """Kinematic state of one side at the equilibrium."""
+
+    z_g_mm: float
+    g_mm: list[float]                  # wheel centre G, global
+    k_mm: list[float]                  # contact point K, global
+    camber_deg: float                  # + top outward
+    toe_deg: float                     # + toe-in (front of the wheel towards the car's centre line)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class EquilibriumResult:
+    """Static equilibrium of the transverse half-car, whatever solver found it.
+
+    ``residual_n`` is the largest unbalanced generalised force conjugate to Z_Gs or Z_Gd
+    (N): the virtual-work residuals F1, F2 of eq. (13) for the analytic solver, and for the
+    multibody engines their force balance projected on the mechanism's free motion and
+    expressed per unit of wheel-centre travel.  ``constraint_residual_mm`` is the largest
+    violation of the solver's own closure constraints (mm).
+    """
+
+    solver: str
+    method: str
+    load_mode: str
+    converged: bool
+    status: str
+    z_gs_mm: float
+    z_gd_mm: float
+    residual_n: float
+    constraint_residual_mm: float
+    iterations: int
+    evaluations: int
+    time_s: float
+    left: SideState | None = None
+    right: SideState | None = None
+    elements: dict[str, ElementState] = field(default_factory=dict)
+    loads_n: dict[str, list[float]] = field(default_factory=dict)   # {"left": [Fx,Fy,Fz], "right": [...]}
+    # solver-specific extras: wheel rates, stability, joint reactions, multipliers, ...
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def z(self) -> np.ndarray:
+        return np.array([self.z_gs_mm, self.z_gd_mm])
+
+    def active_elements(self) -> list[str]:
+        return [k for k, e in self.elements.items() if e.active and e.type in ("bump_stop", "rebound_stop")]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict.  Keys named in issues are a contract: add, never rename."""
+        out = {
+            "solver": self.solver,
+            "method": self.method,
+            "load_mode": self.load_mode,
+            "converged": self.converged,
+            "status": self.status,
+            "z_gs_mm": self.z_gs_mm,
+            "z_gd_mm": self.z_gd_mm,
+            "residual_n": self.residual_n,
+            "constraint_residual_mm": self.constraint_residual_mm,
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "time_s": self.time_s,
+            "loads_n": self.loads_n,
+            "left": self.left.to_dict() if self.left else None,
+            "right": self.right.to_dict() if self.right else None,
+            "active_stops": self.active_elements(),
+            "elements": {k: e.to_dict() for k, e in self.elements.items()},
+        }
+        out.update(_jsonable(self.extra))
+        return out
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x

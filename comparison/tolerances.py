@@ -1,0 +1,58 @@
+"""Every tolerance of the project, in one place, each with its derivation.
+
+Never loosen one to make a test pass: a failing comparison is a finding.
+Units: mm, N, N*mm, rad.
+"""
+
+# --- Solver convergence (what each solver promises about its own answer) ---------------
+
+# Closure of the position equations (eq. 19, the engines' loop constraints).  The
+# coordinates are O(1e3) mm; double precision resolves ~1e-13 relative, i.e. ~1e-10 mm,
+# so 1e-9 mm is the tightest closure that Newton reaches reliably in a few iterations.
+CLOSURE_MM = 1e-9
+
+# Unbalanced generalised force conjugate to Z_G.  The softest wheel rate in the travel
+# is about 17 N/mm (spring alone, mid travel), so 1e-7 N moves Z_G by < 1e-8 mm: two
+# orders below the cross-solver agreement below.
+RESIDUAL_N = 1e-7
+
+# --- Cross-solver agreement (the cross-check) ------------------------------------------
+
+# Z_G between any two solvers.  Each solver's own error is < RESIDUAL_N / 17 N/mm ~ 6e-9 mm
+# plus closure 1e-9 mm, so 1e-6 mm leaves a factor > 100 for round-off in the engines'
+# different parametrisations; a 1 % change of the spring rate moves Z_G by ~1 mm.
+Z_AGREEMENT_MM = 1e-6
+
+# Element forces (N) and torques (N*mm).  Stiffest slope in the model is the rebound stop
+# beyond d_III, (22000 - 4900)/8 ~ 2100 N/mm; 1e-6 mm of position there is 2e-3 N, but at
+# the Z_G tolerance the solvers actually agree to ~1e-9 mm, i.e. ~2e-6 N, so 1e-4 N is met
+# with a factor of 50.
+ELEMENT_FORCE_AGREEMENT_N = 1e-4
+
+# Joint reactions between Pinocchio and MuJoCo multipliers: reactions are O(1e4) N and
+# are lever-arm amplified element forces (lever ratios up to ~10), so 1e-3 N.
+REACTION_AGREEMENT_N = 1e-3
+
+# Equilibrium of each body under reactions, element forces and load (Pinocchio check):
+# sums of O(1e4) N terms at ~1e-14 relative round-off -> 1e-10 N; 1e-6 N leaves room for
+# the multipliers' own accuracy (KKT residual RESIDUAL_N-scaled).
+BODY_EQUILIBRIUM_N = 1e-6
+BODY_EQUILIBRIUM_NMM = 1e-6 * 1e3  # moments: forces times lever arms of O(1e3) mm
+
+# --- Paper reproduction --------------------------------------------------------------
+
+# The paper prints Table 2 to 0.1 mm (0.01 mm for the traction case); the reference
+# stiffnesses reproduce it within 0.017 mm, so 0.05 mm is the paper's own resolution.
+TABLE2_MM = 0.05
+
+# --- Internal consistency checks -------------------------------------------------------
+
+# Reduced speeds (eq. 39) vs. central finite differences with h = 1e-3 mm: truncation
+# error ~ h^2 * v''' ~ 1e-6 * O(1e-3 1/mm^2) relative, round-off ~ 1e-13 mm / 1e-3 mm
+# = 1e-10: 1e-6 relative is met with margin.
+REDUCED_SPEED_FD_REL = 1e-6
+FD_STEP_MM = 1e-3
+
+# Virtual-work residual vs. -dV/dZ + load work by central differences (h = 1e-3 mm):
+# V'' is at most the stiffest element rate ~ 2e3 N/mm, V''' * h^2 ~ 1e-6 * O(1) N.
+ENERGY_FD_N = 1e-6

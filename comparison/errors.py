@@ -37,3 +37,8 @@ class ConvergenceError(SuspensionError):
 
 class LoadError(SuspensionError, ValueError):
     """A wheel load is malformed (wrong length, not finite)."""
+
+
+class RegimeError(SuspensionError, ValueError):
+    """A driving regime is malformed or physically impossible for the vehicle
+    (a wheel lifts off, the required grip exceeds the road's adhesion)."""

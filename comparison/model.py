@@ -172,7 +172,7 @@ class SuspensionModel:
                 return lv.name
         raise KeyError(f"hardpoint '{point}' belongs to no body")
 
-    def with_params(self, updates: dict[str, dict[str, Any]], name: str | None = None) -> "SuspensionModel":
+    def with_params(self, updates: dict[str, dict[str, Any]], name: str | None = None) -> SuspensionModel:
         """A copy with element parameters changed: ``{"spring": {"stiffness_n_per_mm": 17.3}}``."""
         new_elements = []
         names = {e.name for e in self.elements}
@@ -349,6 +349,15 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         arm = _points_list(c.get("arm_points", []), f"{what} 'arm_points'", hardpoints)
         if ctype == "SS" and arm:
             raise ModelError(f"{what}: an SS link carries no points (only its length matters)")
+        if "length_mm" in c:
+            length = _number(c, "length_mm", what, positive=True)
+            if ctype != "SS":
+                raise ModelError(f"{what}: 'length_mm' applies to SS links only")
+            design = float(np.linalg.norm(hardpoints[car] - hardpoints[cp[0]]))
+            if abs(length - design) > 1e-6:
+                kind = "short" if length < design else "long"
+                raise ModelError(f"{what}: length_mm {length} differs from the design distance {cp[0]}-{car} = "
+                                 f"{design:.6f} mm; the link is too {kind} to assemble at the design position")
         for p in cp:
             if p not in bodies["chassis"]:
                 raise ModelError(f"{what}: chassis point '{p}' is not listed in [bodies] chassis")

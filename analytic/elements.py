@@ -1,0 +1,138 @@
+"""Elastic elements of the suspension, as the paper models them (section 3, eq. 42).
+
+Each law maps a deformation to a force (or torque) and an energy; signs follow
+``comparison/result.py``.  Stops and, optionally, the coil spring use the three-step
+linearised characteristic of eq. (42):
+
+    F = k_I d                                    on [0, d_I]
+    F = F_I + (F_II - F_I)/(d_II - d_I) (d - d_I)     on (d_I, d_II]
+    F = F_II + (F_III - F_II)/(d_III - d_II) (d - d_II)  on (d_II, d_III], and beyond
+    F_i = k_i d_i   (k_i are secant stiffnesses)
+
+with zero force for d <= 0 (a stop out of contact).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class StepLaw:
+    """Paper eq. (42): a piecewise-linear force through (0,0), (d_I,F_I), (d_II,F_II), (d_III,F_III),
+    continued beyond d_III with the last slope; zero for d <= 0."""
+
+    d: tuple[float, float, float]
+    k_secant: tuple[float, float, float]
+
+    def __post_init__(self):
+        d = np.array((0.0, *self.d))
+        f = np.array((0.0, *(ki * di for ki, di in zip(self.k_secant, self.d))))
+        slopes = np.diff(f) / np.diff(d)
+        object.__setattr__(self, "_d", d)
+        object.__setattr__(self, "_f", f)
+        object.__setattr__(self, "_slopes", slopes)
+        # energy at each breakpoint: trapezoids of the piecewise-linear force
+        object.__setattr__(self, "_e", np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(d))]))
+
+    def segment(self, d: float) -> int:
+        """Index of the linear piece holding d (0..2), -1 when out of contact."""
+        if d <= 0.0:
+            return -1
+        return int(min(np.searchsorted(self._d, d, side="left") - 1, 2))
+
+    def force(self, d: float) -> float:
+        i = self.segment(d)
+        if i < 0:
+            return 0.0
+        return float(self._f[i] + self._slopes[i] * (d - self._d[i]))
+
+    def stiffness(self, d: float) -> float:
+        i = self.segment(d)
+        return 0.0 if i < 0 else float(self._slopes[i])
+
+    def energy(self, d: float) -> float:
+        i = self.segment(d)
+        if i < 0:
+            return 0.0
+        x = d - self._d[i]
+        return float(self._e[i] + self._f[i] * x + 0.5 * self._slopes[i] * x * x)
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return self._d.copy()
+
+
+@dataclass(frozen=True)
+class LinearLaw:
+    k: float
+
+    def force(self, d: float) -> float:
+        return self.k * d
+
+    def stiffness(self, d: float) -> float:
+        return self.k
+
+    def energy(self, d: float) -> float:
+        return 0.5 * self.k * d * d
+
+
+def line_law(params: dict):
+    """The force law of a spring or stop from its model parameters."""
+    if params.get("law", "eq42" if "d_mm" in params else "linear") == "linear":
+        return LinearLaw(float(params["stiffness_n_per_mm"]))
+    return StepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
+
+
+@dataclass(frozen=True)
+class LineElement:
+    """A spring or stop acting along the line between two points.
+
+    ``direction`` = +1 when a positive force pushes the points apart (spring in
+    compression, bump stop), -1 when it pulls them together (rebound stop).
+    """
+
+    name: str
+    type: str
+    points: tuple[str, str]
+    law: object
+    reference_length: float        # free length (spring) or contact length (stops)
+    direction: float
+
+    def deformation(self, length: float) -> float:
+        if self.type == "rebound_stop":
+            return max(0.0, length - self.reference_length)
+        d = self.reference_length - length
+        return max(0.0, d) if self.type == "bump_stop" else d
+
+    def evaluate(self, length: float) -> tuple[float, float, float]:
+        """(deformation, force, energy) at the given length."""
+        d = self.deformation(length)
+        return d, self.law.force(d), self.law.energy(d)
+
+
+def line_element(element) -> LineElement:
+    p = element.params
+    if element.type == "spring":
+        ref, direction = float(p["free_length_mm"]), 1.0
+    else:
+        ref = float(p["contact_length_mm"])
+        direction = 1.0 if element.type == "bump_stop" else -1.0
+    law = line_law(p) if element.type == "spring" else StepLaw(tuple(p["d_mm"]), tuple(p["k_secant_n_per_mm"]))
+    return LineElement(element.name, element.type, tuple(p["between"]), law, ref, direction)
+
+
+@dataclass(frozen=True)
+class TorsionElement:
+    """A torsional spring: the bushing of an SR arm (about its chassis axis) or the anti-roll
+    bar (about the twist phi_left - phi_right)."""
+
+    name: str
+    type: str
+    target: str                    # chain name (bushing) or lever name (anti-roll bar)
+    k: float                       # N*mm/rad
+
+    def evaluate(self, angle: float) -> tuple[float, float, float]:
+        return angle, self.k * angle, 0.5 * self.k * angle * angle

@@ -1,0 +1,455 @@
+r"""Position analysis of a wheel guidance mechanism, the paper's way (Alexandru 2022, section 4).
+
+Problem
+-------
+The wheel carrier is located by three characteristic points (Figure 4): the wheel centre G,
+and the projections G', G'' of the carrier's first guidance point M1 on the spindle axis and
+on the carrier's vertical axis.  With Z_G given, the 8 unknowns
+
+    u = (X_G, Y_G, X_G', Y_G', Z_G', X_G'', Y_G'', Z_G'')
+
+satisfy eq. (19): the three distances of the rigid triangle G G' G'' and one distance per
+guidance constraint (two per SR chain: M_i to both points of the revolute axis; one per SS
+chain), 8 equations in all.  A carrier point M is placed by eq. (20), r_M = r_P + A [r_M]_P,
+with the origin P from eq. (21)-(24) and the direction cosines A from eq. (25).
+
+Newton-Kantorovich (steps a-e, eq. 26-30) solves eq. (19) with the analytic Jacobian of
+eq. (27)-(28), started from the design position (eq. 26) or from the previous position.
+numpy's LU solve replaces the paper's Cramer rule and Gauss-Jordan elimination.
+
+Points on an arm (R on the lower arm) come from the three-sphere system of eq. (31)-(37); the
+lever end W from the circle of the lever and the sphere of the drop link; the contact point K
+from eq. (38).  Reduced speeds d(.)/dZ_G come from the linear system of eq. (39) (the
+derivative of eq. 19 along Z_G), then by the chain rule to every other point; no finite
+differences.
+
+Conventions: mm, rad; ISO 8855 axes (X forward, Y left, Z up); the carrier frame has Y_P along
+the spindle axis (outboard), Z_P "up" in the carrier, X_P = Y_P x Z_P.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from comparison.errors import AssemblyError, ModelError, TravelRangeError
+from comparison.model import SuspensionModel
+from comparison.tolerances import CLOSURE_MM
+
+_I3 = np.eye(3)
+_Z = np.array([0.0, 0.0, 1.0])
+# Derivatives of G, G', G'' with respect to s = (G, G', G'') (3 x 9 selectors).
+_DG = np.hstack([_I3, np.zeros((3, 6))])
+_DG1 = np.hstack([np.zeros((3, 3)), _I3, np.zeros((3, 3))])
+_DG2 = np.hstack([np.zeros((3, 6)), _I3])
+_UNKNOWN = np.array([0, 1, 3, 4, 5, 6, 7, 8])   # s indices of u (Z_G, index 2, is given)
+
+MAX_NEWTON_ITERATIONS = 30
+# Iterate updates below this (mm) end the iteration (eq. 29-30's epsilon, taken tight).
+NEWTON_STEP_TOL_MM = 1e-11
+# A step this long (mm) means Newton left the assembly branch (links are O(100) mm).
+MAX_NEWTON_STEP_MM = 200.0
+# Larger jumps in Z_G are taken in steps of this size so Newton stays on the assembly branch.
+CONTINUATION_STEP_MM = 20.0
+
+
+def _unit_and_jac(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """unit(w) and d unit(w)/dw = (I - e e^T)/|w|."""
+    n = math.sqrt(w @ w)
+    e = w / n
+    return e, (_I3 - np.outer(e, e)) / n, n
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def carrier_frame(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Origin P and direction cosines A of the carrier frame from s = (G, G', G''), and their
+    derivatives dP/ds (3x9) and dA/ds (3x3x9).
+
+    eq. (21)-(24): P is where the spindle axis G G' meets the plane through G'' normal to it,
+    P = G' + ((G'' - G').e) e, e = unit(G - G').
+    eq. (25): columns of A are X_P = Y_P x Z_P, Y_P = unit(G - P), Z_P = unit(G'' - P).
+    (The paper's printed eq. (25) lists the columns in another order; the text puts Y_P on the
+    spindle axis, which is what is used here.)
+    """
+    g, g1, g2 = s[0:3], s[3:6], s[6:9]
+    e, de_dw, _ = _unit_and_jac(g - g1)
+    de = de_dw @ (_DG - _DG1)
+    d21 = g2 - g1
+    t = d21 @ e
+    dt = e @ (_DG2 - _DG1) + d21 @ de
+    p = g1 + t * e
+    dp = _DG1 + np.outer(e, dt) + t * de
+    ay, day_dw, _ = _unit_and_jac(g - p)
+    day = day_dw @ (_DG - dp)
+    az, daz_dw, _ = _unit_and_jac(g2 - p)
+    daz = daz_dw @ (_DG2 - dp)
+    ax = np.cross(ay, az)
+    dax = -_skew(az) @ day + _skew(ay) @ daz
+    a = np.column_stack([ax, ay, az])
+    da = np.stack([dax, day, daz], axis=1)        # da[i, j, k] = d a_ij / d s_k
+    return p, a, dp, da
+
+
+@dataclass
+class _ChainData:
+    name: str
+    type: str
+    carrier_index: int            # row in the carrier local-coordinate table
+    chassis: np.ndarray           # (n, 3) chassis points
+    lengths2: np.ndarray          # (n,) squared lengths
+    axis: np.ndarray | None       # SR: unit axis chassis[0] -> chassis[1]
+    up_sign: float                # s = sign(((u x (M - A)).z)) at design (SR)
+    r0_perp: np.ndarray | None    # design (M - A) normal to the axis (SR)
+    arm_points: dict[str, np.ndarray] = field(default_factory=dict)  # name -> design point
+
+
+@dataclass
+class _LeverData:
+    name: str
+    end: str
+    link_point: str
+    pivot: np.ndarray
+    axis: np.ndarray
+    centre: np.ndarray            # centre of the circle of the lever end
+    e1: np.ndarray                # design direction of the lever end from the centre
+    e2: np.ndarray                # axis x e1
+    radius: float
+    link_length: float
+    up_sign: float
+
+
+@dataclass
+class KinematicState:
+    """Position and reduced speeds of one side at Z_G = ``z_g`` (mm, rad; d/dZ_G unitless or rad/mm)."""
+
+    side: str
+    z_g: float
+    s: np.ndarray                         # (G, G', G'') global, 9
+    ds: np.ndarray                        # d s / dZ_G, eq. (39)
+    points: dict[str, np.ndarray]         # every moving point and the chassis points
+    speeds: dict[str, np.ndarray]         # d point / dZ_G (zero for chassis points)
+    angles: dict[str, float]              # SR arms and levers: rotation from design, > 0 "up"
+    angle_rates: dict[str, float]         # d angle / dZ_G (rad/mm)
+    spindle_axis: np.ndarray              # unit, outboard
+    spindle_axis_rate: np.ndarray
+    contact_point: np.ndarray             # geometric K (eq. 38)
+    contact_point_rate: np.ndarray
+    closure_mm: float                     # max |eq. 19| expressed as a length error
+    iterations: int
+
+    @property
+    def camber_deg(self) -> float:
+        """+ top outward: the outboard spindle axis points down."""
+        return math.degrees(math.asin(-self.spindle_axis[2]))
+
+    @property
+    def toe_deg(self) -> float:
+        """+ toe-in: the outboard spindle axis points forward (front of the wheel inboard)."""
+        a = self.spindle_axis
+        return math.degrees(math.atan2(a[0], abs(a[1])))
+
+
+class SideKinematics:
+    """The guidance mechanism of one side (left as given, right mirrored)."""
+
+    def __init__(self, model: SuspensionModel, side: str):
+        self.model = model
+        self.side = side
+        geo = model.side(side)
+        pts = geo.points
+        self.chassis_points = {p: pts[p] for p in model.bodies["chassis"]}
+        self.wheel_radius = model.wheel_radius_mm
+        self.travel = model.travel_z_g_mm
+        g = pts[model.wheel_centre]
+        axis = geo.spindle_axis
+
+        # Characteristic points (Figure 4): G' and G'' are the projections of a carrier
+        # guidance point (M1, the first chain's) on the spindle axis and on the carrier's
+        # vertical axis; at design the vertical axis is the global Z made normal to the spindle.
+        ref = None
+        for c in model.chains:
+            m = pts[c.carrier_point]
+            g1 = g + ((m - g) @ axis) * axis
+            vert = _Z - (_Z @ axis) * axis
+            vert /= np.linalg.norm(vert)
+            g2 = g1 + ((m - g1) @ vert) * vert
+            if np.linalg.norm(g - g1) > 1.0 and np.linalg.norm(g2 - g1) > 1.0:
+                ref = c.carrier_point
+                break
+        if ref is None:
+            raise ModelError("no carrier guidance point is at least 1 mm off the spindle axis and off the "
+                             "wheel-centre plane; the carrier frame G, G', G'' (Figure 4) cannot be built")
+        self.reference_point = ref
+        self.s_design = np.concatenate([g, g1, g2])
+        # Rigid triangle G G' G'' (first three rows of eq. 19)
+        self.tri2 = np.array([(g2 - g1) @ (g2 - g1), (g2 - g) @ (g2 - g), (g1 - g) @ (g1 - g)])
+
+        # eq. (20): local coordinates of every carrier point in the design frame
+        p0, a0, _, _ = carrier_frame(self.s_design)
+        self.carrier_names = list(model.bodies["carrier"])
+        self.carrier_local = np.array([a0.T @ (pts[n] - p0) for n in self.carrier_names])
+        self.spindle_local = a0.T @ axis
+        idx = {n: i for i, n in enumerate(self.carrier_names)}
+
+        self.chains: list[_ChainData] = []
+        for c in model.chains:
+            m = pts[c.carrier_point]
+            ch = np.array([pts[p] for p in c.chassis_points])
+            l2 = np.array([(m - q) @ (m - q) for q in ch])
+            if np.any(l2 < 1.0):
+                raise ModelError(f"chain '{c.name}': carrier point '{c.carrier_point}' coincides with a chassis point")
+            cd = _ChainData(c.name, c.type, idx[c.carrier_point], ch, l2, None, 0.0, None)
+            if c.type == "SR":
+                u = ch[1] - ch[0]
+                if np.linalg.norm(u) < 1.0:
+                    raise ModelError(f"chain '{c.name}': revolute axis points coincide")
+                u = u / np.linalg.norm(u)
+                r = (m - ch[0]) - ((m - ch[0]) @ u) * u
+                if np.linalg.norm(r) < 1.0:
+                    raise ModelError(f"chain '{c.name}': carrier point '{c.carrier_point}' lies on the revolute axis")
+                cd.axis, cd.r0_perp = u, r
+                cd.up_sign = _up_sign(u, r, f"chain '{c.name}'")
+                for ap in c.arm_points:
+                    cd.arm_points[ap] = pts[ap]
+            self.chains.append(cd)
+        self.arm_point_chain = {ap: cd for cd in self.chains for ap in cd.arm_points}
+
+        self.levers: list[_LeverData] = []
+        for lv in model.levers:
+            u = geo.lever_axes[lv.name]
+            piv, w = pts[lv.pivot], pts[lv.end]
+            centre = piv + ((w - piv) @ u) * u
+            r = w - centre
+            rad = float(np.linalg.norm(r))
+            if rad < 1.0:
+                raise ModelError(f"lever '{lv.name}': end '{lv.end}' lies on the lever axis")
+            e1 = r / rad
+            link = float(np.linalg.norm(w - pts[lv.link_point]))
+            self.levers.append(_LeverData(lv.name, lv.end, lv.link_point, piv, u, centre, e1, np.cross(u, e1),
+                                          rad, link, _up_sign(u, r, f"lever '{lv.name}'")))
+
+        self._last_s = self.s_design.copy()
+        self._last_ds = np.zeros(9)
+        self._last_lever_phi = {lv.name: 0.0 for lv in self.levers}
+        self._anchors: list = []
+        self.design_state = self.solve(self.s_design[2])
+        # Anchors: solved positions every CONTINUATION_STEP_MM over the travel, reached by
+        # continuation from the design position, so that any later solve starts close to its
+        # answer on the design's assembly branch (and a travel range where the mechanism does
+        # not assemble is refused here, at set-up).
+        self._anchors = [(self.design_state.s, self.design_state.ds, dict(self._last_lever_phi))]
+        for end in (lo := self.travel[0], hi := self.travel[1]):
+            n = max(1, int(math.ceil(abs(end - self.s_design[2]) / CONTINUATION_STEP_MM)))
+            self._restore(self._anchors[0])
+            for z in np.linspace(self.s_design[2], end, n + 1)[1:]:
+                try:
+                    st = self.solve(float(z))
+                except AssemblyError as exc:
+                    raise ModelError(f"model '{model.name}', {side} side: the mechanism does not assemble over the "
+                                     f"whole travel_z_g_mm [{lo}, {hi}] mm: {exc}") from exc
+                self._anchors.append((st.s, st.ds, dict(self._last_lever_phi)))
+        self._restore(self._anchors[0])
+
+    def _restore(self, anchor) -> None:
+        self._last_s, self._last_ds, phis = anchor[0].copy(), anchor[1].copy(), anchor[2]
+        self._last_lever_phi = dict(phis)
+
+    # -- eq. (19) ------------------------------------------------------------------------
+    def _residual_jacobian(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """eq. (19) residuals (8) and Jacobian w.r.t. s (8 x 9) by eq. (27)-(28); also the
+        carrier points (global) and their derivatives for reuse."""
+        g, g1, g2 = s[0:3], s[3:6], s[6:9]
+        p, a, dp, da = carrier_frame(s)
+        res = np.empty(8)
+        jac = np.empty((8, 9))
+        v0, v1, v2 = g2 - g1, g2 - g, g1 - g
+        res[0], res[1], res[2] = v0 @ v0 - self.tri2[0], v1 @ v1 - self.tri2[1], v2 @ v2 - self.tri2[2]
+        jac[0] = 2 * v0 @ (_DG2 - _DG1)
+        jac[1] = 2 * v1 @ (_DG2 - _DG)
+        jac[2] = 2 * v2 @ (_DG1 - _DG)
+        # eq. (20) and (28): M = P + A m, dM/ds = dP/ds + sum_j m_j dA[:, j]/ds
+        pts = p + self.carrier_local @ a.T
+        row = 3
+        for c in self.chains:
+            m_local = self.carrier_local[c.carrier_index]
+            m = pts[c.carrier_index]
+            dm = dp + np.einsum("j,ijk->ik", m_local, da)
+            for q, l2 in zip(c.chassis, c.lengths2):
+                w = m - q
+                res[row] = w @ w - l2
+                jac[row] = 2 * w @ dm         # eq. (27)
+                row += 1
+        return res, jac, pts, (p, a, dp, da)
+
+    def _newton(self, z_g: float, s0: np.ndarray) -> tuple[np.ndarray, int]:
+        s = s0.copy()
+        s[2] = z_g
+        for it in range(1, MAX_NEWTON_ITERATIONS + 1):
+            res, jac, _, _ = self._residual_jacobian(s)
+            try:
+                du = np.linalg.solve(jac[:, _UNKNOWN], -res)   # step d of the paper (Gauss-Jordan)
+            except np.linalg.LinAlgError as exc:
+                raise AssemblyError(f"{self.side} side: eq. (19) Jacobian is singular at Z_G = {z_g} mm "
+                                    "(mechanism at a dead point)") from exc
+            step = float(np.max(np.abs(du)))
+            if not np.isfinite(step) or step > MAX_NEWTON_STEP_MM:
+                raise AssemblyError(f"{self.side} side: the mechanism does not assemble at Z_G = {z_g} mm "
+                                    f"(Newton step {step:.3g} mm)")
+            s[_UNKNOWN] += du
+            if step < NEWTON_STEP_TOL_MM:                    # eq. (29)-(30)
+                return s, it
+        raise AssemblyError(f"{self.side} side: eq. (19) did not converge at Z_G = {z_g} mm in "
+                            f"{MAX_NEWTON_ITERATIONS} iterations; the mechanism does not assemble there")
+
+    def solve(self, z_g: float, s0: np.ndarray | None = None, *, check_travel: bool = True) -> KinematicState:
+        """Position analysis and reduced speeds at wheel-centre height ``z_g`` (mm).
+
+        Starts from ``s0``, else the previous solution (continuation), else the design
+        position (eq. 26).
+        """
+        if not math.isfinite(z_g):
+            raise TravelRangeError(f"{self.side} side: Z_G = {z_g} is not a finite number")
+        lo, hi = self.travel
+        if check_travel and not lo <= z_g <= hi:
+            raise TravelRangeError(f"{self.side} side: Z_G = {z_g:.6g} mm is outside the travel range "
+                                   f"[{lo}, {hi}] mm of model '{self.model.name}'")
+        if s0 is None and self._anchors:
+            nearest = min(self._anchors, key=lambda a: abs(a[0][2] - z_g))
+            if abs(nearest[0][2] - z_g) < abs(self._last_s[2] - z_g):
+                self._restore(nearest)
+        if s0 is None:
+            # Continuation from the previous position with its tangent (eq. 39) as predictor.
+            gap = z_g - self._last_s[2]
+            start = self._last_s + self._last_ds * gap if abs(gap) <= CONTINUATION_STEP_MM else self._last_s
+        else:
+            start = s0
+        s, iters = self._continue(z_g, start)
+        state = self._state(z_g, s, iters)
+        self._last_s, self._last_ds = s, state.ds
+        return state
+
+    def _continue(self, z_g: float, start: np.ndarray) -> tuple[np.ndarray, int]:
+        gap = z_g - start[2]
+        n_steps = max(1, int(math.ceil(abs(gap) / CONTINUATION_STEP_MM)))
+        s, total = start.copy(), 0
+        for k in range(1, n_steps + 1):
+            s, it = self._newton(start[2] + gap * k / n_steps, s)
+            total += it
+        return s, total
+
+    # -- everything else at a solved position ----------------------------------------------
+    def _state(self, z_g: float, s: np.ndarray, iterations: int) -> KinematicState:
+        res, jac, cpts, (p, a, dp, da) = self._residual_jacobian(s)
+        # eq. (39): A v = B, the derivative of eq. (19) along Z_G
+        ds = np.zeros(9)
+        ds[2] = 1.0
+        ds[_UNKNOWN] = np.linalg.solve(jac[:, _UNKNOWN], -jac[:, 2])
+        dp_dz = dp @ ds
+        da_dz = da @ ds                                     # 3x3
+        cspeeds = dp_dz + self.carrier_local @ da_dz.T
+        points = dict(self.chassis_points)
+        speeds = {n: np.zeros(3) for n in self.chassis_points}
+        for i, n in enumerate(self.carrier_names):
+            points[n], speeds[n] = cpts[i], cspeeds[i]
+        angles, rates = {}, {}
+        for c in self.chains:
+            m, dm = cpts[c.carrier_index], cspeeds[c.carrier_index]
+            if c.type == "SR":
+                r = (m - c.chassis[0]) - ((m - c.chassis[0]) @ c.axis) * c.axis
+                ang = math.atan2(np.cross(c.r0_perp, r) @ c.axis, c.r0_perp @ r)
+                rate = (np.cross(c.axis, r) @ dm) / (r @ r)
+                angles[c.name], rates[c.name] = c.up_sign * ang, c.up_sign * rate
+                # Points on the arm: the paper locates them by their distances to M_i and the
+                # two axis points (a system like eq. 31).  Its solution is the rigid rotation of
+                # the design point about the revolute axis by the arm angle, used here in closed
+                # form because R lies within 0.05 mm of the plane of those three points, where
+                # the quadratic of eq. (35)-(36) loses half its digits.
+                rot = _rotation(c.axis, ang)
+                for ap, x0 in c.arm_points.items():
+                    x = c.chassis[0] + rot @ (x0 - c.chassis[0])
+                    points[ap], speeds[ap] = x, rate * np.cross(c.axis, x - c.chassis[0])
+        for lv in self.levers:
+            w, dw, phi, dphi = self._lever(lv, points[lv.link_point], speeds[lv.link_point])
+            points[lv.end], speeds[lv.end] = w, dw
+            angles[lv.name], rates[lv.name] = lv.up_sign * phi, lv.up_sign * dphi
+        # spindle axis and the contact point K (eq. 38): the lowest point of the wheel circle
+        axis = a @ self.spindle_local
+        daxis = da_dz @ self.spindle_local
+        g, dg = s[0:3], ds[0:3]
+        v = _Z - axis[2] * axis
+        n, dn_dv, _ = _unit_and_jac(v)
+        dv = -daxis[2] * axis - axis[2] * daxis
+        k = g - self.wheel_radius * n
+        dk = dg - self.wheel_radius * (dn_dv @ dv)
+        closure = float(np.max(np.abs(res) / (2 * np.sqrt(np.concatenate([self.tri2, *[c.lengths2 for c in self.chains]])))))
+        state = KinematicState(self.side, z_g, s, ds, points, speeds, angles, rates, axis, daxis, k, dk, closure, iterations)
+        for name, val in (("positions", s), ("reduced speeds", ds)):
+            if not np.all(np.isfinite(val)):
+                raise AssemblyError(f"{self.side} side: non-finite {name} at Z_G = {z_g} mm")
+        return state
+
+    def _lever(self, lv: _LeverData, r: np.ndarray, dr: np.ndarray):
+        """Lever end W on its circle at the drop-link length from R: a cos(phi) + b sin(phi) = c."""
+        d = lv.centre - r
+        a_ = 2 * lv.radius * (d @ lv.e1)
+        b_ = 2 * lv.radius * (d @ lv.e2)
+        c_ = lv.link_length ** 2 - d @ d - lv.radius ** 2
+        h = math.hypot(a_, b_)
+        if abs(c_) > h:
+            raise AssemblyError(f"{self.side} side: drop link '{lv.name}' cannot reach its lever "
+                                f"(needs cos = {c_ / h:.4g})")
+        base, off = math.atan2(b_, a_), math.acos(c_ / h)
+        prev = self._last_lever_phi[lv.name]
+        phi = min((base + off, base - off), key=lambda x: abs(_wrap(x - prev)))
+        phi = prev + _wrap(phi - prev)
+        self._last_lever_phi[lv.name] = phi
+        w = lv.centre + lv.radius * (math.cos(phi) * lv.e1 + math.sin(phi) * lv.e2)
+        tangent = np.cross(lv.axis, w - lv.centre)
+        # d/dZ of |W - R|^2 = l^2:  (W - R).(dphi * tangent - dR) = 0
+        dphi = ((w - r) @ dr) / ((w - r) @ tangent)
+        return w, dphi * tangent, phi, dphi
+
+
+def _rotation(u: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues' rotation matrix about the unit axis u."""
+    k = _skew(u)
+    return _I3 + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def _wrap(x: float) -> float:
+    return (x + math.pi) % (2 * math.pi) - math.pi
+
+
+def _up_sign(u: np.ndarray, r: np.ndarray, what: str) -> float:
+    up = np.cross(u, r)[2]
+    if abs(up) < 1e-9 * np.linalg.norm(r):
+        raise ModelError(f"{what}: a rotation about its axis does not move its end vertically at design; "
+                         "the 'up' sign of its angle is undefined")
+    return 1.0 if up > 0 else -1.0
+
+
+class HalfCarKinematics:
+    """Both sides; right = left mirrored."""
+
+    def __init__(self, model: SuspensionModel):
+        self.model = model
+        self.left = SideKinematics(model, "left")
+        self.right = SideKinematics(model, "right")
+
+    def side(self, name: str) -> SideKinematics:
+        return self.left if name == "left" else self.right
+
+
+def kinematic_sweep(model: SuspensionModel, z_values, side: str = "left") -> list[KinematicState]:
+    """Position analysis along ``z_values`` (mm), continuing from one position to the next."""
+    kin = SideKinematics(model, side)
+    return [kin.solve(float(z)) for z in z_values]
+
+
+def closure_tolerance_ok(state: KinematicState) -> bool:
+    return state.closure_mm <= CLOSURE_MM

@@ -1,0 +1,192 @@
+"""The paper's equilibrium method (sections 3 and 5): Table 2, methods, energy, calibration, errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from analytic.elements import StepLaw
+from analytic.equilibrium import PAPER_EPSILON_N
+from comparison.errors import ConvergenceError, LoadError, TravelRangeError
+from comparison.tolerances import ENERGY_FD_N, FD_STEP_MM, RESIDUAL_N, TABLE2_MM
+
+
+def test_eq42_law_is_continuous_and_matches_the_secants():
+    law = StepLaw((2.0, 4.0, 11.0), (81.0, 216.0, 332.0))
+    for d, k in zip((2.0, 4.0, 11.0), (81.0, 216.0, 332.0)):
+        assert law.force(d) == pytest.approx(k * d)
+        assert law.force(d - 1e-9) == pytest.approx(law.force(d + 1e-9), abs=1e-5)
+    assert law.force(0.0) == 0.0 and law.force(-3.0) == 0.0
+    assert law.force(13.0) == pytest.approx(332 * 11 + (332 * 11 - 216 * 4) / 7 * 2)
+    # energy is the integral of the force
+    d = np.linspace(0, 15, 30001)
+    f = np.array([law.force(x) for x in d])
+    assert law.energy(15.0) == pytest.approx(np.trapezoid(f, d), rel=1e-6)
+
+
+def test_table2_within_the_papers_resolution(model, analytic):
+    for ref in model.reference_equilibria:
+        r = analytic.solve(ref.left_n, ref.right_n)
+        assert r.converged and r.residual_n <= RESIDUAL_N
+        assert abs(r.z_gs_mm - ref.z_gs_mm) <= TABLE2_MM, ref.regime
+        assert abs(r.z_gd_mm - ref.z_gd_mm) <= TABLE2_MM, ref.regime
+        assert r.extra["stable"]
+
+
+def test_stops_and_bar_in_the_skidding_case(model, analytic):
+    ref = model.reference_equilibria[4]
+    r = analytic.solve(ref.left_n, ref.right_n)
+    assert set(r.active_elements()) == {"bump_stop_left", "rebound_stop_right"}
+    bar = r.elements["anti_roll_bar"]
+    assert bar.deformation > 0 and bar.force == pytest.approx(140000.0 * bar.deformation)
+    assert not r.extra["decoupled"]
+
+
+def _grid_resolution_mm(result):
+    """The grid stops at F = |F1| + |F2| <= epsilon: its position error is epsilon over the
+    softest direction of the reduced stiffness."""
+    k = np.array(result.extra["stiffness_n_per_mm"])
+    return PAPER_EPSILON_N / np.min(np.linalg.eigvalsh(0.5 * (k + k.T)))
+
+
+@pytest.mark.parametrize("regime", [0, 4])
+def test_all_methods_reach_the_same_equilibrium(model, analytic, regime):
+    ref = model.reference_equilibria[regime]
+    fast = analytic.solve(ref.left_n, ref.right_n)
+    for method in ("grid", "hooke-jeeves"):
+        r = analytic.solve(ref.left_n, ref.right_n, method=method)
+        assert r.method == method and r.converged and r.residual_n <= 2 * PAPER_EPSILON_N
+        assert np.max(np.abs(r.z - fast.z)) <= _grid_resolution_mm(fast), method
+    assert fast.evaluations < r.evaluations
+
+
+@pytest.mark.parametrize("regime", range(5))
+def test_virtual_work_is_minus_the_gradient_of_the_potential(model, analytic, regime):
+    """Energy cross-check: at the solution and off it, F_i = -dPotential/dZ_i (central differences)."""
+    ref = model.reference_equilibria[regime]
+    r = analytic.solve(ref.left_n, ref.right_n)
+    h = FD_STEP_MM
+    for z in (r.z, r.z + np.array([3.1, -2.7])):
+        z = np.clip(z, *model.travel_z_g_mm)
+        F = analytic.residuals(z[0], z[1], ref.left_n, ref.right_n)
+        for i in range(2):
+            e = np.zeros(2)
+            e[i] = h
+            grad = (analytic.potential(*(z + e), ref.left_n, ref.right_n)
+                    - analytic.potential(*(z - e), ref.left_n, ref.right_n)) / (2 * h)
+            # a stop breakpoint inside [z-h, z+h] would spoil the difference; none is at these points
+            assert abs(F[i] + grad) <= ENERGY_FD_N * max(1.0, abs(F[i]) / 1e3), (regime, z, i)
+
+
+def test_carrier_load_mode_differs_under_traction(model):
+    from analytic.equilibrium import AnalyticSolver
+
+    ref = model.reference_equilibria[2]
+    geo = AnalyticSolver(model).solve(ref.left_n, ref.right_n)
+    car = AnalyticSolver(model, load_mode="carrier").solve(ref.left_n, ref.right_n)
+    # benchmark README: the carrier mode moves the paper's traction case by about 0.3 mm
+    assert 0.1 < abs(car.z_gs_mm - geo.z_gs_mm) < 1.0
+    # under a purely vertical load at design both modes coincide at the design point
+    v = model.reference_equilibria[0]
+    a = AnalyticSolver(model, load_mode="carrier").solve(v.left_n, v.right_n)
+    assert a.z_gs_mm == pytest.approx(AnalyticSolver(model).solve(v.left_n, v.right_n).z_gs_mm, abs=0.05)
+
+
+def test_sweep_is_s_shaped(analytic):
+    loads = [((0, 0, f), (0, 0, f)) for f in np.arange(0.0, 5001.0, 250.0)]
+    res = analytic.sweep(loads)
+    z = np.array([r.z_gs_mm for r in res])
+    assert np.all(np.diff(z) > 0)
+    rate = 250.0 / np.diff(z)
+    assert "rebound_stop_left" in res[0].active_elements()
+    assert "bump_stop_left" in res[-1].active_elements()
+    free = np.array([not r.active_elements() for r in res])
+    mid = rate[free[:-1] & free[1:]]               # both ends of the interval off the stops
+    assert len(mid) >= 3 and np.all((mid > 14) & (mid < 25))   # about 17 N/mm in the middle
+    assert rate[0] > 3 * np.median(mid) and rate[-1] > 3 * np.median(mid)
+
+
+def test_bad_input_is_refused(analytic):
+    with pytest.raises(TravelRangeError, match=r"above the travel range"):
+        analytic.solve((0, 0, 30000), (0, 0, 30000))
+    with pytest.raises(TravelRangeError, match=r"below the travel range"):
+        analytic.solve((0, 0, -1e5), (0, 0, -1e5))
+    with pytest.raises(LoadError, match=r"left wheel force \[0.0, nan, 1.0\] is not finite"):
+        analytic.solve((0, float("nan"), 1), (0, 0, 1))
+    with pytest.raises(LoadError, match=r"right wheel force has 2 components, expected 3"):
+        analytic.solve((0, 0, 1), (0, 1))
+    with pytest.raises(ValueError, match=r"method 'simplex' is unknown for solver 'analytic'"):
+        analytic.solve((0, 0, 2620), (0, 0, 2620), method="simplex")
+    from analytic.equilibrium import AnalyticSolver
+
+    with pytest.raises(ValueError, match=r"load mode 'tyre' is unknown"):
+        AnalyticSolver(analytic.model, load_mode="tyre")
+
+
+def test_non_convergence_raises(analytic, monkeypatch):
+    import analytic.equilibrium as eq
+
+    monkeypatch.setattr(eq, "MAX_NEWTON_ITERATIONS", 0)
+    monkeypatch.setattr(analytic, "_solve_bracketing", lambda fl, fr, z, tol: (z, 0))
+    with pytest.raises(ConvergenceError, match=r"residual .* N > 1e-07 N") as info:
+        analytic.solve((0, 0, 3000), (0, 0, 3000))
+    assert info.value.result is not None and not info.value.result.converged
+
+
+def test_equilibrium_and_table2_cli():
+    out = subprocess.run([sys.executable, "-m", "comparison", "equilibrium", "--solver", "analytic",
+                          "--left", "0", "-3840", "4800", "--right", "0", "-600", "750", "--json"],
+                         capture_output=True, text=True, check=True).stdout
+    d = json.loads(out)
+    for key in ("z_gs_mm", "z_gd_mm", "converged", "residual_n", "elements"):
+        assert key in d
+    assert d["converged"] and abs(d["z_gs_mm"] - 147.0) < TABLE2_MM
+    assert d["elements"]["spring_left"]["force"] > 0
+    out = subprocess.run([sys.executable, "-m", "comparison", "table2", "--solver", "analytic", "--json"],
+                         capture_output=True, text=True, check=True).stdout
+    regimes = json.loads(out)["regimes"]
+    assert [r["regime"] for r in regimes][0] == "stationary empty" and len(regimes) == 5
+    for r in regimes:
+        for key in ("regime", "z_gs_mm", "z_gd_mm", "paper_z_gs_mm", "paper_z_gd_mm"):
+            assert key in r
+        assert abs(r["z_gs_mm"] - r["paper_z_gs_mm"]) <= TABLE2_MM
+
+
+def test_calibration_recovers_table2_from_perturbed_parameters(model, tmp_path):
+    from analytic.calibration import calibrate
+    from comparison.model import load_model
+
+    params = ["spring.stiffness_n_per_mm", "bushing_lower_arm.torsional_stiffness_nmm_per_rad",
+              "bushing_upper_arm.torsional_stiffness_nmm_per_rad", "anti_roll_bar.torsional_stiffness_nmm_per_rad",
+              "bump_stop.k_secant_n_per_mm[1]", "rebound_stop.k_secant_n_per_mm[0]"]
+    factors = [1.3, 0.7, 1.3, 0.7, 1.3, 0.7]
+    start = {p: f * _value(model, p) for p, f in zip(params, factors)}
+    res = calibrate(model, params, start=start)
+    assert res.max_abs_residual_mm <= TABLE2_MM
+    # both bushings act about parallel axes on the same motion: only their sum is seen
+    assert any(set(u["direction"]) >= {params[1], params[2]} for u in res.undetermined)
+    assert params[0] not in {k for u in res.undetermined for k in u["direction"]}
+    # the fitted set is a new model that reproduces the data
+    from comparison.model import write_model_toml
+
+    f = write_model_toml(res.model, tmp_path / "fitted")
+    fitted = load_model(f.parent)
+    assert fitted.element("spring").params["stiffness_n_per_mm"] == pytest.approx(res.parameters[params[0]])
+
+
+def _value(model, spec):
+    from analytic.calibration import _get, parse_parameter
+
+    return _get(model, parse_parameter(model, spec))
+
+
+def test_calibrate_cli_never_overwrites(tmp_path):
+    from tests.conftest import REFERENCE
+
+    r = subprocess.run([sys.executable, "-m", "comparison", "calibrate", "--out", str(REFERENCE)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "written to a new folder" in r.stderr

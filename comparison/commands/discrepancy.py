@@ -1,0 +1,60 @@
+"""``discrepancy``: why two solvers disagree at one load case (per-element virtual work and forces
+at one common position, constraint violations)."""
+
+from __future__ import annotations
+
+from ._common import add_json, add_model
+
+
+def add_arguments(p):
+    add_model(p)
+    p.add_argument("--left", nargs=3, type=float, metavar=("FX", "FY", "FZ"), default=(0.0, 0.0, 2620.0))
+    p.add_argument("--right", nargs=3, type=float, metavar=("FX", "FY", "FZ"), default=(0.0, 0.0, 2620.0))
+    p.add_argument("--solvers", default="analytic,pinocchio,mujoco")
+    p.add_argument("--reference", default=None, help="solver whose equilibrium is the common position (default: first)")
+    p.add_argument("--compare-model", default=None, metavar="SOLVER=DIR",
+                   help="give one solver another model folder, e.g. mujoco=path/to/variant (what-if)")
+    p.add_argument("--load-mode", default="geometric", choices=("geometric", "carrier"))
+    add_json(p)
+
+
+def print_report(rep: dict) -> None:
+    print(f"load left {rep['load_n']['left']} N, right {rep['load_n']['right']} N")
+    print("own equilibria:")
+    for n, e in rep["equilibria"].items():
+        print(f"  {n:10s} Z_Gs {e['z_gs_mm']:14.9f}  Z_Gd {e['z_gd_mm']:14.9f}  residual {e['residual_n']:.2e} N  "
+              f"constraints {e['constraint_residual_mm']:.2e} mm")
+    pos = rep["common_position_mm"]
+    print(f"at the common position ({rep['reference_solver']}'s: {pos['z_gs_mm']:.6f}, {pos['z_gd_mm']:.6f} mm), "
+          "virtual-work rate of each item (N per mm of Z_G):")
+    solvers = list(rep["equilibria"])
+    print(f"  {'side':5s} {'item':22s} " + " ".join(f"{s:>16s}" for s in solvers) + f" {'spread':>12s}")
+    for r in rep["virtual_work"]:
+        vals = " ".join(f"{r['virtual_work_n'][s]:16.6f}" if r["virtual_work_n"].get(s) is not None else f"{'-':>16s}"
+                        for s in solvers)
+        print(f"  {r['side']:5s} {r['item']:22s} {vals} {r['spread_n']:12.3e}")
+    w, f = rep["largest_virtual_work_difference"], rep["largest_force_difference"]
+    print(f"largest virtual-work difference: {w['item']} ({w['side']}), {w['spread_n']:.3e} N")
+    print(f"largest element-force difference: {f['element']}, {f['spread']:.3e}")
+
+
+def run(args) -> int:
+    from comparison.cli import print_json
+    from comparison.crosscheck import discrepancy_report
+    from comparison.model import load_model
+
+    model = load_model(args.model)
+    solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    models = {}
+    if args.compare_model:
+        name, _, folder = args.compare_model.partition("=")
+        if name not in solvers:
+            raise ValueError(f"--compare-model '{args.compare_model}': '{name}' is not among --solvers")
+        models[name] = load_model(folder)
+    rep = discrepancy_report(model, args.left, args.right, solvers, models=models, load_mode=args.load_mode,
+                             reference=args.reference)
+    if args.json:
+        print_json(rep)
+    else:
+        print_report(rep)
+    return 0

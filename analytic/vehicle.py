@@ -210,27 +210,40 @@ def vehicle_from_dict(data: dict[str, Any], folder: Path | None = None) -> Vehic
     return veh.checked()
 
 
+# attribute -> where it is in vehicle.toml, for the error messages
+FILE_KEYS = {
+    "wheelbase_mm": "vehicle 'wheelbase_mm'", "track_front_mm": "vehicle 'track_front_mm'",
+    "track_rear_mm": "vehicle 'track_rear_mm'", "drive": "vehicle 'drive'", "parking_brake": "vehicle 'parking_brake'",
+    "roll_moment_front_share": "vehicle 'roll_moment_front_share'",
+    "wheel_radius_mm": "wheels 'radius_mm'", "wheel_inertia_kgm2": "wheels 'inertia_kgm2'",
+    "air_density_kgm3": "aero 'air_density_kgm3'", "drag_coefficient_x": "aero 'drag_coefficient_x'",
+    "drag_coefficient_y": "aero 'drag_coefficient_y'", "frontal_area_m2": "aero 'frontal_area_m2'",
+    "lateral_area_m2": "aero 'lateral_area_m2'", "adhesion": "road 'adhesion'",
+    "rolling_resistance": "road 'rolling_resistance'", "lateral_friction": "road 'lateral_friction'",
+}
+
+
 def _check_vehicle(v: Vehicle) -> None:
     for key in ("wheelbase_mm", "track_front_mm", "track_rear_mm", "wheel_radius_mm"):
         val = getattr(v, key)
         if not (math.isfinite(val) and val > 0):
-            raise ModelError(f"vehicle '{key}' is {val}, expected a length > 0")
+            raise ModelError(f"{FILE_KEYS[key]} is {val}, expected a length > 0")
     for key in ("wheel_inertia_kgm2", "frontal_area_m2", "lateral_area_m2"):
         val = getattr(v, key)
         if not (math.isfinite(val) and val >= 0):
-            raise ModelError(f"vehicle '{key}' is {val}, expected >= 0")
+            raise ModelError(f"{FILE_KEYS[key]} is {val}, expected >= 0")
     for key, (lo, hi) in COEFFICIENT_RANGES.items():
         val = getattr(v, key)
         if key == "roll_moment_front_share" and val == "axle_load":
             continue
         if isinstance(val, str) or not (math.isfinite(val) and lo <= val <= hi):
-            raise ModelError(f"vehicle '{key}' is {val!r}, expected a number in [{lo}, {hi}]"
+            raise ModelError(f"{FILE_KEYS[key]} is {val!r}, expected a number in [{lo}, {hi}]"
                              + (" or \"axle_load\"" if key == "roll_moment_front_share" else ""))
     if v.air_density_kgm3 <= 0:
-        raise ModelError(f"vehicle 'air_density_kgm3' is {v.air_density_kgm3}, expected > 0")
+        raise ModelError(f"{FILE_KEYS['air_density_kgm3']} is {v.air_density_kgm3}, expected > 0")
     for key in ("drive", "parking_brake"):
         if getattr(v, key) not in AXLE_SETS:
-            raise ModelError(f"vehicle '{key}' is {getattr(v, key)!r}, expected one of {list(AXLE_SETS)}")
+            raise ModelError(f"{FILE_KEYS[key]} is {getattr(v, key)!r}, expected one of {list(AXLE_SETS)}")
     for key, item in v.masses.items():
         if not math.isfinite(item.mass_kg) or item.mass_kg < 0 or (key == "empty" and item.mass_kg == 0):
             raise ModelError(f"masses.{key} 'mass_kg' is {item.mass_kg}, expected "
@@ -315,9 +328,10 @@ def regime_names(vehicle: Vehicle | None = None) -> list[str]:
 
 
 def regime_spec(name: str, vehicle: Vehicle | None = None, **overrides: Any) -> Regime:
-    """The regime ``name`` (preset, or the vehicle file's [regimes.<name>]) with
-    ``overrides`` applied (None values in overrides are ignored, except ``kx``/``ky`` given
-    as the string "solve"), validated."""
+    """The regime ``name`` (preset, then the vehicle file's [regimes.<name>]) with
+    ``overrides`` applied and validated.  None overrides are ignored; since TOML and the
+    command line have no null, the words in NONE_WORDS ("limit", "solve", "straight", ...)
+    set ``kx``, ``ky``, ``radius_m`` or ``theta_f_deg`` to None (solved / straight / default)."""
     if name not in REGIMES and (vehicle is None or name not in vehicle.regimes):
         raise RegimeError(f"regime '{name}' is unknown, expected one of {regime_names(vehicle)}")
     spec: dict[str, Any] = dict(REGIMES.get(name, {}))

@@ -1,0 +1,98 @@
+"""The automated cross-check (paper Figure 8 and Table 2 through all three solvers), and proof
+that it can fail."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from comparison.crosscheck import (ALL_SOLVERS, discrepancy_report, element_force_differences, pair_differences,
+                                   run_sweep, sweep_loads, symmetric_loads)
+from comparison.tolerances import ELEMENT_FORCE_AGREEMENT_N, TABLE2_MM, Z_AGREEMENT_MM
+
+
+@pytest.fixture(scope="module")
+def figure8_sweep(model):
+    return run_sweep(model, symmetric_loads(np.arange(0.0, 5000.0 + 1e-9, 100.0)), ALL_SOLVERS)
+
+
+def test_figure8_sweep_agrees_between_every_pair(figure8_sweep):
+    for pair, d in pair_differences(figure8_sweep, ALL_SOLVERS).items():
+        assert d.max() <= Z_AGREEMENT_MM, pair
+    for pair, (worst, where) in element_force_differences(figure8_sweep, ALL_SOLVERS).items():
+        assert worst <= ELEMENT_FORCE_AGREEMENT_N, (pair, where)
+    for p in figure8_sweep:
+        assert all(r.converged for r in p.results.values())
+    # the sweep covers the whole S: rebound stop at 0 N, bump stop at 5000 N
+    assert "rebound_stop_left" in figure8_sweep[0].results["mujoco"].active_elements()
+    assert "bump_stop_left" in figure8_sweep[-1].results["pinocchio"].active_elements()
+
+
+@pytest.mark.parametrize("kind, fz", [("left", np.arange(0.0, 5000.0 + 1e-9, 500.0)),
+                                      ("roll", np.arange(0.0, 2400.0 + 1e-9, 300.0))])
+def test_asymmetric_sweeps_agree(model, kind, fz):
+    pts = run_sweep(model, sweep_loads(kind, fz, 2620.0), ALL_SOLVERS)
+    for pair, d in pair_differences(pts, ALL_SOLVERS).items():
+        assert d.max() <= Z_AGREEMENT_MM, (kind, pair)
+    # the bar twists in these sweeps
+    assert max(abs(p.results["analytic"].elements["anti_roll_bar"].force) for p in pts) > 1e3
+
+
+@pytest.mark.parametrize("solver", ALL_SOLVERS)
+def test_table2_from_every_solver(model, solver):
+    from comparison.commands.table2 import table2_rows
+
+    for row in table2_rows(model, solver):
+        assert row["deviation_mm"] <= TABLE2_MM, (solver, row["regime"])
+
+
+def test_the_cross_check_can_fail(model):
+    """MuJoCo given a spring 1 % stiffer: the sweep must disagree and the report must name the spring."""
+    stiffer = model.with_params({"spring": {"stiffness_n_per_mm": 1.01 * 17.1}})
+    pts = run_sweep(model, symmetric_loads([1000.0, 2620.0, 4000.0]), ("analytic", "mujoco"), models={"mujoco": stiffer})
+    assert pair_differences(pts, ("analytic", "mujoco"))["analytic-mujoco"].max() > 1e3 * Z_AGREEMENT_MM
+    rep = discrepancy_report(model, (0, 0, 2620.0), (0, 0, 2620.0), ("analytic", "mujoco"), models={"mujoco": stiffer})
+    assert rep["largest_virtual_work_difference"]["item"] == "spring"
+    assert rep["largest_force_difference"]["element"].startswith("spring_")
+    # at the common position everything else is the same in both solvers
+    others = [r for r in rep["virtual_work"] if r["item"] != "spring"]
+    assert max(r["spread_n"] for r in others) <= ELEMENT_FORCE_AGREEMENT_N
+
+
+def test_discrepancy_report_of_agreeing_solvers(model):
+    rep = discrepancy_report(model, (0, -3840, 4800), (0, -600, 750), ALL_SOLVERS)
+    assert max(r["spread_n"] for r in rep["virtual_work"]) <= ELEMENT_FORCE_AGREEMENT_N
+    for n, v in rep["at_common_position"].items():
+        assert v["constraint_residual_mm"] <= 1e-9, n
+
+
+def test_figure8_and_sweep_cli(tmp_path):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "comparison", "figure8", "--fz", "0:5000:500", "--out", str(out),
+                        "--no-progress"], capture_output=True, text=True, check=True)
+    assert "max |dZ_G| between solvers" in r.stdout and "wheel rate by zone" in r.stdout
+    png = out / "figure8_alexandru2022_2sr1ss.png"
+    assert png.stat().st_size > 20_000
+    rows = list(csv.DictReader((out / "figure8_alexandru2022_2sr1ss.csv").open()))
+    assert len(rows) == 11 and float(rows[-1]["fz_n"]) == 5000.0
+    assert all(abs(float(row["dz_mm_analytic-mujoco"])) <= Z_AGREEMENT_MM for row in rows)
+    js = subprocess.run([sys.executable, "-m", "comparison", "sweep", "--fz", "0:5000:2500",
+                         "--solvers", "analytic,pinocchio,mujoco", "--json"], capture_output=True, text=True, check=True)
+    pts = json.loads(js.stdout)["points"]
+    assert [p["fz_n"] for p in pts] == [0.0, 2500.0, 5000.0]
+    for p in pts:
+        for s in ALL_SOLVERS:
+            assert set(p[s]) >= {"z_gs_mm", "z_gd_mm"}
+        assert abs(p["analytic"]["z_gs_mm"] - p["mujoco"]["z_gs_mm"]) <= Z_AGREEMENT_MM
+
+
+@pytest.mark.slow
+def test_fine_figure8_sweep(model):
+    pts = run_sweep(model, symmetric_loads(np.arange(0.0, 5000.0 + 1e-9, 5.0)), ALL_SOLVERS)
+    for pair, d in pair_differences(pts, ALL_SOLVERS).items():
+        assert d.max() <= Z_AGREEMENT_MM, pair

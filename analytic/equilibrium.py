@@ -173,6 +173,13 @@ class AnalyticSolver:
         return self._result(z, fl, fr, method, iterations, status, time.perf_counter() - t0,
                             default_tol if tol is None else tol)
 
+    def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
+        """Everything at a given position (not an equilibrium): element states, each item's
+        virtual-work rate in ``extra["virtual_work_n"]``, the residuals.  For discrepancy reports."""
+        fl, fr = check_force(left, "left"), check_force(right, "right")
+        return self._result(np.array([zs, zd], dtype=float), fl, fr, "evaluate", 0, "evaluated at a given position",
+                            0.0, None, converged=False)
+
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         out, z = [], None
         for left, right in loads:
@@ -368,18 +375,17 @@ class AnalyticSolver:
             raise ConvergenceError(f"analytic newton: residual {residual:.3g} N > {tol:g} N at Z_G = {z.tolist()} mm",
                                    self._partial(z, fl, fr, method))
         elements = {**ls.elements, **rs.elements, **bar_states}
-        extra = {}
+        extra = {"residuals_n": F.tolist(),
+                 "virtual_work_n": {"left": {**ls.contributions, "anti_roll_bar": b1},
+                                    "right": {**rs.contributions, "anti_roll_bar": b2}}}
         if converged:
             k = self.stiffness(z[0], z[1], fl, fr)
             eig = np.linalg.eigvalsh(0.5 * (k + k.T))
-            extra = {
-                "residuals_n": F.tolist(),
+            extra |= {
                 "stiffness_n_per_mm": k.tolist(),
                 "wheel_rates_n_per_mm": [float(k[0, 0]), float(k[1, 1])],
                 "stable": bool(np.all(eig > 0)),
                 "decoupled": self.decoupled(fl, fr),
-                "virtual_work_n": {"left": {**ls.contributions, "anti_roll_bar": b1},
-                                   "right": {**rs.contributions, "anti_roll_bar": b2}},
             }
         self.evaluations = evaluations
         return EquilibriumResult(

@@ -1,0 +1,333 @@
+"""Suspension definition -> MJCF model of the transverse half-car (MuJoCo 4).
+
+Everything is built generically from :class:`comparison.model.SuspensionModel`:
+
+* kinematic tree (per side): world -> first SR arm (hinge about its chassis axis) ->
+  carrier (ball joint at that arm's carrier point).  Every other SR arm and every
+  anti-roll-bar lever is a hinge body under the world.  A tree rooted in an arm keeps
+  the unknowns to nv = 6 per side (3 hinges + ball) instead of 6 + 3 for a free carrier,
+  and the ball joint needs no closure row.
+* loop closures: the other SR arms' ball joints are ``equality/connect`` between a
+  carrier site and an arm site; SS chains and drop links are spatial tendons between
+  their two sites held at their design length by ``equality/tendon`` (MuJoCo has no
+  distance equality; a link body would add an idle spin mode, engine-notes.md).
+* elements are MuJoCo's own passive forces:
+  - spring: spatial tendon Q0-Q, ``stiffness`` k, ``springlength`` L_free;
+  - bump / rebound stop, paper eq. (42): a piecewise-linear law with slopes
+    c_0 = k_I, c_1 = (F_II - F_I)/(d_II - d_I), c_2 = (F_III - F_II)/(d_III - d_II)
+    (the last one continues beyond d_III) is F(d) = sum_j (c_j - c_{j-1}) max(0, d - d_j),
+    d_0 = 0: one tendon spring per breakpoint with a one-sided dead band
+    ``springlength="L_c - d_j inf"`` (bump) or ``"0 L_c + d_j"`` (rebound);
+  - bushing: hinge ``stiffness`` with ``springref`` 0 (the design);
+  - anti-roll bar: fixed tendon s_l q_l - s_r q_r over the two lever hinges, so its
+    length is phi_l - phi_r (phi "up" positive, see comparison/result.py), stiffness k.
+* contacts and gravity are off: the only load is the wheel force (applied by the solver).
+
+Units are kept as the model's: mm, N, N*mm, rad; masses therefore in tonnes
+(1 t * mm/s^2 = 1 N).  Masses only serve compilation and the settle mode.
+
+The XML text is deterministic (fixed order, shortest round-trip float repr), so the
+file written into the model's folder can be regenerated and compared byte for byte.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from comparison.errors import ModelError
+from comparison.model import SIDES, SuspensionModel
+
+MJCF_FILENAME = "half_car.xml"
+
+# Masses (t) and radii (mm) of the visual/inertial geometry: plausible, not identified.
+ARM_MASS_T = 3e-3
+LEVER_MASS_T = 1e-3
+CARRIER_MASS_T = 2e-2          # carrier + wheel
+LINK_RADIUS_MM = 8.0
+WHEEL_HALF_WIDTH_MM = 100.0
+
+
+@dataclass
+class MjcfBuild:
+    """The generated MJCF and the name maps the solver needs."""
+
+    xml: str
+    owner: dict[str, str]                        # MJCF element name -> the model item it comes from
+    carrier_body: dict[str, str]                 # side -> carrier body name
+    centre_site: dict[str, str]                  # side -> wheel-centre site
+    contact_site: dict[str, str]                 # side -> carrier site at the design contact point
+    joint_sign: dict[str, float]                 # hinge joint -> s (theta = s * qpos)
+    line_tendons: dict[str, list[str]] = field(default_factory=dict)   # element key -> its tendons
+    # element key -> (element, joint or fixed tendon) for bushings / anti-roll bars
+    rotational: dict[str, tuple[str, str]] = field(default_factory=dict)
+    # closure name -> (kind, meta): "connect" (chain, side) | "tendon" (link key, ends)
+    closures: dict[str, dict] = field(default_factory=dict)
+    ball_chain: str = ""                          # SR chain whose carrier joint is the tree's ball
+
+
+def _f(x: float) -> str:
+    return repr(float(x) + 0.0)   # +0.0 turns -0.0 into 0.0
+
+
+def _v(v) -> str:
+    return " ".join(_f(c) for c in v)
+
+
+def _unit(v: np.ndarray, what: str) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        raise ModelError(f"{what} has zero length, expected a direction")
+    return v / n
+
+
+def up_sign(axis: np.ndarray, anchor: np.ndarray, point: np.ndarray, what: str) -> float:
+    """s = sign(((u x (P - A)) . z)): +1 when a right-hand rotation about u lifts P."""
+    w = float(np.cross(axis, point - anchor)[2])
+    if abs(w) < 1e-9:
+        raise ModelError(f"{what}: a rotation about its axis does not move its point vertically "
+                         "(the 'up' sign of its angle is undefined)")
+    return 1.0 if w > 0 else -1.0
+
+
+def eq42_slopes(d: list[float], k: list[float]) -> list[float]:
+    """Slopes of the three segments of eq. (42) (the last one continues beyond d_III)."""
+    f = [ki * di for ki, di in zip(k, d)]
+    return [k[0], (f[1] - f[0]) / (d[1] - d[0]), (f[2] - f[1]) / (d[2] - d[1])]
+
+
+def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, indent: str,
+              inner: list[str]) -> list[str]:
+    """MJCF body of an SR arm: hinge about its chassis axis (stiffness = its bushings)."""
+    sfx = f"_{side}"
+    a, bb = P[c.chassis_points[0]], P[c.chassis_points[1]]
+    u = _unit(bb - a, f"chain '{c.name}' axis {c.chassis_points[0]}->{c.chassis_points[1]}")
+    jn = f"{c.name}{sfx}"
+    b.joint_sign[jn] = up_sign(u, a, P[c.carrier_point], f"chain '{c.name}' ({side})")
+    b.owner[jn] = f"chain '{c.name}'"
+    cp = P[c.carrier_point] - a
+    out = [f'{indent}<body name="{jn}" pos="{_v(a)}">',
+           f'{indent}  <joint name="{jn}" type="hinge" axis="{_v(u)}" stiffness="{_f(k)}" springref="0"/>',
+           f'{indent}  <geom name="{jn}_front" type="capsule" fromto="0 0 0 {_v(cp)}" '
+           f'mass="{_f(ARM_MASS_T / 2)}"/>',
+           f'{indent}  <geom name="{jn}_rear" type="capsule" fromto="{_v(bb - a)} {_v(cp)}" '
+           f'mass="{_f(ARM_MASS_T / 2)}"/>']
+    b.owner[f"{jn}_front"] = b.owner[f"{jn}_rear"] = f"chain '{c.name}'"
+    if not is_root:
+        out.append(f'{indent}  <site name="{c.name}_{c.carrier_point}{sfx}" pos="{_v(cp)}"/>')
+    for p in c.arm_points:
+        out.append(f'{indent}  <site name="{p}{sfx}" pos="{_v(P[p] - a)}"/>')
+    return out + inner + [f"{indent}</body>"]
+
+
+def build_mjcf(model: SuspensionModel) -> MjcfBuild:
+    """The MJCF text of the half-car and the maps from MJCF names to model items."""
+    sr = [c for c in model.chains if c.type == "SR"]
+    if not sr:
+        raise ModelError(f"model '{model.name}' has no SR chain; the MuJoCo tree is rooted in an SR arm")
+    root = sr[0]
+    carrier_pts = model.bodies["carrier"]
+    b = MjcfBuild(xml="", owner={}, carrier_body={}, centre_site={}, contact_site={}, joint_sign={},
+                  ball_chain=root.name)
+    world: list[str] = []
+    tendons: list[str] = []
+    equalities: list[str] = []
+
+    bushing_k: dict[str, float] = {}
+    for e in model.elements:
+        if e.type == "bushing":
+            ch = e.params["chain"]
+            bushing_k[ch] = bushing_k.get(ch, 0.0) + float(e.params["torsional_stiffness_nmm_per_rad"])
+
+    for side in SIDES:
+        g = model.side(side)
+        P = g.points
+        sfx = f"_{side}"
+        carrier = f"carrier{sfx}"
+        b.carrier_body[side] = carrier
+        b.centre_site[side] = f"{model.wheel_centre}{sfx}"
+        b.contact_site[side] = f"{model.contact_point}{sfx}"
+        # body that carries each point's site (arm points on their arm, lever ends on the lever)
+        site_body = {p: "world" for p in model.bodies["chassis"]}
+        site_body.update({p: carrier for p in carrier_pts})
+        for c in sr:
+            site_body.update({p: f"{c.name}{sfx}" for p in c.arm_points})
+        for lv in model.levers:
+            site_body[lv.end] = f"{lv.name}{sfx}"
+
+        world.append(f"    <!-- {side} side -->")
+        for p in model.bodies["chassis"]:
+            world.append(f'    <site name="{p}{sfx}" pos="{_v(P[p])}" class="chassis"/>')
+
+        # carrier: child of the root arm, ball joint at the root's carrier point
+        o = P[root.carrier_point]
+        gc, ax = P[model.wheel_centre], g.spindle_axis
+        inner = [f'      <body name="{carrier}" pos="{_v(o - P[root.chassis_points[0]])}">',
+                 f'        <joint name="{root.name}_ball{sfx}" type="ball"/>',
+                 f'        <geom name="wheel{sfx}" type="cylinder" fromto="{_v(gc - o - WHEEL_HALF_WIDTH_MM * ax)} '
+                 f'{_v(gc - o + WHEEL_HALF_WIDTH_MM * ax)}" size="{_f(model.wheel_radius_mm)}" '
+                 f'mass="{_f(CARRIER_MASS_T)}" class="wheel"/>']
+        b.owner[f"wheel{sfx}"] = f"the wheel (centre '{model.wheel_centre}', spindle axis)"
+        for p in carrier_pts:
+            if p not in (model.wheel_centre, model.contact_point):
+                gn = f"{carrier}_{p}"
+                inner.append(f'        <geom name="{gn}" type="capsule" fromto="{_v(gc - o)} {_v(P[p] - o)}" '
+                             'mass="1e-6"/>')
+                b.owner[gn] = f"carrier hardpoint '{p}'"
+        for p in carrier_pts:
+            inner.append(f'        <site name="{p}{sfx}" pos="{_v(P[p] - o)}"/>')
+        inner.append("      </body>")
+        world += _arm_body(b, root, P, side, True, bushing_k.get(root.name, 0.0), "    ", inner)
+        for c in sr[1:]:
+            world += _arm_body(b, c, P, side, False, bushing_k.get(c.name, 0.0), "    ", [])
+            eq = f"{c.name}_carrier{sfx}"
+            equalities.append(f'    <connect name="{eq}" site1="{c.carrier_point}{sfx}" '
+                              f'site2="{c.name}_{c.carrier_point}{sfx}"/>')
+            b.owner[eq] = f"chain '{c.name}'"
+            b.closures[eq] = {"kind": "connect", "chain": c.name, "side": side}
+
+        for lv in model.levers:
+            axis = g.lever_axes[lv.name]
+            jn = f"{lv.name}{sfx}"
+            b.joint_sign[jn] = up_sign(axis, P[lv.pivot], P[lv.end], f"lever '{lv.name}' ({side})")
+            b.owner[jn] = b.owner[f"{jn}_geom"] = f"lever '{lv.name}'"
+            world += [f'    <body name="{jn}" pos="{_v(P[lv.pivot])}">',
+                      f'      <joint name="{jn}" type="hinge" axis="{_v(axis)}" stiffness="0" springref="0"/>',
+                      f'      <geom name="{jn}_geom" type="capsule" fromto="0 0 0 {_v(P[lv.end] - P[lv.pivot])}" '
+                      f'mass="{_f(LEVER_MASS_T)}"/>',
+                      f'      <site name="{lv.end}{sfx}" pos="{_v(P[lv.end] - P[lv.pivot])}"/>',
+                      "    </body>"]
+
+        # SS links (chains and drop links): tendon held at its design length
+        links = [(f"chain '{c.name}'", c.name, c.chassis_points[0], c.carrier_point)
+                 for c in model.chains if c.type == "SS"]
+        links += [(f"drop link '{lv.link_name}' of lever '{lv.name}'", lv.link_name, lv.end, lv.link_point)
+                  for lv in model.levers]
+        for what, name, p0, p1 in links:
+            tn = f"{name}{sfx}"
+            _unit(P[p1] - P[p0], f"{what} {p0}-{p1}")
+            tendons.append(f'    <spatial name="{tn}" class="link"><site site="{p0}{sfx}"/>'
+                           f'<site site="{p1}{sfx}"/></spatial>')
+            equalities.append(f'    <tendon name="{tn}" tendon1="{tn}" polycoef="0 0 0 0 0"/>')
+            b.owner[tn] = what
+            b.closures[tn] = {"kind": "tendon", "link": name, "side": side, "ends": (p0, p1),
+                              "bodies": (site_body[p0], site_body[p1])}
+
+        # line elements, eq. (42) stops as sums of dead-band tendon springs
+        for e in model.elements:
+            if e.type not in ("spring", "bump_stop", "rebound_stop"):
+                continue
+            p0, p1 = e.between
+            key = f"{e.name}{sfx}"
+            _unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
+            path = f'<site site="{p0}{sfx}"/><site site="{p1}{sfx}"/>'
+            names: list[str] = []
+            if e.type == "spring":
+                if e.params.get("law", "linear") != "linear":
+                    raise ModelError(f"element '{e.name}': spring law '{e.params['law']}' is not supported by the "
+                                     "MuJoCo model (only 'linear')")
+                k, lf = float(e.params["stiffness_n_per_mm"]), float(e.params["free_length_mm"])
+                tendons.append(f'    <spatial name="{key}" stiffness="{_f(k)}" springlength="{_f(lf)}" '
+                               f'class="spring">{path}</spatial>')
+                names.append(key)
+            else:
+                lc = float(e.params["contact_length_mm"])
+                d = [0.0] + [float(x) for x in e.params["d_mm"][:2]]
+                c = eq42_slopes(e.params["d_mm"], e.params["k_secant_n_per_mm"])
+                for j in range(3):
+                    dk = c[j] - (c[j - 1] if j else 0.0)
+                    tn = f"{key}_{j}"
+                    band = f"{_f(lc - d[j])} inf" if e.type == "bump_stop" else f"0 {_f(lc + d[j])}"
+                    tendons.append(f'    <spatial name="{tn}" stiffness="{_f(dk)}" springlength="{band}" '
+                                   f'class="stop">{path}</spatial>')
+                    names.append(tn)
+            for n in names:
+                b.owner[n] = f"element '{e.name}'"
+            b.line_tendons[key] = names
+
+        for e in model.elements:
+            if e.type == "bushing":
+                b.rotational[f"{e.name}{sfx}"] = (e.name, f"{e.params['chain']}{sfx}")
+
+    for e in model.elements:
+        if e.type == "anti_roll_bar":
+            lv = e.params["lever"]
+            jl, jr = f"{lv}_left", f"{lv}_right"
+            k = float(e.params["torsional_stiffness_nmm_per_rad"])
+            # length = phi_l - phi_r, phi = s * q (up positive on each side)
+            tendons.append(f'    <fixed name="{e.name}" stiffness="{_f(k)}" springlength="0">'
+                           f'<joint joint="{jl}" coef="{_f(b.joint_sign[jl])}"/>'
+                           f'<joint joint="{jr}" coef="{_f(-b.joint_sign[jr])}"/></fixed>')
+            b.owner[e.name] = f"element '{e.name}'"
+            b.rotational[e.name] = (e.name, e.name)
+
+    b.xml = "\n".join([
+        f"<!-- Generated by mbs/mujoco_model.py from model '{model.name}'; do not edit. -->",
+        "<!-- Units: mm, N, N*mm, rad, t.  ISO 8855 axes (X forward, Y left, Z up). -->",
+        f'<mujoco model="{model.name}_half_car">',
+        '  <compiler angle="radian" autolimits="true"/>',
+        '  <option gravity="0 0 0" jacobian="dense" integrator="implicitfast">',
+        '    <flag contact="disable"/>',
+        "  </option>",
+        '  <visual><global azimuth="180" elevation="-10"/><map znear="0.01"/>'
+        '<scale framelength="40" framewidth="4" jointlength="40" jointwidth="4"/></visual>',
+        f'  <statistic center="0 0 {_f(model.design_z_g_mm)}" extent="1500"/>',
+        "  <default>",
+        f'    <geom contype="0" conaffinity="0" size="{_f(LINK_RADIUS_MM)}" rgba="0.6 0.6 0.65 1"/>',
+        '    <site size="6" rgba="0.9 0.2 0.2 1"/>',
+        '    <default class="wheel"><geom rgba="0.15 0.15 0.15 0.5"/></default>',
+        '    <default class="chassis"><site rgba="0.2 0.4 0.9 1"/></default>',
+        '    <default class="link"><tendon width="6" rgba="0.3 0.8 0.3 1"/></default>',
+        '    <default class="spring"><tendon width="10" rgba="0.9 0.7 0.1 0.6"/></default>',
+        '    <default class="stop"><tendon width="3" rgba="0.9 0.3 0.1 1"/></default>',
+        "  </default>",
+        "  <worldbody>",
+        '    <light pos="0 0 2000" dir="0 0 -1" directional="true"/>',
+        *world,
+        "  </worldbody>",
+        "  <tendon>",
+        *tendons,
+        "  </tendon>",
+        "  <equality>",
+        *equalities,
+        "  </equality>",
+        "</mujoco>",
+        "",
+    ])
+    return b
+
+
+def compile_mjcf(build: MjcfBuild, model_name: str = ""):
+    """``mujoco.MjModel`` of ``build``; a rejection names the model item it comes from."""
+    import mujoco
+
+    try:
+        return mujoco.MjModel.from_xml_string(build.xml)
+    except ValueError as exc:
+        msg = str(exc)
+        m = re.search(r"[Ee]lement name '([^']+)'", msg)
+        where = f"{build.owner.get(m.group(1), repr(m.group(1)))} (MJCF '{m.group(1)}')" if m else "the half-car"
+        raise ModelError(f"MuJoCo rejects {where} of model '{model_name}': {'; '.join(msg.strip().splitlines())}") from exc
+
+
+def write_mjcf(model: SuspensionModel, folder: str | Path | None = None) -> Path:
+    """Write the MJCF of ``model`` into its folder (or ``folder``) as half_car.xml."""
+    folder = Path(folder) if folder is not None else model.folder
+    if folder is None:
+        raise ModelError(f"model '{model.name}' has no folder; pass one to write its MJCF")
+    path = Path(folder) / MJCF_FILENAME
+    path.write_text(build_mjcf(model).xml)
+    return path
+
+
+if __name__ == "__main__":  # python -m mbs.mujoco_model [model folder]
+    import sys
+
+    from comparison.model import load_model
+
+    src = sys.argv[1] if len(sys.argv) > 1 else str(Path(__file__).resolve().parents[1] / "assets"
+                                                     / "alexandru2022_2sr1ss")
+    print(write_mjcf(load_model(src)))

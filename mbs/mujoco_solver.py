@@ -1,0 +1,581 @@
+"""Quasi-static equilibrium of the half-car with MuJoCo 4 (solver "mujoco").
+
+The MJCF comes from :mod:`mbs.mujoco_model`; every force element is MuJoCo's own passive
+force (tendon springs with dead bands, hinge stiffness, a fixed tendon for the bar), and
+every constraint row and residual is MuJoCo's (``efc_J``, ``efc_pos`` after
+``mj_fwdPosition``).  Python only adds the wheel load and does the Newton algebra.
+
+Methods
+-------
+``newton`` (default)
+    Equilibrium of the generalised forces r(q) = qfrc_passive + Q_load against the
+    constraint forces J^T lambda, with the closures J(q) = 0 held exactly.  Solved in the
+    null space of the KKT system [H J^T; J 0]: with T (nv x 2) the free motions normalised
+    so that dZ_G/dq T = I, the unknowns are the two wheel-centre heights and the balance is
+    g = T^T r = 0 (the unbalanced force conjugate to Z_Gs, Z_Gd, in N; the paper's F1, F2
+    of eq. 13).  Each iteration: the reduced stiffness T^T H T from two directional finite
+    differences of the Lagrangian gradient r + J^T lambda (lambda frozen), a Newton step in
+    (Z_Gs, Z_Gd) mapped to q by T and ``mj_integratePos`` (the ball joint's quaternion stays
+    on its manifold), a Gauss-Newton projection back onto efc_pos = 0, and a backtracking
+    line search on |g| (the stops' kinks, eq. 42, make plain Newton cycle).  The
+    multipliers lambda = -(J J^T)^-1 J r at the solution are the joint reactions.
+``settle``
+    MuJoCo's own integrator with the soft constraints (``solref``, ``solimp``, time step)
+    and a damper on each spring runs the model from the Newton equilibrium to rest; the
+    result is where MuJoCo comes to rest and ``extra["settle"]`` reports how far that is
+    from the Newton equilibrium, and with which settings.
+
+Load (paper eq. 38): ``geometric`` applies Q = J_K^T F with K = G - r unit(z - (z.a)a) the
+geometric contact point, J_K built from MuJoCo's Jacobian of G and the carrier's angular
+Jacobian; ``carrier`` applies F at the carrier site at the design K with ``mj_applyFT``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from comparison.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
+from comparison.model import SIDES, SuspensionModel
+from comparison.result import ElementState, EquilibriumResult, SideState
+from comparison.solvers import check_force, check_load_mode, check_method, check_z0
+from comparison.tolerances import CLOSURE_MM, FD_STEP_MM, RESIDUAL_N
+
+from .mujoco_model import build_mjcf, compile_mjcf
+
+# Newton settings.  The force tolerance is a tenth of RESIDUAL_N so that a result is never
+# on the edge of the promise; the projection stops two orders below CLOSURE_MM (the
+# round-off floor of O(1e3) mm coordinates is ~1e-13 mm).
+FORCE_TOL_N = 0.1 * RESIDUAL_N
+PROJECTION_TOL_MM = 1e-2 * CLOSURE_MM
+MAX_ITERATIONS = 60
+MAX_PROJECTION_ITERATIONS = 12
+MAX_STEP_MM = 25.0          # per Newton step in Z_G: stay on the assembly branch
+TRAVEL_MARGIN_MM = 10.0     # iterates this far outside the travel mean "no equilibrium inside"
+
+# Settle defaults: MuJoCo's own defaults for the constraints (what a user's model gets
+# without tuning) and a time step that keeps them stable.
+SETTLE_SOLREF = (0.02, 1.0)
+SETTLE_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+SETTLE_TIMESTEP_S = 1e-3
+SETTLE_DAMPING_NS_PER_MM = 2.0     # damper on each spring line (a shock absorber), N*s/mm
+SETTLE_JOINT_DAMPING = 1e3         # light damping on every dof (N*mm*s/rad), for the inner modes
+SETTLE_VEL_TOL_MM_S = 1e-6         # at rest: wheel centres slower than this ...
+SETTLE_MAX_TIME_S = 20.0           # ... within this much simulated time
+
+
+class MujocoSolver:
+    name = "mujoco"
+    methods = ("newton", "settle")
+    default_method = "newton"
+
+    def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric",
+                 settle_solref: Sequence[float] = SETTLE_SOLREF,
+                 settle_solimp: Sequence[float] = SETTLE_SOLIMP,
+                 settle_timestep_s: float = SETTLE_TIMESTEP_S,
+                 settle_damping_ns_per_mm: float = SETTLE_DAMPING_NS_PER_MM,
+                 settle_max_time_s: float = SETTLE_MAX_TIME_S):
+        self.model = model
+        self.load_mode = check_load_mode(load_mode)
+        self.build = build_mjcf(model)
+        self.m = compile_mjcf(self.build, model.name)
+        self.d = mujoco.MjData(self.m)
+        m = self.m
+        if len(settle_solref) != 2 or len(settle_solimp) not in (3, 5) or not settle_timestep_s > 0:
+            raise ValueError("settle_solref needs 2 values, settle_solimp 3 or 5, settle_timestep_s > 0")
+        self.settle_options = {
+            "solref": [float(v) for v in settle_solref],
+            "solimp": [float(v) for v in (list(settle_solimp) + [0.5, 2.0])[:5]],
+            "timestep_s": float(settle_timestep_s),
+            "spring_damping_ns_per_mm": float(settle_damping_ns_per_mm),
+            "joint_damping_nmm_s_per_rad": SETTLE_JOINT_DAMPING,
+            "max_time_s": float(settle_max_time_s),
+        }
+
+        def sid(n):
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
+
+        self._carrier = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, self.build.carrier_body[s])
+                         for s in SIDES}
+        self._g_site = {s: sid(self.build.centre_site[s]) for s in SIDES}
+        self._k_site = {s: sid(self.build.contact_site[s]) for s in SIDES}
+        # the carrier frame is aligned with the world at design: local spindle axis = design axis
+        self._axis_local = {s: model.side(s).spindle_axis.copy() for s in SIDES}
+        self._radius = model.wheel_radius_mm
+        self._qpos0 = m.qpos0.copy()
+        self._ten = {m.tendon(i).name: i for i in range(m.ntendon)}
+        self._site = {m.site(i).name: i for i in range(m.nsite)}
+        self._last_q: np.ndarray | None = None
+        self._jacp = np.zeros((3, m.nv))
+        self._jacr = np.zeros((3, m.nv))
+        self._z_hat = np.array([0.0, 0.0, 1.0])
+        self._settle_m = None
+        # constraint rows of each closure (fixed: contacts are off and there are no limits)
+        self._eval(self._qpos0)
+        ids = self.d.efc_id[: self.d.nefc].copy()
+        self._eq_rows = [(m.eq(i).name, np.flatnonzero(ids == i), self.build.closures[m.eq(i).name])
+                         for i in range(m.neq)]
+        self._row_labels = self._row_names()
+        self._carrier_lines = []
+        for key, tendons in self.build.line_tendons.items():
+            name, side = key.rsplit("_", 1)
+            p0, p1 = self.model.element(name).between
+            ends = [self.model.body_of(p) for p in (p0, p1)]
+            if "carrier" in ends and ends[0] != ends[1]:
+                self._carrier_lines.append((side, [self._ten[t] for t in tendons], f"{p0}_{side}", f"{p1}_{side}",
+                                            1.0 if ends[1] == "carrier" else -1.0))
+
+    # -- MuJoCo evaluations ----------------------------------------------------------
+    def _eval(self, q: np.ndarray, d=None, m=None) -> None:
+        m, d = m or self.m, d or self.d
+        d.qpos[:] = q
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_passive(m, d)
+
+    def _efc(self, d=None) -> tuple[np.ndarray, np.ndarray]:
+        d, m = d or self.d, self.m
+        ne = d.nefc
+        return d.efc_J[: ne * m.nv].reshape(ne, m.nv).copy(), d.efc_pos[:ne].copy()
+
+    def _z_rows(self, d=None) -> np.ndarray:
+        d = d or self.d
+        rows = np.empty((2, self.m.nv))
+        for i, s in enumerate(SIDES):
+            mujoco.mj_jacSite(self.m, d, self._jacp, None, self._g_site[s])
+            rows[i] = self._jacp[2]
+        return rows
+
+    def _spindle(self, side: str, d=None) -> np.ndarray:
+        d = d or self.d
+        return d.xmat[self._carrier[side]].reshape(3, 3) @ self._axis_local[side]
+
+    def _contact_point(self, side: str, d=None) -> np.ndarray:
+        """Geometric contact point K = G - r unit(z - (z.a)a), eq. (38)."""
+        d = d or self.d
+        a = self._spindle(side, d)
+        v = self._z_hat - a[2] * a
+        return d.site_xpos[self._g_site[side]] - self._radius * v / np.linalg.norm(v)
+
+    def _load_qfrc(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
+        """Generalised force of the wheel loads at the current kinematics of ``d``."""
+        m, d = m or self.m, d or self.d
+        out = np.zeros(m.nv)
+        for s in SIDES:
+            f = loads[s]
+            if self.load_mode == "carrier":
+                mujoco.mj_applyFT(m, d, f, np.zeros(3), d.site_xpos[self._k_site[s]].copy(), self._carrier[s], out)
+                continue
+            # Q = J_K^T f with K = G - r n, n = v/|v|, v = z - (z.a)a, da = omega x a:
+            # f.dK = f.dG - (r/|v|) w.dv, w = (I - n n^T) f, dv = -(z.da) a - (z.a) da,
+            # so f.dK = f.dG + omega.M with M = (r/|v|) a x ((a.w) z + (z.a) w): the load is
+            # f at G plus the moment M on the carrier, which mj_applyFT maps with MuJoCo's
+            # own Jacobians of G and of the carrier rotation.
+            a = self._spindle(s, d)
+            v = self._z_hat - a[2] * a
+            nv_ = math.sqrt(v @ v)
+            n = v / nv_
+            w = f - n * (n @ f)
+            u = a[2] * w
+            u[2] += a @ w
+            moment = (self._radius / nv_) * np.array([a[1] * u[2] - a[2] * u[1], a[2] * u[0] - a[0] * u[2],
+                                                      a[0] * u[1] - a[1] * u[0]])
+            mujoco.mj_applyFT(m, d, f, moment, d.site_xpos[self._g_site[s]], self._carrier[s], out)
+        return out
+
+    # -- Newton pieces -------------------------------------------------------------------
+    def _project(self, q: np.ndarray, target_z: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Gauss-Newton onto efc_pos = 0 (and Z_G = target_z if given), min-norm steps.
+        Leaves ``self.d`` evaluated at the returned q."""
+        n_eval = 0
+        for _ in range(MAX_PROJECTION_ITERATIONS):
+            self._eval(q)
+            n_eval += 1
+            jac, res = self._efc()
+            if target_z is not None:
+                jac = np.vstack([jac, self._z_rows()])
+                res = np.concatenate([res, [self.d.site_xpos[self._g_site[s]][2] for s in SIDES] - target_z])
+            if not np.all(np.isfinite(res)):
+                break
+            if np.max(np.abs(res)) <= PROJECTION_TOL_MM:
+                return q, n_eval
+            try:
+                dq = -jac.T @ np.linalg.solve(jac @ jac.T, res)
+            except np.linalg.LinAlgError:
+                break
+            q = q.copy()
+            mujoco.mj_integratePos(self.m, q, dq, 1.0)
+        jac, res = self._efc()
+        if np.all(np.isfinite(res)) and np.max(np.abs(res)) <= CLOSURE_MM:
+            return q, n_eval   # round-off floor above PROJECTION_TOL_MM but within the promise
+        raise AssemblyError(f"the half-car does not assemble near Z_G = {self._z_now()} mm "
+                            f"(closure residual {np.max(np.abs(res)):.3g} mm after projection)")
+
+    def _z_now(self, d=None) -> np.ndarray:
+        d = d or self.d
+        return np.array([d.site_xpos[self._g_site[s]][2] for s in SIDES])
+
+    def _balance(self, loads):
+        """At the evaluated point: J, phi, r, T, g = T^T r, lambda."""
+        jac, phi = self._efc()
+        r = self.d.qfrc_passive.copy() + self._load_qfrc(loads)
+        _, sv, vt = np.linalg.svd(jac)
+        nc = jac.shape[0]
+        if sv[-1] < 1e-9 * sv[0]:
+            raise AssemblyError(f"the closure Jacobian is singular at Z_G = {self._z_now()} mm (a dead point)")
+        null = vt[nc:].T
+        t = null @ np.linalg.inv(self._z_rows() @ null)
+        lam = -np.linalg.solve(jac @ jac.T, jac @ r)
+        return {"J": jac, "phi": phi, "r": r, "T": t, "g": t.T @ r, "lam": lam}
+
+    def _reduced_stiffness(self, q, st, loads) -> tuple[np.ndarray, int]:
+        """dg/dZ_G ~ T^T H T with H the Hessian of the Lagrangian (lambda frozen), by
+        one-sided differences along the two free motions."""
+        base = st["r"] + st["J"].T @ st["lam"]
+        ht = np.empty((self.m.nv, 2))
+        for i in range(2):
+            qi = q.copy()
+            mujoco.mj_integratePos(self.m, qi, st["T"][:, i], FD_STEP_MM)
+            self._eval(qi)
+            jac, _ = self._efc()
+            li = self.d.qfrc_passive + self._load_qfrc(loads) + jac.T @ st["lam"]
+            ht[:, i] = (li - base) / FD_STEP_MM
+        return st["T"].T @ ht, 2
+
+    def _newton(self, loads, q0: np.ndarray, target_z0=None):
+        t0 = time.perf_counter()
+        zmin, zmax = self.model.travel_z_g_mm
+        q, n_eval = self._project(q0, target_z0)
+        if target_z0 is not None:
+            q, k = self._project(q)
+            n_eval += k
+        st = self._balance(loads)
+        gnorm = np.max(np.abs(st["g"]))
+        it = 0
+        kred = None
+        status = "max iterations"
+        while it < MAX_ITERATIONS:
+            if gnorm <= FORCE_TOL_N:
+                status = "converged"
+                break
+            it += 1
+            kred, k = self._reduced_stiffness(q, st, loads)
+            n_eval += k
+            try:
+                dz = -np.linalg.solve(kred, st["g"])
+            except np.linalg.LinAlgError:
+                dz = st["g"] / 17.0  # a soft positive stiffness: a gradient step
+            if not np.all(np.isfinite(dz)):
+                dz = st["g"] / 17.0
+            step = np.max(np.abs(dz))
+            if step > MAX_STEP_MM:
+                dz *= MAX_STEP_MM / step
+            alpha, accepted = 1.0, False
+            while alpha > 1e-10:
+                qt = q.copy()
+                mujoco.mj_integratePos(self.m, qt, st["T"] @ dz, alpha)
+                try:
+                    qt, k = self._project(qt)
+                    n_eval += k
+                    stt = self._balance(loads)
+                except AssemblyError:
+                    alpha *= 0.5
+                    continue
+                gt = np.max(np.abs(stt["g"]))
+                if gt <= (1.0 - 1e-4 * alpha) * gnorm or gt <= FORCE_TOL_N:
+                    accepted = True
+                    break
+                alpha *= 0.5
+            if not accepted:
+                status = "line search failed"
+                break
+            q, st, gnorm = qt, stt, gt
+            z = self._z_now()
+            if np.any(z < zmin - TRAVEL_MARGIN_MM) or np.any(z > zmax + TRAVEL_MARGIN_MM):
+                raise TravelRangeError(
+                    f"no equilibrium inside the travel {list(self.model.travel_z_g_mm)} mm: the Newton iterate "
+                    f"reached Z_G = {z.round(3).tolist()} mm under loads {self._loads_list(loads)}")
+        # the state in self.d is that of q (last evaluation of _project/_balance)
+        self._eval(q)
+        converged = status == "converged" and np.max(np.abs(st["phi"])) <= CLOSURE_MM
+        return q, st, converged, status, it, n_eval, time.perf_counter() - t0
+
+    @staticmethod
+    def _loads_list(loads):
+        return {s: np.asarray(loads[s]).tolist() for s in SIDES}
+
+    # -- public interface ------------------------------------------------------------------
+    def solve(self, left, right, *, method: str | None = None, z0=None, _q_start=None) -> EquilibriumResult:
+        method = check_method(self, method)
+        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        z0 = check_z0(z0)
+        q_start = self._qpos0 if _q_start is None else _q_start
+        target = None if z0 is None else np.asarray(z0, dtype=float)
+        q, st, converged, status, it, n_eval, dt = self._newton(loads, q_start, target)
+        res = self._result(q, st, loads, "newton", converged, status, it, n_eval, dt)
+        if not converged:
+            raise ConvergenceError(
+                f"MuJoCo Newton did not converge ({status}) after {it} iterations under loads "
+                f"{self._loads_list(loads)}: residual {res.residual_n:.3g} N, closure "
+                f"{res.constraint_residual_mm:.3g} mm", res)
+        self._check_travel(res, loads)
+        self._last_q = q.copy()
+        if method == "settle":
+            return self._settle(q, loads, res)
+        return res
+
+    def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
+        """Continuation along the load sequence, each Newton start at the previous solution."""
+        out = []
+        q = None
+        for left, right in loads:
+            out.append(self.solve(left, right, method=method, _q_start=q))
+            q = self._last_q
+        return out
+
+    def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
+        """Everything at a given position (not an equilibrium): element states, least-squares
+        multipliers, and each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in
+        ``extra["virtual_work_n"]``; ``extra["residuals_n"]`` = T^T r.  For discrepancy reports."""
+        t0 = time.perf_counter()
+        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        q, n_eval = self._project(self._qpos0 if self._last_q is None else self._last_q,
+                                  np.array([zs, zd], dtype=float))
+        st = self._balance(loads)
+        d, m, t = self.d, self.m, st["T"]
+        ten_f, _ = self._tendon_springs(d)
+        ten_j = np.zeros((m.ntendon, m.nv))   # MuJoCo 4 stores ten_J sparse, structure in the model
+        mujoco.mju_sparse2dense(ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+        vw: dict[str, dict[str, float]] = {s_: {} for s_ in SIDES}
+        for i, side in enumerate(SIDES):
+            other = {s_: (loads[s_] if s_ == side else np.zeros(3)) for s_ in SIDES}
+            vw[side]["load"] = float((t.T @ self._load_qfrc(other))[i])
+        for e in self.model.elements:
+            for i, side in enumerate(SIDES if e.per_side else (None,)):
+                key = e.name if side is None else f"{e.name}_{side}"
+                if e.type == "bushing":
+                    j = m.joint(self.build.rotational[key][1])
+                    qf = np.zeros(m.nv)
+                    qf[j.dofadr[0]] = -m.jnt_stiffness[j.id] * (d.qpos[j.qposadr[0]] - m.qpos_spring[j.qposadr[0]])
+                else:
+                    tendons = self.build.line_tendons.get(key) or [self.build.rotational[key][1]]
+                    ids = [self._ten[n] for n in tendons]
+                    qf = ten_j[ids].T @ ten_f[ids]
+                rates = t.T @ qf
+                if side is None:
+                    for k, s_ in enumerate(SIDES):
+                        vw[s_][e.name] = float(rates[k])
+                else:
+                    vw[side][e.name] = float(rates[i])
+        res = self._result(q, st, loads, "evaluate", False, "evaluated at a given position", 0, n_eval,
+                           time.perf_counter() - t0)
+        res.extra.update({"residuals_n": st["g"].tolist(), "virtual_work_n": vw})
+        return res
+
+    def _check_travel(self, res: EquilibriumResult, loads) -> None:
+        zmin, zmax = self.model.travel_z_g_mm
+        for s, z in zip(SIDES, res.z):
+            if not zmin <= z <= zmax:
+                raise TravelRangeError(f"equilibrium of the {s} wheel at Z_G = {z:.3f} mm is outside the travel "
+                                       f"[{zmin}, {zmax}] mm under loads {self._loads_list(loads)}")
+
+    # -- results ---------------------------------------------------------------------------
+    def _tendon_springs(self, d=None) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo's tendon spring laws evaluated from its compiled parameters: force
+        (> 0 lengthens, i.e. pushes the ends apart) and energy of every tendon."""
+        d, m = d or self.d, self.m
+        length = d.ten_length
+        lo, hi = m.tendon_lengthspring[:, 0], m.tendon_lengthspring[:, 1]
+        ex = np.where(length < lo, length - lo, 0.0) + np.where(length > hi, length - hi, 0.0)
+        return -m.tendon_stiffness * ex, 0.5 * m.tendon_stiffness * ex * ex
+
+    def _elements(self, d=None) -> dict[str, ElementState]:
+        d, m, b = d or self.d, self.m, self.build
+        out: dict[str, ElementState] = {}
+        ten_f, ten_e = self._tendon_springs(d)
+        for e in self.model.elements:
+            for side in (SIDES if e.per_side else (None,)):
+                key = e.name if side is None else f"{e.name}_{side}"
+                if e.type in ("spring", "bump_stop", "rebound_stop"):
+                    tendons = b.line_tendons[key]
+                    length = float(d.ten_length[self._ten[tendons[0]]])
+                    ids = [self._ten[t] for t in tendons]
+                    f, energy = float(ten_f[ids].sum()), float(ten_e[ids].sum())   # f > 0 pushes apart
+                    if e.type == "spring":
+                        defo, force, active = e.params["free_length_mm"] - length, f, True
+                    elif e.type == "bump_stop":
+                        defo = max(0.0, e.params["contact_length_mm"] - length)
+                        force, active = f, defo > 0
+                    else:
+                        defo = max(0.0, length - e.params["contact_length_mm"])
+                        force, active = 0.0 - f, defo > 0   # 0.0 - : no -0.0 out of contact
+                    out[key] = ElementState(key, e.name, e.type, side, float(defo), float(force), float(energy),
+                                            bool(active), length)
+                else:
+                    k = float(e.params["torsional_stiffness_nmm_per_rad"])
+                    _, obj = b.rotational[key]
+                    if e.type == "bushing":
+                        j = m.joint(obj)
+                        defo = b.joint_sign[obj] * float(d.qpos[j.qposadr[0]])
+                    else:
+                        defo = float(d.ten_length[self._ten[obj]])   # phi_l - phi_r by construction
+                    out[key] = ElementState(key, e.name, e.type, side, defo, k * defo, 0.5 * k * defo * defo, True)
+        return out
+
+    def _sides(self, d=None) -> dict[str, SideState]:
+        d = d or self.d
+        out = {}
+        for s in SIDES:
+            a = self._spindle(s, d)
+            g = d.site_xpos[self._g_site[s]].copy()
+            k = self._contact_point(s, d)   # the wheel's contact point, eq. (38), in both load modes
+            out[s] = SideState(float(g[2]), g.tolist(), k.tolist(), math.degrees(math.asin(-a[2])),
+                               math.degrees(math.atan2(a[0], abs(a[1]))))
+        return out
+
+    def _unit_between(self, site0: str, site1: str, d) -> np.ndarray:
+        x = d.site_xpos[self._site[site1]] - d.site_xpos[self._site[site0]]
+        return x / np.linalg.norm(x)
+
+    def _reactions(self, lam: np.ndarray, loads, d=None) -> dict[str, dict]:
+        """Joint reactions from the multipliers (MuJoCo's convention: qfrc = J^T lambda).
+
+        connect (site1 on the carrier): efc_pos = p1 - p2, so lambda is the force on the
+        carrier.  Tendon equality: efc_pos = L - L0, lambda > 0 pushes the ends apart
+        (compression), so axial (tension +) = -lambda.  The tree's ball joint gives no
+        multiplier: its reaction is what balances the carrier's other forces.
+        """
+        d, b = d or self.d, self.build
+        out: dict[str, dict] = {}
+        carrier_force = {s: np.array(loads[s], dtype=float) for s in SIDES}
+        ten_f, _ = self._tendon_springs(d)
+        for name, rows, meta in self._eq_rows:
+            side = meta["side"]
+            if meta["kind"] == "connect":
+                f = lam[rows].copy()
+                out[name] = {"force_n": f.tolist()}
+                carrier_force[side] += f
+            else:
+                p0, p1 = meta["ends"]
+                u = self._unit_between(f"{p0}_{side}", f"{p1}_{side}", d)
+                f1 = float(lam[rows[0]]) * u      # on the second end's body
+                on_carrier = meta["bodies"][1] == b.carrier_body[side]
+                key = "force_on_carrier_n" if on_carrier else "force_on_arm_n"
+                out[name] = {"axial_n": -float(lam[rows[0]]), key: f1.tolist(), "force_n": f1.tolist()}
+                if on_carrier:
+                    carrier_force[side] += f1
+                elif meta["bodies"][0] == b.carrier_body[side]:
+                    carrier_force[side] -= f1
+        # passive line elements acting on the carrier: (side, tendon ids, sites, +1 if end 1 is on it)
+        for side, ids, s0, s1, sign in self._carrier_lines:
+            carrier_force[side] += sign * float(ten_f[ids].sum()) * self._unit_between(s0, s1, d)
+        for s in SIDES:
+            out[f"{b.ball_chain}_carrier_{s}"] = {"force_n": (-carrier_force[s]).tolist()}
+        return dict(sorted(out.items()))
+
+    def _result(self, q, st, loads, method, converged, status, it, n_eval, dt, d=None, extra=None):
+        d = d or self.d
+        sides = self._sides(d)
+        res = EquilibriumResult(
+            solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
+            z_gs_mm=sides["left"].z_g_mm, z_gd_mm=sides["right"].z_g_mm,
+            residual_n=float(np.max(np.abs(st["g"]))), constraint_residual_mm=float(np.max(np.abs(st["phi"]))),
+            iterations=int(it), evaluations=int(n_eval), time_s=float(dt),
+            left=sides["left"], right=sides["right"], elements=self._elements(d),
+            loads_n=self._loads_list(loads))
+        res.extra = {"reactions": self._reactions(st["lam"], loads, d),
+                     "reactions_note": f"'{self.build.ball_chain}_carrier_<side>' is the tree's ball joint: no "
+                                       "multiplier, its reaction balances the carrier's other forces",
+                     "multipliers": dict(zip(self._row_labels, st["lam"].tolist())),
+                     "mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)}
+        if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K
+            res.extra["load_point_mm"] = {s: d.site_xpos[self._k_site[s]].tolist() for s in SIDES}
+        if extra:
+            res.extra.update(extra)
+        return res
+
+    def _row_names(self, d=None) -> list[str]:
+        d = d or self.d
+        ids = list(d.efc_id[: d.nefc])
+        out = []
+        for r, i in enumerate(ids):
+            n = self.m.eq(i).name
+            k = ids[:r].count(i)
+            out.append(f"{n}[{'xyz'[k]}]" if ids.count(i) == 3 else n)
+        return out
+
+    # -- settle ----------------------------------------------------------------------------
+    def _settle_model(self):
+        if self._settle_m is None:
+            o = self.settle_options
+            m = compile_mjcf(self.build, self.model.name)
+            m.opt.timestep = o["timestep_s"]
+            m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+            m.eq_solref[:] = o["solref"]
+            m.eq_solimp[:] = o["solimp"]
+            m.dof_damping[:] = o["joint_damping_nmm_s_per_rad"]
+            for key, tendons in self.build.line_tendons.items():
+                if key.rsplit("_", 1)[0] in [e.name for e in self.model.elements if e.type == "spring"]:
+                    m.tendon_damping[self._ten[tendons[0]]] = o["spring_damping_ns_per_mm"]
+            self._settle_m = m
+        return self._settle_m
+
+    def _settle(self, q_newton: np.ndarray, loads, newton: EquilibriumResult) -> EquilibriumResult:
+        t0 = time.perf_counter()
+        o = self.settle_options
+        m = self._settle_model()
+        d = mujoco.MjData(m)
+        d.qpos[:] = q_newton
+        d.qvel[:] = 0.0
+        max_steps = int(math.ceil(o["max_time_s"] / m.opt.timestep))
+        check_every = max(1, int(round(0.01 / m.opt.timestep)))
+        jac = np.zeros((3, m.nv))
+        at_rest = False
+        steps = 0
+        while steps < max_steps:
+            mujoco.mj_step1(m, d)
+            d.qfrc_applied[:] = self._load_qfrc(loads, d, m)
+            mujoco.mj_step2(m, d)
+            steps += 1
+            if steps % check_every == 0:
+                if not np.all(np.isfinite(d.qpos)):
+                    break
+                vz = 0.0
+                for s in SIDES:
+                    mujoco.mj_jacSite(m, d, jac, None, self._g_site[s])
+                    vz = max(vz, float(np.linalg.norm(jac @ d.qvel)))
+                if vz < SETTLE_VEL_TOL_MM_S:
+                    at_rest = True
+                    break
+        warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
+                    for i in range(len(d.warning)) if d.warning[i].number > 0}
+        # state of the resting configuration, with MuJoCo's soft-constraint forces
+        self._eval(d.qpos.copy())
+        st = self._balance(loads)
+        st["lam"] = d.efc_force[: d.nefc].copy()
+        z = self._z_now()
+        info = {
+            "solref": o["solref"], "solimp": o["solimp"], "timestep_s": float(m.opt.timestep),
+            "integrator": "implicitfast", "spring_damping_ns_per_mm": o["spring_damping_ns_per_mm"],
+            "joint_damping_nmm_s_per_rad": o["joint_damping_nmm_s_per_rad"],
+            "start": "newton equilibrium", "steps": steps, "simulated_time_s": steps * m.opt.timestep,
+            "at_rest": at_rest, "rest_velocity_tol_mm_s": SETTLE_VEL_TOL_MM_S, "warnings": warnings,
+            "newton_z_mm": [newton.z_gs_mm, newton.z_gd_mm],
+            "deviation_z_mm": (z - newton.z).tolist(),
+            "max_deviation_mm": float(np.max(np.abs(z - newton.z))),
+            "newton_elements": {k: v.force for k, v in newton.elements.items()},
+        }
+        status = "at rest" if at_rest and not warnings else ("unstable" if warnings else "not at rest")
+        res = self._result(d.qpos.copy(), st, loads, "settle", status == "at rest", status, steps, steps,
+                           time.perf_counter() - t0, extra={"settle": info})
+        if status != "at rest":
+            raise ConvergenceError(
+                f"MuJoCo settle did not come to rest ({status}, warnings {warnings}) after {steps} steps of "
+                f"{m.opt.timestep} s with solref {o['solref']}, solimp {o['solimp']}", res)
+        return res
+
+
+__all__ = ["MujocoSolver", "ModelError"]

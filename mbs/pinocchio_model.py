@@ -1,0 +1,492 @@
+"""The half-car as a Pinocchio 4 kinematic tree closed by point-anchor constraints.
+
+Built generically from a :class:`~comparison.model.SuspensionModel` (units mm, N, rad;
+gravity off, masses irrelevant for statics).  Per side the tree is
+
+* SR chain  -> arm on a revolute joint about ``chassis_points[0] -> [1]`` (the unit vector
+  ``u`` of that line, so the joint angle is the right-hand rotation about ``u``);
+* SS chain  -> link on a universal joint at its chassis point (two axes normal to the link:
+  no idle spin about its own line, unlike a link with two ball joints);
+* lever     -> revolute about the line through ``pivot`` along the side's lever axis, and its
+  drop link on a universal joint at the lever end;
+* carrier   -> free flyer (origin at the wheel centre), so that every joint to the carrier is
+  a loop closure whose multipliers are the joint reactions.
+
+Loops are closed by ``PointAnchorConstraintModel`` (3 rows: a ball joint).  Checked on pin
+4.1 (not the 3.x ``RigidConstraintModel`` convention): with joint 1 / joint 2 placements at
+the same design point, ``constraint_position_error = R1^T (p2 - p1)`` (R1: rotation of the
+constraint frame on joint 1) and ``jacobian`` is its derivative, so at closure
+``J^T lam = (J_p2 - J_p1)^T (R1 lam)``: the constraint applies ``R1 lam`` to body 2 and
+``-R1 lam`` to body 1.  Joint 1 is always the carrier (or the arm carrying a drop link's
+lower end).
+
+In the neutral configuration every local frame is aligned with the global axes and every
+point is at its design position, so the loops close at ``pin.neutral`` by construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from comparison.errors import ModelError
+from comparison.model import SIDES, SuspensionModel
+
+Z = np.array([0.0, 0.0, 1.0])
+CHASSIS = "chassis"
+CARRIER = "carrier"
+
+
+def unit(v: np.ndarray, what: str) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        raise ModelError(f"{what} has zero length, expected a direction")
+    return v / n
+
+
+def up_sign(axis: np.ndarray, on_axis: np.ndarray, point: np.ndarray, what: str) -> float:
+    """s = sign(((u x (P - A)) . z)) at design (result.py): theta, phi > 0 means P moves up."""
+    s = float(np.cross(axis, point - on_axis) @ Z)
+    if abs(s) < 1e-9:
+        raise ModelError(f"{what}: the joint point does not move vertically when it turns about its axis")
+    return 1.0 if s > 0 else -1.0
+
+
+def normals_to(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit axes normal to d and to each other (the universal joint of an SS link)."""
+    ref = Z if abs(d @ Z) < 0.9 else np.array([1.0, 0.0, 0.0])
+    a1 = np.cross(d, ref)
+    a1 /= np.linalg.norm(a1)
+    return a1, np.cross(d, a1)
+
+
+@dataclass
+class Closure:
+    """One ball-joint loop closure (3 constraint rows)."""
+
+    name: str            # e.g. "lower_arm_carrier_left"
+    side: str
+    point: str           # the hardpoint where it acts
+    body1: str           # body key of joint 1 (carrier, or the arm carrying a drop link)
+    body2: str           # body key of joint 2 (arm or link)
+    cmodel: pin.PointAnchorConstraintModel
+    cdata: pin.PointAnchorConstraintData
+    rows: slice
+
+
+@dataclass
+class SideIndex:
+    """Joint ids, velocity indices and sign conventions of one side."""
+
+    side: str
+    geometry: object                                   # comparison.model.SideGeometry
+    joints: dict[str, int] = field(default_factory=dict)         # body key -> joint id
+    origins: dict[str, np.ndarray] = field(default_factory=dict)  # body key -> design joint origin
+    axes: dict[str, np.ndarray] = field(default_factory=dict)     # revolute body key -> unit axis
+    up: dict[str, float] = field(default_factory=dict)            # revolute body key -> s
+    frames: dict[tuple[str, str], int] = field(default_factory=dict)  # (body, point) -> frame id
+    k_carrier_frame: int = -1                          # carrier frame at the design contact point
+
+
+class PinocchioHalfCar:
+    """The Pinocchio model of both sides plus helpers that evaluate it at a configuration."""
+
+    def __init__(self, model: SuspensionModel):
+        self.susp = model
+        self.model = pin.Model()
+        self.model.gravity = pin.Motion.Zero()
+        self.sides: dict[str, SideIndex] = {}
+        for side in SIDES:
+            self.sides[side] = self._build_side(side)
+        self.data = self.model.createData()
+        self.closures: list[Closure] = []
+        for side in SIDES:
+            self._add_closures(side)
+        self.nv = self.model.nv
+        self.nc = 3 * len(self.closures)
+        # model.joints copies the whole joint vector on each access: cache the indices
+        joints = self.model.joints
+        self._idx = {(s, b): (joints[j].idx_q, joints[j].idx_v) for s in SIDES for b, j in self.sides[s].joints.items()}
+        # support masks: which velocity columns move each body (for wrench -> generalised force)
+        self.body_row: dict[tuple[str, str], int] = {}
+        rows = []
+        for s in SIDES:
+            for b, j in self.sides[s].joints.items():
+                if j == 0:
+                    continue
+                mask = np.zeros(self.nv)
+                for a in self.model.supports[j]:
+                    if a:
+                        mask[joints[a].idx_v:joints[a].idx_v + joints[a].nv] = 1.0
+                self.body_row[(s, b)] = len(rows)
+                rows.append(mask)
+        self.masks = np.array(rows)
+        self.q_design = pin.neutral(self.model)
+
+    # -- building ---------------------------------------------------------------------
+    def _body(self, si: SideIndex, key: str, parent: str, jmodel, origin: np.ndarray) -> None:
+        parent_id = si.joints[parent]
+        placement = pin.SE3(np.eye(3), origin - si.origins[parent])
+        jid = self.model.addJoint(parent_id, jmodel, placement, f"{key}_{si.side}")
+        # unit inertia: rnea is used at v = a = 0 without gravity, masses never matter
+        self.model.appendBodyToJoint(jid, pin.Inertia(1.0, np.zeros(3), np.eye(3)), pin.SE3.Identity())
+        si.joints[key] = jid
+        si.origins[key] = origin
+
+    def _frame(self, si: SideIndex, body: str, point: str) -> int:
+        key = (body, point)
+        if key not in si.frames:
+            p = si.geometry.points[point] - si.origins[body]
+            fid = self.model.addFrame(pin.Frame(f"{point}@{body}_{si.side}", si.joints[body],
+                                                pin.SE3(np.eye(3), p), pin.FrameType.OP_FRAME))
+            si.frames[key] = fid
+        return si.frames[key]
+
+    def _build_side(self, side: str) -> SideIndex:
+        m = self.susp
+        geo = m.side(side)
+        pts = geo.points
+        si = SideIndex(side, geo, joints={CHASSIS: 0}, origins={CHASSIS: np.zeros(3)})
+        self._body(si, CARRIER, CHASSIS, pin.JointModelFreeFlyer(), pts[m.wheel_centre])
+        for c in m.chains:
+            if c.type == "SR":
+                a, b = (pts[p] for p in c.chassis_points)
+                u = unit(b - a, f"chain '{c.name}' axis {c.chassis_points}")
+                self._body(si, c.name, CHASSIS, pin.JointModelRevoluteUnaligned(u), a)
+                si.axes[c.name] = u
+                si.up[c.name] = up_sign(u, a, pts[c.carrier_point], f"chain '{c.name}' ({side})")
+                for p in (c.carrier_point, *c.arm_points):
+                    self._frame(si, c.name, p)
+            else:
+                a = pts[c.chassis_points[0]]
+                d = unit(pts[c.carrier_point] - a, f"SS chain '{c.name}' ({side})")
+                self._body(si, c.name, CHASSIS, pin.JointModelUniversal(*normals_to(d)), a)
+                self._frame(si, c.name, c.carrier_point)
+            self._frame(si, CARRIER, c.carrier_point)
+        for lv in m.levers:
+            u = geo.lever_axes[lv.name]
+            p0 = pts[lv.pivot]
+            self._body(si, lv.name, CHASSIS, pin.JointModelRevoluteUnaligned(u), p0)
+            si.axes[lv.name] = u
+            si.up[lv.name] = up_sign(u, p0, pts[lv.end], f"lever '{lv.name}' ({side})")
+            w = pts[lv.end]
+            d = unit(pts[lv.link_point] - w, f"drop link '{lv.link_name}' ({side})")
+            self._body(si, lv.link_name, lv.name, pin.JointModelUniversal(*normals_to(d)), w)
+            self._frame(si, lv.name, lv.end)
+            self._frame(si, lv.link_name, lv.link_point)
+            self._frame(si, m.body_of(lv.link_point), lv.link_point)
+        for e in m.elements:
+            if e.type in ("spring", "bump_stop", "rebound_stop"):
+                for p in e.between:
+                    self._frame(si, m.body_of(p), p)
+        self._frame(si, CARRIER, m.wheel_centre)
+        si.k_carrier_frame = self._frame(si, CARRIER, m.contact_point)
+        return si
+
+    def _add_closures(self, side: str) -> None:
+        m, si = self.susp, self.sides[side]
+
+        def close(name: str, point: str, body1: str, body2: str) -> None:
+            local = [pin.SE3(np.eye(3), si.geometry.points[point] - si.origins[b]) for b in (body1, body2)]
+            cm = pin.PointAnchorConstraintModel(self.model, si.joints[body1], local[0], si.joints[body2], local[1])
+            cm.name = name
+            start = 3 * len(self.closures)
+            self.closures.append(Closure(name, side, point, body1, body2, cm, cm.createData(),
+                                         slice(start, start + 3)))
+
+        for c in m.chains:
+            close(f"{c.name}_carrier_{side}", c.carrier_point, CARRIER, c.name)
+        for lv in m.levers:
+            close(f"{lv.link_name}_{side}", lv.link_point, m.body_of(lv.link_point), lv.link_name)
+
+    # -- evaluation at a configuration ------------------------------------------------
+    def update(self, q: np.ndarray) -> None:
+        """Kinematics, joint Jacobians and frame placements at q (call before the getters)."""
+        pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
+        pin.updateFramePlacements(self.model, self.data)
+
+    def generalised_from_wrenches(self, wrenches: np.ndarray) -> np.ndarray:
+        """Generalised force of world wrenches (force; moment about the global origin), one row
+        per body in ``body_row`` order: sum_b mask_b * (J_world^T w_b), J_world = data.J."""
+        return np.einsum("bv,vb->v", self.masks, self.data.J.T @ wrenches.T)
+
+    def position(self, fid: int) -> np.ndarray:
+        return self.data.oMf[fid].translation
+
+    def jacobian(self, fid: int) -> np.ndarray:
+        """6 x nv frame Jacobian, world-aligned axes at the frame origin (linear; angular)."""
+        return pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+
+    def point(self, side: str, point: str, body: str | None = None) -> np.ndarray:
+        si = self.sides[side]
+        return self.position(si.frames[(body or self.susp.body_of(point), point)])
+
+    def rotation(self, side: str, body: str) -> np.ndarray:
+        return self.data.oMi[self.sides[side].joints[body]].rotation
+
+    def vidx(self, side: str, body: str) -> int:
+        return self._idx[(side, body)][1]
+
+    def angle(self, q: np.ndarray, side: str, body: str) -> float:
+        """Angle of a revolute body (rad, right-hand about its axis) at q."""
+        return float(q[self._idx[(side, body)][0]])
+
+    def constraints(self, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """Stacked closure residuals (mm, each in its joint-1 frame) and their Jacobian."""
+        c = np.empty(self.nc)
+        J = np.empty((self.nc, self.nv)) if jacobian else None
+        for cl in self.closures:
+            cl.cmodel.calc(self.model, self.data, cl.cdata)
+            c[cl.rows] = cl.cdata.constraint_position_error
+            if jacobian:
+                J[cl.rows] = cl.cmodel.jacobian(self.model, self.data, cl.cdata)
+        return c, J
+
+    def closure_force_world(self, cl: Closure, lam: np.ndarray) -> np.ndarray:
+        """Force (N, global) that closure ``cl`` applies to its body 2 (minus that to body 1)."""
+        return self.data.oMi[self.sides[cl.side].joints[cl.body1]].rotation @ lam[cl.rows]
+
+
+# ---------------------------------------------------------------------------------------
+# Elastic elements and the wheel load as generalised forces (the solvers share data, not
+# physics: this is the Pinocchio solver's own evaluation).
+
+
+def eq42(d: float, d_pts, k_secant) -> tuple[float, float]:
+    """Paper eq. (42): force and slope of a stop at deformation d (mm).
+
+    F_i = k_i d_i at d_I < d_II < d_III; F = k_I d on [0, d_I]; linear between the points;
+    beyond d_III the last segment goes on with its own slope; zero for d <= 0.
+    """
+    if d <= 0.0:
+        return 0.0, 0.0
+    x = (0.0, *d_pts)
+    f = (0.0, *(k * di for k, di in zip(k_secant, d_pts)))
+    i = 1
+    while i < 3 and d > x[i]:
+        i += 1
+    slope = (f[i] - f[i - 1]) / (x[i] - x[i - 1])
+    return f[i - 1] + slope * (d - x[i - 1]), slope
+
+
+@dataclass
+class LineElement:
+    key: str          # result key, e.g. "spring_left"
+    element: object   # comparison.model.Element
+    side: str
+    fid_a: int        # frame of between[0]
+    fid_b: int        # frame of between[1]
+    body_a: tuple[str, str] = ("", "")   # (side, body) of each end
+    body_b: tuple[str, str] = ("", "")
+
+
+def line_force(e, length: float) -> tuple[float, float, float]:
+    """(deformation, reported force >= 0 or signed spring force, force on end b along a->b).
+
+    Spring: F = k (L_free - L), compression > 0, pushes b away from a.  Bump stop:
+    d = L_contact - L, pushes b away.  Rebound stop: d = L - L_contact, pulls b to a.
+    """
+    p = e.params
+    if e.type == "spring":
+        d = p["free_length_mm"] - length
+        if p.get("law", "linear") == "linear":
+            force = p["stiffness_n_per_mm"] * d
+        else:  # eq. (42) law, odd in d (same stiffening in tension and compression)
+            force = float(np.sign(d)) * eq42(abs(d), p["d_mm"], p["k_secant_n_per_mm"])[0]
+        return d, force, force
+    if e.type == "bump_stop":
+        d = p["contact_length_mm"] - length
+        force = eq42(d, p["d_mm"], p["k_secant_n_per_mm"])[0]
+        return max(d, 0.0), force, force
+    d = length - p["contact_length_mm"]  # rebound stop
+    force = eq42(d, p["d_mm"], p["k_secant_n_per_mm"])[0]
+    return max(d, 0.0), force, -force
+
+
+def line_energy(e, length: float) -> float:
+    """Elastic energy (N*mm) of a line element, by integrating its law (eq. 42 piecewise)."""
+    p = e.params
+    if e.type == "spring" and p.get("law", "linear") == "linear":
+        return 0.5 * p["stiffness_n_per_mm"] * (p["free_length_mm"] - length) ** 2
+    if e.type == "spring":
+        d = abs(p["free_length_mm"] - length)
+    elif e.type == "bump_stop":
+        d = p["contact_length_mm"] - length
+    else:
+        d = length - p["contact_length_mm"]
+    if d <= 0.0:
+        return 0.0
+    # the law is piecewise linear: trapezoids between its breakpoints
+    xs = [0.0, *[x for x in p["d_mm"] if x < d], d]
+    fs = [eq42(x, p["d_mm"], p["k_secant_n_per_mm"])[0] for x in xs]
+    return float(sum(0.5 * (fs[i] + fs[i + 1]) * (xs[i + 1] - xs[i]) for i in range(len(xs) - 1)))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """3-vector cross product (np.cross costs ~15 us per call, this ~1 us)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+I3 = np.eye(3)
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def contact_point(g: np.ndarray, a: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Geometric contact point K = G - r unit(z - (z.a) a) (eq. 38) and dK/dtheta (3x3).
+
+    dK/dtheta maps a small carrier rotation (world axes) to the motion of K relative to G:
+    da = theta x a = -[a]x theta, dv = -(z.da) a - (z.a) da, dn = (I - n n^T) dv / |v|.
+    """
+    az = float(a[2])
+    v = Z - az * a
+    nv = float(np.sqrt(v @ v))
+    n = v / nv
+    M = az * I3
+    M[:, 2] += a  # a z^T + (z.a) I
+    dn_dth = (I3 - np.outer(n, n)) @ M @ skew(a) / nv
+    return g - r * n, -r * dn_dth
+
+
+class Forces:
+    """Generalised forces of the elements and the wheel loads on a :class:`PinocchioHalfCar`."""
+
+    def __init__(self, car: PinocchioHalfCar, load_mode: str):
+        self.car = car
+        self.load_mode = load_mode
+        m = car.susp
+        self.radius = m.wheel_radius_mm
+        self.lines: list[LineElement] = []
+        self.bushings = []   # (key, element, side, chain, vidx)
+        self.bars = []       # (key, element, lever, {side: vidx})
+        for e in m.elements:
+            if e.type in ("spring", "bump_stop", "rebound_stop"):
+                for side in SIDES:
+                    si = car.sides[side]
+                    a, b = e.between
+                    self.lines.append(LineElement(f"{e.name}_{side}", e, side,
+                                                  si.frames[(m.body_of(a), a)], si.frames[(m.body_of(b), b)],
+                                                  (side, m.body_of(a)), (side, m.body_of(b))))
+            elif e.type == "bushing":
+                ch = e.params["chain"]
+                for side in SIDES:
+                    self.bushings.append((f"{e.name}_{side}", e, side, ch, car.vidx(side, ch)))
+            elif e.type == "anti_roll_bar":
+                lv = e.params["lever"]
+                self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
+        self.g_frames = {s: car.sides[s].frames[(CARRIER, m.wheel_centre)] for s in SIDES}
+        self.spindle_design = {s: m.side(s).spindle_axis for s in SIDES}
+
+    def spindle(self, side: str) -> np.ndarray:
+        return self.car.rotation(side, CARRIER) @ self.spindle_design[side]
+
+    def load_jacobian(self, side: str) -> np.ndarray:
+        """3 x nv Jacobian of the load point: geometric K (default) or the carrier point."""
+        car = self.car
+        if self.load_mode == "carrier":
+            return car.jacobian(car.sides[side].k_carrier_frame)[:3]
+        fid = self.g_frames[side]
+        jg = car.jacobian(fid)
+        _, dk_dth = contact_point(car.position(fid), self.spindle(side), self.radius)
+        return jg[:3] + dk_dth @ jg[3:]
+
+    def body_wrenches(self, loads: dict[str, np.ndarray]) -> np.ndarray:
+        """World wrenches (force; moment about the global origin) of the line elements and
+        the loads on each moving body (rows in ``car.body_row`` order); car.update(q) first."""
+        car = self.car
+        W = np.zeros((car.masks.shape[0], 6))
+
+        def push(body_key, f, p):
+            row = car.body_row.get(body_key)
+            if row is not None:
+                W[row, :3] += f
+                W[row, 3:] += cross(p, f)
+
+        for le in self.lines:
+            pa, pb = car.position(le.fid_a), car.position(le.fid_b)
+            d = pb - pa
+            length = float(np.sqrt(d @ d))
+            fb = line_force(le.element, length)[2] / length * d
+            push(le.body_b, fb, pb)
+            push(le.body_a, -fb, pa)
+        for side in SIDES:
+            f, p, mom = self.load_wrench(side, loads[side])
+            row = car.body_row[(side, CARRIER)]
+            W[row, :3] += f
+            W[row, 3:] += cross(p, f) + mom
+        return W
+
+    def joint_torques(self, q: np.ndarray) -> np.ndarray:
+        """Generalised force of the torsional elements (bushings, anti-roll bars), nv."""
+        car = self.car
+        Q = np.zeros(car.nv)
+        for _, e, side, ch, iv in self.bushings:
+            Q[iv] -= e.params["torsional_stiffness_nmm_per_rad"] * car.angle(q, side, ch)
+        for _, e, lv, iv in self.bars:
+            k = e.params["torsional_stiffness_nmm_per_rad"]
+            s_l, s_r = car.sides["left"].up[lv], car.sides["right"].up[lv]
+            twist = k * (s_l * car.angle(q, "left", lv) - s_r * car.angle(q, "right", lv))
+            Q[iv["left"]] -= twist * s_l
+            Q[iv["right"]] += twist * s_r
+        return Q
+
+    def generalised(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
+        """Applied generalised force (element forces + loads, nv) at q; call car.update(q) first.
+
+        Point forces are summed per body as world wrenches and mapped by Pinocchio's joint
+        Jacobians (J_p^T f = J_world^T [f; p x f] on the columns that move the body).
+        """
+        return self.car.generalised_from_wrenches(self.body_wrenches(loads)) + self.joint_torques(q)
+
+    def contributions(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> dict[tuple[str | None, str], np.ndarray]:
+        """Generalised force of each item separately: (side, element name) for per-side
+        elements, (side, "load") for a wheel load, (None, bar name) for an anti-roll bar.
+        Their sum is :meth:`generalised`.  car.update(q) first."""
+        car = self.car
+        out: dict[tuple[str | None, str], np.ndarray] = {}
+        for le in self.lines:
+            W = np.zeros((car.masks.shape[0], 6))
+            pa, pb = car.position(le.fid_a), car.position(le.fid_b)
+            d = pb - pa
+            length = float(np.sqrt(d @ d))
+            fb = line_force(le.element, length)[2] / length * d
+            for body, f, p in ((le.body_b, fb, pb), (le.body_a, -fb, pa)):
+                row = car.body_row.get(body)
+                if row is not None:
+                    W[row, :3] += f
+                    W[row, 3:] += cross(p, f)
+            out[(le.side, le.element.name)] = car.generalised_from_wrenches(W)
+        for side in SIDES:
+            out[(side, "load")] = self.load_jacobian(side).T @ loads[side]
+        for _, e, side, ch, iv in self.bushings:
+            Q = np.zeros(car.nv)
+            Q[iv] = -e.params["torsional_stiffness_nmm_per_rad"] * car.angle(q, side, ch)
+            out[(side, e.name)] = Q
+        for _, e, lv, iv in self.bars:
+            k = e.params["torsional_stiffness_nmm_per_rad"]
+            s_l, s_r = car.sides["left"].up[lv], car.sides["right"].up[lv]
+            twist = k * (s_l * car.angle(q, "left", lv) - s_r * car.angle(q, "right", lv))
+            Q = np.zeros(car.nv)
+            Q[iv["left"]] = -twist * s_l
+            Q[iv["right"]] = twist * s_r
+            out[(None, e.name)] = Q
+        return out
+
+    def load_wrench(self, side: str, force: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The wheel load as (force, point, extra moment) on the carrier.
+
+        Carrier mode: the force at the carrier point that was at K in design.  Geometric
+        mode: virtual work F.dK of the geometric K (eq. 38) = F.dG + (dK/dtheta^T F).dtheta,
+        i.e. the force at G plus the moment dK/dtheta^T F (not the moment of F at K: K
+        slides over the tyre as the carrier turns).
+        """
+        car = self.car
+        if self.load_mode == "carrier":
+            return force, car.position(car.sides[side].k_carrier_frame), np.zeros(3)
+        g = car.position(self.g_frames[side])
+        _, dk_dth = contact_point(g, self.spindle(side), self.radius)
+        return force, g, dk_dth.T @ force

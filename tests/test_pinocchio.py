@@ -1,0 +1,362 @@
+"""The Pinocchio closed-loop solver: agreement with the analytic solver and the paper,
+body equilibrium under the joint reactions, reactions vs MuJoCo, and bad input."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from comparison import tolerances as tol
+from comparison.errors import AssemblyError, ConvergenceError, LoadError, TravelRangeError
+from comparison.model import SIDES
+from mbs.pinocchio_model import PinocchioHalfCar, contact_point
+from mbs.pinocchio_solver import PinocchioSolver
+
+SWEEP_N = np.arange(0.0, 5001.0, 100.0)
+
+
+def have(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+needs_analytic = pytest.mark.skipif(not have("analytic.equilibrium"), reason="analytic solver not written yet")
+needs_mujoco = pytest.mark.skipif(not have("mbs.mujoco_solver"), reason="MuJoCo solver (mbs.mujoco_solver) missing")
+
+
+@pytest.fixture(scope="module")
+def solver(model):
+    return PinocchioSolver(model)
+
+
+@pytest.fixture(scope="module")
+def table2(model, solver):
+    solver.reset()
+    return [(ref, solver.solve(ref.left_n, ref.right_n)) for ref in model.reference_equilibria]
+
+
+@pytest.fixture(scope="module")
+def sweep(solver):
+    solver.reset()
+    return solver.sweep([([0, 0, f], [0, 0, f]) for f in SWEEP_N])
+
+
+# -- the model ------------------------------------------------------------------------
+
+
+def test_tree_and_closures_are_generic(model):
+    car = PinocchioHalfCar(model)
+    n_sr = sum(c.type == "SR" for c in model.chains)
+    n_ss = sum(c.type == "SS" for c in model.chains)
+    n_lv = len(model.levers)
+    # per side: free-flyer carrier 6, revolute arms 1, universal links 2, lever 1 + drop link 2
+    assert car.nv == 2 * (6 + n_sr + 2 * n_ss + 3 * n_lv)
+    assert car.nc == 2 * 3 * (len(model.chains) + n_lv)
+    assert car.nv - car.nc == 2  # Z_Gs, Z_Gd
+    car.update(car.q_design)
+    c, J = car.constraints()
+    assert np.max(np.abs(c)) <= tol.CLOSURE_MM  # the loops close at design by construction
+    assert np.linalg.matrix_rank(J) == car.nc
+
+
+def test_geometric_load_jacobian_matches_finite_differences(model, solver):
+    """J_K of the geometric contact point (not a carrier point) against dK/dq by differences."""
+    car, forces = solver.car, solver.forces
+    rng = np.random.default_rng(1)
+    q = pin.integrate(car.model, car.q_design, 0.05 * rng.standard_normal(car.nv))
+
+    def k_of(qq):
+        car.update(qq)
+        return contact_point(car.position(forces.g_frames["left"]), forces.spindle("left"), forces.radius)[0]
+
+    k0 = k_of(q)
+    jk = forces.load_jacobian("left")
+    h = 1e-5  # rad or mm: central-difference truncation ~h^2 * 1e-3 is far below the tolerance
+    for i in range(car.nv):
+        e = np.zeros(car.nv)
+        e[i] = h
+        fd = (k_of(pin.integrate(car.model, q, e)) - k_of(pin.integrate(car.model, q, -e))) / (2 * h)
+        assert np.allclose(fd, jk[:, i], rtol=tol.REDUCED_SPEED_FD_REL, atol=1e-6), i
+        car.update(q)
+    assert np.linalg.norm(k0 - car.position(car.sides["left"].k_carrier_frame)) > 1e-3
+
+
+# -- the paper and the analytic solver ------------------------------------------------
+
+
+def test_table2_within_paper_resolution(table2):
+    for ref, r in table2:
+        assert r.converged and r.status == "converged"
+        assert abs(r.z_gs_mm - ref.z_gs_mm) <= tol.TABLE2_MM, ref.regime
+        assert abs(r.z_gd_mm - ref.z_gd_mm) <= tol.TABLE2_MM, ref.regime
+        assert r.residual_n <= tol.RESIDUAL_N
+        assert r.constraint_residual_mm <= tol.CLOSURE_MM
+
+
+def test_sweep_is_s_shaped(sweep):
+    z = np.array([r.z_gs_mm for r in sweep])
+    assert np.all(np.diff(z) > 0)
+    assert {"rebound_stop_left", "rebound_stop_right"} <= set(sweep[0].active_elements())
+    assert {"bump_stop_left", "bump_stop_right"} <= set(sweep[-1].active_elements())
+    mid = (SWEEP_N >= 2000) & (SWEEP_N <= 2800)
+    rate = np.diff(SWEEP_N[mid]) / np.diff(z[mid])
+    assert np.all((rate > 15) & (rate < 20))
+    for r in sweep:
+        assert r.z_gs_mm == pytest.approx(r.z_gd_mm, abs=tol.Z_AGREEMENT_MM)  # symmetric load
+
+
+def _agree(ra, rp, what):
+    assert abs(ra.z_gs_mm - rp.z_gs_mm) <= tol.Z_AGREEMENT_MM, what
+    assert abs(ra.z_gd_mm - rp.z_gd_mm) <= tol.Z_AGREEMENT_MM, what
+    assert set(ra.elements) == set(rp.elements), what
+    for k, e in ra.elements.items():
+        assert abs(e.force - rp.elements[k].force) <= tol.ELEMENT_FORCE_AGREEMENT_N, (what, k)
+        assert e.active == rp.elements[k].active, (what, k)
+
+
+@needs_analytic
+def test_table2_agrees_with_analytic(analytic, table2):
+    for ref, rp in table2:
+        _agree(analytic.solve(ref.left_n, ref.right_n), rp, ref.regime)
+
+
+@needs_analytic
+def test_sweep_agrees_with_analytic(analytic, sweep):
+    ra = analytic.sweep([([0, 0, f], [0, 0, f]) for f in SWEEP_N])
+    for f, a, p in zip(SWEEP_N, ra, sweep, strict=True):
+        _agree(a, p, f"{f} N")
+
+
+@needs_analytic
+def test_carrier_load_mode_agrees_with_analytic(model):
+    from comparison.solvers import make_solver
+
+    a = make_solver("analytic", model, load_mode="carrier")
+    p = PinocchioSolver(model, load_mode="carrier")
+    g = PinocchioSolver(model)
+    ref = next(r for r in model.reference_equilibria if r.regime == "traction")
+    rp = p.solve(ref.left_n, ref.right_n)
+    _agree(a.solve(ref.left_n, ref.right_n), rp, "traction, carrier mode")
+    # the spin moment reacted by the carrier moves the traction case by ~0.3 mm (README)
+    assert 0.1 < abs(rp.z_gs_mm - g.solve(ref.left_n, ref.right_n).z_gs_mm) < 1.0
+
+
+# -- joint reactions ------------------------------------------------------------------
+
+
+class Balance:
+    """Sum of forces and of moments about a reference point."""
+
+    def __init__(self, about):
+        self.o = np.asarray(about, float)
+        self.f = np.zeros(3)
+        self.m = np.zeros(3)
+
+    def force(self, f, p):
+        f = np.asarray(f, float)
+        self.f += f
+        self.m += np.cross(np.asarray(p, float) - self.o, f)
+
+    def moment(self, m):
+        self.m += np.asarray(m, float)
+
+    def check(self, what):
+        assert np.max(np.abs(self.f)) <= tol.BODY_EQUILIBRIUM_N, (what, self.f)
+        assert np.max(np.abs(self.m)) <= tol.BODY_EQUILIBRIUM_NMM, (what, self.m)
+
+
+def _up_axis(axis, a, p):
+    return np.sign(np.cross(axis, p - a)[2]) * axis  # s*u: theta > 0 turns P up
+
+
+def _geometric_load_moment(g, a, r, force, h=1e-4):
+    """Moment about G of a load at the geometric K: (dK/dtheta)^T F, dK/dtheta by central
+    differences of eq. (38) under small rotations of the spindle axis, Richardson-extrapolated
+    (truncation O(h^4), round-off ~1e-13 mm / h * |F| ~ 1e-5 N*mm)."""
+
+    def d_dtheta(step):
+        cols = []
+        for i in range(3):
+            w = np.zeros(3)
+            w[i] = step
+            kp = contact_point(g, pin.exp3(w) @ a, r)[0]
+            km = contact_point(g, pin.exp3(-w) @ a, r)[0]
+            cols.append((kp - km) / (2 * step))
+        return np.column_stack(cols)
+
+    return ((4 * d_dtheta(h / 2) - d_dtheta(h)) / 3).T @ force
+
+
+def test_every_body_is_in_equilibrium(model, table2):
+    """Reactions + element forces + load balance on every body, from the result alone."""
+    r_wheel = model.wheel_radius_mm
+    for ref, r in table2:
+        R = r.extra["reactions"]
+        el = r.elements
+        for s in SIDES:
+            geo = model.side(s)
+            pts = {**geo.points, **r.extra["points_mm"][s]}  # chassis points fixed, others moved
+            # carrier (free flyer): joints, line elements, load at the geometric K
+            g = np.array(pts[model.wheel_centre])
+            b = Balance(g)
+            for c in model.chains:
+                b.force(R[f"{c.name}_carrier_{s}"]["force_n"], R[f"{c.name}_carrier_{s}"]["point_mm"])
+            for e in model.elements:
+                if e.type in ("spring", "bump_stop", "rebound_stop"):
+                    p0, p1 = (np.array(pts[p]) for p in e.between)
+                    u = (p1 - p0) / np.linalg.norm(p1 - p0)
+                    f = el[f"{e.name}_{s}"].force * (-u if e.type == "rebound_stop" else u)
+                    assert model.body_of(e.between[1]) == "carrier"
+                    b.force(f, p1)
+            load = np.array(r.loads_n[s])
+            b.force(load, g)
+            b.moment(_geometric_load_moment(g, np.array(r.extra["spindle_axis"][s]), r_wheel, load))
+            b.check((ref.regime, s, "carrier"))
+            for c in model.chains:
+                ch = R[f"{c.name}_chassis_{s}"]
+                car = R[f"{c.name}_carrier_{s}"]
+                b = Balance(ch["point_mm"])
+                b.force(ch["force_n"], ch["point_mm"])
+                b.force(-np.array(car["force_n"]), car["point_mm"])
+                if c.type == "SR":
+                    a0, a1 = geo.points[c.chassis_points[0]], geo.points[c.chassis_points[1]]
+                    su = _up_axis((a1 - a0) / np.linalg.norm(a1 - a0), a0, geo.points[c.carrier_point])
+                    b.moment(ch["moment_nmm"])
+                    b.moment(-el[f"{[e.name for e in model.elements if e.params.get('chain') == c.name][0]}_{s}"]
+                             .force * su)
+                    for lv in model.levers:
+                        if lv.link_point in c.arm_points:
+                            dl = R[f"{lv.link_name}_{s}"]
+                            b.force(dl["force_n"], dl["point_mm"])
+                else:
+                    assert ch["axial_n"] == pytest.approx(car["axial_n"])
+                b.check((ref.regime, s, c.name))
+            for lv in model.levers:
+                ch, dl = R[f"{lv.name}_chassis_{s}"], R[f"{lv.link_name}_{s}"]
+                bar = next(e for e in model.elements if e.type == "anti_roll_bar" and e.params["lever"] == lv.name)
+                su = _up_axis(geo.lever_axes[lv.name], geo.points[lv.pivot], geo.points[lv.end])
+                b = Balance(ch["point_mm"])
+                b.force(ch["force_n"], ch["point_mm"])
+                b.moment(ch["moment_nmm"])
+                b.moment((-1 if s == "left" else 1) * el[bar.name].force * su)  # energy k(phi_l - phi_r)^2/2
+                b.force(-np.array(dl["end_force_n"]), dl["end_point_mm"])
+                b.check((ref.regime, s, lv.name))
+                b = Balance(dl["point_mm"])  # the drop link: a two-force member
+                b.force(dl["end_force_n"], dl["end_point_mm"])
+                b.force(-np.array(dl["force_n"]), dl["point_mm"])
+                b.check((ref.regime, s, lv.link_name))
+                u = np.subtract(dl["end_point_mm"], dl["point_mm"])
+                assert np.linalg.norm(np.cross(dl["force_n"], u / np.linalg.norm(u))) <= tol.BODY_EQUILIBRIUM_N
+        assert r.extra["tree_joint_residual"] <= tol.BODY_EQUILIBRIUM_NMM  # tree joints carry the bushing torques
+
+
+def test_result_is_json_with_reactions(table2, model):
+    r = table2[-1][1]
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
+    keys = set(d["reactions"])
+    for s in SIDES:
+        for c in model.chains:
+            assert {f"{c.name}_carrier_{s}", f"{c.name}_chassis_{s}"} <= keys
+            assert ("moment_nmm" in d["reactions"][f"{c.name}_chassis_{s}"]) == (c.type == "SR")
+            assert ("axial_n" in d["reactions"][f"{c.name}_carrier_{s}"]) == (c.type == "SS")
+        for lv in model.levers:
+            assert {f"{lv.name}_chassis_{s}", f"{lv.link_name}_{s}"} <= keys
+            assert "axial_n" in d["reactions"][f"{lv.link_name}_{s}"]
+
+
+@needs_mujoco
+def test_reactions_agree_with_mujoco(model, table2):
+    from comparison.solvers import make_solver
+
+    mj = make_solver("mujoco", model)
+    compared = 0
+    for ref, rp in table2:
+        rm = mj.solve(ref.left_n, ref.right_n)
+        a, b = rp.extra["reactions"], rm.extra["reactions"]
+        for key in set(a) & set(b):
+            for field in ("force_n", "axial_n"):
+                if field in a[key] and field in b[key]:
+                    diff = np.max(np.abs(np.subtract(a[key][field], b[key][field])))
+                    assert diff <= tol.REACTION_AGREEMENT_N, (ref.regime, key, field, diff)
+                    compared += 1
+    assert compared >= 5 * 2 * len(model.chains)  # at least the ball joints of every chain
+
+
+# -- interface and bad input ----------------------------------------------------------
+
+
+def test_interface(model, solver):
+    assert solver.name == "pinocchio" and solver.methods == ("newton",)
+    with pytest.raises(ValueError, match="method 'bfgs'"):
+        solver.solve([0, 0, 1], [0, 0, 1], method="bfgs")
+    with pytest.raises(LoadError, match="left"):
+        solver.solve([0, 0], [0, 0, 1])
+    with pytest.raises(LoadError, match="right"):
+        solver.solve([0, 0, 1], [0, 0, float("nan")])
+
+
+def test_z0_start_gives_same_equilibrium(model, table2):
+    ref, r = table2[1]
+    s = PinocchioSolver(model)
+    r2 = s.solve(ref.left_n, ref.right_n, z0=(130.0, 150.0))
+    assert abs(r2.z_gs_mm - r.z_gs_mm) <= tol.Z_AGREEMENT_MM
+
+
+def test_loop_that_cannot_close(model):
+    s = PinocchioSolver(model)
+    with pytest.raises(AssemblyError, match="cannot close"):
+        s.assemble((800.0, 111.0))
+    with pytest.raises(TravelRangeError, match="z0"):
+        s.solve([0, 0, 2620], [0, 0, 2620], z0=(500.0, 111.0))
+
+
+def test_equilibrium_outside_travel(edit_model):
+    def edit(d):
+        d["model"]["travel_z_g_mm"] = [100.0, 200.0]  # the 0 N equilibrium is at ~53 mm
+
+    s = PinocchioSolver(edit_model(edit))
+    with pytest.raises(TravelRangeError, match="left equilibrium Z_G = 52.8"):
+        s.solve([0, 0, 0], [0, 0, 0])
+
+
+def test_singular_constraint_jacobian(edit_model):
+    """A toe link along the line through the lower ball joint M1 parallel to the lower arm's
+    pivot axis: its force is one the lower arm already provides, so the carrier keeps a second
+    free motion and the closure Jacobian loses rank."""
+
+    def edit(d):
+        hp = d["hardpoints"]
+        m1, a, b = (np.array(hp[k]) for k in ("M1", "M01a", "M01b"))
+        u = (b - a) / np.linalg.norm(b - a)
+        hp["M2"] = (m1 + 150.0 * u).tolist()
+        hp["M02"] = (m1 + 300.0 * u).tolist()
+
+    with pytest.raises(AssemblyError, match="singular"):
+        PinocchioSolver(edit_model(edit))
+
+
+def test_non_convergence_raises_with_last_iterate(model):
+    s = PinocchioSolver(model, max_iter=1)
+    with pytest.raises(ConvergenceError, match="did not converge") as exc:
+        s.solve([0, 0, 4800], [0, 0, 600])
+    assert exc.value.result is not None and not exc.value.result.converged
+
+
+@needs_analytic
+def test_evaluate_virtual_work_agrees_with_analytic(model, analytic):
+    """At a common non-equilibrium position every item's virtual-work rate matches."""
+    s = PinocchioSolver(model)
+    rp = s.evaluate(120.0, 100.0, [500, 0, 2620], [0, -300, 2000])
+    ra = analytic.evaluate(120.0, 100.0, [500, 0, 2620], [0, -300, 2000])
+    for i, side in enumerate(SIDES):
+        vp, va = rp.extra["virtual_work_n"][side], ra.extra["virtual_work_n"][side]
+        assert set(vp) == set(va)
+        assert sum(vp.values()) == pytest.approx(rp.extra["residuals_n"][i], abs=tol.RESIDUAL_N)
+        for item in vp:
+            assert abs(vp[item] - va[item]) <= tol.ELEMENT_FORCE_AGREEMENT_N, (side, item)

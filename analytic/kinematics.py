@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from comparison.conventions import up_sign
 from comparison.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.model import SuspensionModel
 from comparison.tolerances import CLOSURE_MM
@@ -213,7 +214,7 @@ class SideKinematics:
                 if np.linalg.norm(r) < 1.0:
                     raise ModelError(f"chain '{c.name}': carrier point '{c.carrier_point}' lies on the revolute axis")
                 cd.axis, cd.r0_perp = u, r
-                cd.up_sign = _up_sign(u, r, f"chain '{c.name}'")
+                cd.up_sign = up_sign(u, ch[0], m, f"chain '{c.name}'")
                 for ap in c.arm_points:
                     cd.arm_points[ap] = pts[ap]
             self.chains.append(cd)
@@ -231,7 +232,7 @@ class SideKinematics:
             e1 = r / rad
             link = float(np.linalg.norm(w - pts[lv.link_point]))
             self.levers.append(_LeverData(lv.name, lv.end, lv.link_point, piv, u, centre, e1, np.cross(u, e1),
-                                          rad, link, _up_sign(u, r, f"lever '{lv.name}'")))
+                                          rad, link, up_sign(u, centre, w, f"lever '{lv.name}'")))
 
         self._last_s = self.s_design.copy()
         self._last_ds = np.zeros(9)
@@ -423,14 +424,6 @@ def _rotation(u: np.ndarray, angle: float) -> np.ndarray:
 
 def _wrap(x: float) -> float:
     return (x + math.pi) % (2 * math.pi) - math.pi
-
-
-def _up_sign(u: np.ndarray, r: np.ndarray, what: str) -> float:
-    up = np.cross(u, r)[2]
-    if abs(up) < 1e-9 * np.linalg.norm(r):
-        raise ModelError(f"{what}: a rotation about its axis does not move its end vertically at design; "
-                         "the 'up' sign of its angle is undefined")
-    return 1.0 if up > 0 else -1.0
 
 
 class HalfCarKinematics:

@@ -36,8 +36,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
+from comparison.conventions import unit, up_sign
 from comparison.errors import ModelError
 from comparison.model import SIDES, SuspensionModel
 
@@ -77,22 +76,6 @@ def _v(v) -> str:
     return " ".join(_f(c) for c in v)
 
 
-def _unit(v: np.ndarray, what: str) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    if n < 1e-9:
-        raise ModelError(f"{what} has zero length, expected a direction")
-    return v / n
-
-
-def up_sign(axis: np.ndarray, anchor: np.ndarray, point: np.ndarray, what: str) -> float:
-    """s = sign(((u x (P - A)) . z)): +1 when a right-hand rotation about u lifts P."""
-    w = float(np.cross(axis, point - anchor)[2])
-    if abs(w) < 1e-9:
-        raise ModelError(f"{what}: a rotation about its axis does not move its point vertically "
-                         "(the 'up' sign of its angle is undefined)")
-    return 1.0 if w > 0 else -1.0
-
-
 def eq42_slopes(d: list[float], k: list[float]) -> list[float]:
     """Slopes of the three segments of eq. (42) (the last one continues beyond d_III)."""
     f = [ki * di for ki, di in zip(k, d)]
@@ -104,7 +87,7 @@ def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, inde
     """MJCF body of an SR arm: hinge about its chassis axis (stiffness = its bushings)."""
     sfx = f"_{side}"
     a, bb = P[c.chassis_points[0]], P[c.chassis_points[1]]
-    u = _unit(bb - a, f"chain '{c.name}' axis {c.chassis_points[0]}->{c.chassis_points[1]}")
+    u = unit(bb - a, f"chain '{c.name}' axis {c.chassis_points[0]}->{c.chassis_points[1]}")
     jn = f"{c.name}{sfx}"
     b.joint_sign[jn] = up_sign(u, a, P[c.carrier_point], f"chain '{c.name}' ({side})")
     b.owner[jn] = f"chain '{c.name}'"
@@ -208,7 +191,7 @@ def build_mjcf(model: SuspensionModel) -> MjcfBuild:
                   for lv in model.levers]
         for what, name, p0, p1 in links:
             tn = f"{name}{sfx}"
-            _unit(P[p1] - P[p0], f"{what} {p0}-{p1}")
+            unit(P[p1] - P[p0], f"{what} {p0}-{p1}")
             tendons.append(f'    <spatial name="{tn}" class="link"><site site="{p0}{sfx}"/>'
                            f'<site site="{p1}{sfx}"/></spatial>')
             equalities.append(f'    <tendon name="{tn}" tendon1="{tn}" polycoef="0 0 0 0 0"/>')
@@ -222,7 +205,7 @@ def build_mjcf(model: SuspensionModel) -> MjcfBuild:
                 continue
             p0, p1 = e.between
             key = f"{e.name}{sfx}"
-            _unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
+            unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
             path = f'<site site="{p0}{sfx}"/><site site="{p1}{sfx}"/>'
             names: list[str] = []
             if e.type == "spring":

@@ -31,27 +31,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from comparison.errors import ModelError
+from comparison.conventions import unit, up_sign
 from comparison.model import SIDES, SuspensionModel
 
 Z = np.array([0.0, 0.0, 1.0])
 CHASSIS = "chassis"
 CARRIER = "carrier"
-
-
-def unit(v: np.ndarray, what: str) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    if n < 1e-9:
-        raise ModelError(f"{what} has zero length, expected a direction")
-    return v / n
-
-
-def up_sign(axis: np.ndarray, on_axis: np.ndarray, point: np.ndarray, what: str) -> float:
-    """s = sign(((u x (P - A)) . z)) at design (result.py): theta, phi > 0 means P moves up."""
-    s = float(np.cross(axis, point - on_axis) @ Z)
-    if abs(s) < 1e-9:
-        raise ModelError(f"{what}: the joint point does not move vertically when it turns about its axis")
-    return 1.0 if s > 0 else -1.0
 
 
 def normals_to(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -11,8 +11,15 @@ import sys
 import numpy as np
 import pytest
 
-from comparison.crosscheck import (ALL_SOLVERS, discrepancy_report, element_force_differences, pair_differences,
-                                   run_sweep, sweep_loads, symmetric_loads)
+from comparison.crosscheck import (
+    ALL_SOLVERS,
+    discrepancy_report,
+    element_force_differences,
+    pair_differences,
+    run_sweep,
+    sweep_loads,
+    symmetric_loads,
+)
 from comparison.tolerances import ELEMENT_FORCE_AGREEMENT_N, TABLE2_MM, Z_AGREEMENT_MM
 
 

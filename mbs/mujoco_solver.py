@@ -80,6 +80,7 @@ class MujocoSolver:
                  settle_damping_ns_per_mm: float = SETTLE_DAMPING_NS_PER_MM,
                  settle_max_time_s: float = SETTLE_MAX_TIME_S):
         self.model = model
+        self._ss_chain_names = {c.name for c in model.chains if c.type == "SS"}
         self.load_mode = check_load_mode(load_mode)
         self.build = build_mjcf(model)
         self.m = compile_mjcf(self.build, model.name)
@@ -465,6 +466,10 @@ class MujocoSolver:
                 on_carrier = meta["bodies"][1] == b.carrier_body[side]
                 key = "force_on_carrier_n" if on_carrier else "force_on_arm_n"
                 out[name] = {"axial_n": -float(lam[rows[0]]), key: f1.tolist(), "force_n": f1.tolist()}
+                chain = name[: -len(side) - 1]
+                if on_carrier and chain in self._ss_chain_names:
+                    # the same reaction under the key every solver uses for a chain's carrier joint
+                    out[f"{chain}_carrier_{side}"] = {"force_n": f1.tolist(), "axial_n": -float(lam[rows[0]])}
                 if on_carrier:
                     carrier_force[side] += f1
                 elif meta["bodies"][0] == b.carrier_body[side]:

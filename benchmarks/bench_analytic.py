@@ -48,7 +48,8 @@ def main() -> None:
         times = {}
         for method, reps in (("newton", 5 if args.quick else 30), ("hooke-jeeves", 2 if args.quick else 5),
                              ("grid", 1 if args.quick else 2)):
-            med, _ = median_time(lambda i: solver.solve(ref.left_n, ref.right_n, method=method, tol=PAPER_EPSILON_N),
+            med, _ = median_time(lambda i, ref=ref, method=method: solver.solve(ref.left_n, ref.right_n, method=method,
+                                                                                tol=PAPER_EPSILON_N),
                                  reps + 1)
             times[method] = med
             line.append(f"{method} {med * 1e3:9.2f} ms")

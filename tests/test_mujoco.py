@@ -173,7 +173,7 @@ def test_result_json(solver):
     d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
     assert {"reactions", "multipliers"} <= d.keys()
     assert set(d["reactions"]) == {f"{n}_{s}" for s in SIDES for n in
-                                   ("lower_arm_carrier", "upper_arm_carrier", "toe_link", "drop_link")}
+                                   ("lower_arm_carrier", "upper_arm_carrier", "toe_link", "toe_link_carrier", "drop_link")}
     assert len(d["multipliers"]) == 10
 
 

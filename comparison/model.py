@@ -24,9 +24,12 @@ from .errors import ModelError
 SIDES = ("left", "right")
 MIRROR = np.diag([1.0, -1.0, 1.0])  # ISO 8855 left -> right: Y -> -Y
 
-# Constraints a basic guidance chain (paper Figure 1) imposes on the carrier.
-CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1}
-CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1}
+# Constraints a basic guidance chain (paper Figure 1) imposes on the carrier, and how many
+# chassis points it names.  "strut" is the McPherson guidance of eq. (40)-(41): a line fixed
+# to the carrier (the damper axis, through carrier_point and, at design, the chassis point)
+# that must pass through the chassis point N0 (the strut's top mount).
+CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1, "strut": 2}
+CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1}
 
 ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar")
 LINE_ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop")
@@ -38,7 +41,9 @@ class Chain:
 
     SR: arm revolute to the chassis about ``chassis_points[0] -> chassis_points[1]``,
     spherical to the carrier at ``carrier_point``.  SS: link of fixed length between
-    ``chassis_points[0]`` and ``carrier_point``.
+    ``chassis_points[0]`` and ``carrier_point``.  strut (McPherson, eq. 40-41): the carrier
+    line through ``carrier_point`` with the design direction carrier_point -> chassis_points[0]
+    keeps passing through ``chassis_points[0]`` (N0).
     """
 
     name: str
@@ -347,8 +352,10 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
                           CHAIN_CHASSIS_POINTS[ctype])
         car = _points_list(_require(c, "carrier_point", what), f"{what} 'carrier_point'", hardpoints, 1)[0]
         arm = _points_list(c.get("arm_points", []), f"{what} 'arm_points'", hardpoints)
-        if ctype == "SS" and arm:
-            raise ModelError(f"{what}: an SS link carries no points (only its length matters)")
+        if ctype in ("SS", "strut") and arm:
+            raise ModelError(f"{what}: an {ctype} chain carries no points")
+        if ctype == "strut" and np.linalg.norm(hardpoints[cp[0]] - hardpoints[car]) < 1.0:
+            raise ModelError(f"{what}: strut points {cp[0]} and {car} coincide; the damper axis is undefined")
         if "length_mm" in c:
             length = _number(c, "length_mm", what, positive=True)
             if ctype != "SS":

@@ -14,6 +14,7 @@ with zero force for d <= 0 (a stop out of contact).
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,12 +37,13 @@ class StepLaw:
         object.__setattr__(self, "_slopes", slopes)
         # energy at each breakpoint: trapezoids of the piecewise-linear force
         object.__setattr__(self, "_e", np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(d))]))
+        object.__setattr__(self, "_d_list", d.tolist())     # plain floats: scalar calls stay cheap
 
     def segment(self, d: float) -> int:
         """Index of the linear piece holding d (0..2), -1 when out of contact."""
         if d <= 0.0:
             return -1
-        return int(min(np.searchsorted(self._d, d, side="left") - 1, 2))
+        return min(bisect.bisect_left(self._d_list, d) - 1, 2)
 
     def force(self, d: float) -> float:
         i = self.segment(d)
@@ -136,3 +138,28 @@ class TorsionElement:
 
     def evaluate(self, angle: float) -> tuple[float, float, float]:
         return angle, self.k * angle, 0.5 * self.k * angle * angle
+
+
+# -- vectorised forms (numpy arrays of deformations), for the fast path over many load cases --
+
+
+def law_arrays(law, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(force, stiffness dF/dd, energy) of a law at an array of deformations."""
+    d = np.asarray(d, dtype=float)
+    if isinstance(law, LinearLaw):
+        return law.k * d, np.full_like(d, law.k), 0.5 * law.k * d * d
+    bp, f, slopes, e = law._d, law._f, law._slopes, law._e
+    seg = np.clip(np.searchsorted(bp, d, side="left") - 1, 0, 2)
+    x = d - bp[seg]
+    on = d > 0.0
+    force = np.where(on, f[seg] + slopes[seg] * x, 0.0)
+    stiff = np.where(on, slopes[seg], 0.0)
+    energy = np.where(on, e[seg] + f[seg] * x + 0.5 * slopes[seg] * x * x, 0.0)
+    return force, stiff, energy
+
+
+def line_deformation_arrays(e: LineElement, length: np.ndarray) -> tuple[np.ndarray, float]:
+    """Signed deformation d(L) (<= 0 means out of contact for a stop) and dd/dL."""
+    if e.type == "rebound_stop":
+        return length - e.reference_length, 1.0
+    return e.reference_length - length, -1.0

@@ -73,7 +73,7 @@ class AnalyticSolver:
     """The paper's method (Alexandru 2022, sections 3-5)."""
 
     name = "analytic"
-    methods = ("newton", "grid", "hooke-jeeves")
+    methods = ("newton", "fast", "grid", "hooke-jeeves")
     default_method = "newton"
 
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric",
@@ -91,6 +91,20 @@ class AnalyticSolver:
                      for e in model.elements if e.type == "anti_roll_bar"]
         self.travel = model.travel_z_g_mm
         self.evaluations = 0
+        self._fast = None
+
+    @property
+    def fast(self):
+        """The tabulated fast path (analytic/fast.py), built on first use (~0.1-0.3 s)."""
+        if self._fast is None:
+            from .fast import FastAnalytic
+
+            self._fast = FastAnalytic(self)
+        return self._fast
+
+    def solve_batch(self, left, right, *, z0=None, tol: float | None = None):
+        """Many load cases at once by the fast path: (n, 3) force arrays -> fast.BatchResult."""
+        return self.fast.solve_batch(left, right, z0=z0, tol=tol)
 
     def with_model(self, model: SuspensionModel) -> AnalyticSolver:
         """A solver for ``model`` (same geometry, other element parameters) sharing this set-up."""
@@ -167,6 +181,10 @@ class AnalyticSolver:
             raise ValueError(f"tol {tol!r} must be a positive number (N)")
         t0 = time.perf_counter()
         self.evaluations = 0
+        if method == "fast":
+            fast = self.fast
+            z, it = fast.solve(fl, fr, z0, tol)
+            return fast.result(z, fl, fr, it, time.perf_counter() - t0)
         run = {"newton": self._solve_newton, "grid": self._solve_grid, "hooke-jeeves": self._solve_hooke_jeeves}[method]
         default_tol = RESIDUAL_N if method == "newton" else PAPER_EPSILON_N
         z, iterations, status = run(fl, fr, z0, default_tol if tol is None else tol)

@@ -56,3 +56,12 @@ FD_STEP_MM = 1e-3
 # Virtual-work residual vs. -dV/dZ + load work by central differences (h = 1e-3 mm):
 # V'' is at most the stiffest element rate ~ 2e3 N/mm, V''' * h^2 ~ 1e-6 * O(1) N.
 ENERGY_FD_N = 1e-6
+
+# --- The fast analytic path (analytic/fast.py) -------------------------------------------
+
+# Largest interpolation error of the tabulated position analysis, checked half-way between
+# the Chebyshev nodes against the exact analysis: positions in mm and reduced speeds (O(1))
+# alike.  Through the stiffest element (~2e3 N/mm) over the softest wheel rate (~17 N/mm),
+# i.e. a factor ~1e2, it moves Z_G by < 1e-8 mm: 100 times inside Z_AGREEMENT_MM.
+KINEMATIC_TABLE_TOL = 1e-10
+FAST_VS_EXACT_MM = 1e2 * KINEMATIC_TABLE_TOL

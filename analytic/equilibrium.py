@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from comparison.errors import ConvergenceError, TravelRangeError
+from comparison.errors import ConvergenceError, ModelError, TravelRangeError
 from comparison.model import MIRROR, SuspensionModel
 from comparison.result import ElementState, EquilibriumResult, SideState
 from comparison.solvers import check_force, check_load_mode, check_method, check_z0
@@ -54,6 +54,7 @@ PAPER_EPSILON_N = 1e-3          # the paper's admissible error, eq. (16)
 FD_STIFFNESS_STEP_MM = 1e-6     # forward step for the reduced stiffness (Newton's Jacobian only)
 MAX_NEWTON_ITERATIONS = 40
 MAX_NEWTON_STEP_MM = 15.0       # a longer Newton step is cut (the stops' slopes change 10x)
+MAX_POLISH_ITERATIONS = 4       # exact Newton steps from the tabulated start (1 is typical)
 
 
 @dataclass
@@ -226,11 +227,33 @@ class AnalyticSolver:
             jac[:, j] = (self._F(zp, fl, fr) - F) / h
         return jac
 
+    def _fast_or_none(self):
+        """The tabulated path, or None where the table cannot be built for this model."""
+        try:
+            return self.fast
+        except ModelError:
+            return None
+
     def _solve_newton(self, fl, fr, z0, tol):
+        """Newton on the exact eq. (13).  It starts from the tabulated path's answer and uses the
+        table's reduced stiffness as its Jacobian, so it typically ends after one exact
+        evaluation; the answer is accepted only on the exact residuals.  Where that does not
+        converge, the plain Newton with finite-difference stiffness and the bracketing fallback
+        take over."""
         lo, hi = self.travel
         design = self.model.design_z_g_mm
         z = np.array(z0 if z0 is not None else (design, design), dtype=float)
         z = np.clip(z, lo, hi)
+        fast = self._fast_or_none()
+        if fast is not None:
+            z, _ = fast.solve_one(fl, fr, z, tol)
+            F = self._F(z, fl, fr)
+            for it in range(1, MAX_POLISH_ITERATIONS + 1):
+                if np.max(np.abs(F)) <= tol:
+                    return z, it - 1, "converged (newton, exact position analysis, tabulated start)"
+                _, jac = fast._scalar(z[0], z[1], list(fl), list(fr))
+                z = np.clip(z + np.linalg.solve(np.array(jac), -F), lo, hi)
+                F = self._F(z, fl, fr)
         F = self._F(z, fl, fr)
         for it in range(1, MAX_NEWTON_ITERATIONS + 1):
             if np.max(np.abs(F)) <= tol:

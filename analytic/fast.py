@@ -146,7 +146,7 @@ class BatchResult:
 class FastAnalytic:
     """Newton on eq. (13) with the tabulated kinematics; see the module docstring."""
 
-    def __init__(self, solver):
+    def __init__(self, solver, tables: dict | None = None):
         self.solver = solver
         self.model = solver.model
         self.load_mode = solver.load_mode
@@ -156,8 +156,9 @@ class FastAnalytic:
         chains = [c.name for c in self.model.chains if c.type == "SR"]
         levers = [lv.name for lv in self.model.levers]
         t0 = time.perf_counter()
-        self.tables = {side: SideTable(solver.kin.side(side), self.model, self.lines, chains, levers)
-                       for side in ("left", "right")}
+        # the tables hold geometry only: a solver with other element laws may share them
+        self.tables = tables or {side: SideTable(solver.kin.side(side), self.model, self.lines, chains, levers)
+                                 for side in ("left", "right")}
         self.setup_s = time.perf_counter() - t0
         self.lo, self.hi = self.model.travel_z_g_mm
         self._kp = ("K", "dK") if self.load_mode == "geometric" else ("Kc", "dKc")

@@ -53,8 +53,8 @@ TABLE2_MM = 0.05
 REDUCED_SPEED_FD_REL = 1e-6
 FD_STEP_MM = 1e-3
 
-# Virtual-work residual vs. -dV/dZ + load work by central differences (h = 1e-3 mm):
-# V'' is at most the stiffest element rate ~ 2e3 N/mm, V''' * h^2 ~ 1e-6 * O(1) N.
+# Virtual-work residual vs. -dV/dZ + load work by fourth-order central differences (h = 1e-3 mm):
+# truncation V^(5) h^4 ~ 1e-12 N, round-off ~ 1e-16 * 3e5 N*mm / 1e-3 mm ~ 3e-8 N.
 ENERGY_FD_N = 1e-6
 
 # --- The fast analytic path (analytic/fast.py) -------------------------------------------

@@ -76,8 +76,14 @@ def test_virtual_work_is_minus_the_gradient_of_the_potential(model, analytic, re
         for i in range(2):
             e = np.zeros(2)
             e[i] = h
-            grad = (analytic.potential(*(z + e), ref.left_n, ref.right_n)
-                    - analytic.potential(*(z - e), ref.left_n, ref.right_n)) / (2 * h)
+
+            def V(k, e=e, z=z):
+                return analytic.potential(*(z + k * e), ref.left_n, ref.right_n)
+
+            # fourth-order central difference: the h^2 truncation of the plain one (third
+            # derivative x h^2/6, ~1e-6 N where a stiff stop meets the kinematic curvature)
+            # would be as large as the error it is meant to catch
+            grad = (8 * (V(1) - V(-1)) - (V(2) - V(-2))) / (12 * h)
             # a stop breakpoint inside [z-h, z+h] would spoil the difference; none is at these points
             assert abs(F[i] + grad) <= ENERGY_FD_N * max(1.0, abs(F[i]) / 1e3), (regime, z, i)
 
@@ -131,6 +137,7 @@ def test_non_convergence_raises(analytic, monkeypatch):
     import analytic.equilibrium as eq
 
     monkeypatch.setattr(eq, "MAX_NEWTON_ITERATIONS", 0)
+    monkeypatch.setattr(analytic, "_fast_or_none", lambda: None)      # no tabulated start either
     monkeypatch.setattr(analytic, "_solve_bracketing", lambda fl, fr, z, tol: (z, 0))
     with pytest.raises(ConvergenceError, match=r"residual .* N > 1e-07 N") as info:
         analytic.solve((0, 0, 3000), (0, 0, 3000))

@@ -8,10 +8,11 @@ on the carrier's vertical axis.  With Z_G given, the 8 unknowns
 
     u = (X_G, Y_G, X_G', Y_G', Z_G', X_G'', Y_G'', Z_G'')
 
-satisfy eq. (19): the three distances of the rigid triangle G G' G'' and one distance per
+satisfy eq. (19): the three distances of the rigid triangle G G' G'' and one equation per
 guidance constraint (two per SR chain: M_i to both points of the revolute axis; one per SS
-chain), 8 equations in all.  A carrier point M is placed by eq. (20), r_M = r_P + A [r_M]_P,
-with the origin P from eq. (21)-(24) and the direction cosines A from eq. (25).
+chain; two per McPherson strut, eq. 40-41), 8 equations in all.  A carrier point M is placed
+by eq. (20), r_M = r_P + A [r_M]_P, with the origin P from eq. (21)-(24) and the direction
+cosines A from eq. (25).
 
 Newton-Kantorovich (steps a-e, eq. 26-30) solves eq. (19) with the analytic Jacobian of
 eq. (27)-(28), started from the design position (eq. 26) or from the previous position.
@@ -106,6 +107,7 @@ class _ChainData:
     axis: np.ndarray | None       # SR: unit axis chassis[0] -> chassis[1]
     up_sign: float                # s = sign(((u x (M - A)).z)) at design (SR)
     r0_perp: np.ndarray | None    # design (M - A) normal to the axis (SR)
+    normals_local: np.ndarray | None = None   # strut: (2, 3) carrier-fixed normals of the damper axis
     arm_points: dict[str, np.ndarray] = field(default_factory=dict)  # name -> design point
 
 
@@ -217,8 +219,28 @@ class SideKinematics:
                 cd.up_sign = up_sign(u, ch[0], m, f"chain '{c.name}'")
                 for ap in c.arm_points:
                     cd.arm_points[ap] = pts[ap]
+            elif c.type == "strut":
+                # McPherson (eq. 40-41): the damper axis, the carrier line through N with the design
+                # direction unit(N0 - N) (eq. 41's carrier-frame angles), must keep passing through
+                # the top mount N0.  Eq. (40) as printed sets the Z and X components of
+                # (N0 - N) x a_Delta to zero; both vanish to first order when the axis has no Y
+                # component (e.g. a vertical strut), so that pair can lose rank.  The same solution
+                # set is written here as e_k . (N0 - N) = 0 for two carrier-fixed unit normals e_1,
+                # e_2 of the design axis: always independent.  These two rows are lengths (mm).
+                axis_d = (ch[0] - m) / np.linalg.norm(ch[0] - m)
+                helper = _I3[int(np.argmin(np.abs(axis_d)))]
+                n1 = np.cross(axis_d, helper)
+                n1 /= np.linalg.norm(n1)
+                n2 = np.cross(axis_d, n1)
+                cd.normals_local = np.array([a0.T @ n1, a0.T @ n2])
             self.chains.append(cd)
         self.arm_point_chain = {ap: cd for cd in self.chains for ap in cd.arm_points}
+        # Scale of each row of eq. (19) to a length error (mm): d|w|^2 = 2|w| d|w| for the
+        # distance rows; the strut rows are lengths already.
+        scales = [2 * np.sqrt(self.tri2)]
+        for cd in self.chains:
+            scales.append(np.ones(2) if cd.type == "strut" else 2 * np.sqrt(cd.lengths2))
+        self.row_scale = np.concatenate(scales)
 
         self.levers: list[_LeverData] = []
         for lv in model.levers:
@@ -280,6 +302,16 @@ class SideKinematics:
             m_local = self.carrier_local[c.carrier_index]
             m = pts[c.carrier_index]
             dm = dp + np.einsum("j,ijk->ik", m_local, da)
+            if c.type == "strut":
+                # eq. (40)-(41): e_k . (N0 - N) = 0, e_k = A e_k_local (carrier-fixed normals)
+                w = c.chassis[0] - m
+                for e_local in c.normals_local:
+                    e = a @ e_local
+                    de = np.einsum("j,ijk->ik", e_local, da)
+                    res[row] = e @ w
+                    jac[row] = w @ de - e @ dm
+                    row += 1
+                continue
             for q, l2 in zip(c.chassis, c.lengths2):
                 w = m - q
                 res[row] = w @ w - l2
@@ -387,7 +419,7 @@ class SideKinematics:
         dv = -daxis[2] * axis - axis[2] * daxis
         k = g - self.wheel_radius * n
         dk = dg - self.wheel_radius * (dn_dv @ dv)
-        closure = float(np.max(np.abs(res) / (2 * np.sqrt(np.concatenate([self.tri2, *[c.lengths2 for c in self.chains]])))))
+        closure = float(np.max(np.abs(res) / self.row_scale))
         state = KinematicState(self.side, z_g, s, ds, points, speeds, angles, rates, axis, daxis, k, dk, closure, iterations)
         for name, val in (("positions", s), ("reduced speeds", ds)):
             if not np.all(np.isfinite(val)):

@@ -34,6 +34,9 @@ CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1}
 ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar")
 LINE_ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop")
 
+# Vertical force range per wheel (N) of a model's Figure 8-style sweep when the file gives none.
+DEFAULT_LOAD_RANGE_N = (0.0, 5000.0)
+
 
 @dataclass(frozen=True)
 class Chain:
@@ -126,6 +129,7 @@ class SuspensionModel:
     spindle_axis_left: np.ndarray
     travel_z_g_mm: tuple[float, float]
     reference_equilibria: tuple[ReferenceEquilibrium, ...] = ()
+    load_range_n: tuple[float, float] = DEFAULT_LOAD_RANGE_N   # [model] load_range_n
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # -- derived data --------------------------------------------------------
@@ -436,6 +440,8 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
             f"[model] 'travel_z_g_mm' {travel} must contain the design wheel-centre height {hardpoints[wheel_centre][2]}"
         )
 
+    load_range = _load_range(meta)
+
     # elements
     chain_map = {c.name: c for c in chains}
     lever_map = {lv.name: lv for lv in levers}
@@ -471,8 +477,24 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         hardpoints_left=hardpoints, bodies=bodies, chains=tuple(chains), levers=tuple(levers),
         elements=tuple(elements), wheel_centre=wheel_centre, contact_point=contact_point,
         spindle_axis_left=spindle, travel_z_g_mm=(float(travel[0]), float(travel[1])),
-        reference_equilibria=tuple(refs), raw=data,
+        reference_equilibria=tuple(refs), load_range_n=load_range, raw=data,
     )
+
+
+def _load_range(meta: dict) -> tuple[float, float]:
+    """[model] load_range_n = [lo, hi]: the vertical force per wheel (N) swept by figure8/sweep."""
+    if "load_range_n" not in meta:
+        return DEFAULT_LOAD_RANGE_N
+    value = meta["load_range_n"]
+    if not (isinstance(value, list) and len(value) == 2):
+        raise ModelError(f"[model] 'load_range_n' must be [lo, hi] in N, got {value!r}")
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ModelError(f"[model] 'load_range_n' value {v!r} is not a finite number")
+    lo, hi = float(value[0]), float(value[1])
+    if not 0.0 <= lo < hi:
+        raise ModelError(f"[model] 'load_range_n' {value} must satisfy 0 <= lo < hi (N)")
+    return lo, hi
 
 
 def write_model_toml(model: SuspensionModel, path: Path) -> Path:

@@ -19,6 +19,15 @@ def add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
 
 
+def model_force_range(model, text: str | None, step_n: float, what: str = "--fz") -> np.ndarray:
+    """``text`` parsed as START:STOP:STEP, or, when None, the model's own ``load_range_n``
+    (default 0-5000 N) in steps of ``step_n``."""
+    if text is None:
+        lo, hi = model.load_range_n
+        text = f"{lo:g}:{hi:g}:{step_n:g}"
+    return parse_range(text, what)
+
+
 def parse_range(text: str, what: str = "range") -> np.ndarray:
     """'START:STOP:STEP' (STOP included when on the grid) -> array."""
     parts = text.split(":")

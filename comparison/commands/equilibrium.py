@@ -5,7 +5,10 @@ from __future__ import annotations
 from ._common import add_json, add_model
 
 
-def add_solver_options(p, methods_help="solver method (analytic: newton, fast, grid, hooke-jeeves; mujoco: newton, settle; pinocchio: newton)"):
+METHODS_HELP = "solver method (analytic: newton, fast, grid, hooke-jeeves; mujoco: newton, settle; pinocchio: newton)"
+
+
+def add_solver_options(p, methods_help=METHODS_HELP):
     add_model(p)
     p.add_argument("--solver", default="analytic", help="analytic | pinocchio | mujoco")
     p.add_argument("--method", default=None, help=methods_help)

@@ -6,12 +6,13 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from ._common import add_model, parse_range
+from ._common import add_model, model_force_range
 
 
 def add_arguments(p):
     add_model(p)
-    p.add_argument("--fz", default="0:5000:50", help="vertical force per wheel START:STOP:STEP in N (default %(default)s)")
+    p.add_argument("--fz", default=None, help="vertical force per wheel START:STOP:STEP in N "
+                   "(default: the model's load_range_n, 0-5000 N if it has none, in 50 N steps)")
     p.add_argument("--solvers", default="analytic,pinocchio,mujoco", help="comma-separated (default %(default)s)")
     p.add_argument("--load-mode", default="geometric", choices=("geometric", "carrier"))
     p.add_argument("--out", default="out", help="output folder (default %(default)s)")
@@ -70,7 +71,7 @@ def run(args) -> int:
 
     model = load_model(args.model)
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
-    fz = parse_range(args.fz, "--fz")
+    fz = model_force_range(model, args.fz, 50.0)
     points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress)
     out = Path(args.out)
     png = figure8_png(points, solvers, out / f"figure8_{model.name}.png",

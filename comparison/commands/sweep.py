@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from ._common import add_json, add_model, parse_range
+from ._common import add_json, add_model, model_force_range
 
 
 def add_arguments(p):
     add_model(p)
-    p.add_argument("--fz", default="0:5000:100", help="force START:STOP:STEP in N (default %(default)s)")
+    p.add_argument("--fz", default=None, help="force START:STOP:STEP in N "
+                   "(default: the model's load_range_n, 0-5000 N if it has none, in 100 N steps)")
     p.add_argument("--solvers", default="analytic,pinocchio,mujoco")
     p.add_argument("--kind", default="symmetric", choices=("symmetric", "left", "roll"),
                    help="symmetric: equal Fz on both wheels (Figure 8); left: left wheel swept, right at --base; "
@@ -24,7 +25,7 @@ def run(args) -> int:
 
     model = load_model(args.model)
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
-    loads = sweep_loads(args.kind, parse_range(args.fz, "--fz"), args.base)
+    loads = sweep_loads(args.kind, model_force_range(model, args.fz, 100.0), args.base)
     points = run_sweep(model, loads, solvers, load_mode=args.load_mode)
     rows = []
     for p in points:

@@ -416,9 +416,15 @@ class AnalyticSolver:
             raise ConvergenceError(f"analytic newton: residual {residual:.3g} N > {tol:g} N at Z_G = {z.tolist()} mm",
                                    self._partial(z, fl, fr, method))
         elements = {**ls.elements, **rs.elements, **bar_states}
+        # each bar's virtual-work rate on each side (none for a model without a bar)
+        bar_rows = {"left": {}, "right": {}}
+        for name, st in bar_states.items():
+            target = next(b.target for b in self.bars if b.name == name)
+            bar_rows["left"][name] = -st.force * ls.state.angle_rates[target]
+            bar_rows["right"][name] = st.force * rs.state.angle_rates[target]
         extra = {"residuals_n": F.tolist(),
-                 "virtual_work_n": {"left": {**ls.contributions, "anti_roll_bar": b1},
-                                    "right": {**rs.contributions, "anti_roll_bar": b2}}}
+                 "virtual_work_n": {"left": {**ls.contributions, **bar_rows["left"]},
+                                    "right": {**rs.contributions, **bar_rows["right"]}}}
         if converged:
             k = self.stiffness(z[0], z[1], fl, fr)
             eig = np.linalg.eigvalsh(0.5 * (k + k.T))

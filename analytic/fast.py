@@ -443,8 +443,8 @@ class FastAnalytic:
             vl, vr = sides["left"][0], sides["right"][0]
             twist = float(vl[il[f"a:{bar.target}"]][0] - vr[ir[f"a:{bar.target}"]][0])
             _, torque, en = bar.evaluate(twist)
-            vw["left"]["anti_roll_bar"] = -torque * float(vl[il[f"da:{bar.target}"]][0])
-            vw["right"]["anti_roll_bar"] = torque * float(vr[ir[f"da:{bar.target}"]][0])
+            vw["left"][bar.name] = -torque * float(vl[il[f"da:{bar.target}"]][0])
+            vw["right"][bar.name] = torque * float(vr[ir[f"da:{bar.target}"]][0])
             elements[bar.name] = ElementState(bar.name, bar.name, bar.type, None, twist, torque, en, True)
         k = -J[0]
         extra = {"residuals_n": F[0].tolist(), "virtual_work_n": vw,

@@ -2,17 +2,26 @@
 
 Everything is built generically from :class:`comparison.model.SuspensionModel`:
 
-* kinematic tree (per side): world -> first SR arm (hinge about its chassis axis) ->
-  carrier (ball joint at that arm's carrier point).  Every other SR arm and every
-  anti-roll-bar lever is a hinge body under the world.  A tree rooted in an arm keeps
-  the unknowns to nv = 6 per side (3 hinges + ball) instead of 6 + 3 for a free carrier,
-  and the ball joint needs no closure row.
+* kinematic tree (per side), chosen from the chain types present (:func:`tree_root`):
+  - a McPherson strut (eq. 40-41): world -> damper rod (ball joint at the top mount N0) ->
+    carrier (slide along the carrier-fixed damper axis, design direction unit(N0 - N)).
+    Ball + slide are exactly the carrier motions that keep that axis through N0 (3
+    rotations about N0, 1 translation along the axis), so the strut needs no closure row;
+  - else the first SR arm: world -> arm (hinge about its chassis axis) -> carrier (ball
+    joint at the arm's carrier point);
+  - else (SS links only, e.g. 5SS) a free carrier.
+  Every other SR arm and every anti-roll-bar lever is a hinge body under the world.  Rooting
+  the carrier on a chain keeps the unknowns to 4 + (other arms, levers) per side instead of
+  6 + ..., and the root needs no closure row.
 * loop closures: the other SR arms' ball joints are ``equality/connect`` between a
   carrier site and an arm site; SS chains and drop links are spatial tendons between
   their two sites held at their design length by ``equality/tendon`` (MuJoCo has no
-  distance equality; a link body would add an idle spin mode, engine-notes.md).
+  distance equality; a link body would add an idle spin mode, engine-notes.md); a second
+  strut is a rod + sleeve (ball + slide) whose sleeve is welded to the carrier
+  (``equality/weld``, 6 rows for 4 dof).
 * elements are MuJoCo's own passive forces:
-  - spring: spatial tendon Q0-Q, ``stiffness`` k, ``springlength`` L_free;
+  - spring: spatial tendon between its two points (Q0-Q; on a McPherson strut N0 to the
+    seat on the damper axis), ``stiffness`` k, ``springlength`` L_free;
   - bump / rebound stop, paper eq. (42): a piecewise-linear law with slopes
     c_0 = k_I, c_1 = (F_II - F_I)/(d_II - d_I), c_2 = (F_III - F_II)/(d_III - d_II)
     (the last one continues beyond d_III) is F(d) = sum_j (c_j - c_{j-1}) max(0, d - d_j),
@@ -35,6 +44,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from comparison.conventions import unit, up_sign
 from comparison.errors import ModelError
@@ -65,7 +76,8 @@ class MjcfBuild:
     rotational: dict[str, tuple[str, str]] = field(default_factory=dict)
     # closure name -> (kind, meta): "connect" (chain, side) | "tendon" (link key, ends)
     closures: dict[str, dict] = field(default_factory=dict)
-    ball_chain: str = ""                          # SR chain whose carrier joint is the tree's ball
+    ball_chain: str = ""           # chain whose carrier joint is in the tree ("" for a free carrier)
+    root_kind: str = "SR"          # how the tree carries the carrier: "SR" | "strut" | "free"
 
 
 def _f(x: float) -> str:
@@ -106,15 +118,66 @@ def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, inde
     return out + inner + [f"{indent}</body>"]
 
 
-def build_mjcf(model: SuspensionModel) -> MjcfBuild:
-    """The MJCF text of the half-car and the maps from MJCF names to model items."""
+def tree_root(model: SuspensionModel):
+    """The chain whose joints carry the carrier in the kinematic tree: the first strut
+    (ball at N0 + slide along the damper axis), else the first SR arm (hinge + ball), else
+    None (a free carrier closed by SS links only).  Each removes the most closure rows."""
+    for kind in ("strut", "SR"):
+        for c in model.chains:
+            if c.type == kind:
+                return c
+    return None
+
+
+def _strut_body(b: MjcfBuild, c, P: dict, side: str, indent: str, inner: list[str]) -> list[str]:
+    """MJCF of a McPherson strut (eq. 40-41): the damper rod on a ball joint at the top mount
+    N0; the carrier line through N with the design direction unit(N0 - N) slides along it.
+    ``inner`` (the carrier, root strut) holds the slide joint itself; a non-root strut gets a
+    sleeve body on the slide that a weld ties to the carrier (rows added by the caller)."""
+    sfx = f"_{side}"
+    n0, n = P[c.chassis_points[0]], P[c.carrier_point]
+    jn = f"{c.name}{sfx}"
+    b.owner[jn] = b.owner[f"{c.name}_mount{sfx}"] = b.owner[f"{jn}_rod"] = f"chain '{c.name}'"
+    out = [f'{indent}<body name="{jn}" pos="{_v(n0)}">',
+           f'{indent}  <joint name="{c.name}_mount{sfx}" type="ball"/>',
+           f'{indent}  <geom name="{jn}_rod" type="capsule" fromto="0 0 0 {_v(n - n0)}" mass="{_f(ARM_MASS_T)}"/>']
+    if not inner:
+        sl = f"{c.name}_sleeve{sfx}"
+        b.owner[sl] = b.owner[f"{sl}_geom"] = f"chain '{c.name}'"
+        out += [f'{indent}  <body name="{sl}" pos="{_v(n - n0)}">',
+                f'{indent}    <joint name="{sl}" type="slide" axis="{_v(strut_axis(c, P))}"/>',
+                f'{indent}    <geom name="{sl}_geom" type="sphere" mass="{_f(LEVER_MASS_T)}"/>',
+                f"{indent}  </body>"]
+    return out + inner + [f"{indent}</body>"]
+
+
+def strut_axis(c, P: dict) -> np.ndarray:
+    """Design direction of a strut's damper axis, unit(N0 - N)."""
+    return unit(P[c.chassis_points[0]] - P[c.carrier_point], f"chain '{c.name}' damper axis")
+
+
+def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
+    """The MJCF text of the half-car and the maps from MJCF names to model items.
+
+    ``root`` overrides :func:`tree_root`: the name of an SR or strut chain, or "free" for a
+    free carrier closed by every chain (the same mechanism through other MuJoCo joints and
+    rows: a test of each tree, not a modelling choice)."""
     sr = [c for c in model.chains if c.type == "SR"]
-    if not sr:
-        raise ModelError(f"model '{model.name}' has no SR chain; the MuJoCo tree is rooted in an SR arm")
-    root = sr[0]
+    struts = [c for c in model.chains if c.type == "strut"]
+    if root is None:
+        root = tree_root(model)
+    elif root == "free" and root not in {c.name for c in model.chains}:
+        root = None
+    else:
+        options = [c.name for c in model.chains if c.type in ("SR", "strut")]
+        if root not in options:
+            raise ModelError(f"MuJoCo tree root '{root}' of model '{model.name}' is not an SR or strut chain "
+                             f"(choose one of {options} or 'free')")
+        root = model.chain(root)
     carrier_pts = model.bodies["carrier"]
     b = MjcfBuild(xml="", owner={}, carrier_body={}, centre_site={}, contact_site={}, joint_sign={},
-                  ball_chain=root.name)
+                  ball_chain=root.name if root is not None else "",
+                  root_kind=root.type if root is not None else "free")
     world: list[str] = []
     tendons: list[str] = []
     equalities: list[str] = []
@@ -145,32 +208,58 @@ def build_mjcf(model: SuspensionModel) -> MjcfBuild:
         for p in model.bodies["chassis"]:
             world.append(f'    <site name="{p}{sfx}" pos="{_v(P[p])}" class="chassis"/>')
 
-        # carrier: child of the root arm, ball joint at the root's carrier point
-        o = P[root.carrier_point]
+        # carrier: origin at the root chain's carrier point (the wheel centre if free), its
+        # frame aligned with the world at design
         gc, ax = P[model.wheel_centre], g.spindle_axis
-        inner = [f'      <body name="{carrier}" pos="{_v(o - P[root.chassis_points[0]])}">',
-                 f'        <joint name="{root.name}_ball{sfx}" type="ball"/>',
-                 f'        <geom name="wheel{sfx}" type="cylinder" fromto="{_v(gc - o - WHEEL_HALF_WIDTH_MM * ax)} '
+        if root is None:
+            o, ci = gc, "    "
+            joint = [f'{ci}  <freejoint name="{carrier}_free"/>']
+            b.owner[f"{carrier}_free"] = "the carrier (free joint, closed by the SS links)"
+        elif root.type == "SR":
+            o, ci = P[root.carrier_point], "      "
+            joint = [f'{ci}  <joint name="{root.name}_ball{sfx}" type="ball"/>']
+        else:
+            o, ci = P[root.carrier_point], "      "
+            joint = [f'{ci}  <joint name="{root.name}_slide{sfx}" type="slide" axis="{_v(strut_axis(root, P))}"/>']
+        parent = np.zeros(3) if root is None else P[root.chassis_points[0]]
+        inner = [f'{ci}<body name="{carrier}" pos="{_v(o - parent)}">', *joint,
+                 f'{ci}  <geom name="wheel{sfx}" type="cylinder" fromto="{_v(gc - o - WHEEL_HALF_WIDTH_MM * ax)} '
                  f'{_v(gc - o + WHEEL_HALF_WIDTH_MM * ax)}" size="{_f(model.wheel_radius_mm)}" '
                  f'mass="{_f(CARRIER_MASS_T)}" class="wheel"/>']
         b.owner[f"wheel{sfx}"] = f"the wheel (centre '{model.wheel_centre}', spindle axis)"
         for p in carrier_pts:
             if p not in (model.wheel_centre, model.contact_point):
                 gn = f"{carrier}_{p}"
-                inner.append(f'        <geom name="{gn}" type="capsule" fromto="{_v(gc - o)} {_v(P[p] - o)}" '
+                inner.append(f'{ci}  <geom name="{gn}" type="capsule" fromto="{_v(gc - o)} {_v(P[p] - o)}" '
                              'mass="1e-6"/>')
                 b.owner[gn] = f"carrier hardpoint '{p}'"
         for p in carrier_pts:
-            inner.append(f'        <site name="{p}{sfx}" pos="{_v(P[p] - o)}"/>')
-        inner.append("      </body>")
-        world += _arm_body(b, root, P, side, True, bushing_k.get(root.name, 0.0), "    ", inner)
-        for c in sr[1:]:
+            inner.append(f'{ci}  <site name="{p}{sfx}" pos="{_v(P[p] - o)}"/>')
+        inner.append(f"{ci}</body>")
+        if root is None:
+            world += inner
+        elif root.type == "SR":
+            world += _arm_body(b, root, P, side, True, bushing_k.get(root.name, 0.0), "    ", inner)
+        else:
+            world += _strut_body(b, root, P, side, "    ", inner)
+        for c in sr:
+            if c is root:
+                continue
             world += _arm_body(b, c, P, side, False, bushing_k.get(c.name, 0.0), "    ", [])
             eq = f"{c.name}_carrier{sfx}"
             equalities.append(f'    <connect name="{eq}" site1="{c.carrier_point}{sfx}" '
                               f'site2="{c.name}_{c.carrier_point}{sfx}"/>')
             b.owner[eq] = f"chain '{c.name}'"
             b.closures[eq] = {"kind": "connect", "chain": c.name, "side": side}
+        for c in struts:
+            if c is root:
+                continue
+            # a second strut: its sleeve welded to the carrier (6 rows, 4 dof: 2 net, eq. 40-41)
+            world += _strut_body(b, c, P, side, "    ", [])
+            eq = f"{c.name}_carrier{sfx}"
+            equalities.append(f'    <weld name="{eq}" body1="{carrier}" body2="{c.name}_sleeve{sfx}"/>')
+            b.owner[eq] = f"chain '{c.name}'"
+            b.closures[eq] = {"kind": "weld", "chain": c.name, "side": side}
 
         for lv in model.levers:
             axis = g.lever_axes[lv.name]

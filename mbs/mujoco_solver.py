@@ -25,6 +25,13 @@ Methods
     result is where MuJoCo comes to rest and ``extra["settle"]`` reports how far that is
     from the Newton equilibrium, and with which settings.
 
+Any mechanism of the model format (SR / SS / strut chains, with or without levers, bar and
+stops): the tree comes from :func:`mbs.mujoco_model.tree_root` and the closures are whatever
+rows MuJoCo reports, so nothing here depends on the chain types.  ``tree_root`` (a chain name
+or "free") builds the same mechanism on another tree: a test of the MJCF, not an option a
+user needs.  When Newton fails and a travel end still pushes a wheel outward (a model
+without stops past its spring's reach) the error is a TravelRangeError saying so.
+
 Load (paper eq. 38): ``geometric`` applies Q = J_K^T F with K = G - r unit(z - (z.a)a) the
 geometric contact point, J_K built from MuJoCo's Jacobian of G and the carrier's angular
 Jacobian; ``carrier`` applies F at the carrier site at the design K with ``mj_applyFT``.
@@ -64,8 +71,21 @@ SETTLE_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 SETTLE_TIMESTEP_S = 1e-3
 SETTLE_DAMPING_NS_PER_MM = 2.0     # damper on each spring line (a shock absorber), N*s/mm
 SETTLE_JOINT_DAMPING = 1e3         # light damping on every dof (N*mm*s/rad), for the inner modes
+# the same light damping on translational dofs (strut slide, free carrier): 1e3 N*mm*s/rad
+# over a lever arm of ~300 mm is ~1e-2 N*s/mm; 1e3 N*s/mm there would take minutes to settle
+SETTLE_TRANSLATION_DAMPING_NS_PER_MM = 1e-2
 SETTLE_VEL_TOL_MM_S = 1e-6         # at rest: wheel centres slower than this ...
 SETTLE_MAX_TIME_S = 20.0           # ... within this much simulated time
+
+
+_REACTIONS_NOTE = {
+    "SR": "'{}_carrier_<side>' is the tree's ball joint: no multiplier, its reaction balances the "
+          "carrier's other forces",
+    "strut": "'{}_carrier_<side>' is the tree's strut (ball at the top mount + slide along the damper "
+             "axis): no multiplier, its reaction is the force at the top mount, normal to the damper axis, "
+             "that balances the carrier's other forces",
+    "free": "the carrier is a free body{}: every reaction is a multiplier",
+}
 
 
 class MujocoSolver:
@@ -78,11 +98,12 @@ class MujocoSolver:
                  settle_solimp: Sequence[float] = SETTLE_SOLIMP,
                  settle_timestep_s: float = SETTLE_TIMESTEP_S,
                  settle_damping_ns_per_mm: float = SETTLE_DAMPING_NS_PER_MM,
-                 settle_max_time_s: float = SETTLE_MAX_TIME_S):
+                 settle_max_time_s: float = SETTLE_MAX_TIME_S, tree_root: str | None = None):
         self.model = model
         self._ss_chain_names = {c.name for c in model.chains if c.type == "SS"}
         self.load_mode = check_load_mode(load_mode)
-        self.build = build_mjcf(model)
+        # tree_root: see mbs.mujoco_model.build_mjcf (default: strut, else first SR arm, else free)
+        self.build = build_mjcf(model, tree_root)
         self.m = compile_mjcf(self.build, model.name)
         self.d = mujoco.MjData(self.m)
         m = self.m
@@ -94,6 +115,7 @@ class MujocoSolver:
             "timestep_s": float(settle_timestep_s),
             "spring_damping_ns_per_mm": float(settle_damping_ns_per_mm),
             "joint_damping_nmm_s_per_rad": SETTLE_JOINT_DAMPING,
+            "translation_damping_ns_per_mm": SETTLE_TRANSLATION_DAMPING_NS_PER_MM,
             "max_time_s": float(settle_max_time_s),
         }
 
@@ -318,6 +340,9 @@ class MujocoSolver:
         q, st, converged, status, it, n_eval, dt = self._newton(loads, q_start, target)
         res = self._result(q, st, loads, "newton", converged, status, it, n_eval, dt)
         if not converged:
+            outside = self._outside_travel(q, loads)
+            if outside:
+                raise TravelRangeError(outside)
             raise ConvergenceError(
                 f"MuJoCo Newton did not converge ({status}) after {it} iterations under loads "
                 f"{self._loads_list(loads)}: residual {res.residual_n:.3g} N, closure "
@@ -375,6 +400,34 @@ class MujocoSolver:
                            time.perf_counter() - t0)
         res.extra.update({"residuals_n": st["g"].tolist(), "virtual_work_n": vw})
         return res
+
+    def _outside_travel(self, q: np.ndarray, loads) -> str:
+        """After a failed Newton: if at an end of the travel the balance still pushes a wheel
+        out of it (e.g. a model without stops past the spring's reach, where Newton stalls at
+        the residual's minimum), say so; "" if that is not why Newton failed."""
+        zmin, zmax = self.model.travel_z_g_mm
+        self._eval(q)
+        try:
+            g_now = self._balance(loads)["g"]
+        except AssemblyError:
+            return ""
+        z = np.clip(self._z_now(), zmin, zmax)
+        for i, side in enumerate(SIDES):
+            for end, sign, where, way in ((zmax, 1.0, "above", "up"), (zmin, -1.0, "below", "down")):
+                if sign * g_now[i] <= 0:   # the iterate is not pushed toward this end
+                    continue
+                target = z.copy()
+                target[i] = end
+                try:
+                    self._project(q, target)
+                    g = self._balance(loads)["g"][i]
+                except AssemblyError:
+                    continue
+                if sign * g > 0:
+                    return (f"{side} wheel: the equilibrium lies {where} the travel {list(self.model.travel_z_g_mm)} mm "
+                            f"(residual {g:.6g} N at Z_G = {end} mm still pushes the wheel {way}) under loads "
+                            f"{self._loads_list(loads)}")
+        return ""
 
     def _check_travel(self, res: EquilibriumResult, loads) -> None:
         zmin, zmax = self.model.travel_z_g_mm
@@ -455,9 +508,13 @@ class MujocoSolver:
         ten_f, _ = self._tendon_springs(d)
         for name, rows, meta in self._eq_rows:
             side = meta["side"]
-            if meta["kind"] == "connect":
-                f = lam[rows].copy()
+            if meta["kind"] in ("connect", "weld"):
+                # body1/site1 on the carrier: the first three multipliers are the force on it
+                # (a weld's last three are its torque rows, reported as they come)
+                f = lam[rows[:3]].copy()
                 out[name] = {"force_n": f.tolist()}
+                if meta["kind"] == "weld":
+                    out[name]["torque_rows"] = lam[rows[3:]].tolist()
                 carrier_force[side] += f
             else:
                 p0, p1 = meta["ends"]
@@ -477,8 +534,9 @@ class MujocoSolver:
         # passive line elements acting on the carrier: (side, tendon ids, sites, +1 if end 1 is on it)
         for side, ids, s0, s1, sign in self._carrier_lines:
             carrier_force[side] += sign * float(ten_f[ids].sum()) * self._unit_between(s0, s1, d)
-        for s in SIDES:
-            out[f"{b.ball_chain}_carrier_{s}"] = {"force_n": (-carrier_force[s]).tolist()}
+        if b.ball_chain:   # the tree's carrier joint: what balances the carrier's other forces
+            for s in SIDES:
+                out[f"{b.ball_chain}_carrier_{s}"] = {"force_n": (-carrier_force[s]).tolist()}
         return dict(sorted(out.items()))
 
     def _result(self, q, st, loads, method, converged, status, it, n_eval, dt, d=None, extra=None):
@@ -492,8 +550,7 @@ class MujocoSolver:
             left=sides["left"], right=sides["right"], elements=self._elements(d),
             loads_n=self._loads_list(loads))
         res.extra = {"reactions": self._reactions(st["lam"], loads, d),
-                     "reactions_note": f"'{self.build.ball_chain}_carrier_<side>' is the tree's ball joint: no "
-                                       "multiplier, its reaction balances the carrier's other forces",
+                     "reactions_note": _REACTIONS_NOTE[self.build.root_kind].format(self.build.ball_chain),
                      "multipliers": dict(zip(self._row_labels, st["lam"].tolist())),
                      "mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)}
         if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K
@@ -522,6 +579,7 @@ class MujocoSolver:
             m.eq_solref[:] = o["solref"]
             m.eq_solimp[:] = o["solimp"]
             m.dof_damping[:] = o["joint_damping_nmm_s_per_rad"]
+            m.dof_damping[_translational_dofs(m)] = o["translation_damping_ns_per_mm"]
             for key, tendons in self.build.line_tendons.items():
                 if key.rsplit("_", 1)[0] in [e.name for e in self.model.elements if e.type == "spring"]:
                     m.tendon_damping[self._ten[tendons[0]]] = o["spring_damping_ns_per_mm"]
@@ -566,6 +624,7 @@ class MujocoSolver:
             "solref": o["solref"], "solimp": o["solimp"], "timestep_s": float(m.opt.timestep),
             "integrator": "implicitfast", "spring_damping_ns_per_mm": o["spring_damping_ns_per_mm"],
             "joint_damping_nmm_s_per_rad": o["joint_damping_nmm_s_per_rad"],
+            "translation_damping_ns_per_mm": o["translation_damping_ns_per_mm"],
             "start": "newton equilibrium", "steps": steps, "simulated_time_s": steps * m.opt.timestep,
             "at_rest": at_rest, "rest_velocity_tol_mm_s": SETTLE_VEL_TOL_MM_S, "warnings": warnings,
             "newton_z_mm": [newton.z_gs_mm, newton.z_gd_mm],
@@ -581,6 +640,18 @@ class MujocoSolver:
                 f"MuJoCo settle did not come to rest ({status}, warnings {warnings}) after {steps} steps of "
                 f"{m.opt.timestep} s with solref {o['solref']}, solimp {o['solimp']}", res)
         return res
+
+
+def _translational_dofs(m) -> np.ndarray:
+    """Indices of the dofs that translate: slide joints and the first three of a free joint."""
+    out = []
+    for j in range(m.njnt):
+        t, a = int(m.jnt_type[j]), int(m.jnt_dofadr[j])
+        if t == int(mujoco.mjtJoint.mjJNT_SLIDE):
+            out.append(a)
+        elif t == int(mujoco.mjtJoint.mjJNT_FREE):
+            out += [a, a + 1, a + 2]
+    return np.array(out, dtype=int)
 
 
 __all__ = ["MujocoSolver", "ModelError"]

@@ -7,18 +7,31 @@ gravity off, masses irrelevant for statics).  Per side the tree is
   ``u`` of that line, so the joint angle is the right-hand rotation about ``u``);
 * SS chain  -> link on a universal joint at its chassis point (two axes normal to the link:
   no idle spin about its own line, unlike a link with two ball joints);
+* strut     -> (McPherson, eq. 40-41) the damper rod as a body on a prismatic joint *of the
+  carrier* along the design damper axis unit(N0 - N), its origin at the top mount N0, closed
+  to the chassis by a ball joint at N0.  The rod adds 1 coordinate and the ball 3 rows: a net
+  2 constraints on the carrier, exactly "the carrier-fixed damper axis passes through N0"
+  (the rod may spin about the axis with the carrier; the ball lets it tilt and turn).  The
+  ball's multipliers are the top-mount force; the rod is unloaded along the slide (the
+  strut's spring is a line element N0 - carrier point, outside the rod).  Unlike the two
+  cross-product components of eq. (40) as printed, this has no degenerate axis direction,
+  and any number of struts is handled the same way;
 * lever     -> revolute about the line through ``pivot`` along the side's lever axis, and its
   drop link on a universal joint at the lever end;
 * carrier   -> free flyer (origin at the wheel centre), so that every joint to the carrier is
   a loop closure whose multipliers are the joint reactions.
+
+The tree is the same for every mechanism (5SS, 1SR-3SS, 2SR-1SS, McPherson, ...): each chain
+type maps to its own sub-tree and closure, so a model needs no code of its own, and models
+with no levers, no anti-roll bar or no stops simply have fewer bodies and elements.
 
 Loops are closed by ``PointAnchorConstraintModel`` (3 rows: a ball joint).  Checked on pin
 4.1 (not the 3.x ``RigidConstraintModel`` convention): with joint 1 / joint 2 placements at
 the same design point, ``constraint_position_error = R1^T (p2 - p1)`` (R1: rotation of the
 constraint frame on joint 1) and ``jacobian`` is its derivative, so at closure
 ``J^T lam = (J_p2 - J_p1)^T (R1 lam)``: the constraint applies ``R1 lam`` to body 2 and
-``-R1 lam`` to body 1.  Joint 1 is always the carrier (or the arm carrying a drop link's
-lower end).
+``-R1 lam`` to body 1.  Joint 1 is the carrier (or the arm carrying a drop link's lower
+end), or the chassis (universe, R1 = I) for a strut's top mount.
 
 In the neutral configuration every local frame is aligned with the global axes and every
 point is at its design position, so the loops close at ``pin.neutral`` by construction.
@@ -69,7 +82,7 @@ class SideIndex:
     geometry: object                                   # comparison.model.SideGeometry
     joints: dict[str, int] = field(default_factory=dict)         # body key -> joint id
     origins: dict[str, np.ndarray] = field(default_factory=dict)  # body key -> design joint origin
-    axes: dict[str, np.ndarray] = field(default_factory=dict)     # revolute body key -> unit axis
+    axes: dict[str, np.ndarray] = field(default_factory=dict)     # revolute/strut body key -> unit axis
     up: dict[str, float] = field(default_factory=dict)            # revolute body key -> s
     frames: dict[tuple[str, str], int] = field(default_factory=dict)  # (body, point) -> frame id
     k_carrier_frame: int = -1                          # carrier frame at the design contact point
@@ -108,6 +121,18 @@ class PinocchioHalfCar:
                 self.body_row[(s, b)] = len(rows)
                 rows.append(mask)
         self.masks = np.array(rows)
+        # velocity columns that are rotations (the branch check): all of a revolute or
+        # universal joint, the angular half of the free flyer, none of a strut's slide
+        self.angular_v: dict[tuple[str, str], np.ndarray] = {}
+        for s in SIDES:
+            for b, j in self.sides[s].joints.items():
+                if j == 0:
+                    continue
+                jm = joints[j]
+                cols = np.arange(jm.idx_v, jm.idx_v + jm.nv)
+                kind = jm.shortname()
+                self.angular_v[(s, b)] = (cols[3:] if kind == "JointModelFreeFlyer"
+                                          else cols[:0] if kind.startswith("JointModelPrismatic") else cols)
         self.q_design = pin.neutral(self.model)
 
     # -- building ---------------------------------------------------------------------
@@ -144,6 +169,12 @@ class PinocchioHalfCar:
                 si.up[c.name] = up_sign(u, a, pts[c.carrier_point], f"chain '{c.name}' ({side})")
                 for p in (c.carrier_point, *c.arm_points):
                     self._frame(si, c.name, p)
+            elif c.type == "strut":
+                n0 = pts[c.chassis_points[0]]
+                d = unit(n0 - pts[c.carrier_point], f"strut '{c.name}' axis ({side})")
+                self._body(si, c.name, CARRIER, pin.JointModelPrismaticUnaligned(d), n0)
+                si.axes[c.name] = d
+                self._frame(si, c.name, c.chassis_points[0])
             else:
                 a = pts[c.chassis_points[0]]
                 d = unit(pts[c.carrier_point] - a, f"SS chain '{c.name}' ({side})")
@@ -182,7 +213,10 @@ class PinocchioHalfCar:
                                          slice(start, start + 3)))
 
         for c in m.chains:
-            close(f"{c.name}_carrier_{side}", c.carrier_point, CARRIER, c.name)
+            if c.type == "strut":  # the rod's top mount: ball to the chassis at N0
+                close(f"{c.name}_top_{side}", c.chassis_points[0], CHASSIS, c.name)
+            else:
+                close(f"{c.name}_carrier_{side}", c.carrier_point, CARRIER, c.name)
         for lv in m.levers:
             close(f"{lv.link_name}_{side}", lv.link_point, m.body_of(lv.link_point), lv.link_name)
 

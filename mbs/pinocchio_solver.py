@@ -20,6 +20,10 @@ each body is in equilibrium under its reactions, element forces and load (tested
   the pivot axis (the bushing's torque, reported under ``elements``).
 * ``{lever}_chassis_{side}``: the same for an anti-roll-bar lever (its axial moment is the
   bar's torque).
+* strut chains (McPherson): ``{chain}_chassis_{side}`` the top-mount force the chassis applies
+  to the damper rod at N0; ``{chain}_carrier_{side}`` the force (and moment about N0, ~0) the
+  rod applies to the carrier at N0, ``axis`` the current damper axis and ``axial_n`` the
+  force along it (~0: the slide carries none; the strut spring is a separate element).
 * ``{link_name}_{side}``: force the drop link applies to the body carrying its lower end,
   at ``point_mm``; ``axial_n`` (tension > 0); ``end_force_n`` the force the lever applies
   to the link at ``end_point_mm``.
@@ -41,7 +45,6 @@ from comparison.tolerances import CLOSURE_MM, RESIDUAL_N
 from .newton import Evaluation, NewtonReport, SingularConstraintError, basis, kkt_newton
 from .pinocchio_model import (
     CARRIER,
-    CHASSIS,
     Forces,
     PinocchioHalfCar,
     contact_point,
@@ -159,18 +162,10 @@ class PinocchioSolver:
         return q
 
     def _on_branch(self, q: np.ndarray) -> bool:
-        """Every joint within BRANCH_MAX_ANGLE_RAD of design (the carrier's rotation too)."""
+        """Every joint within BRANCH_MAX_ANGLE_RAD of design (the carrier's rotation too; a
+        strut's slide is a length, not checked)."""
         dq = pin.difference(self.car.model, self.car.q_design, q)
-        for s in SIDES:
-            for body, jid in self.car.sides[s].joints.items():
-                if body == CHASSIS:
-                    continue
-                j = self.car.model.joints[jid]
-                part = dq[j.idx_v:j.idx_v + j.nv]
-                ang = part[3:] if body == CARRIER else part
-                if np.linalg.norm(ang) > BRANCH_MAX_ANGLE_RAD:
-                    return False
-        return True
+        return all(np.linalg.norm(dq[cols]) <= BRANCH_MAX_ANGLE_RAD for cols in self.car.angular_v.values())
 
     # -- solving ----------------------------------------------------------------------
     def _newton(self, q0, loads, lam0=None) -> NewtonReport:
@@ -366,6 +361,9 @@ class PinocchioSolver:
 
         for s in SIDES:
             for c in m.chains:
+                if c.type == "strut":
+                    out.update(self._strut_reactions(s, c, f_on2, joint_force))
+                    continue
                 cl_name = f"{c.name}_carrier_{s}"
                 f_carrier = -f_on2[cl_name]
                 p = car.point(s, c.carrier_point, CARRIER)
@@ -395,3 +393,22 @@ class PinocchioSolver:
                             "axial_n": float(f_body @ (w - p) / np.linalg.norm(w - p)),
                             "end_force_n": fe.tolist(), "end_point_mm": oe.tolist()}
         return out, joint_check
+
+    def _strut_reactions(self, s, c, f_on2, joint_force) -> dict:
+        """A strut's top-mount force (ball multipliers) and what the rod applies to the carrier
+        through the slide (RNEA: minus the carrier's force on the rod), both at N0.  The rod
+        carries nothing else, so the slide's force equals the top-mount force, normal to the
+        damper axis, with no moment about N0 (eq. 40-41: the axis may only be pushed sideways)."""
+        car = self.car
+        n0 = car.point(s, c.chassis_points[0], c.name)
+        f_top = f_on2[f"{c.name}_top_{s}"]
+        f, mom, o = joint_force(s, c.name)  # the carrier's wrench on the rod, about the rod origin o
+        f_carrier = -f
+        m_carrier = -(mom + cross(o - n0, f))  # about N0
+        axis = car.rotation(s, CARRIER) @ car.sides[s].axes[c.name]
+        return {
+            f"{c.name}_chassis_{s}": {"force_n": f_top.tolist(), "point_mm": n0.tolist()},
+            f"{c.name}_carrier_{s}": {"force_n": f_carrier.tolist(), "moment_nmm": m_carrier.tolist(),
+                                      "point_mm": n0.tolist(), "axis": axis.tolist(),
+                                      "axial_n": float(f_carrier @ axis)},
+        }

@@ -54,9 +54,11 @@ def test_tree_and_closures_are_generic(model):
     car = PinocchioHalfCar(model)
     n_sr = sum(c.type == "SR" for c in model.chains)
     n_ss = sum(c.type == "SS" for c in model.chains)
+    n_st = sum(c.type == "strut" for c in model.chains)
     n_lv = len(model.levers)
-    # per side: free-flyer carrier 6, revolute arms 1, universal links 2, lever 1 + drop link 2
-    assert car.nv == 2 * (6 + n_sr + 2 * n_ss + 3 * n_lv)
+    # per side: free-flyer carrier 6, revolute arms 1, universal links 2, strut slides 1,
+    # lever 1 + drop link 2 (every mechanism: tests/test_pinocchio_mechanisms.py)
+    assert car.nv == 2 * (6 + n_sr + 2 * n_ss + n_st + 3 * n_lv)
     assert car.nc == 2 * 3 * (len(model.chains) + n_lv)
     assert car.nv - car.nc == 2  # Z_Gs, Z_Gd
     car.update(car.q_design)
@@ -193,67 +195,81 @@ def _geometric_load_moment(g, a, r, force, h=1e-4):
     return ((4 * d_dtheta(h / 2) - d_dtheta(h)) / 3).T @ force
 
 
-def test_every_body_is_in_equilibrium(model, table2):
-    """Reactions + element forces + load balance on every body, from the result alone."""
+def check_body_equilibrium(model, r, what) -> None:
+    """Reactions + element forces + load balance on every body, from the result alone, for
+    any mechanism: carrier, SR arms (with their bushings and the drop links and line
+    elements on them), SS links, strut rods, levers and drop links."""
+    R = r.extra["reactions"]
+    el = r.elements
     r_wheel = model.wheel_radius_mm
+    for s in SIDES:
+        geo = model.side(s)
+        pts = {**geo.points, **r.extra["points_mm"][s]}  # chassis points fixed, others moved
+        balances: dict[str, Balance] = {"carrier": Balance(pts[model.wheel_centre])}
+        for c in model.chains:
+            balances[c.name] = Balance(R[f"{c.name}_chassis_{s}"]["point_mm"])
+        for lv in model.levers:
+            balances[lv.name] = Balance(R[f"{lv.name}_chassis_{s}"]["point_mm"])
+
+        def on(body, f, p, moment=None, balances=balances):
+            if body in balances:
+                balances[body].force(f, p)
+                if moment is not None:
+                    balances[body].moment(moment)
+
+        # line elements, on whichever bodies carry their ends
+        for e in model.elements:
+            if e.type in ("spring", "bump_stop", "rebound_stop"):
+                p0, p1 = (np.array(pts[p]) for p in e.between)
+                u = (p1 - p0) / np.linalg.norm(p1 - p0)
+                f1 = el[f"{e.name}_{s}"].force * (-u if e.type == "rebound_stop" else u)  # on between[1]
+                on(model.body_of(e.between[1]), f1, p1)
+                on(model.body_of(e.between[0]), -f1, p0)
+        # the load at the geometric K
+        g = np.array(pts[model.wheel_centre])
+        load = np.array(r.loads_n[s])
+        on("carrier", load, g, _geometric_load_moment(g, np.array(r.extra["spindle_axis"][s]), r_wheel, load))
+        # guidance chains: carrier joint on the carrier, its opposite and the chassis joint on the arm
+        for c in model.chains:
+            ch, car = R[f"{c.name}_chassis_{s}"], R[f"{c.name}_carrier_{s}"]
+            m_car = np.array(car.get("moment_nmm", np.zeros(3)))
+            on("carrier", car["force_n"], car["point_mm"], m_car)
+            on(c.name, -np.array(car["force_n"]), car["point_mm"], -m_car)
+            on(c.name, ch["force_n"], ch["point_mm"], ch.get("moment_nmm"))
+            if c.type == "SR":
+                a0, a1 = geo.points[c.chassis_points[0]], geo.points[c.chassis_points[1]]
+                su = _up_axis((a1 - a0) / np.linalg.norm(a1 - a0), a0, geo.points[c.carrier_point])
+                for e in model.elements:
+                    if e.type == "bushing" and e.params["chain"] == c.name:
+                        balances[c.name].moment(-el[f"{e.name}_{s}"].force * su)
+            elif c.type == "SS":
+                assert ch["axial_n"] == pytest.approx(car["axial_n"])
+            else:  # strut: the slide pushes the carrier only normal to the damper axis, through N0
+                assert abs(car["axial_n"]) <= tol.BODY_EQUILIBRIUM_N, (what, s, c.name)
+                assert np.max(np.abs(m_car)) <= tol.BODY_EQUILIBRIUM_NMM, (what, s, c.name)
+        # levers and drop links
+        for lv in model.levers:
+            ch, dl = R[f"{lv.name}_chassis_{s}"], R[f"{lv.link_name}_{s}"]
+            bar = next(e for e in model.elements if e.type == "anti_roll_bar" and e.params["lever"] == lv.name)
+            su = _up_axis(geo.lever_axes[lv.name], geo.points[lv.pivot], geo.points[lv.end])
+            on(lv.name, ch["force_n"], ch["point_mm"], ch["moment_nmm"])
+            balances[lv.name].moment((-1 if s == "left" else 1) * el[bar.name].force * su)  # k(phi_l - phi_r)^2/2
+            on(lv.name, -np.array(dl["end_force_n"]), dl["end_point_mm"])
+            on(model.body_of(lv.link_point), dl["force_n"], dl["point_mm"])
+            b = Balance(dl["point_mm"])  # the drop link: a two-force member
+            b.force(dl["end_force_n"], dl["end_point_mm"])
+            b.force(-np.array(dl["force_n"]), dl["point_mm"])
+            b.check((what, s, lv.link_name))
+            u = np.subtract(dl["end_point_mm"], dl["point_mm"])
+            assert np.linalg.norm(np.cross(dl["force_n"], u / np.linalg.norm(u))) <= tol.BODY_EQUILIBRIUM_N
+        for body, b in balances.items():
+            b.check((what, s, body))
+    assert r.extra["tree_joint_residual"] <= tol.BODY_EQUILIBRIUM_NMM  # tree joints carry the bushing torques
+
+
+def test_every_body_is_in_equilibrium(model, table2):
     for ref, r in table2:
-        R = r.extra["reactions"]
-        el = r.elements
-        for s in SIDES:
-            geo = model.side(s)
-            pts = {**geo.points, **r.extra["points_mm"][s]}  # chassis points fixed, others moved
-            # carrier (free flyer): joints, line elements, load at the geometric K
-            g = np.array(pts[model.wheel_centre])
-            b = Balance(g)
-            for c in model.chains:
-                b.force(R[f"{c.name}_carrier_{s}"]["force_n"], R[f"{c.name}_carrier_{s}"]["point_mm"])
-            for e in model.elements:
-                if e.type in ("spring", "bump_stop", "rebound_stop"):
-                    p0, p1 = (np.array(pts[p]) for p in e.between)
-                    u = (p1 - p0) / np.linalg.norm(p1 - p0)
-                    f = el[f"{e.name}_{s}"].force * (-u if e.type == "rebound_stop" else u)
-                    assert model.body_of(e.between[1]) == "carrier"
-                    b.force(f, p1)
-            load = np.array(r.loads_n[s])
-            b.force(load, g)
-            b.moment(_geometric_load_moment(g, np.array(r.extra["spindle_axis"][s]), r_wheel, load))
-            b.check((ref.regime, s, "carrier"))
-            for c in model.chains:
-                ch = R[f"{c.name}_chassis_{s}"]
-                car = R[f"{c.name}_carrier_{s}"]
-                b = Balance(ch["point_mm"])
-                b.force(ch["force_n"], ch["point_mm"])
-                b.force(-np.array(car["force_n"]), car["point_mm"])
-                if c.type == "SR":
-                    a0, a1 = geo.points[c.chassis_points[0]], geo.points[c.chassis_points[1]]
-                    su = _up_axis((a1 - a0) / np.linalg.norm(a1 - a0), a0, geo.points[c.carrier_point])
-                    b.moment(ch["moment_nmm"])
-                    b.moment(-el[f"{[e.name for e in model.elements if e.params.get('chain') == c.name][0]}_{s}"]
-                             .force * su)
-                    for lv in model.levers:
-                        if lv.link_point in c.arm_points:
-                            dl = R[f"{lv.link_name}_{s}"]
-                            b.force(dl["force_n"], dl["point_mm"])
-                else:
-                    assert ch["axial_n"] == pytest.approx(car["axial_n"])
-                b.check((ref.regime, s, c.name))
-            for lv in model.levers:
-                ch, dl = R[f"{lv.name}_chassis_{s}"], R[f"{lv.link_name}_{s}"]
-                bar = next(e for e in model.elements if e.type == "anti_roll_bar" and e.params["lever"] == lv.name)
-                su = _up_axis(geo.lever_axes[lv.name], geo.points[lv.pivot], geo.points[lv.end])
-                b = Balance(ch["point_mm"])
-                b.force(ch["force_n"], ch["point_mm"])
-                b.moment(ch["moment_nmm"])
-                b.moment((-1 if s == "left" else 1) * el[bar.name].force * su)  # energy k(phi_l - phi_r)^2/2
-                b.force(-np.array(dl["end_force_n"]), dl["end_point_mm"])
-                b.check((ref.regime, s, lv.name))
-                b = Balance(dl["point_mm"])  # the drop link: a two-force member
-                b.force(dl["end_force_n"], dl["end_point_mm"])
-                b.force(-np.array(dl["force_n"]), dl["point_mm"])
-                b.check((ref.regime, s, lv.link_name))
-                u = np.subtract(dl["end_point_mm"], dl["point_mm"])
-                assert np.linalg.norm(np.cross(dl["force_n"], u / np.linalg.norm(u))) <= tol.BODY_EQUILIBRIUM_N
-        assert r.extra["tree_joint_residual"] <= tol.BODY_EQUILIBRIUM_NMM  # tree joints carry the bushing torques
+        check_body_equilibrium(model, r, ref.regime)
 
 
 def test_result_is_json_with_reactions(table2, model):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from ._common import add_json, add_model
 
-
 METHODS_HELP = "solver method (analytic: newton, fast, grid, hooke-jeeves; mujoco: newton, settle; pinocchio: newton)"
 
 

@@ -39,14 +39,14 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
-from comparison.errors import ConvergenceError, ModelError, TravelRangeError
+from comparison.errors import ConvergenceError, ModelError
 from comparison.model import MIRROR, SuspensionModel
 from comparison.result import ElementState, EquilibriumResult, SideState
 from comparison.solvers import check_force, check_load_mode, check_method, check_z0
 from comparison.tolerances import RESIDUAL_N
 
+from .bracketing import nested_roots
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics, KinematicState
 
@@ -284,33 +284,10 @@ class AnalyticSolver:
         z, it2 = self._solve_bracketing(fl, fr, z, tol)
         return z, MAX_NEWTON_ITERATIONS + it2, "converged (newton, bracketing fallback)"
 
-    def _root_1d(self, f, what: str, tol: float) -> float:
-        """Root of a decreasing-in-Z residual over the travel range by Brent's method."""
-        lo, hi = self.travel
-        f_lo, f_hi = f(lo), f(hi)
-        if f_lo < 0:
-            raise TravelRangeError(f"{what}: the equilibrium lies below the travel range (residual {f_lo:.6g} N "
-                                   f"at Z_G = {lo} mm still pulls the wheel down)")
-        if f_hi > 0:
-            raise TravelRangeError(f"{what}: the equilibrium lies above the travel range (residual {f_hi:.6g} N "
-                                   f"at Z_G = {hi} mm still pushes the wheel up)")
-        # xtol well below the cross-check tolerance; the residual tolerance is checked after.
-        return brentq(f, lo, hi, xtol=1e-12, rtol=4 * np.finfo(float).eps, maxiter=200)
-
     def _solve_bracketing(self, fl, fr, z, tol):
-        """Nested Brent: for each Z_Gd, F1 = 0 in Z_Gs; then F2(Z_Gs*(Z_Gd), Z_Gd) = 0."""
-        count = [0]
-        if self.decoupled(fl, fr):
-            zs = self._root_1d(lambda x: self._F(np.array([x, x]), fl, fr)[0], "left wheel", tol)
-            zd = self._root_1d(lambda x: self._F(np.array([zs, x]), fl, fr)[1], "right wheel", tol)
-            return np.array([zs, zd]), 2
-
-        def zs_of(zd):
-            count[0] += 1
-            return self._root_1d(lambda x: self._F(np.array([x, zd]), fl, fr)[0], "left wheel", tol)
-
-        zd = self._root_1d(lambda x: self._F(np.array([zs_of(x), x]), fl, fr)[1], "right wheel", tol)
-        return np.array([zs_of(zd), zd]), count[0]
+        """Nested Brent over the travel (analytic/bracketing.py) on the exact residuals."""
+        lo, hi = self.travel
+        return nested_roots(lambda a, b: self._F(np.array([a, b]), fl, fr), lo, hi, self.decoupled(fl, fr))
 
     # the paper's grid search ---------------------------------------------------------------
     def _objective(self, zs, zd, fl, fr) -> float:

@@ -374,27 +374,11 @@ class FastAnalytic:
         return F[0]
 
     def _bracket(self, fl, fr, tol) -> np.ndarray:
-        """Nested Brent on the tabulated residuals (as the exact solver's fallback); TravelRangeError
-        when the equilibrium is outside the travel."""
-        from scipy.optimize import brentq
+        """Nested Brent on the tabulated residuals, as the exact solver's fallback;
+        TravelRangeError when the equilibrium is outside the travel."""
+        from .bracketing import nested_roots
 
-        lo, hi = self.lo, self.hi
-
-        def root(f, what):
-            a, b = f(lo), f(hi)
-            if a < 0:
-                raise TravelRangeError(f"{what}: the equilibrium lies below the travel range (residual {a:.6g} N "
-                                       f"at Z_G = {lo} mm still pulls the wheel down)")
-            if b > 0:
-                raise TravelRangeError(f"{what}: the equilibrium lies above the travel range (residual {b:.6g} N "
-                                       f"at Z_G = {hi} mm still pushes the wheel up)")
-            return brentq(f, lo, hi, xtol=1e-12, rtol=4 * np.finfo(float).eps, maxiter=200)
-
-        def zs_of(zd):
-            return root(lambda x: self._scalar_F(x, zd, fl, fr)[0], "left wheel")
-
-        zd = root(lambda x: self._scalar_F(zs_of(x), x, fl, fr)[1], "right wheel")
-        return np.array([zs_of(zd), zd])
+        return nested_roots(lambda a, b: self._scalar_F(a, b, fl, fr), self.lo, self.hi)[0]
 
     # -- one case, full result ---------------------------------------------------------------
     def solve(self, fl: np.ndarray, fr: np.ndarray, z0=None, tol: float | None = None):

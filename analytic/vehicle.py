@@ -27,7 +27,6 @@ See docs/vehicle-loads.md for every equation and sign convention.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from comparison.errors import ModelError, RegimeError
+from comparison.model import read_toml
 
 G_ACC = 9.80665  # m/s^2, standard gravity
 
@@ -262,14 +262,7 @@ def _check_vehicle(v: Vehicle) -> None:
 
 def load_vehicle(folder: str | Path) -> Vehicle:
     """Read ``<folder>/vehicle.toml`` (format: docs/vehicle-loads.md)."""
-    folder = Path(folder)
-    path = folder / "vehicle.toml" if folder.is_dir() else folder
-    if not path.is_file():
-        raise ModelError(f"vehicle file {path} not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"vehicle file {path} is not valid TOML: {exc}") from exc
+    data, path = read_toml(folder, "vehicle.toml", "vehicle")
     return vehicle_from_dict(data, path.parent)
 
 

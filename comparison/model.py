@@ -312,16 +312,22 @@ def _check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chain
         raise ModelError(f"{what} has unknown type '{e.type}', expected one of {ELEMENT_TYPES}")
 
 
+def read_toml(path: str | Path, filename: str, kind: str) -> tuple[dict[str, Any], Path]:
+    """Parse ``path`` (a folder holding ``filename``, or the file itself); ModelError naming
+    the file when it is missing or not valid TOML."""
+    path = Path(path)
+    file = path / filename if path.is_dir() else path
+    if not file.is_file():
+        raise ModelError(f"{kind} file '{file}' does not exist")
+    try:
+        return tomllib.loads(file.read_text()), file
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{kind} file '{file}' is not valid TOML: {exc}") from exc
+
+
 def load_model(path: str | Path) -> SuspensionModel:
     """Read and validate a model folder (or its ``model.toml``)."""
-    path = Path(path)
-    file = path / "model.toml" if path.is_dir() else path
-    if not file.exists():
-        raise ModelError(f"model file '{file}' does not exist")
-    try:
-        data = tomllib.loads(file.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"model file '{file}' is not valid TOML: {exc}") from exc
+    data, file = read_toml(path, "model.toml", "model")
     return model_from_dict(data, folder=file.parent)
 
 

@@ -304,7 +304,7 @@ def test_missing_tables_and_file(raw, tmp_path):
     del data["masses"]["driver"]
     with pytest.raises(ModelError, match=r"masses\.driver"):
         vehicle_from_dict(data)
-    with pytest.raises(ModelError, match="not found"):
+    with pytest.raises(ModelError, match="does not exist"):
         load_vehicle(tmp_path)
 
 

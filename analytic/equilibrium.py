@@ -403,7 +403,12 @@ class AnalyticSolver:
                  "virtual_work_n": {"left": {**ls.contributions, **bar_rows["left"]},
                                     "right": {**rs.contributions, **bar_rows["right"]}}}
         if converged:
-            k = self.stiffness(z[0], z[1], fl, fr)
+            if self._fast is not None:
+                # the tabulated path's reduced stiffness: the exact derivative of the checked
+                # table, at no cost (central differences would take 8 position analyses)
+                k = -np.array(self._fast._scalar(z[0], z[1], list(fl), list(fr))[1])
+            else:
+                k = self.stiffness(z[0], z[1], fl, fr)
             eig = np.linalg.eigvalsh(0.5 * (k + k.T))
             extra |= {
                 "stiffness_n_per_mm": k.tolist(),

@@ -53,8 +53,12 @@ TABLE2_MM = 0.05
 REDUCED_SPEED_FD_REL = 1e-6
 FD_STEP_MM = 1e-3
 
-# Virtual-work residual vs. -dV/dZ + load work by fourth-order central differences (h = 1e-3 mm):
-# truncation V^(5) h^4 ~ 1e-12 N, round-off ~ 1e-16 * 3e5 N*mm / 1e-3 mm ~ 3e-8 N.
+# Virtual-work residual vs. -dPotential/dZ by fourth-order central differences, h = 1e-2 mm.
+# Round-off: the potential sums O(1e6) N*mm terms and the positions sit at their round-off floor
+# (~1e-13 mm x 4e3 N), so it is noisy at ~1e-9 N*mm; /12h with the stencil's weights -> ~1e-7 N.
+# Truncation: h^4 V^(5)/30 ~ 3e-10 N for V^(5) = O(1) N/mm^4 between the stops' breakpoints (the
+# 4h window must not straddle one).  Measured at Table 2's braking point: 2e-8 N.
+ENERGY_FD_STEP_MM = 1e-2
 ENERGY_FD_N = 1e-6
 
 # --- The fast analytic path (analytic/fast.py) -------------------------------------------

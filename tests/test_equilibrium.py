@@ -12,7 +12,7 @@ import pytest
 from analytic.elements import StepLaw
 from analytic.equilibrium import PAPER_EPSILON_N
 from comparison.errors import ConvergenceError, LoadError, TravelRangeError
-from comparison.tolerances import ENERGY_FD_N, FD_STEP_MM, RESIDUAL_N, TABLE2_MM
+from comparison.tolerances import ENERGY_FD_N, ENERGY_FD_STEP_MM, RESIDUAL_N, TABLE2_MM
 
 
 def test_eq42_law_is_continuous_and_matches_the_secants():
@@ -69,7 +69,7 @@ def test_virtual_work_is_minus_the_gradient_of_the_potential(model, analytic, re
     """Energy cross-check: at the solution and off it, F_i = -dPotential/dZ_i (central differences)."""
     ref = model.reference_equilibria[regime]
     r = analytic.solve(ref.left_n, ref.right_n)
-    h = FD_STEP_MM
+    h = ENERGY_FD_STEP_MM
     for z in (r.z, r.z + np.array([3.1, -2.7])):
         z = np.clip(z, *model.travel_z_g_mm)
         F = analytic.residuals(z[0], z[1], ref.left_n, ref.right_n)
@@ -80,9 +80,7 @@ def test_virtual_work_is_minus_the_gradient_of_the_potential(model, analytic, re
             def V(k, e=e, z=z):
                 return analytic.potential(*(z + k * e), ref.left_n, ref.right_n)
 
-            # fourth-order central difference: the h^2 truncation of the plain one (third
-            # derivative x h^2/6, ~1e-6 N where a stiff stop meets the kinematic curvature)
-            # would be as large as the error it is meant to catch
+            # fourth-order central difference (tolerances.py: step and error budget)
             grad = (8 * (V(1) - V(-1)) - (V(2) - V(-2))) / (12 * h)
             # a stop breakpoint inside [z-h, z+h] would spoil the difference; none is at these points
             assert abs(F[i] + grad) <= ENERGY_FD_N * max(1.0, abs(F[i]) / 1e3), (regime, z, i)

@@ -49,8 +49,9 @@ _DG2 = np.hstack([np.zeros((3, 6)), _I3])
 _UNKNOWN = np.array([0, 1, 3, 4, 5, 6, 7, 8])   # s indices of u (Z_G, index 2, is given)
 
 MAX_NEWTON_ITERATIONS = 30
-# Iterate updates below this (mm) end the iteration (eq. 29-30's epsilon, taken tight).
-NEWTON_STEP_TOL_MM = 1e-11
+# Newton ends when every row of eq. (19), as a length, is below this (mm): about 10 times the
+# round-off floor of O(1e3) mm coordinates, and 1000 times inside CLOSURE_MM.
+NEWTON_CLOSURE_MM = 1e-12
 # A step this long (mm) means Newton left the assembly branch (links are O(100) mm).
 MAX_NEWTON_STEP_MM = 200.0
 # Larger jumps in Z_G are taken in steps of this size so Newton stays on the assembly branch.
@@ -62,6 +63,20 @@ def _unit_and_jac(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     n = math.sqrt(w @ w)
     e = w / n
     return e, (_I3 - np.outer(e, e)) / n, n
+
+
+def _frozen_zero() -> np.ndarray:
+    """A read-only zero 3-vector: the reduced speed of a chassis point, shared between states."""
+    z = np.zeros(3)
+    z.flags.writeable = False
+    return z
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ~25 us per call on 3-vectors, this ~1 us)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -90,7 +105,7 @@ def carrier_frame(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     day = day_dw @ (_DG - dp)
     az, daz_dw, _ = _unit_and_jac(g2 - p)
     daz = daz_dw @ (_DG2 - dp)
-    ax = np.cross(ay, az)
+    ax = _cross(ay, az)
     dax = -_skew(az) @ day + _skew(ay) @ daz
     a = np.column_stack([ax, ay, az])
     da = np.stack([dax, day, daz], axis=1)        # da[i, j, k] = d a_ij / d s_k
@@ -166,6 +181,7 @@ class SideKinematics:
         geo = model.side(side)
         pts = geo.points
         self.chassis_points = {p: pts[p] for p in model.bodies["chassis"]}
+        self._chassis_speeds = {p: _frozen_zero() for p in model.bodies["chassis"]}
         self.wheel_radius = model.wheel_radius_mm
         self.travel = model.travel_z_g_mm
         g = pts[model.wheel_centre]
@@ -229,18 +245,30 @@ class SideKinematics:
                 # e_2 of the design axis: always independent.  These two rows are lengths (mm).
                 axis_d = (ch[0] - m) / np.linalg.norm(ch[0] - m)
                 helper = _I3[int(np.argmin(np.abs(axis_d)))]
-                n1 = np.cross(axis_d, helper)
+                n1 = _cross(axis_d, helper)
                 n1 /= np.linalg.norm(n1)
-                n2 = np.cross(axis_d, n1)
+                n2 = _cross(axis_d, n1)
                 cd.normals_local = np.array([a0.T @ n1, a0.T @ n2])
             self.chains.append(cd)
         self.arm_point_chain = {ap: cd for cd in self.chains for ap in cd.arm_points}
         # Scale of each row of eq. (19) to a length error (mm): d|w|^2 = 2|w| d|w| for the
         # distance rows; the strut rows are lengths already.
-        scales = [2 * np.sqrt(self.tri2)]
-        for cd in self.chains:
-            scales.append(np.ones(2) if cd.type == "strut" else 2 * np.sqrt(cd.lengths2))
-        self.row_scale = np.concatenate(scales)
+        # The guidance rows of eq. (19) as arrays, so that one numpy expression evaluates all of
+        # them: distance rows (SR: 2, SS: 1) first, then the strut rows.
+        dist = [(cd.carrier_index, q, l2) for cd in self.chains if cd.type != "strut"
+                for q, l2 in zip(cd.chassis, cd.lengths2)]
+        self._dist_index = np.array([d[0] for d in dist], dtype=int)
+        self._dist_chassis = np.array([d[1] for d in dist]).reshape(-1, 3)
+        self._dist_l2 = np.array([d[2] for d in dist])
+        self._dist_local = self.carrier_local[self._dist_index]
+        strut = [(cd.carrier_index, cd.chassis[0], e) for cd in self.chains if cd.type == "strut"
+                 for e in cd.normals_local]
+        self._strut_index = np.array([t[0] for t in strut], dtype=int)
+        self._strut_chassis = np.array([t[1] for t in strut]).reshape(-1, 3)
+        self._strut_normals = np.array([t[2] for t in strut]).reshape(-1, 3)
+        self._strut_local = self.carrier_local[self._strut_index]
+        self._n_dist = len(dist)
+        self.row_scale = np.concatenate([2 * np.sqrt(self.tri2), 2 * np.sqrt(self._dist_l2), np.ones(len(strut))])
 
         self.levers: list[_LeverData] = []
         for lv in model.levers:
@@ -253,7 +281,7 @@ class SideKinematics:
                 raise ModelError(f"lever '{lv.name}': end '{lv.end}' lies on the lever axis")
             e1 = r / rad
             link = float(np.linalg.norm(w - pts[lv.link_point]))
-            self.levers.append(_LeverData(lv.name, lv.end, lv.link_point, piv, u, centre, e1, np.cross(u, e1),
+            self.levers.append(_LeverData(lv.name, lv.end, lv.link_point, piv, u, centre, e1, _cross(u, e1),
                                           rad, link, up_sign(u, centre, w, f"lever '{lv.name}'")))
 
         self._last_s = self.s_design.copy()
@@ -297,33 +325,35 @@ class SideKinematics:
         jac[2] = 2 * v2 @ (_DG1 - _DG)
         # eq. (20) and (28): M = P + A m, dM/ds = dP/ds + sum_j m_j dA[:, j]/ds
         pts = p + self.carrier_local @ a.T
-        row = 3
-        for c in self.chains:
-            m_local = self.carrier_local[c.carrier_index]
-            m = pts[c.carrier_index]
-            dm = dp + np.einsum("j,ijk->ik", m_local, da)
-            if c.type == "strut":
-                # eq. (40)-(41): e_k . (N0 - N) = 0, e_k = A e_k_local (carrier-fixed normals)
-                w = c.chassis[0] - m
-                for e_local in c.normals_local:
-                    e = a @ e_local
-                    de = np.einsum("j,ijk->ik", e_local, da)
-                    res[row] = e @ w
-                    jac[row] = w @ de - e @ dm
-                    row += 1
-                continue
-            for q, l2 in zip(c.chassis, c.lengths2):
-                w = m - q
-                res[row] = w @ w - l2
-                jac[row] = 2 * w @ dm         # eq. (27)
-                row += 1
+        nd = self._n_dist
+        w = pts[self._dist_index] - self._dist_chassis
+        res[3:3 + nd] = np.einsum("ri,ri->r", w, w) - self._dist_l2
+        dm = dp[None] + np.einsum("rj,ijk->rik", self._dist_local, da)
+        jac[3:3 + nd] = 2.0 * np.einsum("ri,rik->rk", w, dm)          # eq. (27)
+        if len(self._strut_index):
+            # eq. (40)-(41), written as e_k . (N0 - N) = 0 with carrier-fixed normals e_k = A e_k,local
+            wn = self._strut_chassis - pts[self._strut_index]
+            e = self._strut_normals @ a.T
+            de = np.einsum("rj,ijk->rik", self._strut_normals, da)
+            dn = dp[None] + np.einsum("rj,ijk->rik", self._strut_local, da)
+            res[3 + nd:] = np.einsum("ri,ri->r", e, wn)
+            jac[3 + nd:] = np.einsum("ri,rik->rk", wn, de) - np.einsum("ri,rik->rk", e, dn)
         return res, jac, pts, (p, a, dp, da)
 
-    def _newton(self, z_g: float, s0: np.ndarray) -> tuple[np.ndarray, int]:
+    def _newton(self, z_g: float, s0: np.ndarray):
+        """Newton-Kantorovich on eq. (19) at Z_G = z_g from s0; returns the solution, the
+        iteration count and the evaluation (residuals, Jacobian, frame) at the solution.
+
+        It stops when the closure is at round-off level (NEWTON_CLOSURE_MM), which at quadratic
+        convergence is one iteration before the paper's step test (eq. 29-30) would stop it,
+        so the final evaluation also serves the reduced speeds of eq. (39)."""
         s = s0.copy()
         s[2] = z_g
         for it in range(1, MAX_NEWTON_ITERATIONS + 1):
-            res, jac, _, _ = self._residual_jacobian(s)
+            ev = self._residual_jacobian(s)
+            res, jac = ev[0], ev[1]
+            if float(np.max(np.abs(res) / self.row_scale)) <= NEWTON_CLOSURE_MM:
+                return s, it - 1, ev
             try:
                 du = np.linalg.solve(jac[:, _UNKNOWN], -res)   # step d of the paper (Gauss-Jordan)
             except np.linalg.LinAlgError as exc:
@@ -334,8 +364,6 @@ class SideKinematics:
                 raise AssemblyError(f"{self.side} side: the mechanism does not assemble at Z_G = {z_g} mm "
                                     f"(Newton step {step:.3g} mm)")
             s[_UNKNOWN] += du
-            if step < NEWTON_STEP_TOL_MM:                    # eq. (29)-(30)
-                return s, it
         raise AssemblyError(f"{self.side} side: eq. (19) did not converge at Z_G = {z_g} mm in "
                             f"{MAX_NEWTON_ITERATIONS} iterations; the mechanism does not assemble there")
 
@@ -361,23 +389,23 @@ class SideKinematics:
             start = self._last_s + self._last_ds * gap if abs(gap) <= CONTINUATION_STEP_MM else self._last_s
         else:
             start = s0
-        s, iters = self._continue(z_g, start)
-        state = self._state(z_g, s, iters)
+        s, iters, ev = self._continue(z_g, start)
+        state = self._state(z_g, s, iters, ev)
         self._last_s, self._last_ds = s, state.ds
         return state
 
-    def _continue(self, z_g: float, start: np.ndarray) -> tuple[np.ndarray, int]:
+    def _continue(self, z_g: float, start: np.ndarray):
         gap = z_g - start[2]
         n_steps = max(1, int(math.ceil(abs(gap) / CONTINUATION_STEP_MM)))
         s, total = start.copy(), 0
         for k in range(1, n_steps + 1):
-            s, it = self._newton(start[2] + gap * k / n_steps, s)
+            s, it, ev = self._newton(start[2] + gap * k / n_steps, s)
             total += it
-        return s, total
+        return s, total, ev
 
     # -- everything else at a solved position ----------------------------------------------
-    def _state(self, z_g: float, s: np.ndarray, iterations: int) -> KinematicState:
-        res, jac, cpts, (p, a, dp, da) = self._residual_jacobian(s)
+    def _state(self, z_g: float, s: np.ndarray, iterations: int, ev=None) -> KinematicState:
+        res, jac, cpts, (p, a, dp, da) = ev if ev is not None else self._residual_jacobian(s)
         # eq. (39): A v = B, the derivative of eq. (19) along Z_G
         ds = np.zeros(9)
         ds[2] = 1.0
@@ -386,7 +414,7 @@ class SideKinematics:
         da_dz = da @ ds                                     # 3x3
         cspeeds = dp_dz + self.carrier_local @ da_dz.T
         points = dict(self.chassis_points)
-        speeds = {n: np.zeros(3) for n in self.chassis_points}
+        speeds = dict(self._chassis_speeds)
         for i, n in enumerate(self.carrier_names):
             points[n], speeds[n] = cpts[i], cspeeds[i]
         angles, rates = {}, {}
@@ -394,8 +422,8 @@ class SideKinematics:
             m, dm = cpts[c.carrier_index], cspeeds[c.carrier_index]
             if c.type == "SR":
                 r = (m - c.chassis[0]) - ((m - c.chassis[0]) @ c.axis) * c.axis
-                ang = math.atan2(np.cross(c.r0_perp, r) @ c.axis, c.r0_perp @ r)
-                rate = (np.cross(c.axis, r) @ dm) / (r @ r)
+                ang = math.atan2(_cross(c.r0_perp, r) @ c.axis, c.r0_perp @ r)
+                rate = (_cross(c.axis, r) @ dm) / (r @ r)
                 angles[c.name], rates[c.name] = c.up_sign * ang, c.up_sign * rate
                 # Points on the arm: the paper locates them by their distances to M_i and the
                 # two axis points (a system like eq. 31).  Its solution is the rigid rotation of
@@ -405,7 +433,7 @@ class SideKinematics:
                 rot = _rotation(c.axis, ang)
                 for ap, x0 in c.arm_points.items():
                     x = c.chassis[0] + rot @ (x0 - c.chassis[0])
-                    points[ap], speeds[ap] = x, rate * np.cross(c.axis, x - c.chassis[0])
+                    points[ap], speeds[ap] = x, rate * _cross(c.axis, x - c.chassis[0])
         for lv in self.levers:
             w, dw, phi, dphi = self._lever(lv, points[lv.link_point], speeds[lv.link_point])
             points[lv.end], speeds[lv.end] = w, dw
@@ -442,7 +470,7 @@ class SideKinematics:
         phi = prev + _wrap(phi - prev)
         self._last_lever_phi[lv.name] = phi
         w = lv.centre + lv.radius * (math.cos(phi) * lv.e1 + math.sin(phi) * lv.e2)
-        tangent = np.cross(lv.axis, w - lv.centre)
+        tangent = _cross(lv.axis, w - lv.centre)
         # d/dZ of |W - R|^2 = l^2:  (W - R).(dphi * tangent - dR) = 0
         dphi = ((w - r) @ dr) / ((w - r) @ tangent)
         return w, dphi * tangent, phi, dphi

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from comparison.errors import ModelError, RegimeError
-from comparison.model import read_toml
+from comparison.model import read_number, read_toml
 
 G_ACC = 9.80665  # m/s^2, standard gravity
 
@@ -130,21 +130,6 @@ class Vehicle:
         return self
 
 
-def _num(table: dict, key: str, what: str, *, positive=False, nonneg=False, default=None) -> float:
-    if key not in table:
-        if default is not None:
-            return float(default)
-        raise ModelError(f"{what} is missing '{key}'")
-    v = table[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ModelError(f"{what} '{key}' is {v!r}, expected a finite number")
-    if positive and v <= 0:
-        raise ModelError(f"{what} '{key}' is {v}, expected > 0")
-    if nonneg and v < 0:
-        raise ModelError(f"{what} '{key}' is {v}, expected >= 0")
-    return float(v)
-
-
 def _vec3(value: Any, what: str) -> np.ndarray:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise ModelError(f"{what} must be a list of 3 numbers [x, y, z] (mm), got {value!r}")
@@ -174,11 +159,11 @@ def vehicle_from_dict(data: dict[str, Any], folder: Path | None = None) -> Vehic
         t = ms.get(key)
         if not isinstance(t, dict):
             raise ModelError(f"{where} is missing the table [masses.{key}] (eq. 1: G_o, G_s, G_i)")
-        masses[key] = MassItem(key, _num(t, "mass_kg", f"masses.{key}"),
+        masses[key] = MassItem(key, read_number(t, "mass_kg", f"masses.{key}"),
                                _vec3(t.get("centre_mm"), f"masses.{key} 'centre_mm'"))
     share = v.get("roll_moment_front_share")
     if not isinstance(share, str):
-        share = _num(v, "roll_moment_front_share", "vehicle")
+        share = read_number(v, "roll_moment_front_share", "vehicle")
     regimes = data.get("regimes", {})
     if not isinstance(regimes, dict) or not all(isinstance(t, dict) for t in regimes.values()):
         raise ModelError(f"{where}: [regimes] must hold one table per regime, [regimes.<name>]")
@@ -186,24 +171,24 @@ def vehicle_from_dict(data: dict[str, Any], folder: Path | None = None) -> Vehic
         name=str(v.get("name", folder.name if folder else "vehicle")),
         description=str(v.get("description", "")),
         source=str(v.get("source", "")),
-        wheelbase_mm=_num(v, "wheelbase_mm", "vehicle"),
-        track_front_mm=_num(v, "track_front_mm", "vehicle"),
-        track_rear_mm=_num(v, "track_rear_mm", "vehicle"),
+        wheelbase_mm=read_number(v, "wheelbase_mm", "vehicle"),
+        track_front_mm=read_number(v, "track_front_mm", "vehicle"),
+        track_rear_mm=read_number(v, "track_rear_mm", "vehicle"),
         drive=str(v.get("drive", "")),
         parking_brake=str(v.get("parking_brake", "rear")),
         roll_moment_front_share=share,
         masses=masses,
-        wheel_radius_mm=_num(w, "radius_mm", "wheels"),
-        wheel_inertia_kgm2=_num(w, "inertia_kgm2", "wheels"),
-        air_density_kgm3=_num(a, "air_density_kgm3", "aero"),
-        drag_coefficient_x=_num(a, "drag_coefficient_x", "aero"),
-        drag_coefficient_y=_num(a, "drag_coefficient_y", "aero"),
-        frontal_area_m2=_num(a, "frontal_area_m2", "aero"),
-        lateral_area_m2=_num(a, "lateral_area_m2", "aero"),
+        wheel_radius_mm=read_number(w, "radius_mm", "wheels"),
+        wheel_inertia_kgm2=read_number(w, "inertia_kgm2", "wheels"),
+        air_density_kgm3=read_number(a, "air_density_kgm3", "aero"),
+        drag_coefficient_x=read_number(a, "drag_coefficient_x", "aero"),
+        drag_coefficient_y=read_number(a, "drag_coefficient_y", "aero"),
+        frontal_area_m2=read_number(a, "frontal_area_m2", "aero"),
+        lateral_area_m2=read_number(a, "lateral_area_m2", "aero"),
         pressure_centre_mm=_vec3(a.get("pressure_centre_mm"), "aero 'pressure_centre_mm'"),
-        adhesion=_num(r, "adhesion", "road"),
-        rolling_resistance=_num(r, "rolling_resistance", "road"),
-        lateral_friction=_num(r, "lateral_friction", "road"),
+        adhesion=read_number(r, "adhesion", "road"),
+        rolling_resistance=read_number(r, "rolling_resistance", "road"),
+        lateral_friction=read_number(r, "lateral_friction", "road"),
         regimes={str(k): dict(t) for k, t in regimes.items()},
         folder=folder,
     )

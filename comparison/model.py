@@ -227,8 +227,13 @@ def _vec3(value: Any, what: str) -> np.ndarray:
     return np.array(out)
 
 
-def _number(table: dict, key: str, what: str, *, positive: bool = False, nonneg: bool = False) -> float:
+def read_number(table: dict, key: str, what: str, *, positive: bool = False, nonneg: bool = False,
+                default: float | None = None) -> float:
+    """``table[key]`` as a finite float (``default`` when absent, if given), or a ModelError
+    naming ``what`` and the key."""
     if key not in table:
+        if default is not None:
+            return float(default)
         raise ModelError(f"{what} is missing '{key}'")
     v = table[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -289,25 +294,25 @@ def _check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chain
     if e.type == "spring":
         law = p.get("law", "linear")
         if law == "linear":
-            _number(p, "stiffness_n_per_mm", what, positive=True)
+            read_number(p, "stiffness_n_per_mm", what, positive=True)
         elif law == "eq42":
             check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
         else:
             raise ModelError(f"{what} law '{law}' is unknown, expected 'linear' or 'eq42'")
-        _number(p, "free_length_mm", what, positive=True)
+        read_number(p, "free_length_mm", what, positive=True)
     elif e.type in ("bump_stop", "rebound_stop"):
-        _number(p, "contact_length_mm", what, positive=True)
+        read_number(p, "contact_length_mm", what, positive=True)
         check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
     elif e.type == "bushing":
         ch = _require(p, "chain", what)
         if ch not in chains or chains[ch].type != "SR":
             raise ModelError(f"{what} 'chain' is '{ch}', expected the name of an SR chain")
-        _number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
+        read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
     elif e.type == "anti_roll_bar":
         lv = _require(p, "lever", what)
         if lv not in levers:
             raise ModelError(f"{what} 'lever' is '{lv}', expected one of {sorted(levers)}")
-        _number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
+        read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
     else:
         raise ModelError(f"{what} has unknown type '{e.type}', expected one of {ELEMENT_TYPES}")
 
@@ -367,7 +372,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         if ctype == "strut" and np.linalg.norm(hardpoints[cp[0]] - hardpoints[car]) < 1.0:
             raise ModelError(f"{what}: strut points {cp[0]} and {car} coincide; the damper axis is undefined")
         if "length_mm" in c:
-            length = _number(c, "length_mm", what, positive=True)
+            length = read_number(c, "length_mm", what, positive=True)
             if ctype != "SS":
                 raise ModelError(f"{what}: 'length_mm' applies to SS links only")
             design = float(np.linalg.norm(hardpoints[car] - hardpoints[cp[0]]))
@@ -474,8 +479,8 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
             regime=_require(r, "regime", what),
             left_n=_vec3(_require(r, "left_n", what), f"{what} 'left_n'"),
             right_n=_vec3(_require(r, "right_n", what), f"{what} 'right_n'"),
-            z_gs_mm=_number(r, "z_gs_mm", what),
-            z_gd_mm=_number(r, "z_gd_mm", what),
+            z_gs_mm=read_number(r, "z_gs_mm", what),
+            z_gd_mm=read_number(r, "z_gd_mm", what),
         ))
 
     return SuspensionModel(

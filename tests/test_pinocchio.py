@@ -15,6 +15,7 @@ from comparison.errors import AssemblyError, ConvergenceError, LoadError, Travel
 from comparison.model import SIDES
 from mbs.pinocchio_model import PinocchioHalfCar, contact_point
 from mbs.pinocchio_solver import PinocchioSolver
+from tests.helpers import assert_results_agree
 
 SWEEP_N = np.arange(0.0, 5001.0, 100.0)
 
@@ -113,13 +114,7 @@ def test_sweep_is_s_shaped(sweep):
         assert r.z_gs_mm == pytest.approx(r.z_gd_mm, abs=tol.Z_AGREEMENT_MM)  # symmetric load
 
 
-def _agree(ra, rp, what):
-    assert abs(ra.z_gs_mm - rp.z_gs_mm) <= tol.Z_AGREEMENT_MM, what
-    assert abs(ra.z_gd_mm - rp.z_gd_mm) <= tol.Z_AGREEMENT_MM, what
-    assert set(ra.elements) == set(rp.elements), what
-    for k, e in ra.elements.items():
-        assert abs(e.force - rp.elements[k].force) <= tol.ELEMENT_FORCE_AGREEMENT_N, (what, k)
-        assert e.active == rp.elements[k].active, (what, k)
+_agree = assert_results_agree
 
 
 @needs_analytic

@@ -21,6 +21,7 @@ from comparison.model import SIDES, load_model, model_from_dict
 from mbs.pinocchio_model import PinocchioHalfCar, contact_point
 from mbs.pinocchio_solver import PinocchioSolver
 from tests.conftest import REFERENCE, ROOT
+from tests.helpers import assert_results_agree
 from tests.test_pinocchio import check_body_equilibrium
 
 STEP_N = 100.0
@@ -225,13 +226,7 @@ def test_sweep_converges_over_the_load_range(case):
         e.name for e in m.elements if not e.per_side}
 
 
-def _agree(ra, rp, what):
-    assert abs(ra.z_gs_mm - rp.z_gs_mm) <= tol.Z_AGREEMENT_MM, what
-    assert abs(ra.z_gd_mm - rp.z_gd_mm) <= tol.Z_AGREEMENT_MM, what
-    assert set(ra.elements) == set(rp.elements), what
-    for k, e in ra.elements.items():
-        assert abs(e.force - rp.elements[k].force) <= tol.ELEMENT_FORCE_AGREEMENT_N, (what, k)
-        assert e.active == rp.elements[k].active, (what, k)
+_agree = assert_results_agree
 
 
 def test_sweep_agrees_with_analytic(case):

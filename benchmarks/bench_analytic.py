@@ -3,8 +3,8 @@
     .venv/bin/python benchmarks/bench_analytic.py [--quick]
 
 * one warm-started position analysis (section 4), median over many calls;
-* one equilibrium by the fast method (newton) and by the paper's grid search and Hooke-Jeeves at
-  the same tolerance (the paper's epsilon = 0.001 N), and their ratios.
+* one equilibrium by the tabulated fast path, the exact Newton, and the paper's grid search and
+  Hooke-Jeeves at the same tolerance (the paper's epsilon = 0.001 N), and their ratios.
 """
 
 from __future__ import annotations
@@ -46,15 +46,15 @@ def main() -> None:
     for ref in (cases[0], cases[4]):
         line = [f"{ref.regime:22s}"]
         times = {}
-        for method, reps in (("newton", 5 if args.quick else 30), ("hooke-jeeves", 2 if args.quick else 5),
+        for method, reps in (("fast", 20 if args.quick else 200), ("newton", 5 if args.quick else 30),
+                             ("hooke-jeeves", 2 if args.quick else 5),
                              ("grid", 1 if args.quick else 2)):
             med, _ = median_time(lambda i, ref=ref, method=method: solver.solve(ref.left_n, ref.right_n, method=method,
                                                                                 tol=PAPER_EPSILON_N),
                                  reps + 1)
             times[method] = med
             line.append(f"{method} {med * 1e3:9.2f} ms")
-        line.append(f"grid/newton {times['grid'] / times['newton']:7.0f}x  hooke-jeeves/newton "
-                    f"{times['hooke-jeeves'] / times['newton']:5.1f}x")
+        line.append(f"grid/fast {times['grid'] / times['fast']:7.0f}x  grid/newton {times['grid'] / times['newton']:6.0f}x")
         print("  ".join(line))
     med, _ = median_time(lambda i: solver.solve(cases[i % 5].left_n, cases[i % 5].right_n), 26)
     print(f"newton at its own tolerance (1e-7 N), Table 2 cases: median {med * 1e3:.2f} ms")

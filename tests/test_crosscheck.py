@@ -103,3 +103,19 @@ def test_fine_figure8_sweep(model):
     pts = run_sweep(model, symmetric_loads(np.arange(0.0, 5000.0 + 1e-9, 5.0)), ALL_SOLVERS)
     for pair, d in pair_differences(pts, ALL_SOLVERS).items():
         assert d.max() <= Z_AGREEMENT_MM, pair
+
+
+@pytest.mark.parametrize("name", ["fivelink_rear", "sr3ss_rear", "mcpherson_rear"])
+def test_every_model_agrees_between_every_pair(name):
+    """Issue 9: the three-solver agreement over each model's own load range."""
+    from comparison.model import load_model
+    from tests.conftest import ROOT
+
+    m = load_model(ROOT / "assets" / name)
+    lo, hi = m.load_range_n
+    pts = run_sweep(m, symmetric_loads(np.linspace(lo, hi, 13)) + sweep_loads("roll", [600.0, 1200.0], 3000.0),
+                    ALL_SOLVERS)
+    for pair, d in pair_differences(pts, ALL_SOLVERS).items():
+        assert d.max() <= Z_AGREEMENT_MM, (name, pair)
+    for pair, (worst, where) in element_force_differences(pts, ALL_SOLVERS).items():
+        assert worst <= ELEMENT_FORCE_AGREEMENT_N, (name, pair, where)

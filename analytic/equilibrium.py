@@ -184,8 +184,8 @@ class AnalyticSolver:
         self.evaluations = 0
         if method == "fast":
             fast = self.fast
-            z, it = fast.solve(fl, fr, z0, tol)
-            return fast.result(z, fl, fr, it, time.perf_counter() - t0)
+            z, it, fj = fast.solve(fl, fr, z0, tol)
+            return fast.result(z, fl, fr, it, time.perf_counter() - t0, fj=fj)
         run = {"newton": self._solve_newton, "grid": self._solve_grid, "hooke-jeeves": self._solve_hooke_jeeves}[method]
         default_tol = RESIDUAL_N if method == "newton" else PAPER_EPSILON_N
         z, iterations, status = run(fl, fr, z0, default_tol if tol is None else tol)
@@ -246,7 +246,7 @@ class AnalyticSolver:
         z = np.clip(z, lo, hi)
         fast = self._fast_or_none()
         if fast is not None:
-            z, _ = fast.solve_one(fl, fr, z, tol)
+            z, _, _, _ = fast.solve_one(fl, fr, z, tol)
             F = self._F(z, fl, fr)
             for it in range(1, MAX_POLISH_ITERATIONS + 1):
                 if np.max(np.abs(F)) <= tol:

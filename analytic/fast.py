@@ -271,8 +271,9 @@ class FastAnalytic:
                 J[1][1] += -bar.k * rr * rr + torque * dvr[cr[kr]]
         return g, J
 
-    def solve_one(self, fl, fr, z0=None, tol: float | None = None) -> tuple[np.ndarray, int]:
-        """Damped Newton for one load case in floats; the bracketing fallback at a stall."""
+    def solve_one(self, fl, fr, z0=None, tol: float | None = None):
+        """Damped Newton for one load case in floats; the bracketing fallback at a stall.
+        Returns the point, the iteration count, and F, dF/dZ there (for the result)."""
         from comparison.tolerances import RESIDUAL_N
 
         tol = RESIDUAL_N if tol is None else tol
@@ -282,7 +283,7 @@ class FastAnalytic:
         F, J = self._scalar(zs, zd, fl, fr)
         for it in range(1, MAX_ITERATIONS + 1):
             if max(abs(F[0]), abs(F[1])) <= tol:
-                return np.array([zs, zd]), it - 1
+                return np.array([zs, zd]), it - 1, F, J
             det = J[0][0] * J[1][1] - J[0][1] * J[1][0]
             if det == 0.0 or not math.isfinite(det):
                 break
@@ -293,7 +294,8 @@ class FastAnalytic:
             merit, t = math.hypot(F[0], F[1]), 1.0
             for _ in range(40):              # backtracking on |F|: the kinks of eq. (42)
                 zs_t, zd_t = min(hi, max(lo, zs + t * ds)), min(hi, max(lo, zd + t * dd))
-                Ft, _ = self._scalar(zs_t, zd_t, fl, fr, want_jac=False)
+                # with the Jacobian: the full step is usually accepted, and then it is needed
+                Ft, Jt = self._scalar(zs_t, zd_t, fl, fr)
                 if math.hypot(Ft[0], Ft[1]) < (1 - 1e-4 * t) * merit:
                     break
                 t *= 0.5
@@ -301,10 +303,10 @@ class FastAnalytic:
                 break
             if (zs_t, zd_t) == (zs, zd):
                 break
-            zs, zd = zs_t, zd_t
-            F, J = self._scalar(zs, zd, fl, fr)
+            zs, zd, F, J = zs_t, zd_t, Ft, Jt
         z = self._bracket(np.array(fl), np.array(fr), tol)
-        return z, MAX_ITERATIONS
+        F, J = self._scalar(z[0], z[1], fl, fr)
+        return z, MAX_ITERATIONS, F, J
 
     # -- Newton over many cases ---------------------------------------------------------------
     def solve_batch(self, left, right, *, z0=None, tol: float | None = None) -> BatchResult:
@@ -384,17 +386,16 @@ class FastAnalytic:
     def solve(self, fl: np.ndarray, fr: np.ndarray, z0=None, tol: float | None = None):
         from comparison.tolerances import RESIDUAL_N
 
-        z, it = self.solve_one(fl, fr, z0, tol)
-        F, _ = self._scalar(z[0], z[1], list(fl), list(fr), want_jac=False)
+        z, it, F, J = self.solve_one(fl, fr, z0, tol)
         residual = max(abs(F[0]), abs(F[1]))
         if residual > (RESIDUAL_N if tol is None else tol):
             raise ConvergenceError(f"analytic fast: residual {residual:.3g} N after {it} iterations",
                                    self.result(z, fl, fr, it, 0.0, converged=False))
-        return z, it
+        return z, it, (F, J)
 
-    def result(self, z, fl, fr, iterations, elapsed, *, converged=True, method="fast") -> EquilibriumResult:
+    def result(self, z, fl, fr, iterations, elapsed, *, converged=True, method="fast", fj=None) -> EquilibriumResult:
         zz = np.asarray(z, float)[None]
-        F, J = self._scalar(zz[0, 0], zz[0, 1], list(fl), list(fr))
+        F, J = fj if fj is not None else self._scalar(zz[0, 0], zz[0, 1], list(fl), list(fr))
         F, J = np.array([F]), np.array([J])
         elements: dict[str, ElementState] = {}
         vw = {"left": {}, "right": {}}

@@ -15,6 +15,7 @@ with zero force for d <= 0 (a stop out of contact).
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,11 +82,27 @@ class LinearLaw:
         return 0.5 * self.k * d * d
 
 
+@dataclass(frozen=True)
+class OddStepLaw(StepLaw):
+    """Eq. (42) for a coil spring: the same law in compression (d > 0) and tension (d < 0),
+    F(-d) = -F(d), so that, like the linear law, it passes through the free length with slope
+    k_I (a stop, by contrast, has no force at d <= 0)."""
+
+    def force(self, d: float) -> float:
+        return math.copysign(StepLaw.force(self, abs(d)), d)
+
+    def stiffness(self, d: float) -> float:
+        return StepLaw.stiffness(self, abs(d) if d != 0.0 else 1e-300)
+
+    def energy(self, d: float) -> float:
+        return StepLaw.energy(self, abs(d))
+
+
 def line_law(params: dict):
-    """The force law of a spring or stop from its model parameters."""
-    if params.get("law", "eq42" if "d_mm" in params else "linear") == "linear":
+    """The force law of a spring from its model parameters (stops: :func:`line_element`)."""
+    if params.get("law", "linear") == "linear":
         return LinearLaw(float(params["stiffness_n_per_mm"]))
-    return StepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
+    return OddStepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
 
 
 @dataclass(frozen=True)
@@ -148,6 +165,9 @@ def law_arrays(law, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     d = np.asarray(d, dtype=float)
     if isinstance(law, LinearLaw):
         return law.k * d, np.full_like(d, law.k), 0.5 * law.k * d * d
+    if isinstance(law, OddStepLaw):
+        f, k, e = law_arrays(StepLaw(law.d, law.k_secant), np.maximum(np.abs(d), 1e-300))
+        return np.sign(d) * f, k, e
     bp, f, slopes, e = law._d, law._f, law._slopes, law._e
     seg = np.clip(np.searchsorted(bp, d, side="left") - 1, 0, 2)
     x = d - bp[seg]

@@ -6,6 +6,7 @@ Sign conventions of the reported element states (documented in docs/conventions.
 element type              ``deformation``                             ``force``
 ========================  ==========================================  =========================================
 spring                    L_free - L  [mm], compression > 0           k (L_free - L) [N], compression > 0
+                                                                      (law eq42: F(|d|) sign(d))
 bump_stop                 max(0, L_contact - L) [mm]                  eq. (42) force >= 0 [N], pushes Q off Q0
 rebound_stop              max(0, L - L_contact) [mm]                  eq. (42) force >= 0 [N], pulls Q to Q0
 bushing                   arm rotation theta from design [rad],       restoring torque k*theta [N*mm]

@@ -26,7 +26,8 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
     c_0 = k_I, c_1 = (F_II - F_I)/(d_II - d_I), c_2 = (F_III - F_II)/(d_III - d_II)
     (the last one continues beyond d_III) is F(d) = sum_j (c_j - c_{j-1}) max(0, d - d_j),
     d_0 = 0: one tendon spring per breakpoint with a one-sided dead band
-    ``springlength="L_c - d_j inf"`` (bump) or ``"0 L_c + d_j"`` (rebound);
+    ``springlength="L_c - d_j inf"`` (bump) or ``"0 L_c + d_j"`` (rebound); a spring with
+    the eq. (42) law is both sets about L_free (the same law in compression and tension);
   - bushing: hinge ``stiffness`` with ``springref`` 0 (the design);
   - anti-roll bar: fixed tendon s_l q_l - s_r q_r over the two lever hinges, so its
     length is phi_l - phi_r (phi "up" positive, see comparison/result.py), stiffness k.
@@ -297,14 +298,24 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
             path = f'<site site="{p0}{sfx}"/><site site="{p1}{sfx}"/>'
             names: list[str] = []
-            if e.type == "spring":
-                if e.params.get("law", "linear") != "linear":
-                    raise ModelError(f"element '{e.name}': spring law '{e.params['law']}' is not supported by the "
-                                     "MuJoCo model (only 'linear')")
+            if e.type == "spring" and e.params.get("law", "linear") == "linear":
                 k, lf = float(e.params["stiffness_n_per_mm"]), float(e.params["free_length_mm"])
                 tendons.append(f'    <spatial name="{key}" stiffness="{_f(k)}" springlength="{_f(lf)}" '
                                f'class="spring">{path}</spatial>')
                 names.append(key)
+            elif e.type == "spring":
+                # eq. (42) coil spring, the same law in compression and in tension: a bump-stop-like
+                # set of dead-band springs below the free length and a rebound-stop-like set above
+                lf = float(e.params["free_length_mm"])
+                d = [0.0] + [float(x) for x in e.params["d_mm"][:2]]
+                c = eq42_slopes(e.params["d_mm"], e.params["k_secant_n_per_mm"])
+                for j in range(3):
+                    dk = c[j] - (c[j - 1] if j else 0.0)
+                    for tag, band in (("c", f"{_f(lf - d[j])} inf"), ("t", f"0 {_f(lf + d[j])}")):
+                        tn = f"{key}_{tag}{j}"
+                        tendons.append(f'    <spatial name="{tn}" stiffness="{_f(dk)}" springlength="{band}" '
+                                       f'class="spring">{path}</spatial>')
+                        names.append(tn)
             else:
                 lc = float(e.params["contact_length_mm"])
                 d = [0.0] + [float(x) for x in e.params["d_mm"][:2]]

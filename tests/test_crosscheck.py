@@ -119,3 +119,24 @@ def test_every_model_agrees_between_every_pair(name):
         assert d.max() <= Z_AGREEMENT_MM, (name, pair)
     for pair, (worst, where) in element_force_differences(pts, ALL_SOLVERS).items():
         assert worst <= ELEMENT_FORCE_AGREEMENT_N, (name, pair, where)
+
+
+def test_progressive_spring_eq42_agrees_between_every_pair(edit_model):
+    """A coil spring with the three-step law of eq. (42) (the same law in tension), through all
+    three solvers: MuJoCo builds it from dead-band tendon springs on both sides of the free length."""
+    def progressive_spring(data):
+        spring = data["elements"][0]
+        spring.pop("stiffness_n_per_mm")
+        spring.update(law="eq42", d_mm=[50.0, 120.0, 250.0], k_secant_n_per_mm=[15.0, 16.0, 18.5])
+
+    progressive = edit_model(progressive_spring)
+    pts = run_sweep(progressive, symmetric_loads(np.arange(0.0, 5000.0 + 1e-9, 500.0))
+                    + sweep_loads("roll", [800.0], 2620.0), ALL_SOLVERS)
+    for pair, d in pair_differences(pts, ALL_SOLVERS).items():
+        assert d.max() <= Z_AGREEMENT_MM, pair
+    for pair, (worst, where) in element_force_differences(pts, ALL_SOLVERS).items():
+        assert worst <= ELEMENT_FORCE_AGREEMENT_N, (pair, where)
+    # the law is really the progressive one: 16 N/mm secant at 120 mm, 18.5 at 250 mm
+    s = pts[5].results["analytic"].elements["spring_left"]
+    assert 120.0 < s.deformation < 250.0
+    assert s.force == pytest.approx(1920.0 + (4625.0 - 1920.0) / 130.0 * (s.deformation - 120.0), rel=1e-12)

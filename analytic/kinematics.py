@@ -54,6 +54,10 @@ MAX_NEWTON_ITERATIONS = 30
 NEWTON_CLOSURE_MM = 1e-12
 # A step this long (mm) means Newton left the assembly branch (links are O(100) mm).
 MAX_NEWTON_STEP_MM = 200.0
+# Chord (frozen-Jacobian) iterations: kept while each gains a factor CHORD_MIN_GAIN in closure,
+# and only when the closure is below CHORD_MAX_CLOSURE_MM (close enough for a linear model).
+CHORD_MIN_GAIN = 1e-2
+CHORD_MAX_CLOSURE_MM = 1e-2
 # Larger jumps in Z_G are taken in steps of this size so Newton stays on the assembly branch.
 CONTINUATION_STEP_MM = 20.0
 
@@ -110,6 +114,19 @@ def carrier_frame(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     a = np.column_stack([ax, ay, az])
     da = np.stack([dax, day, daz], axis=1)        # da[i, j, k] = d a_ij / d s_k
     return p, a, dp, da
+
+
+def carrier_frame_position(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """P and A of :func:`carrier_frame` without the derivatives (for residual-only evaluations)."""
+    g, g1, g2 = s[0:3], s[3:6], s[6:9]
+    w = g - g1
+    e = w / math.sqrt(w @ w)
+    p = g1 + ((g2 - g1) @ e) * e
+    ay = g - p
+    ay = ay / math.sqrt(ay @ ay)
+    az = g2 - p
+    az = az / math.sqrt(az @ az)
+    return p, np.column_stack([_cross(ay, az), ay, az])
 
 
 @dataclass
@@ -286,6 +303,7 @@ class SideKinematics:
 
         self._last_s = self.s_design.copy()
         self._last_ds = np.zeros(9)
+        self._frozen_jac = None           # Jacobian (unknown columns) at the last solution
         self._last_lever_phi = {lv.name: 0.0 for lv in self.levers}
         self._anchors: list = []
         self.design_state = self.solve(self.s_design[2])
@@ -340,22 +358,55 @@ class SideKinematics:
             jac[3 + nd:] = np.einsum("ri,rik->rk", wn, de) - np.einsum("ri,rik->rk", e, dn)
         return res, jac, pts, (p, a, dp, da)
 
+    def _residual(self, s: np.ndarray) -> np.ndarray:
+        """eq. (19) residuals only (no Jacobian): the chord iterations of :meth:`_newton`."""
+        g, g1, g2 = s[0:3], s[3:6], s[6:9]
+        p, a = carrier_frame_position(s)
+        res = np.empty(8)
+        v0, v1, v2 = g2 - g1, g2 - g, g1 - g
+        res[0], res[1], res[2] = v0 @ v0 - self.tri2[0], v1 @ v1 - self.tri2[1], v2 @ v2 - self.tri2[2]
+        pts = p + self.carrier_local @ a.T
+        nd = self._n_dist
+        w = pts[self._dist_index] - self._dist_chassis
+        res[3:3 + nd] = np.einsum("ri,ri->r", w, w) - self._dist_l2
+        if len(self._strut_index):
+            wn = self._strut_chassis - pts[self._strut_index]
+            res[3 + nd:] = np.einsum("ri,ri->r", self._strut_normals @ a.T, wn)
+        return res
+
     def _newton(self, z_g: float, s0: np.ndarray):
         """Newton-Kantorovich on eq. (19) at Z_G = z_g from s0; returns the solution, the
-        iteration count and the evaluation (residuals, Jacobian, frame) at the solution.
+        iteration count and the full evaluation (residuals, Jacobian, frame) at the solution,
+        which also serves the reduced speeds of eq. (39).
 
-        It stops when the closure is at round-off level (NEWTON_CLOSURE_MM), which at quadratic
-        convergence is one iteration before the paper's step test (eq. 29-30) would stop it,
-        so the final evaluation also serves the reduced speeds of eq. (39)."""
+        The iterations start with the Jacobian of the previous position frozen (the modified
+        Newton-Kantorovich method): along a continuation it is within ~1e-4 of the current one,
+        so each chord step gains ~4 digits for the price of a residual alone.  A chord step
+        that gains less than CHORD_MIN_GAIN refreshes the Jacobian (full Newton from there).
+        The iteration ends when the closure is at round-off level (NEWTON_CLOSURE_MM), the
+        residual counterpart of the paper's step test (eq. 29-30)."""
         s = s0.copy()
         s[2] = z_g
+        jac_u = self._frozen_jac
+        res = None
+        previous = math.inf
         for it in range(1, MAX_NEWTON_ITERATIONS + 1):
-            ev = self._residual_jacobian(s)
-            res, jac = ev[0], ev[1]
-            if float(np.max(np.abs(res) / self.row_scale)) <= NEWTON_CLOSURE_MM:
+            if jac_u is None:
+                ev = self._residual_jacobian(s)
+                res, jac_u = ev[0], ev[1][:, _UNKNOWN]
+            else:
+                res = self._residual(s)
+            closure = float(np.max(np.abs(res) / self.row_scale))
+            if closure <= NEWTON_CLOSURE_MM:
+                ev = self._residual_jacobian(s)
+                self._frozen_jac = ev[1][:, _UNKNOWN]
                 return s, it - 1, ev
+            if closure > CHORD_MIN_GAIN * previous:
+                ev = self._residual_jacobian(s)          # the chord stalls: a true Newton step
+                res, jac_u = ev[0], ev[1][:, _UNKNOWN]
+            previous = closure
             try:
-                du = np.linalg.solve(jac[:, _UNKNOWN], -res)   # step d of the paper (Gauss-Jordan)
+                du = np.linalg.solve(jac_u, -res)   # step d of the paper (Gauss-Jordan)
             except np.linalg.LinAlgError as exc:
                 raise AssemblyError(f"{self.side} side: eq. (19) Jacobian is singular at Z_G = {z_g} mm "
                                     "(mechanism at a dead point)") from exc
@@ -364,6 +415,7 @@ class SideKinematics:
                 raise AssemblyError(f"{self.side} side: the mechanism does not assemble at Z_G = {z_g} mm "
                                     f"(Newton step {step:.3g} mm)")
             s[_UNKNOWN] += du
+            jac_u = jac_u if closure <= CHORD_MAX_CLOSURE_MM else None   # far off: no frozen Jacobian
         raise AssemblyError(f"{self.side} side: eq. (19) did not converge at Z_G = {z_g} mm in "
                             f"{MAX_NEWTON_ITERATIONS} iterations; the mechanism does not assemble there")
 

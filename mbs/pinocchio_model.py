@@ -134,6 +134,10 @@ class PinocchioHalfCar:
                 self.angular_v[(s, b)] = (cols[3:] if kind == "JointModelFreeFlyer"
                                           else cols[:0] if kind.startswith("JointModelPrismatic") else cols)
         self.q_design = pin.neutral(self.model)
+        self.updates = 0
+        # (first, second) velocity columns of every universal joint: its first axis is fixed
+        # in the parent, which Pinocchio's Jacobian time variation does not account for
+        self.universal_cols = [(jm.idx_v, jm.idx_v + 1) for jm in joints if jm.shortname() == "JointModelUniversal"]
 
     # -- building ---------------------------------------------------------------------
     def _body(self, si: SideIndex, key: str, parent: str, jmodel, origin: np.ndarray) -> None:
@@ -225,6 +229,7 @@ class PinocchioHalfCar:
         """Kinematics, joint Jacobians and frame placements at q (call before the getters)."""
         pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
         pin.updateFramePlacements(self.model, self.data)
+        self.updates += 1  # lets callers tell whether data still holds their q
 
     def generalised_from_wrenches(self, wrenches: np.ndarray) -> np.ndarray:
         """Generalised force of world wrenches (force; moment about the global origin), one row
@@ -324,6 +329,23 @@ def line_force(e, length: float) -> tuple[float, float, float]:
     return max(d, 0.0), force, -force
 
 
+def line_law(e, length: float) -> tuple[float, float]:
+    """Force on end b along a->b (as ``line_force(...)[2]``) and its derivative d/dL."""
+    p = e.params
+    if e.type == "spring":
+        d = p["free_length_mm"] - length
+        if p.get("law", "linear") == "linear":
+            k = p["stiffness_n_per_mm"]
+            return k * d, -k
+        f, k = eq42(abs(d), p["d_mm"], p["k_secant_n_per_mm"])
+        return float(np.sign(d)) * f, -k
+    if e.type == "bump_stop":
+        f, k = eq42(p["contact_length_mm"] - length, p["d_mm"], p["k_secant_n_per_mm"])
+        return f, -k
+    f, k = eq42(length - p["contact_length_mm"], p["d_mm"], p["k_secant_n_per_mm"])  # rebound stop
+    return -f, -k
+
+
 def line_energy(e, length: float) -> float:
     """Elastic energy (N*mm) of a line element, by integrating its law (eq. 42 piecewise)."""
     p = e.params
@@ -348,6 +370,15 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
+def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (..., 3) arrays (broadcast), without np.cross's overhead."""
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 I3 = np.eye(3)
 
 
@@ -369,6 +400,37 @@ def contact_point(g: np.ndarray, a: np.ndarray, r: float) -> tuple[np.ndarray, n
     M[:, 2] += a  # a z^T + (z.a) I
     dn_dth = (I3 - np.outer(n, n)) @ M @ skew(a) / nv
     return g - r * n, -r * dn_dth
+
+
+def contact_moment(a: np.ndarray, f: np.ndarray, r: float) -> np.ndarray:
+    """The geometric load's extra moment dK/dtheta^T f of :func:`contact_point`, in closed form
+    for a unit spindle axis a (then n.a = 0, |v|^2 = 1 - a_z^2):
+    m = r/|v| [((a.f) - a_z f_z)/|v|^2 (a x z) + a_z (a x f)]."""
+    c = float(a[2])
+    n2 = 1.0 - c * c
+    beta = (float(a @ f) - c * f[2]) / n2
+    return (r / np.sqrt(n2)) * (beta * np.array([a[1], -a[0], 0.0]) + c * cross(a, f))
+
+
+def contact_moment_rate(a: np.ndarray, da: np.ndarray, f: np.ndarray, r: float) -> np.ndarray:
+    """d/dt of :func:`contact_moment` when the unit axis a moves at da (3, or 3 x m for m
+    motions; f fixed), by the product rule on its closed form."""
+    shape = da.shape
+    da = da.reshape(3, -1)
+    c = float(a[2])
+    n2 = 1.0 - c * c
+    g = 1.0 / np.sqrt(n2)
+    beta = (float(a @ f) - c * f[2]) / n2
+    A = np.array([a[1], -a[0], 0.0])
+    B = cross(a, f)
+    dc = da[2]
+    dbeta = (f @ da - dc * f[2] + 2.0 * beta * c * dc) / n2
+    dg = g * c * dc / n2
+    dA = np.zeros_like(da)
+    dA[0], dA[1] = da[1], -da[0]
+    dB = -skew(f) @ da
+    dm = np.outer(beta * A + c * B, dg) + g * (np.outer(A, dbeta) + beta * dA + np.outer(B, dc) + c * dB)
+    return (r * dm).reshape(shape)
 
 
 class Forces:
@@ -399,6 +461,86 @@ class Forces:
                 self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
         self.g_frames = {s: car.sides[s].frames[(CARRIER, m.wheel_centre)] for s in SIDES}
         self.spindle_design = {s: m.side(s).spindle_axis for s in SIDES}
+        self._index()
+
+    def _index(self) -> None:
+        """Index arrays for the vectorised evaluation: the frames read once per update, the
+        body row of each line end and closure side (row nb = the chassis, never mapped), and
+        the torsional elements as one constant stiffness matrix on the joint angles."""
+        car = self.car
+        nb = car.masks.shape[0]
+        self._nb = nb
+        fids: list[int] = []
+
+        def slot(fid: int) -> int:
+            if fid not in fids:
+                fids.append(fid)
+            return fids.index(fid)
+
+        def row(key) -> int:
+            return car.body_row.get(key, nb)
+
+        def scatter(rows) -> np.ndarray:
+            S = np.zeros((nb + 1, len(rows)))
+            S[rows, np.arange(len(rows))] = 1.0
+            S[nb] = 0.0
+            return S
+
+        self._ia = np.array([slot(le.fid_a) for le in self.lines], dtype=int)
+        self._ib = np.array([slot(le.fid_b) for le in self.lines], dtype=int)
+        self._ra = np.array([row(le.body_a) for le in self.lines], dtype=int)
+        self._rb = np.array([row(le.body_b) for le in self.lines], dtype=int)
+        self._Sa, self._Sb = scatter(self._ra), scatter(self._rb)
+        self._Sab = self._Sb - self._Sa
+        # the load point of each side: G (geometric K is built from it) or the carrier point at K
+        self._ip = {s: slot(car.sides[s].k_carrier_frame if self.load_mode == "carrier" else self.g_frames[s])
+                    for s in SIDES}
+        self._rc = {s: car.body_row[(s, CARRIER)] for s in SIDES}
+        cls = car.closures
+        load_slots = [self._ip[s] for s in SIDES]
+        self._fids = fids
+        self._cl_fids = [car.sides[c.side].frames[(c.body2, c.point)] for c in cls]
+        self._cl_r1 = np.array([row((c.side, c.body1)) for c in cls], dtype=int)
+        self._cl_r2 = np.array([row((c.side, c.body2)) for c in cls], dtype=int)
+        self._cl_j1 = [car.sides[c.side].joints[c.body1] for c in cls]
+        self._Sc = scatter(self._cl_r2) - scatter(self._cl_r1)
+        # the points whose velocities stiffness() needs, as (slot in [frames; closure frames], body row):
+        # line ends a, line ends b, closure points (on body 2), load points
+        nf, nl = len(fids), len(self.lines)
+        self._pv_slot = np.concatenate([self._ia, self._ib, nf + np.arange(len(cls)), load_slots]).astype(int)
+        self._pv_row = np.concatenate([self._ra, self._rb, self._cl_r2, [self._rc[s] for s in SIDES]]).astype(int)
+        self._pv_split = np.cumsum([nl, nl, len(cls)])
+        # skew(p).ravel() = p @ SKEW for rows p
+        self._skew = np.zeros((3, 9))
+        for k, (i, sign) in {1: (2, -1), 2: (1, 1), 3: (2, 1), 5: (0, -1), 6: (1, -1), 7: (0, 1)}.items():
+            self._skew[i, k] = sign
+        uc = car.universal_cols
+        self._u1 = np.array([c[0] for c in uc], dtype=int)
+        self._u2 = np.array([c[1] for c in uc], dtype=int)
+        # torsional elements: Q[tv] = -Kt q[tq] (revolute angles are q entries, 0 in design)
+        slots: dict[tuple[str, str], int] = {}
+        tq, tv = [], []
+
+        def tslot(side: str, body: str) -> int:
+            if (side, body) not in slots:
+                slots[(side, body)] = len(tq)
+                tq.append(car._idx[(side, body)][0])
+                tv.append(car._idx[(side, body)][1])
+            return slots[(side, body)]
+
+        entries = []
+        for _, e, side, ch, _ in self.bushings:
+            entries.append((tslot(side, ch), tslot(side, ch), e.params["torsional_stiffness_nmm_per_rad"]))
+        for _, e, lv, _ in self.bars:
+            k = e.params["torsional_stiffness_nmm_per_rad"]
+            i, j = tslot("left", lv), tslot("right", lv)
+            s_l, s_r = car.sides["left"].up[lv], car.sides["right"].up[lv]
+            entries += [(i, i, k * s_l * s_l), (j, j, k * s_r * s_r), (i, j, -k * s_l * s_r), (j, i, -k * s_l * s_r)]
+        self._tq, self._tv = np.array(tq, dtype=int), np.array(tv, dtype=int)
+        self._Kt = np.zeros((len(tq), len(tq)))
+        for i, j, k in entries:
+            self._Kt[i, j] += k
+        self._state = None
 
     def spindle(self, side: str) -> np.ndarray:
         return self.car.rotation(side, CARRIER) @ self.spindle_design[side]
@@ -413,44 +555,48 @@ class Forces:
         _, dk_dth = contact_point(car.position(fid), self.spindle(side), self.radius)
         return jg[:3] + dk_dth @ jg[3:]
 
+    def line_laws(self, L: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(force on end b, its d/dL) of every line element at lengths L."""
+        law = np.array([line_law(le.element, float(x)) for le, x in zip(self.lines, L, strict=True)]).reshape(-1, 2)
+        return law[:, 0], law[:, 1]
+
+    def _positions(self) -> np.ndarray:
+        oMf = self.car.data.oMf
+        return np.array([oMf[f].translation for f in self._fids])
+
     def body_wrenches(self, loads: dict[str, np.ndarray]) -> np.ndarray:
         """World wrenches (force; moment about the global origin) of the line elements and
-        the loads on each moving body (rows in ``car.body_row`` order); car.update(q) first."""
-        car = self.car
-        W = np.zeros((car.masks.shape[0], 6))
-
-        def push(body_key, f, p):
-            row = car.body_row.get(body_key)
-            if row is not None:
-                W[row, :3] += f
-                W[row, 3:] += cross(p, f)
-
-        for le in self.lines:
-            pa, pb = car.position(le.fid_a), car.position(le.fid_b)
-            d = pb - pa
-            length = float(np.sqrt(d @ d))
-            fb = line_force(le.element, length)[2] / length * d
-            push(le.body_b, fb, pb)
-            push(le.body_a, -fb, pa)
+        the loads on each moving body (rows in ``car.body_row`` order); car.update(q) first.
+        Keeps what :meth:`stiffness` needs at the same configuration."""
+        P = self._positions()
+        pa, pb = P[self._ia], P[self._ib]
+        d = pb - pa
+        L = np.sqrt(np.einsum("ij,ij->i", d, d))
+        law = np.array([line_law(le.element, float(x)) for le, x in zip(self.lines, L, strict=True)]).reshape(-1, 2)
+        u = d / L[:, None]
+        fb = law[:, :1] * u
+        W = np.empty((self._nb + 1, 6))
+        W[:, :3] = self._Sab @ fb
+        W[:, 3:] = self._Sb @ vcross(pb, fb) - self._Sa @ vcross(pa, fb)
+        spindles = {}
         for side in SIDES:
-            f, p, mom = self.load_wrench(side, loads[side])
-            row = car.body_row[(side, CARRIER)]
-            W[row, :3] += f
-            W[row, 3:] += cross(p, f) + mom
-        return W
+            f = loads[side]
+            rc = self._rc[side]
+            p = P[self._ip[side]]
+            if self.load_mode == "carrier":
+                mom = 0.0
+            else:
+                spindles[side] = a = self.spindle(side)
+                mom = contact_moment(a, f, self.radius)
+            W[rc, :3] += f
+            W[rc, 3:] += cross(p, f) + mom
+        self._state = (P, pa, pb, u, L, law, fb, W, spindles, loads)
+        return W[:self._nb]
 
     def joint_torques(self, q: np.ndarray) -> np.ndarray:
         """Generalised force of the torsional elements (bushings, anti-roll bars), nv."""
-        car = self.car
-        Q = np.zeros(car.nv)
-        for _, e, side, ch, iv in self.bushings:
-            Q[iv] -= e.params["torsional_stiffness_nmm_per_rad"] * car.angle(q, side, ch)
-        for _, e, lv, iv in self.bars:
-            k = e.params["torsional_stiffness_nmm_per_rad"]
-            s_l, s_r = car.sides["left"].up[lv], car.sides["right"].up[lv]
-            twist = k * (s_l * car.angle(q, "left", lv) - s_r * car.angle(q, "right", lv))
-            Q[iv["left"]] -= twist * s_l
-            Q[iv["right"]] += twist * s_r
+        Q = np.zeros(self.car.nv)
+        Q[self._tv] = -self._Kt @ q[self._tq]
         return Q
 
     def generalised(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
@@ -460,6 +606,87 @@ class Forces:
         Jacobians (J_p^T f = J_world^T [f; p x f] on the columns that move the body).
         """
         return self.car.generalised_from_wrenches(self.body_wrenches(loads)) + self.joint_torques(q)
+
+    def _skews(self, p: np.ndarray) -> np.ndarray:
+        """skew matrices of the rows of p (n x 3 -> n x 3 x 3)."""
+        return (p @ self._skew).reshape(-1, 3, 3)
+
+    def stiffness(self, q: np.ndarray, lam: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """K V, K = d(Q + J_c^T lam)/dq at fixed lam (nv x nv), along the m columns of V.
+
+        Exact, from Pinocchio's Jacobian time variation: call :meth:`generalised` at q first
+        (this reuses its frame positions, element forces and wrenches).  Everything is a
+        world wrench w_b on a body, Q = sum_b J_b^T w_b, so along v
+        dQ = sum_b (dJ_b^T w_b + J_b^T dw_b), with dw_b from the point velocities J_p v:
+
+        * a line element: d(f u) with df = f'(L) dL and du = (I - u u^T) d(pb - pa) / L;
+        * a ball closure: J_c^T lam = J^T [mu at p2 on body 2, -mu at p2 on body 1] exactly,
+          mu = R1 lam, which turns with body 1 (dmu = omega_1 x mu);
+        * the geometric load: the moment dK/dtheta^T F turns with the spindle axis;
+        * the torsional elements: the constant -Kt on the joint angles.
+
+        Pinocchio's dJ misses the motion of a universal joint's first axis, which is fixed in
+        the parent (d col_1 = (V_i - col_2 v_2) x col_1, not V_i x col_1): corrected here.
+        """
+        car = self.car
+        model, data = car.model, car.data
+        P, pa, pb, u, L, law, fb, W, spindles, loads = self._state
+        nb, nl, nv, m = self._nb, len(self.lines), car.nv, V.shape[1]
+        J = np.array(data.J)
+        masks = car.masks
+        oMf, oMi = data.oMf, data.oMi
+        p2 = np.array([oMf[f].translation for f in self._cl_fids])
+        R1 = np.array([oMi[j].rotation for j in self._cl_j1])
+        mu = np.einsum("kij,kj->ki", R1, lam.reshape(-1, 3))  # closure force on body 2, world
+        Wt = W.copy()
+        Wt[:, :3] += self._Sc @ mu
+        Wt[:, 3:] += self._Sc @ vcross(p2, mu)
+        Y = Wt[:nb].T @ masks  # the dJ^T w term along v is (dJ * Y).sum(0)
+        # each body's world twist (linear at the origin; angular) along each direction
+        Tw = np.zeros((nb + 1, 6, m))
+        Tw[:nb] = (J[None] * masks[:, None]) @ V
+        Kp = self._skews(np.vstack([P, p2])[self._pv_slot])
+        Tr = Tw[self._pv_row]
+        vel = Tr[:, :3] - Kp @ Tr[:, 3:]  # v_O + w x p
+        i1, i2, i3 = self._pv_split
+        va, vb, v2, vl = vel[:i1], vel[i1:i2], vel[i2:i3], vel[i3:]
+        # line elements
+        dd = vb - va
+        dL = np.einsum("li,lim->lm", u, dd)
+        self.last_dl = dL  # dL/d(direction) of each line element (piecewise(): G)
+        fl = law[:, 0] / L
+        dfb = ((law[:, 1] - fl)[:, None] * dL)[:, None, :] * u[:, :, None] + fl[:, None, None] * dd
+        Kf = self._skews(fb)
+        mb = Kp[i1:i2] @ dfb - Kf @ vb
+        ma = Kp[:i1] @ dfb - Kf @ va
+        dW = np.empty((nb + 1, 6, m))
+        dW[:, :3] = (self._Sab @ dfb.reshape(nl, -1)).reshape(nb + 1, 3, m)
+        dW[:, 3:] = (self._Sb @ mb.reshape(nl, -1) - self._Sa @ ma.reshape(nl, -1)).reshape(nb + 1, 3, m)
+        # closures: mu turns with body 1, its moment arm p2 moves with body 2
+        Kmu = self._skews(mu)
+        dmu = -Kmu @ Tw[self._cl_r1, 3:]
+        dm = Kp[i2:i3] @ dmu - Kmu @ v2
+        nc = len(mu)
+        dW[:, :3] += (self._Sc @ dmu.reshape(nc, -1)).reshape(nb + 1, 3, m)
+        dW[:, 3:] += (self._Sc @ dm.reshape(nc, -1)).reshape(nb + 1, 3, m)
+        for i, side in enumerate(SIDES):
+            f = loads[side]
+            rc = self._rc[side]
+            dW[rc, 3:] -= skew(f) @ vl[i]
+            if self.load_mode != "carrier":
+                a = spindles[side]
+                dW[rc, 3:] += contact_moment_rate(a, -skew(a) @ Tw[rc, 3:], f, self.radius)
+        Zw = (masks.T @ dW[:nb].reshape(nb, -1)).reshape(nv, 6, m)
+        out = np.einsum("iv,vim->vm", J, Zw)
+        for k in range(m):
+            pin.computeJointJacobiansTimeVariation(model, data, q, V[:, k])
+            out[:, k] += (data.dJ * Y).sum(axis=0)
+        if self._u1.size:
+            m1, m2 = J[:, self._u1].T, J[:, self._u2].T
+            x = np.hstack([vcross(m2[:, 3:], m1[:, :3]) + vcross(m2[:, :3], m1[:, 3:]), vcross(m2[:, 3:], m1[:, 3:])])
+            out[self._u1] -= (x * Y[:, self._u1].T).sum(axis=1)[:, None] * V[self._u2]
+        out[self._tv] -= self._Kt @ V[self._tv]
+        return out
 
     def contributions(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> dict[tuple[str | None, str], np.ndarray]:
         """Generalised force of each item separately: (side, element name) for per-side

@@ -70,6 +70,8 @@ class PinocchioSolver:
         self.car = PinocchioHalfCar(model)
         self.forces = Forces(self.car, load_mode)
         self.travel = model.travel_z_g_mm
+        self._evaluated: tuple[np.ndarray, dict] | None = None  # (q, loads) of the last evaluation
+        self._constrained: tuple | None = None  # (q, c, J) of the last _constraints call
         self._check_design_jacobian()
         # the design position is an exact equilibrium under the vertical loads found here:
         # the anchor of the load continuation used when a Newton solve fails
@@ -99,15 +101,42 @@ class PinocchioSolver:
         car, forces = self.car, self.forces
 
         def evaluate(q: np.ndarray) -> Evaluation:
-            car.update(q)
-            c, J = car.constraints()
+            last = self._constrained
+            if last is not None and last[0] is q and last[3] == car.updates:  # the projection's last q
+                c, J = last[1], last[2]
+            else:
+                car.update(q)
+                c, J = car.constraints()
+            self._constrained = None
+            self._evaluated = (q, loads)
             return Evaluation(forces.generalised(q, loads), c, J, self._jz())
 
         return evaluate
 
+    def _stiffness(self, loads: dict[str, np.ndarray]):
+        """K D at q by Pinocchio's Jacobian time variation (Forces.stiffness), reusing the
+        evaluation at q that kkt_newton has just made (or redoing it)."""
+        evaluate = self._evaluator(loads)
+
+        def stiffness(q: np.ndarray, lam: np.ndarray, D: np.ndarray) -> np.ndarray:
+            last = self._evaluated
+            if last is None or last[1] is not loads or not np.array_equal(last[0], q):
+                evaluate(q)
+            return self.forces.stiffness(q, lam, D)
+
+        return stiffness
+
+    def _piecewise(self):
+        """The line elements (springs, stops) for kkt_newton's kink-aware step: dL/dz along T
+        (kept by the stiffness call just made), their lengths and laws."""
+        f = self.forces
+        return f.last_dl[:, :2], f._state[4], f.line_laws
+
     def _constraints(self, q: np.ndarray):
         self.car.update(q)
-        return self.car.constraints()
+        c, J = self.car.constraints()
+        self._constrained = (q, c, J, self.car.updates)
+        return c, J
 
     def _retract(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return pin.integrate(self.car.model, q, dq)
@@ -171,7 +200,8 @@ class PinocchioSolver:
     def _newton(self, q0, loads, lam0=None) -> NewtonReport:
         try:
             return kkt_newton(self._evaluator(loads), self._retract, q0, lam0, tol_residual=RESIDUAL_N,
-                              tol_closure=CLOSURE_MM, max_iter=self.max_iter, constraints=self._constraints)
+                              tol_closure=CLOSURE_MM, max_iter=self.max_iter, constraints=self._constraints,
+                              stiffness=self._stiffness(loads), piecewise=self._piecewise)
         except SingularConstraintError as exc:
             raise AssemblyError(f"Pinocchio constraint Jacobian of model '{self.model.name}': {exc}") from exc
 
@@ -328,7 +358,6 @@ class PinocchioSolver:
         under all external and closure forces (v = a = 0, no gravity)."""
         car, m = self.car, self.model
         car.update(q)
-        car.constraints(jacobian=False)
         W = self.forces.body_wrenches(loads)
         out = {}
         f_on2 = {}

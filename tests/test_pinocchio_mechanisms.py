@@ -214,6 +214,33 @@ def test_geometric_load_jacobian_matches_finite_differences(name):
         assert np.allclose(fd, jk[:, i], rtol=tol.REDUCED_SPEED_FD_REL, atol=1e-6), (name, i)
 
 
+@pytest.mark.parametrize("load_mode", ["geometric", "carrier"])
+@pytest.mark.parametrize("name", MODELS)
+def test_analytic_stiffness_matches_finite_differences(name, load_mode):
+    """Forces.stiffness (Pinocchio's Jacobian time variation, the universal joints' first
+    axis corrected) against central differences of Q + J_c^T lam, at fixed lam, off the
+    design position and off closure, with loads of every direction."""
+    s = PinocchioSolver(build(name), load_mode=load_mode)
+    car, forces = s.car, s.forces
+    rng = np.random.default_rng(3)
+    q = pin.integrate(car.model, car.q_design, 0.05 * rng.standard_normal(car.nv))
+    loads = {"left": np.array([1000.0, -2000.0, 3000.0]), "right": np.array([-500.0, 700.0, 2500.0])}
+    lam = 1000.0 * rng.standard_normal(car.nc)
+
+    def g(qq):
+        car.update(qq)
+        return forces.generalised(qq, loads) + car.constraints()[1].T @ lam
+
+    V = rng.standard_normal((car.nv, 3))
+    g(q)
+    K = forces.stiffness(q, lam, V)
+    h = 1e-6
+    fd = np.column_stack([(g(pin.integrate(car.model, q, h * v)) - g(pin.integrate(car.model, q, -h * v))) / (2 * h)
+                          for v in V.T])
+    assert np.allclose(K, fd, rtol=tol.REDUCED_SPEED_FD_REL,
+                       atol=tol.REDUCED_SPEED_FD_REL * np.abs(fd).max()), name
+
+
 def test_sweep_converges_over_the_load_range(case):
     m, _, fz, sweep, _ = case
     for f, r in zip(fz, sweep, strict=True):

@@ -13,11 +13,15 @@ Methods
     null space of the KKT system [H J^T; J 0]: with T (nv x 2) the free motions normalised
     so that dZ_G/dq T = I, the unknowns are the two wheel-centre heights and the balance is
     g = T^T r = 0 (the unbalanced force conjugate to Z_Gs, Z_Gd, in N; the paper's F1, F2
-    of eq. 13).  Each iteration: the reduced stiffness T^T H T from two directional finite
-    differences of the Lagrangian gradient r + J^T lambda (lambda frozen), a Newton step in
-    (Z_Gs, Z_Gd) mapped to q by T and ``mj_integratePos`` (the ball joint's quaternion stays
-    on its manifold), a Gauss-Newton projection back onto efc_pos = 0, and a backtracking
-    line search on |g| (the stops' kinks, eq. 42, make plain Newton cycle).  The
+    of eq. 13).  T and the split r = J^T alpha + Z^T g come from one inverse of the square
+    [J; dZ_G/dq].  Each iteration: the reduced stiffness dg/dZ_G from two directional finite
+    differences of r - J^T alpha - Z^T g (alpha, g frozen: the exact derivative on the
+    closures, also away from the equilibrium), a Newton step in (Z_Gs, Z_Gd) that models the
+    stops' dead-band tendons (eq. 42) by their exact piecewise-linear law on the linearised
+    lengths, so that a step from the soft spring zone into a stop lands on the right
+    segment instead of overshooting; the step is mapped to q by T and ``mj_integratePos``
+    (the ball joint's quaternion stays on its manifold), then a Gauss-Newton projection
+    back onto efc_pos = 0, and a backtracking line search on |g| as the safeguard.  The
     multipliers lambda = -(J J^T)^-1 J r at the solution are the joint reactions.
 ``settle``
     MuJoCo's own integrator with the soft constraints (``solref``, ``solimp``, time step)
@@ -50,7 +54,7 @@ from comparison.errors import AssemblyError, ConvergenceError, ModelError, Trave
 from comparison.model import SIDES, SuspensionModel
 from comparison.result import ElementState, EquilibriumResult, SideState
 from comparison.solvers import check_force, check_load_mode, check_method, check_z0
-from comparison.tolerances import CLOSURE_MM, FD_STEP_MM, RESIDUAL_N
+from comparison.tolerances import CLOSURE_MM, RESIDUAL_N
 
 from .mujoco_model import build_mjcf, compile_mjcf
 
@@ -61,6 +65,12 @@ FORCE_TOL_N = 0.1 * RESIDUAL_N
 PROJECTION_TOL_MM = 1e-2 * CLOSURE_MM
 MAX_ITERATIONS = 60
 MAX_PROJECTION_ITERATIONS = 12
+# One-sided differences for the reduced stiffness: the truncation error is ~7e-7 relative at
+# h = 1e-3 mm (measured against h = 1e-5), which alone leaves ~7e-8 N after a Newton step from
+# 0.1 N (a 100 N sweep step's first iterate): above FORCE_TOL_N, so one more iteration.  At
+# 1e-4 mm it is 7e-8 relative, and the round-off (~1e-7 relative at 1e-6 mm, ~1/h) is 1e-9.
+NEWTON_FD_STEP_MM = 1e-4
+MAX_MODEL_ITERATIONS = 12   # segment changes in the kink-aware step (each exact on its segments)
 MAX_STEP_MM = 25.0          # per Newton step in Z_G: stay on the assembly branch
 TRAVEL_MARGIN_MM = 10.0     # iterates this far outside the travel mean "no equilibrium inside"
 
@@ -135,10 +145,21 @@ class MujocoSolver:
         self._last_q: np.ndarray | None = None
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
+        self._jac6 = np.zeros((6, m.nv))   # [jacp; jacr] of a wheel centre, for the load
+        self._axis_t = {s: tuple(float(v) for v in self._axis_local[s]) for s in SIDES}
         self._z_hat = np.array([0.0, 0.0, 1.0])
         self._settle_m = None
+        self._specs: list[tuple] | None = None
+        self._unit_pairs = None
+        # the tendons with a dead band (the stops' segments of eq. 42): their laws are known
+        # exactly, so the Newton step models their kinks instead of backtracking through them
+        lo, hi = m.tendon_lengthspring[:, 0], m.tendon_lengthspring[:, 1]
+        self._kink = np.flatnonzero((m.tendon_stiffness > 0) & (lo < hi))
+        self._kink_k = m.tendon_stiffness[self._kink].copy()
+        self._kink_lo, self._kink_hi = lo[self._kink].copy(), hi[self._kink].copy()
         # constraint rows of each closure (fixed: contacts are off and there are no limits)
         self._eval(self._qpos0)
+        self._design_z = self._z_now()
         ids = self.d.efc_id[: self.d.nefc].copy()
         self._eq_rows = [(m.eq(i).name, np.flatnonzero(ids == i), self.build.closures[m.eq(i).name])
                          for i in range(m.neq)]
@@ -183,30 +204,44 @@ class MujocoSolver:
         v = self._z_hat - a[2] * a
         return d.site_xpos[self._g_site[side]] - self._radius * v / np.linalg.norm(v)
 
-    def _load_qfrc(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
-        """Generalised force of the wheel loads at the current kinematics of ``d``."""
+    def _load_qfrc(self, loads: dict[str, np.ndarray], d=None, m=None, z_rows: np.ndarray | None = None) -> np.ndarray:
+        """Generalised force of the wheel loads at the current kinematics of ``d``; fills
+        ``z_rows`` (2 x nv) with dZ_G/dq of both wheel centres if given (same Jacobians)."""
         m, d = m or self.m, d or self.d
         out = np.zeros(m.nv)
-        for s in SIDES:
+        jac6 = self._jac6
+        for i, s in enumerate(SIDES):
             f = loads[s]
-            if self.load_mode == "carrier":
-                mujoco.mj_applyFT(m, d, f, np.zeros(3), d.site_xpos[self._k_site[s]].copy(), self._carrier[s], out)
+            g_site = self._g_site[s]
+            if self.load_mode == "carrier":   # f at the carrier point at the design K: J_Kc^T f
+                mujoco.mj_jacSite(m, d, jac6[:3], None, self._k_site[s])
+                out += f @ jac6[:3]
+                if z_rows is not None:
+                    mujoco.mj_jacSite(m, d, jac6[:3], None, g_site)
+                    z_rows[i] = jac6[2]
                 continue
             # Q = J_K^T f with K = G - r n, n = v/|v|, v = z - (z.a)a, da = omega x a:
             # f.dK = f.dG - (r/|v|) w.dv, w = (I - n n^T) f, dv = -(z.da) a - (z.a) da,
             # so f.dK = f.dG + omega.M with M = (r/|v|) a x ((a.w) z + (z.a) w): the load is
-            # f at G plus the moment M on the carrier, which mj_applyFT maps with MuJoCo's
-            # own Jacobians of G and of the carrier rotation.
-            a = self._spindle(s, d)
-            v = self._z_hat - a[2] * a
-            nv_ = math.sqrt(v @ v)
-            n = v / nv_
-            w = f - n * (n @ f)
-            u = a[2] * w
-            u[2] += a @ w
-            moment = (self._radius / nv_) * np.array([a[1] * u[2] - a[2] * u[1], a[2] * u[0] - a[0] * u[2],
-                                                      a[0] * u[1] - a[1] * u[0]])
-            mujoco.mj_applyFT(m, d, f, moment, d.site_xpos[self._g_site[s]], self._carrier[s], out)
+            # f at G plus the moment M on the carrier, mapped with MuJoCo's own Jacobians of
+            # G and of the carrier rotation.  Scalar arithmetic: 3-vector numpy calls cost
+            # more in dispatch than in flops.
+            x0, x1, x2, x3, x4, x5, x6, x7, x8 = d.xmat[self._carrier[s]].tolist()
+            b0, b1, b2 = self._axis_t[s]
+            a0, a1, a2 = x0 * b0 + x1 * b1 + x2 * b2, x3 * b0 + x4 * b1 + x5 * b2, x6 * b0 + x7 * b1 + x8 * b2
+            v0, v1, v2 = -a2 * a0, -a2 * a1, 1.0 - a2 * a2
+            vn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            n0, n1, n2 = v0 / vn, v1 / vn, v2 / vn
+            f0, f1, f2 = f.tolist()
+            nf = n0 * f0 + n1 * f1 + n2 * f2
+            w0, w1, w2 = f0 - n0 * nf, f1 - n1 * nf, f2 - n2 * nf
+            u0, u1, u2 = a2 * w0, a2 * w1, a2 * w2 + a0 * w0 + a1 * w1 + a2 * w2
+            c = self._radius / vn
+            wrench = np.array([f0, f1, f2, c * (a1 * u2 - a2 * u1), c * (a2 * u0 - a0 * u2), c * (a0 * u1 - a1 * u0)])
+            mujoco.mj_jacSite(m, d, jac6[:3], jac6[3:], g_site)
+            out += wrench @ jac6
+            if z_rows is not None:
+                z_rows[i] = jac6[2]
         return out
 
     # -- Newton pieces -------------------------------------------------------------------
@@ -214,23 +249,26 @@ class MujocoSolver:
         """Gauss-Newton onto efc_pos = 0 (and Z_G = target_z if given), min-norm steps.
         Leaves ``self.d`` evaluated at the returned q."""
         n_eval = 0
+        m, d = self.m, self.d
         for _ in range(MAX_PROJECTION_ITERATIONS):
             self._eval(q)
             n_eval += 1
-            jac, res = self._efc()
+            ne = d.nefc
+            jac, res = d.efc_J[: ne * m.nv].reshape(ne, m.nv), d.efc_pos[:ne]
             if target_z is not None:
                 jac = np.vstack([jac, self._z_rows()])
-                res = np.concatenate([res, [self.d.site_xpos[self._g_site[s]][2] for s in SIDES] - target_z])
-            if not np.all(np.isfinite(res)):
-                break
-            if np.max(np.abs(res)) <= PROJECTION_TOL_MM:
+                res = np.concatenate([res, self._z_now() - target_z])
+            err = np.abs(res).max()
+            if err <= PROJECTION_TOL_MM:
                 return q, n_eval
+            if not math.isfinite(err):
+                break
             try:
                 dq = -jac.T @ np.linalg.solve(jac @ jac.T, res)
             except np.linalg.LinAlgError:
                 break
             q = q.copy()
-            mujoco.mj_integratePos(self.m, q, dq, 1.0)
+            mujoco.mj_integratePos(m, q, dq, 1.0)
         jac, res = self._efc()
         if np.all(np.isfinite(res)) and np.max(np.abs(res)) <= CLOSURE_MM:
             return q, n_eval   # round-off floor above PROJECTION_TOL_MM but within the promise
@@ -241,73 +279,147 @@ class MujocoSolver:
         d = d or self.d
         return np.array([d.site_xpos[self._g_site[s]][2] for s in SIDES])
 
-    def _balance(self, loads):
-        """At the evaluated point: J, phi, r, T, g = T^T r, lambda."""
-        jac, phi = self._efc()
-        r = self.d.qfrc_passive.copy() + self._load_qfrc(loads)
-        _, sv, vt = np.linalg.svd(jac)
-        nc = jac.shape[0]
-        if sv[-1] < 1e-9 * sv[0]:
-            raise AssemblyError(f"the closure Jacobian is singular at Z_G = {self._z_now()} mm (a dead point)")
-        null = vt[nc:].T
-        t = null @ np.linalg.inv(self._z_rows() @ null)
-        lam = -np.linalg.solve(jac @ jac.T, jac @ r)
-        return {"J": jac, "phi": phi, "r": r, "T": t, "g": t.T @ r, "lam": lam}
+    def _balance(self, loads, lam: bool = True):
+        """At the evaluated point: J, phi, r, T, g = T^T r, alpha, Z and (if ``lam``) lambda.
 
-    def _reduced_stiffness(self, q, st, loads) -> tuple[np.ndarray, int]:
-        """dg/dZ_G ~ T^T H T with H the Hessian of the Lagrangian (lambda frozen), by
-        one-sided differences along the two free motions."""
-        base = st["r"] + st["J"].T @ st["lam"]
-        ht = np.empty((self.m.nv, 2))
+        B = [J; Z] (Z = dZ_G/dq) is square for one dof per wheel; B^-1 = [P T] gives the
+        free motions T (J T = 0, Z T = I) and the split r = J^T alpha + Z^T g with
+        alpha = P^T r, g = T^T r, which the reduced stiffness uses."""
+        m, d = self.m, self.d
+        nc, nv = d.nefc, m.nv
+        jac = d.efc_J[: nc * nv].reshape(nc, nv).copy()
+        phi = d.efc_pos[:nc].copy()
+        b = np.empty((nv, nv)) if nc + 2 == nv else None
+        if b is None:
+            raise AssemblyError(f"the closures leave {nv - nc} free motions at Z_G = {self._z_now()} mm, "
+                                f"not one per wheel ({nc} constraint rows for {nv} dof)")
+        b[:nc] = jac
+        r = d.qfrc_passive + self._load_qfrc(loads, z_rows=b[nc:])
+        try:
+            binv = np.linalg.inv(b)
+        except np.linalg.LinAlgError:
+            binv = None
+        # ||P||_F ||J||_F >= cond(J): the same dead-point test as sv_min(J) < 1e-9 sv_max(J)
+        # (P is a right inverse of J), within the Frobenius norms' factor
+        if binv is None or not math.sqrt(np.square(binv[:, :nc]).sum() * np.square(jac).sum()) < 1e9:
+            raise AssemblyError(f"the closure Jacobian is singular at Z_G = {self._z_now()} mm (a dead point)")
+        t = binv[:, nc:]
+        st = {"J": jac, "phi": phi, "r": r, "T": t, "g": t.T @ r, "alpha": binv[:, :nc].T @ r, "Z": b[nc:],
+              "L": d.ten_length[self._kink]}
+        if lam:
+            st["lam"] = self._multipliers(st)
+        return st
+
+    @staticmethod
+    def _multipliers(st) -> np.ndarray:
+        """Least-squares multipliers lambda = -(J J^T)^-1 J r: the joint reactions."""
+        jac = st["J"]
+        return -np.linalg.solve(jac @ jac.T, jac @ st["r"])
+
+    def _reduced_stiffness(self, q, st, loads) -> tuple[np.ndarray, np.ndarray, int]:
+        """dg/dZ_G by one-sided differences along the two free motions, and the dead-band
+        tendons' lengths there.
+
+        From r = J^T alpha + Z^T g and J T = 0, Z T = I: dg = T^T d(r - J^T alpha - Z^T g)
+        with alpha, g frozen, which is the exact derivative of g(Z_G) on the closures even
+        away from the equilibrium (frozen least-squares multipliers miss the terms in g)."""
+        m, d = self.m, self.d
+        t, alpha, g = st["T"], st["alpha"], st["g"]
+        base = st["r"] - st["J"].T @ alpha - st["Z"].T @ g
+        nc, nv = d.nefc, m.nv
+        kred = np.empty((2, 2))
+        lengths = np.empty((len(self._kink), 2))
+        z_rows = np.empty((2, nv))
         for i in range(2):
             qi = q.copy()
-            mujoco.mj_integratePos(self.m, qi, st["T"][:, i], FD_STEP_MM)
+            mujoco.mj_integratePos(m, qi, t[:, i], NEWTON_FD_STEP_MM)
             self._eval(qi)
-            jac, _ = self._efc()
-            li = self.d.qfrc_passive + self._load_qfrc(loads) + jac.T @ st["lam"]
-            ht[:, i] = (li - base) / FD_STEP_MM
-        return st["T"].T @ ht, 2
+            w = d.qfrc_passive + self._load_qfrc(loads, z_rows=z_rows)
+            w -= alpha @ d.efc_J[: nc * nv].reshape(nc, nv) + g @ z_rows
+            kred[:, i] = t.T @ (w - base) / NEWTON_FD_STEP_MM
+            lengths[:, i] = d.ten_length[self._kink]
+        return kred, lengths, 2
+
+    def _kink_law(self, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Extension beyond the dead band and stiffness (0 inside it) of the dead-band
+        tendons: MuJoCo's law, force = -k * extension (> 0 lengthens)."""
+        ex = length - np.minimum(np.maximum(length, self._kink_lo), self._kink_hi)
+        return ex, np.where(ex != 0.0, self._kink_k, 0.0)
+
+    def _model_step(self, st, kred: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """Newton step in Z_G that knows the stops' kinks (eq. 42).
+
+        g(Z_G + dz) ~ g + K_s dz + A^T (F(L + A dz) - F(L)): the smooth part of the measured
+        stiffness, K_s = K - A^T S (S: the dead-band tendons' share of the differences), plus
+        their exact piecewise-linear law F = -k ext on the linearised lengths (A = dL/dZ_G,
+        from the same differences).  Its root, by Newton over the segments until the active
+        set repeats (then it is exact), lands on the right segment even when the step crosses
+        breakpoints: from the soft spring zone into a stop, plain Newton overshoots and has
+        to backtrack."""
+        g = st["g"]
+        if not len(self._kink):
+            return _solve2(kred, -g)
+        length0 = st["L"]
+        a = (lengths - length0[:, None]) * (1.0 / NEWTON_FD_STEP_MM)
+        at = a.T.copy()
+        ex0, k0 = self._kink_law(length0)
+        ex_h = lengths - np.minimum(np.maximum(lengths, self._kink_lo[:, None]), self._kink_hi[:, None])
+        # K_s = K - A^T S with S = -k (ext(L_h) - ext(L)) / h per difference
+        ks = kred + at @ (self._kink_k[:, None] * (ex_h - ex0[:, None])) * (1.0 / NEWTON_FD_STEP_MM)
+        # residual of the model: g + K_s dz - A^T k (ext(L + A dz) - ext(L))
+        dz = np.zeros(2)
+        ex, k = ex0, k0
+        for _ in range(MAX_MODEL_ITERATIONS):
+            res = g + ks @ dz - at @ (self._kink_k * (ex - ex0))
+            dz = dz - _solve2(ks - (at * k) @ a, res)
+            ex, k_new = self._kink_law(length0 + a @ dz)
+            if k_new.tobytes() == k.tobytes():
+                break   # the segments the step was solved on: the model's exact root
+            k = k_new
+        return dz
 
     def _newton(self, loads, q0: np.ndarray, target_z0=None):
         t0 = time.perf_counter()
         zmin, zmax = self.model.travel_z_g_mm
         q, n_eval = self._project(q0, target_z0)
-        if target_z0 is not None:
-            q, k = self._project(q)
+        if target_z0 is not None and not np.abs(self.d.efc_pos[: self.d.nefc]).max() <= PROJECTION_TOL_MM:
+            q, k = self._project(q)   # the closures alone, if the start's round-off floor was above
             n_eval += k
-        st = self._balance(loads)
-        gnorm = np.max(np.abs(st["g"]))
+        st = self._balance(loads, lam=False)
+        gnorm = np.abs(st["g"]).max()
         it = 0
-        kred = None
         status = "max iterations"
+        at_q = True   # self.d holds the evaluation of q
         while it < MAX_ITERATIONS:
             if gnorm <= FORCE_TOL_N:
                 status = "converged"
                 break
             it += 1
-            kred, k = self._reduced_stiffness(q, st, loads)
+            kred, lengths, k = self._reduced_stiffness(q, st, loads)
             n_eval += k
+            at_q = False
             try:
-                dz = -np.linalg.solve(kred, st["g"])
+                dz = self._model_step(st, kred, lengths)
             except np.linalg.LinAlgError:
                 dz = st["g"] / 17.0  # a soft positive stiffness: a gradient step
             if not np.all(np.isfinite(dz)):
                 dz = st["g"] / 17.0
-            step = np.max(np.abs(dz))
+            step = np.abs(dz).max()
             if step > MAX_STEP_MM:
                 dz *= MAX_STEP_MM / step
             alpha, accepted = 1.0, False
+            dq = st["T"] @ dz
             while alpha > 1e-10:
                 qt = q.copy()
-                mujoco.mj_integratePos(self.m, qt, st["T"] @ dz, alpha)
+                mujoco.mj_integratePos(self.m, qt, dq, alpha)
                 try:
                     qt, k = self._project(qt)
                     n_eval += k
-                    stt = self._balance(loads)
+                    stt = self._balance(loads, lam=False)
                 except AssemblyError:
                     alpha *= 0.5
                     continue
-                gt = np.max(np.abs(stt["g"]))
+                gt = np.abs(stt["g"]).max()
                 if gt <= (1.0 - 1e-4 * alpha) * gnorm or gt <= FORCE_TOL_N:
                     accepted = True
                     break
@@ -315,14 +427,15 @@ class MujocoSolver:
             if not accepted:
                 status = "line search failed"
                 break
-            q, st, gnorm = qt, stt, gt
+            q, st, gnorm, at_q = qt, stt, gt, True
             z = self._z_now()
             if np.any(z < zmin - TRAVEL_MARGIN_MM) or np.any(z > zmax + TRAVEL_MARGIN_MM):
                 raise TravelRangeError(
                     f"no equilibrium inside the travel {list(self.model.travel_z_g_mm)} mm: the Newton iterate "
                     f"reached Z_G = {z.round(3).tolist()} mm under loads {self._loads_list(loads)}")
-        # the state in self.d is that of q (last evaluation of _project/_balance)
-        self._eval(q)
+        if not at_q:   # a rejected trial was evaluated last
+            self._eval(q)
+        st["lam"] = self._multipliers(st)   # the reactions: once, at the answer
         converged = status == "converged" and np.max(np.abs(st["phi"])) <= CLOSURE_MM
         return q, st, converged, status, it, n_eval, time.perf_counter() - t0
 
@@ -337,6 +450,11 @@ class MujocoSolver:
         z0 = check_z0(z0)
         q_start = self._qpos0 if _q_start is None else _q_start
         target = None if z0 is None else np.asarray(z0, dtype=float)
+        if target is not None and _q_start is None and self._last_q is not None and \
+                np.abs(self._last_z - target).max() < np.abs(self._design_z - target).max():
+            # z0 from a sweep (the previous answer's Z_G): project onto it from that answer, on
+            # the same assembly branch, rather than from the design position far away
+            q_start = self._last_q
         q, st, converged, status, it, n_eval, dt = self._newton(loads, q_start, target)
         res = self._result(q, st, loads, "newton", converged, status, it, n_eval, dt)
         if not converged:
@@ -348,7 +466,7 @@ class MujocoSolver:
                 f"{self._loads_list(loads)}: residual {res.residual_n:.3g} N, closure "
                 f"{res.constraint_residual_mm:.3g} mm", res)
         self._check_travel(res, loads)
-        self._last_q = q.copy()
+        self._last_q, self._last_z = q.copy(), res.z.copy()
         if method == "settle":
             return self._settle(q, loads, res)
         return res
@@ -446,37 +564,51 @@ class MujocoSolver:
         ex = np.where(length < lo, length - lo, 0.0) + np.where(length > hi, length - hi, 0.0)
         return -m.tendon_stiffness * ex, 0.5 * m.tendon_stiffness * ex * ex
 
-    def _elements(self, d=None) -> dict[str, ElementState]:
-        d, m, b = d or self.d, self.m, self.build
+    def _element_specs(self) -> list[tuple]:
+        """What each element state is read from (fixed by the model): built once."""
+        if self._specs is None:
+            m, b = self.m, self.build
+            self._specs = []
+            for e in self.model.elements:
+                for side in (SIDES if e.per_side else (None,)):
+                    key = e.name if side is None else f"{e.name}_{side}"
+                    if e.type in ("spring", "bump_stop", "rebound_stop"):
+                        src = [self._ten[t] for t in b.line_tendons[key]]
+                    else:
+                        _, obj = b.rotational[key]
+                        if e.type == "bushing":
+                            src = (int(m.joint(obj).qposadr[0]), b.joint_sign[obj])
+                        else:
+                            src = self._ten[obj]
+                    self._specs.append((key, e, side, src))
+        return self._specs
+
+    def _elements(self, d=None, springs=None) -> dict[str, ElementState]:
+        d = d or self.d
         out: dict[str, ElementState] = {}
-        ten_f, ten_e = self._tendon_springs(d)
-        for e in self.model.elements:
-            for side in (SIDES if e.per_side else (None,)):
-                key = e.name if side is None else f"{e.name}_{side}"
-                if e.type in ("spring", "bump_stop", "rebound_stop"):
-                    tendons = b.line_tendons[key]
-                    length = float(d.ten_length[self._ten[tendons[0]]])
-                    ids = [self._ten[t] for t in tendons]
-                    f, energy = float(ten_f[ids].sum()), float(ten_e[ids].sum())   # f > 0 pushes apart
-                    if e.type == "spring":
-                        defo, force, active = e.params["free_length_mm"] - length, f, True
-                    elif e.type == "bump_stop":
-                        defo = max(0.0, e.params["contact_length_mm"] - length)
-                        force, active = f, defo > 0
-                    else:
-                        defo = max(0.0, length - e.params["contact_length_mm"])
-                        force, active = 0.0 - f, defo > 0   # 0.0 - : no -0.0 out of contact
-                    out[key] = ElementState(key, e.name, e.type, side, float(defo), float(force), float(energy),
-                                            bool(active), length)
+        ten_f, ten_e = springs or self._tendon_springs(d)
+        tf, te, tl = ten_f.tolist(), ten_e.tolist(), d.ten_length.tolist()
+        for key, e, side, src in self._element_specs():
+            if e.type in ("spring", "bump_stop", "rebound_stop"):
+                length = tl[src[0]]
+                f, energy = sum(tf[i] for i in src), sum(te[i] for i in src)   # f > 0 pushes apart
+                if e.type == "spring":
+                    defo, force, active = e.params["free_length_mm"] - length, f, True
+                elif e.type == "bump_stop":
+                    defo = max(0.0, e.params["contact_length_mm"] - length)
+                    force, active = f, defo > 0
                 else:
-                    k = float(e.params["torsional_stiffness_nmm_per_rad"])
-                    _, obj = b.rotational[key]
-                    if e.type == "bushing":
-                        j = m.joint(obj)
-                        defo = b.joint_sign[obj] * float(d.qpos[j.qposadr[0]])
-                    else:
-                        defo = float(d.ten_length[self._ten[obj]])   # phi_l - phi_r by construction
-                    out[key] = ElementState(key, e.name, e.type, side, defo, k * defo, 0.5 * k * defo * defo, True)
+                    defo = max(0.0, length - e.params["contact_length_mm"])
+                    force, active = 0.0 - f, defo > 0   # 0.0 - : no -0.0 out of contact
+                out[key] = ElementState(key, e.name, e.type, side, float(defo), float(force), float(energy),
+                                        bool(active), length)
+            else:
+                k = float(e.params["torsional_stiffness_nmm_per_rad"])
+                if e.type == "bushing":
+                    defo = src[1] * float(d.qpos[src[0]])
+                else:
+                    defo = tl[src]   # phi_l - phi_r by construction
+                out[key] = ElementState(key, e.name, e.type, side, defo, k * defo, 0.5 * k * defo * defo, True)
         return out
 
     def _sides(self, d=None) -> dict[str, SideState]:
@@ -490,11 +622,21 @@ class MujocoSolver:
                                math.degrees(math.atan2(a[0], abs(a[1]))))
         return out
 
-    def _unit_between(self, site0: str, site1: str, d) -> np.ndarray:
-        x = d.site_xpos[self._site[site1]] - d.site_xpos[self._site[site0]]
-        return x / np.linalg.norm(x)
+    def _units_between(self, d) -> dict[tuple[str, str], list[float]]:
+        """Unit vectors site0 -> site1 of every two-point closure and carrier line element
+        (what the reactions resolve along), in one pass."""
+        if self._unit_pairs is None:
+            pairs = [(f"{meta['ends'][0]}_{meta['side']}", f"{meta['ends'][1]}_{meta['side']}")
+                     for _, _, meta in self._eq_rows if meta["kind"] not in ("connect", "weld")]
+            pairs += [(s0, s1) for _, _, s0, s1, _ in self._carrier_lines]
+            self._unit_pairs = (pairs, np.array([self._site[a] for a, _ in pairs], dtype=int),
+                                np.array([self._site[b] for _, b in pairs], dtype=int))
+        pairs, i0, i1 = self._unit_pairs
+        x = d.site_xpos[i1] - d.site_xpos[i0]
+        x /= np.sqrt(np.einsum("ij,ij->i", x, x))[:, None]
+        return dict(zip(pairs, x.tolist()))
 
-    def _reactions(self, lam: np.ndarray, loads, d=None) -> dict[str, dict]:
+    def _reactions(self, lam: np.ndarray, loads, d=None, springs=None) -> dict[str, dict]:
         """Joint reactions from the multipliers (MuJoCo's convention: qfrc = J^T lambda).
 
         connect (site1 on the carrier): efc_pos = p1 - p2, so lambda is the force on the
@@ -504,52 +646,61 @@ class MujocoSolver:
         """
         d, b = d or self.d, self.build
         out: dict[str, dict] = {}
-        carrier_force = {s: np.array(loads[s], dtype=float) for s in SIDES}
-        ten_f, _ = self._tendon_springs(d)
+        # (plain floats: a dozen 3-vectors, where numpy's per-call cost dominates)
+        carrier_force = {s: [float(v) for v in loads[s]] for s in SIDES}
+        ten_f = (springs or self._tendon_springs(d))[0].tolist()
+        unit = self._units_between(d)
+        lam_l = lam.tolist()
+
+        def add(acc, f, sign=1.0):
+            acc[0], acc[1], acc[2] = acc[0] + sign * f[0], acc[1] + sign * f[1], acc[2] + sign * f[2]
+
         for name, rows, meta in self._eq_rows:
             side = meta["side"]
             if meta["kind"] in ("connect", "weld"):
                 # body1/site1 on the carrier: the first three multipliers are the force on it
                 # (a weld's last three are its torque rows, reported as they come)
-                f = lam[rows[:3]].copy()
-                out[name] = {"force_n": f.tolist()}
+                f = [lam_l[i] for i in rows[:3]]
+                out[name] = {"force_n": f}
                 if meta["kind"] == "weld":
-                    out[name]["torque_rows"] = lam[rows[3:]].tolist()
-                carrier_force[side] += f
+                    out[name]["torque_rows"] = [lam_l[i] for i in rows[3:]]
+                add(carrier_force[side], f)
             else:
                 p0, p1 = meta["ends"]
-                u = self._unit_between(f"{p0}_{side}", f"{p1}_{side}", d)
-                f1 = float(lam[rows[0]]) * u      # on the second end's body
+                lam_i = lam_l[rows[0]]
+                f1 = [lam_i * c for c in unit[f"{p0}_{side}", f"{p1}_{side}"]]   # on the second end's body
                 on_carrier = meta["bodies"][1] == b.carrier_body[side]
                 key = "force_on_carrier_n" if on_carrier else "force_on_arm_n"
-                out[name] = {"axial_n": -float(lam[rows[0]]), key: f1.tolist(), "force_n": f1.tolist()}
+                out[name] = {"axial_n": -lam_i, key: f1, "force_n": list(f1)}
                 chain = name[: -len(side) - 1]
                 if on_carrier and chain in self._ss_chain_names:
                     # the same reaction under the key every solver uses for a chain's carrier joint
-                    out[f"{chain}_carrier_{side}"] = {"force_n": f1.tolist(), "axial_n": -float(lam[rows[0]])}
+                    out[f"{chain}_carrier_{side}"] = {"force_n": list(f1), "axial_n": -lam_i}
                 if on_carrier:
-                    carrier_force[side] += f1
+                    add(carrier_force[side], f1)
                 elif meta["bodies"][0] == b.carrier_body[side]:
-                    carrier_force[side] -= f1
+                    add(carrier_force[side], f1, -1.0)
         # passive line elements acting on the carrier: (side, tendon ids, sites, +1 if end 1 is on it)
         for side, ids, s0, s1, sign in self._carrier_lines:
-            carrier_force[side] += sign * float(ten_f[ids].sum()) * self._unit_between(s0, s1, d)
+            f = sign * sum(ten_f[i] for i in ids)
+            add(carrier_force[side], [f * c for c in unit[s0, s1]])
         if b.ball_chain:   # the tree's carrier joint: what balances the carrier's other forces
             for s in SIDES:
-                out[f"{b.ball_chain}_carrier_{s}"] = {"force_n": (-carrier_force[s]).tolist()}
+                out[f"{b.ball_chain}_carrier_{s}"] = {"force_n": [-c for c in carrier_force[s]]}
         return dict(sorted(out.items()))
 
     def _result(self, q, st, loads, method, converged, status, it, n_eval, dt, d=None, extra=None):
         d = d or self.d
         sides = self._sides(d)
+        springs = self._tendon_springs(d)
         res = EquilibriumResult(
             solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
             z_gs_mm=sides["left"].z_g_mm, z_gd_mm=sides["right"].z_g_mm,
             residual_n=float(np.max(np.abs(st["g"]))), constraint_residual_mm=float(np.max(np.abs(st["phi"]))),
             iterations=int(it), evaluations=int(n_eval), time_s=float(dt),
-            left=sides["left"], right=sides["right"], elements=self._elements(d),
+            left=sides["left"], right=sides["right"], elements=self._elements(d, springs),
             loads_n=self._loads_list(loads))
-        res.extra = {"reactions": self._reactions(st["lam"], loads, d),
+        res.extra = {"reactions": self._reactions(st["lam"], loads, d, springs),
                      "reactions_note": _REACTIONS_NOTE[self.build.root_kind].format(self.build.ball_chain),
                      "multipliers": dict(zip(self._row_labels, st["lam"].tolist())),
                      "mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)}
@@ -640,6 +791,16 @@ class MujocoSolver:
                 f"MuJoCo settle did not come to rest ({status}, warnings {warnings}) after {steps} steps of "
                 f"{m.opt.timestep} s with solref {o['solref']}, solimp {o['solimp']}", res)
         return res
+
+
+def _solve2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with a x = b for 2 x 2 a (Cramer's rule: np.linalg.solve costs ~5 us in dispatch)."""
+    (a00, a01), (a10, a11) = a.tolist()
+    b0, b1 = b.tolist()
+    det = a00 * a11 - a01 * a10
+    if not (det != 0.0 and math.isfinite(det)) or abs(det) <= 1e-14 * (abs(a00 * a11) + abs(a01 * a10)):
+        raise np.linalg.LinAlgError("singular 2 x 2 matrix")
+    return np.array([(b0 * a11 - a01 * b1) / det, (a00 * b1 - a10 * b0) / det])
 
 
 def _translational_dofs(m) -> np.ndarray:

@@ -114,6 +114,36 @@ def test_start_and_branch(solver):
     assert np.max(np.abs(a.z - b.z)) <= Z_AGREEMENT_MM
 
 
+
+@pytest.mark.parametrize("left, right", [((0, 0, 3320.0), (0, 0, 3320.0)), ((-3070, 0, 3850.0), (-3070, 0, 3850.0)),
+                                         ((0, -3840, 4800.0), (0, -600, 750.0)), ((0, 0, 500.0), (0, 0, 500.0))])
+def test_newton_step_models_the_stop_kinks(solver, left, right):
+    """From the design position (free zone) to an equilibrium on a bump or rebound stop, the
+    kink-aware step (eq. 42 on the linearised stop lengths) lands within ~1 mm of the
+    answer, where the plain Newton step on the free-zone stiffness overshoots by 3-200 mm."""
+    loads = {"left": np.array(left), "right": np.array(right)}
+    q, _ = solver._project(solver.m.qpos0.copy())
+    st = solver._balance(loads, lam=False)
+    kred, lengths, _ = solver._reduced_stiffness(q, st, loads)
+    z0 = solver._z_now()
+    dz = solver._model_step(st, kred, lengths)
+    plain = -np.linalg.solve(kred, st["g"])
+    z = solver.solve(left, right).z
+    assert np.max(np.abs(z0 + dz - z)) < 2.0
+    assert np.max(np.abs(z0 + plain - z)) > 2.5
+
+
+def test_table2_in_sequence_few_iterations(model):
+    """Table 2 solved one case after the other (large load jumps across the stops): each in
+    a handful of Newton iterations, no more than from the design position."""
+    s = MujocoSolver(model)
+    q = None
+    for _ in range(2):
+        for left, right in _table2(model):
+            r = s.solve(left, right, _q_start=q)
+            q = s._last_q
+            assert r.converged and r.residual_n <= RESIDUAL_N and r.iterations <= 6 and r.evaluations <= 30, (left, r.iterations, r.evaluations)
+
 # -- reactions ---------------------------------------------------------------------------------
 
 

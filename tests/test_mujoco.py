@@ -15,13 +15,13 @@ from comparison.solvers import make_solver
 from comparison.tolerances import (
     BODY_EQUILIBRIUM_NMM,
     CLOSURE_MM,
-    ELEMENT_FORCE_AGREEMENT_N,
     RESIDUAL_N,
     TABLE2_MM,
     Z_AGREEMENT_MM,
 )
 from mbs.mujoco_model import MJCF_FILENAME, build_mjcf
 from mbs.mujoco_solver import MujocoSolver
+from tests.helpers import assert_results_agree
 
 SWEEP = [([0.0, 0.0, f], [0.0, 0.0, f]) for f in np.arange(0.0, 5000.0 + 1e-9, 100.0)]
 
@@ -33,8 +33,9 @@ def solver(model):
 
 @pytest.fixture(scope="module")
 def analytic_solver(model):
-    eq = pytest.importorskip("analytic.equilibrium")
-    return eq.AnalyticSolver
+    from analytic.equilibrium import AnalyticSolver
+
+    return AnalyticSolver
 
 
 def _table2(model):
@@ -42,12 +43,7 @@ def _table2(model):
 
 
 def _assert_agree(mj, an):
-    assert abs(mj.z_gs_mm - an.z_gs_mm) <= Z_AGREEMENT_MM, (mj.loads_n, mj.z_gs_mm, an.z_gs_mm)
-    assert abs(mj.z_gd_mm - an.z_gd_mm) <= Z_AGREEMENT_MM, (mj.loads_n, mj.z_gd_mm, an.z_gd_mm)
-    assert mj.elements.keys() == an.elements.keys()
-    for k, e in mj.elements.items():
-        assert abs(e.force - an.elements[k].force) <= ELEMENT_FORCE_AGREEMENT_N, (mj.loads_n, k)
-        assert e.active == an.elements[k].active, (mj.loads_n, k)
+    assert_results_agree(mj, an, mj.loads_n)
 
 
 # -- MJCF ------------------------------------------------------------------------------------

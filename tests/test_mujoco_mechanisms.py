@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from analytic.equilibrium import AnalyticSolver
 from comparison.errors import ModelError, TravelRangeError
 from comparison.model import SIDES, load_model, model_from_dict
 from comparison.tolerances import (
@@ -32,11 +33,11 @@ from comparison.tolerances import (
 )
 from mbs.mujoco_model import MJCF_FILENAME, build_mjcf, tree_root
 from mbs.mujoco_solver import MujocoSolver
+from tests.helpers import assert_results_agree
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "assets" / "alexandru2022_2sr1ss"
 ASSET_DIRS = sorted(p.parent for p in (ROOT / "assets").glob("*/model.toml"))
-DEFAULT_LOAD_RANGE_N = (0.0, 5000.0)
 
 
 # -- variants of the reference ------------------------------------------------------------------
@@ -123,11 +124,6 @@ def _variant(name: str):
     return model_from_dict(copy.deepcopy(d))
 
 
-def _load_range(model) -> tuple[float, float]:
-    lr = getattr(model, "load_range_n", None) or model.raw.get("model", {}).get("load_range_n")
-    return tuple(float(x) for x in lr) if lr else DEFAULT_LOAD_RANGE_N
-
-
 CASES = [f"variant:{n}" for n in VARIANTS] + [f"asset:{p.name}" for p in ASSET_DIRS]
 
 
@@ -138,7 +134,7 @@ def case(request):
         model, load_range = _variant(name), VARIANTS[name][1]
     else:
         model = load_model(ROOT / "assets" / name)
-        load_range = _load_range(model)
+        load_range = model.load_range_n
     return model, load_range, MujocoSolver(model)
 
 
@@ -230,26 +226,19 @@ def test_every_tree_gives_the_same_equilibria(case):
 
 def test_sweep_agrees_with_analytic(case):
     model, load_range, s = case
-    eq = pytest.importorskip("analytic.equilibrium")
     loads = _sweep_loads(load_range, 100.0)
     mj = s.sweep(loads)
-    an = eq.AnalyticSolver(model).sweep(loads)
+    an = AnalyticSolver(model).sweep(loads)
     for a, b in zip(mj, an, strict=True):
         assert a.converged and a.residual_n <= RESIDUAL_N and a.constraint_residual_mm <= CLOSURE_MM
-        assert abs(a.z_gs_mm - b.z_gs_mm) <= Z_AGREEMENT_MM, (a.loads_n, a.z_gs_mm, b.z_gs_mm)
-        assert abs(a.z_gd_mm - b.z_gd_mm) <= Z_AGREEMENT_MM, (a.loads_n, a.z_gd_mm, b.z_gd_mm)
-        assert a.elements.keys() == b.elements.keys()
-        for k, e in a.elements.items():
-            assert abs(e.force - b.elements[k].force) <= ELEMENT_FORCE_AGREEMENT_N, (a.loads_n, k)
-            assert e.active == b.elements[k].active, (a.loads_n, k)
+        assert_results_agree(a, b, a.loads_n)
 
 
 def test_unequal_loads_agree_with_analytic(case):
     model, load_range, s = case
-    eq = pytest.importorskip("analytic.equilibrium")
     lo, hi = load_range
     left, right = [300.0, -200.0, 0.6 * hi + 0.4 * lo], [-300.0, 150.0, 0.3 * hi + 0.7 * lo]
-    a, b = s.solve(left, right), eq.AnalyticSolver(model).solve(left, right)
+    a, b = s.solve(left, right), AnalyticSolver(model).solve(left, right)
     assert np.max(np.abs(a.z - b.z)) <= Z_AGREEMENT_MM
     for k, e in a.elements.items():
         assert abs(e.force - b.elements[k].force) <= ELEMENT_FORCE_AGREEMENT_N, k

@@ -395,7 +395,6 @@ def test_cli_text_and_list(capsys):
 # --- chain: regime -> rear-wheel forces -> suspension equilibrium ---------------------------
 
 def test_chain_regime_to_suspension_equilibrium(sedan):
-    pytest.importorskip("analytic.equilibrium", reason="analytic solver (analytic/equilibrium.py) not built yet")
     from comparison.model import load_model
     from comparison.solvers import make_solver
     from comparison.tolerances import RESIDUAL_N
@@ -421,7 +420,6 @@ def test_chain_regime_to_suspension_equilibrium(sedan):
 
 
 def test_chain_through_cli_solve(capsys):
-    pytest.importorskip("analytic.equilibrium", reason="analytic solver (analytic/equilibrium.py) not built yet")
     d = _cli_json(capsys, "--regime", "stationary_driver", "--solve", "--model", str(REFERENCE))
     eq = d["equilibrium"]
     assert eq["converged"] and eq["loads_n"]["left"] == d["rear_left_n"]

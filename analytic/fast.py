@@ -162,6 +162,8 @@ class FastAnalytic:
         self.setup_s = time.perf_counter() - t0
         self.lo, self.hi = self.model.travel_z_g_mm
         self._kp = ("K", "dK") if self.load_mode == "geometric" else ("Kc", "dKc")
+        # column positions as plain ints, for the float path ``_scalar``
+        self._sc = {side: (t, {k: v.start for k, v in t.index.items()}) for side, t in self.tables.items()}
 
     @property
     def max_table_error(self) -> float:
@@ -215,18 +217,8 @@ class FastAnalytic:
         return F, J
 
     # -- one case: the same equations in plain floats (numpy's per-call overhead would dominate) --
-    def _prepare_scalar(self):
-        """Column positions and element data as plain Python values, for ``_scalar``."""
-        self._sc = {}
-        for side, t in self.tables.items():
-            ix = t.index
-            col = {k: v.start for k, v in ix.items()}
-            self._sc[side] = (t, col)
-
     def _scalar(self, zs: float, zd: float, fl, fr, want_jac: bool = True):
         """F (2,) and dF/dZ (2x2) of eq. (13) at one position, as floats."""
-        if not hasattr(self, "_sc"):
-            self._prepare_scalar()
         g, dg, vals = [0.0, 0.0], [0.0, 0.0], []
         kp, dkp = self._kp
         for j, (side, z, force) in enumerate((("left", zs, fl), ("right", zd, fr))):
@@ -241,10 +233,7 @@ class FastAnalytic:
             for e in self.lines:
                 cl, cr = col[f"L:{e.name}"], col[f"dL:{e.name}"]
                 length, rate = v[cl], v[cr]
-                if e.type == "rebound_stop":
-                    d, dd_dl = length - e.reference_length, 1.0
-                else:
-                    d, dd_dl = e.reference_length - length, -1.0
+                d, dd_dl = line_deformation_arrays(e, length)
                 f, k = e.law.force(d), e.law.stiffness(d)
                 gj += e.direction * f * rate
                 if want_jac:

@@ -38,7 +38,6 @@ import numpy as np
 from comparison.conventions import up_sign
 from comparison.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.model import SuspensionModel
-from comparison.tolerances import CLOSURE_MM
 
 _I3 = np.eye(3)
 _Z = np.array([0.0, 0.0, 1.0])
@@ -46,6 +45,8 @@ _Z = np.array([0.0, 0.0, 1.0])
 _DG = np.hstack([_I3, np.zeros((3, 6))])
 _DG1 = np.hstack([np.zeros((3, 3)), _I3, np.zeros((3, 3))])
 _DG2 = np.hstack([np.zeros((3, 6)), _I3])
+# and the differences that the derivatives of eq. (19) and (21)-(25) use on every call
+_DG_G1, _DG_21, _DG_2G = _DG - _DG1, _DG2 - _DG1, _DG2 - _DG
 _UNKNOWN = np.array([0, 1, 3, 4, 5, 6, 7, 8])   # s indices of u (Z_G, index 2, is given)
 
 MAX_NEWTON_ITERATIONS = 30
@@ -99,10 +100,10 @@ def carrier_frame(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     """
     g, g1, g2 = s[0:3], s[3:6], s[6:9]
     e, de_dw, _ = _unit_and_jac(g - g1)
-    de = de_dw @ (_DG - _DG1)
+    de = de_dw @ _DG_G1
     d21 = g2 - g1
     t = d21 @ e
-    dt = e @ (_DG2 - _DG1) + d21 @ de
+    dt = e @ _DG_21 + d21 @ de
     p = g1 + t * e
     dp = _DG1 + np.outer(e, dt) + t * de
     ay, day_dw, _ = _unit_and_jac(g - p)
@@ -267,7 +268,6 @@ class SideKinematics:
                 n2 = _cross(axis_d, n1)
                 cd.normals_local = np.array([a0.T @ n1, a0.T @ n2])
             self.chains.append(cd)
-        self.arm_point_chain = {ap: cd for cd in self.chains for ap in cd.arm_points}
         # Scale of each row of eq. (19) to a length error (mm): d|w|^2 = 2|w| d|w| for the
         # distance rows; the strut rows are lengths already.
         # The guidance rows of eq. (19) as arrays, so that one numpy expression evaluates all of
@@ -329,50 +329,46 @@ class SideKinematics:
         self._last_lever_phi = dict(phis)
 
     # -- eq. (19) ------------------------------------------------------------------------
-    def _residual_jacobian(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """eq. (19) residuals (8) and Jacobian w.r.t. s (8 x 9) by eq. (27)-(28); also the
-        carrier points (global) and their derivatives for reuse."""
+    def _rows(self, s: np.ndarray, p: np.ndarray, a: np.ndarray):
+        """eq. (19) residuals (8) for the frame (p, a) of s, and what their Jacobian reuses."""
         g, g1, g2 = s[0:3], s[3:6], s[6:9]
-        p, a, dp, da = carrier_frame(s)
         res = np.empty(8)
-        jac = np.empty((8, 9))
-        v0, v1, v2 = g2 - g1, g2 - g, g1 - g
-        res[0], res[1], res[2] = v0 @ v0 - self.tri2[0], v1 @ v1 - self.tri2[1], v2 @ v2 - self.tri2[2]
-        jac[0] = 2 * v0 @ (_DG2 - _DG1)
-        jac[1] = 2 * v1 @ (_DG2 - _DG)
-        jac[2] = 2 * v2 @ (_DG1 - _DG)
-        # eq. (20) and (28): M = P + A m, dM/ds = dP/ds + sum_j m_j dA[:, j]/ds
-        pts = p + self.carrier_local @ a.T
+        v = (g2 - g1, g2 - g, g1 - g)                      # the rigid triangle G G' G''
+        res[0], res[1], res[2] = v[0] @ v[0] - self.tri2[0], v[1] @ v[1] - self.tri2[1], v[2] @ v[2] - self.tri2[2]
+        pts = p + self.carrier_local @ a.T                 # eq. (20)
         nd = self._n_dist
         w = pts[self._dist_index] - self._dist_chassis
         res[3:3 + nd] = np.einsum("ri,ri->r", w, w) - self._dist_l2
-        dm = dp[None] + np.einsum("rj,ijk->rik", self._dist_local, da)
-        jac[3:3 + nd] = 2.0 * np.einsum("ri,rik->rk", w, dm)          # eq. (27)
+        wn = e = None
         if len(self._strut_index):
             # eq. (40)-(41), written as e_k . (N0 - N) = 0 with carrier-fixed normals e_k = A e_k,local
             wn = self._strut_chassis - pts[self._strut_index]
             e = self._strut_normals @ a.T
-            de = np.einsum("rj,ijk->rik", self._strut_normals, da)
-            dn = dp[None] + np.einsum("rj,ijk->rik", self._strut_local, da)
             res[3 + nd:] = np.einsum("ri,ri->r", e, wn)
-            jac[3 + nd:] = np.einsum("ri,rik->rk", wn, de) - np.einsum("ri,rik->rk", e, dn)
-        return res, jac, pts, (p, a, dp, da)
+        return res, pts, v, w, wn, e
 
     def _residual(self, s: np.ndarray) -> np.ndarray:
         """eq. (19) residuals only (no Jacobian): the chord iterations of :meth:`_newton`."""
-        g, g1, g2 = s[0:3], s[3:6], s[6:9]
-        p, a = carrier_frame_position(s)
-        res = np.empty(8)
-        v0, v1, v2 = g2 - g1, g2 - g, g1 - g
-        res[0], res[1], res[2] = v0 @ v0 - self.tri2[0], v1 @ v1 - self.tri2[1], v2 @ v2 - self.tri2[2]
-        pts = p + self.carrier_local @ a.T
+        return self._rows(s, *carrier_frame_position(s))[0]
+
+    def _residual_jacobian(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """eq. (19) residuals (8) and Jacobian w.r.t. s (8 x 9) by eq. (27)-(28); also the
+        carrier points (global) and their derivatives for reuse."""
+        p, a, dp, da = carrier_frame(s)
+        res, pts, v, w, wn, e = self._rows(s, p, a)
+        jac = np.empty((8, 9))
+        jac[0] = 2 * v[0] @ _DG_21
+        jac[1] = 2 * v[1] @ _DG_2G
+        jac[2] = -2 * v[2] @ _DG_G1
+        # eq. (28): dM/ds = dP/ds + sum_j m_j dA[:, j]/ds
         nd = self._n_dist
-        w = pts[self._dist_index] - self._dist_chassis
-        res[3:3 + nd] = np.einsum("ri,ri->r", w, w) - self._dist_l2
-        if len(self._strut_index):
-            wn = self._strut_chassis - pts[self._strut_index]
-            res[3 + nd:] = np.einsum("ri,ri->r", self._strut_normals @ a.T, wn)
-        return res
+        dm = dp[None] + np.einsum("rj,ijk->rik", self._dist_local, da)
+        jac[3:3 + nd] = 2.0 * np.einsum("ri,rik->rk", w, dm)          # eq. (27)
+        if wn is not None:
+            de = np.einsum("rj,ijk->rik", self._strut_normals, da)
+            dn = dp[None] + np.einsum("rj,ijk->rik", self._strut_local, da)
+            jac[3 + nd:] = np.einsum("ri,rik->rk", wn, de) - np.einsum("ri,rik->rk", e, dn)
+        return res, jac, pts, (p, a, dp, da)
 
     def _newton(self, z_g: float, s0: np.ndarray):
         """Newton-Kantorovich on eq. (19) at Z_G = z_g from s0; returns the solution, the
@@ -548,13 +544,3 @@ class HalfCarKinematics:
 
     def side(self, name: str) -> SideKinematics:
         return self.left if name == "left" else self.right
-
-
-def kinematic_sweep(model: SuspensionModel, z_values, side: str = "left") -> list[KinematicState]:
-    """Position analysis along ``z_values`` (mm), continuing from one position to the next."""
-    kin = SideKinematics(model, side)
-    return [kin.solve(float(z)) for z in z_values]
-
-
-def closure_tolerance_ok(state: KinematicState) -> bool:
-    return state.closure_mm <= CLOSURE_MM

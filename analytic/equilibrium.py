@@ -254,7 +254,8 @@ class AnalyticSolver:
                 _, jac = fast._scalar(z[0], z[1], list(fl), list(fr))
                 z = np.clip(z + np.linalg.solve(np.array(jac), -F), lo, hi)
                 F = self._F(z, fl, fr)
-        F = self._F(z, fl, fr)
+        else:
+            F = self._F(z, fl, fr)
         for it in range(1, MAX_NEWTON_ITERATIONS + 1):
             if np.max(np.abs(F)) <= tol:
                 return z, it - 1, "converged (newton)"

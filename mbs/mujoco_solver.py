@@ -34,16 +34,23 @@ import numpy as np
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
-from comparison.core.loading_path import PathResult, loading_path, local_newton, paths_on_rays, zero_load_equilibrium
+from comparison.core.loading_path import PathResult, loading_path, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import RESIDUAL_N
 
 from .assembly import free_motions
-from .mujoco_eval import MujocoEngine
+from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
 from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
+from .mujoco_tabulated import MujocoTables
+from .rays import ray_sweep
+from .tabulated import finish
+
+# The tables of the tabulated route end this far (mm) inside the last start-table entry that
+# assembles next to one that does not (a square-root branch point no series resolves).
+TABLE_EDGE_MARGIN_MM = 2.0
 
 
 class MujocoSolver:
@@ -67,6 +74,8 @@ class MujocoSolver:
             spring_damping_ns_per_mm=settle_damping_ns_per_mm)
         self._settler = Settler(self.engine)
         self._zero_load: ReducedState | ModelError | None = None
+        self._tables: MujocoTables | Exception | None = None   # the tabulated route (model only)
+        self._finished: tuple[bytes, object] | None = None     # the exact finish's last Balance
 
     def reset(self) -> None:
         """Nothing to reset: no state survives a call (kept for compatibility)."""
@@ -116,13 +125,90 @@ class MujocoSolver:
             return self._combine(z, parts, lam)
         return cb
 
+    # -- the tabulated route (mbs/mujoco_tabulated.py) ---------------------------------------
+    def _table_range(self) -> tuple[float, float]:
+        """The travel, less where the start table stops assembling (TABLE_EDGE_MARGIN_MM inside)."""
+        eng = self.engine
+        lo, hi = self.model.travel_z_g_mm
+        ref = float(eng.design_z[0])
+        out = []
+        for end, step in ((lo, -1), (hi, 1)):
+            k = int(np.floor((end - ref) / START_TABLE_STEP_MM)) if step < 0 else \
+                int(np.ceil((end - ref) / START_TABLE_STEP_MM))
+            j = eng._table_q(k)[0]
+            out.append(end if j == k else ref + j * START_TABLE_STEP_MM - step * TABLE_EDGE_MARGIN_MM)
+        return out[0], out[1]
+
+    def tables(self) -> MujocoTables | None:
+        """The tabulated route's checked tables (built on first need: a function of the model),
+        or None where they cannot be built (the exact route then serves every solve)."""
+        if self._tables is None:
+            if abs(float(self.engine.design_z[0]) - float(self.engine.design_z[1])) > 1e-9:
+                self._tables = ModelError("the two sides' design heights differ: no heave table")
+            else:
+                try:
+                    self._tables = MujocoTables(self.engine, *self._table_range())
+                except (ModelError, AssemblyError, ValueError, np.linalg.LinAlgError) as exc:
+                    self._tables = exc
+        return None if isinstance(self._tables, Exception) else self._tables
+
+    @staticmethod
+    def _key(z: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
+        return np.asarray(z, dtype=float).tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes()
+                                                                for s in SIDES)
+
+    def _finish_callback(self, loads, tables: MujocoTables):
+        """reduced(z, lam) for the exact finish: MuJoCo's real Q at the assembled z, the tabulated
+        K as Newton's matrix (the exact one outside the tables).  Keeps its last Balance for the
+        result (``self.d`` is then evaluated at it)."""
+        def reduced(z: np.ndarray, lam: float) -> ReducedState:
+            z = np.asarray(z, dtype=float)
+            ld = {s: lam * loads[s] for s in SIDES}
+            if not tables.covers(z):
+                self._finished = None
+                return self._combine(z, self._parts(z, ld), 1.0)
+            b = self.engine.balance(z, ld)
+            self._finished = (self._key(z, ld), b)
+            return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=tables.reduced(z, ld)[1],
+                                closure_mm=float(np.max(np.abs(b.ev.c))))
+        return reduced
+
+    def _rule(self, loads, z0) -> PathResult:
+        """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
+        finish; on the exact route where there are no tables or the tabulated path stalls (its
+        decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
+        cb = self._callback(loads)
+
+        def run(reduced) -> PathResult:
+            if z0 is None:
+                return loading_path(reduced, self.zero_load_state(), RESIDUAL_N)
+            return local_newton(reduced, np.asarray(z0, dtype=float), RESIDUAL_N)
+
+        tables = self.tables()
+        if tables is not None:
+            try:
+                return finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
+            except ConvergenceError:
+                pass
+        return run(cb)
+
     def zero_load_state(self) -> ReducedState:
         """The stable zero-load equilibrium from the design (cached: a function of the model);
         ModelError when the zero-load flow reaches the end of assembly."""
         if self._zero_load is None:
             zero = {s: np.zeros(3) for s in SIDES}
+            tables = self.tables()
+            found = None
+            if tables is not None:   # on the tables, finished on the exact Q
+                try:
+                    st = zero_load_equilibrium(tables.callback(zero, self._callback(zero)), self.engine.design_z,
+                                               RESIDUAL_N)
+                    found = local_newton(self._finish_callback(zero, tables), st.z_mm, RESIDUAL_N).state
+                except (ConvergenceError, ModelError):
+                    found = None
             try:
-                self._zero_load = zero_load_equilibrium(self._callback(zero), self.engine.design_z, RESIDUAL_N)
+                self._zero_load = found or zero_load_equilibrium(self._callback(zero), self.engine.design_z,
+                                                                 RESIDUAL_N)
             except ModelError as exc:
                 self._zero_load = exc
         if isinstance(self._zero_load, ModelError):
@@ -138,10 +224,9 @@ class MujocoSolver:
         loads = self._loads(left, right)
         z0 = check_z0(z0)
         t0 = time.perf_counter()
-        cb = self._callback(loads)
         if z0 is None:
             try:
-                path = loading_path(cb, self.zero_load_state(), RESIDUAL_N)
+                path = self._rule(loads, None)
             except ConvergenceError as exc:
                 outside = self._pushed_out_of_travel(loads)
                 if outside:
@@ -150,7 +235,7 @@ class MujocoSolver:
             how = (f"loading path from the zero-load equilibrium: {path.lambda_steps} continuation steps, "
                    f"{len(path.snap_through)} snap-through(s)")
         else:
-            path = local_newton(cb, np.asarray(z0, dtype=float), RESIDUAL_N)
+            path = self._rule(loads, z0)
             how = f"local Newton from z0 = {list(z0)} mm"
         res, q = self._answer(path, loads, "newton", time.perf_counter() - t0, how)
         if method == "settle":
@@ -193,7 +278,11 @@ class MujocoSolver:
                 raise TravelRangeError(f"the equilibrium of the {s} wheel at Z_G = {z:.6f} mm (MuJoCo) is outside "
                                        f"the travel [{zmin}, {zmax}] mm under loads "
                                        f"{ {k: v.tolist() for k, v in loads.items()} }")
-        b = self.engine.balance(path.z_mm, loads)   # self.d holds the answer from here
+        fin = self._finished
+        if fin is not None and fin[0] == self._key(path.z_mm, loads) and np.array_equal(self.d.qpos, fin[1].q):
+            b = fin[1]   # the exact finish's last evaluation, at the answer (self.d holds it)
+        else:
+            b = self.engine.balance(path.z_mm, loads)   # self.d holds the answer from here
         st = path.state
         mu = path.eigenvalues_n_per_mm
         res = self._result(self.d, self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
@@ -240,21 +329,22 @@ class MujocoSolver:
         if method == "settle":
             return [self.solve(left, right, method=method) for left, right in loads]
         cases = [self._loads(left, right) for left, right in loads]
-        t0 = time.perf_counter()
-        try:
-            paths = paths_on_rays(self._callback, self.zero_load_state(), RESIDUAL_N, cases)
-        except ModelError:
-            paths = [None] * len(cases)   # solve() raises it for each case
-        share = (time.perf_counter() - t0) / max(1, len(cases))
-        out = []
-        for case, path in zip(cases, paths, strict=True):
-            if path is None:
-                out.append(self.solve(case["left"], case["right"], method=method))
-                continue
+        tables = self.tables()
+
+        def make_reduced(case):
+            cb = self._callback(case)
+            return cb if tables is None else tables.callback(case, cb)
+
+        def finish_case(path, case):
+            return path if tables is None else finish(path, self._finish_callback(case, tables), RESIDUAL_N)
+
+        def answer(path, case, share):
             how = (f"loading path from the zero-load equilibrium: {path.lambda_steps} continuation steps, "
                    f"{len(path.snap_through)} snap-through(s)")
-            out.append(self._answer(path, case, "newton", share, how)[0])
-        return out
+            return self._answer(path, case, "newton", share, how)[0]
+
+        return ray_sweep(cases, make_reduced, self.zero_load_state,
+                         lambda case: self.solve(case["left"], case["right"], method=method), answer, finish_case)
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, least-squares

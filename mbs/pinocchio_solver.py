@@ -62,8 +62,8 @@ import numpy as np
 import pinocchio as pin
 
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
-from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
-from comparison.core.loading_path import PathResult, eigenvalues, loading_path, local_newton, paths_on_rays, zero_load_equilibrium
+from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
+from comparison.core.loading_path import PathResult, eigenvalues, loading_path, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
@@ -71,7 +71,10 @@ from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
 from .pinocchio_elements import Forces, contact_point, cross, line_energy, line_force, skew
+from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
+from .rays import ray_sweep
+from .tabulated import finish
 
 # A configuration must stay on the design assembly branch: every joint within this angle of
 # its design position (a flipped branch turns an arm or link by ~180 deg).
@@ -84,6 +87,9 @@ HEAVE_STEP_MM = 1.0
 # of tol_mm: a closure error delta moves Q by ~(element stiffness) delta, 1e3 N/mm x 1e-11 mm =
 # 1e-8 N at the tolerance itself, which would swamp RESIDUAL_N.
 POLISH_BELOW = 0.1
+# The tables of the tabulated route end this far (mm) inside a heave node where the mechanism
+# still assembles next to one where it does not (a square-root branch point no series resolves).
+TABLE_EDGE_MARGIN_MM = 2.0
 
 
 class PinocchioSolver:
@@ -124,6 +130,8 @@ class PinocchioSolver:
         self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly
         self._zero: ReducedState | None = None   # the zero-load equilibrium (model only)
         self._last_state: tuple[bytes, tuple] | None = None   # the last _state (a function of z, loads)
+        self._tables: PinocchioTables | Exception | None = None   # the tabulated route (model only)
+        self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation
 
     def _check_design_jacobian(self) -> None:
         ev = self._constraint_evaluation(self.car.q_design)
@@ -318,6 +326,72 @@ class PinocchioSolver:
             return self._reduced_at(np.asarray(z, dtype=float), {s: lam * loads[s] for s in SIDES})
         return reduced
 
+    # -- the tabulated route (mbs/pinocchio_tabulated.py) ----------------------------------
+    def _table_range(self) -> tuple[float, float]:
+        """The travel, less where the heave grid stops assembling (TABLE_EDGE_MARGIN_MM inside)."""
+        lo, hi = self.travel
+        out = []
+        for end, step in ((lo, -1), (hi, 1)):
+            k = int(np.floor((end - self.z_design) / HEAVE_STEP_MM)) if step < 0 else \
+                int(np.ceil((end - self.z_design) / HEAVE_STEP_MM))
+            j = self._reach(k)[0]
+            edge = self.z_design + j * HEAVE_STEP_MM
+            out.append(end if j == k else edge - step * TABLE_EDGE_MARGIN_MM)
+        return out[0], out[1]
+
+    def tables(self) -> PinocchioTables | None:
+        """The tabulated route's checked tables (built on first need, ~70 ms: a function of the
+        model), or None where they cannot be built (the exact route then serves every solve)."""
+        if self._tables is None:
+            try:
+                self._tables = PinocchioTables(self, *self._table_range())
+            except (ModelError, AssemblyError, ValueError, np.linalg.LinAlgError) as exc:
+                self._tables = exc
+        return None if isinstance(self._tables, Exception) else self._tables
+
+    def _finish_callback(self, loads: dict[str, np.ndarray], tables: PinocchioTables):
+        """reduced(z, lam) for the exact finish: Pinocchio's real Q at the assembled z, the
+        tabulated K as Newton's matrix (the exact one outside the tables).  Keeps the pieces of
+        its last evaluation for the result."""
+        def reduced(z: np.ndarray, lam: float) -> ReducedState:
+            z = np.asarray(z, dtype=float)
+            ld = {s: lam * loads[s] for s in SIDES}
+            if not tables.covers(z):
+                q, ev, T, Qg, lam_c, Q, K = self._state(z, ld)
+            else:
+                q, ev = self._assembled(z)
+                Qg = self.forces.generalised(q, ld)
+                T, y = self._motions_and_multipliers(ev, Qg)
+                lam_c, Q = -y[: ev.J.shape[0]], T.T @ Qg
+                K = tables.reduced(z, ld)[1]
+            self._finished = (self._key(z, ld), (q, ev, T, Qg, lam_c, Q, K))
+            return ReducedState(z_mm=z.copy(), q_n=Q, k_n_per_mm=K, closure_mm=float(np.max(np.abs(ev.c))))
+        return reduced
+
+    @staticmethod
+    def _key(z: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
+        return np.asarray(z, dtype=float).tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes()
+                                                                for s in SIDES)
+
+    def _rule(self, loads: dict[str, np.ndarray], z0) -> PathResult:
+        """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
+        finish; on the exact route where there are no tables or the tabulated path stalls (its
+        decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
+        cb = self._callback(loads)
+
+        def run(reduced) -> PathResult:
+            if z0 is None:
+                return loading_path(reduced, self.zero_load(), RESIDUAL_N)
+            return local_newton(reduced, np.asarray(z0, dtype=float), RESIDUAL_N)
+
+        tables = self.tables()
+        if tables is not None:
+            try:
+                return finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
+            except ConvergenceError:
+                pass
+        return run(cb)
+
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Q (N, conjugate to Z_Gs, Z_Gd) and K = -dQ/dz (N/mm, exact) at the given heights,
         whether or not they are an equilibrium; AssemblyError where the loops do not close."""
@@ -329,7 +403,16 @@ class PinocchioSolver:
         ModelError when the zero-load flow runs to where the mechanism does not assemble."""
         if self._zero is None:
             zero = {s: np.zeros(3) for s in SIDES}
-            self._zero = zero_load_equilibrium(self._callback(zero), np.full(2, self.z_design), RESIDUAL_N)
+            start = np.full(2, self.z_design)
+            tables = self.tables()
+            found = None
+            if tables is not None:   # on the tables, finished on the exact Q
+                try:
+                    st = zero_load_equilibrium(tables.callback(zero, self._callback(zero)), start, RESIDUAL_N)
+                    found = local_newton(self._finish_callback(zero, tables), st.z_mm, RESIDUAL_N).state
+                except ConvergenceError:
+                    found = None
+            self._zero = found or zero_load_equilibrium(self._callback(zero), start, RESIDUAL_N)
         return self._zero
 
     # -- solving ----------------------------------------------------------------------
@@ -340,11 +423,7 @@ class PinocchioSolver:
         method = check_method(self, method)
         loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
         z0 = check_z0(z0)
-        cb = self._callback(loads)
-        if z0 is None:
-            path = loading_path(cb, self.zero_load(), RESIDUAL_N)
-        else:
-            path = local_newton(cb, np.asarray(z0, dtype=float), RESIDUAL_N)
+        path = self._rule(loads, z0)
         self._check_travel(path.z_mm, loads)
         return self._equilibrium_result(path, loads, method, t0)
 
@@ -364,21 +443,22 @@ class PinocchioSolver:
         equal share of the shared path."""
         method = check_method(self, method)
         cases = [{"left": check_force(left, "left"), "right": check_force(right, "right")} for left, right in loads]
-        t0 = time.perf_counter()
-        try:
-            paths = paths_on_rays(self._callback, self.zero_load(), RESIDUAL_N, cases)
-        except ModelError:
-            paths = [None] * len(cases)   # solve() raises it for each case
-        share = (time.perf_counter() - t0) / max(1, len(cases))
-        out = []
-        for case, path in zip(cases, paths, strict=True):
-            if path is None:
-                out.append(self.solve(case["left"], case["right"], method=method))
-                continue
+        tables = self.tables()
+
+        def make_reduced(case):
+            cb = self._callback(case)
+            return cb if tables is None else tables.callback(case, cb)
+
+        def finish_case(path, case):
+            return path if tables is None else finish(path, self._finish_callback(case, tables), RESIDUAL_N)
+
+        def answer(path, case, share):
             t1 = time.perf_counter() - share
             self._check_travel(path.z_mm, case)
-            out.append(self._equilibrium_result(path, case, method, t1))
-        return out
+            return self._equilibrium_result(path, case, method, t1)
+
+        return ray_sweep(cases, make_reduced, self.zero_load,
+                         lambda case: self.solve(case["left"], case["right"], method=method), answer, finish_case)
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
@@ -474,7 +554,12 @@ class PinocchioSolver:
 
     def _equilibrium_result(self, path: PathResult, loads, method, t0) -> EquilibriumResult:
         z = np.asarray(path.z_mm, dtype=float)
-        q, ev, T, Qg, lam, Q, K = self._state(z, loads)
+        if self._finished is not None and self._finished[0] == self._key(z, loads):
+            q, ev, T, Qg, lam, Q, K = self._finished[1]   # the exact finish's last evaluation, at z
+            if self.car.current != q.tobytes():
+                self.car.update(q)
+        else:
+            q, ev, T, Qg, lam, Q, K = self._state(z, loads)
         mu = eigenvalues(K)
         stable = bool(mu[0] > 0.0)
         status = Status.of(True, stable)

@@ -1,0 +1,190 @@
+"""The MuJoCo solver's tabulated route: its own kinematics per side as Chebyshev series of Z_G.
+
+Every force element of the MJCF is a MuJoCo passive force on one scalar coordinate: a tendon
+spring on a tendon length (spatial tendons: springs and the stops' dead-band springs; the bar's
+fixed tendon over the two lever hinges) or a joint stiffness on a hinge angle (bushings).  Each side
+has one degree of freedom, so each side's share of those coordinates (a spatial tendon's whole
+length, a fixed tendon's terms on that side's joints, a hinge angle) and its rate along the free
+motion T (MuJoCo's tendon Jacobian ``ten_J`` T, T's entry of the hinge) are smooth functions of
+that side's Z_G; so is the rate of the load point (T^T of MuJoCo's own load generalised force
+under unit loads: the geometric contact point of eq. 38 or the carrier site).  They are tabulated
+at set-up over the travel (:class:`mbs.tabulated.ChebyshevTable`, checked between the nodes to
+KINEMATIC_TABLE_TOL).  The laws are applied afterwards with the engine's own law code
+(:meth:`mbs.mujoco_eval.MujocoEngine.tendon_springs`, MuJoCo's dead bands; the hinge stiffness
+-k (q - springref)), so the stops' kinks are exact:
+
+    Q_s = sum_t f_t(L_t) dL_t/dz_s + sum_j -k_j q_j dq_j/dz_s + F_s . dK_s/dz_s,   K = -dQ/dz.
+
+The loading path runs on these; the answer is finished by Newton on MuJoCo's real evaluations
+(exact Q = T^T (qfrc_passive + Q_load), the tabulated K as Newton's matrix).  Where a z leaves the
+tables the real evaluation is used.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+
+from comparison.core.errors import ModelError
+from comparison.core.model import SIDES
+from comparison.core.protocol import ReducedState
+from comparison.core.tolerances import KINEMATIC_TABLE_TOL
+
+from .assembly import free_motions
+from .tabulated import ChebyshevTable
+
+_DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
+
+
+class MujocoTables:
+    """Checked per-side tables of one :class:`mbs.mujoco_eval.MujocoEngine`'s kinematics and the
+    reduced problem on them.  ModelError where a passive force is not of the kinds above, the
+    mechanism does not assemble over the range, or no series of moderate degree fits (the solver
+    then keeps its exact route)."""
+
+    def __init__(self, engine, lo: float, hi: float):
+        self.engine = engine
+        m = engine.m
+        side_dofs = {s: set() for s in SIDES}
+        for j in range(m.njnt):
+            side = next(s for s in SIDES if int(m.jnt_qposadr[j]) in set(engine.side_qpos[s].tolist()))
+            a = int(m.jnt_dofadr[j])
+            side_dofs[side].update(range(a, a + _DOFS[int(m.jnt_type[j])]))
+        self.stiff_tendons = [t for t in range(m.ntendon) if m.tendon_stiffness[t] > 0]
+        engine.eval(engine.qpos0)
+        ten_j = np.zeros((m.ntendon, m.nv))
+        mujoco.mju_sparse2dense(ten_j, engine.d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+        # per side: (row in stiff_tendons, tendon id, fixed-tendon wraps on this side or None = whole length)
+        self.tendon_parts: dict[str, list[tuple[int, int, list | None]]] = {s: [] for s in SIDES}
+        for r, t in enumerate(self.stiff_tendons):
+            adr, num = int(m.tendon_adr[t]), int(m.tendon_num[t])
+            types = [int(m.wrap_type[adr + k]) for k in range(num)]
+            if all(w == mujoco.mjtWrap.mjWRAP_JOINT for w in types):   # fixed: sum coef q, split by side
+                for s in SIDES:
+                    wraps = []
+                    for k in range(num):
+                        j = int(m.wrap_objid[adr + k])
+                        if int(m.jnt_dofadr[j]) in side_dofs[s]:
+                            wraps.append((int(m.jnt_qposadr[j]), float(m.wrap_prm[adr + k])))
+                    if wraps:
+                        self.tendon_parts[s].append((r, t, wraps))
+            else:
+                touched = [s for s in SIDES if np.any(ten_j[t, sorted(side_dofs[s])] != 0.0)]
+                if len(touched) != 1:
+                    raise ModelError(f"tendon '{m.tendon(t).name}' spans both sides or none: no per-side table")
+                self.tendon_parts[touched[0]].append((r, t, None))
+        # joint stiffness: hinges and slides only (a ball's isotropic stiffness is not one coordinate)
+        self.stiff_joints: dict[str, list[tuple[int, int, float, float]]] = {s: [] for s in SIDES}
+        for j in range(m.njnt):
+            if m.jnt_stiffness[j] > 0:
+                if int(m.jnt_type[j]) not in (2, 3):
+                    raise ModelError(f"joint '{m.joint(j).name}' has a stiffness on a ball or free joint")
+                side = next(s for s in SIDES if int(m.jnt_dofadr[j]) in side_dofs[s])
+                qa = int(m.jnt_qposadr[j])
+                self.stiff_joints[side].append((qa, int(m.jnt_dofadr[j]), float(m.jnt_stiffness[j]),
+                                                float(m.qpos_spring[qa])))
+        self._ten_j = ten_j
+        cols, at = {}, 0
+        self.widths = {}
+        for s in SIDES:
+            nt, nj = len(self.tendon_parts[s]), len(self.stiff_joints[s])
+            self.widths[s] = (nt, nj)
+            n = 2 * (nt + nj) + 3
+            cols[s] = list(range(at, at + n))
+            at += n
+        self.table = ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL)
+        self.series = {s: self.table.series(cols[s]) for s in SIDES}
+        self.lo, self.hi = self.table.lo, self.table.hi
+        self.n = len(self.stiff_tendons)
+        self._rows = {s: np.array([p[0] for p in self.tendon_parts[s]], dtype=int) for s in SIDES}
+        self._kj = {s: np.array([j[2] for j in self.stiff_joints[s]]) for s in SIDES}
+        k_t = m.tendon_stiffness[self.stiff_tendons]
+        self._k_t = k_t
+        self._lo_t = m.tendon_lengthspring[self.stiff_tendons, 0]
+        self._hi_t = m.tendon_lengthspring[self.stiff_tendons, 1]
+        # lengths of every tendon for the law (the unsprung ones at a length where they exert nothing)
+        self._lengths = m.tendon_lengthspring[:, 0].copy()
+        self._idx = np.array(self.stiff_tendons, dtype=int)
+
+    def _row(self, z: float) -> np.ndarray:
+        """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only): per side
+        [tendon parts, their rates, hinge angles - springref, their rates, load-point rate]."""
+        eng = self.engine
+        m, d = eng.m, eng.d
+        q, ev, _ = eng.assemble_at(np.full(2, float(z)))
+        T = free_motions(ev)
+        mujoco.mju_sparse2dense(self._ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+        out = []
+        for i, s in enumerate(SIDES):
+            t = T[:, i]
+            parts, rates = [], []
+            for _, tid, wraps in self.tendon_parts[s]:
+                if wraps is None:
+                    parts.append(float(d.ten_length[tid]))
+                    rates.append(float(self._ten_j[tid] @ t))
+                else:
+                    parts.append(sum(c * float(q[a]) for a, c in wraps))
+                    rates.append(sum(c * float(t[self._dof_of(a)]) for a, c in wraps))
+            ang = [float(q[qa]) - ref for qa, _, _, ref in self.stiff_joints[s]]
+            dang = [float(t[dof]) for _, dof, _, _ in self.stiff_joints[s]]
+            dk = []
+            for k in range(3):
+                f = np.zeros(3)
+                f[k] = 1.0
+                unit = {s_: (f if s_ == s else np.zeros(3)) for s_ in SIDES}
+                dk.append(float(t @ eng.load_qfrc(unit)))
+            out += [*parts, *rates, *ang, *dang, *dk]
+        return np.array(out)
+
+    def _dof_of(self, qposadr: int) -> int:
+        m = self.engine.m
+        j = int(np.flatnonzero(m.jnt_qposadr == qposadr)[0])
+        return int(m.jnt_dofadr[j])
+
+    def covers(self, z: np.ndarray) -> bool:
+        return bool(self.lo <= z[0] <= self.hi and self.lo <= z[1] <= self.hi)
+
+    def reduced(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, K) on the tables at z (inside them) under ``loads`` (module docstring)."""
+        n = self.n
+        L = np.zeros(n)
+        Lp = np.zeros((n, 2))
+        Lpp = np.zeros((n, 2))
+        q_n, k = np.zeros(2), np.zeros((2, 2))
+        for i, s in enumerate(SIDES):
+            v, dv = self.series[s].at(float(z[i]))
+            nt, nj = self.widths[s]
+            rows = self._rows[s]
+            L[rows] += v[:nt]
+            Lp[rows, i] = v[nt:2 * nt]
+            Lpp[rows, i] = dv[nt:2 * nt]
+            if nj:
+                th, thp, thpp = v[2 * nt:2 * nt + nj], v[2 * nt + nj:2 * nt + 2 * nj], dv[2 * nt + nj:2 * nt + 2 * nj]
+                kj = self._kj[s]
+                q_n[i] -= float((kj * th) @ thp)
+                k[i, i] += float(kj @ (thp * thp + th * thpp))
+            f_s = loads[s]
+            q_n[i] += float(f_s @ v[-3:])
+            k[i, i] -= float(f_s @ dv[-3:])
+        # MuJoCo's tendon spring law (its dead bands), from the engine's own law code
+        lengths = self._lengths.copy()
+        lengths[self._idx] = L
+        f = self.engine.tendon_springs(SimpleNamespace(ten_length=lengths))[0][self._idx]
+        active = (L < self._lo_t) | (L > self._hi_t) | (self._lo_t == self._hi_t)
+        df = np.where(active, -self._k_t, 0.0)
+        q_n += Lp.T @ f
+        k -= (Lp.T * df) @ Lp + np.diag(f @ Lpp)
+        return q_n, k
+
+    def callback(self, loads: dict[str, np.ndarray], exact):
+        """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
+        else ``exact(z, lam)`` (the solver's real evaluation)."""
+        def reduced(z: np.ndarray, lam: float) -> ReducedState:
+            z = np.asarray(z, dtype=float)
+            if not self.covers(z):
+                return exact(z, lam)
+            q_n, k = self.reduced(z, {s: lam * loads[s] for s in SIDES})
+            return ReducedState(z_mm=z.copy(), q_n=q_n, k_n_per_mm=k, closure_mm=self.table.max_error)
+        return reduced

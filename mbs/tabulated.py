@@ -1,0 +1,103 @@
+"""Numerics of the engines' tabulated routes: Chebyshev series of one-degree-of-freedom kinematics.
+
+Each side of the half-car has one degree of freedom, so every kinematic quantity an engine's
+reduced problem needs (element lengths and their rates, joint angles and their rates, the rate
+of the load point) is a smooth function of that side's wheel-centre height Z_G alone; the kinks
+are all in the element laws, which each engine applies afterwards with its own law code.  This
+module only fits and checks such functions (node placement, Chebyshev fit, the error check
+half-way between the nodes, degree doubling); what is tabulated, and the physics built on it, is
+each engine's own (mbs/pinocchio_tabulated.py, mbs/mujoco_tabulated.py).  Numerics, like scipy:
+nothing here knows an engine.
+
+Units: the caller's (mm for Z_G; the columns in their own units).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.polynomial import chebyshev as C
+
+from comparison.core.errors import ModelError
+from comparison.core.loading_path import PathResult, Reduced, local_newton
+
+START_DEGREE = 48
+MAX_DEGREE = 192
+
+
+class ChebyshevTable:
+    """Chebyshev series of f: [lo, hi] -> R^n (one row per z), fitted at ``degree + 1`` Chebyshev
+    points of the first kind and checked against f half-way between every pair of nodes; the
+    degree doubles until the largest error is <= ``tol`` (in the columns' own units).  ModelError
+    where MAX_DEGREE does not reach it.  f is called at increasing z (a continuation: each call may
+    start from the previous one)."""
+
+    def __init__(self, f: Callable[[float], np.ndarray], lo: float, hi: float, tol: float,
+                 start_degree: int = START_DEGREE):
+        if not hi > lo:
+            raise ValueError(f"table range [{lo}, {hi}] mm is empty")
+        self.lo, self.hi, self.tol = float(lo), float(hi), float(tol)
+        degree = int(start_degree)
+        while True:
+            x = np.sort(C.chebpts1(degree + 1))
+            mid = 0.5 * (x[1:] + x[:-1])
+            nodes = np.array([f(z) for z in self._z(x)])
+            coef = C.chebfit(x, nodes, degree)
+            exact = np.array([f(z) for z in self._z(mid)])
+            err_cols = np.max(np.abs(C.chebval(mid, coef).T - exact), axis=0)
+            err = float(np.max(err_cols))
+            if err <= tol:
+                break
+            if degree >= MAX_DEGREE:
+                raise ModelError(f"the kinematic table over [{lo:.3f}, {hi:.3f}] mm does not reach {tol:g} "
+                                 f"(error {err:.3g} in column {int(np.argmax(err_cols))}) with degree {degree}")
+            degree *= 2
+        self.degree, self.max_error, self.coef = degree, err, coef
+        self.ncols = coef.shape[1]
+        self._k = np.arange(degree + 1, dtype=float)
+        self._a = 2.0 / (self.hi - self.lo)
+        self._b = -(self.lo + self.hi) / (self.hi - self.lo)
+
+    def _z(self, x):
+        return 0.5 * (self.lo + self.hi) + 0.5 * (self.hi - self.lo) * np.asarray(x)
+
+    def covers(self, z: float) -> bool:
+        return self.lo <= z <= self.hi
+
+    def series(self, cols) -> ChebyshevSeries:
+        """The columns ``cols`` (indices) as one series with its derivative d/dz."""
+        return ChebyshevSeries(self, np.ascontiguousarray(self.coef[:, cols]))
+
+
+class ChebyshevSeries:
+    """Some columns of a :class:`ChebyshevTable`: values and derivatives d/dz at one z, from one
+    basis evaluation (T_k(x) = cos(k arccos x)) and one matrix product."""
+
+    def __init__(self, table: ChebyshevTable, coef: np.ndarray):
+        self.table = table
+        self.n = coef.shape[1]
+        dcoef = C.chebder(coef, m=1, scl=table._a, axis=0)
+        # [values | derivatives] in one product: the derivative series padded to the degree
+        self._both = np.hstack([coef, np.vstack([dcoef, np.zeros((1, self.n))])])
+        self._k, self._a, self._b = table._k, table._a, table._b
+
+    def at(self, z: float) -> tuple[np.ndarray, np.ndarray]:
+        """(values, d values / dz) at z (within the table's range)."""
+        x = min(1.0, max(-1.0, self._a * z + self._b))
+        out = np.cos(self._k * math.acos(x)) @ self._both
+        return out[: self.n], out[self.n:]
+
+
+def finish(path: PathResult, exact: Reduced, tol_n: float) -> PathResult:
+    """The exact finish of a path run on tables: Newton on the engine's real evaluations
+    (``exact(z, 1.0)``, usually its exact Q with the tabulated K as the Newton matrix) from the
+    path's answer, so the final z is the engine's own equilibrium to ``tol_n``; the path's record
+    (load steps, snap-throughs, zero-load point) is kept, its counts extended by the finish's."""
+    fin = local_newton(exact, path.z_mm, tol_n)
+    return PathResult(z_mm=fin.z_mm, state=fin.state, eigenvalues_n_per_mm=fin.eigenvalues_n_per_mm,
+                      stable=fin.stable, snap_through=list(path.snap_through), zero_load_z_mm=path.zero_load_z_mm,
+                      lambda_steps=path.lambda_steps, flow_steps=path.flow_steps,
+                      newton_iterations=path.newton_iterations + fin.newton_iterations,
+                      evaluations=path.evaluations + fin.evaluations)

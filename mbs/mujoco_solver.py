@@ -27,6 +27,7 @@ geometric contact point; ``carrier`` applies F at the carrier site at the design
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -41,6 +42,7 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import RESIDUAL_N
 
 from .assembly import free_motions
+from .lazy import LazyExtra
 from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
 from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
@@ -285,7 +287,7 @@ class MujocoSolver:
             b = self.engine.balance(path.z_mm, loads)   # self.d holds the answer from here
         st = path.state
         mu = path.eigenvalues_n_per_mm
-        res = self._result(self.d, self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
+        res = self._result(self.d, lambda: self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
                            float(np.max(np.abs(st.q_n))), float(np.max(np.abs(b.ev.c))),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
@@ -309,9 +311,21 @@ class MujocoSolver:
             constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
             time_s=float(dt), left=sides["left"], right=sides["right"], elements=eng.elements(d, springs),
             loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
-        res.extra = {"reactions": self.reactions(lam, loads, d, springs), "reactions_note": self.reactions.note,
-                     "multipliers": dict(zip(self.reactions.row_labels, np.asarray(lam).tolist())),
-                     "mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)}
+        # the reactions and multipliers when first read (``lam`` may be a function giving them): from
+        # a copy of what they need of ``d``, which later evaluations overwrite
+        at = SimpleNamespace(site_xpos=d.site_xpos.copy())
+        got: list = []
+
+        def multipliers() -> np.ndarray:
+            if not got:
+                got.append(np.asarray(lam() if callable(lam) else lam))
+            return got[0]
+
+        res.extra = LazyExtra()
+        res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs))
+        res.extra["reactions_note"] = self.reactions.note
+        res.extra.defer("multipliers", lambda: dict(zip(self.reactions.row_labels, multipliers().tolist())))
+        res.extra.update({"mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)})
         if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K
             res.extra["load_point_mm"] = {s: d.site_xpos[eng.k_site[s]].tolist() for s in SIDES}
         if extra:

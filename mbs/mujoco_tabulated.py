@@ -107,6 +107,9 @@ class MujocoTables:
         # lengths of every tendon for the law (the unsprung ones at a length where they exert nothing)
         self._lengths = m.tendon_lengthspring[:, 0].copy()
         self._idx = np.array(self.stiff_tendons, dtype=int)
+        self._row_list = {s: self._rows[s].tolist() for s in SIDES}
+        self._kj_list = {s: self._kj[s].tolist() for s in SIDES}
+        self._k_list, self._lo_list, self._hi_list = k_t.tolist(), self._lo_t.tolist(), self._hi_t.tolist()
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only): per side
@@ -148,43 +151,66 @@ class MujocoTables:
 
     def reduced(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """(Q, K) on the tables at z (inside them) under ``loads`` (module docstring)."""
+        q0, q1, k00, k01, k11, f0, f1, g0, g1 = self.parts(z, loads)
+        return np.array([q0 + f0, q1 + f1]), np.array([[k00 + g0, k01], [k01, k11 + g1]])
+
+    def parts(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[float, ...]:
+        """The elements' Q_0, Q_1, K_00, K_01, K_11 and the load's Q_0, Q_1, K_00, K_11 (the load's
+        part is linear in the load, and diagonal: each side's load moves its own side) on the tables
+        at z.  Plain floats on the few coordinates: numpy's per-call overhead exceeds their
+        arithmetic."""
         n = self.n
-        L = np.zeros(n)
-        Lp = np.zeros((n, 2))
-        Lpp = np.zeros((n, 2))
-        q_n, k = np.zeros(2), np.zeros((2, 2))
+        L = [0.0] * n
+        rates: list[list[tuple[int, float, float]]] = [[], []]   # (row, dL/dz_s, d2L/dz_s2) per side
+        q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         for i, s in enumerate(SIDES):
             v, dv = self.series[s].at(float(z[i]))
+            v, dv = v.tolist(), dv.tolist()
             nt, nj = self.widths[s]
-            rows = self._rows[s]
-            L[rows] += v[:nt]
-            Lp[rows, i] = v[nt:2 * nt]
-            Lpp[rows, i] = dv[nt:2 * nt]
-            if nj:
-                th, thp, thpp = v[2 * nt:2 * nt + nj], v[2 * nt + nj:2 * nt + 2 * nj], dv[2 * nt + nj:2 * nt + 2 * nj]
-                kj = self._kj[s]
-                q_n[i] -= float((kj * th) @ thp)
-                k[i, i] += float(kj @ (thp * thp + th * thpp))
-            f_s = loads[s]
-            q_n[i] += float(f_s @ v[-3:])
-            k[i, i] -= float(f_s @ dv[-3:])
+            for r, row in enumerate(self._row_list[s]):
+                L[row] += v[r]
+                rates[i].append((row, v[nt + r], dv[nt + r]))
+            qs, ks = 0.0, 0.0
+            for j, kj in enumerate(self._kj_list[s]):
+                th, thp, thpp = v[2 * nt + j], v[2 * nt + nj + j], dv[2 * nt + nj + j]
+                qs -= kj * th * thp
+                ks += kj * (thp * thp + th * thpp)
+            f0, f1, f2 = loads[s].tolist()
+            qf[i] = f0 * v[-3] + f1 * v[-2] + f2 * v[-1]
+            kf[i] = -(f0 * dv[-3] + f1 * dv[-2] + f2 * dv[-1])
+            q[i], kd[i] = qs, ks
         # MuJoCo's tendon spring law (its dead bands), from the engine's own law code
         lengths = self._lengths.copy()
         lengths[self._idx] = L
-        f = self.engine.tendon_springs(SimpleNamespace(ten_length=lengths))[0][self._idx]
-        active = (L < self._lo_t) | (L > self._hi_t) | (self._lo_t == self._hi_t)
-        df = np.where(active, -self._k_t, 0.0)
-        q_n += Lp.T @ f
-        k -= (Lp.T * df) @ Lp + np.diag(f @ Lpp)
-        return q_n, k
+        f = self.engine.tendon_springs(SimpleNamespace(ten_length=lengths))[0][self._idx].tolist()
+        df = [(-k if (x < lo or x > hi or lo == hi) else 0.0)
+              for k, x, lo, hi in zip(self._k_list, L, self._lo_list, self._hi_list, strict=True)]
+        k01 = 0.0
+        d0 = {row: xp for row, xp, _ in rates[0]}
+        for i in (0, 1):
+            for row, xp, xpp in rates[i]:
+                q[i] += f[row] * xp
+                kd[i] -= df[row] * xp * xp + f[row] * xpp
+                if i == 1 and row in d0:   # a tendon on both sides (the bar): the coupling
+                    k01 -= df[row] * d0[row] * xp
+        return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
 
     def callback(self, loads: dict[str, np.ndarray], exact):
         """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
-        else ``exact(z, lam)`` (the solver's real evaluation)."""
+        else ``exact(z, lam)`` (the solver's real evaluation).  The parts at each z are kept for
+        the one solve (the path asks for lam and 1 at a point): a function of (z, lam, loads) only."""
+        memo: dict[bytes, tuple] = {}
+
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
             if not self.covers(z):
                 return exact(z, lam)
-            q_n, k = self.reduced(z, {s: lam * loads[s] for s in SIDES})
-            return ReducedState(z_mm=z.copy(), q_n=q_n, k_n_per_mm=k, closure_mm=self.table.max_error)
+            key = z.tobytes()
+            p = memo.get(key)
+            if p is None:
+                p = memo[key] = self.parts(z, loads)
+            q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
+            return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
+                                k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),
+                                closure_mm=self.table.max_error)
         return reduced

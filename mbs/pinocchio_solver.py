@@ -70,6 +70,7 @@ from comparison.core.result import ElementState, EquilibriumResult, SideState, S
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
+from .lazy import LazyExtra
 from .pinocchio_elements import Forces, contact_point, cross, line_energy, line_force, skew
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
@@ -545,11 +546,17 @@ class PinocchioSolver:
             left=sides["left"], right=sides["right"], elements=self._elements(q),
             loads_n={s: loads[s].tolist() for s in SIDES},
         )
-        result.extra = {
-            "points_mm": {s: {p: car.point(s, p, b).tolist() for (b, p) in car.sides[s].frames
-                              if p != self.model.contact_point} for s in SIDES},
-            "spindle_axis": {s: forces.spindle(s).tolist() for s in SIDES},
-        }
+        q = np.array(q, dtype=float)
+
+        def points() -> dict:   # read when asked (the tree is re-evaluated at q then)
+            if car.current != q.tobytes():
+                car.update(q)
+            return {s: {p: car.point(s, p, b).tolist() for (b, p) in car.sides[s].frames
+                        if p != self.model.contact_point} for s in SIDES}
+
+        result.extra = LazyExtra()
+        result.extra.defer("points_mm", points)
+        result.extra["spindle_axis"] = {s: forces.spindle(s).tolist() for s in SIDES}
         return result
 
     def _equilibrium_result(self, path: PathResult, loads, method, t0) -> EquilibriumResult:
@@ -574,14 +581,18 @@ class PinocchioSolver:
         how = "loading path" if path.zero_load_z_mm is not None else "local Newton from z0"
         result.message = (f"{'stable' if stable else 'UNSTABLE'} equilibrium ({how}: {path.lambda_steps} load steps, "
                           f"{len(path.snap_through)} snap-throughs, {path.newton_iterations} final Newton steps)")
-        reactions, joint_check = self._reactions(q, lam, loads)
-        result.extra.update({
-            "reactions": reactions,
-            "multipliers": {cl.name: lam[cl.rows].tolist() for cl in self.car.closures},
-            "tree_joint_residual": joint_check,
-            "residuals_n": Q.tolist(),
-            "stiffness_n_per_mm": K.tolist(),
-        })
+        done: list = []
+        q_at, lam_at, loads_at = np.array(q, dtype=float), np.array(lam, dtype=float), dict(loads)
+
+        def reactions() -> tuple[dict, float]:   # computed when first read (RNEA: ~1/4 of a solve)
+            if not done:
+                done.append(self._reactions(q_at, lam_at, loads_at))
+            return done[0]
+
+        result.extra.defer("reactions", lambda: reactions()[0])
+        result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
+        result.extra.defer("tree_joint_residual", lambda: reactions()[1])
+        result.extra.update({"residuals_n": Q.tolist(), "stiffness_n_per_mm": K.tolist()})
         result.time_s = time.perf_counter() - t0
         return result
 

@@ -60,6 +60,8 @@ class PinocchioTables:
         self.lo, self.hi = self.table.lo, self.table.hi
         # the element laws of each side (line elements), fixed by the model
         self._side_elements = {s: [self.elements[i] for i in self.lines[s]] for s in SIDES}
+        self._kt_rows = self.Kt.tolist()
+        self._kt_nz = [(a, b, float(self.Kt[a, b])) for a, b in zip(*np.nonzero(self.Kt), strict=True)]
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):
@@ -92,45 +94,67 @@ class PinocchioTables:
 
     def reduced(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """(Q, K) on the tables at z (inside them) under ``loads`` (module docstring)."""
-        q_n = np.zeros(2)
-        k = np.zeros((2, 2))
-        theta = np.zeros(self.ntors)
-        dtheta = np.zeros((self.ntors, 2))
-        ddtheta = np.zeros(self.ntors)
+        q0, q1, k00, k01, k11, f0, f1, g0, g1 = self.parts(z, loads)
+        return np.array([q0 + f0, q1 + f1]), np.array([[k00 + g0, k01], [k01, k11 + g1]])
+
+    def parts(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[float, ...]:
+        """The elements' Q_0, Q_1, K_00, K_01, K_11 and the load's Q_0, Q_1, K_00, K_11 (the load's
+        part is linear in the load, and diagonal: each side's load moves its own side) on the tables
+        at z.  Plain floats on the few coordinates: numpy's per-call overhead exceeds their
+        arithmetic."""
+        q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        theta = [0.0] * self.ntors
+        dth: list[list[tuple[int, float, float]]] = [[], []]   # (slot, dtheta/dz_s, d2theta/dz_s2)
         for i, s in enumerate(SIDES):
             v, dv = self.series[s].at(float(z[i]))
+            v, dv = v.tolist(), dv.tolist()
             nl, nt = self.widths[s]
-            L, Lp, dLp = v[:nl].tolist(), v[nl:2 * nl].tolist(), dv[nl:2 * nl].tolist()
             qs, ks = 0.0, 0.0
-            for e, x, xp, xpp in zip(self._side_elements[s], L, Lp, dLp, strict=True):
-                f, df = line_law(e, x)
+            for r, e in enumerate(self._side_elements[s]):
+                f, df = line_law(e, v[r])
+                xp = v[nl + r]
                 qs += f * xp
-                ks -= df * xp * xp + f * xpp
-            kp, dkp = v[-3:], dv[-3:]
-            f_s = loads[s]
-            qs += float(f_s @ kp)
-            ks -= float(f_s @ dkp)
-            sl = self.slots[s]
-            theta[sl] = v[2 * nl:2 * nl + nt]
-            dtheta[sl, i] = v[2 * nl + nt:2 * nl + 2 * nt]
-            ddtheta[sl] = dv[2 * nl + nt:2 * nl + 2 * nt]
-            q_n[i], k[i, i] = qs, ks
+                ks -= df * xp * xp + f * dv[nl + r]
+            f0, f1, f2 = loads[s].tolist()
+            qf[i] = f0 * v[-3] + f1 * v[-2] + f2 * v[-1]
+            kf[i] = -(f0 * dv[-3] + f1 * dv[-2] + f2 * dv[-1])
+            for r, slot in enumerate(self.slots[s]):
+                theta[slot] = v[2 * nl + r]
+                dth[i].append((slot, v[2 * nl + nt + r], dv[2 * nl + nt + r]))
+            q[i], kd[i] = qs, ks
+        k01 = 0.0
         if self.ntors:
-            g = self.Kt @ theta            # Q[tv] = -Kt q[tq] (Forces.joint_torques)
-            q_n -= dtheta.T @ g
-            k += dtheta.T @ self.Kt @ dtheta
-            for i, s in enumerate(SIDES):
-                sl = self.slots[s]
-                k[i, i] += float(g[sl] @ ddtheta[sl])
-        return q_n, k
+            kt = self._kt_rows
+            g = [0.0] * self.ntors                          # Kt theta (its few nonzeros)
+            for a, b, kab in self._kt_nz:
+                g[a] += kab * theta[b]
+            for i in (0, 1):
+                for a, ta, tpa in dth[i]:
+                    q[i] -= ta * g[a]                       # Q[tv] = -Kt q[tq] (Forces.joint_torques)
+                    kd[i] += tpa * g[a]
+                    for b, tb, _ in dth[i]:
+                        kd[i] += ta * kt[a][b] * tb
+                    if i == 0:
+                        for b, tb, _ in dth[1]:
+                            k01 += ta * kt[a][b] * tb
+        return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
 
     def callback(self, loads: dict[str, np.ndarray], exact):
         """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
-        else ``exact(z, lam)`` (the solver's real evaluation)."""
+        else ``exact(z, lam)`` (the solver's real evaluation).  The parts at each z are kept for
+        the one solve (the path asks for lam and 1 at a point): a function of (z, lam, loads) only."""
+        memo: dict[bytes, tuple] = {}
+
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
             if not self.covers(z):
                 return exact(z, lam)
-            q_n, k = self.reduced(z, {s: lam * loads[s] for s in SIDES})
-            return ReducedState(z_mm=z.copy(), q_n=q_n, k_n_per_mm=k, closure_mm=self.table.max_error)
+            key = z.tobytes()
+            p = memo.get(key)
+            if p is None:
+                p = memo[key] = self.parts(z, loads)
+            q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
+            return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
+                                k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),
+                                closure_mm=self.table.max_error)
         return reduced

@@ -31,11 +31,11 @@ class ChebyshevTable:
     """Chebyshev series of f: [lo, hi] -> R^n (one row per z), fitted at ``degree + 1`` Chebyshev
     points of the first kind and checked against f half-way between every pair of nodes; the
     degree doubles until the largest error is <= ``tol`` (in the columns' own units).  ModelError
-    where MAX_DEGREE does not reach it.  f is called at increasing z (a continuation: each call may
+    where ``max_degree`` does not reach it.  f is called at increasing z (a continuation: each call may
     start from the previous one)."""
 
     def __init__(self, f: Callable[[float], np.ndarray], lo: float, hi: float, tol: float,
-                 start_degree: int = START_DEGREE):
+                 start_degree: int = START_DEGREE, max_degree: int = MAX_DEGREE):
         if not hi > lo:
             raise ValueError(f"table range [{lo}, {hi}] mm is empty")
         self.lo, self.hi, self.tol = float(lo), float(hi), float(tol)
@@ -50,7 +50,7 @@ class ChebyshevTable:
             err = float(np.max(err_cols))
             if err <= tol:
                 break
-            if degree >= MAX_DEGREE:
+            if degree >= max_degree:
                 raise ModelError(f"the kinematic table over [{lo:.3f}, {hi:.3f}] mm does not reach {tol:g} "
                                  f"(error {err:.3g} in column {int(np.argmax(err_cols))}) with degree {degree}")
             degree *= 2

@@ -1,0 +1,106 @@
+"""The MuJoCo solver's tabulated route (mbs/mujoco_tabulated.py): MuJoCo's own kinematics per side
+as checked Chebyshev series, its own passive-force laws on them, the exact finish on its real Q.
+
+Oracles: MuJoCo's exact evaluation (Q = T^T (qfrc_passive + Q_load) at an assembled
+configuration, K from its exact formula) and its exact route (the loading path on exact
+evaluations): the same equilibrium to Z_AGREEMENT_MM and the same element forces to
+ELEMENT_FORCE_AGREEMENT_N, in both load modes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from comparison.core import tolerances as tol
+from comparison.core.errors import ModelError
+from comparison.model import load_model
+from mbs.mujoco_solver import MujocoSolver
+from tests.conftest import ROOT
+from tests.helpers import assert_results_agree
+
+RNG_SEED = 16
+
+
+@pytest.fixture(scope="module")
+def solver(model):
+    return MujocoSolver(model)
+
+
+@pytest.fixture(scope="module")
+def exact_solver(model):
+    s = MujocoSolver(model)
+    s._tables = ModelError("tables switched off: the exact route")
+    return s
+
+
+def _check_tables_against_exact(s: MujocoSolver, n: int) -> None:
+    tables = s.tables()
+    assert tables is not None
+    assert tables.table.max_error <= tol.KINEMATIC_TABLE_TOL
+    rng = np.random.default_rng(RNG_SEED)
+    for _ in range(n):
+        z = rng.uniform(tables.lo, tables.hi, size=2)
+        f = rng.uniform(-1.0, 1.0, size=(2, 3)) * np.array([1500.0, 1500.0, 2500.0]) + np.array([0.0, 0.0, 2500.0])
+        exact = s.reduced(z[0], z[1], f[0], f[1])
+        q, k = tables.reduced(z, {"left": f[0], "right": f[1]})
+        assert np.max(np.abs(q - exact.q_n)) <= tol.ELEMENT_FORCE_AGREEMENT_N, z
+        # MuJoCo's exact K takes its directional derivatives by central differences (FD_STEP_MM)
+        scale = float(np.max(np.abs(exact.k_n_per_mm)))
+        assert np.max(np.abs(k - exact.k_n_per_mm)) <= tol.KC_RATE_AGREEMENT_REL * scale, z
+
+
+@pytest.mark.parametrize("load_mode", ["geometric", "carrier"])
+def test_tables_match_the_exact_reduced_problem(model, solver, load_mode):
+    _check_tables_against_exact(solver if load_mode == "geometric" else MujocoSolver(model, load_mode="carrier"), 5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("asset", ["fivelink_rear", "mcpherson_rear", "sr3ss_rear"])
+def test_tables_match_the_exact_reduced_problem_every_model(asset):
+    _check_tables_against_exact(MujocoSolver(load_model(ROOT / "assets" / asset)), 10)
+
+
+def test_tabulated_route_is_the_exact_route(model, solver, exact_solver):
+    _same_answers(solver, exact_solver, _cases(model, slow=False))
+
+
+@pytest.mark.slow
+def test_tabulated_route_is_the_exact_route_every_table2_case(model, solver, exact_solver):
+    _same_answers(solver, exact_solver, _cases(model, slow=True))
+
+
+def _cases(model, slow: bool) -> list:
+    """Table 2 (by default its stationary and its skidding, asymmetric case) and a roll case."""
+    refs = model.reference_equilibria if slow else [model.reference_equilibria[i] for i in (0, -1)]
+    return [(r.left_n, r.right_n) for r in refs] + [([0, 1500, 3500], [0, 800, 1700])]
+
+
+def _same_answers(solver, exact_solver, cases) -> None:
+    for left, right in cases:
+        a, b = solver.solve(left, right), exact_solver.solve(left, right)
+        assert a.residual_n <= tol.RESIDUAL_N
+        assert_results_agree(a, b, (left, right))
+        assert a.stable == b.stable
+        assert np.allclose(a.stiffness_eigenvalues_n_per_mm, b.stiffness_eigenvalues_n_per_mm,
+                           rtol=tol.KC_RATE_AGREEMENT_REL)
+
+
+def test_sweep_on_the_tables_is_each_solve(solver, exact_solver):
+    loads = [([0, 0, f], [0, 0, f]) for f in (0.0, 1000.0, 4000.0)]
+    for a, b in zip(solver.sweep(loads), exact_solver.sweep(loads), strict=True):
+        assert_results_agree(a, b, a.loads_n)
+
+
+def test_reactions_are_computed_when_read(solver, monkeypatch):
+    calls = []
+    real = solver.engine.multipliers
+    monkeypatch.setattr(solver.engine, "multipliers", lambda b: calls.append(1) or real(b))
+    r = solver.solve([0, 0, 2620], [0, 0, 2620])
+    other = solver.solve([0, 0, 1000], [0, 0, 1000])   # overwrites the engine's data
+    assert calls == [] and {"reactions", "multipliers"} <= set(r.extra)
+    d = r.to_dict()
+    assert calls == [1]
+    # the reactions are those of r's configuration, not of the later solve
+    fresh = solver.solve([0, 0, 2620], [0, 0, 2620]).to_dict()
+    assert d["reactions"] == fresh["reactions"] and d["multipliers"] == fresh["multipliers"]
+    assert other.to_dict()["reactions"] != d["reactions"]

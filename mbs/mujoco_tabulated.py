@@ -119,6 +119,9 @@ class MujocoTables:
         q, ev, _ = eng.assemble_at(np.full(2, float(z)))
         T = free_motions(ev)
         mujoco.mju_sparse2dense(self._ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+        # the load point's rate: T^T of MuJoCo's load generalised force under unit loads (a side's
+        # load moves only its own side's coordinates, and T_s only those: both sides at once)
+        dks = np.array([T.T @ eng.load_qfrc({s_: np.eye(3)[k] for s_ in SIDES}) for k in range(3)])
         out = []
         for i, s in enumerate(SIDES):
             t = T[:, i]
@@ -132,13 +135,7 @@ class MujocoTables:
                     rates.append(sum(c * float(t[self._dof_of(a)]) for a, c in wraps))
             ang = [float(q[qa]) - ref for qa, _, _, ref in self.stiff_joints[s]]
             dang = [float(t[dof]) for _, dof, _, _ in self.stiff_joints[s]]
-            dk = []
-            for k in range(3):
-                f = np.zeros(3)
-                f[k] = 1.0
-                unit = {s_: (f if s_ == s else np.zeros(3)) for s_ in SIDES}
-                dk.append(float(t @ eng.load_qfrc(unit)))
-            out += [*parts, *rates, *ang, *dang, *dk]
+            out += [*parts, *rates, *ang, *dang, *dks[:, i].tolist()]
         return np.array(out)
 
     def _dof_of(self, qposadr: int) -> int:

@@ -12,6 +12,13 @@ Q and K (zero-load equilibrium from the design, cached: it depends on the model 
 continuation along lambda*F); with ``z0`` a local Newton from z0.  No state survives a call: the
 assembly starts come from a model-only table of heave positions.
 
+The tabulated route (:mod:`mbs.mujoco_tabulated`, built once per model): the loading path runs on
+checked Chebyshev tables of MuJoCo's own per-side kinematics with MuJoCo's passive-force laws
+applied exactly, and the answer is finished by Newton on MuJoCo's real Q (usually one evaluation),
+so it is MuJoCo's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on
+them stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
+Reactions and multipliers are computed when first read (:class:`mbs.lazy.LazyExtra`).
+
 Methods
 -------
 ``newton`` (default)
@@ -189,7 +196,9 @@ class MujocoSolver:
         tables = self.tables()
         if tables is not None:
             try:
-                return finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
+                out = finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
+                out.route = "table"
+                return out
             except ConvergenceError:
                 pass
         return run(cb)
@@ -291,6 +300,7 @@ class MujocoSolver:
                            float(np.max(np.abs(st.q_n))), float(np.max(np.abs(b.ev.c))),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
+                            "path_route": getattr(path, "route", "exact"),
                             "loading_path": {"lambda_steps": path.lambda_steps, "flow_steps": path.flow_steps,
                                              "newton_iterations": path.newton_iterations}})
         res.stable = bool(path.stable)
@@ -350,7 +360,11 @@ class MujocoSolver:
             return cb if tables is None else tables.callback(case, cb)
 
         def finish_case(path, case):
-            return path if tables is None else finish(path, self._finish_callback(case, tables), RESIDUAL_N)
+            if tables is None:
+                return path
+            out = finish(path, self._finish_callback(case, tables), RESIDUAL_N)
+            out.route = "table"
+            return out
 
         def answer(path, case, share):
             how = (f"loading path from the zero-load equilibrium: {path.lambda_steps} continuation steps, "

@@ -26,9 +26,13 @@ reduced problem of comparison.core.loading_path:
 
 ``solve`` is the loading-path rule (zero-load equilibrium cached per model, then continuation),
 or a local Newton from an explicit z0; ``reduced``, ``kinematics``, ``evaluate`` expose the same
-pieces.
+pieces.  It runs on the tabulated route (:mod:`mbs.pinocchio_tabulated`, built once per model):
+checked Chebyshev tables of Pinocchio's own per-side kinematics with the element laws applied
+exactly, the answer finished by Newton on Pinocchio's real Q (usually one evaluation), so it is
+Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
+stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
 
-Joint reactions come from the multipliers, computed when an equilibrium's result is built:
+Joint reactions come from the multipliers, computed when first read (:class:`mbs.lazy.LazyExtra`):
 each ball joint's force is ``R1 lam`` of its closure; the forces at the tree joints (chassis
 pivots of arms, links and levers) are Pinocchio's RNEA joint forces at v = a = 0 under every
 external and closure force, so that each body is in equilibrium under its reactions, element
@@ -388,7 +392,9 @@ class PinocchioSolver:
         tables = self.tables()
         if tables is not None:
             try:
-                return finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
+                out = finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
+                out.route = "table"
+                return out
             except ConvergenceError:
                 pass
         return run(cb)
@@ -451,7 +457,11 @@ class PinocchioSolver:
             return cb if tables is None else tables.callback(case, cb)
 
         def finish_case(path, case):
-            return path if tables is None else finish(path, self._finish_callback(case, tables), RESIDUAL_N)
+            if tables is None:
+                return path
+            out = finish(path, self._finish_callback(case, tables), RESIDUAL_N)
+            out.route = "table"
+            return out
 
         def answer(path, case, share):
             t1 = time.perf_counter() - share
@@ -592,7 +602,8 @@ class PinocchioSolver:
         result.extra.defer("reactions", lambda: reactions()[0])
         result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
         result.extra.defer("tree_joint_residual", lambda: reactions()[1])
-        result.extra.update({"residuals_n": Q.tolist(), "stiffness_n_per_mm": K.tolist()})
+        result.extra.update({"residuals_n": Q.tolist(), "stiffness_n_per_mm": K.tolist(),
+                             "path_route": getattr(path, "route", "exact")})
         result.time_s = time.perf_counter() - t0
         return result
 

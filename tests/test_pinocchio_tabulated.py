@@ -91,6 +91,7 @@ def _same_answers(solver, exact_solver, cases) -> None:
     for left, right in cases:
         a, b = solver.solve(left, right), exact_solver.solve(left, right)
         assert a.residual_n <= tol.RESIDUAL_N
+        assert a.extra["path_route"] == "table" and b.extra["path_route"] == "exact"
         assert_results_agree(a, b, (left, right))
         assert a.stable == b.stable
         assert np.allclose(a.stiffness_eigenvalues_n_per_mm, b.stiffness_eigenvalues_n_per_mm,

@@ -54,22 +54,94 @@ def sweep_loads(kind: str, fz_values, base_n: float = 0.0) -> list[tuple[np.ndar
     raise ValueError(f"sweep kind '{kind}' is unknown, expected symmetric, left or roll")
 
 
-def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dict | None = None,
-              load_mode: str = "geometric", methods: dict | None = None, progress: bool = False) -> list[SweepPoint]:
-    """Solve every load pair with every solver (the loading-path answer of each pair: no z0, which
-    would ask for a local Newton from the previous point)."""
-    points = [SweepPoint(np.asarray(left, float), np.asarray(right, float)) for left, right in loads]
-    for name in solvers:
-        solver = make_solver(name, (models or {}).get(name, model), load_mode=load_mode)
-        method = (methods or {}).get(name)
-        it = points
-        if progress:
-            from tqdm import tqdm
+# Load pairs per task of a parallel sweep: large enough that a task's set-up and its own loading
+# path from zero load are a small share of its work, small enough to balance two or more cores.
+SWEEP_CHUNK_POINTS = 500
+_RUN_IDS = itertools.count()
 
-            it = tqdm(points, desc=f"{name:9s}", unit="pt", leave=True)
-        for p in it:
-            p.results[name] = solver.solve(p.left_n, p.right_n, method=method)
+
+def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dict | None = None,
+              load_mode: str = "geometric", methods: dict | None = None, progress: bool = False,
+              workers: int = 1, wheel_rates: bool = False) -> list[SweepPoint]:
+    """Solve every load pair with every solver: each solver's ``sweep`` (the loading-path answer of
+    each pair, equal to its ``solve``; continuation along the load ray inside one sweep).
+
+    ``workers`` > 1 runs the solvers' sweeps in that many processes, in chunks of
+    ``SWEEP_CHUNK_POINTS`` pairs (the answers do not depend on how the loads are chunked: each
+    pair's answer depends only on that pair).  With ``wheel_rates`` every result's
+    ``extra["wheel_rate_n_per_mm"]`` is the solver's own wheel rate at that point (kc.wheel_rate),
+    computed where the result was.
+    """
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    points = [SweepPoint(np.asarray(left, float), np.asarray(right, float)) for left, right in loads]
+    pairs = [(p.left_n, p.right_n) for p in points]
+    chunk = SWEEP_CHUNK_POINTS if workers > 1 else max(1, len(pairs))
+    tasks = [(name, i, pairs[i:i + chunk]) for name in solvers for i in range(0, len(pairs), chunk)]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(pairs) * len(solvers), desc="solves", unit="pt", leave=True)
+    done = []
+    run_id = next(_RUN_IDS)
+    if workers == 1:
+        for name, i, part in tasks:
+            done.append((name, i, _sweep_task((run_id, name), _task_model(model, models, name), name, part,
+                                              load_mode, (methods or {}).get(name), wheel_rates)))
+            if bar is not None:
+                bar.update(len(part))
+        for name in solvers:
+            _TASK_SOLVERS.pop((run_id, name), None)
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        # spawn, not fork: the parent may hold threads (progress bar, BLAS) that fork would copy locked
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_sweep_task, (run_id, name), _task_model(model, models, name), name, part,
+                                   load_mode, (methods or {}).get(name), wheel_rates): (name, i, len(part))
+                       for name, i, part in tasks}
+            for f in as_completed(futures):
+                name, i, n = futures[f]
+                done.append((name, i, f.result()))
+                if bar is not None:
+                    bar.update(n)
+    if bar is not None:
+        bar.close()
+    for name, i, results in done:
+        for k, r in enumerate(results):
+            points[i + k].results[name] = r
     return points
+
+
+def _task_model(model: SuspensionModel, models: dict | None, name: str) -> SuspensionModel:
+    return (models or {}).get(name, model)
+
+
+# The solvers a process has set up, by the parent's task key: the tasks of one process share a
+# set-up (answers do not depend on it: each depends only on its load pair).  Bounded, since a
+# long-lived process (a test session) runs many sweeps.
+_TASK_SOLVERS: dict = {}
+_TASK_SOLVERS_MAX = 8
+
+
+def _sweep_task(key: tuple, model: SuspensionModel, name: str, pairs, load_mode: str, method: str | None,
+                wheel_rates: bool) -> list[EquilibriumResult]:
+    """One solver's sweep over ``pairs`` (runs in a worker process, or in-process)."""
+    solver = _TASK_SOLVERS.get(key)
+    if solver is None:
+        if len(_TASK_SOLVERS) >= _TASK_SOLVERS_MAX:
+            _TASK_SOLVERS.clear()
+        solver = _TASK_SOLVERS[key] = make_solver(name, model, load_mode=load_mode)
+    results = solver.sweep(pairs, method=method)
+    if wheel_rates:
+        from .kc import wheel_rate
+
+        for r in results:
+            r.extra["wheel_rate_n_per_mm"] = wheel_rate(solver, r)
+    return results
 
 
 def pair_differences(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, TABLE2_MM, Z_AGREEMENT_MM
+from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, KC_RATE_AGREEMENT_REL, TABLE2_MM, Z_AGREEMENT_MM
 from comparison.crosscheck import (
     ALL_SOLVERS,
     discrepancy_report,
@@ -140,3 +140,23 @@ def test_progressive_spring_eq42_agrees_between_every_pair(edit_model):
     s = pts[5].results["analytic"].elements["spring_left"]
     assert 120.0 < s.deformation < 250.0
     assert s.force == pytest.approx(1920.0 + (4625.0 - 1920.0) / 130.0 * (s.deformation - 120.0), rel=1e-12)
+
+
+def test_parallel_chunked_sweep_equals_the_serial_one(model, monkeypatch):
+    """Processes and chunks change where each solver's work runs, not its answers: every pair's
+    answer depends only on that pair (both are the same equilibria to RESIDUAL_N, hence within
+    Z_AGREEMENT_MM), and the wheel rate travels with its result."""
+    import comparison.crosscheck as xc
+
+    loads = symmetric_loads([0.0, 900.0, 1700.0, 2620.0, 3300.0, 4200.0, 5000.0])
+    serial = run_sweep(model, loads, ("analytic", "mujoco"), wheel_rates=True)
+    monkeypatch.setattr(xc, "SWEEP_CHUNK_POINTS", 3)       # 3 chunks per solver, 6 tasks on 2 processes
+    parallel = run_sweep(model, loads, ("analytic", "mujoco"), workers=2, wheel_rates=True)
+    for a, b in zip(serial, parallel):
+        assert a.fz_n == b.fz_n
+        for s in ("analytic", "mujoco"):
+            assert np.max(np.abs(a.z(s) - b.z(s))) <= Z_AGREEMENT_MM, (s, a.fz_n)
+            assert b.results[s].extra["wheel_rate_n_per_mm"] == pytest.approx(
+                a.results[s].extra["wheel_rate_n_per_mm"], rel=KC_RATE_AGREEMENT_REL)
+    with pytest.raises(ValueError, match="workers"):
+        run_sweep(model, loads, ("analytic",), workers=0)

@@ -66,6 +66,17 @@ def positive_float(text: str) -> float:
     return v
 
 
+def positive_int(text: str) -> int:
+    """argparse type: a whole number > 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"'{text}' must be > 0")
+    return v
+
+
 def add_force(p: argparse.ArgumentParser, flag: str, default=None, required: bool = False, help: str | None = None):
     """``--left FX FY FZ`` style option: three finite numbers (negative ones in any notation)."""
     kwargs = {"required": True} if required else {"default": default}

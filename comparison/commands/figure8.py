@@ -5,12 +5,15 @@ last line says so.  Both files are written atomically; the output places are che
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
+
+import numpy as np
 
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
-from ._common import add_model, add_solvers, model_force_range, parse_solvers, positive_float
+from ._common import add_model, add_solvers, model_force_range, parse_solvers, positive_float, positive_int
 
 
 def add_arguments(p):
@@ -21,6 +24,9 @@ def add_arguments(p):
     p.add_argument("--load-mode", default="geometric", choices=("geometric", "carrier"))
     p.add_argument("--out", default="out", help="output folder (default %(default)s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="processes for the solvers' sweeps (default: one per core, at most one per "
+                   "500-point chunk of each solver's sweep)")
     p.add_argument("--tolerance-mm", type=positive_float, default=None,
                    help=f"Z_G agreement tolerance in mm (default: tolerances.Z_AGREEMENT_MM = {Z_AGREEMENT_MM:g})")
 
@@ -94,10 +100,13 @@ def run(args) -> int:
     png_path = check_output_file(out / f"figure8_{model.name}.png", "the plot")
     csv_path = check_output_file(out / f"figure8_{model.name}.csv", "the CSV table")
     fz = model_force_range(model, args.fz, 50.0)
-    points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress)
-    from comparison.kc import sweep_wheel_rates
-
-    rates = sweep_wheel_rates(model, points, solvers) if args.load_mode == "geometric" else None
+    geometric = args.load_mode == "geometric"
+    workers = args.workers or os.cpu_count() or 1
+    points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
+                       workers=workers, wheel_rates=geometric)
+    # each solver's own wheel rate at each of its points, computed beside its sweep
+    rates = ({s: np.array([p.results[s].extra["wheel_rate_n_per_mm"] for p in points]) for s in solvers}
+             if geometric else None)
     ensure_dir(out)
     with atomic_path(png_path) as tmp:
         figure8_png(points, solvers, tmp, model_name=model.name, design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)

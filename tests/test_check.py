@@ -128,13 +128,10 @@ def test_check_passes_on_every_other_model(capsys):
 
 def test_check_fails_on_a_one_percent_stiffer_spring(capsys, tmp_path, stiffer_variant):
     junit = tmp_path / "check.xml"
+    # one run gives the JSON verdict and the JUnit file (the text verdict: test_check_passes...)
     code, out, err = _cli(capsys, "--model", str(REFERENCE), "--solvers", "analytic,mujoco",
-                          "--compare-model", f"mujoco={stiffer_variant}", "--junit", str(junit))
+                          "--compare-model", f"mujoco={stiffer_variant}", "--junit", str(junit), "--json")
     assert code == 1, err
-    assert out.splitlines()[-1].startswith("FAILED: ")
-    code, out, _ = _cli(capsys, "--model", str(REFERENCE), "--solvers", "analytic,mujoco",
-                        "--compare-model", f"mujoco={stiffer_variant}", "--json")
-    assert code == 1
     d = json.loads(out)
     assert set(d) >= {"model", "passed", "failures", "cases"} and d["passed"] is False
     assert d["model"] == "alexandru2022_2sr1ss" and d["compare_models"] == {"mujoco": str(stiffer_variant)}

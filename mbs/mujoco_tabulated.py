@@ -33,7 +33,7 @@ from comparison.core.protocol import ReducedState
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
-from .tabulated import ChebyshevTable
+from .tabulated import ChebyshevTable, cached_table, geometry_key
 
 _DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
 
@@ -94,7 +94,10 @@ class MujocoTables:
             n = 2 * (nt + nj) + 3
             cols[s] = list(range(at, at + n))
             at += n
-        self.table = ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL)
+        key = geometry_key(engine.model, "mujoco", engine.load_mode, float(lo), float(hi), int(m.nq), int(m.nv),
+                           [(s, m.tendon(t).name, w) for s in SIDES for _, t, w in self.tendon_parts[s]],
+                           self.stiff_joints)
+        self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
         self.series = {s: self.table.series(cols[s]) for s in SIDES}
         self.lo, self.hi = self.table.lo, self.table.hi
         self.n = len(self.stiff_tendons)

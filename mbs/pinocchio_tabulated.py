@@ -28,7 +28,7 @@ from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
 from .pinocchio_elements import line_law
-from .tabulated import ChebyshevTable
+from .tabulated import ChebyshevTable, cached_table, geometry_key
 
 
 class PinocchioTables:
@@ -55,7 +55,10 @@ class PinocchioTables:
             cols[s] = list(range(at, at + n))
             at += n
         self.widths = widths
-        self.table = ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL)
+        key = geometry_key(solver.model, "pinocchio", forces.load_mode, float(lo), float(hi),
+                           [(le.key, le.element.type, le.fid_a, le.fid_b) for le in forces.lines],
+                           forces._tq.tolist(), forces._tv.tolist())
+        self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
         self.series = {s: self.table.series(cols[s]) for s in SIDES}
         self.lo, self.hi = self.table.lo, self.table.hi
         # the element laws of each side (line elements), fixed by the model

@@ -15,6 +15,7 @@ Units: the caller's (mm for Z_G; the columns in their own units).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Callable
 
 import numpy as np
@@ -22,6 +23,7 @@ from numpy.polynomial import chebyshev as C
 
 from comparison.core.errors import ModelError
 from comparison.core.loading_path import PathResult, Reduced, local_newton
+from comparison.core.model import SuspensionModel
 
 START_DEGREE = 48
 MAX_DEGREE = 192
@@ -88,6 +90,37 @@ class ChebyshevSeries:
         x = min(1.0, max(-1.0, self._a * z + self._b))
         out = np.cos(self._k * math.acos(x)) @ self._both
         return out[: self.n], out[self.n:]
+
+
+# Checked tables shared between solver objects of one geometry (the element laws are applied
+# after the tables, so a variant that changes only element parameters reuses them): functions of
+# the model, not of any call (protocol: such caches are allowed).  Keyed by content.
+_TABLES: OrderedDict = OrderedDict()
+_TABLES_SIZE = 32
+
+
+def geometry_key(model: SuspensionModel, *layout) -> str:
+    """Everything an engine's per-side kinematics depend on (not the element laws' parameters),
+    plus the engine's own column layout ``layout``."""
+    right = model.side("right").points   # mirrored, or [hardpoints_right] where given
+    elements = [(e.name, e.type, tuple(e.params.get("between", ())), e.params.get("chain"), e.params.get("lever"))
+                for e in model.elements]
+    return repr((sorted((k, tuple(map(float, v))) for k, v in model.hardpoints_left.items()),
+                 sorted((k, tuple(map(float, v))) for k, v in right.items()),
+                 model.bodies, model.chains, model.levers, tuple(model.travel_z_g_mm), model.wheel_centre,
+                 model.contact_point, float(model.wheel_radius_mm), float(model.design_z_g_mm),
+                 tuple(map(float, model.side("left").spindle_axis)), elements, layout))
+
+
+def cached_table(key: str, build: Callable[[], ChebyshevTable]) -> ChebyshevTable:
+    """The table of ``key``, built by ``build()`` on first need (least recently used dropped)."""
+    if key in _TABLES:
+        _TABLES.move_to_end(key)
+        return _TABLES[key]
+    table = _TABLES[key] = build()
+    while len(_TABLES) > _TABLES_SIZE:
+        _TABLES.popitem(last=False)
+    return table
 
 
 def finish(path: PathResult, exact: Reduced, tol_n: float) -> PathResult:

@@ -19,7 +19,7 @@ from comparison.core.errors import ModelError
 from comparison.model import load_model
 from mbs.lazy import LazyExtra
 from mbs.pinocchio_solver import PinocchioSolver
-from mbs.tabulated import ChebyshevTable
+from mbs.tabulated import ChebyshevTable, geometry_key
 from tests.conftest import ROOT
 from tests.helpers import assert_results_agree
 
@@ -152,3 +152,18 @@ def test_lazy_extra_resolves_on_every_read():
                  lambda v: json.loads(json.dumps(v)), lambda v: dict(v.items()), lambda v: v | {}):
         assert read(make([])) == want
     assert x.get("r") == want["r"] and calls == [1]
+
+
+def test_tables_are_shared_by_one_geometry_only(model, solver, edit_model):
+    """A variant of the element laws reuses the tables (they hold kinematics only) and still
+    gives its own exact-route answer; a moved hardpoint gets its own key."""
+    stiffer = model.with_params({"spring": {"stiffness_n_per_mm": 1.01 * 17.1}})
+    s = PinocchioSolver(stiffer)
+    assert s.tables().table is solver.tables().table
+    exact = PinocchioSolver(stiffer)
+    exact._tables = ModelError("tables switched off: the exact route")
+    assert_results_agree(s.solve([0, 0, 2620], [0, 0, 2620]), exact.solve([0, 0, 2620], [0, 0, 2620]), "stiffer")
+
+    def move(d):
+        d["hardpoints"]["M02"][2] += 0.5
+    assert geometry_key(edit_model(move), "x") != geometry_key(model, "x") == geometry_key(stiffer, "x")

@@ -46,7 +46,7 @@ class ChebyshevTable:
             x = np.sort(C.chebpts1(degree + 1))
             mid = 0.5 * (x[1:] + x[:-1])
             nodes = np.array([f(z) for z in self._z(x)])
-            coef = C.chebfit(x, nodes, degree)
+            coef = _interpolate(x, nodes)
             exact = np.array([f(z) for z in self._z(mid)])
             err_cols = np.max(np.abs(C.chebval(mid, coef).T - exact), axis=0)
             err = float(np.max(err_cols))
@@ -71,6 +71,18 @@ class ChebyshevTable:
     def series(self, cols) -> ChebyshevSeries:
         """The columns ``cols`` (indices) as one series with its derivative d/dz."""
         return ChebyshevSeries(self, np.ascontiguousarray(self.coef[:, cols]))
+
+
+def _interpolate(x: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Chebyshev coefficients of the interpolant through ``values`` at the n Chebyshev points of
+    the first kind ``x``: by their discrete orthogonality, c_k = (2/n) sum_j f_j T_k(x_j), c_0
+    halved (one matrix product; the same as numpy's chebfit of degree n - 1, without its least
+    squares)."""
+    n = len(x)
+    basis = np.cos(np.outer(np.arccos(np.clip(x, -1.0, 1.0)), np.arange(n)))   # T_k(x_j)
+    coef = (2.0 / n) * (basis.T @ values)
+    coef[0] *= 0.5
+    return coef
 
 
 class ChebyshevSeries:

@@ -40,6 +40,7 @@ COMMANDS = {
     "import": "another tool's suspension file (Chrono JSON, Adams/Car .sub) -> a model folder",
     "study": "tolerance and design studies on Dask: Parquet, summary, tornado plot",
     "sensitivity": "local derivatives of Z_G, camber, toe, wheel rate, element forces (implicit)",
+    "compare": "another tool's force-travel curve against the solvers; the parameters that explain it",
 }
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2

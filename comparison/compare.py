@@ -86,7 +86,7 @@ class ExternalCurve:
     fz_n: np.ndarray
     z_mm: np.ndarray
     rows: list[int]                     # the file's line number of each point
-    resolution_mm: float                # half a unit of the last digit printed in the Z column (largest)
+    resolution_mm: float                # half a unit of the last digit printed in the Z column (median)
 
     def to_dict(self) -> dict:
         return {"path": self.path, "sha256": self.sha256, "fz_column": self.fz_column, "z_column": self.z_column,
@@ -207,20 +207,20 @@ def read_curve(path: str | Path, *, fz_column: str | None = None, z_column: str 
         raise UsageError(f"{path}: the force and Z_G columns are the same column '{header[i_fz]}'")
     u_fz = _unit(header[i_fz], fz_unit, "--fz-unit", FZ_UNITS, str(path))
     u_z = _unit(header[i_z], z_unit, "--z-unit", Z_UNITS, str(path))
-    fz, z, where, res = [], [], [], 0.0
+    fz, z, where, res = [], [], [], []
     for (line, _), row in zip(lines[1:], rows[1:]):
         if len(row) <= max(i_fz, i_z):
             raise UsageError(f"{path} line {line}: {len(row)} cells, expected at least {max(i_fz, i_z) + 1} "
                              f"(columns '{header[i_fz]}' and '{header[i_z]}')")
         fz.append(_number(row[i_fz].strip(), header[i_fz], line, str(path)) * FZ_UNITS[u_fz])
         z.append(_number(row[i_z].strip(), header[i_z], line, str(path)) * Z_UNITS[u_z])
-        res = max(res, _half_last_digit(row[i_z]) * Z_UNITS[u_z])
+        res.append(_half_last_digit(row[i_z]) * Z_UNITS[u_z])
         where.append(line)
     if len(fz) < 2:
         raise UsageError(f"results file '{path}' has {len(fz)} data row(s), expected at least 2 points of a curve")
     return ExternalCurve(path=str(path), sha256=hashlib.sha256(data).hexdigest(), fz_column=header[i_fz],
                          z_column=header[i_z], fz_unit=u_fz, z_unit=u_z, fz_n=np.array(fz), z_mm=np.array(z),
-                         rows=where, resolution_mm=res)
+                         rows=where, resolution_mm=float(np.median(res)))
 
 
 def _is_number(text: str) -> bool:
@@ -360,15 +360,19 @@ def _side_z(points: list[SweepPoint], solver: str, side: str) -> np.ndarray:
 
 def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS, side: str = "left",
             reference: str | None = None, parameters: list[str] | None = None, top: int = DEFAULT_TOP,
-            load_mode: str = "geometric", rank: bool = True) -> dict:
+            load_mode: str = "geometric", rank: bool = True, sensitivities: SensitivityMatrix | None = None) -> dict:
     """The curve against every solver: per point the load, the external Z_G, each solver's Z_G and
     the difference external - solver (mm); and, when the curve differs from the ``reference``
     solver (default analytic, else the first) by more than it can resolve, the ranking of the
     single parameters that best explain it (:func:`rank_parameters`).
 
     "Differs" means max |dZ| > max(Z_AGREEMENT_MM, ``curve.resolution_mm``): the solvers'
-    own agreement, or half a unit of the last digit the other tool printed, whichever is larger
-    (a curve printed to 0.001 mm cannot show a smaller difference)."""
+    own agreement, or half a unit of the last digit the other tool printed (the median over the
+    Z cells: a shortest-round-trip '111.0' among '111.0123456789' is not a coarse print),
+    whichever is larger (a curve printed to 0.001 mm cannot show a smaller difference).
+
+    ``sensitivities``: a :func:`sensitivity_matrix` of this model at these loads, made before
+    (several curves against one model); by default it is computed here."""
     if side not in SIDES:
         raise UsageError(f"side '{side}' is unknown, expected one of {', '.join(SIDES)}")
     solvers = list(solvers)
@@ -393,7 +397,13 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
     why = "the curve agrees with the reference solver within what it resolves" if not differs else ""
     if differs and rank:
         zeq = np.array([p.results[reference].z for p in points])
-        sens = sensitivity_matrix(model, curve.fz_n, zeq, parameters=parameters, solver=reference, load_mode=load_mode)
+        sens = sensitivities
+        if sens is None:
+            sens = sensitivity_matrix(model, curve.fz_n, zeq, parameters=parameters, solver=reference,
+                                      load_mode=load_mode)
+        elif sens.fz_n.shape != curve.fz_n.shape or not np.allclose(sens.fz_n, curve.fz_n, rtol=0, atol=1e-9) \
+                or not np.allclose(sens.z_mm, zeq, rtol=0, atol=1e-6) or sens.solver != reference:
+            raise UsageError("the sensitivities given were made at other loads, equilibria or by another solver")
         ranking = rank_parameters(dref, sens, side, top)
         skipped = sens.skipped
     elif differs:

@@ -143,3 +143,22 @@ SETTLE_RESIDUAL_N = 1e-2
 # (18 / 12h) x (each re-solve's Z_G error RESIDUAL_N / K_min times |dy/dz|, plus round-off of y).
 SENSITIVITY_REL = 1e-6
 SENSITIVITY_ROUNDOFF_REL = 1e-12   # round-off of an output evaluated at a given position, relative
+
+# --- External results (comparison/compare.py, issue 15) ------------------------------------------
+
+# The issue's bound: a curve made by moving one hardpoint must be explained by that coordinate to
+# at least 95 % (explained share = 1 - ||dZ - alpha S||^2 / ||dZ||^2).
+COMPARE_EXPLAINED_MIN_PERCENT = 95.0
+
+# The implied change alpha against the true change a of one hardpoint coordinate.  The ranking is
+# linear in p, the equilibrium is not: Z(p + a) - Z(p) = a S + a^2 S'/2 + ..., so the least-squares
+# alpha = a (1 + a (S.S')/(2 S.S)), a relative bias of order a / L for kinematic functions that vary
+# on the arms' scale L ~ 250 mm: 0.8 % at a = 2 mm.  Measured (M1 z +-2 mm, reference model,
+# 15 points 0-5000 N): +0.13 % and -0.11 %, antisymmetric in a as the a^2 term says.  The
+# sensitivities' own error (central differences at h = 0.05 mm, ~1e-7 relative) is negligible.
+COMPARE_HARDPOINT_ALPHA_REL = 1e-2
+
+# The same for a stiffness changed by the fraction r = dk/k: Z_G depends on k through the spring's
+# share of the wheel rate, Z(k + dk) - Z(k) = dZ/dk dk (1 - r + r^2 ...) (a 1/k law), so the bias is
+# about r relative.  Measured at r = +-2 %: -1.9 % and +2.0 %.  Twice r.
+COMPARE_STIFFNESS_ALPHA_PER_REL_CHANGE = 2.0

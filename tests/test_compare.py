@@ -222,3 +222,73 @@ def test_the_command_with_three_solvers_writes_plot_csv_and_json(model, tmp_path
     assert rows[0].split(",")[:4] == ["fz_n", "side", "external_z_mm", "z_mm_analytic"] and len(rows) == 16
     for s in ("analytic", "pinocchio", "mujoco"):
         assert rep["max_abs_difference_mm"][s] > 0.5
+
+
+# -- the discrepancy report: force x motion ratio, and what each solver read (issue 15) -------------
+
+
+def test_a_moved_spring_mount_shows_as_a_motion_ratio_difference(model, tmp_path):
+    """The spring's chassis mount Q0 moved 0.5 mm in X (across the spring, which is vertical in the
+    X-Z plane) in MuJoCo's model only, written as a model folder of its own.  Oracle: the spring's
+    length |Q(z) - Q0| along the (unchanged) path of the carrier point Q, from the analytic
+    kinematics of the base model, by central differences, with Q0 and with the moved Q0'."""
+    import copy
+
+    from comparison.core.loader import write_model_toml
+    from comparison.crosscheck import discrepancy_report, inputs_used
+    from comparison.model import load_model, model_from_dict
+
+    raw = copy.deepcopy(model.raw)
+    raw["hardpoints"]["Q0"][0] += 0.5
+    folder = tmp_path / "faulty"
+    write_model_toml(model_from_dict(raw), folder)
+    faulty = load_model(folder)
+    load = [0.0, 0.0, 2620.0]
+    rep = discrepancy_report(model, load, load, ("analytic", "mujoco"), models={"mujoco": faulty},
+                             reference="analytic")
+    z = rep["common_position_mm"]["z_gs_mm"]
+    row = next(r for r in rep["element_split"] if r["element"] == "spring_left")
+
+    # the oracle: length and motion ratio dd/dZ_G = -dL/dZ_G of the spring with either mount
+    kin = make_solver("analytic", model).kinematics
+    q0, q0_moved = model.side("left").points["Q0"], faulty.side("left").points["Q0"]
+    h = tol.FD_STEP_MM
+
+    def length(zg, mount):
+        return float(np.linalg.norm(kin("left", zg).points_mm["Q"] - mount))
+
+    def ratio(mount):
+        return -(length(z + h, mount) - length(z - h, mount)) / (2 * h)
+
+    mr_base, mr_moved = ratio(q0), ratio(q0_moved)
+    assert abs(mr_moved - mr_base) > 1e-5                        # the fault changes the motion ratio ...
+    assert row["motion_ratio"]["analytic"] == pytest.approx(mr_base, rel=tol.REDUCED_SPEED_FD_REL)
+    assert row["motion_ratio"]["mujoco"] == pytest.approx(mr_moved, rel=tol.REDUCED_SPEED_FD_REL)
+    assert row["motion_ratio_spread"] == pytest.approx(abs(mr_moved - mr_base), rel=1e-3)
+    # ... and the force only by the spring rate times the (second-order) change of length
+    k = model.element("spring").params["stiffness_n_per_mm"]
+    df = -k * (length(z, q0_moved) - length(z, q0))
+    assert row["force"]["mujoco"] - row["force"]["analytic"] == pytest.approx(df, abs=tol.ELEMENT_FORCE_AGREEMENT_N)
+    sp = row["split_against_reference_n"]["mujoco"]
+    dvw = row["virtual_work_n"]["mujoco"] - row["virtual_work_n"]["analytic"]
+    assert sp["from_force_n"] + sp["from_motion_ratio_n"] == pytest.approx(dvw, rel=1e-9)   # an exact split
+    assert abs(sp["from_motion_ratio_n"]) > 3 * abs(sp["from_force_n"])
+    best = rep["largest_virtual_work_split"]
+    assert best["element"] in ("spring_left", "spring_right") and best["mostly_from"] == "motion ratio"
+    # -F * MR is each solver's own virtual-work term, in every row
+    for r in rep["element_split"]:
+        for n, own in r["virtual_work_own_n"].items():
+            if own is not None and r["virtual_work_n"][n] is not None:
+                assert abs(r["virtual_work_n"][n] - own) <= tol.RESIDUAL_N, (r["element"], n)
+    # which folder and files each solver read
+    used = rep["inputs_used"]
+    assert used["analytic"]["model_folder"] == str(model.folder.resolve())
+    assert used["mujoco"]["model_folder"] == str(folder.resolve())
+    assert used["mujoco"]["model_toml_sha256"] != used["analytic"]["model_toml_sha256"]
+    assert used["mujoco"]["definition_sha256"] != used["analytic"]["definition_sha256"]
+    assert used["mujoco"]["mjcf_sha256"] != inputs_used(model, make_solver("mujoco", model))["mjcf_sha256"]
+    assert used["analytic"]["file_matches_definition"] and used["mujoco"]["file_matches_definition"]
+    # a variant made in memory has the file's folder but not its content
+    in_memory = inputs_used(model.with_params({"spring": {"stiffness_n_per_mm": 17.2}}), None)
+    assert in_memory["model_toml_sha256"] == used["analytic"]["model_toml_sha256"]
+    assert in_memory["file_matches_definition"] is False

@@ -1,5 +1,6 @@
 """``discrepancy``: why two solvers disagree at one load case (per-element virtual work and forces
-at one common position, constraint violations).  Exits 1 when their own equilibria disagree in
+at one common position, each element's virtual work as force x motion ratio, which model folder and
+file hashes each solver read, constraint violations).  Exits 1 when their own equilibria disagree in
 Z_G beyond tolerances.Z_AGREEMENT_MM; the last line (JSON: ``passed``) says so."""
 
 from __future__ import annotations
@@ -36,6 +37,30 @@ def print_report(rep: dict) -> None:
         vals = " ".join(f"{r['virtual_work_n'][s]:16.6f}" if r["virtual_work_n"].get(s) is not None else f"{'-':>16s}"
                         for s in solvers)
         print(f"  {r['side']:5s} {r['item']:22s} {vals} {r['spread_n']:12.3e}")
+    ref = rep["reference_solver"]
+    print("each element's virtual work as force x motion ratio (MR = d(deformation)/dZ_G from each solver's own "
+          f"kinematics; -F*MR is the row above), and its difference from {ref} split into the two:")
+    print(f"  {'side':5s} {'element':26s} {'solver':10s} {'force':>16s} {'motion ratio':>16s} {'-F*MR N':>14s} "
+          f"{'dVW from F':>12s} {'dVW from MR':>12s}")
+    for r in rep.get("element_split", []):
+        for n in solvers:
+            if n not in r["force"]:
+                continue
+            mr = r["motion_ratio"].get(n)
+            sp = r["split_against_reference_n"].get(n)
+            print(f"  {r['side']:5s} {r['element']:26s} {n:10s} {r['force'][n]:16.6f} "
+                  + (f"{mr:16.9f} {-r['force'][n] * mr:14.6f}" if mr is not None else f"{'-':>16s} {'-':>14s}")
+                  + (f" {sp['from_force_n']:12.3e} {sp['from_motion_ratio_n']:12.3e}" if sp else ""))
+    for n, u in rep.get("inputs_used", {}).items():
+        extra = f", MJCF sha256 {u['mjcf_sha256'][:12]}... ({u['mjcf_source']})" if "mjcf_sha256" in u else ""
+        same = "" if u["file_matches_definition"] is not False else " (NOT the file's content: a variant in memory)"
+        toml = u["model_toml_sha256"][:12] + "..." if u["model_toml_sha256"] else "-"
+        print(f"{n} read {u['model_folder']}: model.toml sha256 {toml}{same}{extra}")
+    sp = rep.get("largest_virtual_work_split")
+    if sp:
+        print(f"largest virtual-work difference from {ref}: {sp['element']} ({sp['solver']}): "
+              f"{sp['from_force_n']:.3e} N from the force, {sp['from_motion_ratio_n']:.3e} N from the motion ratio "
+              f"(mostly the {sp['mostly_from']})")
     w, f = rep["largest_virtual_work_difference"], rep["largest_force_difference"]
     print(f"largest virtual-work difference: {w['item']} ({w['side']}), {w['spread_n']:.3e} N")
     print(f"largest element-force difference: {f['element']}, {f['spread']:.3e}")

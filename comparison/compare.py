@@ -346,6 +346,51 @@ def rank_parameters(dz_mm, sens: SensitivityMatrix, side: str = "left", top: int
     return out[:top]
 
 
+def refine_ranking(model: SuspensionModel, fz_n, dz_mm, z_ref_mm, ranking: list[dict], sens: SensitivityMatrix,
+                   side: str = "left", count: int = 3, load_mode: str = "geometric") -> list[dict]:
+    """The first ``count`` rows of a ranking checked against the full nonlinear model: one
+    Gauss-Newton step on alpha with the variant p + alpha re-solved (``solver`` of ``sens``),
+
+        r = dZ - (Z(p + alpha) - Z(p)),   alpha' = alpha + (S_p . r) / (S_p . S_p),
+
+    then the share of dZ that the re-solved variant p + alpha' explains.  The linear ranking's
+    alpha has a relative bias of order alpha / L (tolerances.COMPARE_HARDPOINT_ALPHA_REL); one step
+    squares it, and candidates whose linear shares differ in the fourth digit (two coordinates that
+    both mostly shift Z_G) are told apart by their nonlinear residual.  Sorted by the refined share;
+    a variant that cannot be solved (outside the travel, no assembly) keeps ``"refined_note"``."""
+    from .core.errors import SuspensionError
+
+    d = np.asarray(dz_mm, float)
+    z0 = np.asarray(z_ref_mm, float)
+    dd = float(d @ d)
+    cols = sens.columns(side)
+    out = []
+    for row in ranking[:count]:
+        j = sens.parameters.index(row["parameter"])
+        sj = cols[:, j]
+        ss = float(sj @ sj)
+        r = dict(row)
+        try:
+            if not ss > 0.0 or dd == 0.0:
+                raise UsageError("the parameter has no effect on Z_G at these loads")
+
+            def response(alpha, p=row["parameter"], nominal=row["nominal"]):
+                m = variant(model, {p: nominal + alpha})
+                pts = run_sweep(m, symmetric_loads(fz_n), [sens.solver], load_mode=load_mode)
+                return _side_z(pts, sens.solver, side) - z0
+
+            alpha = row["alpha"] + float(sj @ (d - response(row["alpha"]))) / ss
+            res = d - response(alpha)
+            r.update(refined_alpha=alpha, refined_implied_value=row["nominal"] + alpha,
+                     refined_explained_percent=100.0 * (1.0 - float(res @ res) / dd),
+                     refined_residual_rms_mm=math.sqrt(float(res @ res) / len(d)))
+        except SuspensionError as exc:
+            r["refined_note"] = str(exc)
+        out.append(r)
+    out.sort(key=lambda r: -r.get("refined_explained_percent", -math.inf))
+    return out
+
+
 # -- the comparison --------------------------------------------------------------------------------
 
 
@@ -360,7 +405,8 @@ def _side_z(points: list[SweepPoint], solver: str, side: str) -> np.ndarray:
 
 def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS, side: str = "left",
             reference: str | None = None, parameters: list[str] | None = None, top: int = DEFAULT_TOP,
-            load_mode: str = "geometric", rank: bool = True, sensitivities: SensitivityMatrix | None = None) -> dict:
+            load_mode: str = "geometric", rank: bool = True, sensitivities: SensitivityMatrix | None = None,
+            refine: int = 0) -> dict:
     """The curve against every solver: per point the load, the external Z_G, each solver's Z_G and
     the difference external - solver (mm); and, when the curve differs from the ``reference``
     solver (default analytic, else the first) by more than it can resolve, the ranking of the
@@ -372,7 +418,8 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
     whichever is larger (a curve printed to 0.001 mm cannot show a smaller difference).
 
     ``sensitivities``: a :func:`sensitivity_matrix` of this model at these loads, made before
-    (several curves against one model); by default it is computed here."""
+    (several curves against one model); by default it is computed here.  ``refine``: how many of
+    the best rows to check against the re-solved nonlinear model (:func:`refine_ranking`)."""
     if side not in SIDES:
         raise UsageError(f"side '{side}' is unknown, expected one of {', '.join(SIDES)}")
     solvers = list(solvers)
@@ -393,6 +440,7 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
              "z_mm": {s: float(z[s][i]) for s in solvers}, "difference_mm": {s: float(diff[s][i]) for s in solvers}}
             for i in range(len(fz))]
     ranking: list[dict] = []
+    refined: list[dict] = []
     skipped: dict[str, str] = {}
     why = "the curve agrees with the reference solver within what it resolves" if not differs else ""
     if differs and rank:
@@ -406,6 +454,8 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
             raise UsageError("the sensitivities given were made at other loads, equilibria or by another solver")
         ranking = rank_parameters(dref, sens, side, top)
         skipped = sens.skipped
+        if refine > 0:
+            refined = refine_ranking(model, curve.fz_n, dref, z[reference], ranking, sens, side, refine, load_mode)
     elif differs:
         why = "ranking not asked for"
     solver_spread = max((float(np.max(np.abs(z[a] - z[b]))) for a in solvers for b in solvers if a < b), default=0.0)
@@ -427,6 +477,7 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
         "ranking": ranking,
         "ranking_solver": reference if ranking else None,
         "ranking_note": why,
+        "refined_ranking": refined,
         "parameters_skipped": skipped,
     }
 

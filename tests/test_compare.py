@@ -184,12 +184,17 @@ def test_every_parameter_ranked_names_the_moved_hardpoint_first(model):
     a = 2.0
     z_ext = curve_of(variant(model, {"hp:M1:z_mm": nominal_value(model, "hp:M1:z_mm") + a}))
     curve = ExternalCurve("made", "-", "fz_n", "z_g_mm", "n", "mm", FZ, z_ext, list(range(len(FZ))), 0.0)
-    rep = compare(model, curve, solvers=["analytic"], top=61)
-    assert not rep["parameters_skipped"]
+    rep = compare(model, curve, solvers=["analytic"], top=61, refine=3)
+    assert not rep["parameters_skipped"] and len(rep["ranking"]) == 61
     best = rep["ranking"][0]
     assert best["parameter"] == "hp:M1:z_mm", rep["ranking"][:5]
     assert best["explained_percent"] >= tol.COMPARE_EXPLAINED_MIN_PERCENT
     assert abs(best["alpha"] - a) <= tol.COMPARE_HARDPOINT_ALPHA_REL * a
+    # re-solved, the moved coordinate explains the curve to its round-off; its competitors do not
+    refined = rep["refined_ranking"]
+    assert refined[0]["parameter"] == "hp:M1:z_mm"
+    assert abs(refined[0]["refined_alpha"] - a) <= tol.COMPARE_REFINED_ALPHA_REL * a
+    assert refined[0]["refined_explained_percent"] > refined[1]["refined_explained_percent"]
 
 
 @pytest.mark.slow

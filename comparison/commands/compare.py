@@ -32,6 +32,9 @@ def add_arguments(p):
                    help="parameters to rank (hp:M1:z_mm, el:spring:stiffness_n_per_mm, ...); default: every "
                         "hardpoint coordinate and element parameter")
     p.add_argument("--top", type=int, default=10, help="how many parameters to list (default %(default)s)")
+    p.add_argument("--refine", type=int, default=3, metavar="N",
+                   help="re-solve the N best candidates with their implied change (one Gauss-Newton step) and "
+                        "rank them by the share the nonlinear model explains (default %(default)s; 0: off)")
     p.add_argument("--no-ranking", action="store_true", help="the differences only")
     p.add_argument("--load-mode", default="geometric", choices=("geometric", "carrier"))
     p.add_argument("--out", default="out", help="output folder (default %(default)s)")
@@ -61,6 +64,14 @@ def print_report(rep: dict, files: list) -> None:
         for r in rep["ranking"]:
             print(f"  {r['parameter']:52s} {r['alpha']:14.6g} {r['unit']:9s} {r['nominal']:12.6g} "
                   f"{r['explained_percent']:9.3f}%")
+    if rep.get("refined_ranking"):
+        print(f"the {len(rep['refined_ranking'])} best re-solved with their implied change (one Gauss-Newton step):")
+        for r in rep["refined_ranking"]:
+            if "refined_alpha" in r:
+                print(f"  {r['parameter']:52s} {r['refined_alpha']:14.6g} {r['unit']:9s} {r['nominal']:12.6g} "
+                      f"{r['refined_explained_percent']:9.4f}%  (rms left {r['refined_residual_rms_mm']:.2e} mm)")
+            else:
+                print(f"  {r['parameter']:52s} not re-solved: {r['refined_note']}")
     for f in files:
         print(f"wrote {f}")
 
@@ -75,6 +86,8 @@ def run(args) -> int:
     solvers = parse_solvers(args.solvers)
     if args.top < 1:
         raise UsageError(f"--top {args.top} must be >= 1")
+    if args.refine < 0:
+        raise UsageError(f"--refine {args.refine} must be >= 0")
     if args.reference is not None and args.reference not in solvers:
         raise UsageError(f"--reference '{args.reference}' is not among the solvers {solvers}")
     out = check_output_dir(args.out, "--out")
@@ -84,7 +97,8 @@ def run(args) -> int:
     curve = read_curve(args.results, fz_column=args.fz_column, z_column=args.z_column,
                        fz_unit=args.fz_unit.lower() if args.fz_unit else None, z_unit=args.z_unit)
     rep = compare(model, curve, solvers=solvers, side=args.side, reference=args.reference, parameters=args.params,
-                  top=args.top, load_mode=args.load_mode, rank=not args.no_ranking)
+                  top=args.top, load_mode=args.load_mode, rank=not args.no_ranking,
+                  refine=min(args.refine, args.top))
     # both files or neither: each is written to a temporary file, renamed only when both are whole
     ensure_dir(out)
     with atomic_path(png) as tp, atomic_path(table) as tc:

@@ -162,3 +162,7 @@ COMPARE_HARDPOINT_ALPHA_REL = 1e-2
 # share of the wheel rate, Z(k + dk) - Z(k) = dZ/dk dk (1 - r + r^2 ...) (a 1/k law), so the bias is
 # about r relative.  Measured at r = +-2 %: -1.9 % and +2.0 %.  Twice r.
 COMPARE_STIFFNESS_ALPHA_PER_REL_CHANGE = 2.0
+
+# After one Gauss-Newton step on the re-solved variant (comparison.compare.refine_ranking) the
+# bias of alpha is squared: (1e-2)^2 relative.  Measured (M1 z +2 mm): 1.99999 mm, 5e-6 relative.
+COMPARE_REFINED_ALPHA_REL = COMPARE_HARDPOINT_ALPHA_REL ** 2

@@ -63,7 +63,7 @@ def print_report(rep: dict, files: list) -> None:
         print(f"  {'parameter':52s} {'alpha':>14s} {'unit':9s} {'nominal':>12s} {'explained':>10s}")
         for r in rep["ranking"]:
             print(f"  {r['parameter']:52s} {r['alpha']:14.6g} {r['unit']:9s} {r['nominal']:12.6g} "
-                  f"{r['explained_percent']:9.3f}%")
+                  f"{r['explained_percent']:9.4f}%")
     if rep.get("refined_ranking"):
         print(f"the {len(rep['refined_ranking'])} best re-solved with their implied change (one Gauss-Newton step):")
         for r in rep["refined_ranking"]:

@@ -33,7 +33,9 @@ Step sizes and their error (central difference f' ~ (f(p+h) - f(p-h)) / 2h): tru
 h^2 f'''/6; the kinematic functions vary on the arms' scale L ~ 250-500 mm, so at h = 0.05 mm the
 relative truncation is ~ (h/L)^2 ~ 4e-8; round-off ~1e-10 N of Q over 2h = 0.1 mm -> 1e-9 N/mm
 against dQ/dp of O(1-100) N/mm.  Element laws are linear in their parameters between the
-breakpoints of eq. (42): exact there, h = 1e-4 of the value.  Both errors are far below what a
+breakpoints of eq. (42): exact there, h = 1e-4 of the value.  At a load where a stop touches
+between p - h and p + h the difference is the mean of the two one-sided slopes (Z_G itself is
+continuous there).  Both errors are far below what a
 ranking needs (a share in %, an alpha to a few %).
 
 Services reach the solvers only through :func:`comparison.solvers.make_solver` and the protocol.

@@ -291,7 +291,11 @@ def test_a_moved_spring_mount_shows_as_a_motion_ratio_difference(model, tmp_path
     assert used["mujoco"]["model_folder"] == str(folder.resolve())
     assert used["mujoco"]["model_toml_sha256"] != used["analytic"]["model_toml_sha256"]
     assert used["mujoco"]["definition_sha256"] != used["analytic"]["definition_sha256"]
-    assert used["mujoco"]["mjcf_sha256"] != inputs_used(model, make_solver("mujoco", model))["mjcf_sha256"]
+    # the MJCF MuJoCo built differs from the base model's (its folder's generated half_car.xml)
+    import hashlib
+
+    base_mjcf = hashlib.sha256((model.folder / "half_car.xml").read_bytes()).hexdigest()
+    assert used["mujoco"]["mjcf_sha256"] != base_mjcf and used["mujoco"]["folder_half_car_xml_sha256"] is None
     assert used["analytic"]["file_matches_definition"] and used["mujoco"]["file_matches_definition"]
     # a variant made in memory has the file's folder but not its content
     in_memory = inputs_used(model.with_params({"spring": {"stiffness_n_per_mm": 17.2}}), None)

@@ -52,7 +52,7 @@ from comparison.core import loading_path as lp
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
-from comparison.core.model import MIRROR, SuspensionModel
+from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
 from comparison.core.tolerances import RESIDUAL_N
@@ -150,7 +150,7 @@ class AnalyticSolver:
                          for e in model.elements if e.type == "bushing"]
         self.bars = [TorsionElement(e.name, e.type, e.params["lever"], float(e.params["torsional_stiffness_nmm_per_rad"]))
                      for e in model.elements if e.type == "anti_roll_bar"]
-        rotations = [c.name for c in model.chains if c.type == "SR"] + [lv.name for lv in model.levers]
+        rotations = [c.name for c in model.chains if c.type in REVOLUTE_CHAIN_TYPES] + [lv.name for lv in model.levers]
         self.cols = Columns(self.line_elements, rotations)
         # the bar's twist is measured about the left lever's axis u: the right lever's rotation
         # about its own (mirrored) axis counts with c = u_left . u_right (issue 12)

@@ -37,7 +37,7 @@ import numpy as np
 
 from comparison.core.conventions import camber_deg, toe_deg, up_sign
 from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
-from comparison.core.model import SuspensionModel
+from comparison.core.model import CARRIER_JOINT_TYPES, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.tolerances import closure_mm
 
 _I3 = np.eye(3)
@@ -229,14 +229,14 @@ class SideKinematics:
         # guidance point (M1, the first chain's) on the spindle axis and on the carrier's
         # vertical axis; at design the vertical axis is the global Z made normal to the spindle.
         ref = None
-        for c in model.chains:
-            m = pts[c.carrier_point]
+        for name in self._reference_candidates(model):
+            m = pts[name]
             g1 = g + ((m - g) @ axis) * axis
             vert = _Z - (_Z @ axis) * axis
             vert /= np.linalg.norm(vert)
             g2 = g1 + ((m - g1) @ vert) * vert
             if np.linalg.norm(g - g1) > 1.0 and np.linalg.norm(g2 - g1) > 1.0:
-                ref = c.carrier_point
+                ref = name
                 break
         if ref is None:
             raise ModelError("no carrier guidance point is at least 1 mm off the spindle axis and off the "
@@ -254,7 +254,12 @@ class SideKinematics:
         idx = {n: i for i, n in enumerate(self.carrier_names)}
 
         self.chains: list[_ChainData] = []
+        self._revolute: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        ball = []
         for c in model.chains:
+            if c.type in CARRIER_JOINT_TYPES:
+                ball += self._carrier_joint(c, pts, idx, a0, p0)
+                continue
             m = pts[c.carrier_point]
             ch = np.array([pts[p] for p in c.chassis_points])
             l2 = np.array([(m - q) @ (m - q) for q in ch])
@@ -292,7 +297,7 @@ class SideKinematics:
         # distance rows; the strut rows are lengths already.
         # The guidance rows of eq. (19) as arrays, so that one numpy expression evaluates all of
         # them: distance rows (SR: 2, SS: 1) first, then the strut rows.
-        dist = [(cd.carrier_index, q, l2) for cd in self.chains if cd.type != "strut"
+        dist = [(cd.carrier_index, q, l2) for cd in self.chains if cd.type in ("SR", "SS")
                 for q, l2 in zip(cd.chassis, cd.lengths2)]
         self._dist_index = np.array([d[0] for d in dist], dtype=int)
         self._dist_chassis = np.array([d[1] for d in dist]).reshape(-1, 3)
@@ -305,7 +310,15 @@ class SideKinematics:
         self._strut_normals = np.array([t[2] for t in strut]).reshape(-1, 3)
         self._strut_local = self.carrier_local[self._strut_index]
         self._n_dist = len(dist)
-        self.row_scale = np.concatenate([2 * np.sqrt(self.tri2), 2 * np.sqrt(self._dist_l2), np.ones(len(strut))])
+        # a spherical carrier's ball centre (eq. 19 extended): 3 rows, lengths (mm), after the strut rows
+        self._ball_local = np.array([b[0] for b in ball]).reshape(-1, 3)
+        self._ball_chassis = np.array([b[1] for b in ball]).reshape(-1, 3)
+        self._ball_rows = slice(3 + len(dist) + len(strut), 3 + len(dist) + len(strut) + 3 * len(ball))
+        self.row_scale = np.concatenate([2 * np.sqrt(self.tri2), 2 * np.sqrt(self._dist_l2), np.ones(len(strut)),
+                                         np.ones(3 * len(ball))])
+        if self._revolute is not None:
+            # the revolute carrier: eq. (19) reduces to the rigid triangle and the one row Z_G(theta) = Z_G
+            self.row_scale = np.concatenate([2 * np.sqrt(self.tri2), np.ones(5)])
 
         self.levers: list[_LeverData] = []
         for lv in model.levers:
@@ -324,7 +337,7 @@ class SideKinematics:
         # closure tolerance of this model's coordinates (tolerances.closure_mm)
         self.coordinate_scale_mm = float(max(np.max(np.abs(p)) for p in pts.values()))
         self.closure_tol_mm = closure_mm(self.coordinate_scale_mm)
-        self.up_signs = {c.name: c.up_sign for c in self.chains if c.type == "SR"}
+        self.up_signs = {c.name: c.up_sign for c in self.chains if c.type in REVOLUTE_CHAIN_TYPES}
         self.up_signs |= {lv.name: lv.up_sign for lv in self.levers}
         self.lever_axes = {lv.name: lv.axis for lv in self.levers}
 
@@ -342,6 +355,86 @@ class SideKinematics:
         self._anchors = [(self.design_state.s, self.design_state.ds, dict(self._last_lever_phi))]
         self.assembly_range_mm = self._assembly_range()
         self._restore(self._anchors[0])
+
+    # -- carriers joined to the body (carrier_revolute, carrier_spherical) ---------------------
+    @staticmethod
+    def _reference_candidates(model: SuspensionModel) -> list[str]:
+        """Points that may serve as M1 for G', G'' (Figure 4): each chain's carrier point, then (a
+        carrier joined to the body has few guidance points) every carrier point and the carrier
+        joint's chassis points, which are fixed to the carrier too."""
+        names = [c.carrier_point for c in model.chains]
+        if any(c.type in CARRIER_JOINT_TYPES for c in model.chains):
+            names += list(model.bodies["carrier"])
+            names += [p for c in model.chains if c.type in CARRIER_JOINT_TYPES for p in c.chassis_points]
+        return names
+
+    def _carrier_joint(self, c, pts: dict, idx: dict, a0: np.ndarray, p0: np.ndarray) -> list:
+        """Set up a carrier joined to the body.  Revolute: the axis A -> B and the data of the closed
+        form (:meth:`_revolute_position`); spherical: the ball centre B0 in the carrier frame (its
+        local coordinates for eq. 20) and on the chassis, the three rows that extend eq. (19)."""
+        ch = np.array([pts[p] for p in c.chassis_points])
+        m = pts[c.carrier_point]
+        cd = _ChainData(c.name, c.type, idx[c.carrier_point], ch, np.zeros(len(ch)), None, 0.0, None)
+        self.chains.append(cd)
+        if c.type == "carrier_revolute":
+            u = ch[1] - ch[0]
+            u = u / np.linalg.norm(u)
+            cd.axis, cd.r0_perp = u, (m - ch[0]) - ((m - ch[0]) @ u) * u
+            cd.up_sign = up_sign(u, ch[0], m, f"chain '{c.name}'")
+            self._revolute = (ch[0], u, self.s_design.copy())
+            return []
+        return [(a0.T @ (ch[0] - p0), ch[0])]
+
+    def _revolute_position(self, z_g: float, s0: np.ndarray):
+        """Position analysis of the revolute carrier in closed form.
+
+        Every carrier point turns rigidly about the fixed axis (A, u): X(theta) = A + R(u, theta)
+        (X_0 - A), R by Rodrigues.  For the wheel centre, with r = G_0 - A split into r_par along u
+        and r_perp normal to it, Z_G(theta) = c + alpha cos(theta) + beta sin(theta), c = A_z +
+        r_par,z, alpha = r_perp,z, beta = (u x r_perp)_z: the imposed Z_G gives
+        theta = atan2(beta, alpha) +/- acos((Z_G - c) / hypot(alpha, beta)), the root nearest to the
+        start's angle (the assembly branch).  G, G', G'' are turned the same way (the solution of
+        eq. 19 for this chain), the carrier points follow from eq. (20).  No iteration."""
+        a_pt, u, s_design = self._revolute
+        r = s_design[0:3] - a_pt
+        r_par = (r @ u) * u
+        r_perp = r - r_par
+        w = _cross(u, r_perp)
+        c, alpha, beta = a_pt[2] + r_par[2], r_perp[2], w[2]
+        h = math.hypot(alpha, beta)
+        x = (z_g - c) / h
+        if not -1.0 <= x <= 1.0:
+            raise AssemblyError(f"{self.side} side: the revolute carrier cannot reach Z_G = {z_g} mm (its wheel "
+                                f"centre turns between {c - h:.6g} and {c + h:.6g} mm)")
+        g = s0[0:3] - a_pt
+        prev = math.atan2(_cross(r_perp, g) @ u, r_perp @ g)
+        base, off = math.atan2(beta, alpha), math.acos(x)
+        theta = min((base + off, base - off), key=lambda t: abs(_wrap(t - prev)))
+        theta = prev + _wrap(theta - prev)
+        rot = _rotation(u, theta)
+        s = np.concatenate([a_pt + rot @ (s_design[3 * k:3 * k + 3] - a_pt) for k in range(3)])
+        s[2] = z_g                       # Z_G is the imposed coordinate (equal to round-off)
+        p, a, dp, da = carrier_frame(s)
+        pts = p + self.carrier_local @ a.T                  # eq. (20)
+        res = np.zeros(8)
+        v = (s[6:9] - s[3:6], s[6:9] - s[0:3], s[3:6] - s[0:3])
+        res[0:3] = [v[0] @ v[0] - self.tri2[0], v[1] @ v[1] - self.tri2[1], v[2] @ v[2] - self.tri2[2]]
+        res[3] = a_pt[2] + (rot @ r)[2] - z_g
+        return s, 0, (res, None, pts, (p, a, dp, da))
+
+    def _revolute_speeds(self, s: np.ndarray) -> np.ndarray:
+        """Reduced speeds of G, G', G'' for the revolute carrier: eq. (39) reduces to one equation,
+        dZ_G/dtheta * dtheta/dZ_G = 1 with dX/dtheta = u x (X - A), so dtheta/dZ_G =
+        1 / (u x (G - A))_z and dX/dZ_G = dtheta/dZ_G u x (X - A)."""
+        a_pt, u, _ = self._revolute
+        dz = _cross(u, s[0:3] - a_pt)[2]
+        if abs(dz) < 1e-12 * math.sqrt((s[0:3] - a_pt) @ (s[0:3] - a_pt)):
+            raise AssemblyError(f"{self.side} side: the revolute carrier is at a dead point at Z_G = {s[2]} mm "
+                                "(the wheel centre moves horizontally)")
+        rate = 1.0 / dz
+        ds = np.concatenate([rate * _cross(u, s[3 * k:3 * k + 3] - a_pt) for k in range(3)])
+        ds[2] = 1.0
+        return ds
 
     def _assembly_range(self) -> tuple[float, float]:
         """The range of Z_G around design where the mechanism assembles (one branch, reached by
@@ -401,7 +494,10 @@ class SideKinematics:
             # eq. (40)-(41), written as e_k . (N0 - N) = 0 with carrier-fixed normals e_k = A e_k,local
             wn = self._strut_chassis - pts[self._strut_index]
             e = self._strut_normals @ a.T
-            res[3 + nd:] = np.einsum("ri,ri->r", e, wn)
+            res[3 + nd:3 + nd + len(self._strut_index)] = np.einsum("ri,ri->r", e, wn)
+        if len(self._ball_local):
+            # the spherical carrier: its ball centre, placed by eq. (20), stays at the chassis point B0
+            res[self._ball_rows] = (p + self._ball_local @ a.T - self._ball_chassis).ravel()
         return res, pts, v, w, wn, e
 
     def _residual(self, s: np.ndarray) -> np.ndarray:
@@ -424,7 +520,10 @@ class SideKinematics:
         if wn is not None:
             de = np.einsum("rj,ijk->rik", self._strut_normals, da)
             dn = dp[None] + np.einsum("rj,ijk->rik", self._strut_local, da)
-            jac[3 + nd:] = np.einsum("ri,rik->rk", wn, de) - np.einsum("ri,rik->rk", e, dn)
+            jac[3 + nd:3 + nd + len(wn)] = np.einsum("ri,rik->rk", wn, de) - np.einsum("ri,rik->rk", e, dn)
+        if len(self._ball_local):
+            # eq. (28) for the ball centre: dB/ds = dP/ds + sum_j b_j dA[:, j]/ds
+            jac[self._ball_rows] = (dp[None] + np.einsum("rj,ijk->rik", self._ball_local, da)).reshape(-1, 9)
         return res, jac, pts, (p, a, dp, da)
 
     def _newton(self, z_g: float, s0: np.ndarray):
@@ -439,6 +538,8 @@ class SideKinematics:
         The iteration ends when the closure is at round-off level (NEWTON_CLOSURE_MM), the
         residual counterpart of the paper's step test (eq. 29-30), relative to the size of the
         coordinates."""
+        if self._revolute is not None:
+            return self._revolute_position(z_g, s0)
         s = s0.copy()
         s[2] = z_g
         jac_u = self._frozen_jac
@@ -538,9 +639,12 @@ class SideKinematics:
     def _state(self, z_g: float, s: np.ndarray, iterations: int, ev=None) -> KinematicState:
         res, jac, cpts, (p, a, dp, da) = ev if ev is not None else self._residual_jacobian(s)
         # eq. (39): A v = B, the derivative of eq. (19) along Z_G
-        ds = np.zeros(9)
-        ds[2] = 1.0
-        ds[_UNKNOWN] = np.linalg.solve(jac[:, _UNKNOWN], -jac[:, 2])
+        if jac is None:
+            ds = self._revolute_speeds(s)                   # eq. (39) for the revolute carrier
+        else:
+            ds = np.zeros(9)
+            ds[2] = 1.0
+            ds[_UNKNOWN] = np.linalg.solve(jac[:, _UNKNOWN], -jac[:, 2])
         dp_dz = dp @ ds
         da_dz = da @ ds                                     # 3x3
         cspeeds = dp_dz + self.carrier_local @ da_dz.T
@@ -551,7 +655,7 @@ class SideKinematics:
         angles, rates, rot_a, rot_r = {}, {}, {}, {}
         for c in self.chains:
             m, dm = cpts[c.carrier_index], cspeeds[c.carrier_index]
-            if c.type == "SR":
+            if c.type in REVOLUTE_CHAIN_TYPES:
                 r = (m - c.chassis[0]) - ((m - c.chassis[0]) @ c.axis) * c.axis
                 ang = math.atan2(_cross(c.r0_perp, r) @ c.axis, c.r0_perp @ r)
                 rate = (_cross(c.axis, r) @ dm) / (r @ r)

@@ -17,6 +17,7 @@ import tomli_w
 from .errors import ModelError
 from .io import atomic_path
 from .model import (
+    CARRIER_JOINT_TYPES,
     CHAIN_CHASSIS_POINTS,
     CHAIN_CONSTRAINTS,
     DEFAULT_LOAD_RANGE_N,
@@ -31,6 +32,8 @@ from .validate import (
     ELEMENT_KEYS,
     MAX_COORDINATE_MM,
     MAX_FORCE_N,
+    check_carrier_joint_chain,
+    check_carrier_joint_count,
     check_element,
     check_keys,
     number_pair,
@@ -124,6 +127,8 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         arm = points_list(c.get("arm_points", []), f"{what} 'arm_points'", hardpoints)
         if ctype in ("SS", "strut") and arm:
             raise ModelError(f"{what}: an {ctype} chain carries no points")
+        if ctype in CARRIER_JOINT_TYPES:
+            check_carrier_joint_chain(what, ctype, cp, car, arm, hardpoints)
         if ctype == "strut" and np.linalg.norm(hardpoints[cp[0]] - hardpoints[car]) < 1.0:
             raise ModelError(f"{what}: strut points {cp[0]} and {car} coincide; the damper axis is undefined")
         if "length_mm" in c:
@@ -144,6 +149,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     names = [c.name for c in chains]
     if len(set(names)) != len(names):
         raise ModelError(f"chain names {names} are not unique")
+    check_carrier_joint_count(chains)
     n_constraints = sum(c.n_constraints for c in chains)
     dof = 6 - n_constraints
     if dof != 1:

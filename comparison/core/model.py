@@ -17,7 +17,13 @@ from typing import Any
 import numpy as np
 
 from .errors import ModelError
-from .validate import ELEMENT_TYPES, LINE_ELEMENT_TYPES, check_element  # noqa: F401 (re-exported)
+from .validate import (  # noqa: F401 (re-exported)
+    CARRIER_JOINT_TYPES,
+    ELEMENT_TYPES,
+    LINE_ELEMENT_TYPES,
+    REVOLUTE_CHAIN_TYPES,
+    check_element,
+)
 
 SIDES = ("left", "right")
 MIRROR = np.diag([1.0, -1.0, 1.0])  # ISO 8855 left -> right: Y -> -Y
@@ -26,8 +32,13 @@ MIRROR = np.diag([1.0, -1.0, 1.0])  # ISO 8855 left -> right: Y -> -Y
 # chassis points it names.  "strut" is the McPherson guidance of eq. (40)-(41): a line fixed
 # to the carrier (the damper axis, through carrier_point and, at design, the chassis point)
 # that must pass through the chassis point N0 (the strut's top mount).
-CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1, "strut": 2}
-CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1}
+# "carrier_revolute" / "carrier_spherical": the carrier itself joined to the body (the carrier IS
+# the arm): a revolute joint about the line through two chassis points (5 constraints: the
+# trailing / semi-trailing arm) or a spherical joint at one chassis point (3 constraints; with
+# two SS links, Chrono's ThreeLinkIRS).  Their ``carrier_point`` is a carrier point off the
+# joint (its reference: the up sign, the eq. 19 frame), not a joint of its own.
+CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1, "strut": 2, "carrier_revolute": 5, "carrier_spherical": 3}
+CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1, "carrier_revolute": 2, "carrier_spherical": 1}
 
 
 # Vertical force range per wheel (N) of a model's Figure 8-style sweep when the file gives none.
@@ -42,7 +53,10 @@ class Chain:
     spherical to the carrier at ``carrier_point``.  SS: link of fixed length between
     ``chassis_points[0]`` and ``carrier_point``.  strut (McPherson, eq. 40-41): the carrier
     line through ``carrier_point`` with the design direction carrier_point -> chassis_points[0]
-    keeps passing through ``chassis_points[0]`` (N0).
+    keeps passing through ``chassis_points[0]`` (N0).  carrier_revolute: the carrier turns about
+    the line ``chassis_points[0] -> chassis_points[1]`` (5 constraints).  carrier_spherical: the
+    carrier turns about the fixed point ``chassis_points[0]`` (3 constraints).  For these two
+    ``carrier_point`` is a carrier point off the joint, the chain's reference.
     """
 
     name: str

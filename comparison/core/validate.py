@@ -16,6 +16,13 @@ if TYPE_CHECKING:
 
 LINE_ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop")
 ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar")
+# chain types that join the carrier itself to the body (docs/model-format.md): at most one per model
+CARRIER_JOINT_TYPES = ("carrier_revolute", "carrier_spherical")
+# chain types that turn about a fixed chassis axis: a bushing acts about that axis
+REVOLUTE_CHAIN_TYPES = ("SR", "carrier_revolute")
+# A carrier joint's reference point closer than this (mm) to its axis or ball centre defines no
+# rotation (the same 1 mm as the other degenerate-geometry checks of the loader).
+MIN_JOINT_OFFSET_MM = 1.0
 
 # Sanity bounds on a definition's values (docs/model-format.md): a coordinate, length or travel
 # beyond 1 km, or a force beyond 1e7 N (1000 t on one wheel), is a typo or a unit slip, and at
@@ -206,8 +213,8 @@ def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains
         check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
     elif e.type == "bushing":
         ch = require(p, "chain", what)
-        if ch not in chains or chains[ch].type != "SR":
-            raise ModelError(f"{what} 'chain' is '{ch}', expected the name of an SR chain")
+        if ch not in chains or chains[ch].type not in REVOLUTE_CHAIN_TYPES:
+            raise ModelError(f"{what} 'chain' is '{ch}', expected the name of an SR or carrier_revolute chain")
         read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
     elif e.type == "anti_roll_bar":
         lv = require(p, "lever", what)
@@ -216,3 +223,46 @@ def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains
         read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
     else:
         raise ModelError(f"{what} has unknown type '{e.type}', expected one of {ELEMENT_TYPES}")
+
+
+def check_carrier_joint_chain(what: str, ctype: str, chassis: tuple[str, ...], carrier_point: str,
+                              arm_points: tuple[str, ...], hardpoints: dict) -> None:
+    """A carrier_revolute / carrier_spherical chain: the carrier is the arm, so it carries no arm
+    points; its reference ``carrier_point`` must be off the revolute axis, or away from the ball
+    centre, by MIN_JOINT_OFFSET_MM, and a revolute axis needs two distinct points."""
+    if arm_points:
+        raise ModelError(f"{what}: a {ctype} chain carries no arm_points (the carrier is the arm: list its "
+                         "points in [bodies] carrier)")
+    m = np.asarray(hardpoints[carrier_point], dtype=float)
+    a = np.asarray(hardpoints[chassis[0]], dtype=float)
+    if ctype == "carrier_revolute":
+        u = np.asarray(hardpoints[chassis[1]], dtype=float) - a
+        if np.linalg.norm(u) < MIN_JOINT_OFFSET_MM:
+            raise ModelError(f"{what}: revolute axis points {chassis[0]} and {chassis[1]} coincide; the carrier's "
+                             "axis is undefined")
+        u = u / np.linalg.norm(u)
+        r = (m - a) - ((m - a) @ u) * u
+        if np.linalg.norm(r) < MIN_JOINT_OFFSET_MM:
+            raise ModelError(f"{what}: carrier point '{carrier_point}' lies on the revolute axis "
+                             f"{chassis[0]}-{chassis[1]}; expected a carrier point off the axis")
+    elif np.linalg.norm(m - a) < MIN_JOINT_OFFSET_MM:
+        raise ModelError(f"{what}: carrier point '{carrier_point}' coincides with the ball centre '{chassis[0]}'; "
+                         "expected a carrier point away from it")
+
+
+def check_carrier_joint_count(chains) -> None:
+    """At most one chain joins the carrier itself to the body; with the 5-constraint total this
+    message names what the carrier joint leaves to the other chains."""
+    joints = [c for c in chains if c.type in CARRIER_JOINT_TYPES]
+    if len(joints) > 1:
+        raise ModelError(f"chains {[c.name for c in joints]} each join the carrier to the body; at most one "
+                         f"{' or '.join(CARRIER_JOINT_TYPES)} chain per carrier")
+    if joints:
+        j = joints[0]
+        n = sum(c.n_constraints for c in chains)
+        if n != 5:
+            need = 5 - j.n_constraints
+            others = [f"{c.name}:{c.type}" for c in chains if c is not j]
+            raise ModelError(f"chain '{j.name}' ({j.type}) imposes {j.n_constraints} constraints on the carrier; the "
+                             f"other chains {others} impose {n - j.n_constraints}, expected {need} "
+                             f"(5 in all{', i.e. no other chain' if need == 0 else ', e.g. ' + str(need) + ' SS links'})")

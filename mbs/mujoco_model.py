@@ -9,7 +9,10 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
     rotations about N0, 1 translation along the axis), so the strut needs no closure row;
   - else the first SR arm: world -> arm (hinge about its chassis axis) -> carrier (ball
     joint at the arm's carrier point);
-  - else (SS links only, e.g. 5SS) a free carrier.
+  - else (SS links only, e.g. 5SS) a free carrier;
+  - a carrier joined to the body is always the root: world -> carrier on a hinge about the
+    ``carrier_revolute`` axis (stiffness = its bushings) or on a ball joint at the
+    ``carrier_spherical`` ball centre; the other chains (SS links, drop links) close loops.
   Every other SR arm and every anti-roll-bar lever is a hinge body under the world.  Rooting
   the carrier on a chain keeps the unknowns to 4 + (other arms, levers) per side instead of
   6 + ..., and the root needs no closure row.
@@ -51,7 +54,7 @@ import numpy as np
 
 from comparison.core.conventions import unit, up_sign
 from comparison.core.errors import ModelError
-from comparison.core.model import SIDES, SuspensionModel
+from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
 MJCF_FILENAME = "half_car.xml"
 
@@ -79,7 +82,7 @@ class MjcfBuild:
     # closure name -> (kind, meta): "connect" (chain, side) | "tendon" (link key, ends)
     closures: dict[str, dict] = field(default_factory=dict)
     ball_chain: str = ""           # chain whose carrier joint is in the tree ("" for a free carrier)
-    root_kind: str = "SR"          # how the tree carries the carrier: "SR" | "strut" | "free"
+    root_kind: str = "SR"          # how the tree carries the carrier: "SR" | "strut" | "free" | a carrier joint type
 
 
 def _f(x: float) -> str:
@@ -123,8 +126,9 @@ def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, inde
 def tree_root(model: SuspensionModel):
     """The chain whose joints carry the carrier in the kinematic tree: the first strut
     (ball at N0 + slide along the damper axis), else the first SR arm (hinge + ball), else
-    None (a free carrier closed by SS links only).  Each removes the most closure rows."""
-    for kind in ("strut", "SR"):
+    None (a free carrier closed by SS links only).  Each removes the most closure rows.  A carrier
+    joined to the body (carrier_revolute, carrier_spherical) is always the root."""
+    for kind in (*CARRIER_JOINT_TYPES, "strut", "SR"):
         for c in model.chains:
             if c.type == kind:
                 return c
@@ -153,6 +157,23 @@ def _strut_body(b: MjcfBuild, c, P: dict, side: str, indent: str, inner: list[st
     return out + inner + [f"{indent}</body>"]
 
 
+def _carrier_joint(b: MjcfBuild, c, P: dict, side: str, k: float, indent: str) -> list[str]:
+    """The carrier's own joint to the world: a hinge about a carrier_revolute chain's axis (its
+    stiffness the chain's bushings, like an SR arm's) or a ball at a carrier_spherical chain's
+    ball centre; the carrier body's origin is chassis_points[0]."""
+    sfx = f"_{side}"
+    if c.type == "carrier_revolute":
+        a, bb = P[c.chassis_points[0]], P[c.chassis_points[1]]
+        u = unit(bb - a, f"chain '{c.name}' axis {c.chassis_points[0]}->{c.chassis_points[1]}")
+        jn = f"{c.name}{sfx}"
+        b.joint_sign[jn] = up_sign(u, a, P[c.carrier_point], f"chain '{c.name}' ({side})")
+        b.owner[jn] = f"chain '{c.name}'"
+        return [f'{indent}  <joint name="{jn}" type="hinge" axis="{_v(u)}" stiffness="{_f(k)}" springref="0"/>']
+    jn = f"{c.name}_ball{sfx}"
+    b.owner[jn] = f"chain '{c.name}'"
+    return [f'{indent}  <joint name="{jn}" type="ball"/>']
+
+
 def strut_axis(c, P: dict) -> np.ndarray:
     """Design direction of a strut's damper axis, unit(N0 - N)."""
     return unit(P[c.chassis_points[0]] - P[c.carrier_point], f"chain '{c.name}' damper axis")
@@ -166,7 +187,11 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
     rows: a test of each tree, not a modelling choice)."""
     sr = [c for c in model.chains if c.type == "SR"]
     struts = [c for c in model.chains if c.type == "strut"]
-    if root is None:
+    joint_chain = next((c for c in model.chains if c.type in CARRIER_JOINT_TYPES), None)
+    if joint_chain is not None and root not in (None, joint_chain.name):
+        raise ModelError(f"MuJoCo tree root '{root}' of model '{model.name}': the carrier is joined to the body by "
+                         f"chain '{joint_chain.name}' ({joint_chain.type}), which is always the root")
+    if root is None or joint_chain is not None:
         root = tree_root(model)
     elif root == "free" and root not in {c.name for c in model.chains}:
         root = None
@@ -217,13 +242,16 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             o, ci = gc, "    "
             joint = [f'{ci}  <freejoint name="{carrier}_free"/>']
             b.owner[f"{carrier}_free"] = "the carrier (free joint, closed by the SS links)"
+        elif root.type in CARRIER_JOINT_TYPES:
+            o, ci = P[root.chassis_points[0]], "    "
+            joint = _carrier_joint(b, root, P, side, bushing_k.get(root.name, 0.0), ci)
         elif root.type == "SR":
             o, ci = P[root.carrier_point], "      "
             joint = [f'{ci}  <joint name="{root.name}_ball{sfx}" type="ball"/>']
         else:
             o, ci = P[root.carrier_point], "      "
             joint = [f'{ci}  <joint name="{root.name}_slide{sfx}" type="slide" axis="{_v(strut_axis(root, P))}"/>']
-        parent = np.zeros(3) if root is None else P[root.chassis_points[0]]
+        parent = np.zeros(3) if root is None or root.type in CARRIER_JOINT_TYPES else P[root.chassis_points[0]]
         inner = [f'{ci}<body name="{carrier}" pos="{_v(o - parent)}">', *joint,
                  f'{ci}  <geom name="wheel{sfx}" type="cylinder" fromto="{_v(gc - o - WHEEL_HALF_WIDTH_MM * ax)} '
                  f'{_v(gc - o + WHEEL_HALF_WIDTH_MM * ax)}" size="{_f(model.wheel_radius_mm)}" '
@@ -238,7 +266,7 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
         for p in carrier_pts:
             inner.append(f'{ci}  <site name="{p}{sfx}" pos="{_v(P[p] - o)}"/>')
         inner.append(f"{ci}</body>")
-        if root is None:
+        if root is None or root.type in CARRIER_JOINT_TYPES:
             world += inner
         elif root.type == "SR":
             world += _arm_body(b, root, P, side, True, bushing_k.get(root.name, 0.0), "    ", inner)

@@ -23,6 +23,10 @@ REACTIONS_NOTE = {
              "axis): no multiplier, its reaction is the force at the top mount, normal to the damper axis, "
              "that balances the carrier's other forces",
     "free": "the carrier is a free body{}: every reaction is a multiplier",
+    "carrier_revolute": "'{}_carrier_<side>' is the carrier's own hinge to the body: no multiplier, its reaction "
+                        "balances the carrier's other forces",
+    "carrier_spherical": "'{}_carrier_<side>' is the carrier's own ball joint to the body: no multiplier, its "
+                         "reaction balances the carrier's other forces",
 }
 
 

@@ -81,7 +81,7 @@ class MujocoSolver:
         eng = self.engine
         b = eng.balance(np.asarray(z, dtype=float), loads)
         kp, kl = eng.stiffness_parts(b, loads)
-        return b.parts[1], b.parts[3], kp, kl, float(np.max(np.abs(b.ev.c)))
+        return b.parts[1], b.parts[3], kp, kl, float(np.max(np.abs(b.ev.c), initial=0.0))
 
     @staticmethod
     def _combine(z, parts, lam: float) -> ReducedState:
@@ -197,7 +197,7 @@ class MujocoSolver:
         st = path.state
         mu = path.eigenvalues_n_per_mm
         res = self._result(self.d, self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
-                           float(np.max(np.abs(st.q_n))), float(np.max(np.abs(b.ev.c))),
+                           float(np.max(np.abs(st.q_n))), float(np.max(np.abs(b.ev.c), initial=0.0)),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
                             "loading_path": {"lambda_steps": path.lambda_steps, "flow_steps": path.flow_steps,
@@ -265,7 +265,7 @@ class MujocoSolver:
         b = self.engine.balance(np.array([zs, zd], dtype=float), loads)
         vw = self.engine.virtual_work(b, loads)
         res = self._result(self.d, self.engine.multipliers(b), loads, "evaluate", False, Status.EVALUATED,
-                           float(np.max(np.abs(b.g))), float(np.max(np.abs(b.ev.c))), b.iterations,
+                           float(np.max(np.abs(b.g))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,
                            b.iterations + 1, time.perf_counter() - t0,
                            {"residuals_n": b.g.tolist(), "virtual_work_n": vw})
         res.message = "evaluated at a given position"
@@ -312,7 +312,7 @@ class MujocoSolver:
         rates.update({"G": dg, "K": dk, self.model.contact_point: dk})
         camber, toe = camber_deg(a), toe_deg(a)
         return WheelKinematics(solver=self.name, side=side, z_g_mm=float(g[2]), points_mm=points, rates=rates,
-                               spindle_axis=a, spindle_axis_rate=da, closure_mm=float(np.max(np.abs(ev.c))),
+                               spindle_axis=a, spindle_axis_rate=da, closure_mm=float(np.max(np.abs(ev.c), initial=0.0)),
                                extra={"camber_deg": camber, "toe_deg": toe})
 
 

@@ -210,7 +210,8 @@ class Forces:
             elif e.type == "bushing":
                 ch = e.params["chain"]
                 for side in SIDES:
-                    self.bushings.append((f"{e.name}_{side}", e, side, ch, car.vidx(side, ch)))
+                    body = car.sides[side].chain_body[ch]     # the arm, or a revolute carrier
+                    self.bushings.append((f"{e.name}_{side}", e, side, body, car.vidx(side, body)))
             elif e.type == "anti_roll_bar":
                 lv = e.params["lever"]
                 self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
@@ -401,8 +402,9 @@ class Forces:
         J = np.array(data.J)
         masks = car.masks
         oMf, oMi = data.oMf, data.oMi
-        p2 = np.array([oMf[f].translation for f in self._cl_fids])
-        R1 = np.array([oMi[j].rotation for j in self._cl_j1])
+        # (reshaped: a revolute carrier with no levers closes no loop at all)
+        p2 = np.array([oMf[f].translation for f in self._cl_fids]).reshape(-1, 3)
+        R1 = np.array([oMi[j].rotation for j in self._cl_j1]).reshape(-1, 3, 3)
         mu = np.einsum("kij,kj->ki", R1, lam.reshape(-1, 3))  # closure force on body 2, world
         Wt = W.copy()
         Wt[:, :3] += self._Sc @ mu
@@ -433,12 +435,13 @@ class Forces:
         dW[:, :3] = (self._Sab @ dfb.reshape(nl, -1)).reshape(nb + 1, 3, m)
         dW[:, 3:] = (self._Sb @ mb.reshape(nl, -1) - self._Sa @ ma.reshape(nl, -1)).reshape(nb + 1, 3, m)
         # closures: mu turns with body 1, its moment arm p2 moves with body 2
-        Kmu = self._skews(mu)
-        dmu = -Kmu @ Tw[self._cl_r1, 3:]
-        dm = Kp[i2:i3] @ dmu - Kmu @ v2
         nc = len(mu)
-        dW[:, :3] += (self._Sc @ dmu.reshape(nc, -1)).reshape(nb + 1, 3, m)
-        dW[:, 3:] += (self._Sc @ dm.reshape(nc, -1)).reshape(nb + 1, 3, m)
+        if nc:
+            Kmu = self._skews(mu)
+            dmu = -Kmu @ Tw[self._cl_r1, 3:]
+            dm = Kp[i2:i3] @ dmu - Kmu @ v2
+            dW[:, :3] += (self._Sc @ dmu.reshape(nc, -1)).reshape(nb + 1, 3, m)
+            dW[:, 3:] += (self._Sc @ dm.reshape(nc, -1)).reshape(nb + 1, 3, m)
         for s, f in g_forces.items():  # a force at the material point G: its moment arm moves
             rc = self._rc[s]
             vg = Tw[rc, :3] - skew(pg[s]) @ Tw[rc, 3:]

@@ -64,7 +64,7 @@ import pinocchio as pin
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.core.loading_path import PathResult, eigenvalues, loading_path, local_newton, paths_on_rays, zero_load_equilibrium
-from comparison.core.model import SIDES, SuspensionModel
+from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
@@ -311,7 +311,7 @@ class PinocchioSolver:
     def _reduced_at(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> ReducedState:
         _, ev, _, _, _, Q, K = self._state(z, loads)
         return ReducedState(z_mm=np.array(z, dtype=float), q_n=Q, k_n_per_mm=K,
-                            closure_mm=float(np.max(np.abs(ev.c))))
+                            closure_mm=float(np.max(np.abs(ev.c), initial=0.0)))
 
     def _callback(self, loads: dict[str, np.ndarray]):
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
@@ -461,7 +461,7 @@ class PinocchioSolver:
         result = EquilibriumResult(
             solver=self.name, method=method, load_mode=self.load_mode, converged=converged, status=status,
             z_gs_mm=float(ev.z[0]), z_gd_mm=float(ev.z[1]), residual_n=float(np.max(np.abs(Q))),
-            constraint_residual_mm=float(np.max(np.abs(ev.c))), iterations=0, evaluations=1, time_s=0.0,
+            constraint_residual_mm=float(np.max(np.abs(ev.c), initial=0.0)), iterations=0, evaluations=1, time_s=0.0,
             left=sides["left"], right=sides["right"], elements=self._elements(q),
             loads_n={s: loads[s].tolist() for s in SIDES},
         )
@@ -561,6 +561,9 @@ class PinocchioSolver:
                 if c.type == "strut":
                     out.update(self._strut_reactions(s, c, f_on2, joint_force))
                     continue
+                if c.type in CARRIER_JOINT_TYPES:
+                    out.update(self._carrier_joint_reactions(s, c, joint_force))
+                    continue
                 cl_name = f"{c.name}_carrier_{s}"
                 f_carrier = -f_on2[cl_name]
                 p = car.point(s, c.carrier_point, CARRIER)
@@ -590,6 +593,18 @@ class PinocchioSolver:
                             "axial_n": float(f_body @ (w - p) / np.linalg.norm(w - p)),
                             "end_force_n": fe.tolist(), "end_point_mm": oe.tolist()}
         return out, joint_check
+
+    def _carrier_joint_reactions(self, s, c, joint_force) -> dict:
+        """A carrier joined to the body: the carrier's tree joint force (RNEA), what the chassis
+        applies to the carrier at the joint origin (chassis_points[0]).  A revolute carrier's
+        moment is reported without its component along the axis (the bushing's torque, under
+        ``elements``); a spherical one carries no moment."""
+        f, mom, o = joint_force(s, CARRIER)
+        entry = {"force_n": f.tolist(), "point_mm": o.tolist()}
+        if c.type == "carrier_revolute":
+            u = self.car.sides[s].axes[CARRIER]
+            entry["moment_nmm"] = (mom - (mom @ u) * u).tolist()
+        return {f"{c.name}_carrier_{s}": entry}
 
     def _strut_reactions(self, s, c, f_on2, joint_force) -> dict:
         """A strut's top-mount force (ball multipliers) and what the rod applies to the carrier

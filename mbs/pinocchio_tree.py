@@ -19,7 +19,11 @@ gravity off, masses irrelevant for statics).  Per side the tree is
 * lever     -> revolute about the line through ``pivot`` along the side's lever axis, and its
   drop link on a universal joint at the lever end;
 * carrier   -> free flyer (origin at the wheel centre), so that every joint to the carrier is
-  a loop closure whose multipliers are the joint reactions.
+  a loop closure whose multipliers are the joint reactions; except a carrier joined to the body
+  (``carrier_revolute``: a revolute joint about ``chassis_points[0] -> [1]``, the trailing /
+  semi-trailing arm; ``carrier_spherical``: a spherical joint at ``chassis_points[0]``, e.g.
+  ThreeLinkIRS), where that joint is the carrier's own tree joint: its reaction is the RNEA
+  joint force, and only the other chains (SS links, drop links) close loops.
 
 The tree is the same for every mechanism (5SS, 1SR-3SS, 2SR-1SS, McPherson, ...): each chain
 type maps to its own sub-tree and closure, so a model needs no code of its own, and models
@@ -45,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from comparison.core.conventions import unit, up_sign
-from comparison.core.model import SIDES, SuspensionModel
+from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
 Z = np.array([0.0, 0.0, 1.0])
 CHASSIS = "chassis"
@@ -86,6 +90,9 @@ class SideIndex:
     up: dict[str, float] = field(default_factory=dict)            # revolute body key -> s (reporting only)
     frames: dict[tuple[str, str], int] = field(default_factory=dict)  # (body, point) -> frame id
     k_carrier_frame: int = -1                          # carrier frame at the design contact point
+    # chain name -> the body key of the joint that turns with it (the chain's own body, or the
+    # carrier for a carrier_revolute chain): where a bushing of that chain acts
+    chain_body: dict[str, str] = field(default_factory=dict)
 
 
 class PinocchioHalfCar:
@@ -163,9 +170,12 @@ class PinocchioHalfCar:
         geo = m.side(side)
         pts = geo.points
         si = SideIndex(side, geo, joints={CHASSIS: 0}, origins={CHASSIS: np.zeros(3)})
-        self._body(si, CARRIER, CHASSIS, pin.JointModelFreeFlyer(), pts[m.wheel_centre])
+        self._carrier_body(si)
         for c in m.chains:
-            if c.type == "SR":
+            si.chain_body[c.name] = CARRIER if c.type in CARRIER_JOINT_TYPES else c.name
+            if c.type in CARRIER_JOINT_TYPES:
+                pass                 # the carrier's own tree joint (_carrier_body)
+            elif c.type == "SR":
                 a, b = (pts[p] for p in c.chassis_points)
                 u = unit(b - a, f"chain '{c.name}' axis {c.chassis_points}")
                 self._body(si, c.name, CHASSIS, pin.JointModelRevoluteUnaligned(u), a)
@@ -207,6 +217,24 @@ class PinocchioHalfCar:
         si.k_carrier_frame = self._frame(si, CARRIER, m.contact_point)
         return si
 
+    def _carrier_body(self, si: SideIndex) -> None:
+        """The carrier's tree joint: revolute about the carrier_revolute chain's axis (origin at its
+        first point), spherical at the carrier_spherical chain's ball centre, else a free flyer at
+        the wheel centre."""
+        m, pts = self.susp, si.geometry.points
+        joint = next((c for c in m.chains if c.type in CARRIER_JOINT_TYPES), None)
+        if joint is None:
+            self._body(si, CARRIER, CHASSIS, pin.JointModelFreeFlyer(), pts[m.wheel_centre])
+            return
+        a = pts[joint.chassis_points[0]]
+        if joint.type == "carrier_revolute":
+            u = unit(pts[joint.chassis_points[1]] - a, f"chain '{joint.name}' axis {joint.chassis_points}")
+            self._body(si, CARRIER, CHASSIS, pin.JointModelRevoluteUnaligned(u), a)
+            si.axes[CARRIER] = u
+            si.up[CARRIER] = up_sign(u, a, pts[joint.carrier_point], f"chain '{joint.name}' ({si.side})")
+        else:
+            self._body(si, CARRIER, CHASSIS, pin.JointModelSpherical(), a)
+
     def _add_closures(self, side: str) -> None:
         m, si = self.susp, self.sides[side]
 
@@ -219,6 +247,8 @@ class PinocchioHalfCar:
                                          slice(start, start + 3)))
 
         for c in m.chains:
+            if c.type in CARRIER_JOINT_TYPES:
+                continue           # the carrier's tree joint: no loop to close
             if c.type == "strut":  # the rod's top mount: ball to the chassis at N0
                 close(f"{c.name}_top_{side}", c.chassis_points[0], CHASSIS, c.name)
             else:

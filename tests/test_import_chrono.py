@@ -202,7 +202,7 @@ def test_double_wishbone_reduced(tmp_path):
     _check_imported(out, tmp_path / "S.json")
 
 
-@pytest.mark.parametrize("template", ["ThreeLinkIRS", "SemiTrailingArm", "SolidAxle"])
+@pytest.mark.parametrize("template", ["SingleWishbone", "SolidAxle"])
 def test_inexpressible_templates_refused_naming_what_is_missing(tmp_path, template):
     p = _write(tmp_path, {"Type": "Suspension", "Template": template})
     with pytest.raises(ModelError, match=rf"Chrono template '{template}'.*cannot be imported: it needs"):

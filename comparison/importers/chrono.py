@@ -12,6 +12,12 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   universal-spherical bodies: the same single constraint on the upright); the MacPherson strut is
   a cylindrical joint on the line upright spring point -> chassis spring point with a
   universal joint at the chassis point.
+* SemiTrailingArm: the arm is revolute to the chassis about ``"Location Chassis Outer"`` ->
+  ``"Location Chassis Inner"`` (a ChJoint with the arm's ``"Bushing Data"``) and carries the
+  spindle: a ``carrier_revolute`` chain.  ThreeLinkIRS: the trailing arm is spherical to the
+  chassis at ``"Location Chassis"`` (``"Bushing Data Chassis"``) and carries the spindle; the
+  upper and lower links are universal to the chassis and spherical to the arm (one distance
+  constraint each): a ``carrier_spherical`` chain and two SS chains.
 * A TSDA force is F = P - k (L - L0) (> 0 pushes the ends apart) plus, when both
   ``"Minimum Length"`` and ``"Maximum Length"`` are given, a fixed 11-point stop table.
 """
@@ -34,10 +40,6 @@ M_TO_MM = 1000.0
 
 # Templates the present chain types cannot express: what each one would need.
 NOT_EXPRESSIBLE = {
-    "ThreeLinkIRS": "a carrier joined to the body by a spherical joint (its trailing arm); the present chain "
-                    "types (SR, SS, strut) have no such chain",
-    "SemiTrailingArm": "a carrier joined to the body by a revolute joint (the semi-trailing arm); the present chain "
-                       "types (SR, SS, strut) have no such chain",
     "SingleWishbone": "a carrier joined to its arm by a revolute joint",
     "SolidAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
     "SolidThreeLinkAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
@@ -195,6 +197,28 @@ _POINTS = {
         ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
         ("SHOCK_L", "Shock", "Location Link", "link:trailing_link"),
     ],
+    # the trailing arm carries the spindle: its points are carrier points
+    "SemiTrailingArm": [
+        ("TA_O", "Trailing Arm", "Location Chassis Outer", "chassis"),
+        ("TA_I", "Trailing Arm", "Location Chassis Inner", "chassis"),
+        ("TA_S", "Trailing Arm", "Location Spindle", "carrier"),
+        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
+        ("SPRING_A", "Spring", "Location Arm", "carrier"),
+        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
+        ("SHOCK_A", "Shock", "Location Arm", "carrier"),
+    ],
+    "ThreeLinkIRS": [
+        ("TA_C", "Trailing Arm", "Location Chassis", "chassis"),
+        ("TA_S", "Trailing Arm", "Location Spindle", "carrier"),
+        ("UL_C", "Upper Link", "Location Chassis", "chassis"),
+        ("UL_A", "Upper Link", "Location Arm", "carrier"),
+        ("LL_C", "Lower Link", "Location Chassis", "chassis"),
+        ("LL_A", "Lower Link", "Location Arm", "carrier"),
+        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
+        ("SPRING_A", "Spring", "Location Arm", "carrier"),
+        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
+        ("SHOCK_A", "Shock", "Location Arm", "carrier"),
+    ],
 }
 
 # chains per template: (name, type, chassis points, carrier point, JSON block)
@@ -214,6 +238,14 @@ _CHAINS = {
                   ("lateral", "SS", ["LAT_C"], "LAT_U", "Lateral"),
                   ("trailing_link", "SS", ["TL_C"], "TL_U", "Trailing Link"),
                   ("tierod", "SS", ["TIEROD_C"], "TIEROD_U", "Tierod")],
+    # Chrono's revolute axis is TA_O - TA_I (ChSemiTrailingArm: the joint frame's Z)
+    # The carrier joints' reference point (any carrier point off the joint) is the spring's arm point,
+    # a point the statics uses; "Location Spindle" (where Chrono's arm holds the spindle) is a point
+    # of the same rigid carrier that carries nothing.
+    "SemiTrailingArm": [("trailing_arm", "carrier_revolute", ["TA_I", "TA_O"], "SPRING_A", "Trailing Arm")],
+    "ThreeLinkIRS": [("trailing_arm", "carrier_spherical", ["TA_C"], "SPRING_A", "Trailing Arm"),
+                     ("upper_link", "SS", ["UL_C"], "UL_A", "Upper Link"),
+                     ("lower_link", "SS", ["LL_C"], "LL_A", "Lower Link")],
 }
 
 # line elements per template: (element name, JSON block, chassis point, other point)
@@ -222,7 +254,14 @@ _TSDA = {
     "DoubleWishboneReduced": [("shock", "Shock", "SHOCK_C", "SHOCK_U")],
     "MacPhersonStrut": [("spring", "Spring", "SPRING_C", "SPRING_U"), ("shock", "Shock", "SHOCK_C", "SHOCK_U")],
     "MultiLink": [("spring", "Spring", "SPRING_C", "SPRING_L"), ("shock", "Shock", "SHOCK_C", "SHOCK_L")],
+    "SemiTrailingArm": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
+    "ThreeLinkIRS": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
 }
+
+# ThreeLinkIRS joint bushings (block, key): Chrono's ChJoint bushings, compliant in every direction
+_IRS_BUSHINGS = [("Trailing Arm", "Bushing Data Chassis"), ("Upper Link", "Bushing Data Arm"),
+                 ("Upper Link", "Bushing Data Chassis"), ("Lower Link", "Bushing Data Arm"),
+                 ("Lower Link", "Bushing Data Chassis")]
 
 SUPPORTED = sorted(_POINTS)
 
@@ -437,9 +476,9 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
     if not isinstance(b, dict) or "Bushing Data" not in b:
         return []
     where = f"{geo.what} \"{block}\".\"Bushing Data\""
-    if ctype != "SR":
+    if ctype not in ("SR", "carrier_revolute"):
         raise ModelError(f"{where}: a bushing on an {ctype} chain; the model's bushing element acts only about an "
-                         "SR arm's revolute axis")
+                         "SR arm's or a revolute carrier's axis")
     bd = b["Bushing Data"]
     for key in ("Stiffness Linear", "Stiffness Rotational"):
         _number(bd, key, where)
@@ -459,6 +498,31 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
                                     "axis is taken as rigid")
     return [{"name": f"bushing_{cname}", "type": "bushing", "chain": cname,
              "torsional_stiffness_nmm_per_rad": kr * M_TO_MM}]
+
+
+def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
+    """What the SemiTrailingArm / ThreeLinkIRS conversions take from Chrono and what they leave out
+    (ThreeLinkIRS joint bushings: rigid joints are faithful only without a "DOF" stiffness)."""
+    if geo.template == "SemiTrailingArm":
+        draft.conversions.append("SemiTrailingArm: the trailing arm carries the spindle (a revolute joint for the "
+                                 "wheel spin only), so the arm is the carrier; its revolute joint to the chassis about "
+                                 "TA_I → TA_O (Chrono's axis TA_O − TA_I) is a carrier_revolute chain")
+        return
+    draft.conversions.append("ThreeLinkIRS: the trailing arm carries the spindle, so the arm is the carrier; its "
+                             "spherical joint to the chassis at TA_C is a carrier_spherical chain; the upper and "
+                             "lower links (universal joint to the chassis, spherical to the arm) impose one distance "
+                             "constraint each on the arm: SS chains (their masses and \"Universal Joint Axis\", which "
+                             "only stops the link's spin about its own line, are not used)")
+    for block, key in _IRS_BUSHINGS:
+        b = geo.doc.get(block)
+        if not isinstance(b, dict) or key not in b:
+            continue
+        where = f"{geo.what} \"{block}\".\"{key}\""
+        if isinstance(b[key], dict) and "DOF" in b[key]:
+            raise ModelError(f"{where} has a \"DOF\" block: a stiffness on the joint's free rotations, which no "
+                             "element of the model format expresses on a spherical joint or a link")
+        draft.approximations.append(f"{where}: Chrono's joint is a bushing, compliant in its constrained directions; "
+                                    "here an ideal joint (rigid)")
 
 
 # -- the import ------------------------------------------------------------------------------
@@ -487,6 +551,8 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
         raise ModelError(f"{geo.what} has no spring with a \"Spring Coefficient\": nothing holds the wheel up")
     for chain in _CHAINS[t]:
         elements += _bushing(geo, chain, draft)
+    if t in ("SemiTrailingArm", "ThreeLinkIRS"):
+        _carrier_joint_notes(geo, draft)
 
     used = {"G", "K"} | {p for e in elements for p in e.get("between", [])}
     for _, _, cps, cp, _ in _CHAINS[t]:

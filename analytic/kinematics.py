@@ -24,6 +24,13 @@ from eq. (38).  Reduced speeds d(.)/dZ_G come from the linear system of eq. (39)
 derivative of eq. 19 along Z_G), then by the chain rule to every other point; no finite
 differences.
 
+Carriers joined to the body (extensions of section 4): a ``carrier_spherical`` chain adds to
+eq. (19) the three rows "the carrier's ball centre B, placed by eq. (20), is at the chassis point
+B0" (lengths, with eq. 27-28 for their Jacobian), solved and differentiated (eq. 39) like the
+other rows.  A ``carrier_revolute`` chain needs no iteration: the carrier turns rigidly about the
+fixed axis, and the rotation that gives the imposed Z_G is found in closed form (a cos + b sin
+= c); G, G', G'' turn with it and eq. (39) reduces to dtheta/dZ_G = 1 / (u x (G - A))_z.
+
 Conventions: mm, rad; ISO 8855 axes (X forward, Y left, Z up); the carrier frame has Y_P along
 the spindle axis (outboard), Z_P "up" in the carrier, X_P = Y_P x Z_P.
 """

@@ -44,6 +44,10 @@ forces and load (tested).
   the pivot axis (the bushing's torque, reported under ``elements``).
 * ``{lever}_chassis_{side}``: the same for an anti-roll-bar lever (its axial moment is the
   bar's torque).
+* carrier_revolute / carrier_spherical chains: ``{chain}_carrier_{side}`` and
+  ``{chain}_chassis_{side}`` (the same joint) the force the chassis applies to the carrier at the
+  joint origin ``chassis_points[0]``; a revolute one also ``moment_nmm`` without its component
+  along the axis (the bushing's torque, under ``elements``).
 * strut chains (McPherson): ``{chain}_chassis_{side}`` the top-mount force the chassis applies
   to the damper rod at N0; ``{chain}_carrier_{side}`` the force (and moment about N0, ~0) the
   rod applies to the carrier at N0, ``axis`` the current damper axis and ``axial_n`` the
@@ -596,15 +600,19 @@ class PinocchioSolver:
 
     def _carrier_joint_reactions(self, s, c, joint_force) -> dict:
         """A carrier joined to the body: the carrier's tree joint force (RNEA), what the chassis
-        applies to the carrier at the joint origin (chassis_points[0]).  A revolute carrier's
+        applies to the carrier at the joint origin (chassis_points[0]), under both the chain's
+        ``_carrier_`` and ``_chassis_`` keys (one joint, no arm between them).  A revolute carrier's
         moment is reported without its component along the axis (the bushing's torque, under
         ``elements``); a spherical one carries no moment."""
         f, mom, o = joint_force(s, CARRIER)
-        entry = {"force_n": f.tolist(), "point_mm": o.tolist()}
-        if c.type == "carrier_revolute":
-            u = self.car.sides[s].axes[CARRIER]
-            entry["moment_nmm"] = (mom - (mom @ u) * u).tolist()
-        return {f"{c.name}_carrier_{s}": entry}
+        entries = []
+        for _ in range(2):   # the joint is both the chain's carrier joint and its chassis joint
+            entry = {"force_n": f.tolist(), "point_mm": o.tolist()}
+            if c.type == "carrier_revolute":
+                u = self.car.sides[s].axes[CARRIER]
+                entry["moment_nmm"] = (mom - (mom @ u) * u).tolist()
+            entries.append(entry)
+        return {f"{c.name}_carrier_{s}": entries[0], f"{c.name}_chassis_{s}": entries[1]}
 
     def _strut_reactions(self, s, c, f_on2, joint_force) -> dict:
         """A strut's top-mount force (ball multipliers) and what the rod applies to the carrier

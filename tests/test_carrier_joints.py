@@ -23,6 +23,7 @@ from comparison.core import tolerances as tol
 from comparison.core.errors import ModelError
 from comparison.crosscheck import element_force_differences, pair_differences, run_sweep, sweep_loads, symmetric_loads
 from comparison.model import load_model, model_from_dict
+from tests.test_pinocchio import check_body_equilibrium
 
 ROOT = Path(__file__).resolve().parents[1]
 STA = ROOT / "assets" / "semi_trailing_arm"
@@ -251,7 +252,9 @@ def test_three_solvers_agree_over_a_sweep(make):
         for side in ("left", "right"):
             key = f"trailing_arm_carrier_{side}"
             np.testing.assert_allclose(rp[key]["force_n"], rm[key]["force_n"], rtol=0, atol=tol.REACTION_AGREEMENT_N)
-        assert p.results["pinocchio"].extra["tree_joint_residual"] <= tol.BODY_EQUILIBRIUM_NMM
+        # every body (carrier, lever, drop link) in equilibrium under the reported reactions, the
+        # element forces and the load; the carrier's hinge carries the bushing torque
+        check_body_equilibrium(model, p.results["pinocchio"], (model.name, p.fz_n))
 
 
 @pytest.mark.slow

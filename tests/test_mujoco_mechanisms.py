@@ -156,7 +156,7 @@ def _site(solver, name):
 def test_one_dof_per_wheel_and_design_closes(case):
     model, _, s = case
     assert s.m.nv - s.d.nefc == 2, (s.m.nv, s.d.nefc)
-    assert np.max(np.abs(s.d.efc_pos[: s.d.nefc])) <= CLOSURE_MM
+    assert np.max(np.abs(s.d.efc_pos[: s.d.nefc]), initial=0.0) <= CLOSURE_MM   # a revolute carrier: no rows
     root = tree_root(model)
     assert s.build.root_kind == (root.type if root is not None else "free")
 
@@ -177,7 +177,7 @@ def _closure_errors(model, s, side) -> dict[str, float]:
         if c.type == "SS":
             err[c.name] = np.linalg.norm(cp - x(c.chassis_points[0])) - np.linalg.norm(P[c.carrier_point]
                                                                                        - P[c.chassis_points[0]])
-        elif c.type == "SR":
+        elif c.type in ("SR", "carrier_revolute", "carrier_spherical"):   # radii about the axis / ball centre
             for a in c.chassis_points:
                 err[f"{c.name}:{a}"] = np.linalg.norm(cp - x(a)) - np.linalg.norm(P[c.carrier_point] - P[a])
         else:   # eq. (40)-(41): N0 on the carrier-fixed line through N
@@ -213,6 +213,8 @@ def test_every_tree_gives_the_same_equilibria(case):
     left, right = loads[1]
     rx = s.solve(left, right).extra["reactions"]
     roots = [c.name for c in model.chains if c.type in ("SR", "strut")] + ["free"]
+    if any(c.type in ("carrier_revolute", "carrier_spherical") for c in model.chains):
+        roots = []          # the carrier's own joint to the body is the only tree
     for root in roots:
         other = MujocoSolver(model, tree_root=root)
         z = np.array([r.z for r in other.sweep(loads)])
@@ -288,13 +290,19 @@ def test_carrier_equilibrium_under_the_reactions(case):
             o = _site(s, f"{model.wheel_centre}_{side}")
             assert np.max(np.abs(sum(f for _, f in forces))) <= BODY_EQUILIBRIUM_N, side
         else:
-            o = _site(s, f"{root.chassis_points[0] if root.type == 'strut' else root.carrier_point}_{side}")
+            joint_at_chassis = root.type in ("strut", "carrier_revolute", "carrier_spherical")
+            o = _site(s, f"{root.chassis_points[0] if joint_at_chassis else root.carrier_point}_{side}")
             tree_force = np.array(rx[f"{root.name}_carrier_{side}"]["force_n"])
             np.testing.assert_allclose(tree_force, -sum(f for _, f in forces), rtol=0, atol=BODY_EQUILIBRIUM_N)
             if root.type == "strut":
                 axis = o - _site(s, f"{root.carrier_point}_{side}")
                 assert abs(tree_force @ axis / np.linalg.norm(axis)) <= BODY_EQUILIBRIUM_N, side
         moment = sum(np.cross(p - o, f) for p, f in forces)
+        if root is not None and root.type == "carrier_revolute":
+            # a hinge carries every moment but the one about its axis (the bushing's, none here)
+            axis = _site(s, f"{root.chassis_points[1]}_{side}") - o
+            moment = moment @ axis / np.linalg.norm(axis)
+            assert not any(e.params.get("chain") == root.name for e in model.elements)
         assert np.max(np.abs(moment)) <= BODY_EQUILIBRIUM_NMM, (side, moment)
 
 

@@ -228,6 +228,14 @@ def check_body_equilibrium(model, r, what) -> None:
                         balances[c.name].moment(-el[f"{e.name}_{s}"].force * su)
             elif c.type == "SS":
                 assert ch["axial_n"] == pytest.approx(car["axial_n"])
+            elif c.type == "carrier_revolute":   # the carrier's own hinge: its bushings turn the carrier
+                a0, a1 = geo.points[c.chassis_points[0]], geo.points[c.chassis_points[1]]
+                su = _up_axis((a1 - a0) / np.linalg.norm(a1 - a0), a0, geo.points[c.carrier_point])
+                for e in model.elements:
+                    if e.type == "bushing" and e.params["chain"] == c.name:
+                        balances["carrier"].moment(-el[f"{e.name}_{s}"].force * su)
+            elif c.type == "carrier_spherical":  # a ball: no moment
+                assert "moment_nmm" not in car
             else:  # strut: the slide pushes the carrier only normal to the damper axis, through N0
                 assert abs(car["axial_n"]) <= tol.BODY_EQUILIBRIUM_N, (what, s, c.name)
                 assert np.max(np.abs(m_car)) <= tol.BODY_EQUILIBRIUM_NMM, (what, s, c.name)

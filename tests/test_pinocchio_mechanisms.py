@@ -190,15 +190,18 @@ def test_variants_cover_the_chain_types():
 def test_tree_is_generic(name):
     m = build(name)
     car = PinocchioHalfCar(m)
-    n = {t: sum(c.type == t for c in m.chains) for t in ("SR", "SS", "strut")}
-    # per side: free-flyer carrier 6, revolute arm 1, universal link 2, strut slide 1,
-    # lever 1 + drop link 2; a ball closure (3 rows) per chain and per drop link
-    assert car.nv == 2 * (6 + n["SR"] + 2 * n["SS"] + n["strut"] + 3 * len(m.levers))
-    assert car.nc == 2 * 3 * (len(m.chains) + len(m.levers))
+    n = {t: sum(c.type == t for c in m.chains) for t in ("SR", "SS", "strut", "carrier_revolute", "carrier_spherical")}
+    # per side: free-flyer carrier 6 (a revolute carrier 1, a spherical one 3), revolute arm 1,
+    # universal link 2, strut slide 1, lever 1 + drop link 2; a ball closure (3 rows) per chain
+    # (but the carrier's own joint) and per drop link
+    carrier = 1 if n["carrier_revolute"] else 3 if n["carrier_spherical"] else 6
+    assert car.nv == 2 * (carrier + n["SR"] + 2 * n["SS"] + n["strut"] + 3 * len(m.levers))
+    joints = n["carrier_revolute"] + n["carrier_spherical"]
+    assert car.nc == 2 * 3 * (len(m.chains) - joints + len(m.levers))
     assert car.nv - car.nc == 2
     car.update(car.q_design)
     c, J = car.constraints()
-    assert np.max(np.abs(c)) <= tol.CLOSURE_MM
+    assert np.max(np.abs(c), initial=0.0) <= tol.CLOSURE_MM   # a revolute carrier closes no loop
     assert np.linalg.matrix_rank(J) == car.nc
 
 
@@ -334,7 +337,7 @@ def test_result_is_json_with_reactions(case):
     for s in SIDES:
         for c in m.chains:
             assert {f"{c.name}_carrier_{s}", f"{c.name}_chassis_{s}"} <= set(R)
-            assert ("moment_nmm" in R[f"{c.name}_chassis_{s}"]) == (c.type == "SR")
+            assert ("moment_nmm" in R[f"{c.name}_chassis_{s}"]) == (c.type in ("SR", "carrier_revolute"))
             assert ("axial_n" in R[f"{c.name}_carrier_{s}"]) == (c.type in ("SS", "strut"))
         for lv in m.levers:
             assert {f"{lv.name}_chassis_{s}", f"{lv.link_name}_{s}"} <= set(R)

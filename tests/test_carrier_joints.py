@@ -11,6 +11,7 @@ with its own kinematics, constraints and element forces; the loader's messages.
 from __future__ import annotations
 
 import copy
+import json
 import math
 from functools import cache
 from pathlib import Path
@@ -85,6 +86,54 @@ def _heights(model, n):
 
 
 # -- the format --------------------------------------------------------------------------------
+@pytest.mark.parametrize("folder, source, names", [
+    (STA, "SemiTrailingArm.json", {"TA_O": ("Trailing Arm", "Location Chassis Outer"),
+                                   "TA_I": ("Trailing Arm", "Location Chassis Inner"),
+                                   "SPRING_C": ("Spring", "Location Chassis"), "SPRING_A": ("Spring", "Location Arm"),
+                                   "G": ("Spindle", "COM")}),
+    (IRS, "ThreeLinkIRS.json", {"TA_C": ("Trailing Arm", "Location Chassis"),
+                                "UL_C": ("Upper Link", "Location Chassis"), "UL_A": ("Upper Link", "Location Arm"),
+                                "LL_C": ("Lower Link", "Location Chassis"), "LL_A": ("Lower Link", "Location Arm"),
+                                "SPRING_C": ("Spring", "Location Chassis"), "SPRING_A": ("Spring", "Location Arm"),
+                                "G": ("Spindle", "COM")}),
+], ids=["semi_trailing_arm", "three_link_irs"])
+def test_the_assets_hold_chronos_points(folder, source, names):
+    """The assets' hardpoints are Chrono's (read here by json): m -> mm, Z + 469.9 mm (the tyre
+    radius of RigidTire.json; Chrono's wheel centre is at Z = 0), K under G on the ground."""
+    doc = json.loads((ROOT / "tests" / "data" / "chrono" / source).read_text())
+    radius = 1000.0 * json.loads((ROOT / "tests" / "data" / "chrono" / "RigidTire.json").read_text())["Radius"]
+    hp = _model(folder).hardpoints_left
+    assert set(hp) == set(names) | {"K"}
+    for p, (block, key) in names.items():
+        np.testing.assert_allclose(hp[p], 1000.0 * np.array(doc[block][key]) + [0.0, 0.0, radius], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(hp["K"], hp["G"] - [0.0, 0.0, radius], rtol=0, atol=1e-9)
+    spring = doc["Spring"]
+    e = _model(folder).element("spring").params
+    assert e["stiffness_n_per_mm"] == spring["Spring Coefficient"] / 1000.0
+    assert e["free_length_mm"] == pytest.approx(1000.0 * spring["Free Length"], abs=1e-9)
+
+
+def test_a_spherical_carrier_with_an_sr_arm():
+    """carrier_spherical + SR (3 + 2): the analytic closure and speeds on another combination."""
+    raw = _raw(IRS)
+    raw["hardpoints"]["UL_C2"] = [100.0, 200.0, 869.9]      # a lateral A-arm: axis UL_C -> UL_C2 along X
+    raw["bodies"]["chassis"].append("UL_C2")
+    raw["chains"] = [raw["chains"][0], {"name": "lateral_arm", "type": "SR", "chassis_points": ["UL_C", "UL_C2"],
+                                        "carrier_point": "UL_A"}]
+    model = model_from_dict(raw)
+    kin = HalfCarKinematics(model).left
+    h = tol.FD_STEP_MM
+    for z in _heights(model, 5)[1:-1]:
+        st, plus, minus = kin.solve(float(z)), kin.solve(float(z) + h), kin.solve(float(z) - h)
+        assert st.closure_mm <= kin.closure_tol_mm
+        for a in ("UL_C", "UL_C2"):
+            d0 = np.linalg.norm(model.hardpoints_left["UL_A"] - model.hardpoints_left[a])
+            assert abs(np.linalg.norm(st.points["UL_A"] - model.hardpoints_left[a]) - d0) <= 1e-9
+        assert abs(np.linalg.norm(st.points["G"] - model.hardpoints_left["TA_C"])
+                   - np.linalg.norm(model.hardpoints_left["G"] - model.hardpoints_left["TA_C"])) <= 1e-9
+        for p, v in st.speeds.items():
+            fd = (plus.points[p] - minus.points[p]) / (2 * h)
+            assert np.max(np.abs(fd - v)) <= tol.REDUCED_SPEED_FD_REL * (1.0 + np.max(np.abs(v))), (z, p)
 def test_the_imported_models_use_the_new_chains():
     assert [c.type for c in _model(STA).chains] == ["carrier_revolute"]
     assert [c.type for c in _model(IRS).chains] == ["carrier_spherical", "SS", "SS"]

@@ -439,7 +439,8 @@ class PinocchioSolver:
         angles, angle_rates = {}, {}
         for b, s_up in si.up.items():
             iq, iv = car._idx[(side, b)]
-            angles[b], angle_rates[b] = s_up * float(q[iq]), s_up * float(t[iv])
+            name = si.angle_names.get(b, b)
+            angles[name], angle_rates[name] = s_up * float(q[iq]), s_up * float(t[iv])
         return WheelKinematics(
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=a.copy(), spindle_axis_rate=-skew(a) @ omega,

@@ -93,6 +93,8 @@ class SideIndex:
     # chain name -> the body key of the joint that turns with it (the chain's own body, or the
     # carrier for a carrier_revolute chain): where a bushing of that chain acts
     chain_body: dict[str, str] = field(default_factory=dict)
+    # body key -> the name its angle is reported under (a revolute carrier's: its chain's name)
+    angle_names: dict[str, str] = field(default_factory=dict)
 
 
 class PinocchioHalfCar:
@@ -232,6 +234,7 @@ class PinocchioHalfCar:
             self._body(si, CARRIER, CHASSIS, pin.JointModelRevoluteUnaligned(u), a)
             si.axes[CARRIER] = u
             si.up[CARRIER] = up_sign(u, a, pts[joint.carrier_point], f"chain '{joint.name}' ({si.side})")
+            si.angle_names[CARRIER] = joint.name
         else:
             self._body(si, CARRIER, CHASSIS, pin.JointModelSpherical(), a)
 

@@ -306,6 +306,25 @@ def test_three_solvers_agree_over_a_sweep(make):
         check_body_equilibrium(model, p.results["pinocchio"], (model.name, p.fz_n))
 
 
+def test_the_revolute_carrier_angle_is_reported_alike():
+    """The carrier's rotation about its axis (up > 0) and its rate: analytic (closed form) and
+    Pinocchio (its revolute joint coordinate) under the chain's name, against central differences."""
+    from comparison.solvers import make_solver
+
+    model = _model(STA)
+    h = tol.FD_STEP_MM
+    for name in ("analytic", "pinocchio"):
+        s = make_solver(name, model)
+        k, kp, km = (s.kinematics("left", z) for z in (520.0, 520.0 + h, 520.0 - h))
+        angle, rate = k.extra["angles_rad"]["trailing_arm"], k.extra["angle_rates_rad_per_mm"]["trailing_arm"]
+        fd = (kp.extra["angles_rad"]["trailing_arm"] - km.extra["angles_rad"]["trailing_arm"]) / (2 * h)
+        assert angle > 0.0 and abs(fd - rate) <= tol.REDUCED_SPEED_FD_REL * abs(rate), name
+        if name == "analytic":
+            reference = angle
+        else:
+            assert angle == pytest.approx(reference, abs=1e-12)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("folder", [STA, IRS], ids=["semi_trailing_arm", "three_link_irs"])
 def test_the_imported_models_pass_check(folder):

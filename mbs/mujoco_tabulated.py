@@ -113,6 +113,7 @@ class MujocoTables:
         self._row_list = {s: self._rows[s].tolist() for s in SIDES}
         self._kj_list = {s: self._kj[s].tolist() for s in SIDES}
         self._k_list, self._lo_list, self._hi_list = k_t.tolist(), self._lo_t.tolist(), self._hi_t.tolist()
+        self._width = {s: 2 * sum(self.widths[s]) + 3 for s in SIDES}   # a side's columns
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only): per side
@@ -159,25 +160,29 @@ class MujocoTables:
         part is linear in the load, and diagonal: each side's load moves its own side) on the tables
         at z.  Plain floats on the few coordinates: numpy's per-call overhead exceeds their
         arithmetic."""
+        z0, z1 = (float(x) for x in z)
+        return self._parts(z0, z1, [loads[s].tolist() for s in SIDES])
+
+    def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         n = self.n
         L = [0.0] * n
         rates: list[list[tuple[int, float, float]]] = [[], []]   # (row, dL/dz_s, d2L/dz_s2) per side
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        for i, s in enumerate(SIDES):
-            v, dv = self.series[s].at(float(z[i]))
-            v, dv = v.tolist(), dv.tolist()
+        for i, (s, z) in enumerate(zip(SIDES, (z0, z1))):
             nt, nj = self.widths[s]
+            w = self._width[s]
+            vd = self.series[s].both(z).tolist()       # values, then derivatives (offset w)
             for r, row in enumerate(self._row_list[s]):
-                L[row] += v[r]
-                rates[i].append((row, v[nt + r], dv[nt + r]))
+                L[row] += vd[r]
+                rates[i].append((row, vd[nt + r], vd[w + nt + r]))
             qs, ks = 0.0, 0.0
             for j, kj in enumerate(self._kj_list[s]):
-                th, thp, thpp = v[2 * nt + j], v[2 * nt + nj + j], dv[2 * nt + nj + j]
+                th, thp, thpp = vd[2 * nt + j], vd[2 * nt + nj + j], vd[w + 2 * nt + nj + j]
                 qs -= kj * th * thp
                 ks += kj * (thp * thp + th * thpp)
-            f0, f1, f2 = loads[s].tolist()
-            qf[i] = f0 * v[-3] + f1 * v[-2] + f2 * v[-1]
-            kf[i] = -(f0 * dv[-3] + f1 * dv[-2] + f2 * dv[-1])
+            f0, f1, f2 = loads[i]
+            qf[i] = f0 * vd[w - 3] + f1 * vd[w - 2] + f2 * vd[w - 1]
+            kf[i] = -(f0 * vd[-3] + f1 * vd[-2] + f2 * vd[-1])
             q[i], kd[i] = qs, ks
         # MuJoCo's tendon spring law (its dead bands), from the engine's own law code
         lengths = self._lengths.copy()
@@ -199,16 +204,17 @@ class MujocoTables:
         """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
         else ``exact(z, lam)`` (the solver's real evaluation).  The parts at each z are kept for
         the one solve (the path asks for lam and 1 at a point): a function of (z, lam, loads) only."""
-        memo: dict[bytes, tuple] = {}
+        memo: dict[tuple[float, float], tuple] = {}
+        lo, hi, per_side = self.lo, self.hi, [loads[s].tolist() for s in SIDES]
 
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
-            if not self.covers(z):
+            z0, z1 = z.tolist()
+            if not (lo <= z0 <= hi and lo <= z1 <= hi):
                 return exact(z, lam)
-            key = z.tobytes()
-            p = memo.get(key)
+            p = memo.get((z0, z1))
             if p is None:
-                p = memo[key] = self.parts(z, loads)
+                p = memo[(z0, z1)] = self._parts(z0, z1, per_side)
             q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
             return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
                                 k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),

@@ -63,7 +63,10 @@ class PinocchioTables:
         self.lo, self.hi = self.table.lo, self.table.hi
         # the element laws of each side (line elements), fixed by the model
         self._side_elements = {s: [self.elements[i] for i in self.lines[s]] for s in SIDES}
-        self._kt_rows = self.Kt.tolist()
+        self._width = {s: 2 * sum(widths[s]) + 3 for s in SIDES}   # a side's columns
+        self._slot_side = [0] * self.ntors
+        for slot in self.slots["right"]:
+            self._slot_side[slot] = 1
         self._kt_nz = [(a, b, float(self.Kt[a, b])) for a, b in zip(*np.nonzero(self.Kt), strict=True)]
 
     def _row(self, z: float) -> np.ndarray:
@@ -105,57 +108,61 @@ class PinocchioTables:
         part is linear in the load, and diagonal: each side's load moves its own side) on the tables
         at z.  Plain floats on the few coordinates: numpy's per-call overhead exceeds their
         arithmetic."""
+        z0, z1 = (float(x) for x in z)
+        return self._parts(z0, z1, [loads[s].tolist() for s in SIDES])
+
+    def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         theta = [0.0] * self.ntors
-        dth: list[list[tuple[int, float, float]]] = [[], []]   # (slot, dtheta/dz_s, d2theta/dz_s2)
-        for i, s in enumerate(SIDES):
-            v, dv = self.series[s].at(float(z[i]))
-            v, dv = v.tolist(), dv.tolist()
+        dth = [0.0] * self.ntors      # dtheta/dz and d2theta/dz2 along its own side's Z_G
+        ddth = [0.0] * self.ntors
+        for i, (s, z) in enumerate(zip(SIDES, (z0, z1))):
             nl, nt = self.widths[s]
+            w = self._width[s]
+            vd = self.series[s].both(z).tolist()       # values, then derivatives (offset w)
             qs, ks = 0.0, 0.0
             for r, e in enumerate(self._side_elements[s]):
-                f, df = line_law(e, v[r])
-                xp = v[nl + r]
+                f, df = line_law(e, vd[r])
+                xp = vd[nl + r]
                 qs += f * xp
-                ks -= df * xp * xp + f * dv[nl + r]
-            f0, f1, f2 = loads[s].tolist()
-            qf[i] = f0 * v[-3] + f1 * v[-2] + f2 * v[-1]
-            kf[i] = -(f0 * dv[-3] + f1 * dv[-2] + f2 * dv[-1])
+                ks -= df * xp * xp + f * vd[w + nl + r]
+            f0, f1, f2 = loads[i]
+            qf[i] = f0 * vd[w - 3] + f1 * vd[w - 2] + f2 * vd[w - 1]
+            kf[i] = -(f0 * vd[-3] + f1 * vd[-2] + f2 * vd[-1])
             for r, slot in enumerate(self.slots[s]):
-                theta[slot] = v[2 * nl + r]
-                dth[i].append((slot, v[2 * nl + nt + r], dv[2 * nl + nt + r]))
+                theta[slot] = vd[2 * nl + r]
+                dth[slot] = vd[2 * nl + nt + r]
+                ddth[slot] = vd[w + 2 * nl + nt + r]
             q[i], kd[i] = qs, ks
         k01 = 0.0
         if self.ntors:
-            kt = self._kt_rows
             g = [0.0] * self.ntors                          # Kt theta (its few nonzeros)
             for a, b, kab in self._kt_nz:
                 g[a] += kab * theta[b]
-            for i in (0, 1):
-                for a, ta, tpa in dth[i]:
-                    q[i] -= ta * g[a]                       # Q[tv] = -Kt q[tq] (Forces.joint_torques)
-                    kd[i] += tpa * g[a]
-                    for b, tb, _ in dth[i]:
-                        kd[i] += ta * kt[a][b] * tb
-                    if i == 0:
-                        for b, tb, _ in dth[1]:
-                            k01 += ta * kt[a][b] * tb
+                if self._slot_side[a] == self._slot_side[b]:
+                    kd[self._slot_side[a]] += dth[a] * kab * dth[b]
+                elif self._slot_side[a] == 0:
+                    k01 += dth[a] * kab * dth[b]
+            for a, side in enumerate(self._slot_side):
+                q[side] -= dth[a] * g[a]                    # Q[tv] = -Kt q[tq] (Forces.joint_torques)
+                kd[side] += ddth[a] * g[a]
         return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
 
     def callback(self, loads: dict[str, np.ndarray], exact):
         """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
         else ``exact(z, lam)`` (the solver's real evaluation).  The parts at each z are kept for
         the one solve (the path asks for lam and 1 at a point): a function of (z, lam, loads) only."""
-        memo: dict[bytes, tuple] = {}
+        memo: dict[tuple[float, float], tuple] = {}
+        lo, hi, per_side = self.lo, self.hi, [loads[s].tolist() for s in SIDES]
 
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
-            if not self.covers(z):
+            z0, z1 = z.tolist()
+            if not (lo <= z0 <= hi and lo <= z1 <= hi):
                 return exact(z, lam)
-            key = z.tobytes()
-            p = memo.get(key)
+            p = memo.get((z0, z1))
             if p is None:
-                p = memo[key] = self.parts(z, loads)
+                p = memo[(z0, z1)] = self._parts(z0, z1, per_side)
             q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
             return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
                                 k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),

@@ -79,10 +79,19 @@ def _interpolate(x: np.ndarray, values: np.ndarray) -> np.ndarray:
     halved (one matrix product; the same as numpy's chebfit of degree n - 1, without its least
     squares)."""
     n = len(x)
-    basis = np.cos(np.outer(np.arccos(np.clip(x, -1.0, 1.0)), np.arange(n)))   # T_k(x_j)
-    coef = (2.0 / n) * (basis.T @ values)
-    coef[0] *= 0.5
-    return coef
+    # x_j = cos(theta_j), theta_j = pi (n - j - 1/2) / n for the increasing points: T_k(x_j) =
+    # cos(k theta_j) from the exact angles (arccos of the rounded x_j would lose digits)
+    theta = np.pi * (n - np.arange(n) - 0.5) / n
+    if not np.allclose(np.cos(theta), x, rtol=0.0, atol=1e-14):
+        raise ValueError("the nodes are not the increasing Chebyshev points of the first kind")
+    basis = np.cos(np.outer(theta, np.arange(n)))   # T_k(x_j)
+    def transform(v):
+        c = (2.0 / n) * (basis.T @ v)
+        c[0] *= 0.5
+        return c
+
+    coef = transform(values)
+    return coef + transform(values - basis @ coef)   # one refinement step: round-off of the sums
 
 
 class ChebyshevSeries:
@@ -99,9 +108,13 @@ class ChebyshevSeries:
 
     def at(self, z: float) -> tuple[np.ndarray, np.ndarray]:
         """(values, d values / dz) at z (within the table's range)."""
-        x = min(1.0, max(-1.0, self._a * z + self._b))
-        out = np.cos(self._k * math.acos(x)) @ self._both
+        out = self.both(z)
         return out[: self.n], out[self.n:]
+
+    def both(self, z: float) -> np.ndarray:
+        """[values, d values / dz] at z (within the table's range), one array."""
+        x = min(1.0, max(-1.0, self._a * z + self._b))
+        return np.cos(self._k * math.acos(x)) @ self._both
 
 
 # Checked tables shared between solver objects of one geometry (the element laws are applied

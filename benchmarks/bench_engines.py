@@ -7,7 +7,8 @@ median.
     .venv/bin/python benchmarks/bench_engines.py --profile                             # where the time goes
 
 Cases: set-up (construction and the zero-load equilibrium: model-only work every first solve
-needs; with the tabulated route it includes the tables), one stationary solve (2620 N per wheel)
+needs; its tables shared with an earlier solver object of the same geometry), set-up cold (the
+same with the tables built: a new geometry), one stationary solve (2620 N per wheel)
 on a set-up object, the paper's Table 2 cases solved one after another (time per case), a
 51-point equal vertical sweep 0-5000 N (``sweep``), and the reduced evaluations of one solve.
 Only the public solver API is used, so the same script measures any revision: ``--against PATH``
@@ -36,7 +37,17 @@ from comparison.solvers import make_solver
 MODEL = Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss"
 ENGINES = ("pinocchio", "mujoco")
 STATIONARY_N = [0.0, 0.0, 2620.0]
-CASES = ("set-up", "solve", "table2", "sweep 51")
+CASES = ("set-up", "set-up cold", "solve", "table2", "sweep 51")
+
+
+def _forget_tables() -> None:
+    """Drop the engines' model-only table cache (revisions that have one), so that a set-up
+    builds its tables: the cold set-up of a new geometry."""
+    try:
+        from mbs import tabulated
+    except ImportError:
+        return
+    tabulated._TABLES.clear()
 
 
 def _timed(fn):
@@ -52,7 +63,9 @@ def run(repeats: int = 5, solves: int = 10) -> dict:
     refs = model.reference_equilibria
     out = {e: {**{c: {"wall": [], "cpu": []} for c in CASES}, "evaluations": None} for e in ENGINES}
 
-    def setup(e):
+    def setup(e, cold=False):
+        if cold:
+            _forget_tables()
         s = make_solver(e, model)
         s.solve([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])   # the zero-load equilibrium (cached per object)
         return s
@@ -64,6 +77,9 @@ def run(repeats: int = 5, solves: int = 10) -> dict:
     for _ in range(repeats):
         for e in ENGINES:
             rec = out[e]
+            _, w, c = _timed(lambda e=e: setup(e, cold=True))
+            rec["set-up cold"]["wall"].append(w)
+            rec["set-up cold"]["cpu"].append(c)
             s, w, c = _timed(lambda e=e: setup(e))
             rec["set-up"]["wall"].append(w)
             rec["set-up"]["cpu"].append(c)

@@ -301,6 +301,7 @@ class MujocoSolver:
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
                             "path_route": getattr(path, "route", "exact"),
+                            "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations)),
                             "loading_path": {"lambda_steps": path.lambda_steps, "flow_steps": path.flow_steps,
                                              "newton_iterations": path.newton_iterations}})
         res.stable = bool(path.stable)

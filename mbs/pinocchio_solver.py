@@ -608,7 +608,8 @@ class PinocchioSolver:
         result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
         result.extra.defer("tree_joint_residual", lambda: reactions()[1])
         result.extra.update({"residuals_n": Q.tolist(), "stiffness_n_per_mm": K.tolist(),
-                             "path_route": getattr(path, "route", "exact")})
+                             "path_route": getattr(path, "route", "exact"),
+                             "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations))})
         result.time_s = time.perf_counter() - t0
         return result
 

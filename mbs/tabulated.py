@@ -154,8 +154,10 @@ def finish(path: PathResult, exact: Reduced, tol_n: float) -> PathResult:
     path's answer, so the final z is the engine's own equilibrium to ``tol_n``; the path's record
     (load steps, snap-throughs, zero-load point) is kept, its counts extended by the finish's."""
     fin = local_newton(exact, path.z_mm, tol_n)
-    return PathResult(z_mm=fin.z_mm, state=fin.state, eigenvalues_n_per_mm=fin.eigenvalues_n_per_mm,
+    out = PathResult(z_mm=fin.z_mm, state=fin.state, eigenvalues_n_per_mm=fin.eigenvalues_n_per_mm,
                       stable=fin.stable, snap_through=list(path.snap_through), zero_load_z_mm=path.zero_load_z_mm,
                       lambda_steps=path.lambda_steps, flow_steps=path.flow_steps,
                       newton_iterations=path.newton_iterations + fin.newton_iterations,
                       evaluations=path.evaluations + fin.evaluations)
+    out.exact_evaluations = fin.evaluations   # the engine's real evaluations (the rest on the tables)
+    return out

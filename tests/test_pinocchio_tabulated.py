@@ -92,6 +92,7 @@ def _same_answers(solver, exact_solver, cases) -> None:
         a, b = solver.solve(left, right), exact_solver.solve(left, right)
         assert a.residual_n <= tol.RESIDUAL_N
         assert a.extra["path_route"] == "table" and b.extra["path_route"] == "exact"
+        assert 1 <= a.extra["evaluations_exact"] <= 3 and b.extra["evaluations_exact"] == b.evaluations
         assert_results_agree(a, b, (left, right))
         assert a.stable == b.stable
         assert np.allclose(a.stiffness_eigenvalues_n_per_mm, b.stiffness_eigenvalues_n_per_mm,

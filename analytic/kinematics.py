@@ -18,8 +18,10 @@ Newton-Kantorovich (steps a-e, eq. 26-30) solves eq. (19) with the analytic Jaco
 eq. (27)-(28), started from the design position (eq. 26) or from the previous position.
 numpy's LU solve replaces the paper's Cramer rule and Gauss-Jordan elimination.
 
-Points on an arm (R on the lower arm) come from the three-sphere system of eq. (31)-(37); the
-lever end W from the circle of the lever and the sphere of the drop link; the contact point K
+Points on an arm (R on the lower arm) come from the three-sphere system of eq. (31)-(37); points
+on an SS link that carries points (a universal-spherical link) from the link's own frame, built
+like eq. (20)/(25) from its two end points and the universal joint's fixed axis (:class:`_LinkData`);
+the lever end W from the circle of the lever and the sphere of the drop link; the contact point K
 from eq. (38).  Reduced speeds d(.)/dZ_G come from the linear system of eq. (39) (the
 derivative of eq. 19 along Z_G), then by the chain rule to every other point; no finite
 differences.
@@ -147,6 +149,77 @@ def carrier_frame_position(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, np.column_stack([_cross(ay, az), ay, az])
 
 
+class _LinkData:
+    r"""An SS link that carries points: a body with a universal joint at its chassis point A
+    (= M_0i of eq. 19) and a spherical joint at its carrier point M_i.
+
+    Eq. (19) holds the link's length; the universal joint fixes its spin about its own line.
+    The joint's cross turns about u, fixed to the chassis, and the link about v, fixed to the
+    link, with u . v = 0 (the cross, kept in every position) and v . e = gamma (v is link-fixed,
+    so its angle to the link's line e = (M - A)/|M - A| is the design one).  With the unit
+    vectors p_1 = unit(e - (e . u) u) and p_2 = u x p_1 of the plane normal to u, and
+    rho = |e - (e . u) u|,
+
+        v = (gamma / rho) p_1 + sigma sqrt(1 - gamma^2 / rho^2) p_2,
+
+    sigma = +-1 the side of the plane (u, e) on which v lies at design (it cannot change without
+    passing the joint's dead point, v in that plane, where the spin is undetermined).  The link's
+    direction cosines are then built from its two link-fixed directions as eq. (25) builds the
+    carrier's from G, G', G'': X_L = e, Y_L = unit(v - gamma e), Z_L = X_L x Y_L, and a link point
+    S is placed by eq. (20) with origin A: r_S = r_A + A_L [r_S]_L, its local coordinates from the
+    design position.  Its reduced speed is the derivative of those expressions along Z_G, by the
+    chain rule from dM_i/dZ_G (eq. 39 and eq. 28): closed forms, no finite differences.
+    """
+
+    def __init__(self, name: str, anchor: np.ndarray, m: np.ndarray, u: np.ndarray, v: np.ndarray,
+                 points: dict[str, np.ndarray]):
+        self.name = name
+        self.anchor = anchor
+        self.u = u
+        e = (m - anchor) / np.linalg.norm(m - anchor)
+        self.gamma = float(v @ e)
+        q = e - (e @ u) * u
+        p1 = q / np.linalg.norm(q)
+        self.sigma = 1.0 if float(v @ _cross(u, p1)) >= 0.0 else -1.0
+        frame = self.frame(m)[0]
+        self.local = {p: frame.T @ (x - anchor) for p, x in points.items()}
+
+    def frame(self, m: np.ndarray, dm: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Direction cosines A_L of the link with its carrier point at ``m``, and dA_L/dZ_G for dm/dZ_G."""
+        u, gamma = self.u, self.gamma
+        e, de_dw, _ = _unit_and_jac(m - self.anchor)
+        q = e - (e @ u) * u
+        p1, dp1_dq, rho = _unit_and_jac(q)
+        p2 = _cross(u, p1)
+        c = gamma / rho
+        s2 = 1.0 - c * c
+        if s2 <= 0.0:
+            raise AssemblyError(f"chain '{self.name}': the link reaches the dead point of its universal joint "
+                                "(its line in the plane of the joint's two axes)")
+        sn = self.sigma * math.sqrt(s2)
+        v = c * p1 + sn * p2
+        y, dy_dw, _ = _unit_and_jac(v - gamma * e)
+        z = _cross(e, y)
+        a = np.column_stack([e, y, z])
+        if dm is None:
+            return a, None
+        de = de_dw @ dm
+        dq = de - (de @ u) * u
+        dp1 = dp1_dq @ dq
+        drho = p1 @ dq
+        dc = -gamma * drho / (rho * rho)
+        dsn = -c * dc / sn
+        dv = dc * p1 + c * dp1 + dsn * p2 + sn * _cross(u, dp1)
+        dy = dy_dw @ (dv - gamma * de)
+        dz = _cross(de, y) + _cross(e, dy)
+        return a, np.column_stack([de, dy, dz])
+
+    def points(self, m: np.ndarray, dm: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every link point (eq. 20 with the link frame) and its reduced speed."""
+        a, da = self.frame(m, dm)
+        return {p: (self.anchor + a @ x, da @ x) for p, x in self.local.items()}
+
+
 @dataclass
 class _ChainData:
     name: str
@@ -159,6 +232,7 @@ class _ChainData:
     r0_perp: np.ndarray | None    # design (M - A) normal to the axis (SR)
     normals_local: np.ndarray | None = None   # strut: (2, 3) carrier-fixed normals of the damper axis
     arm_points: dict[str, np.ndarray] = field(default_factory=dict)  # name -> design point
+    link: _LinkData | None = None             # SS link that carries points
 
 
 @dataclass
@@ -273,6 +347,9 @@ class SideKinematics:
                 cd.up_sign = up_sign(u, ch[0], m, f"chain '{c.name}'")
                 for ap in c.arm_points:
                     cd.arm_points[ap] = pts[ap]
+            elif c.type == "SS" and c.link_points:
+                u, v = geo.universal_axes[c.name]
+                cd.link = _LinkData(c.name, ch[0], m, u, v, {p: pts[p] for p in c.link_points})
             elif c.type == "strut":
                 # McPherson (eq. 40-41): the damper axis, the carrier line through N with the design
                 # direction unit(N0 - N) (eq. 41's carrier-frame angles), must keep passing through
@@ -566,6 +643,9 @@ class SideKinematics:
                 for ap, x0 in c.arm_points.items():
                     x = c.chassis[0] + rot @ (x0 - c.chassis[0])
                     points[ap], speeds[ap] = x, rate * _cross(c.axis, x - c.chassis[0])
+            elif c.link is not None:
+                for lp, (x, dx) in c.link.points(m, dm).items():
+                    points[lp], speeds[lp] = x, dx
         for lv in self.levers:
             w, dw, phi, dphi = self._lever(lv, points[lv.link_point], speeds[lv.link_point])
             points[lv.end], speeds[lv.end] = w, dw

@@ -29,12 +29,14 @@ from .model import (
 )
 from .validate import (
     ELEMENT_KEYS,
+    LINK_KEYS,
     MAX_COORDINATE_MM,
     MAX_FORCE_N,
     check_element,
     check_keys,
     number_pair,
     points_list,
+    read_link,
     read_number,
     read_str,
     require,
@@ -49,7 +51,7 @@ TOP_KEYS = ("model", "hardpoints", "hardpoints_right", "bodies", "chains", "leve
 MODEL_KEYS = ("name", "description", "source", "wheel_centre", "contact_point", "spindle_axis", "travel_z_g_mm",
               "load_range_n", "tyre_vertical_stiffness_n_per_mm")
 BODY_KEYS = ("chassis", "carrier")
-CHAIN_KEYS = ("name", "type", "chassis_points", "carrier_point", "arm_points", "length_mm")
+CHAIN_KEYS = ("name", "type", "chassis_points", "carrier_point", "arm_points", "length_mm", *LINK_KEYS)
 LEVER_KEYS = ("name", "pivot", "axis", "end", "link_name", "link_point")
 REFERENCE_KEYS = ("regime", "left_n", "right_n", "z_gs_mm", "z_gd_mm")
 CHECK_CASE_KEYS = ("name", "left_n", "right_n")
@@ -123,7 +125,9 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         car = points_list(require(c, "carrier_point", what), f"{what} 'carrier_point'", hardpoints, 1)[0]
         arm = points_list(c.get("arm_points", []), f"{what} 'arm_points'", hardpoints)
         if ctype in ("SS", "strut") and arm:
-            raise ModelError(f"{what}: an {ctype} chain carries no points")
+            raise ModelError(f"{what}: an {ctype} chain has no 'arm_points'"
+                             + (" (an SS link carries points as 'link_points', with the axes of its universal "
+                                "joint)" if ctype == "SS" else ""))
         if ctype == "strut" and np.linalg.norm(hardpoints[cp[0]] - hardpoints[car]) < 1.0:
             raise ModelError(f"{what}: strut points {cp[0]} and {car} coincide; the damper axis is undefined")
         if "length_mm" in c:
@@ -140,7 +144,8 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
                 raise ModelError(f"{what}: chassis point '{p}' is not listed in [bodies] chassis")
         if car not in bodies["carrier"]:
             raise ModelError(f"{what}: carrier point '{car}' is not listed in [bodies] carrier")
-        chains.append(Chain(cname, ctype, cp, car, arm))
+        link, axes = read_link(c, ctype, what, hardpoints, cp[0], car)
+        chains.append(Chain(cname, ctype, cp, car, arm, link, axes))
     names = [c.name for c in chains]
     if len(set(names)) != len(names):
         raise ModelError(f"chain names {names} are not unique")
@@ -174,7 +179,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         for p in pts:
             owners[p].append(b)
     for c in chains:
-        for p in c.arm_points:
+        for p in (*c.arm_points, *c.link_points):
             owners[p].append(c.name)
     for lv in levers:
         owners[lv.end].append(lv.name)

@@ -43,6 +43,12 @@ class Chain:
     ``chassis_points[0]`` and ``carrier_point``.  strut (McPherson, eq. 40-41): the carrier
     line through ``carrier_point`` with the design direction carrier_point -> chassis_points[0]
     keeps passing through ``chassis_points[0]`` (N0).
+
+    An SS link that carries points (``link_points``) is a body: universal joint at the chassis
+    point, spherical at the carrier point.  The universal joint's cross turns about
+    ``universal_axes[0]`` (fixed to the chassis) and the link about ``universal_axes[1]``
+    (fixed to the link, normal to the first), left side, unit: this fixes the link's spin about
+    its own line, which places a point off that line (Chrono's ChMultiLink trailing link).
     """
 
     name: str
@@ -50,6 +56,9 @@ class Chain:
     chassis_points: tuple[str, ...]
     carrier_point: str
     arm_points: tuple[str, ...] = ()
+    link_points: tuple[str, ...] = ()
+    # (chassis-fixed axis, link-fixed axis) of the universal joint, left side, unit; SS with link_points only
+    universal_axes: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     @property
     def n_constraints(self) -> int:
@@ -113,6 +122,8 @@ class SideGeometry:
     points: dict[str, np.ndarray]
     spindle_axis: np.ndarray
     lever_axes: dict[str, np.ndarray]
+    # chain name -> (chassis-fixed, link-fixed) universal-joint axes of each SS link with points
+    universal_axes: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.points[name]
@@ -156,6 +167,8 @@ class SuspensionModel:
             points=points,
             spindle_axis=m @ self.spindle_axis_left,
             lever_axes={lv.name: m @ lv.axis for lv in self.levers},
+            universal_axes={c.name: (m @ np.array(c.universal_axes[0]), m @ np.array(c.universal_axes[1]))
+                            for c in self.chains if c.universal_axes is not None},
         )
 
     @property
@@ -182,12 +195,12 @@ class SuspensionModel:
 
     def body_of(self, point: str) -> str:
         """Name of the body a hardpoint is fixed to: 'chassis', 'carrier', a chain
-        name (arm points) or a lever name (lever ends)."""
+        name (arm points, link points) or a lever name (lever ends)."""
         for body, pts in self.bodies.items():
             if point in pts:
                 return body
         for c in self.chains:
-            if point in c.arm_points:
+            if point in c.arm_points or point in c.link_points:
                 return c.name
         for lv in self.levers:
             if point == lv.end:

@@ -216,3 +216,55 @@ def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains
         read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
     else:
         raise ModelError(f"{what} has unknown type '{e.type}', expected one of {ELEMENT_TYPES}")
+
+
+# An SS link that carries points (docs/model-format.md): its universal joint's two axes must be
+# normal to each other (a cross) to this cosine, and the link's line must leave the plane of the two
+# axes by this sine (else the joint does not fix the link's spin: a dead point of the joint).  Sanity
+# bounds on the file's data, not tolerances: 1e-6 accepts axes written to 6 digits (Chrono's).
+UNIVERSAL_AXES_MAX_COS = 1e-6
+UNIVERSAL_MIN_SINE = 1e-3
+LINK_KEYS = ("link_points", "universal_axis_chassis", "universal_axis_link")
+
+
+def read_link(c: dict, ctype: str, what: str, hardpoints: dict, chassis_point: str,
+              carrier_point: str) -> tuple[tuple[str, ...], tuple[tuple[float, ...], tuple[float, ...]] | None]:
+    """``link_points`` and the universal joint's (chassis-fixed, link-fixed) unit axes of an SS
+    chain that carries points; ((), None) for a plain link.  ModelError naming the chain and key."""
+    given = [k for k in LINK_KEYS if k in c]
+    if not given:
+        return (), None
+    if ctype != "SS":
+        raise ModelError(f"{what}: '{given[0]}' applies to SS links only (a link that carries points), "
+                         f"not to an {ctype} chain")
+    if "link_points" not in c:
+        raise ModelError(f"{what}: '{given[0]}' applies to an SS link with 'link_points' only (a link without "
+                         "points has no spin to fix)")
+    pts = points_list(c["link_points"], f"{what} 'link_points'", hardpoints)
+    if not pts:
+        raise ModelError(f"{what} 'link_points' is empty; omit it for a link without points")
+    for p in pts:
+        if p in (chassis_point, carrier_point):
+            raise ModelError(f"{what} 'link_points' names the link's own end '{p}'; list only the points it carries")
+    axes = []
+    for key in ("universal_axis_chassis", "universal_axis_link"):
+        if key not in c:
+            raise ModelError(f"{what} has 'link_points' but no '{key}': a link that carries points needs both axes "
+                             "of its universal joint at the chassis point (universal_axis_chassis fixed to the "
+                             "chassis, universal_axis_link fixed to the link), left side")
+        a = vec3(c[key], f"{what} '{key}'")
+        n = float(np.linalg.norm(a))
+        if n < 1e-12:
+            raise ModelError(f"{what} '{key}' is zero, expected a direction")
+        axes.append(a / n)
+    cos = float(axes[0] @ axes[1])
+    if abs(cos) > UNIVERSAL_AXES_MAX_COS:
+        raise ModelError(f"{what}: universal_axis_chassis and universal_axis_link are not normal to each other "
+                         f"(cos = {cos:.3g}, angle {math.degrees(math.acos(max(-1.0, min(1.0, cos)))):.6g} deg); a "
+                         "universal joint's two axes form a cross")
+    line = hardpoints[carrier_point] - hardpoints[chassis_point]
+    length = float(np.linalg.norm(line))
+    if length > 0 and abs(float(line @ np.cross(axes[0], axes[1]))) / length < UNIVERSAL_MIN_SINE:
+        raise ModelError(f"{what}: the link's line {chassis_point}-{carrier_point} lies in the plane of its universal "
+                         "joint's two axes at design; the joint does not fix the link's spin there (a dead point)")
+    return pts, (tuple(float(x) for x in axes[0]), tuple(float(x) for x in axes[1]))

@@ -461,6 +461,35 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
              "torsional_stiffness_nmm_per_rad": kr * M_TO_MM}]
 
 
+def _link_chain(geo: ChronoGeometry, cname: str, link_points: list[str], draft: Draft) -> dict[str, Any]:
+    """The keys of an SS chain that carries points: Chrono's universal-spherical link body.
+
+    ChMultiLink builds the trailing link's universal joint as ``ChLinkUniversal::Initialize(link,
+    chassis, frame)`` with the frame's X axis along ``"Universal Joint Axis Chassis"`` and its Y
+    axis along ``"Universal Joint Axis Link"``; ChLinkUniversal keeps dot(X of the frame on body 1,
+    Y of the frame on body 2) = 0 with body 1 the link.  So, whatever the JSON names suggest, the
+    axis fixed to the link is "Universal Joint Axis Chassis" and the axis fixed to the chassis is
+    "Universal Joint Axis Link" (checked in ChMultiLink.cpp and ChLinkUniversal.cpp)."""
+    block = {"trailing_link": "Trailing Link", "lateral": "Lateral"}[cname]
+    where = f"{geo.what} \"{block}\""
+    b = _get(geo.doc, block, geo.what)
+    on_chassis = _vec_m(b, "Universal Joint Axis Link", where)
+    on_link = _vec_m(b, "Universal Joint Axis Chassis", where)
+    for v, key in ((on_chassis, "Universal Joint Axis Link"), (on_link, "Universal Joint Axis Chassis")):
+        if np.linalg.norm(v) < 1e-12:
+            raise ModelError(f"{where} \"{key}\" is zero, expected a direction")
+    draft.conversions.append(
+        f"{where}: a body with a universal joint at the chassis and a spherical joint at the upright, carrying "
+        f"{', '.join(link_points)}: an SS chain with link_points. Chrono's ChLinkUniversal keeps dot(x1, y2) = 0 "
+        "with body 1 the link, x1 along \"Universal Joint Axis Chassis\" and y2 (on the chassis) along "
+        "\"Universal Joint Axis Link\": universal_axis_chassis = \"Universal Joint Axis Link\" "
+        f"{on_chassis.tolist()}, universal_axis_link = \"Universal Joint Axis Chassis\" {on_link.tolist()} "
+        "(directions, normalised by the loader)")
+    return {"link_points": link_points,
+            "universal_axis_chassis": [float(x) + 0.0 for x in on_chassis],
+            "universal_axis_link": [float(x) + 0.0 for x in on_link]}
+
+
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
@@ -470,11 +499,6 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     geo = ChronoGeometry(suspension, vehicle=vehicle, tire=tire, axle=axle, wheel_radius_mm=wheel_radius_mm,
                          steering_locked=steering_locked)
     t = geo.template
-    if t == "MultiLink":
-        raise ModelError(f"{geo.what} cannot be imported faithfully: its spring and shock (\"Spring\"/\"Shock\" "
-                         "\"Location Link\") act on the trailing link, a universal–spherical link; in the present "
-                         "model format SS links carry no points (only SR arms have arm_points). Needs a link chain "
-                         "that carries points (issue 15, 'links that carry points')")
     draft = Draft(format="Chrono::Vehicle suspension JSON", template=t, sources=geo.sources, model={},
                   point_sources=dict(geo.point_sources), conversions=list(geo.conversions),
                   approximations=list(geo.approximations), notes=list(geo.notes))
@@ -500,6 +524,9 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
         arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
         if arm:
             c["arm_points"] = arm
+        link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
+        if link:
+            c.update(_link_chain(geo, cname, link, draft))
         chains.append(c)
     tierod = geo.doc.get("Tierod")
     if isinstance(tierod, dict) and "Mass" in tierod:

@@ -31,10 +31,10 @@ def render(draft: Draft, model: dict[str, Any], rng: Ranges, mjcf_status: str, *
         "",
         "## Mechanism",
         "",
-        "| chain | type | chassis points | carrier point | arm points |",
+        "| chain | type | chassis points | carrier point | arm / link points |",
         "|---|---|---|---|---|",
         *(f"| {c['name']} | {c['type']} | {', '.join(c['chassis_points'])} | {c['carrier_point']} | "
-          f"{', '.join(c.get('arm_points', [])) or '—'} |" for c in model["chains"]),
+          f"{', '.join([*c.get('arm_points', []), *c.get('link_points', [])]) or '—'} |" for c in model["chains"]),
         "",
         "| element | type | parameters |",
         "|---|---|---|",

@@ -16,7 +16,12 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
 * loop closures: the other SR arms' ball joints are ``equality/connect`` between a
   carrier site and an arm site; SS chains and drop links are spatial tendons between
   their two sites held at their design length by ``equality/tendon`` (MuJoCo has no
-  distance equality; a link body would add an idle spin mode, engine-notes.md); a second
+  distance equality; a link body would add an idle spin mode, engine-notes.md); an SS link
+  that carries points (``link_points``) is a body instead, under the world at its chassis
+  point, on two hinges about the model's universal-joint axes (the first fixed to the chassis,
+  the second turning with the first: MuJoCo applies a body's joints in order), closed to the
+  carrier by ``equality/connect`` at its carrier point (its spin is fixed by the hinges, so no
+  idle mode); a second
   strut is a rod + sleeve (ball + slide) whose sleeve is welded to the carrier
   (``equality/weld``, 6 rows for 4 dof).
 * elements are MuJoCo's own passive forces:
@@ -120,6 +125,28 @@ def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, inde
     return out + inner + [f"{indent}</body>"]
 
 
+def _link_body(b: MjcfBuild, c, P: dict, axes: tuple[np.ndarray, np.ndarray], side: str, indent: str) -> list[str]:
+    """MJCF body of an SS link that carries points: two hinges at its chassis point about the
+    universal joint's axes (chassis-fixed, then link-fixed), sites at its carrier point and its
+    link points.  The caller adds the connect that closes it on the carrier."""
+    sfx = f"_{side}"
+    a = P[c.chassis_points[0]]
+    jn = f"{c.name}{sfx}"
+    cp = P[c.carrier_point] - a
+    b.owner[jn] = b.owner[f"{jn}_cross"] = b.owner[f"{jn}_spin"] = b.owner[f"{jn}_geom"] = f"chain '{c.name}'"
+    out = [f'{indent}<body name="{jn}" pos="{_v(a)}">',
+           f'{indent}  <joint name="{jn}_cross" type="hinge" axis="{_v(axes[0])}"/>',
+           f'{indent}  <joint name="{jn}_spin" type="hinge" axis="{_v(axes[1])}"/>',
+           f'{indent}  <geom name="{jn}_geom" type="capsule" fromto="0 0 0 {_v(cp)}" mass="{_f(ARM_MASS_T)}"/>',
+           f'{indent}  <site name="{c.name}_{c.carrier_point}{sfx}" pos="{_v(cp)}"/>']
+    for p in c.link_points:
+        gn = f"{jn}_{p}"
+        b.owner[gn] = f"chain '{c.name}' link point '{p}'"
+        out += [f'{indent}  <geom name="{gn}" type="capsule" fromto="0 0 0 {_v(P[p] - a)}" mass="1e-6"/>',
+                f'{indent}  <site name="{p}{sfx}" pos="{_v(P[p] - a)}"/>']
+    return out + [f"{indent}</body>"]
+
+
 def tree_root(model: SuspensionModel):
     """The chain whose joints carry the carrier in the kinematic tree: the first strut
     (ball at N0 + slide along the damper axis), else the first SR arm (hinge + ball), else
@@ -203,6 +230,8 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
         site_body.update({p: carrier for p in carrier_pts})
         for c in sr:
             site_body.update({p: f"{c.name}{sfx}" for p in c.arm_points})
+        for c in model.chains:
+            site_body.update({p: f"{c.name}{sfx}" for p in c.link_points})
         for lv in model.levers:
             site_body[lv.end] = f"{lv.name}{sfx}"
 
@@ -263,6 +292,16 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             b.owner[eq] = f"chain '{c.name}'"
             b.closures[eq] = {"kind": "weld", "chain": c.name, "side": side}
 
+        for c in model.chains:
+            if c.type != "SS" or not c.link_points:
+                continue
+            world += _link_body(b, c, P, g.universal_axes[c.name], side, "    ")
+            eq = f"{c.name}_carrier{sfx}"
+            equalities.append(f'    <connect name="{eq}" site1="{c.carrier_point}{sfx}" '
+                              f'site2="{c.name}_{c.carrier_point}{sfx}"/>')
+            b.owner[eq] = f"chain '{c.name}'"
+            b.closures[eq] = {"kind": "connect", "chain": c.name, "side": side}
+
         for lv in model.levers:
             axis = g.lever_axes[lv.name]
             jn = f"{lv.name}{sfx}"
@@ -277,7 +316,7 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
 
         # SS links (chains and drop links): tendon held at its design length
         links = [(f"chain '{c.name}'", c.name, c.chassis_points[0], c.carrier_point)
-                 for c in model.chains if c.type == "SS"]
+                 for c in model.chains if c.type == "SS" and not c.link_points]
         links += [(f"drop link '{lv.link_name}' of lever '{lv.name}'", lv.link_name, lv.end, lv.link_point)
                   for lv in model.levers]
         for what, name, p0, p1 in links:

@@ -6,7 +6,10 @@ gravity off, masses irrelevant for statics).  Per side the tree is
 * SR chain  -> arm on a revolute joint about ``chassis_points[0] -> [1]`` (the unit vector
   ``u`` of that line, so the joint angle is the right-hand rotation about ``u``);
 * SS chain  -> link on a universal joint at its chassis point (two axes normal to the link:
-  no idle spin about its own line, unlike a link with two ball joints);
+  no idle spin about its own line, unlike a link with two ball joints); an SS link that carries
+  points (``link_points``) uses the model's own universal-joint axes instead (the first fixed to
+  the chassis, the second to the link, as Pinocchio's JointModelUniversal orders them), which
+  fix its spin, and carries a frame at each of its points;
 * strut     -> (McPherson, eq. 40-41) the damper rod as a body on a prismatic joint *of the
   carrier* along the design damper axis unit(N0 - N), its origin at the top mount N0, closed
   to the chassis by a ball joint at N0.  The rod adds 1 coordinate and the ball 3 rows: a net
@@ -182,8 +185,10 @@ class PinocchioHalfCar:
             else:
                 a = pts[c.chassis_points[0]]
                 d = unit(pts[c.carrier_point] - a, f"SS chain '{c.name}' ({side})")
-                self._body(si, c.name, CHASSIS, pin.JointModelUniversal(*normals_to(d)), a)
-                self._frame(si, c.name, c.carrier_point)
+                axes = geo.universal_axes.get(c.name) or normals_to(d)
+                self._body(si, c.name, CHASSIS, pin.JointModelUniversal(*axes), a)
+                for p in (c.carrier_point, *c.link_points):
+                    self._frame(si, c.name, p)
             self._frame(si, CARRIER, c.carrier_point)
         for lv in m.levers:
             u = geo.lever_axes[lv.name]

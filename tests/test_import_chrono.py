@@ -47,14 +47,15 @@ def test_macpherson_reproduces_the_hand_converted_asset():
     assert geo.points["K"][2] == 0.0
 
 
-def test_multilink_reproduces_the_hand_converted_asset_and_is_refused():
+def test_multilink_reproduces_the_hand_converted_asset_and_is_imported():
     geo = ChronoGeometry(DATA / "MultiLink.json", tire=TIRE)
     # assets/sr3ss_rear/README.md: m -> mm, Z + 469.9 mm (the source's wheel centre is at Z = 0)
     _round_trip(geo, "sr3ss_rear", {"UAf": "UA_F", "UAb": "UA_B", "UA": "UA_U", "LL0": "LAT_C", "LL": "LAT_U",
                                     "TL0": "TL_C", "TL": "TL_U", "TR0": "TIEROD_C", "TR": "TIEROD_U", "G": "G",
                                     "K": "K", "Q0": "SHOCK_C"}, 469.9, None)
-    with pytest.raises(ModelError, match=r"MultiLink.*trailing link.*SS links carry no points"):
-        import_chrono(DATA / "MultiLink.json", tire=TIRE)
+    # the spring on the trailing link: an SS link that carries its point (tests/test_link_points.py)
+    chains = {c["name"]: c for c in import_chrono(DATA / "MultiLink.json", tire=TIRE).model["chains"]}
+    assert chains["trailing_link"]["link_points"] == ["SPRING_L"]
 
 
 def test_polaris_refused_for_its_tabulated_spring():
@@ -229,8 +230,10 @@ def test_cli_import_and_refusal(tmp_path, capsys):
     assert main(["import", "chrono", str(DATA / "MacPhersonStrut.json"), "--tire", str(TIRE), "--out", str(out),
                  "--no-mjcf"]) == 0
     assert (out / "model.toml").is_file() and (out / "README.md").is_file()
-    assert main(["import", "chrono", str(DATA / "MultiLink.json"), "--out", str(tmp_path / "ml")]) == 2   # model error
-    assert "MultiLink" in capsys.readouterr().err
+    solid = tmp_path / "SolidAxle.json"      # a template no chain type expresses: a model error
+    solid.write_text(json.dumps({"Name": "axle", "Type": "Suspension", "Template": "SolidAxle"}))
+    assert main(["import", "chrono", str(solid), "--out", str(tmp_path / "ml")]) == 2
+    assert "SolidAxle" in capsys.readouterr().err
     assert not (tmp_path / "ml").exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []   # no temporary folder left
 

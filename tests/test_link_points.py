@@ -162,6 +162,11 @@ def test_the_link_spin_matters(model, solvers):
     a = solvers["analytic"].solve(f, f)
     b = make_solver("analytic", swapped).solve(f, f)
     assert abs(a.z_gs_mm - b.z_gs_mm) > 0.01
+    # and the discrepancy report's input diff names the axes
+    from comparison.core.model_diff import model_differences
+
+    names = {r["input"] for r in model_differences(model, swapped)}
+    assert {f"chain {LINK} universal_axis_{w} ({s})" for w in ("chassis", "link") for s in ("left", "right")} == names
 
 
 def test_imported_model_passes_check(model):

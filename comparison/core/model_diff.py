@@ -45,8 +45,12 @@ def model_differences(a: SuspensionModel, b: SuspensionModel) -> list[dict[str, 
         add(f"spindle axis ({side})", ga.spindle_axis, gb.spindle_axis)
         for lever in sorted(set(ga.lever_axes) | set(gb.lever_axes)):
             add(f"lever {lever} axis ({side})", ga.lever_axes.get(lever), gb.lever_axes.get(lever))
-    add("chains", [(c.name, c.type, c.chassis_points, c.carrier_point, c.arm_points) for c in a.chains],
-        [(c.name, c.type, c.chassis_points, c.carrier_point, c.arm_points) for c in b.chains])
+        for chain in sorted(set(ga.universal_axes) | set(gb.universal_axes)):   # links that carry points
+            for i, which in enumerate(("chassis", "link")):
+                add(f"chain {chain} universal_axis_{which} ({side})", (ga.universal_axes.get(chain) or (None, None))[i],
+                    (gb.universal_axes.get(chain) or (None, None))[i])
+    add("chains", [(c.name, c.type, c.chassis_points, c.carrier_point, c.arm_points, c.link_points) for c in a.chains],
+        [(c.name, c.type, c.chassis_points, c.carrier_point, c.arm_points, c.link_points) for c in b.chains])
     add("levers", [(lv.name, lv.pivot, lv.end, lv.link_point) for lv in a.levers],
         [(lv.name, lv.pivot, lv.end, lv.link_point) for lv in b.levers])
     ea, eb = {e.name: e for e in a.elements}, {e.name: e for e in b.elements}

@@ -11,7 +11,9 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   the line front -> back and spherical to the upright; tie rods are distance constraints (or
   universal-spherical bodies: the same single constraint on the upright); the MacPherson strut is
   a cylindrical joint on the line upright spring point -> chassis spring point with a
-  universal joint at the chassis point.
+  universal joint at the chassis point.  MultiLink's trailing link is a body (universal joint at the chassis, spherical at the
+  upright) that carries the spring: an SS chain with ``link_points`` (:func:`_link_chain`
+  for which JSON axis is fixed to which body).
 * A TSDA force is F = P - k (L - L0) (> 0 pushes the ends apart) plus, when both
   ``"Minimum Length"`` and ``"Maximum Length"`` are given, a fixed 11-point stop table.
 """

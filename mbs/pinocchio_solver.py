@@ -41,7 +41,9 @@ forces and load (tested).
 * ``{chain}_chassis_{side}``: force the chassis joint applies to the arm/link at
   ``point_mm`` (SR: ``chassis_points[0]``, on the pivot axis; SS: the chassis point).  SR
   also ``moment_nmm``: the pivot's moment about ``point_mm``, without its component along
-  the pivot axis (the bushing's torque, reported under ``elements``).
+  the pivot axis (the bushing's torque, reported under ``elements``); an SS link that carries
+  points also ``moment_nmm``, its universal joint's moment about ``point_mm`` (normal to both
+  cross axes: the joint is free about them).
 * ``{lever}_chassis_{side}``: the same for an anti-roll-bar lever (its axial moment is the
   bar's torque).
 * strut chains (McPherson): ``{chain}_chassis_{side}`` the top-mount force the chassis applies
@@ -571,6 +573,8 @@ class PinocchioSolver:
                     u = o - p  # the link joint sits at its chassis point
                     entry["axial_n"] = float(f_carrier @ u / np.linalg.norm(u))
                     chassis["axial_n"] = entry["axial_n"]
+                    if c.link_points:   # a link that carries points: its universal joint's moment too
+                        chassis["moment_nmm"] = mom.tolist()
                 else:
                     u = car.sides[s].axes[c.name]
                     chassis["moment_nmm"] = (mom - (mom @ u) * u).tolist()

@@ -259,3 +259,21 @@ def test_bad_link_chain_is_refused_naming_chain_and_key(edit, message):
 def test_element_on_a_link_point_is_on_the_link(model):
     assert model.body_of(POINT) == LINK
     assert model.chain(LINK).universal_axes is not None
+
+
+def test_universal_joint_moment_is_normal_to_both_cross_axes(model, solvers):
+    """Pinocchio's reaction at the link's chassis joint: the universal joint is free about its two
+    cross axes, so its moment has no component along either (and the link's balance, spring
+    included, is checked for every asset in tests/test_pinocchio_mechanisms.py)."""
+    hi = model.load_range_n[1]
+    r = solvers["pinocchio"].solve([0.3 * hi, -0.2 * hi, 0.7 * hi], [0.1 * hi, -0.05 * hi, 0.3 * hi])
+    c = model.chain(LINK)
+    a, m = c.chassis_points[0], c.carrier_point
+    for side in ("left", "right"):
+        design = model.side(side)
+        pts = r.extra["points_mm"][side]
+        rot = _frame(design[a], pts[m], pts[POINT]) @ _frame(design[a], design[m], design[POINT]).T
+        u, v = design.universal_axes[LINK]
+        mom = np.array(r.extra["reactions"][f"{LINK}_chassis_{side}"]["moment_nmm"])
+        assert np.linalg.norm(mom) > 1e3                    # the spring's side load bends the link
+        assert abs(mom @ u) <= tol.BODY_EQUILIBRIUM_NMM and abs(mom @ (rot @ v)) <= tol.BODY_EQUILIBRIUM_NMM

@@ -334,7 +334,7 @@ def test_result_is_json_with_reactions(case):
     for s in SIDES:
         for c in m.chains:
             assert {f"{c.name}_carrier_{s}", f"{c.name}_chassis_{s}"} <= set(R)
-            assert ("moment_nmm" in R[f"{c.name}_chassis_{s}"]) == (c.type == "SR")
+            assert ("moment_nmm" in R[f"{c.name}_chassis_{s}"]) == (c.type == "SR" or bool(c.link_points))
             assert ("axial_n" in R[f"{c.name}_carrier_{s}"]) == (c.type in ("SS", "strut"))
         for lv in m.levers:
             assert {f"{lv.name}_chassis_{s}", f"{lv.link_name}_{s}"} <= set(R)

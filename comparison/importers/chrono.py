@@ -7,13 +7,14 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   suspension's frame, placed on the chassis by the vehicle file's ``"Suspension Location"``
   (a translation).  ``//`` and ``/* */`` comments are allowed (rapidjson kParseCommentsFlag).
 * Spindle axis: Y turned by -camber about X, then by -toe about Z on the left side.
+* MultiLink's trailing link is a body (universal joint at the chassis, spherical at the upright)
+  that carries the spring: an SS chain with ``link_points`` (:func:`_link_chain` says which JSON
+  axis is fixed to which body).
 * ``"Spindle"."COM"`` is the wheel centre.  Control arms are revolute to the chassis about
   the line front -> back and spherical to the upright; tie rods are distance constraints (or
   universal-spherical bodies: the same single constraint on the upright); the MacPherson strut is
   a cylindrical joint on the line upright spring point -> chassis spring point with a
-  universal joint at the chassis point.  MultiLink's trailing link is a body (universal joint at the chassis, spherical at the
-  upright) that carries the spring: an SS chain with ``link_points`` (:func:`_link_chain`
-  for which JSON axis is fixed to which body).
+  universal joint at the chassis point.
 * A TSDA force is F = P - k (L - L0) (> 0 pushes the ends apart) plus, when both
   ``"Minimum Length"`` and ``"Maximum Length"`` are given, a fixed 11-point stop table.
 """
@@ -463,7 +464,7 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
              "torsional_stiffness_nmm_per_rad": kr * M_TO_MM}]
 
 
-def _link_chain(geo: ChronoGeometry, cname: str, link_points: list[str], draft: Draft) -> dict[str, Any]:
+def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: Draft) -> dict[str, Any]:
     """The keys of an SS chain that carries points: Chrono's universal-spherical link body.
 
     ChMultiLink builds the trailing link's universal joint as ``ChLinkUniversal::Initialize(link,
@@ -472,7 +473,6 @@ def _link_chain(geo: ChronoGeometry, cname: str, link_points: list[str], draft: 
     Y of the frame on body 2) = 0 with body 1 the link.  So, whatever the JSON names suggest, the
     axis fixed to the link is "Universal Joint Axis Chassis" and the axis fixed to the chassis is
     "Universal Joint Axis Link" (checked in ChMultiLink.cpp and ChLinkUniversal.cpp)."""
-    block = {"trailing_link": "Trailing Link", "lateral": "Lateral"}[cname]
     where = f"{geo.what} \"{block}\""
     b = _get(geo.doc, block, geo.what)
     on_chassis = _vec_m(b, "Universal Joint Axis Link", where)
@@ -521,14 +521,14 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
         draft.ignored.append(f"point {p} ({geo.point_sources[p]}): carries no static element")
     points = {p: v for p, v in geo.points.items() if p in used}
     chains = []
-    for cname, ctype, cps, cp, _ in _CHAINS[t]:
+    for cname, ctype, cps, cp, block in _CHAINS[t]:
         c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
         arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
         if arm:
             c["arm_points"] = arm
         link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
         if link:
-            c.update(_link_chain(geo, cname, link, draft))
+            c.update(_link_chain(geo, block, link, draft))
         chains.append(c)
     tierod = geo.doc.get("Tierod")
     if isinstance(tierod, dict) and "Mass" in tierod:

@@ -38,9 +38,26 @@ def model():
     return load_model(ASSET)
 
 
+def _with_stops(model):
+    """The asset with eq. (42) bump and rebound stops on the spring's line, chassis point to link
+    point (engaging at ~12 kN and below ~2.5 kN): every line-element type on a link point."""
+    raw = copy.deepcopy(model.raw)
+    raw["elements"] += [
+        {"name": "bump_stop", "type": "bump_stop", "between": ["SPRING_C", POINT], "contact_length_mm": 200.0,
+         "d_mm": [2.0, 4.0, 11.0], "k_secant_n_per_mm": [81.0, 216.0, 332.0]},
+        {"name": "rebound_stop", "type": "rebound_stop", "between": ["SPRING_C", POINT], "contact_length_mm": 320.0,
+         "d_mm": [8.0, 14.0, 22.0], "k_secant_n_per_mm": [76.0, 350.0, 1000.0]}]
+    return model_from_dict(raw, folder=model.folder)
+
+
 @pytest.fixture(scope="module")
-def solvers(model):
-    return {n: make_solver(n, model) for n in ("analytic", "pinocchio", "mujoco")}
+def stopped(model):
+    return _with_stops(model)
+
+
+@pytest.fixture(scope="module")
+def solvers(stopped):
+    return {n: make_solver(n, stopped) for n in ("analytic", "pinocchio", "mujoco")}
 
 
 @pytest.fixture(scope="module")
@@ -136,21 +153,24 @@ def _sweep_loads(model, n: int = 4):
     return loads
 
 
-def test_three_solvers_agree_on_z_g_and_element_forces(model, solvers):
-    loads = _sweep_loads(model)
+def test_three_solvers_agree_on_z_g_and_element_forces(stopped, solvers):
+    loads = _sweep_loads(stopped)
     ref = solvers["analytic"].sweep(loads)
     assert all(r.converged and r.stable for r in ref)
+    # the stops on the link point are reached at both ends of the sweep
+    assert "rebound_stop_left" in ref[0].active_elements() and "bump_stop_left" in ref[len(loads) - 3].active_elements()
     for name in ("pinocchio", "mujoco"):
         for (left, right), ra, rb in zip(loads, ref, solvers[name].sweep(loads)):
             assert rb.converged, (name, left, right)
             assert_results_agree(ra, rb, f"{name} {left} {right}")
 
 
-def test_the_link_spin_matters(model, solvers):
+def test_the_link_spin_matters(stopped, solvers):
     """The universal joint's axes decide where the spring's point goes: exchanging which axis is
     fixed to the chassis (the Chrono naming trap, docs/importers.md) moves the link point by
     ~1 mm at the ends of the travel and the equilibrium by ~0.07 mm at mid-load, 1e8 times the
     solvers' agreement: the agreement above is not blind to the spin."""
+    model = stopped
     raw = copy.deepcopy(model.raw)
     ch = next(c for c in raw["chains"] if c["name"] == LINK)
     ch["universal_axis_chassis"], ch["universal_axis_link"] = ch["universal_axis_link"], ch["universal_axis_chassis"]
@@ -261,12 +281,17 @@ def test_element_on_a_link_point_is_on_the_link(model):
     assert model.chain(LINK).universal_axes is not None
 
 
-def test_universal_joint_moment_is_normal_to_both_cross_axes(model, solvers):
+def test_universal_joint_moment_is_normal_to_both_cross_axes(stopped, solvers):
     """Pinocchio's reaction at the link's chassis joint: the universal joint is free about its two
-    cross axes, so its moment has no component along either (and the link's balance, spring
-    included, is checked for every asset in tests/test_pinocchio_mechanisms.py)."""
+    cross axes, so its moment has no component along either; and every body, the link with its
+    spring and a stop in contact, balances under its reactions (tests/test_pinocchio.py's check)."""
+    from tests.test_pinocchio import check_body_equilibrium
+
+    model = stopped
     hi = model.load_range_n[1]
-    r = solvers["pinocchio"].solve([0.3 * hi, -0.2 * hi, 0.7 * hi], [0.1 * hi, -0.05 * hi, 0.3 * hi])
+    r = solvers["pinocchio"].solve([0.1 * hi, -0.1 * hi, 0.92 * hi], [0.05 * hi, 0.02 * hi, 0.05 * hi])
+    assert "bump_stop_left" in r.active_elements() and "rebound_stop_right" in r.active_elements()
+    check_body_equilibrium(model, r, "asymmetric load, stops on the link point")
     c = model.chain(LINK)
     a, m = c.chassis_points[0], c.carrier_point
     for side in ("left", "right"):

@@ -302,3 +302,12 @@ def test_universal_joint_moment_is_normal_to_both_cross_axes(stopped, solvers):
         mom = np.array(r.extra["reactions"][f"{LINK}_chassis_{side}"]["moment_nmm"])
         assert np.linalg.norm(mom) > 1e3                    # the spring's side load bends the link
         assert abs(mom @ u) <= tol.BODY_EQUILIBRIUM_NMM and abs(mom @ (rot @ v)) <= tol.BODY_EQUILIBRIUM_NMM
+
+
+def test_axes_are_normalised_and_made_an_exact_cross():
+    # Chrono's lateral-link axes are normal to 4e-7 (6 digits): accepted, then made exact
+    m = _edit(lambda c, r: c.update(universal_axis_chassis=[-0.021990, -0.105472, 0.994179],
+                                    universal_axis_link=[-0.978950, 0.204099, 0.0]))
+    u, v = (np.array(a) for a in m.chain(LINK).universal_axes)
+    assert abs(np.linalg.norm(u) - 1) < 1e-15 and abs(np.linalg.norm(v) - 1) < 1e-15 and abs(u @ v) < 1e-16
+    assert np.linalg.norm(v - np.array([-0.978950, 0.204099, 0.0]) / np.linalg.norm([-0.978950, 0.204099])) < 1e-6

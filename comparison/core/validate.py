@@ -263,8 +263,9 @@ def read_link(c: dict, ctype: str, what: str, hardpoints: dict, chassis_point: s
                          f"(cos = {cos:.3g}, angle {math.degrees(math.acos(max(-1.0, min(1.0, cos)))):.6g} deg); a "
                          "universal joint's two axes form a cross")
     # the cross made exact (a change below 1e-6): every solver then builds the same joint
-    axes[1] = axes[1] - cos * axes[0]
-    axes[1] = axes[1] / np.linalg.norm(axes[1])
+    if cos != 0.0:
+        axes[1] = axes[1] - cos * axes[0]
+        axes[1] = axes[1] / np.linalg.norm(axes[1])
     line = hardpoints[carrier_point] - hardpoints[chassis_point]
     length = float(np.linalg.norm(line))
     if length > 0 and abs(float(line @ np.cross(axes[0], axes[1]))) / length < UNIVERSAL_MIN_SINE:

@@ -10,6 +10,10 @@ linearised characteristic of eq. (42):
     F_i = k_i d_i   (k_i are secant stiffnesses)
 
 with zero force for d <= 0 (a stop out of contact).
+
+A tabulated law (``law = "table"``, :class:`TableLaw`) is the same kind of function through any
+knots (d_0, F_0) < (d_1, F_1) < ...: linear between them, the end pieces continued outside the
+table; a stop's table starts at (0, 0) and gives no force for d <= 0.
 """
 
 from __future__ import annotations
@@ -98,11 +102,88 @@ class OddStepLaw(StepLaw):
         return StepLaw.energy(self, abs(d))
 
 
+class TableLaw:
+    """A tabulated piecewise-linear law: F(d) = F_i + s_i (d - d_i) on [d_i, d_i+1], s_i the slope
+    of piece i, the first and last pieces continued outside the table.  ``zero_below`` (a stop):
+    F = 0 for d <= 0, the table starting at (0, 0).  A spring's preload is its F(0).
+
+    ``knots_d_mm`` (increasing), ``knots_f_n``, ``zero_below`` and ``odd`` (always False: a table
+    gives tension and compression explicitly) describe the law completely (``law_knots``)."""
+
+    odd = False
+
+    def __init__(self, d_mm, f_n, zero_below: bool = False):
+        d = np.array(d_mm, dtype=float)
+        f = np.array(f_n, dtype=float)
+        if d.ndim != 1 or d.shape != f.shape or len(d) < 2 or not np.all(np.diff(d) > 0):
+            raise ValueError("a table needs >= 2 knots with strictly increasing deformations and one force each")
+        self.knots_d_mm, self.knots_f_n, self.zero_below = d, f, bool(zero_below)
+        self._slopes = s = np.diff(f) / np.diff(d)
+        self._last = len(d) - 2
+        # energy at each knot, measured from d = 0 (the free or contact length): trapezoids of the
+        # piecewise-linear force from knot 0, less their value at d = 0
+        e = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(d))])
+        i0 = min(max(int(np.searchsorted(d, 0.0, side="left")) - 1, 0), self._last)
+        self._e = e - (e[i0] + f[i0] * (0.0 - d[i0]) + 0.5 * s[i0] * (0.0 - d[i0]) ** 2)
+        self._d_list, self._f_list = d.tolist(), f.tolist()
+        self._s_list, self._e_list = s.tolist(), self._e.tolist()
+
+    def __repr__(self) -> str:
+        return f"TableLaw({self._d_list}, {self._f_list}, zero_below={self.zero_below})"
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, TableLaw) and self._d_list == other._d_list and self._f_list == other._f_list
+                and self.zero_below == other.zero_below)
+
+    def __hash__(self) -> int:
+        return hash((tuple(self._d_list), tuple(self._f_list), self.zero_below))
+
+    def segment(self, d: float) -> int:
+        """Index of the linear piece holding d (a knot belongs to the piece on its left; outside
+        the table, the end pieces); -1 for a stop out of contact (d <= 0)."""
+        if self.zero_below and d <= 0.0:
+            return -1
+        return min(max(bisect.bisect_left(self._d_list, d) - 1, 0), self._last)
+
+    def force(self, d: float) -> float:
+        i = self.segment(d)
+        if i < 0:
+            return 0.0
+        return self._f_list[i] + self._s_list[i] * (d - self._d_list[i])
+
+    def stiffness(self, d: float) -> float:
+        i = self.segment(d)
+        return 0.0 if i < 0 else self._s_list[i]
+
+    def energy(self, d: float) -> float:
+        """Integral of F from d = 0 to d (N*mm)."""
+        i = self.segment(d)
+        if i < 0:
+            return 0.0
+        x = d - self._d_list[i]
+        return self._e_list[i] + self._f_list[i] * x + 0.5 * self._s_list[i] * x * x
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """The knots (mm): where the slope changes (a stop's contact, d = 0, is its first knot)."""
+        return self.knots_d_mm.copy()
+
+
 def line_law(params: dict):
     """The force law of a spring from its model parameters (stops: :func:`line_element`)."""
-    if params.get("law", "linear") == "linear":
+    law = params.get("law", "linear")
+    if law == "linear":
         return LinearLaw(float(params["stiffness_n_per_mm"]))
+    if law == "table":
+        return TableLaw(params["deflection_mm"], params["force_n"])
     return OddStepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
+
+
+def stop_law(params: dict):
+    """The force law of a bump or rebound stop from its model parameters (eq. 42 or a table)."""
+    if params.get("law", "eq42") == "table":
+        return TableLaw(params["deformation_mm"], params["force_n"], zero_below=True)
+    return StepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
 
 
 @dataclass(frozen=True)
@@ -139,7 +220,7 @@ def line_element(element) -> LineElement:
     else:
         ref = float(p["contact_length_mm"])
         direction = 1.0 if element.type == "bump_stop" else -1.0
-    law = line_law(p) if element.type == "spring" else StepLaw(tuple(p["d_mm"]), tuple(p["k_secant_n_per_mm"]))
+    law = line_law(p) if element.type == "spring" else stop_law(p)
     return LineElement(element.name, element.type, tuple(p["between"]), law, ref, direction)
 
 
@@ -168,6 +249,16 @@ def law_arrays(law, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if isinstance(law, OddStepLaw):
         f, k, e = law_arrays(StepLaw(law.d, law.k_secant), np.maximum(np.abs(d), 1e-300))
         return np.sign(d) * f, k, e
+    if isinstance(law, TableLaw):
+        bp, f, slopes, e = law.knots_d_mm, law.knots_f_n, law._slopes, law._e
+        seg = np.clip(np.searchsorted(bp, d, side="left") - 1, 0, len(slopes) - 1)
+        x = d - bp[seg]
+        force, stiff = f[seg] + slopes[seg] * x, slopes[seg]
+        energy = e[seg] + f[seg] * x + 0.5 * slopes[seg] * x * x
+        if law.zero_below:
+            on = d > 0.0
+            force, stiff, energy = np.where(on, force, 0.0), np.where(on, stiff, 0.0), np.where(on, energy, 0.0)
+        return force, stiff, energy
     bp, f, slopes, e = law._d, law._f, law._slopes, law._e
     seg = np.clip(np.searchsorted(bp, d, side="left") - 1, 0, 2)
     x = d - bp[seg]

@@ -300,7 +300,7 @@ class MujocoEngine:
         k_t = m.tendon_stiffness
         lo, hi = m.tendon_lengthspring[:, 0], m.tendon_lengthspring[:, 1]
         L0 = b.ten_length
-        active = (k_t > 0) & ((L0 < lo) | (L0 > hi) | (lo == hi))
+        active = (k_t != 0) & ((L0 < lo) | (L0 > hi) | (lo == hi))   # k < 0: a table's softening
         ref = np.where(L0 < lo, lo, hi)
         dp, dl = np.empty((nv, 2)), np.empty((nv, 2))
         for j in range(2):

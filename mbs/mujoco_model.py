@@ -28,6 +28,12 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
     d_0 = 0: one tendon spring per breakpoint with a one-sided dead band
     ``springlength="L_c - d_j inf"`` (bump) or ``"0 L_c + d_j"`` (rebound); a spring with
     the eq. (42) law is both sets about L_free (the same law in compression and tension);
+  - a tabulated law (``law = "table"``, knots d_i, F_i, slopes s_i): the same sum of dead-band
+    springs, one per knot where the slope changes by s_j - s_(j-1) (a stiffness < 0 where the law
+    softens: MuJoCo takes it), plus, for a spring, its first piece F_0 + s_0 (d - d_0) as a plain
+    tendon spring of stiffness s_0 about the length L_free - d_0 + F_0/s_0 (a preload shifts that
+    length; a flat first piece is a constant force, a pair of springs of stiffness +1 and -1 whose
+    lengths differ by F_0), see :func:`table_tendons`;
   - bushing: hinge ``stiffness`` with ``springref`` 0 (the design);
   - anti-roll bar: fixed tendon q_l - (u_r . u_l) q_r over the two lever hinges (u the
     lever axes): the relative rotation of the lever ends about the left lever's axis, one
@@ -94,6 +100,39 @@ def eq42_slopes(d: list[float], k: list[float]) -> list[float]:
     """Slopes of the three segments of eq. (42) (the last one continues beyond d_III)."""
     f = [ki * di for ki, di in zip(k, d)]
     return [k[0], (f[1] - f[0]) / (d[1] - d[0]), (f[2] - f[1]) / (d[2] - d[1])]
+
+
+def table_tendons(kind: str, ref_mm: float, d_pts, f_pts) -> list[tuple[str, float, str]]:
+    """The tendon springs (tag, stiffness N/mm, springlength text) whose sum is a tabulated law
+    along a line element of reference length ``ref_mm`` (free or contact length).
+
+    With s_j the slope of piece j and d = ref - L (spring, bump stop) or L - ref (rebound):
+    F(d) = F_0 + s_0 (d - d_0) + sum_j (s_j - s_(j-1)) max(0, d - d_j) (spring; outside the table
+    the end pieces continue), F(d) = sum_j (s_j - s_(j-1)) max(0, d - d_j), s_(-1) = 0, d_0 = 0
+    (stop).  MuJoCo's tendon spring is -k (L - lo) below lo, -k (L - hi) above hi, 0 between:
+    max(0, ref - d_j - L) is the band "ref - d_j inf" (dropped when ref - d_j <= 0: a length is
+    never below it), max(0, L - ref - d_j) the band "0 ref + d_j"."""
+    d = [float(x) for x in d_pts]
+    f = [float(x) for x in f_pts]
+    s = [(f[i + 1] - f[i]) / (d[i + 1] - d[i]) for i in range(len(d) - 1)]
+    out: list[tuple[str, float, str]] = []
+    first = 0
+    if kind == "spring":
+        if s[0] != 0.0:
+            length = ref_mm - d[0] + f[0] / s[0]
+            out.append(("b", s[0], f"{_f(length)} {_f(length)}"))
+        elif f[0] != 0.0:   # a constant force F_0: -(L - (ref + F_0)) + (L - ref)
+            out += [("b", 1.0, f"{_f(ref_mm + f[0])} {_f(ref_mm + f[0])}"), ("n", -1.0, f"{_f(ref_mm)} {_f(ref_mm)}")]
+        first = 1
+    for j in range(first, len(s)):
+        dk = s[j] - (s[j - 1] if j else 0.0)
+        if dk == 0.0:
+            continue
+        if kind == "rebound_stop":
+            out.append((str(j), dk, f"0 {_f(ref_mm + d[j])}"))
+        elif ref_mm - d[j] > 0.0:
+            out.append((str(j), dk, f"{_f(ref_mm - d[j])} inf"))
+    return out
 
 
 def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, indent: str,
@@ -299,7 +338,15 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
             path = f'<site site="{p0}{sfx}"/><site site="{p1}{sfx}"/>'
             names: list[str] = []
-            if e.type == "spring" and e.params.get("law", "linear") == "linear":
+            if e.params.get("law") == "table":
+                tab = ("deflection_mm", "spring") if e.type == "spring" else ("deformation_mm", "stop")
+                ref = float(e.params["free_length_mm" if e.type == "spring" else "contact_length_mm"])
+                for tag, k, band in table_tendons(e.type, ref, e.params[tab[0]], e.params["force_n"]):
+                    tn = f"{key}_t{tag}"
+                    tendons.append(f'    <spatial name="{tn}" stiffness="{_f(k)}" springlength="{band}" '
+                                   f'class="{tab[1]}">{path}</spatial>')
+                    names.append(tn)
+            elif e.type == "spring" and e.params.get("law", "linear") == "linear":
                 k, lf = float(e.params["stiffness_n_per_mm"]), float(e.params["free_length_mm"])
                 tendons.append(f'    <spatial name="{key}" stiffness="{_f(k)}" springlength="{_f(lf)}" '
                                f'class="spring">{path}</spatial>')

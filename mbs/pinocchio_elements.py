@@ -46,6 +46,37 @@ def eq42(d: float, d_pts, k_secant) -> tuple[float, float]:
     return f[i - 1] + slope * (d - x[i - 1]), slope
 
 
+def table(d: float, d_pts, f_pts, zero_below: bool) -> tuple[float, float]:
+    """A tabulated law (``law = "table"``): force and slope at deformation d (mm), linear between
+    the knots (d_pts, f_pts), the end pieces continued outside the table; a stop's table
+    (``zero_below``) gives zero for d <= 0.  At a knot, the piece on its left."""
+    if zero_below and d <= 0.0:
+        return 0.0, 0.0
+    i, n = 1, len(d_pts)
+    while i < n - 1 and d > d_pts[i]:
+        i += 1
+    slope = (f_pts[i] - f_pts[i - 1]) / (d_pts[i] - d_pts[i - 1])
+    return f_pts[i - 1] + slope * (d - d_pts[i - 1]), slope
+
+
+def table_energy(d: float, d_pts, f_pts, zero_below: bool) -> float:
+    """Integral of a tabulated law from 0 to d (N*mm): trapezoids between the knots crossed."""
+    if zero_below and d <= 0.0:
+        return 0.0
+    lo, hi = min(0.0, d), max(0.0, d)
+    xs = [lo, *[x for x in d_pts if lo < x < hi], hi]
+    fs = [table(x, d_pts, f_pts, zero_below)[0] for x in xs]
+    area = sum(0.5 * (fs[i] + fs[i + 1]) * (xs[i + 1] - xs[i]) for i in range(len(xs) - 1))
+    return float(area if d >= 0.0 else -area)
+
+
+def stop_law(p: dict, d: float) -> tuple[float, float]:
+    """Force and slope of a stop's law (eq. 42, or a table) at deformation d."""
+    if p.get("law", "eq42") == "table":
+        return table(d, p["deformation_mm"], p["force_n"], True)
+    return eq42(d, p["d_mm"], p["k_secant_n_per_mm"])
+
+
 @dataclass
 class LineElement:
     key: str          # result key, e.g. "spring_left"
@@ -66,17 +97,20 @@ def line_force(e, length: float) -> tuple[float, float, float]:
     p = e.params
     if e.type == "spring":
         d = p["free_length_mm"] - length
-        if p.get("law", "linear") == "linear":
+        law = p.get("law", "linear")
+        if law == "linear":
             force = p["stiffness_n_per_mm"] * d
+        elif law == "table":
+            force = table(d, p["deflection_mm"], p["force_n"], False)[0]
         else:  # eq. (42) law, odd in d (same stiffening in tension and compression)
             force = float(np.sign(d)) * eq42(abs(d), p["d_mm"], p["k_secant_n_per_mm"])[0]
         return d, force, force
     if e.type == "bump_stop":
         d = p["contact_length_mm"] - length
-        force = eq42(d, p["d_mm"], p["k_secant_n_per_mm"])[0]
+        force = stop_law(p, d)[0]
         return max(d, 0.0), force, force
     d = length - p["contact_length_mm"]  # rebound stop
-    force = eq42(d, p["d_mm"], p["k_secant_n_per_mm"])[0]
+    force = stop_law(p, d)[0]
     return max(d, 0.0), force, -force
 
 
@@ -85,15 +119,19 @@ def line_law(e, length: float) -> tuple[float, float]:
     p = e.params
     if e.type == "spring":
         d = p["free_length_mm"] - length
-        if p.get("law", "linear") == "linear":
+        law = p.get("law", "linear")
+        if law == "linear":
             k = p["stiffness_n_per_mm"]
             return k * d, -k
+        if law == "table":
+            f, k = table(d, p["deflection_mm"], p["force_n"], False)
+            return f, -k
         f, k = eq42(abs(d), p["d_mm"], p["k_secant_n_per_mm"])
         return float(np.sign(d)) * f, -k
     if e.type == "bump_stop":
-        f, k = eq42(p["contact_length_mm"] - length, p["d_mm"], p["k_secant_n_per_mm"])
+        f, k = stop_law(p, p["contact_length_mm"] - length)
         return f, -k
-    f, k = eq42(length - p["contact_length_mm"], p["d_mm"], p["k_secant_n_per_mm"])  # rebound stop
+    f, k = stop_law(p, length - p["contact_length_mm"])  # rebound stop
     return -f, -k
 
 
@@ -102,6 +140,11 @@ def line_energy(e, length: float) -> float:
     p = e.params
     if e.type == "spring" and p.get("law", "linear") == "linear":
         return 0.5 * p["stiffness_n_per_mm"] * (p["free_length_mm"] - length) ** 2
+    if e.type == "spring" and p["law"] == "table":
+        return table_energy(p["free_length_mm"] - length, p["deflection_mm"], p["force_n"], False)
+    if e.type != "spring" and p.get("law", "eq42") == "table":
+        d = p["contact_length_mm"] - length if e.type == "bump_stop" else length - p["contact_length_mm"]
+        return table_energy(d, p["deformation_mm"], p["force_n"], True)
     if e.type == "spring":
         d = abs(p["free_length_mm"] - length)
     elif e.type == "bump_stop":

@@ -25,13 +25,21 @@ MAX_FORCE_N = 1e7
 
 # The keys each element type reads (besides name and type); a spring's law adds its own.
 ELEMENT_KEYS = {
-    "spring": ("between", "law", "free_length_mm", "stiffness_n_per_mm", "d_mm", "k_secant_n_per_mm"),
-    "bump_stop": ("between", "contact_length_mm", "d_mm", "k_secant_n_per_mm"),
-    "rebound_stop": ("between", "contact_length_mm", "d_mm", "k_secant_n_per_mm"),
+    "spring": ("between", "law", "free_length_mm", "stiffness_n_per_mm", "d_mm", "k_secant_n_per_mm",
+               "deflection_mm", "force_n"),
+    "bump_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm", "force_n"),
+    "rebound_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm",
+                     "force_n"),
     "bushing": ("chain", "torsional_stiffness_nmm_per_rad"),
     "anti_roll_bar": ("lever", "torsional_stiffness_nmm_per_rad"),
 }
-SPRING_LAW_KEYS = {"linear": ("stiffness_n_per_mm",), "eq42": ("d_mm", "k_secant_n_per_mm")}
+# The keys of each law: a spring's (default "linear") and a stop's (default "eq42").  "table" is
+# the tabulated piecewise-linear law (docs/model-format.md, "Tabulated laws").
+SPRING_LAW_KEYS = {"linear": ("stiffness_n_per_mm",), "eq42": ("d_mm", "k_secant_n_per_mm"),
+                   "table": ("deflection_mm", "force_n")}
+STOP_LAW_KEYS = {"eq42": ("d_mm", "k_secant_n_per_mm"), "table": ("deformation_mm", "force_n")}
+# Fewest knots of a table (two: one linear piece).
+MIN_TABLE_KNOTS = 2
 
 
 def check_keys(table: Any, allowed, what: str) -> None:
@@ -171,6 +179,64 @@ def check_eq42(d: Any, k: Any, what: str) -> None:
         raise ModelError(f"{what}: forces k_i*d_i {forces} must increase (a stop must stiffen, not give way)")
 
 
+def _finite_list(value: Any, key: str, what: str, limit: float, unit: str) -> list[float]:
+    """``value`` as a list of finite numbers within |v| <= limit (a table column)."""
+    if not isinstance(value, list):
+        raise ModelError(f"{what} '{key}' must be a list of numbers ({unit}), got {_kind(value)}")
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a number ({unit})")
+        if not math.isfinite(v):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a finite number ({unit})")
+        if abs(v) > limit:
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, beyond the sanity bound |value| <= {limit:g} {unit}")
+        out.append(float(v))
+    return out
+
+
+def check_table(x: Any, f: Any, what: str, x_key: str, *, stop: bool) -> tuple[list[float], list[float]]:
+    """A tabulated piecewise-linear law: knots ``x_key`` (mm, strictly increasing, at least
+    MIN_TABLE_KNOTS) and ``force_n`` (N), as many of each.  A stop's table starts at (0, 0)
+    (no force at first contact), its forces are >= 0 and its last piece does not fall (continued
+    beyond the table, a falling piece would turn the force negative).  Returns the two columns."""
+    xs = _finite_list(x, x_key, what, MAX_COORDINATE_MM, "mm")
+    fs = _finite_list(f, "force_n", what, MAX_FORCE_N, "N")
+    if len(xs) != len(fs):
+        raise ModelError(f"{what}: '{x_key}' has {len(xs)} values but 'force_n' has {len(fs)}; the table needs one "
+                         "force per knot")
+    if len(xs) < MIN_TABLE_KNOTS:
+        raise ModelError(f"{what}: a table needs at least {MIN_TABLE_KNOTS} knots in '{x_key}' and 'force_n', got "
+                         f"{len(xs)}")
+    for i in range(1, len(xs)):
+        if not xs[i] > xs[i - 1]:
+            raise ModelError(f"{what} '{x_key}' must be strictly increasing: value {i} ({xs[i]:g} mm) is not above "
+                             f"value {i - 1} ({xs[i - 1]:g} mm)")
+    if stop:
+        if xs[0] != 0.0 or fs[0] != 0.0:
+            raise ModelError(f"{what}: a stop's table starts at (0, 0), no force at first contact; got '{x_key}'[0] = "
+                             f"{xs[0]:g} mm, 'force_n'[0] = {fs[0]:g} N")
+        for i, v in enumerate(fs):
+            if v < 0.0:
+                raise ModelError(f"{what} 'force_n' value {i} is {v:g} N: a stop only pushes (a rebound stop only "
+                                 "pulls), expected >= 0")
+        slope = (fs[-1] - fs[-2]) / (xs[-1] - xs[-2])
+        if slope < 0.0:
+            raise ModelError(f"{what}: the table's last piece falls ({slope:g} N/mm); the law goes on beyond the table "
+                             "with that slope, so the stop's force would turn negative")
+    return xs, fs
+
+
+def _check_law_keys(p: dict, law: str, laws: dict, what: str, kind: str) -> None:
+    """The law is known, and no key of another law is given (a misspelt law must not hide)."""
+    if law not in laws:
+        raise ModelError(f"{what} law '{law}' is unknown, expected one of {', '.join(repr(k) for k in laws)} ({kind})")
+    for other, keys in laws.items():
+        for k in keys:
+            if other != law and k in p and k not in laws[law]:
+                raise ModelError(f"{what} '{k}' applies to law '{other}' only; this {kind}'s law is '{law}'")
+
+
 def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains=None, levers=None) -> None:
     what = f"element '{e.name}'"
     p = e.params
@@ -188,22 +254,23 @@ def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains
                 raise ModelError(f"{what}: its points {a} and {b} coincide at design (length 0 mm); a line element "
                                  "needs two distinct points")
     if e.type == "spring":
-        law = p.get("law", "linear")
-        if law in SPRING_LAW_KEYS:
-            for other, keys in SPRING_LAW_KEYS.items():
-                for k in keys:
-                    if other != law and k in p and k not in SPRING_LAW_KEYS[law]:
-                        raise ModelError(f"{what} '{k}' applies to law '{other}' only; this spring's law is '{law}'")
+        law = read_str(p, "law", what, default="linear")
+        _check_law_keys(p, law, SPRING_LAW_KEYS, what, "spring")
         if law == "linear":
             read_number(p, "stiffness_n_per_mm", what, positive=True)
         elif law == "eq42":
             check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
         else:
-            raise ModelError(f"{what} law '{law}' is unknown, expected 'linear' or 'eq42'")
+            check_table(p.get("deflection_mm"), p.get("force_n"), what, "deflection_mm", stop=False)
         read_number(p, "free_length_mm", what, positive=True)
     elif e.type in ("bump_stop", "rebound_stop"):
         read_number(p, "contact_length_mm", what, positive=True)
-        check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
+        law = read_str(p, "law", what, default="eq42")
+        _check_law_keys(p, law, STOP_LAW_KEYS, what, "stop")
+        if law == "eq42":
+            check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
+        else:
+            check_table(p.get("deformation_mm"), p.get("force_n"), what, "deformation_mm", stop=True)
     elif e.type == "bushing":
         ch = require(p, "chain", what)
         if ch not in chains or chains[ch].type != "SR":

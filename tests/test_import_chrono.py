@@ -57,9 +57,72 @@ def test_multilink_reproduces_the_hand_converted_asset_and_is_refused():
         import_chrono(DATA / "MultiLink.json", tire=TIRE)
 
 
-def test_polaris_refused_for_its_tabulated_spring():
-    with pytest.raises(ModelError, match=r"DoubleWishbone.*Polaris.*\"Spring Curve Data\".*tabulated law"):
-        import_chrono(DATA / "Polaris_Front_DoubleWishbone.json")
+def chrono_spring_force(tsda: dict, length_m: float) -> float:
+    """Chrono's TSDA spring force (N, > 0 pushes the ends apart) at a length, written from its
+    sources (src/chrono/utils/ChForceFunctors.cpp): P - k (L - L0) or P - y(L - L0) with the
+    "Spring Curve Data" y, plus the fixed stop table when both "Minimum Length" and "Maximum
+    Length" are given.  Chrono's ChFunctionInterp holds its end values outside a table, as
+    np.interp does."""
+    x = length_m - tsda["Free Length"]
+    f = tsda.get("Preload", 0.0)
+    if "Spring Curve Data" in tsda:
+        xs, ys = np.array(sorted(tsda["Spring Curve Data"])).T
+        f -= float(np.interp(x, xs, ys))
+    else:
+        f -= tsda["Spring Coefficient"] * x
+    if "Minimum Length" in tsda and "Maximum Length" in tsda:
+        sd = [0.0, 2e-3, 4e-3, 6e-3, 8e-3, 10e-3, 20e-3, 30e-3, 40e-3, 50e-3, 60e-3]
+        sf = [0.0, 200.0, 400.0, 600.0, 800.0, 1000.0, 2500.0, 4500.0, 7500.0, 12500.0, 125000.0]
+        if length_m < tsda["Minimum Length"]:
+            f += float(np.interp(tsda["Minimum Length"] - length_m, sd, sf))
+        if length_m > tsda["Maximum Length"]:
+            f -= float(np.interp(length_m - tsda["Maximum Length"], sd, sf))
+    return f
+
+
+def _line_force(model, length_mm: float, side_elements: list[str]) -> float:
+    """The imported model's force (> 0 pushes apart) of its line elements on one line, by the
+    analytic solver's laws."""
+    from analytic.elements import line_element
+
+    total = 0.0
+    for name in side_elements:
+        le = line_element(model.element(name))
+        total += le.direction * le.law.force(le.deformation(length_mm))
+    return total
+
+
+def _model_and_readme(draft, travel_z_g_mm, load_range_n, conversion: str):
+    """The imported model with given ranges (deriving them is tested above, and costs ~1 s), and
+    its README, which must state the conversion of the tabulated law."""
+    from comparison.importers import model_dict_with_ranges
+    from comparison.importers.ranges import Ranges
+    from comparison.importers.readme import render
+    from comparison.model import model_from_dict
+
+    data = model_dict_with_ranges(draft.model, travel_z_g_mm, load_range_n)
+    rng = Ranges(draft.model["hardpoints"]["G"][2], travel_z_g_mm, ("search bound", "search bound"), travel_z_g_mm,
+                 load_range_n, 0.5 * sum(load_range_n), load_range_n, 300.0, True, 0)
+    readme = render(draft, data, rng, "not generated", folder_name="imported")
+    assert "\"Spring Curve Data\"" in readme and "deflection_mm = −1000·x (compression positive" in readme, conversion
+    return model_from_dict(data)
+
+
+def test_polaris_tabulated_spring_imports_as_a_table_without_fitting():
+    src = DATA / "Polaris_Front_DoubleWishbone.json"
+    draft = import_chrono(src)
+    spring = next(e for e in draft.model["elements"] if e["type"] == "spring")
+    assert spring["law"] == "table" and "stiffness_n_per_mm" not in spring
+    assert any("\"Spring Curve Data\"" in c and "without fitting" in c for c in draft.conversions)
+    model = _model_and_readme(draft, (150.0, 450.0), (0.0, 10000.0), "stated in the README")
+    tsda = json.loads(strip_comments(src.read_text()))["Spring"]
+    xs = np.array(tsda["Spring Curve Data"])[:, 0]
+    # Chrono's force at every knot, between them and beyond both ends (where Chrono holds the end forces)
+    probes = np.concatenate([xs, 0.5 * (xs[1:] + xs[:-1]), [xs.min() - 0.02, xs.max() + 0.02]])
+    for x in probes:
+        length = tsda["Free Length"] + x
+        assert _line_force(model, 1000.0 * length, ["spring"]) == pytest.approx(
+            chrono_spring_force(tsda, length), rel=1e-12, abs=1e-7), x
 
 
 def test_strip_comments_keeps_strings_and_lines():
@@ -177,13 +240,54 @@ def test_spring_preload_stops_and_bushings(tmp_path):
     assert bushing == {"name": "bushing_lower_arm", "type": "bushing", "chain": "lower_arm",
                        "torsional_stiffness_nmm_per_rad": 500000.0}
     assert any("constrained directions" in a for a in draft.approximations)
+    # "Minimum Length"/"Maximum Length" switch on Chrono's fixed stop table: two table stops
     doc["Spring"]["Minimum Length"], doc["Spring"]["Maximum Length"] = 0.2, 0.4
-    with pytest.raises(ModelError, match=r"\"Minimum Length\"/\"Maximum Length\".*11-point.*tabulated law"):
-        import_chrono(_write(tmp_path, doc, "T.json"), tire=TIRE)
+    draft = import_chrono(_write(tmp_path, doc, "T.json"), tire=TIRE)
+    stops = {e["type"]: e for e in draft.model["elements"] if e["type"].endswith("_stop")}
+    assert stops["bump_stop"]["contact_length_mm"] == 200.0 and stops["rebound_stop"]["contact_length_mm"] == 400.0
+    assert stops["bump_stop"]["law"] == stops["rebound_stop"]["law"] == "table"
+    assert any("SpringForce::enable_stops" in c for c in draft.conversions)
     doc = _doc("DoubleWishbone.json")
     doc["Tierod"]["Bushing Data"] = {"Stiffness Linear": 1, "Stiffness Rotational": 1}
     with pytest.raises(ModelError, match=r"\"Tierod\".\"Bushing Data\": a bushing on an SS chain"):
         import_chrono(_write(tmp_path, doc, "U.json"), tire=TIRE)
+
+
+def test_tabulated_spring_with_preload_and_stops_in_three_solvers(tmp_path):
+    """A copy of the DoubleWishbone sample given a preloaded "Spring Curve Data" (softening, then
+    stiffening) and "Minimum Length"/"Maximum Length": every element force of every solver is
+    Chrono's force at that solver's spring length, and the solvers agree."""
+    doc = _doc("DoubleWishbone.json")
+    spring = doc["Spring"]
+    del spring["Spring Coefficient"]
+    # x = L - L0 (m) -> y (N), Chrono's sign: y > 0 in extension; unsorted, as Chrono allows
+    spring["Spring Curve Data"] = [[0.03, 9000.0], [-0.12, -40000.0], [-0.04, -14000.0], [0.0, 0.0],
+                                   [-0.08, -26000.0]]
+    spring["Preload"] = 500.0
+    lengths = [0.339 - 0.06, 0.339 + 0.05]     # the design spring length is near 0.300 m
+    spring["Minimum Length"], spring["Maximum Length"] = lengths
+    draft = import_chrono(_write(tmp_path, doc, "curve_stops.json"), tire=TIRE, name="dw_curve")
+    names = [e["name"] for e in draft.model["elements"] if e.get("between") == ["SPRING_C", "SPRING_A"]]
+    assert names == ["spring", "spring_bump_stop", "spring_rebound_stop"]
+    model = _model_and_readme(draft, (320.0, 619.9), (0.0, 20000.0), "stated in the README")
+    # the laws: Chrono's force over the stops, the curve's knots and beyond
+    for length in np.linspace(0.339 - 0.2, 0.339 + 0.12, 161):
+        assert _line_force(model, 1000.0 * length, names) == pytest.approx(chrono_spring_force(spring, length),
+                                                                           rel=1e-12, abs=1e-7), length
+    # the solvers, at loads that put the spring on several pieces and into the bump stop
+    loads = [((0.0, 0.0, f), (0.0, 0.0, f)) for f in np.linspace(*model.load_range_n, 4)]
+    results = {s: make_solver(s, model).sweep(loads) for s in ("analytic", "pinocchio", "mujoco")}
+    for i in range(len(loads)):
+        ra = results["analytic"][i]
+        for s in ("pinocchio", "mujoco"):
+            assert_results_agree(ra, results[s][i], (s, i))
+        for s, rs in results.items():
+            length = rs[i].elements["spring_left"].length_mm / 1000.0
+            total = sum(rs[i].elements[f"{n}_left"].force * (-1.0 if n.endswith("rebound_stop") else 1.0)
+                        for n in names)
+            assert total == pytest.approx(chrono_spring_force(spring, length), rel=1e-10, abs=1e-6), (s, i)
+    deflections = [1000 * 0.339 - r.elements["spring_left"].length_mm for r in results["analytic"]]
+    assert max(deflections) - min(deflections) > 40.0     # across more than one knot (40 mm apart)
 
 
 def test_double_wishbone_reduced(tmp_path):

@@ -12,8 +12,11 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   universal-spherical bodies: the same single constraint on the upright); the MacPherson strut is
   a cylindrical joint on the line upright spring point -> chassis spring point with a
   universal joint at the chassis point.
-* A TSDA force is F = P - k (L - L0) (> 0 pushes the ends apart) plus, when both
-  ``"Minimum Length"`` and ``"Maximum Length"`` are given, a fixed 11-point stop table.
+* A TSDA force is F = P - k (L - L0), or F = P - y(L - L0) with the table y of ``"Spring Curve
+  Data"`` (> 0 pushes the ends apart; ``NonlinearSpringForce`` in ``src/chrono/utils/
+  ChForceFunctors.cpp``), plus, when both ``"Minimum Length"`` and ``"Maximum Length"`` are
+  given, a fixed 11-point stop table (``SpringForce::enable_stops``).  Both tables import as
+  the model's tabulated law, without fitting.
 """
 
 from __future__ import annotations
@@ -375,9 +378,58 @@ def chrono_hardpoints(suspension: str | Path, **options: Any) -> dict[str, np.nd
 
 
 # -- elements --------------------------------------------------------------------------------
+# Chrono's fixed stop table: SpringForce::enable_stops (src/chrono/utils/ChForceFunctors.cpp, "From
+# ADAMS/Car example"), deformation (m) -> force (N), the same table for bump and rebound; the
+# bump acts when L < "Minimum Length" (F += bump(L_min - L)), the rebound when L > "Maximum
+# Length" (F -= rebound(L - L_max)).
+CHRONO_STOP_TABLE = ((0.0, 0.0), (2.0e-3, 200.0), (4.0e-3, 400.0), (6.0e-3, 600.0), (8.0e-3, 800.0),
+                     (10.0e-3, 1000.0), (20.0e-3, 2500.0), (30.0e-3, 4500.0), (40.0e-3, 7500.0),
+                     (50.0e-3, 12500.0), (60.0e-3, 125000.0))
+# Chrono's tables (ChFunctionInterp, extrapolation off by default) hold their end values outside
+# the table, while the model's table law continues its end pieces: a knot this far beyond each
+# end with the end force makes the end pieces flat, the same law as Chrono's.
+FLAT_EXTENSION_MM = 1.0
+
+
+def _flat_ends(d_mm: list[float], f_n: list[float], low_end: bool = True) -> tuple[list[float], list[float]]:
+    """A table with flat pieces added beyond its ends (below the first knot if ``low_end``)."""
+    d, f = [d_mm[-1] + FLAT_EXTENSION_MM], [f_n[-1]]
+    d, f = [*d_mm, *d], [*f_n, *f]
+    if low_end:
+        d, f = [d_mm[0] - FLAT_EXTENSION_MM, *d], [f_n[0], *f]
+    return d, f
+
+
+def _spring_curve(b: dict, where: str, preload: float) -> tuple[list[float], list[float]]:
+    """Chrono's "Spring Curve Data" [[x (m), y (N)], ...] as the model's table: Chrono's force is
+    F = P - y(L - L0) (> 0 pushes the ends apart; NonlinearSpringForce::evaluate), so the knots are
+    deflection_mm = -1000 x (compression positive) with force_n = P - y, in increasing deflection."""
+    curve = b["Spring Curve Data"]
+    if not isinstance(curve, list) or not curve:
+        raise ModelError(f"{where} \"Spring Curve Data\" must be a non-empty array of [deformation m, force N] pairs")
+    pts = []
+    for i, row in enumerate(curve):
+        if not (isinstance(row, list) and len(row) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)):
+            raise ModelError(f"{where} \"Spring Curve Data\" row {i} is {row!r}, expected [deformation m, force N] "
+                             "(two finite numbers)")
+        pts.append((float(row[0]), float(row[1])))
+    xs = sorted(x for x, _ in pts)    # Chrono keeps its points sorted (a std::map)
+    for a, c in zip(xs, xs[1:]):
+        if a == c:
+            raise ModelError(f"{where} \"Spring Curve Data\" gives deformation {a:g} m twice (Chrono refuses a "
+                             "repeated point)")
+    pts.sort(key=lambda r: -r[0])
+    d = [round(-x * M_TO_MM, 9) + 0.0 for x, _ in pts]   # as the hardpoints: no binary noise of m -> mm
+    f = [preload - y + 0.0 for _, y in pts]
+    return _flat_ends(d, f)
+
+
 def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po: str,
                    draft: Draft) -> list[dict[str, Any]]:
-    """The static part of one Chrono TSDA (spring or shock block) as model elements."""
+    """The static part of one Chrono TSDA (spring or shock block) as model elements: its spring
+    (linear, or tabulated from "Spring Curve Data") and, when "Minimum Length" and "Maximum
+    Length" are both given, Chrono's fixed bump and rebound stop tables on the same line."""
     where = f"{geo.what} \"{block_name}\""
     b = geo.doc.get(block_name)
     if b is None:
@@ -389,11 +441,8 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
     if "Map Data" in b:
         raise ModelError(f"{where} has \"Map Data\" (a force map over length and speed): no element law of the "
                          "model format expresses it")
-    if "Spring Curve Data" in b:
-        raise ModelError(f"{where} has \"Spring Curve Data\" (a tabulated force against deflection): the model "
-                         "format has no tabulated law yet (needs the tabulated law of issue 15); its linear and "
-                         "eq. (42) laws would only fit it")
-    if "Spring Coefficient" not in b:
+    curve = "Spring Curve Data" in b
+    if "Spring Coefficient" not in b and not curve:
         if "Minimum Length" in b or "Maximum Length" in b:
             draft.ignored.append(f"{where}: \"Minimum Length\"/\"Maximum Length\" without a spring law: Chrono "
                                  "enables stops only on a spring functor")
@@ -403,32 +452,58 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
         return []
     for p in (pc, po):
         if p not in geo.points:
-            raise ModelError(f"{where} has a \"Spring Coefficient\" but its end points are missing")
-    k = _number(b, "Spring Coefficient", where)
-    if k <= 0:
-        raise ModelError(f"{where} \"Spring Coefficient\" {k} must be positive (N/m)")
+            raise ModelError(f"{where} has a spring law but its end points are missing")
     free = _number(b, "Free Length", where)
     preload = float(b.get("Preload", 0.0))
-    if ("Minimum Length" in b) and ("Maximum Length" in b):
-        raise ModelError(f"{where} has \"Minimum Length\"/\"Maximum Length\": they switch on Chrono's fixed 11-point "
-                         "bump/rebound table (0-60 mm, from an ADAMS/Car example), ten linear pieces that the "
-                         "3-piece eq. (42) stop law cannot express; needs the tabulated law of issue 15")
+    if curve:
+        if "Spring Coefficient" in b:
+            draft.ignored.append(f"{where}: \"Spring Coefficient\" (Chrono uses \"Spring Curve Data\" when both "
+                                 "are given)")
+        d_mm, f_n = _spring_curve(b, where, preload)
+        draft.conversions.append(
+            f"{where}: \"Spring Curve Data\" (x = L − L0 in m, y in N; Chrono's force F = P − y(x), > 0 pushing "
+            f"the ends apart) → law = \"table\" without fitting: deflection_mm = −1000·x (compression positive, "
+            f"knots in increasing deflection, rounded to 1e-9 mm), force_n = P − y (\"Preload\" P = {preload:g} N"
+            f"{' built in' if preload else ''}); Chrono holds the end forces outside its table, so a flat piece "
+            f"{FLAT_EXTENSION_MM:g} mm beyond each end keeps them; free_length_mm = 1000·L0 = {free * M_TO_MM:g}")
+        spring = {"name": name, "type": "spring", "between": [pc, po], "law": "table",
+                  "free_length_mm": free * M_TO_MM, "deflection_mm": d_mm, "force_n": f_n}
+    else:
+        k = _number(b, "Spring Coefficient", where)
+        if k <= 0:
+            raise ModelError(f"{where} \"Spring Coefficient\" {k} must be positive (N/m)")
+        free_mm = (free + preload / k) * M_TO_MM
+        k_mm = k / M_TO_MM
+        text = (f"{where}: F = P − k (L − L0) with k = {k:g} N/m → stiffness_n_per_mm = {k_mm:g}; L0 = {free:g} m")
+        if preload:
+            text += (f", \"Preload\" P = {preload:g} N folded into the free length: "
+                     f"free_length_mm = (L0 + P/k) × 1000 = {free_mm:.6f} (exact for a linear spring)")
+        else:
+            text += f" → free_length_mm = {free_mm:g}"
+        draft.conversions.append(text)
+        spring = {"name": name, "type": "spring", "between": [pc, po], "law": "linear",
+                  "stiffness_n_per_mm": k_mm, "free_length_mm": free_mm}
+    if "Damping Coefficient" in b or "Damping Curve Data" in b:
+        draft.ignored.append(f"{where}: its damping (no force at rest)")
+    out = [spring]
     if ("Minimum Length" in b) != ("Maximum Length" in b):
         draft.ignored.append(f"{where}: only one of \"Minimum Length\"/\"Maximum Length\"; Chrono enables its stops "
                              "only when both are given, so neither acts")
-    free_mm = (free + preload / k) * M_TO_MM
-    k_mm = k / M_TO_MM
-    text = (f"{where}: F = P − k (L − L0) with k = {k:g} N/m → stiffness_n_per_mm = {k_mm:g}; L0 = {free:g} m")
-    if preload:
-        text += (f", \"Preload\" P = {preload:g} N folded into the free length: "
-                 f"free_length_mm = (L0 + P/k) × 1000 = {free_mm:.6f} (exact for a linear spring)")
-    else:
-        text += f" → free_length_mm = {free_mm:g}"
-    draft.conversions.append(text)
-    if "Damping Coefficient" in b or "Damping Curve Data" in b:
-        draft.ignored.append(f"{where}: its damping (no force at rest)")
-    return [{"name": name, "type": "spring", "between": [pc, po], "law": "linear",
-             "stiffness_n_per_mm": k_mm, "free_length_mm": free_mm}]
+    elif "Minimum Length" in b:
+        lmin, lmax = _number(b, "Minimum Length", where), _number(b, "Maximum Length", where)
+        d_mm, f_n = _flat_ends([x * M_TO_MM for x, _ in CHRONO_STOP_TABLE], [f for _, f in CHRONO_STOP_TABLE],
+                               low_end=False)
+        for kind, length in (("bump_stop", lmin), ("rebound_stop", lmax)):
+            out.append({"name": f"{name}_{kind}", "type": kind, "between": [pc, po], "law": "table",
+                        "contact_length_mm": length * M_TO_MM, "deformation_mm": d_mm, "force_n": f_n})
+        draft.conversions.append(
+            f"{where}: \"Minimum Length\" {lmin:g} m and \"Maximum Length\" {lmax:g} m switch on Chrono's fixed "
+            "stop table (SpringForce::enable_stops, 11 points 0–60 mm up to 125000 N, from an ADAMS/Car example) → "
+            f"{name}_bump_stop (contact_length_mm = {lmin * M_TO_MM:g}, acting below it) and {name}_rebound_stop "
+            f"(contact_length_mm = {lmax * M_TO_MM:g}, acting above it), law = \"table\" on the spring's line: "
+            "deformation m × 1000 → deformation_mm, force N as given, and a flat piece "
+            f"{FLAT_EXTENSION_MM:g} mm beyond 60 mm (Chrono holds 125000 N there)")
+    return out
 
 
 def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, Any]]:
@@ -484,7 +559,8 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     for ename, block, pc, po in _TSDA[t]:
         elements += _tsda_elements(geo, ename, block, pc, po, draft)
     if not any(e["type"] == "spring" for e in elements):
-        raise ModelError(f"{geo.what} has no spring with a \"Spring Coefficient\": nothing holds the wheel up")
+        raise ModelError(f"{geo.what} has no spring with a \"Spring Coefficient\" or \"Spring Curve Data\": "
+                         "nothing holds the wheel up")
     for chain in _CHAINS[t]:
         elements += _bushing(geo, chain, draft)
 

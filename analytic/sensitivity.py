@@ -125,15 +125,19 @@ def output_vector(solver, z: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> tupl
         unit = "torque_nmm" if e.type in ("bushing", "anti_roll_bar") else "force_n"
         names.append(f"{unit}:{key}")
         vals.append(e.force)
-        if e.type in ("bump_stop", "rebound_stop"):
+        if e.type in ("bump_stop", "rebound_stop") or solver.model.element(e.element).params.get("law") == "table":
             pattern.append((key, e.active, _segment(solver, e)))
     return names, np.array(vals, dtype=float), tuple(pattern)
 
 
 def _segment(solver, e) -> int:
-    """Which linear piece of eq. (42) a stop's deformation is on (a kink lies between pieces)."""
-    d_mm = solver.model.element(e.element).params.get("d_mm", [])
-    return int(np.searchsorted(np.asarray(d_mm, float), e.deformation))
+    """Which linear piece of its law a stop's (or a table spring's) deformation is on (a kink lies
+    between pieces): the eq. (42) breakpoints, or a table's knots."""
+    p = solver.model.element(e.element).params
+    if p.get("law") == "table":
+        knots = p["deflection_mm" if e.type == "spring" else "deformation_mm"]
+        return int(np.searchsorted(np.asarray(knots, float), e.deformation))
+    return int(np.searchsorted(np.asarray(p.get("d_mm", []), float), e.deformation))
 
 
 def _variant_solver(solver, model: SuspensionModel, values: dict[str, float]):

@@ -357,6 +357,18 @@ class MujocoEngine:
                     self._specs.append((key, e, side, src))
         return self._specs
 
+    def _free_energy(self, key: str, ids: list[int], free_length: float) -> float:
+        """Energy of a spring's tendon set at its free length: 0 but for a table spring, whose
+        preload and tension pieces are tendons already stretched there (the element's energy is
+        counted from the free length, as the other solvers count it)."""
+        cache = self.__dict__.setdefault("_free_energies", {})
+        if key not in cache:
+            m = self.m
+            lo, hi = m.tendon_lengthspring[ids, 0], m.tendon_lengthspring[ids, 1]
+            ex = np.where(free_length < lo, free_length - lo, 0.0) + np.where(free_length > hi, free_length - hi, 0.0)
+            cache[key] = float(np.sum(0.5 * m.tendon_stiffness[ids] * ex * ex))
+        return cache[key]
+
     def elements(self, d=None, springs=None) -> dict[str, ElementState]:
         """Every element's state from MuJoCo's tendon lengths, hinge angles and spring laws."""
         d = d or self.d
@@ -369,6 +381,7 @@ class MujocoEngine:
                 f, energy = sum(tf[i] for i in src), sum(te[i] for i in src)   # f > 0 pushes apart
                 if e.type == "spring":
                     defo, force, active = e.params["free_length_mm"] - length, f, True
+                    energy -= self._free_energy(key, src, e.params["free_length_mm"])
                 elif e.type == "bump_stop":
                     defo = max(0.0, e.params["contact_length_mm"] - length)
                     force, active = f, defo > 0

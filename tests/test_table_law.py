@@ -128,6 +128,11 @@ def test_preloaded_table_and_table_stop_agree_between_every_pair(edit_model):
                                             abs=1e-9), solver
             assert b.force == pytest.approx(closed_form(b.deformation, STOP_D_MM, STOP_F_N, True), rel=1e-12,
                                             abs=1e-9), solver
+            # energy counted from the free / contact length in every solver (MuJoCo's tendons
+            # carry the preload at the free length: their energy there is taken off)
+            ref = p.results["analytic"].elements
+            assert s.energy == pytest.approx(ref["spring_left"].energy, rel=1e-9, abs=1e-6), solver
+            assert b.energy == pytest.approx(ref["bump_stop_left"].energy, rel=1e-9, abs=1e-6), solver
 
 
 def _mujoco_table_force(kind: str, ref: float, xs, fs, d: float) -> float:

@@ -253,10 +253,9 @@ def test_spring_preload_stops_and_bushings(tmp_path):
         import_chrono(_write(tmp_path, doc, "U.json"), tire=TIRE)
 
 
-def test_tabulated_spring_with_preload_and_stops_in_three_solvers(tmp_path):
+def _curve_copy(tmp_path: Path):
     """A copy of the DoubleWishbone sample given a preloaded "Spring Curve Data" (softening, then
-    stiffening) and "Minimum Length"/"Maximum Length": every element force of every solver is
-    Chrono's force at that solver's spring length, and the solvers agree."""
+    stiffening) and "Minimum Length"/"Maximum Length"; its imported model and Chrono's block."""
     doc = _doc("DoubleWishbone.json")
     spring = doc["Spring"]
     del spring["Spring Coefficient"]
@@ -264,17 +263,29 @@ def test_tabulated_spring_with_preload_and_stops_in_three_solvers(tmp_path):
     spring["Spring Curve Data"] = [[0.03, 9000.0], [-0.12, -40000.0], [-0.04, -14000.0], [0.0, 0.0],
                                    [-0.08, -26000.0]]
     spring["Preload"] = 500.0
-    lengths = [0.339 - 0.06, 0.339 + 0.05]     # the design spring length is near 0.300 m
-    spring["Minimum Length"], spring["Maximum Length"] = lengths
+    spring["Minimum Length"], spring["Maximum Length"] = 0.339 - 0.06, 0.339 + 0.05  # design length ~0.300 m
     draft = import_chrono(_write(tmp_path, doc, "curve_stops.json"), tire=TIRE, name="dw_curve")
-    names = [e["name"] for e in draft.model["elements"] if e.get("between") == ["SPRING_C", "SPRING_A"]]
-    assert names == ["spring", "spring_bump_stop", "spring_rebound_stop"]
-    model = _model_and_readme(draft, (320.0, 619.9), (0.0, 20000.0), "stated in the README")
-    # the laws: Chrono's force over the stops, the curve's knots and beyond
+    return _model_and_readme(draft, (320.0, 619.9), (0.0, 20000.0), "stated in the README"), spring
+
+
+CURVE_LINE = ["spring", "spring_bump_stop", "spring_rebound_stop"]
+
+
+def test_tabulated_spring_with_preload_and_stops_is_chronos_force(tmp_path):
+    """The imported laws on the spring's line are Chrono's force over the stops, the curve's
+    knots and beyond."""
+    model, spring = _curve_copy(tmp_path)
+    assert [e.name for e in model.elements if e.params.get("between") == ["SPRING_C", "SPRING_A"]] == CURVE_LINE
     for length in np.linspace(0.339 - 0.2, 0.339 + 0.12, 161):
-        assert _line_force(model, 1000.0 * length, names) == pytest.approx(chrono_spring_force(spring, length),
-                                                                           rel=1e-12, abs=1e-7), length
-    # the solvers, at loads that put the spring on several pieces and into the bump stop
+        assert _line_force(model, 1000.0 * length, CURVE_LINE) == pytest.approx(chrono_spring_force(spring, length),
+                                                                                rel=1e-12, abs=1e-7), length
+
+
+@pytest.mark.slow
+def test_tabulated_spring_with_preload_and_stops_in_three_solvers(tmp_path):
+    """The same import through the three solvers: they agree, and each one's forces on the line
+    are Chrono's force at that solver's spring length (~1 s)."""
+    model, spring = _curve_copy(tmp_path)
     loads = [((0.0, 0.0, f), (0.0, 0.0, f)) for f in np.linspace(*model.load_range_n, 4)]
     results = {s: make_solver(s, model).sweep(loads) for s in ("analytic", "pinocchio", "mujoco")}
     for i in range(len(loads)):
@@ -284,10 +295,11 @@ def test_tabulated_spring_with_preload_and_stops_in_three_solvers(tmp_path):
         for s, rs in results.items():
             length = rs[i].elements["spring_left"].length_mm / 1000.0
             total = sum(rs[i].elements[f"{n}_left"].force * (-1.0 if n.endswith("rebound_stop") else 1.0)
-                        for n in names)
+                        for n in CURVE_LINE)
             assert total == pytest.approx(chrono_spring_force(spring, length), rel=1e-10, abs=1e-6), (s, i)
     deflections = [1000 * 0.339 - r.elements["spring_left"].length_mm for r in results["analytic"]]
     assert max(deflections) - min(deflections) > 40.0     # across more than one knot (40 mm apart)
+    assert results["analytic"][-1].elements["spring_bump_stop_left"].deformation > 10.0   # past 5 stop knots
 
 
 def test_double_wishbone_reduced(tmp_path):

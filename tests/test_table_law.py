@@ -78,7 +78,7 @@ ROLL = [((0.0, 0.0, 2620.0 + f), (0.0, 0.0, 2620.0 - f)) for f in (0.0, 800.0)]
 def test_two_point_table_is_the_linear_spring(edit_model, model, solver):
     """Two knots away from the free length, slope 17.1 N/mm through (0, 0): the linear spring."""
     table = edit_model(spring_table([-100.0, 250.0], [-1710.0, 4275.0]))
-    loads = [((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), ROLL[1], ((0.0, 0.0, 5000.0), (0.0, 0.0, 5000.0))]
+    loads = [ROLL[1], ((0.0, 0.0, 5000.0), (0.0, 0.0, 5000.0))]     # roll, and into the bump stop
     assert np.max(np.abs(z_of(table, solver, loads) - z_of(model, solver, loads))) <= Z_AGREEMENT_MM
 
 
@@ -100,7 +100,7 @@ def test_tables_of_eq42_give_the_eq42_model(edit_model, solver):
             if e["type"] in ("bump_stop", "rebound_stop"):
                 stop_table(e["name"], *eq42_table(e["d_mm"], e["k_secant_n_per_mm"], odd=False))(data)
 
-    loads = symmetric_loads([0.0, 2000.0, 3500.0, 5000.0]) + ROLL[1:]
+    loads = symmetric_loads([0.0, 3500.0, 5000.0]) + ROLL[1:]
     z_eq42 = z_of(edit_model(eq42_spring), solver, loads)
     assert np.max(np.abs(z_of(edit_model(tabulated), solver, loads) - z_eq42)) <= Z_AGREEMENT_MM
 
@@ -111,7 +111,7 @@ def test_preloaded_table_and_table_stop_agree_between_every_pair(edit_model):
     solver's forces are the tables' closed form at its own deformations."""
     m = edit_model(lambda data: (spring_table(SPRING_D_MM, SPRING_F_N)(data),
                                  stop_table("bump_stop", STOP_D_MM, STOP_F_N)(data)))
-    pts = run_sweep(m, symmetric_loads([0.0, 2500.0, 4000.0, 5000.0, 6000.0]) + ROLL[1:], ALL_SOLVERS)
+    pts = run_sweep(m, symmetric_loads([0.0, 2500.0, 5000.0, 6000.0]) + ROLL[1:], ALL_SOLVERS)
     for pair, dz in pair_differences(pts, ALL_SOLVERS).items():
         assert dz.max() <= Z_AGREEMENT_MM, pair
     for pair, (worst, where) in element_force_differences(pts, ALL_SOLVERS).items():

@@ -14,7 +14,7 @@ import pytest
 
 from analytic.elements import TableLaw, law_arrays
 from comparison.core.errors import ModelError
-from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, Z_AGREEMENT_MM
+from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, KC_RATE_AGREEMENT_REL, Z_AGREEMENT_MM
 from comparison.crosscheck import ALL_SOLVERS, element_force_differences, pair_differences, run_sweep, symmetric_loads
 from comparison.solvers import make_solver
 from mbs.mujoco_model import table_tendons
@@ -116,6 +116,12 @@ def test_preloaded_table_and_table_stop_agree_between_every_pair(edit_model):
         assert dz.max() <= Z_AGREEMENT_MM, pair
     for pair, (worst, where) in element_force_differences(pts, ALL_SOLVERS).items():
         assert worst <= ELEMENT_FORCE_AGREEMENT_N, (pair, where)
+    # the reduced stiffness too: each solver's own derivative of its law on the piece it is on
+    # (MuJoCo: its tendons' laws, the softening knot a tendon of negative stiffness)
+    for p in pts:
+        eig = {s: np.array(r.stiffness_eigenvalues_n_per_mm) for s, r in p.results.items()}
+        for s in ("pinocchio", "mujoco"):
+            np.testing.assert_allclose(eig[s], eig["analytic"], rtol=KC_RATE_AGREEMENT_REL, err_msg=s)
     spring_d = [p.results["analytic"].elements["spring_left"].deformation for p in pts]
     bump_d = [p.results["analytic"].elements["bump_stop_left"].deformation for p in pts]
     # the sweep crosses at least two spring knots and three stop knots (the contact included)

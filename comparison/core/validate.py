@@ -32,13 +32,21 @@ MAX_FORCE_N = 1e7
 
 # The keys each element type reads (besides name and type); a spring's law adds its own.
 ELEMENT_KEYS = {
-    "spring": ("between", "law", "free_length_mm", "stiffness_n_per_mm", "d_mm", "k_secant_n_per_mm"),
-    "bump_stop": ("between", "contact_length_mm", "d_mm", "k_secant_n_per_mm"),
-    "rebound_stop": ("between", "contact_length_mm", "d_mm", "k_secant_n_per_mm"),
+    "spring": ("between", "law", "free_length_mm", "stiffness_n_per_mm", "d_mm", "k_secant_n_per_mm",
+               "deflection_mm", "force_n"),
+    "bump_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm", "force_n"),
+    "rebound_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm",
+                     "force_n"),
     "bushing": ("chain", "torsional_stiffness_nmm_per_rad"),
     "anti_roll_bar": ("lever", "torsional_stiffness_nmm_per_rad"),
 }
-SPRING_LAW_KEYS = {"linear": ("stiffness_n_per_mm",), "eq42": ("d_mm", "k_secant_n_per_mm")}
+# The keys of each law: a spring's (default "linear") and a stop's (default "eq42").  "table" is
+# the tabulated piecewise-linear law (docs/model-format.md, "Tabulated laws").
+SPRING_LAW_KEYS = {"linear": ("stiffness_n_per_mm",), "eq42": ("d_mm", "k_secant_n_per_mm"),
+                   "table": ("deflection_mm", "force_n")}
+STOP_LAW_KEYS = {"eq42": ("d_mm", "k_secant_n_per_mm"), "table": ("deformation_mm", "force_n")}
+# Fewest knots of a table (two: one linear piece).
+MIN_TABLE_KNOTS = 2
 
 
 def check_keys(table: Any, allowed, what: str) -> None:
@@ -178,6 +186,64 @@ def check_eq42(d: Any, k: Any, what: str) -> None:
         raise ModelError(f"{what}: forces k_i*d_i {forces} must increase (a stop must stiffen, not give way)")
 
 
+def _finite_list(value: Any, key: str, what: str, limit: float, unit: str) -> list[float]:
+    """``value`` as a list of finite numbers within |v| <= limit (a table column)."""
+    if not isinstance(value, list):
+        raise ModelError(f"{what} '{key}' must be a list of numbers ({unit}), got {_kind(value)}")
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a number ({unit})")
+        if not math.isfinite(v):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a finite number ({unit})")
+        if abs(v) > limit:
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, beyond the sanity bound |value| <= {limit:g} {unit}")
+        out.append(float(v))
+    return out
+
+
+def check_table(x: Any, f: Any, what: str, x_key: str, *, stop: bool) -> tuple[list[float], list[float]]:
+    """A tabulated piecewise-linear law: knots ``x_key`` (mm, strictly increasing, at least
+    MIN_TABLE_KNOTS) and ``force_n`` (N), as many of each.  A stop's table starts at (0, 0)
+    (no force at first contact), its forces are >= 0 and its last piece does not fall (continued
+    beyond the table, a falling piece would turn the force negative).  Returns the two columns."""
+    xs = _finite_list(x, x_key, what, MAX_COORDINATE_MM, "mm")
+    fs = _finite_list(f, "force_n", what, MAX_FORCE_N, "N")
+    if len(xs) != len(fs):
+        raise ModelError(f"{what}: '{x_key}' has {len(xs)} values but 'force_n' has {len(fs)}; the table needs one "
+                         "force per knot")
+    if len(xs) < MIN_TABLE_KNOTS:
+        raise ModelError(f"{what}: a table needs at least {MIN_TABLE_KNOTS} knots in '{x_key}' and 'force_n', got "
+                         f"{len(xs)}")
+    for i in range(1, len(xs)):
+        if not xs[i] > xs[i - 1]:
+            raise ModelError(f"{what} '{x_key}' must be strictly increasing: value {i} ({xs[i]:g} mm) is not above "
+                             f"value {i - 1} ({xs[i - 1]:g} mm)")
+    if stop:
+        if xs[0] != 0.0 or fs[0] != 0.0:
+            raise ModelError(f"{what}: a stop's table starts at (0, 0), no force at first contact; got '{x_key}'[0] = "
+                             f"{xs[0]:g} mm, 'force_n'[0] = {fs[0]:g} N")
+        for i, v in enumerate(fs):
+            if v < 0.0:
+                raise ModelError(f"{what} 'force_n' value {i} is {v:g} N: a stop only pushes (a rebound stop only "
+                                 "pulls), expected >= 0")
+        slope = (fs[-1] - fs[-2]) / (xs[-1] - xs[-2])
+        if slope < 0.0:
+            raise ModelError(f"{what}: the table's last piece falls ({slope:g} N/mm); the law goes on beyond the table "
+                             "with that slope, so the stop's force would turn negative")
+    return xs, fs
+
+
+def _check_law_keys(p: dict, law: str, laws: dict, what: str, kind: str) -> None:
+    """The law is known, and no key of another law is given (a misspelt law must not hide)."""
+    if law not in laws:
+        raise ModelError(f"{what} law '{law}' is unknown, expected one of {', '.join(repr(k) for k in laws)} ({kind})")
+    for other, keys in laws.items():
+        for k in keys:
+            if other != law and k in p and k not in laws[law]:
+                raise ModelError(f"{what} '{k}' applies to law '{other}' only; this {kind}'s law is '{law}'")
+
+
 def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains=None, levers=None) -> None:
     what = f"element '{e.name}'"
     p = e.params
@@ -195,22 +261,23 @@ def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains
                 raise ModelError(f"{what}: its points {a} and {b} coincide at design (length 0 mm); a line element "
                                  "needs two distinct points")
     if e.type == "spring":
-        law = p.get("law", "linear")
-        if law in SPRING_LAW_KEYS:
-            for other, keys in SPRING_LAW_KEYS.items():
-                for k in keys:
-                    if other != law and k in p and k not in SPRING_LAW_KEYS[law]:
-                        raise ModelError(f"{what} '{k}' applies to law '{other}' only; this spring's law is '{law}'")
+        law = read_str(p, "law", what, default="linear")
+        _check_law_keys(p, law, SPRING_LAW_KEYS, what, "spring")
         if law == "linear":
             read_number(p, "stiffness_n_per_mm", what, positive=True)
         elif law == "eq42":
             check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
         else:
-            raise ModelError(f"{what} law '{law}' is unknown, expected 'linear' or 'eq42'")
+            check_table(p.get("deflection_mm"), p.get("force_n"), what, "deflection_mm", stop=False)
         read_number(p, "free_length_mm", what, positive=True)
     elif e.type in ("bump_stop", "rebound_stop"):
         read_number(p, "contact_length_mm", what, positive=True)
-        check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
+        law = read_str(p, "law", what, default="eq42")
+        _check_law_keys(p, law, STOP_LAW_KEYS, what, "stop")
+        if law == "eq42":
+            check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
+        else:
+            check_table(p.get("deformation_mm"), p.get("force_n"), what, "deformation_mm", stop=True)
     elif e.type == "bushing":
         ch = require(p, "chain", what)
         if ch not in chains or chains[ch].type not in REVOLUTE_CHAIN_TYPES:
@@ -266,3 +333,59 @@ def check_carrier_joint_count(chains) -> None:
             raise ModelError(f"chain '{j.name}' ({j.type}) imposes {j.n_constraints} constraints on the carrier; the "
                              f"other chains {others} impose {n - j.n_constraints}, expected {need} "
                              f"(5 in all{', i.e. no other chain' if need == 0 else ', e.g. ' + str(need) + ' SS links'})")
+
+
+# An SS link that carries points (docs/model-format.md): its universal joint's two axes must be
+# normal to each other (a cross) to this cosine, and the link's line must leave the plane of the two
+# axes by this sine (else the joint does not fix the link's spin: a dead point of the joint).  Sanity
+# bounds on the file's data, not tolerances: 1e-6 accepts axes written to 6 digits (Chrono's).
+UNIVERSAL_AXES_MAX_COS = 1e-6
+UNIVERSAL_MIN_SINE = 1e-3
+LINK_KEYS = ("link_points", "universal_axis_chassis", "universal_axis_link")
+
+
+def read_link(c: dict, ctype: str, what: str, hardpoints: dict, chassis_point: str,
+              carrier_point: str) -> tuple[tuple[str, ...], tuple[tuple[float, ...], tuple[float, ...]] | None]:
+    """``link_points`` and the universal joint's (chassis-fixed, link-fixed) unit axes of an SS
+    chain that carries points; ((), None) for a plain link.  ModelError naming the chain and key."""
+    given = [k for k in LINK_KEYS if k in c]
+    if not given:
+        return (), None
+    if ctype != "SS":
+        raise ModelError(f"{what}: '{given[0]}' applies to SS links only (a link that carries points), "
+                         f"not to an {ctype} chain")
+    if "link_points" not in c:
+        raise ModelError(f"{what}: '{given[0]}' applies to an SS link with 'link_points' only (a link without "
+                         "points has no spin to fix)")
+    pts = points_list(c["link_points"], f"{what} 'link_points'", hardpoints)
+    if not pts:
+        raise ModelError(f"{what} 'link_points' is empty; omit it for a link without points")
+    for p in pts:
+        if p in (chassis_point, carrier_point):
+            raise ModelError(f"{what} 'link_points' names the link's own end '{p}'; list only the points it carries")
+    axes = []
+    for key in ("universal_axis_chassis", "universal_axis_link"):
+        if key not in c:
+            raise ModelError(f"{what} has 'link_points' but no '{key}': a link that carries points needs both axes "
+                             "of its universal joint at the chassis point (universal_axis_chassis fixed to the "
+                             "chassis, universal_axis_link fixed to the link), left side")
+        a = vec3(c[key], f"{what} '{key}'")
+        n = float(np.linalg.norm(a))
+        if n < 1e-12:
+            raise ModelError(f"{what} '{key}' is zero, expected a direction")
+        axes.append(a / n)
+    cos = float(axes[0] @ axes[1])
+    if abs(cos) > UNIVERSAL_AXES_MAX_COS:
+        raise ModelError(f"{what}: universal_axis_chassis and universal_axis_link are not normal to each other "
+                         f"(cos = {cos:.3g}, angle {math.degrees(math.acos(max(-1.0, min(1.0, cos)))):.6g} deg); a "
+                         "universal joint's two axes form a cross")
+    # the cross made exact (a change below 1e-6): every solver then builds the same joint
+    if cos != 0.0:
+        axes[1] = axes[1] - cos * axes[0]
+        axes[1] = axes[1] / np.linalg.norm(axes[1])
+    line = hardpoints[carrier_point] - hardpoints[chassis_point]
+    length = float(np.linalg.norm(line))
+    if length > 0 and abs(float(line @ np.cross(axes[0], axes[1]))) / length < UNIVERSAL_MIN_SINE:
+        raise ModelError(f"{what}: the link's line {chassis_point}-{carrier_point} lies in the plane of its universal "
+                         "joint's two axes at design; the joint does not fix the link's spin there (a dead point)")
+    return pts, (tuple(float(x) for x in axes[0]), tuple(float(x) for x in axes[1]))

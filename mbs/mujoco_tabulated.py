@@ -52,7 +52,8 @@ class MujocoTables:
             side = next(s for s in SIDES if int(m.jnt_qposadr[j]) in set(engine.side_qpos[s].tolist()))
             a = int(m.jnt_dofadr[j])
             side_dofs[side].update(range(a, a + _DOFS[int(m.jnt_type[j])]))
-        self.stiff_tendons = [t for t in range(m.ntendon) if m.tendon_stiffness[t] > 0]
+        # every tendon with a spring (k < 0: a table law's softening piece, mujoco_model.table_tendons)
+        self.stiff_tendons = [t for t in range(m.ntendon) if m.tendon_stiffness[t] != 0]
         engine.eval(engine.qpos0)
         ten_j = np.zeros((m.ntendon, m.nv))
         mujoco.mju_sparse2dense(ten_j, engine.d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
@@ -78,7 +79,7 @@ class MujocoTables:
         # joint stiffness: hinges and slides only (a ball's isotropic stiffness is not one coordinate)
         self.stiff_joints: dict[str, list[tuple[int, int, float, float]]] = {s: [] for s in SIDES}
         for j in range(m.njnt):
-            if m.jnt_stiffness[j] > 0:
+            if m.jnt_stiffness[j] != 0:
                 if int(m.jnt_type[j]) not in (2, 3):
                     raise ModelError(f"joint '{m.joint(j).name}' has a stiffness on a ball or free joint")
                 side = next(s for s in SIDES if int(m.jnt_dofadr[j]) in side_dofs[s])

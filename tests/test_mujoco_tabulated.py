@@ -106,3 +106,19 @@ def test_reactions_are_computed_when_read(solver, monkeypatch):
     fresh = solver.solve([0, 0, 2620], [0, 0, 2620]).to_dict()
     assert d["reactions"] == fresh["reactions"] and d["multipliers"] == fresh["multipliers"]
     assert other.to_dict()["reactions"] != d["reactions"]
+
+
+def test_tabulated_route_takes_a_table_law(edit_model):
+    """A preloaded tabulated spring and a tabulated bump stop (MuJoCo: dead-band tendons, some of
+    negative stiffness where the law softens): the tables carry every spring tendon, and the
+    route gives the exact route's answer."""
+    from tests.test_table_law import SPRING_D_MM, SPRING_F_N, STOP_D_MM, STOP_F_N, spring_table, stop_table
+
+    m = edit_model(lambda d: (spring_table(SPRING_D_MM, SPRING_F_N)(d), stop_table("bump_stop", STOP_D_MM, STOP_F_N)(d)))
+    s, exact = MujocoSolver(m), MujocoSolver(m)
+    exact._tables = ModelError("tables switched off: the exact route")
+    assert any(s.m.tendon_stiffness[t] < 0 for t in s.tables().stiff_tendons)
+    for f in (2500.0, 6000.0):
+        a, b = s.solve([0, 0, f], [0, 0, f]), exact.solve([0, 0, f], [0, 0, f])
+        assert a.extra["path_route"] == "table"
+        assert_results_agree(a, b, f)

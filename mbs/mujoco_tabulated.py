@@ -115,6 +115,9 @@ class MujocoTables:
         self._kj_list = {s: self._kj[s].tolist() for s in SIDES}
         self._k_list, self._lo_list, self._hi_list = k_t.tolist(), self._lo_t.tolist(), self._hi_t.tolist()
         self._width = {s: 2 * sum(self.widths[s]) + 3 for s in SIDES}   # a side's columns
+        # the tendons with a share on both sides: (row, column of its rate on the left, on the right)
+        at = [{row: self.widths[s][0] + r for r, row in enumerate(self._row_list[s])} for s in SIDES]
+        self._shared = [(row, at[0][row], at[1][row]) for row in at[0] if row in at[1]]
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only): per side
@@ -165,17 +168,16 @@ class MujocoTables:
         return self._parts(z0, z1, [loads[s].tolist() for s in SIDES])
 
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
-        n = self.n
-        L = [0.0] * n
-        rates: list[list[tuple[int, float, float]]] = [[], []]   # (row, dL/dz_s, d2L/dz_s2) per side
+        L = [0.0] * self.n
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        vds = []
         for i, (s, z) in enumerate(zip(SIDES, (z0, z1))):
             nt, nj = self.widths[s]
             w = self._width[s]
             vd = self.series[s].both(z).tolist()       # values, then derivatives (offset w)
+            vds.append(vd)
             for r, row in enumerate(self._row_list[s]):
                 L[row] += vd[r]
-                rates[i].append((row, vd[nt + r], vd[w + nt + r]))
             qs, ks = 0.0, 0.0
             for j, kj in enumerate(self._kj_list[s]):
                 th, thp, thpp = vd[2 * nt + j], vd[2 * nt + nj + j], vd[w + 2 * nt + nj + j]
@@ -191,14 +193,19 @@ class MujocoTables:
         f = self.engine.tendon_springs(SimpleNamespace(ten_length=lengths))[0][self._idx].tolist()
         df = [(-k if (x < lo or x > hi or lo == hi) else 0.0)
               for k, x, lo, hi in zip(self._k_list, L, self._lo_list, self._hi_list, strict=True)]
+        for i, s in enumerate(SIDES):
+            vd, nt, w = vds[i], self.widths[s][0], self._width[s]
+            qs, ks = 0.0, 0.0
+            for r, row in enumerate(self._row_list[s]):
+                xp, fr = vd[nt + r], f[row]
+                qs += fr * xp
+                ks -= df[row] * xp * xp + fr * vd[w + nt + r]
+            q[i] += qs
+            kd[i] += ks
+        # a tendon on both sides (the bar's fixed tendon): the coupling
         k01 = 0.0
-        d0 = {row: xp for row, xp, _ in rates[0]}
-        for i in (0, 1):
-            for row, xp, xpp in rates[i]:
-                q[i] += f[row] * xp
-                kd[i] -= df[row] * xp * xp + f[row] * xpp
-                if i == 1 and row in d0:   # a tendon on both sides (the bar): the coupling
-                    k01 -= df[row] * d0[row] * xp
+        for row, a, b in self._shared:
+            k01 -= df[row] * vds[0][a] * vds[1][b]
         return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
 
     def callback(self, loads: dict[str, np.ndarray], exact):

@@ -183,3 +183,31 @@ def line_deformation_arrays(e: LineElement, length: np.ndarray) -> tuple[np.ndar
     if e.type == "rebound_stop":
         return length - e.reference_length, 1.0
     return e.reference_length - length, -1.0
+
+
+def law_knots(law) -> tuple[np.ndarray, np.ndarray, bool, bool]:
+    """Any line law as knots: (d_i in mm, increasing; f_i in N; zero_below; odd).
+
+    The force is linear between knots and continued beyond the first and the last knot with the
+    end slopes; ``zero_below``: F = 0 for d <= 0 (a stop out of contact); ``odd``: F(-d) = -F(d)
+    (the knots then describe d >= 0).  Every kink of a law is at one of its knots.  A law object
+    that carries ``knots_d_mm``, ``knots_f_n``, ``zero_below`` and ``odd`` (a tabulated law) is
+    taken as it says; LinearLaw, StepLaw and OddStepLaw are translated (eq. 42: the knots are
+    (0, 0) and (d_i, k_i d_i)).  The compiled kernels (analytic/kernels) evaluate laws only
+    through these knots."""
+    if all(hasattr(law, a) for a in ("knots_d_mm", "knots_f_n", "zero_below", "odd")):
+        d = np.asarray(law.knots_d_mm, dtype=float)
+        f = np.asarray(law.knots_f_n, dtype=float)
+        zero_below, odd = bool(law.zero_below), bool(law.odd)
+    elif isinstance(law, LinearLaw):
+        d, f, zero_below, odd = np.array([0.0, 1.0]), np.array([0.0, law.k]), False, False
+    elif isinstance(law, OddStepLaw):
+        d, f, zero_below, odd = law._d.copy(), law._f.copy(), False, True
+    elif isinstance(law, StepLaw):
+        d, f, zero_below, odd = law._d.copy(), law._f.copy(), True, False
+    else:
+        raise TypeError(f"law_knots: unknown force law {type(law).__name__}")
+    if d.ndim != 1 or d.shape != f.shape or len(d) < 2 or np.any(np.diff(d) <= 0) or \
+            not (np.all(np.isfinite(d)) and np.all(np.isfinite(f))):
+        raise ValueError(f"law_knots: {type(law).__name__} needs >= 2 finite knots with increasing deformations")
+    return d, f, zero_below, odd

@@ -42,6 +42,7 @@ or at the carrier point that is at K in design (``load_mode="carrier"``).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -86,6 +87,12 @@ def _geometry_key(model: SuspensionModel) -> str:
                  sorted((k, tuple(map(float, v))) for k, v in right.items()),
                  model.bodies, model.chains, model.levers, tuple(model.travel_z_g_mm), model.wheel_centre,
                  model.contact_point, tuple(map(float, model.side("left").spindle_axis)), lines))
+
+
+def _kernel_supported(model: SuspensionModel) -> bool:
+    from .kernels.side import supported
+
+    return supported(model)
 
 
 def _model_key(model: SuspensionModel, load_mode: str) -> str:
@@ -136,14 +143,20 @@ class AnalyticSolver:
     default_method = "newton"
 
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric",
-                 kinematics: HalfCarKinematics | None = None):
+                 kinematics: HalfCarKinematics | None = None, kernels: bool | None = None):
+        """``kernels``: run the hot paths on the compiled kernels (analytic/kernels; default: yes
+        unless the environment sets ANALYTIC_KERNELS=0, and only for models whose chain types the
+        kernel knows); False: the readable reference implementation throughout."""
         self.model = model
         self.load_mode = check_load_mode(load_mode)
         # The position analysis depends on the geometry only: a solver for the same geometry with
         # other element parameters (calibration, studies) may share it.
         self._geometry_key = _geometry_key(model)
-        self.kin = kinematics if kinematics is not None else \
-            _cached("kin:" + self._geometry_key, lambda: HalfCarKinematics(model))
+        self._kin = kinematics            # the reference position analysis, built on first use
+        if kernels is None:
+            kernels = os.environ.get("ANALYTIC_KERNELS", "1") != "0"
+        self.use_kernels = bool(kernels) and _kernel_supported(model)
+        self._kernel_sides = None
         self.line_elements: list[LineElement] = [line_element(e) for e in model.elements
                                                  if e.type in ("spring", "bump_stop", "rebound_stop")]
         self.bushings = [TorsionElement(e.name, e.type, e.params["chain"], float(e.params["torsional_stiffness_nmm_per_rad"]))
@@ -154,14 +167,38 @@ class AnalyticSolver:
         self.cols = Columns(self.line_elements, rotations)
         # the bar's twist is measured about the left lever's axis u: the right lever's rotation
         # about its own (mirrored) axis counts with c = u_left . u_right (issue 12)
-        factors = {lv.name: float(self.kin.left.lever_axes[lv.name] @ self.kin.right.lever_axes[lv.name])
-                   for lv in model.levers}
+        axes_l, axes_r = model.side("left").lever_axes, model.side("right").lever_axes
+        factors = {lv.name: float(axes_l[lv.name] @ axes_r[lv.name]) for lv in model.levers}
         self.vw = VirtualWork(self.cols, self.line_elements, self.bushings, self.bars, self.load_mode, factors)
         self.travel = model.travel_z_g_mm
         self.evaluations = 0            # exact evaluations of eq. (13) in the last solve
         self._fast = None
         self._fast_error: ModelError | None = None
         self._zero_load: ReducedState | None = None
+
+    @property
+    def kin(self) -> HalfCarKinematics:
+        """The reference position analysis (analytic/kinematics.py), built on first use."""
+        if self._kin is None:
+            self._kin = _cached("kin:" + self._geometry_key, lambda: HalfCarKinematics(self.model))
+        return self._kin
+
+    @property
+    def kernel_sides(self):
+        """Both sides' position analysis on the kernel (analytic/kernels/halfcar.KernelHalfCar), or
+        None when the solver runs the reference implementation."""
+        if self._kernel_sides is None and self.use_kernels:
+            from .kernels.halfcar import KernelHalfCar
+
+            points = [e.points for e in self.line_elements]
+            self._kernel_sides = _cached("kernel:" + self._geometry_key + repr(points),
+                                         lambda: KernelHalfCar(self.model, points, self.cols.rotations))
+        return self._kernel_sides
+
+    def analysis_side(self, side: str):
+        """The position analysis of one side that builds the tables: the kernel's when in use."""
+        ks = self.kernel_sides
+        return ks.side(side) if ks is not None else self.kin.side(side)
 
     def reset(self) -> None:
         """Kept for compatibility: the solver holds no state between solves but model-only caches."""
@@ -195,7 +232,8 @@ class AnalyticSolver:
         if _geometry_key(model) != _geometry_key(self.model):
             raise ValueError("with_model: the geometry differs (hardpoints of either side, chains, travel); "
                              "build a new AnalyticSolver")
-        other = AnalyticSolver(model, load_mode=self.load_mode, kinematics=self.kin)
+        other = AnalyticSolver(model, load_mode=self.load_mode, kinematics=self._kin, kernels=self.use_kernels)
+        other._kernel_sides = self._kernel_sides
         if self._fast_or_none() is not None and [e.points for e in other.line_elements] == [e.points for e in self.line_elements]:
             from .fast import FastAnalytic
 
@@ -208,6 +246,18 @@ class AnalyticSolver:
         AssemblyError where it does not assemble), and the derivatives of the rate columns by
         central differences of the exact reduced speeds; also the closure (mm)."""
         self.evaluations += 1
+        ks = self.kernel_sides
+        if ks is not None:
+            k = ks.side(side)
+            if not want_jac:
+                v, closure = k.rows(np.array([z]))
+                return v, None, float(closure[0])
+            h = EXACT_RATE_FD_STEP_MM
+            a_lo, a_hi = k.assembly_range_mm
+            zp, zm = min(z + h, a_hi), max(z - h, a_lo)
+            k._check(float(z))
+            v, closure = k.rows(np.array([z, zp, zm]))
+            return v[0:1], ((v[1] - v[2]) / (zp - zm))[None], float(closure[0])
         kin = self.kin.side(side)
         cp = self.model.contact_point
         st = kin.solve(float(z), check_travel=False)
@@ -246,6 +296,14 @@ class AnalyticSolver:
 
     def _state(self, z, fl, fr, q: str = "exact", k: str = "table") -> ReducedState:
         z = np.asarray(z, dtype=float)
+        if q == "table" and k == "table" and self.use_kernels:
+            fast = self._fast_or_none()
+            kt = getattr(fast, "kernel", None)
+            if kt is not None and kt.covers(z):
+                ev = kt.evaluation(z, fl, fr)     # eq. (13) on the kernel: the same tables and laws
+                q_n = np.array([ev[0] + ev[2], ev[1] + ev[3]])
+                k_n = -np.array([[ev[4] + ev[8], ev[5] + ev[9]], [ev[6] + ev[10], ev[7] + ev[11]]])
+                return ReducedState(z_mm=z.copy(), q_n=q_n, k_n_per_mm=k_n, closure_mm=float(fast.max_table_error))
         vl, dvl, vr, dvr, closure = self._columns(z, q, k)
         F, J = self.vw.residual_jacobian(vl, dvl, vr, dvr, fl, fr)
         return ReducedState(z_mm=z.copy(), q_n=F[0], k_n_per_mm=-J[0], closure_mm=float(closure))
@@ -398,6 +456,11 @@ class AnalyticSolver:
         t0 = time.perf_counter()
         self.evaluations = 0
         exact_tol = RESIDUAL_N if tol is None else tol
+        if z0 is None and not find_all and method in ("fast", "newton") and self.use_kernels:
+            r = self._kernel_solve(fl, fr, method, tol, t0)
+            if r is not None:
+                return r
+            self.evaluations = 0
         path = self._rule(fl, fr, z0, RESIDUAL_N if method == "fast" and tol is None else exact_tol)
         fast_evals = path.evaluations - self.evaluations
         source, message = "table", ""
@@ -445,6 +508,71 @@ class AnalyticSolver:
             r.extra["other_equilibria"] = [e for e in self.equilibria(fl, fr)
                                            if np.max(np.abs(np.array(e["z_mm"]) - z)) > SAME_EQUILIBRIUM_MM]
         r.time_s = time.perf_counter() - t0
+        return r
+
+    def _kernel_solve(self, fl, fr, method: str, tol: float | None, t0: float) -> EquilibriumResult | None:
+        """``solve`` without z0 on the kernels (analytic/kernels/_equilibrium.rule_path): the
+        loading-path rule's regular case on the tables, for ``newton`` finished on the exact
+        eq. (13) as the reference does (positions from the kernel).  None when the case is not
+        regular (a fold, the end of the tables, outside the travel, ...): the caller then runs the
+        reference.  The result is a LazyResult: element states, virtual-work rows, camber and toe,
+        eigenvalues are built when read."""
+        from .kernels._equilibrium import OK
+        from .lazy import LazyResult
+
+        fast = self._fast_or_none()
+        kt = getattr(fast, "kernel", None)
+        if kt is None:
+            return None
+        try:
+            zero = self.zero_load_state()
+        except ModelError:
+            return None                      # the reference raises it, with its words
+        exact_tol = RESIDUAL_N if tol is None else tol
+        path_tol = RESIDUAL_N if method == "fast" and tol is None else exact_tol
+        status, z, q, k, info = kt.rule(zero.z_mm, fl, fr, path_tol)
+        if status != OK:
+            return None
+        fast_evals, its = int(info[0]), int(info[2])
+        if method == "fast":
+            st = ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=float(fast.max_table_error))
+            source, message = "table", "loading-path rule on the tabulated position analysis"
+        else:
+            try:
+                fin = lp.local_newton(self.reduced_callback(fl, fr, q="exact", k="table"), z, exact_tol)
+            except (ConvergenceError, TravelRangeError, AssemblyError):
+                return None
+            if np.max(np.abs(fin.state.q_n)) > exact_tol:
+                return None
+            z, st, its = fin.z_mm, fin.state, its + fin.newton_iterations
+            source, message = "exact", "loading-path rule (tabulated), finished on the exact eq. (13)"
+            # accepted only on the exact residuals recomputed at the answer (as the reference's result)
+            vl, _, vr, _, _ = self._columns(z, "exact", "none")
+            if float(np.max(np.abs(kt.residual_from_columns(vl[0], vr[0], fl, fr)))) > exact_tol:
+                return None
+        if not self._inside(z):
+            return None
+        kk = st.k_n_per_mm
+        a, d, b = kk[0, 0], kk[1, 1], 0.5 * (kk[0, 1] + kk[1, 0])
+        stable = bool(0.5 * (a + d) - math.hypot(0.5 * (a - d), b) > 0)
+        exact_evals = self.evaluations
+        residual = float(np.max(np.abs(st.q_n)))
+        extra_more = {"evaluations_fast": fast_evals, "evaluations_exact": int(exact_evals), "path_route": "table",
+                      "lambda_steps": int(info[1]), "flow_steps": 0}
+
+        def build() -> dict:
+            r = self._result(z, fl, fr, method, source, converged=True, state=st, iterations=its,
+                             evaluations=fast_evals + exact_evals, elapsed=0.0, message=message)
+            return {"elements": r.elements, "extra": r.extra | extra_more, "left": r.left, "right": r.right,
+                    "stiffness_eigenvalues_n_per_mm": lp.eigenvalues(st.k_n_per_mm).tolist()}
+
+        r = LazyResult(
+            build, solver=self.name, method=method, load_mode=self.load_mode, converged=True,
+            status=Status.of(True, stable), z_gs_mm=float(z[0]), z_gd_mm=float(z[1]), residual_n=residual,
+            constraint_residual_mm=float(st.closure_mm), iterations=int(its), evaluations=fast_evals + exact_evals,
+            time_s=0.0, loads_n={"left": fl.tolist(), "right": fr.tolist()}, stable=stable, snap_through=[],
+            zero_load_z_mm=zero.z_mm.tolist(), message=message)
+        r.time_s = time.perf_counter() - t0         # the whole call
         return r
 
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:

@@ -73,15 +73,20 @@ class SideTable:
     def _z(self, x):
         return 0.5 * (self.lo + self.hi) + 0.5 * (self.hi - self.lo) * x
 
+    def _rows(self, zs: np.ndarray) -> np.ndarray:
+        if hasattr(self._kin, "rows"):     # the position-analysis kernel (analytic/kernels/side.py)
+            return self._kin.rows(zs)[0]
+        return np.array([self._row(z) for z in zs])
+
     def _fit(self, degree: int) -> np.ndarray:
         x = np.sort(C.chebpts1(degree + 1))
-        values = np.array([self._row(z) for z in self._z(x)])      # continuation along the nodes
+        values = self._rows(self._z(x))      # continuation along the nodes
         return C.chebfit(x, values, degree)
 
     def _check(self, coef: np.ndarray, degree: int) -> float:
         x = np.sort(C.chebpts1(degree + 1))
         mid = 0.5 * (x[1:] + x[:-1])
-        exact = np.array([self._row(z) for z in self._z(mid)])
+        exact = self._rows(self._z(mid))
         return float(np.max(np.abs(C.chebval(mid, coef).T - exact)))
 
     def covers(self, z: float) -> bool:
@@ -191,9 +196,15 @@ class FastAnalytic:
         self.vw = solver.vw
         t0 = time.perf_counter()
         # the tables hold geometry only: a solver with other element laws may share them
-        self.tables = tables or {side: SideTables(solver.kin.side(side), solver.cols, self.model.contact_point,
+        self.tables = tables or {side: SideTables(solver.analysis_side(side), solver.cols, self.model.contact_point,
                                                   self.model.travel_z_g_mm)
                                  for side in ("left", "right")}
+        # the tables and eq. (13) on the compiled kernels (analytic/kernels), when the solver uses them
+        self.kernel = None
+        if getattr(solver, "use_kernels", False):
+            from .kernels.halfcar import KernelTables
+
+            self.kernel = KernelTables(self.tables, self.vw)
         self.setup_s = time.perf_counter() - t0
         lo, hi = self.model.travel_z_g_mm
         # the batch Newton works inside the travel and the tables
@@ -215,6 +226,8 @@ class FastAnalytic:
     def residual_jacobian(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, want_jac: bool = True):
         """F (n, 2) of eq. (13) and, if asked, dF/dZ (n, 2, 2), at n positions z (n, 2)."""
         z = np.atleast_2d(z)
+        if self.kernel is not None and len(z) and np.all(z >= self.kernel.tr[:, 0]) and np.all(z <= self.kernel.tr[:, 1]):
+            return self.kernel.residual_jacobian(z, fl, fr, want_jac)
         vl, dvl = self.columns("left", z[:, 0], want_jac)
         vr, dvr = self.columns("right", z[:, 1], want_jac)
         return self.vw.residual_jacobian(vl, dvl, vr, dvr, fl, fr)

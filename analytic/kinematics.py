@@ -213,7 +213,9 @@ class KinematicState:
 class SideKinematics:
     """The guidance mechanism of one side (left as given, right mirrored)."""
 
-    def __init__(self, model: SuspensionModel, side: str):
+    def __init__(self, model: SuspensionModel, side: str, *, setup: bool = True):
+        """``setup=False`` builds the geometry only (no design solve, no assembly range): what
+        analytic/kernels packs for its own position analysis."""
         self.model = model
         self.side = side
         geo = model.side(side)
@@ -327,6 +329,8 @@ class SideKinematics:
         self.up_signs = {c.name: c.up_sign for c in self.chains if c.type == "SR"}
         self.up_signs |= {lv.name: lv.up_sign for lv in self.levers}
         self.lever_axes = {lv.name: lv.axis for lv in self.levers}
+        if not setup:
+            return
 
         self._last_s = self.s_design.copy()
         self._last_ds = np.zeros(9)

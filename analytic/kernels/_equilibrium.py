@@ -1,0 +1,491 @@
+r"""numba kernels of eq. (13) on the checked tables (analytic/fast.py) and of the Newton
+iterations and the loading-path continuation that use it.
+
+The reference is analytic/virtual_work.py (eq. 13 over arrays of columns), analytic/fast.py
+(tables, batch Newton) and comparison/core/loading_path.py (the rule); tests/test_kernels.py holds
+the kernels to them.  Arguments are flat arrays (see analytic/kernels/halfcar.py for the layout):
+
+* tables: ``tc`` (2, D+1, ncols) Chebyshev coefficients of each side's columns, ``td`` (2, D, ncols)
+  those of their derivatives, ``tr`` (2, 2) each side's range [lo, hi] (degrees padded with zeros);
+* the work of eq. (13): ``wi`` int64 (header, then per line element its columns, knot offset and
+  count, flags, deformation sign; per bushing and bar their columns), ``wf`` float64 (per line
+  element direction and reference length, per bushing k, per bar k and c = u_l . u_r, then every
+  law's knots, analytic/elements.law_knots).
+
+Q(z; lam) = Q_el(z) + lam Q_load(z): the loads enter eq. (13) linearly, so one evaluation serves
+every load factor of the loading path (dQ/dlam = Q_load).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from comparison.core.loading_path import (
+    FOLD_EIGENVALUE_RATIO,  # noqa: F401 (documented: a fold is left to the reference)
+    MAX_CORRECTOR_ITERATIONS,
+    MAX_PATH_STEP_MM,
+    PATH_RESIDUAL_N,
+    PATH_STEP_TOL_MM,
+    PREDICTOR_SLACK_MM,
+)
+
+W_HEADER = 6      # nline, nbush, nbar, dK column, ncols, unused
+LINE_I = 6        # per line: L col, dL col, knot offset (in wf), knot count, flags, dd/dL sign
+# statuses of the path kernels
+OK, FALLBACK, OUTSIDE, STALLED = 0, 1, 2, 3
+# the continuation gives up (the reference takes over) below this load-factor step
+MIN_KERNEL_LAMBDA_STEP = 1e-6
+
+
+@njit(cache=True)
+def law(wf, off, n, flags, d):
+    """(force, slope) of a knot law at deformation d (analytic/elements.law_knots)."""
+    if (flags & 1) and d <= 0.0:
+        return 0.0, 0.0
+    odd = (flags & 2) != 0
+    x = abs(d) if odd else d
+    i = 0
+    while i < n - 2 and x > wf[off + i + 1]:
+        i += 1
+    d0, d1 = wf[off + i], wf[off + i + 1]
+    f0, f1 = wf[off + n + i], wf[off + n + i + 1]
+    slope = (f1 - f0) / (d1 - d0)
+    f = f0 + slope * (x - d0)
+    if odd and d < 0.0:
+        f = -f
+    return f, slope
+
+
+@njit(cache=True)
+def columns(tc, td, tr, side, z, want_jac, v, dv):
+    """One side's columns at z from its table (SideTable.values_and_derivatives), the Chebyshev
+    basis by its three-term recurrence T_k+1 = 2x T_k - T_k-1 (the reference takes cos(k arccos x);
+    the two agree to a few ulp on [-1, 1])."""
+    lo, hi = tr[side, 0], tr[side, 1]
+    x = (2.0 * z - (lo + hi)) / (hi - lo)
+    x = min(1.0, max(-1.0, x))
+    nk, nc = tc.shape[1], tc.shape[2]
+    for c in range(nc):
+        v[c] = 0.0
+        dv[c] = 0.0
+    t_prev, b = 1.0, 1.0
+    for k in range(nk):
+        if k == 1:
+            b = x
+        elif k > 1:
+            t_next = 2.0 * x * b - t_prev
+            t_prev, b = b, t_next
+        for c in range(nc):
+            v[c] += b * tc[side, k, c]
+        if want_jac and k < nk - 1:
+            for c in range(nc):
+                dv[c] += b * td[side, k, c]
+
+
+@njit(cache=True)
+def side_terms(v, dv, force, wi, wf, want_jac, out):
+    """One side's eq. (13) terms: out = (g_el, dg_el, g_load, dg_load) (VirtualWork.side)."""
+    nline, nbush, nbar, dk = wi[0], wi[1], wi[2], wi[3]
+    gl = force[0] * v[dk] + force[1] * v[dk + 1] + force[2] * v[dk + 2]
+    dgl = 0.0
+    if want_jac:
+        dgl = force[0] * dv[dk] + force[1] * dv[dk + 1] + force[2] * dv[dk + 2]
+    g = 0.0
+    dg = 0.0
+    for e in range(nline):
+        b = W_HEADER + LINE_I * e
+        il, ir, off, n, flags, sgn = wi[b], wi[b + 1], wi[b + 2], wi[b + 3], wi[b + 4], wi[b + 5]
+        direction, ref = wf[2 * e], wf[2 * e + 1]
+        length, rate = v[il], v[ir]
+        d = length - ref if sgn > 0 else ref - length
+        f, k = law(wf, off, n, flags, d)
+        g += direction * f * rate
+        if want_jac:
+            dg += direction * (k * sgn * rate * rate + f * dv[ir])
+    bi = W_HEADER + LINE_I * nline
+    for j in range(nbush):
+        ia, ir = wi[bi + 2 * j], wi[bi + 2 * j + 1]
+        kb = wf[2 * nline + j]
+        a, ra = v[ia], v[ir]
+        g -= kb * a * ra
+        if want_jac:
+            dg -= kb * (ra * ra + a * dv[ir])
+    out[0], out[1], out[2], out[3] = g, dg, gl, dgl
+    _ = nbar
+
+
+@njit(cache=True)
+def bar_terms(vl, dvl, vr, dvr, wi, wf, want_jac, q, jq):
+    """Every anti-roll bar's (q1, q2) and d(q)/dz (VirtualWork.bar), added to q (2) and jq (2, 2)."""
+    nline, nbush, nbar = wi[0], wi[1], wi[2]
+    bi = W_HEADER + LINE_I * nline + 2 * nbush
+    fb = 2 * nline + nbush
+    for j in range(nbar):
+        ia, ir = wi[bi + 2 * j], wi[bi + 2 * j + 1]
+        kb, c = wf[fb + 2 * j], wf[fb + 2 * j + 1]
+        al, rl, ar, rr = vl[ia], vl[ir], vr[ia], vr[ir]
+        twist = al - c * ar
+        torque = kb * twist
+        q[0] += -torque * rl
+        q[1] += torque * c * rr
+        if want_jac:
+            jq[0, 0] += -kb * (rl * rl + twist * dvl[ir])
+            jq[0, 1] += kb * c * rl * rr
+            jq[1, 0] += kb * c * rl * rr
+            jq[1, 1] += kb * (c * twist * dvr[ir] - c * c * rr * rr)
+
+
+@njit(cache=True)
+def from_columns(vl, dvl, vr, dvr, fl, fr, wi, wf, want_jac, ev):
+    """eq. (13) from both sides' columns: ev[0:2] Q_el, ev[2:4] Q_load, ev[4:8] dQ_el/dz (row
+    major), ev[8:12] dQ_load/dz."""
+    out = np.empty(4)
+    for i in range(12):
+        ev[i] = 0.0
+    side_terms(vl, dvl, fl, wi, wf, want_jac, out)
+    ev[0], ev[4], ev[2], ev[8] = out[0], out[1], out[2], out[3]
+    side_terms(vr, dvr, fr, wi, wf, want_jac, out)
+    ev[1], ev[7], ev[3], ev[11] = out[0], out[1], out[2], out[3]
+    q = np.zeros(2)
+    jq = np.zeros((2, 2))
+    bar_terms(vl, dvl, vr, dvr, wi, wf, want_jac, q, jq)
+    ev[0] += q[0]
+    ev[1] += q[1]
+    ev[4] += jq[0, 0]
+    ev[5] += jq[0, 1]
+    ev[6] += jq[1, 0]
+    ev[7] += jq[1, 1]
+
+
+@njit(cache=True)
+def evaluate(z0, z1, fl, fr, tc, td, tr, wi, wf, want_jac, ev, vl, dvl, vr, dvr):
+    """eq. (13) on the tables at (z0, z1) (see from_columns); False outside the tables."""
+    if not (tr[0, 0] <= z0 <= tr[0, 1] and tr[1, 0] <= z1 <= tr[1, 1]):
+        return False
+    columns(tc, td, tr, 0, z0, want_jac, vl, dvl)
+    columns(tc, td, tr, 1, z1, want_jac, vr, dvr)
+    from_columns(vl, dvl, vr, dvr, fl, fr, wi, wf, want_jac, ev)
+    return True
+
+
+@njit(cache=True)
+def _qk(ev, lam, q, k):
+    """Q(z; lam) and K = -dQ/dz from an evaluation."""
+    q[0] = ev[0] + lam * ev[2]
+    q[1] = ev[1] + lam * ev[3]
+    k[0, 0] = -(ev[4] + lam * ev[8])
+    k[0, 1] = -(ev[5] + lam * ev[9])
+    k[1, 0] = -(ev[6] + lam * ev[10])
+    k[1, 1] = -(ev[7] + lam * ev[11])
+
+
+@njit(cache=True)
+def min_eig(k):
+    """Smallest eigenvalue of the symmetric part of a 2x2 K (loading_path.eigenvalues)."""
+    a, d, b = k[0, 0], k[1, 1], 0.5 * (k[0, 1] + k[1, 0])
+    m = 0.5 * (a + d)
+    r = math.hypot(0.5 * (a - d), b)
+    return m - r
+
+
+@njit(cache=True)
+def max_abs_eig(k):
+    a, d, b = k[0, 0], k[1, 1], 0.5 * (k[0, 1] + k[1, 0])
+    m = 0.5 * (a + d)
+    r = math.hypot(0.5 * (a - d), b)
+    return max(abs(m - r), abs(m + r))
+
+
+@njit(cache=True)
+def solve2(k, q, dz):
+    """dz = k^-1 q (2x2); False when singular."""
+    det = k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0]
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    dz[0] = (k[1, 1] * q[0] - k[0, 1] * q[1]) / det
+    dz[1] = (k[0, 0] * q[1] - k[1, 0] * q[0]) / det
+    return True
+
+
+
+
+
+
+@njit(cache=True)
+def _state(z, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, q, k, cnt):
+    """Q and K at z under lam (one evaluation, counted); False outside the tables."""
+    cnt[0] += 1
+    if not evaluate(z[0], z[1], fl, fr, tc, td, tr, wi, wf, True, ev, vl, dvl, vr, dvr):
+        return False
+    _qk(ev, lam, q, k)
+    return True
+
+
+@njit(cache=True)
+def _corrector(zp, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, z, q, k, qld, cnt):
+    """loading_path._corrector at PATH_RESIDUAL_N: Newton at fixed lam from the predictor with
+    backtracking; True when it converges near the predictor to a stable point (z, q, k, qld)."""
+    z[0], z[1] = zp[0], zp[1]
+    if not _state(z, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, q, k, cnt):
+        return False
+    qld[0], qld[1] = ev[2], ev[3]
+    dz = np.empty(2)
+    zt = np.empty(2)
+    qt = np.empty(2)
+    kt = np.empty((2, 2))
+    for _ in range(MAX_CORRECTOR_ITERATIONS):
+        if max(abs(q[0]), abs(q[1])) <= PATH_RESIDUAL_N:
+            return min_eig(k) > 0.0
+        if not solve2(k, q, dz):
+            return False
+        n = math.hypot(dz[0], dz[1])
+        if n <= PATH_STEP_TOL_MM and min_eig(k) > 0.0:
+            return True
+        if not math.isfinite(n) or n > MAX_PATH_STEP_MM:
+            return False
+        t = 1.0
+        merit = math.hypot(q[0], q[1])
+        ok = False
+        for _ in range(8):
+            zt[0], zt[1] = z[0] + t * dz[0], z[1] + t * dz[1]
+            if _state(zt, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qt, kt, cnt):
+                if math.hypot(qt[0], qt[1]) < (1.0 - 1e-4 * t) * merit:
+                    ok = True
+                    break
+            t *= 0.5
+        if not ok:
+            return False
+        z[0], z[1] = zt[0], zt[1]
+        q[0], q[1] = qt[0], qt[1]
+        k[:, :] = kt
+        qld[0], qld[1] = ev[2], ev[3]
+        if math.hypot(z[0] - zp[0], z[1] - zp[1]) > MAX_PATH_STEP_MM:
+            return False
+    return False
+
+
+@njit(cache=True)
+def polish(z, lam, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, max_iter):
+    """loading_path._newton_polish on the tables, then one more Newton step (kept when it does
+    not increase |Q|) so that the answer is the root to round-off.  Returns (status, iterations)."""
+    ev = np.empty(12)
+    nc = tc.shape[2]
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    if not _state(z, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, q, k, cnt):
+        return OUTSIDE, 0
+    dz = np.empty(2)
+    zt = np.empty(2)
+    qt = np.empty(2)
+    kt = np.empty((2, 2))
+    extra = False
+    for it in range(max_iter + 1):
+        conv = max(abs(q[0]), abs(q[1])) <= tol
+        if conv and extra:
+            return OK, it
+        if not solve2(k, q, dz):
+            return FALLBACK, it
+        t = 1.0
+        merit = math.hypot(q[0], q[1])
+        ok = False
+        for _ in range(1 if conv else 40):
+            zt[0], zt[1] = z[0] + t * dz[0], z[1] + t * dz[1]
+            if _state(zt, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qt, kt, cnt):
+                if math.hypot(qt[0], qt[1]) < (1.0 - 1e-4 * t) * merit or (conv and math.hypot(qt[0], qt[1]) <= merit):
+                    ok = True
+                    break
+            t *= 0.5
+        if conv:
+            extra = True
+            if ok:
+                z[0], z[1] = zt[0], zt[1]
+                q[0], q[1] = qt[0], qt[1]
+                k[:, :] = kt
+            return OK, it + 1
+        if not ok:
+            return FALLBACK, it
+        z[0], z[1] = zt[0], zt[1]
+        q[0], q[1] = qt[0], qt[1]
+        k[:, :] = kt
+    return FALLBACK, max_iter
+
+
+@njit(cache=True)
+def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
+    """The loading-path rule on the tables in its regular case: continuation (P2) of
+    comparison/core/loading_path.py from the zero-load equilibrium ``zs`` along lam F to lam = 1 on
+    a branch whose K stays positive definite, with the reference's predictor bound, corrector and
+    branch test (a corrector landing off its prediction or a jump of the softest stiffness is
+    accepted only when the branch passes near the chord's middle); then Newton at lam = 1 to
+    ``tol`` and one round-off step.  Everything else -- a fold (the snap-through), the end of the
+    tables or of assembly, a stall -- returns FALLBACK: the reference implementation then solves
+    the case.  On a positive-definite branch the equilibrium reached is unique, so the regular
+    case's answer is the reference's.  info = (evaluations, lambda steps, polish iterations)."""
+    nc = tc.shape[2]
+    ev = np.empty(12)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    cnt = np.zeros(1, dtype=np.int64)
+    zc = np.array([zs[0], zs[1]])
+    qc = np.empty(2)
+    kc = np.empty((2, 2))
+    qld = np.empty(2)
+    if not _state(zc, 0.0, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qc, kc, cnt):
+        info[0] = cnt[0]
+        return FALLBACK
+    qld[0], qld[1] = ev[2], ev[3]
+    if min_eig(kc) <= 0.0:
+        info[0] = cnt[0]
+        return FALLBACK
+    lam = 0.0
+    dl = 1.0
+    steps = 0
+    slope = np.empty(2)
+    pred = np.empty(2)
+    zn = np.empty(2)
+    qn = np.empty(2)
+    kn = np.empty((2, 2))
+    qldn = np.empty(2)
+    mid = np.empty(2)
+    zm = np.empty(2)
+    qm = np.empty(2)
+    km = np.empty((2, 2))
+    qlm = np.empty(2)
+    have_prev = False
+    zprev = np.empty(2)
+    lprev = 0.0
+    while lam < 1.0:
+        dl = min(dl, 1.0 - lam)
+        if have_prev and lam > lprev:
+            slope[0] = (zc[0] - zprev[0]) / (lam - lprev)
+            slope[1] = (zc[1] - zprev[1]) / (lam - lprev)
+        elif not solve2(kc, qld, slope):
+            info[0] = cnt[0]
+            return FALLBACK
+        ns = math.hypot(slope[0], slope[1])
+        if ns * dl > MAX_PATH_STEP_MM:
+            dl = max(1e-9, MAX_PATH_STEP_MM / ns)
+        target = min(1.0, lam + dl)
+        pred[0], pred[1] = zc[0] + slope[0] * (target - lam), zc[1] + slope[1] * (target - lam)
+        accepted = False
+        if _corrector(pred, target, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt):
+            step = math.hypot(pred[0] - zc[0], pred[1] - zc[1])
+            soft_b, soft_a = min_eig(kc), min_eig(kn)
+            steady = 0.5 * soft_b <= soft_a <= 2.0 * soft_b
+            if steady and math.hypot(zn[0] - pred[0], zn[1] - pred[1]) <= max(PREDICTOR_SLACK_MM, 0.5 * step):
+                accepted = True
+            else:
+                chord = math.hypot(zn[0] - zc[0], zn[1] - zc[1])
+                mid[0], mid[1] = 0.5 * (zc[0] + zn[0]), 0.5 * (zc[1] + zn[1])
+                if _corrector(mid, 0.5 * (lam + target), fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr,
+                              zm, qm, km, qlm, cnt):
+                    accepted = math.hypot(zm[0] - mid[0], zm[1] - mid[1]) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
+        if accepted:
+            zprev[0], zprev[1] = zc[0], zc[1]
+            lprev = lam
+            have_prev = True
+            zc[0], zc[1] = zn[0], zn[1]
+            qc[0], qc[1] = qn[0], qn[1]
+            kc[:, :] = kn
+            qld[0], qld[1] = qldn[0], qldn[1]
+            lam = target
+            steps += 1
+            dl = min(1.0, 2.0 * dl)
+            continue
+        if dl > MIN_KERNEL_LAMBDA_STEP:
+            dl *= 0.25
+            continue
+        info[0] = cnt[0]
+        info[1] = steps
+        return FALLBACK
+    z[0], z[1] = zc[0], zc[1]
+    st, its = polish(z, 1.0, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, 30)
+    info[0] = cnt[0]
+    info[1] = steps
+    info[2] = its
+    if st != OK or min_eig(k) <= 0.0:
+        return FALLBACK
+    return OK
+
+
+@njit(cache=True)
+def _batch_case(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, max_step, max_iter):
+    """FastAnalytic.solve_batch for one case: Newton from z with the step capped at max_step and
+    backtracking on |F| inside [lo, hi] (z, in place).  Returns (status, iterations, |F|max):
+    OK, STALLED (no decrease: the reference brackets it), FALLBACK (outside the tables)."""
+    nc = tc.shape[2]
+    ev = np.empty(12)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    q = np.empty(2)
+    k = np.empty((2, 2))
+    qt = np.empty(2)
+    dz = np.empty(2)
+    zt = np.empty(2)
+    if not evaluate(z[0], z[1], fl, fr, tc, td, tr, wi, wf, True, ev, vl, dvl, vr, dvr):
+        return FALLBACK, 0, math.inf
+    _qk(ev, 1.0, q, k)
+    for it in range(1, max_iter + 1):
+        if max(abs(q[0]), abs(q[1])) <= tol:
+            return OK, it - 1, max(abs(q[0]), abs(q[1]))
+        # dF/dz = -K: the Newton step of F + J dz = 0 is dz = K^-1 F
+        if not solve2(k, q, dz):
+            return STALLED, it, max(abs(q[0]), abs(q[1]))
+        big = max(abs(dz[0]), abs(dz[1]))
+        scale = max(1.0, big / max_step)
+        dz[0] /= scale
+        dz[1] /= scale
+        merit = math.hypot(q[0], q[1])
+        t = 1.0
+        ok = False
+        for _ in range(40):
+            zt[0] = min(hi, max(lo, z[0] + t * dz[0]))
+            zt[1] = min(hi, max(lo, z[1] + t * dz[1]))
+            if not evaluate(zt[0], zt[1], fl, fr, tc, td, tr, wi, wf, False, ev, vl, dvl, vr, dvr):
+                return FALLBACK, it, math.inf
+            qt[0] = ev[0] + ev[2]
+            qt[1] = ev[1] + ev[3]
+            if math.hypot(qt[0], qt[1]) < (1.0 - 1e-4 * t) * merit:
+                ok = True
+                break
+            t *= 0.5
+        if not ok:
+            return STALLED, it, max(abs(q[0]), abs(q[1]))
+        z[0], z[1] = zt[0], zt[1]
+        evaluate(z[0], z[1], fl, fr, tc, td, tr, wi, wf, True, ev, vl, dvl, vr, dvr)
+        _qk(ev, 1.0, q, k)
+    return STALLED, max_iter, max(abs(q[0]), abs(q[1]))
+
+
+@njit(cache=True, parallel=True)
+def batch(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, status, iters, res, max_step, max_iter):
+    """Every case of a chunk on all cores (numba prange; each case independent, so the results do
+    not depend on the number of threads)."""
+    n = fl.shape[0]
+    for i in prange(n):
+        st, it, r = _batch_case(fl[i], fr[i], tc, td, tr, wi, wf, tol, lo, hi, z[i], max_step, max_iter)
+        status[i] = st
+        iters[i] = it
+        res[i] = r
+
+
+@njit(cache=True)
+def residual_many(z, fl, fr, tc, td, tr, wi, wf, want_jac, out_q, out_j):
+    """F (n, 2) of eq. (13) and, if asked, dF/dz (n, 2, 2) at n positions (FastAnalytic.residual_jacobian);
+    positions outside the tables give NaN."""
+    nc = tc.shape[2]
+    ev = np.empty(12)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    single = fl.shape[0] == 1
+    for i in range(z.shape[0]):
+        a = 0 if single else i
+        if not evaluate(z[i, 0], z[i, 1], fl[a], fr[a], tc, td, tr, wi, wf, want_jac, ev, vl, dvl, vr, dvr):
+            out_q[i, 0] = out_q[i, 1] = np.nan
+            continue
+        out_q[i, 0] = ev[0] + ev[2]
+        out_q[i, 1] = ev[1] + ev[3]
+        if want_jac:
+            out_j[i, 0, 0] = ev[4] + ev[8]
+            out_j[i, 0, 1] = ev[5] + ev[9]
+            out_j[i, 1, 0] = ev[6] + ev[10]
+            out_j[i, 1, 1] = ev[7] + ev[11]

@@ -1,0 +1,115 @@
+"""Packing the analytic solver's data for the kernels, and the calls a solver makes.
+
+* :class:`KernelHalfCar`: both sides' position analysis on the kernel (analytic/kernels/side.py).
+* :func:`pack_work`: eq. (13)'s element data as flat arrays (``wi``, ``wf``; layout in
+  analytic/kernels/_equilibrium.py), every line law through analytic/elements.law_knots, so that a
+  new law with knots (a tabulated law) needs no change here.
+* :class:`KernelTables`: the checked tables (analytic/fast.py) as flat arrays, and the kernels of
+  eq. (13), the loading-path rule's regular case and the batch Newton on them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..elements import law_knots
+from . import _equilibrium as E
+from .side import KernelSide, supported  # noqa: F401 (re-exported)
+
+
+class KernelHalfCar:
+    """Both sides (right = left mirrored, or [hardpoints_right]) on the position-analysis kernel."""
+
+    def __init__(self, model, line_points: list[tuple[str, str]], rotations: list[str]):
+        self.left = KernelSide(model, "left", line_points, rotations)
+        self.right = KernelSide(model, "right", line_points, rotations)
+
+    def side(self, name: str) -> KernelSide:
+        return self.left if name == "left" else self.right
+
+
+def pack_work(vw) -> tuple[np.ndarray, np.ndarray]:
+    """(wi, wf) of an analytic/virtual_work.VirtualWork (eq. 13's element terms)."""
+    ix = vw.cols.index
+    lines, bushings, bars = vw.lines, vw.bushings, vw.bars
+    wi = [len(lines), len(bushings), len(bars), vw._dk, vw.cols.ncols, 0]
+    wf: list[float] = []
+    for e in lines:
+        wf += [float(e.direction), float(e.reference_length)]
+    for b in bushings:
+        wf.append(float(b.k))
+    for b in bars:
+        wf += [float(b.k), float(vw.bar_factors[b.target])]
+    line_i = []
+    for e in lines:
+        d, f, zero_below, odd = law_knots(e.law)
+        off = len(wf)
+        wf += d.tolist() + f.tolist()
+        # deformation d(L): rebound stops L - L_contact, springs and bump stops L_ref - L
+        sign = 1 if e.type == "rebound_stop" else -1
+        line_i += [ix[f"L:{e.name}"], ix[f"dL:{e.name}"], off, len(d), int(zero_below) | (int(odd) << 1), sign]
+    wi += line_i
+    for b in bushings:
+        wi += [ix[f"a:{b.target}"], ix[f"da:{b.target}"]]
+    for b in bars:
+        wi += [ix[f"a:{b.target}"], ix[f"da:{b.target}"]]
+    return np.array(wi, dtype=np.int64), np.array(wf, dtype=float)
+
+
+class KernelTables:
+    """The main (travel) tables of both sides as flat arrays, with the element data of one solver."""
+
+    def __init__(self, tables: dict, vw):
+        left, right = tables["left"].main, tables["right"].main
+        nk = max(left.coef.shape[0], right.coef.shape[0])
+        ncols = left.coef.shape[1]
+        self.tc = np.zeros((2, nk, ncols))
+        self.td = np.zeros((2, nk - 1, ncols))
+        for i, t in enumerate((left, right)):
+            self.tc[i, :t.coef.shape[0]] = t.coef
+            self.td[i, :t.dcoef.shape[0]] = t.dcoef
+        self.tr = np.array([[left.lo, left.hi], [right.lo, right.hi]])
+        self.wi, self.wf = pack_work(vw)
+
+    def covers(self, z) -> bool:
+        return bool(self.tr[0, 0] <= z[0] <= self.tr[0, 1] and self.tr[1, 0] <= z[1] <= self.tr[1, 1])
+
+    def residual_jacobian(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, want_jac: bool = True):
+        """F (n, 2) and dF/dz (n, 2, 2) at n positions inside the tables (FastAnalytic.residual_jacobian)."""
+        z = np.ascontiguousarray(np.atleast_2d(np.asarray(z, float)))
+        fl = np.ascontiguousarray(np.atleast_2d(np.asarray(fl, float)))
+        fr = np.ascontiguousarray(np.atleast_2d(np.asarray(fr, float)))
+        q = np.empty((len(z), 2))
+        j = np.empty((len(z), 2, 2)) if want_jac else np.empty((1, 2, 2))
+        E.residual_many(z, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, want_jac, q, j)
+        return q, (j if want_jac else None)
+
+    def residual_from_columns(self, vl: np.ndarray, vr: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> np.ndarray:
+        """(F1, F2) of eq. (13) from both sides' columns (e.g. the exact position analysis')."""
+        ev = np.empty(12)
+        E.from_columns(np.ascontiguousarray(vl), vl, np.ascontiguousarray(vr), vr, fl, fr, self.wi, self.wf, False, ev)
+        return np.array([ev[0] + ev[2], ev[1] + ev[3]])
+
+    def evaluation(self, z, fl, fr):
+        """(Q_el, Q_load, dQ_el/dz, dQ_load/dz) at one position, or None outside the tables."""
+        ev = np.empty(12)
+        nc = self.tc.shape[2]
+        bufs = (np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc))
+        if not E.evaluate(float(z[0]), float(z[1]), fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, True, ev, *bufs):
+            return None
+        return ev
+
+    def rule(self, z_start: np.ndarray, fl: np.ndarray, fr: np.ndarray, tol: float):
+        """The loading-path rule's regular case (_equilibrium.rule_path): (status, z, Q, K, info)."""
+        z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
+        info = np.zeros(3, dtype=np.int64)
+        st = E.rule_path(z_start, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), z, q, k, info)
+        return st, z, q, k, info
+
+    def polish(self, z: np.ndarray, fl, fr, tol: float):
+        """Newton at lam = 1 on the tables from z (to tol, then one round-off step): (status, z, Q, K, its, evals)."""
+        z = np.array(z, float)
+        q, k = np.empty(2), np.empty((2, 2))
+        cnt = np.zeros(1, dtype=np.int64)
+        st, its = E.polish(z, 1.0, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), q, k, cnt, 50)
+        return st, z, q, k, its, int(cnt[0])

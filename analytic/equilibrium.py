@@ -167,8 +167,8 @@ class AnalyticSolver:
         self.cols = Columns(self.line_elements, rotations)
         # the bar's twist is measured about the left lever's axis u: the right lever's rotation
         # about its own (mirrored) axis counts with c = u_left . u_right (issue 12)
-        axes_l, axes_r = model.side("left").lever_axes, model.side("right").lever_axes
-        factors = {lv.name: float(axes_l[lv.name] @ axes_r[lv.name]) for lv in model.levers}
+        # (the right lever's axis is the left one mirrored, comparison.core.model.SuspensionModel.side)
+        factors = {lv.name: float(lv.axis @ (MIRROR @ lv.axis)) for lv in model.levers}
         self.vw = VirtualWork(self.cols, self.line_elements, self.bushings, self.bars, self.load_mode, factors)
         self.travel = model.travel_z_g_mm
         self.evaluations = 0            # exact evaluations of eq. (13) in the last solve
@@ -210,7 +210,9 @@ class AnalyticSolver:
         if self._fast is None:
             from .fast import FastAnalytic
 
-            tables = _cached("tables:" + self._geometry_key, lambda: FastAnalytic(self).tables)
+            # the kernel-built and the reference-built tables are kept apart (each is its own oracle)
+            tables = _cached(("tables:" if self.use_kernels else "tables-reference:") + self._geometry_key,
+                             lambda: FastAnalytic(self).tables)
             self._fast = FastAnalytic(self, tables=tables)
         return self._fast
 
@@ -395,11 +397,19 @@ class AnalyticSolver:
             cb = self.reduced_callback((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
             def build():
+                kt = getattr(self._fast_or_none(), "kernel", None) if self.use_kernels else None
+                if kt is not None:
+                    from .kernels._equilibrium import OK
+
+                    status, z, q, k, _ = kt.flow(np.array([d, d]), RESIDUAL_N)
+                    if status == OK:    # the flow's regular case on the kernel; else the reference's
+                        return ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=float(self._fast.max_table_error))
                 try:
                     return lp.zero_load_equilibrium(cb, np.array([d, d]), RESIDUAL_N)
                 except ModelError as exc:
                     return exc                 # the refusal is a property of the model too
-            found = _cached("zero:" + _model_key(self.model, self.load_mode), build)
+            found = _cached(("zero:" if self.use_kernels else "zero-reference:") + _model_key(self.model, self.load_mode),
+                            build)
             if isinstance(found, ModelError):
                 raise ModelError(str(found))
             self._zero_load = found

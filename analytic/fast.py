@@ -24,6 +24,7 @@ analytic/virtual_work.py, the same function as the exact path's.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -38,6 +39,16 @@ MAX_DEGREE = 384
 EDGE_MARGIN_MM = 1.0
 MAX_ITERATIONS = 60
 MAX_STEP_MM = 15.0
+# solve_batch on the kernel works in chunks of this many cases (its temporaries stay bounded)
+BATCH_CHUNK = 65536
+
+
+@functools.lru_cache(maxsize=8)
+def _nodes(degree: int) -> np.ndarray:
+    """The degree + 1 Chebyshev points of the first kind, increasing (read-only, shared)."""
+    x = np.sort(C.chebpts1(degree + 1))
+    x.flags.writeable = False
+    return x
 
 
 class SideTable:
@@ -79,15 +90,17 @@ class SideTable:
         return np.array([self._row(z) for z in zs])
 
     def _fit(self, degree: int) -> np.ndarray:
-        x = np.sort(C.chebpts1(degree + 1))
+        x = _nodes(degree)
         values = self._rows(self._z(x))      # continuation along the nodes
         return C.chebfit(x, values, degree)
 
     def _check(self, coef: np.ndarray, degree: int) -> float:
-        x = np.sort(C.chebpts1(degree + 1))
+        x = _nodes(degree)
         mid = 0.5 * (x[1:] + x[:-1])
         exact = self._rows(self._z(mid))
-        return float(np.max(np.abs(C.chebval(mid, coef).T - exact)))
+        # the series at the midpoints as one matrix product (chebval's Clenshaw loop is Python)
+        series = np.cos(np.outer(np.arccos(mid), np.arange(degree + 1))) @ coef
+        return float(np.max(np.abs(series - exact)))
 
     def covers(self, z: float) -> bool:
         return self.lo <= z <= self.hi
@@ -247,6 +260,8 @@ class FastAnalytic:
         n = len(fl)
         design = self.model.design_z_g_mm
         z = np.full((n, 2), design) if z0 is None else np.clip(np.array(z0, float).reshape(n, 2), self.lo, self.hi)
+        if self.kernel is not None:
+            return self._solve_batch_kernel(fl, fr, z, tol, t0)
         F, J = self.residual_jacobian(z, fl, fr)
         active = np.ones(n, dtype=bool)
         outside = np.zeros(n, dtype=bool)     # cases whose equilibrium is beyond the travel
@@ -293,6 +308,46 @@ class FastAnalytic:
                 break
         res = np.max(np.abs(F), axis=1)
         return BatchResult(z[:, 0].copy(), z[:, 1].copy(), res, (res <= tol) & ~outside, outside, it,
+                           time.perf_counter() - t0)
+
+    def _solve_batch_kernel(self, fl: np.ndarray, fr: np.ndarray, z: np.ndarray, tol: float, t0: float) -> BatchResult:
+        """solve_batch on the kernel (analytic/kernels/_equilibrium.batch): the same per-case Newton
+        (step capped at MAX_STEP_MM, backtracking on |F| inside [lo, hi]) on all cores, in chunks of
+        BATCH_CHUNK cases (bounded memory), BLAS threads pinned to one (threadpoolctl; the kernel uses
+        none, the fallbacks' numpy does).  A case the Newton cannot finish (a kink, the travel end,
+        outside the tables) is solved by the reference batch Newton above from the same start, so the
+        answers are those of the reference's rules; each case is independent, so the results do not
+        depend on the number of threads."""
+        from threadpoolctl import threadpool_limits
+
+        from .kernels import _equilibrium as E
+
+        n = len(fl)
+        kt = self.kernel
+        fl, fr, z = np.ascontiguousarray(fl), np.ascontiguousarray(fr), np.ascontiguousarray(z)
+        start = z.copy()
+        status = np.empty(n, dtype=np.int64)
+        iters = np.zeros(n, dtype=np.int64)
+        res = np.empty(n)
+        lo, hi = float(self.lo), float(self.hi)
+        with threadpool_limits(limits=1, user_api="blas"):
+            for a in range(0, n, BATCH_CHUNK):
+                b = min(n, a + BATCH_CHUNK)
+                E.batch(fl[a:b], fr[a:b], kt.tc, kt.td, kt.tr, kt.wi, kt.wf, float(tol), lo, hi, z[a:b],
+                        status[a:b], iters[a:b], res[a:b], MAX_STEP_MM, MAX_ITERATIONS)
+            outside = np.zeros(n, dtype=bool)
+            rest = np.flatnonzero(status != E.OK)
+            if len(rest):
+                saved, self.kernel = self.kernel, None
+                try:
+                    sub = self.solve_batch(fl[rest], fr[rest], z0=start[rest], tol=tol)
+                finally:
+                    self.kernel = saved
+                z[rest, 0], z[rest, 1] = sub.z_gs_mm, sub.z_gd_mm
+                res[rest], outside[rest] = sub.residual_n, sub.outside_travel
+                iters[rest] = sub.iterations
+        conv = (res <= tol) & ~outside
+        return BatchResult(z[:, 0].copy(), z[:, 1].copy(), res, conv, outside, int(iters.max(initial=0)),
                            time.perf_counter() - t0)
 
     def _scalar_F(self, zs: float, zd: float, fl, fr) -> np.ndarray:

@@ -5,10 +5,12 @@ The reference is analytic/virtual_work.py (eq. 13 over arrays of columns), analy
 (tables, batch Newton) and comparison/core/loading_path.py (the rule); tests/test_kernels.py holds
 the kernels to them.  Arguments are flat arrays (see analytic/kernels/halfcar.py for the layout):
 
-* tables: ``tc`` (2, D+1, ncols) Chebyshev coefficients of each side's columns, ``td`` (2, D, ncols)
-  those of their derivatives, ``tr`` (2, 2) each side's range [lo, hi] (degrees padded with zeros);
-* the work of eq. (13): ``wi`` int64 (header, then per line element its columns, knot offset and
-  count, flags, deformation sign; per bushing and bar their columns), ``wf`` float64 (per line
+* tables: ``tc`` (2, D+1, nv) Chebyshev coefficients of the columns eq. (13) reads (only those),
+  ``td`` (2, D, nd) those of the derivatives it reads, ``tr`` (2, 2) each side's range [lo, hi]
+  (degrees padded with zeros);
+* the work of eq. (13): ``wi`` int64 (header, then per line element its value and derivative
+  columns, knot offset and count, flags, deformation sign; per bushing and bar their columns),
+  ``wf`` float64 (per line
   element direction and reference length, per bushing k, per bar k and c = u_l . u_r, then every
   law's knots, analytic/elements.law_knots).
 
@@ -24,16 +26,21 @@ import numpy as np
 from numba import njit, prange
 
 from comparison.core.loading_path import (
+    FLOW_STEP_CONVEX_MM,
+    FLOW_STEP_MM,
     FOLD_EIGENVALUE_RATIO,  # noqa: F401 (documented: a fold is left to the reference)
     MAX_CORRECTOR_ITERATIONS,
+    MAX_FLOW_STEPS,
     MAX_PATH_STEP_MM,
+    NEWTON_HANDOVER_MM,
     PATH_RESIDUAL_N,
     PATH_STEP_TOL_MM,
     PREDICTOR_SLACK_MM,
 )
 
-W_HEADER = 6      # nline, nbush, nbar, dK column, ncols, unused
-LINE_I = 6        # per line: L col, dL col, knot offset (in wf), knot count, flags, dd/dL sign
+W_HEADER = 6      # nline, nbush, nbar, dK value column, dK derivative column, unused
+LINE_I = 7        # per line: L col, dL col, dL derivative col, knot offset (in wf), knot count, flags, dd/dL sign
+ROT_I = 3         # per bushing / bar: angle col, rate col, rate derivative col
 # statuses of the path kernels
 OK, FALLBACK, OUTSIDE, STALLED = 0, 1, 2, 3
 # the continuation gives up (the reference takes over) below this load-factor step
@@ -67,9 +74,10 @@ def columns(tc, td, tr, side, z, want_jac, v, dv):
     lo, hi = tr[side, 0], tr[side, 1]
     x = (2.0 * z - (lo + hi)) / (hi - lo)
     x = min(1.0, max(-1.0, x))
-    nk, nc = tc.shape[1], tc.shape[2]
+    nk, nc, nd = tc.shape[1], tc.shape[2], td.shape[2]
     for c in range(nc):
         v[c] = 0.0
+    for c in range(nd):
         dv[c] = 0.0
     t_prev, b = 1.0, 1.0
     for k in range(nk):
@@ -81,83 +89,72 @@ def columns(tc, td, tr, side, z, want_jac, v, dv):
         for c in range(nc):
             v[c] += b * tc[side, k, c]
         if want_jac and k < nk - 1:
-            for c in range(nc):
+            for c in range(nd):
                 dv[c] += b * td[side, k, c]
 
 
 @njit(cache=True)
-def side_terms(v, dv, force, wi, wf, want_jac, out):
-    """One side's eq. (13) terms: out = (g_el, dg_el, g_load, dg_load) (VirtualWork.side)."""
-    nline, nbush, nbar, dk = wi[0], wi[1], wi[2], wi[3]
+def side_terms(v, dv, force, wi, wf, want_jac):
+    """One side's eq. (13) terms: (g_el, dg_el, g_load, dg_load) (VirtualWork.side)."""
+    nline, nbush, nbar, dk, dkd = wi[0], wi[1], wi[2], wi[3], wi[4]
     gl = force[0] * v[dk] + force[1] * v[dk + 1] + force[2] * v[dk + 2]
     dgl = 0.0
     if want_jac:
-        dgl = force[0] * dv[dk] + force[1] * dv[dk + 1] + force[2] * dv[dk + 2]
+        dgl = force[0] * dv[dkd] + force[1] * dv[dkd + 1] + force[2] * dv[dkd + 2]
     g = 0.0
     dg = 0.0
     for e in range(nline):
         b = W_HEADER + LINE_I * e
-        il, ir, off, n, flags, sgn = wi[b], wi[b + 1], wi[b + 2], wi[b + 3], wi[b + 4], wi[b + 5]
+        il, ir, ird, off, n, flags, sgn = wi[b], wi[b + 1], wi[b + 2], wi[b + 3], wi[b + 4], wi[b + 5], wi[b + 6]
         direction, ref = wf[2 * e], wf[2 * e + 1]
         length, rate = v[il], v[ir]
         d = length - ref if sgn > 0 else ref - length
         f, k = law(wf, off, n, flags, d)
         g += direction * f * rate
         if want_jac:
-            dg += direction * (k * sgn * rate * rate + f * dv[ir])
+            dg += direction * (k * sgn * rate * rate + f * dv[ird])
     bi = W_HEADER + LINE_I * nline
     for j in range(nbush):
-        ia, ir = wi[bi + 2 * j], wi[bi + 2 * j + 1]
+        ia, ir, ird = wi[bi + ROT_I * j], wi[bi + ROT_I * j + 1], wi[bi + ROT_I * j + 2]
         kb = wf[2 * nline + j]
         a, ra = v[ia], v[ir]
         g -= kb * a * ra
         if want_jac:
-            dg -= kb * (ra * ra + a * dv[ir])
-    out[0], out[1], out[2], out[3] = g, dg, gl, dgl
+            dg -= kb * (ra * ra + a * dv[ird])
     _ = nbar
+    return g, dg, gl, dgl
 
 
 @njit(cache=True)
-def bar_terms(vl, dvl, vr, dvr, wi, wf, want_jac, q, jq):
-    """Every anti-roll bar's (q1, q2) and d(q)/dz (VirtualWork.bar), added to q (2) and jq (2, 2)."""
+def bar_terms(vl, dvl, vr, dvr, wi, wf, want_jac, ev):
+    """Every anti-roll bar's (q1, q2) and d(q)/dz (VirtualWork.bar), added to Q_el and dQ_el/dz in ev."""
     nline, nbush, nbar = wi[0], wi[1], wi[2]
-    bi = W_HEADER + LINE_I * nline + 2 * nbush
+    bi = W_HEADER + LINE_I * nline + ROT_I * nbush
     fb = 2 * nline + nbush
     for j in range(nbar):
-        ia, ir = wi[bi + 2 * j], wi[bi + 2 * j + 1]
+        ia, ir, ird = wi[bi + ROT_I * j], wi[bi + ROT_I * j + 1], wi[bi + ROT_I * j + 2]
         kb, c = wf[fb + 2 * j], wf[fb + 2 * j + 1]
         al, rl, ar, rr = vl[ia], vl[ir], vr[ia], vr[ir]
         twist = al - c * ar
         torque = kb * twist
-        q[0] += -torque * rl
-        q[1] += torque * c * rr
+        ev[0] += -torque * rl
+        ev[1] += torque * c * rr
         if want_jac:
-            jq[0, 0] += -kb * (rl * rl + twist * dvl[ir])
-            jq[0, 1] += kb * c * rl * rr
-            jq[1, 0] += kb * c * rl * rr
-            jq[1, 1] += kb * (c * twist * dvr[ir] - c * c * rr * rr)
+            ev[4] += -kb * (rl * rl + twist * dvl[ird])
+            ev[5] += kb * c * rl * rr
+            ev[6] += kb * c * rl * rr
+            ev[7] += kb * (c * twist * dvr[ird] - c * c * rr * rr)
 
 
 @njit(cache=True)
 def from_columns(vl, dvl, vr, dvr, fl, fr, wi, wf, want_jac, ev):
     """eq. (13) from both sides' columns: ev[0:2] Q_el, ev[2:4] Q_load, ev[4:8] dQ_el/dz (row
     major), ev[8:12] dQ_load/dz."""
-    out = np.empty(4)
     for i in range(12):
         ev[i] = 0.0
-    side_terms(vl, dvl, fl, wi, wf, want_jac, out)
-    ev[0], ev[4], ev[2], ev[8] = out[0], out[1], out[2], out[3]
-    side_terms(vr, dvr, fr, wi, wf, want_jac, out)
-    ev[1], ev[7], ev[3], ev[11] = out[0], out[1], out[2], out[3]
-    q = np.zeros(2)
-    jq = np.zeros((2, 2))
-    bar_terms(vl, dvl, vr, dvr, wi, wf, want_jac, q, jq)
-    ev[0] += q[0]
-    ev[1] += q[1]
-    ev[4] += jq[0, 0]
-    ev[5] += jq[0, 1]
-    ev[6] += jq[1, 0]
-    ev[7] += jq[1, 1]
+    ev[0], ev[4], ev[2], ev[8] = side_terms(vl, dvl, fl, wi, wf, want_jac)
+    ev[1], ev[7], ev[3], ev[11] = side_terms(vr, dvr, fr, wi, wf, want_jac)
+    bar_terms(vl, dvl, vr, dvr, wi, wf, want_jac, ev)
 
 
 @njit(cache=True)
@@ -272,8 +269,8 @@ def polish(z, lam, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, max_iter):
     """loading_path._newton_polish on the tables, then one more Newton step (kept when it does
     not increase |Q|) so that the answer is the root to round-off.  Returns (status, iterations)."""
     ev = np.empty(12)
-    nc = tc.shape[2]
-    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    nc, nd = tc.shape[2], td.shape[2]
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd)
     if not _state(z, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, q, k, cnt):
         return OUTSIDE, 0
     dz = np.empty(2)
@@ -323,9 +320,9 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     tables or of assembly, a stall -- returns FALLBACK: the reference implementation then solves
     the case.  On a positive-definite branch the equilibrium reached is unique, so the regular
     case's answer is the reference's.  info = (evaluations, lambda steps, polish iterations)."""
-    nc = tc.shape[2]
+    nc, nd = tc.shape[2], td.shape[2]
     ev = np.empty(12)
-    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd)
     cnt = np.zeros(1, dtype=np.int64)
     zc = np.array([zs[0], zs[1]])
     qc = np.empty(2)
@@ -414,9 +411,9 @@ def _batch_case(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, max_step, max_iter):
     """FastAnalytic.solve_batch for one case: Newton from z with the step capped at max_step and
     backtracking on |F| inside [lo, hi] (z, in place).  Returns (status, iterations, |F|max):
     OK, STALLED (no decrease: the reference brackets it), FALLBACK (outside the tables)."""
-    nc = tc.shape[2]
+    nc, nd = tc.shape[2], td.shape[2]
     ev = np.empty(12)
-    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd)
     q = np.empty(2)
     k = np.empty((2, 2))
     qt = np.empty(2)
@@ -473,9 +470,9 @@ def batch(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, status, iters, res, max_st
 def residual_many(z, fl, fr, tc, td, tr, wi, wf, want_jac, out_q, out_j):
     """F (n, 2) of eq. (13) and, if asked, dF/dz (n, 2, 2) at n positions (FastAnalytic.residual_jacobian);
     positions outside the tables give NaN."""
-    nc = tc.shape[2]
+    nc, nd = tc.shape[2], td.shape[2]
     ev = np.empty(12)
-    vl, dvl, vr, dvr = np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd)
     single = fl.shape[0] == 1
     for i in range(z.shape[0]):
         a = 0 if single else i
@@ -489,3 +486,99 @@ def residual_many(z, fl, fr, tc, td, tr, wi, wf, want_jac, out_q, out_j):
             out_j[i, 0, 1] = ev[5] + ev[9]
             out_j[i, 1, 0] = ev[6] + ev[10]
             out_j[i, 1, 1] = ev[7] + ev[11]
+
+
+@njit(cache=True)
+def _eig2(k):
+    """Eigenvalues (ascending) and unit eigenvectors (columns) of the symmetric part of a 2x2 K."""
+    a, d, b = k[0, 0], k[1, 1], 0.5 * (k[0, 1] + k[1, 0])
+    m = 0.5 * (a + d)
+    r = math.hypot(0.5 * (a - d), b)
+    mu0, mu1 = m - r, m + r
+    if b == 0.0:
+        if a <= d:
+            return mu0, mu1, 1.0, 0.0, 0.0, 1.0
+        return mu0, mu1, 0.0, 1.0, 1.0, 0.0
+    # (mu - d, b) and (b, mu - a) are both eigenvectors of mu: take the longer (better conditioned)
+    x0, y0 = mu0 - d, b
+    if math.hypot(b, mu0 - a) > math.hypot(x0, y0):
+        x0, y0 = b, mu0 - a
+    n0 = math.hypot(x0, y0)
+    x0, y0 = x0 / n0, y0 / n0
+    return mu0, mu1, x0, y0, -y0, x0
+
+
+@njit(cache=True)
+def _flow_step(q, k, cap, dz):
+    """loading_path._flow_step: the linearly implicit Euler step dz = (I/h + K)^-1 Q with the
+    largest h for which |dz| <= cap and 1/h + min eig K > 0."""
+    mu0, mu1, x0, y0, x1, y1 = _eig2(k)
+    qv0 = x0 * q[0] + y0 * q[1]
+    qv1 = x1 * q[0] + y1 * q[1]
+    floor = max(0.0, -mu0)
+    lo = floor * (1 + 1e-9) + 1e-12
+
+    def norm(ih):
+        a0, a1 = qv0 / (ih + mu0), qv1 / (ih + mu1)
+        return math.hypot(a0, a1)
+
+    ih = lo
+    if norm(lo) > cap:
+        hi = max(2 * lo, 1.0)
+        while norm(hi) > cap:
+            hi *= 4.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if norm(mid) > cap:
+                lo = mid
+            else:
+                hi = mid
+        ih = hi
+    a0, a1 = qv0 / (ih + mu0), qv1 / (ih + mu1)
+    dz[0] = x0 * a0 + x1 * a1
+    dz[1] = y0 * a0 + y1 * a1
+
+
+@njit(cache=True)
+def flow(zs, lam, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
+    """loading_path.overdamped_flow on the tables at load factor lam from zs: flow steps (P1)
+    until K is positive definite and the Newton step is below NEWTON_HANDOVER_MM, then Newton
+    (polish).  FALLBACK where the reference must decide: the flow leaves the tables (the end of
+    assembly may be near), rests on a saddle, or does not come to rest.  info = (evaluations,
+    flow steps, polish iterations)."""
+    nc, nd = tc.shape[2], td.shape[2]
+    ev = np.empty(12)
+    vl, dvl, vr, dvr = np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd)
+    cnt = np.zeros(1, dtype=np.int64)
+    zc = np.array([zs[0], zs[1]])
+    qc = np.empty(2)
+    kc = np.empty((2, 2))
+    dz = np.empty(2)
+    zt = np.empty(2)
+    qt = np.empty(2)
+    kt = np.empty((2, 2))
+    if not _state(zc, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qc, kc, cnt):
+        info[0] = cnt[0]
+        return FALLBACK
+    for n in range(MAX_FLOW_STEPS):
+        pd = min_eig(kc) > 0.0
+        if pd:
+            if solve2(kc, qc, dz) and math.hypot(dz[0], dz[1]) <= NEWTON_HANDOVER_MM:
+                z[0], z[1] = zc[0], zc[1]
+                st, its = polish(z, lam, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, 30)
+                if st == OK and min_eig(k) > 0.0 and math.hypot(z[0] - zc[0], z[1] - zc[1]) <= 2 * NEWTON_HANDOVER_MM:
+                    info[0], info[1], info[2] = cnt[0], n, its
+                    return OK
+        elif max(abs(qc[0]), abs(qc[1])) <= tol:
+            info[0] = cnt[0]
+            return FALLBACK                      # resting on a saddle: the reference leaves it
+        _flow_step(qc, kc, FLOW_STEP_CONVEX_MM if pd else FLOW_STEP_MM, dz)
+        zt[0], zt[1] = zc[0] + dz[0], zc[1] + dz[1]
+        if not _state(zt, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qt, kt, cnt):
+            info[0] = cnt[0]
+            return FALLBACK                      # outside the tables: near the end of assembly?
+        zc[0], zc[1] = zt[0], zt[1]
+        qc[0], qc[1] = qt[0], qt[1]
+        kc[:, :] = kt
+    info[0] = cnt[0]
+    return FALLBACK

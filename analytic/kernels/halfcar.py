@@ -28,11 +28,34 @@ class KernelHalfCar:
         return self.left if name == "left" else self.right
 
 
-def pack_work(vw) -> tuple[np.ndarray, np.ndarray]:
-    """(wi, wf) of an analytic/virtual_work.VirtualWork (eq. 13's element terms)."""
+def needed_columns(vw) -> tuple[list[int], list[int]]:
+    """The columns eq. (13) reads (values) and those whose derivatives its Jacobian reads."""
     ix = vw.cols.index
+    dk = vw._dk
+    values, derivs = [dk, dk + 1, dk + 2], [dk, dk + 1, dk + 2]
+    for e in vw.lines:
+        values += [ix[f"L:{e.name}"], ix[f"dL:{e.name}"]]
+        derivs.append(ix[f"dL:{e.name}"])
+    for b in list(vw.bushings) + list(vw.bars):
+        values += [ix[f"a:{b.target}"], ix[f"da:{b.target}"]]
+        derivs.append(ix[f"da:{b.target}"])
+    return sorted(set(values)), sorted(set(derivs))
+
+
+def pack_work(vw, compressed: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(wi, wf) of an analytic/virtual_work.VirtualWork (eq. 13's element terms).  Column indices
+    refer to the full rows of virtual_work.Columns, or with ``compressed`` to the value and
+    derivative columns of :func:`needed_columns` in that order (the tables' compressed form)."""
+    ix = vw.cols.index
+    if compressed:
+        values, derivs = needed_columns(vw)
+        vm = {c: i for i, c in enumerate(values)}
+        dm = {c: i for i, c in enumerate(derivs)}
+    else:
+        vm = dm = {c: c for c in range(vw.cols.ncols)}
     lines, bushings, bars = vw.lines, vw.bushings, vw.bars
-    wi = [len(lines), len(bushings), len(bars), vw._dk, vw.cols.ncols, 0]
+    dk = vw._dk
+    wi = [len(lines), len(bushings), len(bars), vm[dk], dm[dk], 0]
     wf: list[float] = []
     for e in lines:
         wf += [float(e.direction), float(e.reference_length)]
@@ -40,19 +63,17 @@ def pack_work(vw) -> tuple[np.ndarray, np.ndarray]:
         wf.append(float(b.k))
     for b in bars:
         wf += [float(b.k), float(vw.bar_factors[b.target])]
-    line_i = []
     for e in lines:
         d, f, zero_below, odd = law_knots(e.law)
         off = len(wf)
         wf += d.tolist() + f.tolist()
         # deformation d(L): rebound stops L - L_contact, springs and bump stops L_ref - L
         sign = 1 if e.type == "rebound_stop" else -1
-        line_i += [ix[f"L:{e.name}"], ix[f"dL:{e.name}"], off, len(d), int(zero_below) | (int(odd) << 1), sign]
-    wi += line_i
-    for b in bushings:
-        wi += [ix[f"a:{b.target}"], ix[f"da:{b.target}"]]
-    for b in bars:
-        wi += [ix[f"a:{b.target}"], ix[f"da:{b.target}"]]
+        rate = ix[f"dL:{e.name}"]
+        wi += [vm[ix[f"L:{e.name}"]], vm[rate], dm[rate], off, len(d), int(zero_below) | (int(odd) << 1), sign]
+    for b in list(bushings) + list(bars):
+        rate = ix[f"da:{b.target}"]
+        wi += [vm[ix[f"a:{b.target}"]], vm[rate], dm[rate]]
     return np.array(wi, dtype=np.int64), np.array(wf, dtype=float)
 
 
@@ -62,14 +83,15 @@ class KernelTables:
     def __init__(self, tables: dict, vw):
         left, right = tables["left"].main, tables["right"].main
         nk = max(left.coef.shape[0], right.coef.shape[0])
-        ncols = left.coef.shape[1]
-        self.tc = np.zeros((2, nk, ncols))
-        self.td = np.zeros((2, nk - 1, ncols))
+        values, derivs = needed_columns(vw)
+        self.tc = np.zeros((2, nk, len(values)))
+        self.td = np.zeros((2, nk - 1, len(derivs)))
         for i, t in enumerate((left, right)):
-            self.tc[i, :t.coef.shape[0]] = t.coef
-            self.td[i, :t.dcoef.shape[0]] = t.dcoef
+            self.tc[i, :t.coef.shape[0]] = t.coef[:, values]
+            self.td[i, :t.dcoef.shape[0]] = t.dcoef[:, derivs]
         self.tr = np.array([[left.lo, left.hi], [right.lo, right.hi]])
-        self.wi, self.wf = pack_work(vw)
+        self.wi, self.wf = pack_work(vw, compressed=True)
+        self.wi_full, self.wf_full = pack_work(vw)
 
     def covers(self, z) -> bool:
         return bool(self.tr[0, 0] <= z[0] <= self.tr[0, 1] and self.tr[1, 0] <= z[1] <= self.tr[1, 1])
@@ -87,14 +109,15 @@ class KernelTables:
     def residual_from_columns(self, vl: np.ndarray, vr: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> np.ndarray:
         """(F1, F2) of eq. (13) from both sides' columns (e.g. the exact position analysis')."""
         ev = np.empty(12)
-        E.from_columns(np.ascontiguousarray(vl), vl, np.ascontiguousarray(vr), vr, fl, fr, self.wi, self.wf, False, ev)
+        vl, vr = np.ascontiguousarray(vl, dtype=float), np.ascontiguousarray(vr, dtype=float)
+        E.from_columns(vl, vl, vr, vr, fl, fr, self.wi_full, self.wf_full, False, ev)
         return np.array([ev[0] + ev[2], ev[1] + ev[3]])
 
     def evaluation(self, z, fl, fr):
         """(Q_el, Q_load, dQ_el/dz, dQ_load/dz) at one position, or None outside the tables."""
         ev = np.empty(12)
-        nc = self.tc.shape[2]
-        bufs = (np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nc))
+        nc, nd = self.tc.shape[2], self.td.shape[2]
+        bufs = (np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd))
         if not E.evaluate(float(z[0]), float(z[1]), fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, True, ev, *bufs):
             return None
         return ev
@@ -104,6 +127,15 @@ class KernelTables:
         z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
         info = np.zeros(3, dtype=np.int64)
         st = E.rule_path(z_start, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), z, q, k, info)
+        return st, z, q, k, info
+
+    def flow(self, z_start: np.ndarray, tol: float):
+        """The zero-load equilibrium by the overdamped flow (_equilibrium.flow): (status, z, Q, K, info)."""
+        z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
+        info = np.zeros(3, dtype=np.int64)
+        zero = np.zeros(3)
+        st = E.flow(np.asarray(z_start, float), 0.0, zero, zero, self.tc, self.td, self.tr, self.wi, self.wf,
+                    float(tol), z, q, k, info)
         return st, z, q, k, info
 
     def polish(self, z: np.ndarray, fl, fr, tol: float):

@@ -143,3 +143,16 @@ SETTLE_RESIDUAL_N = 1e-2
 # (18 / 12h) x (each re-solve's Z_G error RESIDUAL_N / K_min times |dy/dz|, plus round-off of y).
 SENSITIVITY_REL = 1e-6
 SENSITIVITY_ROUNDOFF_REL = 1e-12   # round-off of an output evaluated at a given position, relative
+
+# --- Compiled kernels against the reference implementation (tests/test_kernels.py) --------------
+
+# The numba kernels (analytic/kernels) solve the same equations as the readable reference with other
+# operation orders: both position analyses are taken to round-off (the reference's answer polished by
+# one more Newton step of its own eq. 19), where coordinates of O(700) mm carry ~1e-13 mm per ulp and
+# a chain of ~10 operations a few ulp; so 1e-12 mm (issue 16) on positions and on Z_G at equilibria
+# polished to round-off (the 2x2 Newton's error is |Q| / K ~ 1e-12 N / 17 N/mm ~ 6e-14 mm).  Reduced
+# speeds (unitless, O(1)) and rotations (rad) to the same number.
+KERNEL_AGREEMENT_MM = 1e-12
+# eq. (13) itself, relative to the largest term: terms of O(5e3) N summed in another order differ by
+# a few ulp (2e-16 relative each).
+KERNEL_RESIDUAL_REL = 1e-13

@@ -1,105 +1,205 @@
 """Benchmark of the analytic solver (prints numbers; not a test).
 
-    .venv/bin/python benchmarks/bench_analytic.py [--quick]
+    .venv/bin/python benchmarks/bench_analytic.py [--quick] [--reference]
 
-* one warm-started position analysis (section 4), median over many calls;
-* set-up: the assembly range and the checked tables;
-* one evaluation of eq. (13) with its Jacobian: tabulated (one position, the scalar use of the
-  array form) and exact (position analyses; K by differences of the exact reduced speeds);
-* one solve of the stationary case (2620 N per wheel): the loading-path rule on the tables
-  (``fast``), with the exact finish (``newton``, the default), and the rule on exact residuals
-  throughout; evaluations per solve;
-* a 51-point sweep (0-5000 N), and the paper's grid and Hooke-Jeeves from z0.
+The issue-16 figures, compiled kernels (analytic/kernels) against the readable reference
+(``kernels=False``), measured interleaved (min / median over rounds, wall and CPU):
+
+* one position analysis (section 4), one side, from the set-up's anchors;
+* ``solve(method="fast")`` and ``solve()`` (``newton``: the exact finish), the whole call a user
+  makes, Table 2's cases in turn; where the fast call's time goes (the loading-path kernel alone,
+  its evaluations of eq. 13 on the tables);
+* ``solve_batch`` of 10 000 random cases on both cores and on one; 10^6 cases (time per case and the
+  process' peak memory, in a child process);
+* a study sample: a new model variant (hardpoints moved), its solver's set-up and Z_G at the
+  reference loads (what comparison/study/runner.py does per sample);
+* the first call in a fresh process (numba's cache loaded from disk, compiled on the first run).
+
+``--reference`` adds the reference's own set-up, grid and Hooke-Jeeves figures (slow).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from analytic.equilibrium import AnalyticSolver
-from analytic.kinematics import SideKinematics
-from comparison.core import loading_path as lp
-from comparison.core.tolerances import RESIDUAL_N
-from comparison.model import load_model
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-MODEL = Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss"
+from analytic.equilibrium import AnalyticSolver  # noqa: E402
+from comparison.core.variants import hardpoint_parameters, nominal_value, variant  # noqa: E402
+from comparison.model import load_model  # noqa: E402
+
+MODEL = ROOT / "assets" / "alexandru2022_2sr1ss"
 STATIONARY = ((0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))
 
 
-def median_time(fn, n: int) -> tuple[float, float]:
-    times = []
-    for i in range(n):
-        t = time.perf_counter()
-        fn(i)
-        times.append(time.perf_counter() - t)
-    q = statistics.quantiles(times, n=10) if n > 1 else [times[0]]
-    return statistics.median(times), q[-1]
+def interleaved(fns: dict, rounds: int, inner: int = 1) -> dict:
+    """{name: (min, median) wall and (min, median) CPU per call, s}, the functions taking turns."""
+    wall = {k: [] for k in fns}
+    cpu = {k: [] for k in fns}
+    for r in range(rounds):
+        for k, fn in fns.items():
+            t, c = time.perf_counter(), time.process_time()
+            for i in range(inner):
+                fn(r * inner + i)
+            wall[k].append((time.perf_counter() - t) / inner)
+            cpu[k].append((time.process_time() - c) / inner)
+    return {k: (min(wall[k]), statistics.median(wall[k]), min(cpu[k]), statistics.median(cpu[k])) for k in fns}
+
+
+def show(title: str, res: dict, unit: float = 1e3, label: str = "ms") -> None:
+    print(title)
+    for k, (wmin, wmed, cmin, cmed) in res.items():
+        print(f"  {k:34s} wall {wmin * unit:9.3f} / {wmed * unit:9.3f} {label}   CPU {cmin * unit:9.3f} / {cmed * unit:9.3f} {label}")
+
+
+FRESH = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from analytic.equilibrium import AnalyticSolver
+from comparison.model import load_model
+t1 = time.perf_counter()
+s = AnalyticSolver(load_model({model!r}))
+r = s.solve((0, 0, 2620.0), (0, 0, 2620.0), method="fast")
+t2 = time.perf_counter()
+s.solve((0, 0, 2620.0), (0, 0, 2620.0))
+t3 = time.perf_counter()
+s.solve_batch(np.array([[0, 0, 2620.0]] * 4), np.array([[0, 0, 2620.0]] * 4))
+t4 = time.perf_counter()
+print(f"{{t1 - t0:.3f}} {{t2 - t1:.3f}} {{t3 - t2:.3f}} {{t4 - t3:.3f}}")
+"""
+
+MILLION = """
+import resource, time
+import numpy as np
+from analytic.equilibrium import AnalyticSolver
+from comparison.model import load_model
+s = AnalyticSolver(load_model({model!r}))
+rng = np.random.default_rng(1)
+n = {n}
+fl = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
+fr = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
+s.solve_batch(fl[:8], fr[:8])
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+t = time.perf_counter()
+b = s.solve_batch(fl, fr)
+dt = time.perf_counter() - t
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(f"{{dt:.3f}} {{before:.0f}} {{after:.0f}} {{int(b.converged.sum())}}")
+"""
+
+
+def child(code: str) -> list[float]:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT, check=True)
+    return [float(x) for x in out.stdout.split()]
 
 
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--quick", action="store_true")
+    p.add_argument("--reference", action="store_true")
     args = p.parse_args()
-    reps = 1 if args.quick else 5
+    rounds = 5 if args.quick else 21
     model = load_model(MODEL)
-    kin = SideKinematics(model, "left")
-    n = 300 if args.quick else 3000
-    med, p90 = median_time(lambda i: kin.solve(111.0 + 0.1 * (i % 50)), n)
-    print(f"position analysis, warm-started (0.1 mm steps): median {med * 1e6:8.1f} us  p90 {p90 * 1e6:8.1f} us")
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (noisy neighbours inflate wall times)")
 
-    t = time.perf_counter()
-    solver = AnalyticSolver(model)
-    t_setup = time.perf_counter() - t
-    t = time.perf_counter()
-    solver.fast  # noqa: B018 (builds the travel's tables)
-    t_tables = time.perf_counter() - t
-    t = time.perf_counter()
-    zero = solver.zero_load_state()
-    t_zero = time.perf_counter() - t
-    print(f"set-up: position analysis + assembly range {t_setup:.3f} s, tables {t_tables:.3f} s, "
-          f"zero-load equilibrium {t_zero * 1e3:.1f} ms (at {zero.z_mm.round(6).tolist()} mm)")
+    # -- first call in a fresh process (twice: the first may compile, the second loads the cache)
+    for i in range(2):
+        imp, first, newton, batch = child(FRESH.format(model=str(MODEL)))
+        print(f"fresh process {i + 1}: imports {imp:.2f} s, model + solver set-up + first fast solve {first:.3f} s, "
+              f"first newton {newton * 1e3:.1f} ms, first solve_batch {batch * 1e3:.1f} ms")
 
-    fl, fr = (np.asarray(f) for f in STATIONARY)
-    z = np.array([111.0, 112.0])
-    tab = solver.reduced_callback(fl, fr)
-    exact = solver.reduced_callback(fl, fr, q="exact", k="exact")
-    med, _ = median_time(lambda i: tab(z, 1.0), 2000 // (10 if args.quick else 1))
-    print(f"eq. (13) + Jacobian, tabulated, one position: {med * 1e6:.1f} us")
-    med, _ = median_time(lambda i: exact(z, 1.0), 50)
-    print(f"eq. (13) + Jacobian, exact (6 position analyses): {med * 1e3:.2f} ms")
-    m = np.column_stack([np.linspace(20, 200, 10000), np.linspace(200, 20, 10000)])
-    med, _ = median_time(lambda i: solver.fast.residual_jacobian(m, fl, fr), 5)
-    print(f"eq. (13) + Jacobian, tabulated, 10000 positions at once: {med * 1e3:.1f} ms ({med / 1e4 * 1e6:.2f} us each)")
+    kern = AnalyticSolver(model)
+    ref = AnalyticSolver(model, kernels=False)
+    for s in (kern, ref):
+        s.solve(*STATIONARY, method="fast")
+        s.solve(*STATIONARY)
+    cases = [(r.left_n, r.right_n) for r in model.reference_equilibria]
 
-    for method in ("fast", "newton"):
-        rs = []
-        med, _ = median_time(lambda i, m=method, rs=rs: rs.append(solver.solve(*STATIONARY, method=m)), 3 * reps + 1)
-        r = rs[-1]
-        print(f"solve stationary 2620 N, {method:6s}: {med * 1e3:7.1f} ms, Z_G {r.z.round(9).tolist()} mm, "
-              f"evaluations {r.extra['evaluations_fast']} tabulated + {r.extra['evaluations_exact']} exact, "
-              f"residual {r.residual_n:.2e} N")
-    t = time.perf_counter()
-    ez = lp.zero_load_equilibrium(solver.reduced_callback((0, 0, 0), (0, 0, 0), q="exact", k="exact"),
-                                  np.array([model.design_z_g_mm] * 2), RESIDUAL_N)
-    ep = lp.loading_path(exact, ez, RESIDUAL_N)
-    dt = time.perf_counter() - t
-    print(f"the rule on exact residuals throughout: {dt:.2f} s, {ep.evaluations} evaluations, "
-          f"Z_G {ep.z_mm.round(9).tolist()} mm")
+    # -- position analysis, one side
+    ks, rk = kern.kernel_sides.left, ref.kin.left
+    zs = 20.0 + 180.0 * np.random.default_rng(0).random(1000)
+    show("position analysis, one side, from the set-up's anchors (random Z_G in the travel; us)",
+         interleaved({"kernel (KernelSide.row)": lambda i: ks.row(zs[i % 1000]),
+                      "reference (SideKinematics.solve)": lambda i: rk.solve(zs[i % 1000])}, rounds, 50), 1e6, "us")
 
-    loads = [((0.0, 0.0, f), (0.0, 0.0, f)) for f in np.linspace(0.0, 5000.0, 51)]
-    t = time.perf_counter()
-    solver.sweep(loads)
-    print(f"sweep of 51 loads (0-5000 N): {time.perf_counter() - t:.2f} s")
-    for method in ("grid", "hooke-jeeves"):
-        t = time.perf_counter()
-        r = solver.solve(*STATIONARY, method=method, z0=(115.0, 107.0))
-        print(f"{method} from z0 = (115, 107) mm: {(time.perf_counter() - t) * 1e3:.0f} ms, {r.evaluations} evaluations, "
-              f"|dZ| {np.max(np.abs(r.z - ep.z_mm)):.2e} mm")
+    # -- solves, the whole call
+    show("solve, the whole call a user makes, Table 2's cases in turn (ms)",
+         interleaved({"kernel fast": lambda i: kern.solve(*cases[i % len(cases)], method="fast"),
+                      "reference fast": lambda i: ref.solve(*cases[i % len(cases)], method="fast"),
+                      "kernel newton (exact finish)": lambda i: kern.solve(*cases[i % len(cases)]),
+                      "reference newton": lambda i: ref.solve(*cases[i % len(cases)])}, rounds, 5))
+    kt = kern.fast.kernel
+    zero = kern.zero_load_state()
+    fl, fr = (np.asarray(f, float) for f in STATIONARY)
+    st, _, _, _, info = kt.rule(zero.z_mm, fl, fr, 1e-9)
+    ev = interleaved({"loading-path kernel alone": lambda i: kt.rule(zero.z_mm, fl, fr, 1e-9),
+                      "one eq. (13) evaluation + Jacobian": lambda i: kt.evaluation(zero.z_mm, fl, fr),
+                      "kernel fast solve, whole call": lambda i: kern.solve(fl, fr, method="fast"),
+                      "... and reading its elements": lambda i: kern.solve(fl, fr, method="fast").elements}, rounds, 20)
+    show(f"where the fast call's time goes (stationary 2620 N; the path takes {int(info[0])} evaluations, "
+         f"{int(info[1])} load steps; us)", ev, 1e6, "us")
+
+    # -- batches
+    import numba
+
+    rng = np.random.default_rng(7)
+    n = 10000
+    bl = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
+    br = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
+    kern.solve_batch(bl[:8], br[:8])
+    cores = numba.get_num_threads()
+
+    def one_core(i):
+        numba.set_num_threads(1)
+        try:
+            kern.solve_batch(bl, br)
+        finally:
+            numba.set_num_threads(cores)
+    res = interleaved({f"kernel, {cores} threads": lambda i: kern.solve_batch(bl, br),
+                       "kernel, 1 thread": one_core,
+                       "reference (numpy)": lambda i: ref.solve_batch(bl, br)}, max(3, rounds // 5))
+    show("solve_batch, 10 000 random cases (s per batch)", res, 1.0, "s ")
+    for k, (wmin, wmed, _, _) in res.items():
+        print(f"  {k:34s} {n / wmin:10.0f} / {n / wmed:10.0f} cases/s (best / median)")
+    m = 10 ** 5 if args.quick else 10 ** 6
+    dt, before, after, conv = child(MILLION.format(model=str(MODEL), n=m))
+    print(f"solve_batch, {m} cases in a child process: {dt:.2f} s ({dt / m * 1e6:.2f} us per case, "
+          f"{m / dt:.0f} cases/s), peak RSS {before:.0f} MB before, {after:.0f} MB after "
+          f"(inputs {2 * m * 3 * 8 / 2 ** 20:.0f} MB), converged {int(conv)}")
+
+    # -- a study sample: new variant, new solver, Z_G at the reference loads
+    params = [q for q in hardpoint_parameters(model) if not q.startswith(f"hp:{model.contact_point}:")]
+    srng = np.random.default_rng(2022)
+
+    def sample(i, kernels=True):
+        values = {q: nominal_value(model, q) + float(srng.normal(0.0, 0.5 / 3)) for q in params}
+        mv = variant(model, values)
+        s = AnalyticSolver(mv, kernels=kernels)
+        return [s.solve(left, right, method="fast") for left, right in cases]
+
+    def variant_only(i):
+        variant(model, {q: nominal_value(model, q) + float(srng.normal(0.0, 0.5 / 3)) for q in params})
+    fns = {"variant() alone (not the solver)": variant_only, "kernel: variant + set-up + 5 solves": sample}
+    if args.reference:
+        fns["reference: the same"] = lambda i: sample(i, kernels=False)
+    show("study sample, reference model, hardpoints at 0.5 mm 3 sigma (ms)", interleaved(fns, max(3, rounds // 2)))
+
+    if args.reference:
+        for method in ("grid", "hooke-jeeves"):
+            t = time.perf_counter()
+            r = kern.solve(*STATIONARY, method=method, z0=(115.0, 107.0))
+            print(f"{method} from z0 = (115, 107) mm: {(time.perf_counter() - t) * 1e3:.0f} ms, {r.evaluations} evaluations")
 
 
 if __name__ == "__main__":

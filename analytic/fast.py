@@ -25,7 +25,9 @@ analytic/virtual_work.py, the same function as the exact path's.
 from __future__ import annotations
 
 import functools
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,8 +41,20 @@ MAX_DEGREE = 384
 EDGE_MARGIN_MM = 1.0
 MAX_ITERATIONS = 60
 MAX_STEP_MM = 15.0
-# solve_batch on the kernel works in chunks of this many cases (its temporaries stay bounded)
+# solve_batch on the kernel works in chunks of at most this many cases, on batch_threads() threads
 BATCH_CHUNK = 65536
+MIN_THREAD_CASES = 256
+
+
+def batch_threads() -> int:
+    """Threads for solve_batch: every core this process may use (ANALYTIC_BATCH_THREADS overrides)."""
+    env = os.environ.get("ANALYTIC_BATCH_THREADS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:       # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 @functools.lru_cache(maxsize=8)
@@ -311,7 +325,7 @@ class FastAnalytic:
                            time.perf_counter() - t0)
 
     def _solve_batch_kernel(self, fl: np.ndarray, fr: np.ndarray, z: np.ndarray, tol: float, t0: float) -> BatchResult:
-        """solve_batch on the kernel (analytic/kernels/_equilibrium.batch): the same per-case Newton
+        """solve_batch on the kernel (analytic/kernels/_equilibrium.batch, on batch_threads() threads): the same per-case Newton
         (step capped at MAX_STEP_MM, backtracking on |F| inside [lo, hi]) on all cores, in chunks of
         BATCH_CHUNK cases (bounded memory), BLAS threads pinned to one (threadpoolctl; the kernel uses
         none, the fallbacks' numpy does).  A case the Newton cannot finish (a kink, the travel end,
@@ -330,11 +344,21 @@ class FastAnalytic:
         iters = np.zeros(n, dtype=np.int64)
         res = np.empty(n)
         lo, hi = float(self.lo), float(self.hi)
+        def run(a: int) -> None:
+            b = min(n, a + chunk)
+            E.batch(fl[a:b], fr[a:b], kt.tc, kt.td, kt.tr, kt.wi, kt.wf, float(tol), lo, hi, z[a:b],
+                    status[a:b], iters[a:b], res[a:b], MAX_STEP_MM, MAX_ITERATIONS)
+
+        threads = batch_threads() if n >= 2 * MIN_THREAD_CASES else 1
+        # chunks: at most BATCH_CHUNK cases, at least a few per thread (balance)
+        chunk = max(MIN_THREAD_CASES, min(BATCH_CHUNK, -(-n // (4 * threads))))
         with threadpool_limits(limits=1, user_api="blas"):
-            for a in range(0, n, BATCH_CHUNK):
-                b = min(n, a + BATCH_CHUNK)
-                E.batch(fl[a:b], fr[a:b], kt.tc, kt.td, kt.tr, kt.wi, kt.wf, float(tol), lo, hi, z[a:b],
-                        status[a:b], iters[a:b], res[a:b], MAX_STEP_MM, MAX_ITERATIONS)
+            if threads == 1:
+                for a in range(0, n, chunk):
+                    run(a)
+            else:
+                with ThreadPoolExecutor(max_workers=threads) as pool:
+                    list(pool.map(run, range(0, n, chunk)))
             outside = np.zeros(n, dtype=bool)
             rest = np.flatnonzero(status != E.OK)
             if len(rest):

@@ -58,7 +58,8 @@ def interleaved(fns: dict, rounds: int, inner: int = 1) -> dict:
 def show(title: str, res: dict, unit: float = 1e3, label: str = "ms") -> None:
     print(title)
     for k, (wmin, wmed, cmin, cmed) in res.items():
-        print(f"  {k:34s} wall {wmin * unit:9.3f} / {wmed * unit:9.3f} {label}   CPU {cmin * unit:9.3f} / {cmed * unit:9.3f} {label}")
+        print(f"  {k:34s} wall {wmin * unit:9.3f} / {wmed * unit:9.3f} {label}   "
+              f"CPU {cmin * unit:9.3f} / {cmed * unit:9.3f} {label}")
 
 
 FRESH = """
@@ -151,21 +152,21 @@ def main() -> None:
          f"{int(info[1])} load steps; us)", ev, 1e6, "us")
 
     # -- batches
-    import numba
+    from analytic.fast import batch_threads
 
     rng = np.random.default_rng(7)
     n = 10000
     bl = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
     br = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
     kern.solve_batch(bl[:8], br[:8])
-    cores = numba.get_num_threads()
+    cores = batch_threads()
 
     def one_core(i):
-        numba.set_num_threads(1)
+        os.environ["ANALYTIC_BATCH_THREADS"] = "1"
         try:
             kern.solve_batch(bl, br)
         finally:
-            numba.set_num_threads(cores)
+            del os.environ["ANALYTIC_BATCH_THREADS"]
     res = interleaved({f"kernel, {cores} threads": lambda i: kern.solve_batch(bl, br),
                        "kernel, 1 thread": one_core,
                        "reference (numpy)": lambda i: ref.solve_batch(bl, br)}, max(3, rounds // 5))

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from comparison.core.loading_path import (
     FLOW_STEP_CONVEX_MM,
@@ -438,7 +438,8 @@ def _batch_case(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, max_step, max_iter):
         for _ in range(40):
             zt[0] = min(hi, max(lo, z[0] + t * dz[0]))
             zt[1] = min(hi, max(lo, z[1] + t * dz[1]))
-            if not evaluate(zt[0], zt[1], fl, fr, tc, td, tr, wi, wf, False, ev, vl, dvl, vr, dvr):
+            # the trial with its Jacobian: an accepted step (the rule) needs no second evaluation
+            if not evaluate(zt[0], zt[1], fl, fr, tc, td, tr, wi, wf, True, ev, vl, dvl, vr, dvr):
                 return FALLBACK, it, math.inf
             qt[0] = ev[0] + ev[2]
             qt[1] = ev[1] + ev[3]
@@ -449,17 +450,17 @@ def _batch_case(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, max_step, max_iter):
         if not ok:
             return STALLED, it, max(abs(q[0]), abs(q[1]))
         z[0], z[1] = zt[0], zt[1]
-        evaluate(z[0], z[1], fl, fr, tc, td, tr, wi, wf, True, ev, vl, dvl, vr, dvr)
         _qk(ev, 1.0, q, k)
     return STALLED, max_iter, max(abs(q[0]), abs(q[1]))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def batch(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, status, iters, res, max_step, max_iter):
-    """Every case of a chunk on all cores (numba prange; each case independent, so the results do
-    not depend on the number of threads)."""
+    """Every case of a chunk (each case independent: the results do not depend on how the cases
+    are split between threads).  It releases the GIL, so the caller runs chunks on all cores from
+    Python threads (a prange version compiled ~10 s longer for the same speed)."""
     n = fl.shape[0]
-    for i in prange(n):
+    for i in range(n):
         st, it, r = _batch_case(fl[i], fr[i], tc, td, tr, wi, wf, tol, lo, hi, z[i], max_step, max_iter)
         status[i] = st
         iters[i] = it

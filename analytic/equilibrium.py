@@ -423,7 +423,7 @@ class AnalyticSolver:
 
     def _inside(self, z: np.ndarray) -> bool:
         lo, hi = self.travel
-        return bool(np.all(z >= lo) and np.all(z <= hi))
+        return bool(lo <= z[0] <= hi and lo <= z[1] <= hi)      # z = (Z_Gs, Z_Gd); NaN is outside
 
     def _rule(self, fl, fr, z0, tol) -> lp.PathResult:
         """The rule's answer: loading path without z0, local Newton with it, on the fast route

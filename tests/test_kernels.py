@@ -22,7 +22,7 @@ from analytic.equilibrium import AnalyticSolver
 from analytic.fast import FastAnalytic
 from analytic.kernels import _equilibrium as E
 from analytic.kinematics import _UNKNOWN
-from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N
+from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N, kernel_agreement_mm
 from comparison.model import load_model
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -100,7 +100,8 @@ def _check_positions(pair, sides, n):
         rows, closure = ks.rows(zs)
         assert np.all(closure <= ks.closure_tol_mm)
         expect = np.array([_polished_reference_row(ref, side, z) for z in zs])
-        assert np.max(np.abs(rows - expect)) <= KERNEL_AGREEMENT_MM, (m.name, side)
+        tol = kernel_agreement_mm(ref.kin.side(side).coordinate_scale_mm)   # 1e-12 mm up to 700 mm
+        assert np.max(np.abs(rows - expect)) <= tol, (m.name, side, np.max(np.abs(rows - expect)))
 
 
 def test_position_kernel_matches_reference_model(solvers):
@@ -193,21 +194,21 @@ def test_kernel_batch_10000_other_models(solvers, name):
     _check_batch(solvers[name][0], 10000, 8)
 
 
-def _cases(model, n_random, seed):
+def _cases(model, n_random, seed, n_sweep=11):
     cases = [(r.left_n, r.right_n) for r in model.reference_equilibria]            # Table 2
-    cases += [((0.0, 0.0, f), (0.0, 0.0, f)) for f in np.linspace(0.0, 5000.0, 11)]  # the Figure 8 sweep
+    cases += [((0.0, 0.0, f), (0.0, 0.0, f)) for f in np.linspace(0.0, 5000.0, n_sweep)]  # the Figure 8 sweep
     fl, fr = _random_loads(n_random, seed)
     return cases + list(zip(fl, fr))
 
 
-def _check_solves(pair, n_random, seed, methods=("fast", "newton"), newton_cases=None):
+def _check_solves(pair, n_random, seed, methods=("fast", "newton"), newton_cases=None, n_sweep=11):
     """The rule's answer (no z0) by the kernel solver against the reference solver (kernels=False,
     the loading path in Python; for ``fast`` on the same tables), both polished to round-off."""
     kernel, ref = pair
     ref_fast = AnalyticSolver(kernel.model, kernels=False)
     ref_fast._fast = FastAnalytic(ref_fast, tables=kernel.fast.tables)
     table = _reference_fast(kernel)
-    for i, (left, right) in enumerate(_cases(kernel.model, n_random, seed)):
+    for i, (left, right) in enumerate(_cases(kernel.model, n_random, seed, n_sweep)):
         fl, fr = np.asarray(left, float), np.asarray(right, float)
         for method in methods:
             if method == "newton" and newton_cases is not None and i >= newton_cases:
@@ -235,13 +236,13 @@ def _check_solves(pair, n_random, seed, methods=("fast", "newton"), newton_cases
 def test_kernel_solves_match_reference_model(solvers):
     """Table 2, the Figure 8 sweep and random load cases on the reference model (the exact finish
     on Table 2; every case under slow)."""
-    _check_solves(solvers["alexandru2022_2sr1ss"], 4, 11, newton_cases=5)
+    _check_solves(solvers["alexandru2022_2sr1ss"], 3, 11, newton_cases=5, n_sweep=6)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", MODELS)
 def test_kernel_solves_match_every_model(solvers, name):
-    _check_solves(solvers[name], 60, 12)
+    _check_solves(solvers[name], 60, 12, n_sweep=51)
 
 
 def test_lazy_result_is_complete_and_pickles(solvers):

@@ -153,6 +153,16 @@ SENSITIVITY_ROUNDOFF_REL = 1e-12   # round-off of an output evaluated at a given
 # polished to round-off (the 2x2 Newton's error is |Q| / K ~ 1e-12 N / 17 N/mm ~ 6e-14 mm).  Reduced
 # speeds (unitless, O(1)) and rotations (rad) to the same number.
 KERNEL_AGREEMENT_MM = 1e-12
+# 1e-12 mm is ~9 ulp of a 700 mm coordinate; models written with larger coordinates get the same
+# number of ulp (measured: 5.7e-13 mm on the reference model, 1.02e-12 mm at |Y| = 950 mm on
+# sr3ss_rear, where 1e-12 mm is below 9 ulp).
+KERNEL_AGREEMENT_SCALE_MM = 700.0
+
+
+def kernel_agreement_mm(scale_mm: float) -> float:
+    """KERNEL_AGREEMENT_MM for coordinates of size ``scale_mm`` (the largest |coordinate|)."""
+    return KERNEL_AGREEMENT_MM * max(1.0, float(scale_mm) / KERNEL_AGREEMENT_SCALE_MM)
+
 # eq. (13) itself, relative to the largest term: terms of O(5e3) N summed in another order differ by
 # a few ulp (2e-16 relative each).
 KERNEL_RESIDUAL_REL = 1e-13

@@ -65,6 +65,19 @@ def _nodes(degree: int) -> np.ndarray:
     return x
 
 
+@functools.lru_cache(maxsize=8)
+def _interpolation(degree: int) -> np.ndarray:
+    """The matrix taking values at :func:`_nodes` to Chebyshev coefficients: interpolation at
+    degree + 1 points of the first kind (what chebfit's least squares gives there, by the discrete
+    orthogonality of T_k at those points: c_k = (2 - [k = 0]) / n sum_j T_k(x_j) f_j)."""
+    x = _nodes(degree)
+    n = degree + 1
+    m = np.cos(np.outer(np.arange(n), np.arccos(x))) * (2.0 / n)
+    m[0] *= 0.5
+    m.flags.writeable = False
+    return m
+
+
 class SideTable:
     """Chebyshev series of one side's columns (analytic/virtual_work.Columns) over [lo, hi]."""
 
@@ -106,7 +119,7 @@ class SideTable:
     def _fit(self, degree: int) -> np.ndarray:
         x = _nodes(degree)
         values = self._rows(self._z(x))      # continuation along the nodes
-        return C.chebfit(x, values, degree)
+        return _interpolation(degree) @ values
 
     def _check(self, coef: np.ndarray, degree: int) -> float:
         x = _nodes(degree)

@@ -16,7 +16,6 @@ those; a model with anything else (e.g. new chain types) is left to the referenc
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
@@ -147,7 +146,7 @@ class KernelSide:
 
     def _check(self, z: float) -> None:
         a_lo, a_hi = self.assembly_range_mm
-        if not math.isfinite(z) or not a_lo <= z <= a_hi:
+        if not a_lo <= z <= a_hi:         # NaN fails too
             raise AssemblyError(f"{self.side} side: the mechanism does not assemble at Z_G = {z:.6g} mm "
                                 f"(it assembles over [{a_lo:.6f}, {a_hi:.6f}] mm)")
 
@@ -165,8 +164,16 @@ class KernelSide:
         return out, closure
 
     def row(self, z: float) -> np.ndarray:
-        """The columns at one height."""
-        return self.rows(np.array([z]))[0][0]
+        """The columns at one height (the one-height form of :meth:`rows`, with less Python around it)."""
+        z = float(z)
+        self._check(z)
+        out = np.empty((1, self.ncols))
+        closure = np.empty(1)
+        a_s, a_ds, a_phi, n = self.anchors
+        st, _ = K.rows_at(np.array([z]), a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi, self.ncols, out, closure)
+        if st != K.OK:
+            raise status_error(self.side, z, st)
+        return out[0]
 
     def solve(self, z: float):
         """(s, ds, points (n, 3), speeds (n, 3), rotations, rates, (axis, d axis, K, dK), closure)

@@ -9,14 +9,22 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
     rotations about N0, 1 translation along the axis), so the strut needs no closure row;
   - else the first SR arm: world -> arm (hinge about its chassis axis) -> carrier (ball
     joint at the arm's carrier point);
-  - else (SS links only, e.g. 5SS) a free carrier.
+  - else (SS links only, e.g. 5SS) a free carrier;
+  - a carrier joined to the body is always the root: world -> carrier on a hinge about the
+    ``carrier_revolute`` axis (stiffness = its bushings) or on a ball joint at the
+    ``carrier_spherical`` ball centre; the other chains (SS links, drop links) close loops.
   Every other SR arm and every anti-roll-bar lever is a hinge body under the world.  Rooting
   the carrier on a chain keeps the unknowns to 4 + (other arms, levers) per side instead of
   6 + ..., and the root needs no closure row.
 * loop closures: the other SR arms' ball joints are ``equality/connect`` between a
   carrier site and an arm site; SS chains and drop links are spatial tendons between
   their two sites held at their design length by ``equality/tendon`` (MuJoCo has no
-  distance equality; a link body would add an idle spin mode, engine-notes.md); a second
+  distance equality; a link body would add an idle spin mode, engine-notes.md); an SS link
+  that carries points (``link_points``) is a body instead, under the world at its chassis
+  point, on two hinges about the model's universal-joint axes (the first fixed to the chassis,
+  the second turning with the first: MuJoCo applies a body's joints in order), closed to the
+  carrier by ``equality/connect`` at its carrier point (its spin is fixed by the hinges, so no
+  idle mode); a second
   strut is a rod + sleeve (ball + slide) whose sleeve is welded to the carrier
   (``equality/weld``, 6 rows for 4 dof).
 * elements are MuJoCo's own passive forces:
@@ -28,6 +36,12 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
     d_0 = 0: one tendon spring per breakpoint with a one-sided dead band
     ``springlength="L_c - d_j inf"`` (bump) or ``"0 L_c + d_j"`` (rebound); a spring with
     the eq. (42) law is both sets about L_free (the same law in compression and tension);
+  - a tabulated law (``law = "table"``, knots d_i, F_i, slopes s_i): the same sum of dead-band
+    springs, one per knot where the slope changes by s_j - s_(j-1) (a stiffness < 0 where the law
+    softens: MuJoCo takes it), plus, for a spring, its first piece F_0 + s_0 (d - d_0) as a plain
+    tendon spring of stiffness s_0 about the length L_free - d_0 + F_0/s_0 (a preload shifts that
+    length; a flat first piece is a constant force, a pair of springs of stiffness +1 and -1 whose
+    lengths differ by F_0), see :func:`table_tendons`;
   - bushing: hinge ``stiffness`` with ``springref`` 0 (the design);
   - anti-roll bar: fixed tendon q_l - (u_r . u_l) q_r over the two lever hinges (u the
     lever axes): the relative rotation of the lever ends about the left lever's axis, one
@@ -51,7 +65,7 @@ import numpy as np
 
 from comparison.core.conventions import unit, up_sign
 from comparison.core.errors import ModelError
-from comparison.core.model import SIDES, SuspensionModel
+from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
 MJCF_FILENAME = "half_car.xml"
 
@@ -79,7 +93,7 @@ class MjcfBuild:
     # closure name -> (kind, meta): "connect" (chain, side) | "tendon" (link key, ends)
     closures: dict[str, dict] = field(default_factory=dict)
     ball_chain: str = ""           # chain whose carrier joint is in the tree ("" for a free carrier)
-    root_kind: str = "SR"          # how the tree carries the carrier: "SR" | "strut" | "free"
+    root_kind: str = "SR"          # how the tree carries the carrier: "SR" | "strut" | "free" | a carrier joint type
 
 
 def _f(x: float) -> str:
@@ -94,6 +108,39 @@ def eq42_slopes(d: list[float], k: list[float]) -> list[float]:
     """Slopes of the three segments of eq. (42) (the last one continues beyond d_III)."""
     f = [ki * di for ki, di in zip(k, d)]
     return [k[0], (f[1] - f[0]) / (d[1] - d[0]), (f[2] - f[1]) / (d[2] - d[1])]
+
+
+def table_tendons(kind: str, ref_mm: float, d_pts, f_pts) -> list[tuple[str, float, str]]:
+    """The tendon springs (tag, stiffness N/mm, springlength text) whose sum is a tabulated law
+    along a line element of reference length ``ref_mm`` (free or contact length).
+
+    With s_j the slope of piece j and d = ref - L (spring, bump stop) or L - ref (rebound):
+    F(d) = F_0 + s_0 (d - d_0) + sum_j (s_j - s_(j-1)) max(0, d - d_j) (spring; outside the table
+    the end pieces continue), F(d) = sum_j (s_j - s_(j-1)) max(0, d - d_j), s_(-1) = 0, d_0 = 0
+    (stop).  MuJoCo's tendon spring is -k (L - lo) below lo, -k (L - hi) above hi, 0 between:
+    max(0, ref - d_j - L) is the band "ref - d_j inf" (dropped when ref - d_j <= 0: a length is
+    never below it), max(0, L - ref - d_j) the band "0 ref + d_j"."""
+    d = [float(x) for x in d_pts]
+    f = [float(x) for x in f_pts]
+    s = [(f[i + 1] - f[i]) / (d[i + 1] - d[i]) for i in range(len(d) - 1)]
+    out: list[tuple[str, float, str]] = []
+    first = 0
+    if kind == "spring":
+        if s[0] != 0.0:
+            length = ref_mm - d[0] + f[0] / s[0]
+            out.append(("b", s[0], f"{_f(length)} {_f(length)}"))
+        elif f[0] != 0.0:   # a constant force F_0: -(L - (ref + F_0)) + (L - ref)
+            out += [("b", 1.0, f"{_f(ref_mm + f[0])} {_f(ref_mm + f[0])}"), ("n", -1.0, f"{_f(ref_mm)} {_f(ref_mm)}")]
+        first = 1
+    for j in range(first, len(s)):
+        dk = s[j] - (s[j - 1] if j else 0.0)
+        if dk == 0.0:
+            continue
+        if kind == "rebound_stop":
+            out.append((str(j), dk, f"0 {_f(ref_mm + d[j])}"))
+        elif ref_mm - d[j] > 0.0:
+            out.append((str(j), dk, f"{_f(ref_mm - d[j])} inf"))
+    return out
 
 
 def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, indent: str,
@@ -120,11 +167,34 @@ def _arm_body(b: MjcfBuild, c, P: dict, side: str, is_root: bool, k: float, inde
     return out + inner + [f"{indent}</body>"]
 
 
+def _link_body(b: MjcfBuild, c, P: dict, axes: tuple[np.ndarray, np.ndarray], side: str, indent: str) -> list[str]:
+    """MJCF body of an SS link that carries points: two hinges at its chassis point about the
+    universal joint's axes (chassis-fixed, then link-fixed), sites at its carrier point and its
+    link points.  The caller adds the connect that closes it on the carrier."""
+    sfx = f"_{side}"
+    a = P[c.chassis_points[0]]
+    jn = f"{c.name}{sfx}"
+    cp = P[c.carrier_point] - a
+    b.owner[jn] = b.owner[f"{jn}_cross"] = b.owner[f"{jn}_spin"] = b.owner[f"{jn}_geom"] = f"chain '{c.name}'"
+    out = [f'{indent}<body name="{jn}" pos="{_v(a)}">',
+           f'{indent}  <joint name="{jn}_cross" type="hinge" axis="{_v(axes[0])}"/>',
+           f'{indent}  <joint name="{jn}_spin" type="hinge" axis="{_v(axes[1])}"/>',
+           f'{indent}  <geom name="{jn}_geom" type="capsule" fromto="0 0 0 {_v(cp)}" mass="{_f(ARM_MASS_T)}"/>',
+           f'{indent}  <site name="{c.name}_{c.carrier_point}{sfx}" pos="{_v(cp)}"/>']
+    for p in c.link_points:
+        gn = f"{jn}_{p}"
+        b.owner[gn] = f"chain '{c.name}' link point '{p}'"
+        out += [f'{indent}  <geom name="{gn}" type="capsule" fromto="0 0 0 {_v(P[p] - a)}" mass="1e-6"/>',
+                f'{indent}  <site name="{p}{sfx}" pos="{_v(P[p] - a)}"/>']
+    return out + [f"{indent}</body>"]
+
+
 def tree_root(model: SuspensionModel):
     """The chain whose joints carry the carrier in the kinematic tree: the first strut
     (ball at N0 + slide along the damper axis), else the first SR arm (hinge + ball), else
-    None (a free carrier closed by SS links only).  Each removes the most closure rows."""
-    for kind in ("strut", "SR"):
+    None (a free carrier closed by SS links only).  Each removes the most closure rows.  A carrier
+    joined to the body (carrier_revolute, carrier_spherical) is always the root."""
+    for kind in (*CARRIER_JOINT_TYPES, "strut", "SR"):
         for c in model.chains:
             if c.type == kind:
                 return c
@@ -153,6 +223,23 @@ def _strut_body(b: MjcfBuild, c, P: dict, side: str, indent: str, inner: list[st
     return out + inner + [f"{indent}</body>"]
 
 
+def _carrier_joint(b: MjcfBuild, c, P: dict, side: str, k: float, indent: str) -> list[str]:
+    """The carrier's own joint to the world: a hinge about a carrier_revolute chain's axis (its
+    stiffness the chain's bushings, like an SR arm's) or a ball at a carrier_spherical chain's
+    ball centre; the carrier body's origin is chassis_points[0]."""
+    sfx = f"_{side}"
+    if c.type == "carrier_revolute":
+        a, bb = P[c.chassis_points[0]], P[c.chassis_points[1]]
+        u = unit(bb - a, f"chain '{c.name}' axis {c.chassis_points[0]}->{c.chassis_points[1]}")
+        jn = f"{c.name}{sfx}"
+        b.joint_sign[jn] = up_sign(u, a, P[c.carrier_point], f"chain '{c.name}' ({side})")
+        b.owner[jn] = f"chain '{c.name}'"
+        return [f'{indent}  <joint name="{jn}" type="hinge" axis="{_v(u)}" stiffness="{_f(k)}" springref="0"/>']
+    jn = f"{c.name}_ball{sfx}"
+    b.owner[jn] = f"chain '{c.name}'"
+    return [f'{indent}  <joint name="{jn}" type="ball"/>']
+
+
 def strut_axis(c, P: dict) -> np.ndarray:
     """Design direction of a strut's damper axis, unit(N0 - N)."""
     return unit(P[c.chassis_points[0]] - P[c.carrier_point], f"chain '{c.name}' damper axis")
@@ -166,7 +253,11 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
     rows: a test of each tree, not a modelling choice)."""
     sr = [c for c in model.chains if c.type == "SR"]
     struts = [c for c in model.chains if c.type == "strut"]
-    if root is None:
+    joint_chain = next((c for c in model.chains if c.type in CARRIER_JOINT_TYPES), None)
+    if joint_chain is not None and root not in (None, joint_chain.name):
+        raise ModelError(f"MuJoCo tree root '{root}' of model '{model.name}': the carrier is joined to the body by "
+                         f"chain '{joint_chain.name}' ({joint_chain.type}), which is always the root")
+    if root is None or joint_chain is not None:
         root = tree_root(model)
     elif root == "free" and root not in {c.name for c in model.chains}:
         root = None
@@ -203,6 +294,8 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
         site_body.update({p: carrier for p in carrier_pts})
         for c in sr:
             site_body.update({p: f"{c.name}{sfx}" for p in c.arm_points})
+        for c in model.chains:
+            site_body.update({p: f"{c.name}{sfx}" for p in c.link_points})
         for lv in model.levers:
             site_body[lv.end] = f"{lv.name}{sfx}"
 
@@ -217,13 +310,16 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             o, ci = gc, "    "
             joint = [f'{ci}  <freejoint name="{carrier}_free"/>']
             b.owner[f"{carrier}_free"] = "the carrier (free joint, closed by the SS links)"
+        elif root.type in CARRIER_JOINT_TYPES:
+            o, ci = P[root.chassis_points[0]], "    "
+            joint = _carrier_joint(b, root, P, side, bushing_k.get(root.name, 0.0), ci)
         elif root.type == "SR":
             o, ci = P[root.carrier_point], "      "
             joint = [f'{ci}  <joint name="{root.name}_ball{sfx}" type="ball"/>']
         else:
             o, ci = P[root.carrier_point], "      "
             joint = [f'{ci}  <joint name="{root.name}_slide{sfx}" type="slide" axis="{_v(strut_axis(root, P))}"/>']
-        parent = np.zeros(3) if root is None else P[root.chassis_points[0]]
+        parent = np.zeros(3) if root is None or root.type in CARRIER_JOINT_TYPES else P[root.chassis_points[0]]
         inner = [f'{ci}<body name="{carrier}" pos="{_v(o - parent)}">', *joint,
                  f'{ci}  <geom name="wheel{sfx}" type="cylinder" fromto="{_v(gc - o - WHEEL_HALF_WIDTH_MM * ax)} '
                  f'{_v(gc - o + WHEEL_HALF_WIDTH_MM * ax)}" size="{_f(model.wheel_radius_mm)}" '
@@ -238,7 +334,7 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
         for p in carrier_pts:
             inner.append(f'{ci}  <site name="{p}{sfx}" pos="{_v(P[p] - o)}"/>')
         inner.append(f"{ci}</body>")
-        if root is None:
+        if root is None or root.type in CARRIER_JOINT_TYPES:
             world += inner
         elif root.type == "SR":
             world += _arm_body(b, root, P, side, True, bushing_k.get(root.name, 0.0), "    ", inner)
@@ -263,6 +359,16 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             b.owner[eq] = f"chain '{c.name}'"
             b.closures[eq] = {"kind": "weld", "chain": c.name, "side": side}
 
+        for c in model.chains:
+            if c.type != "SS" or not c.link_points:
+                continue
+            world += _link_body(b, c, P, g.universal_axes[c.name], side, "    ")
+            eq = f"{c.name}_carrier{sfx}"
+            equalities.append(f'    <connect name="{eq}" site1="{c.carrier_point}{sfx}" '
+                              f'site2="{c.name}_{c.carrier_point}{sfx}"/>')
+            b.owner[eq] = f"chain '{c.name}'"
+            b.closures[eq] = {"kind": "connect", "chain": c.name, "side": side}
+
         for lv in model.levers:
             axis = g.lever_axes[lv.name]
             jn = f"{lv.name}{sfx}"
@@ -277,7 +383,7 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
 
         # SS links (chains and drop links): tendon held at its design length
         links = [(f"chain '{c.name}'", c.name, c.chassis_points[0], c.carrier_point)
-                 for c in model.chains if c.type == "SS"]
+                 for c in model.chains if c.type == "SS" and not c.link_points]
         links += [(f"drop link '{lv.link_name}' of lever '{lv.name}'", lv.link_name, lv.end, lv.link_point)
                   for lv in model.levers]
         for what, name, p0, p1 in links:
@@ -299,7 +405,15 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
             unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
             path = f'<site site="{p0}{sfx}"/><site site="{p1}{sfx}"/>'
             names: list[str] = []
-            if e.type == "spring" and e.params.get("law", "linear") == "linear":
+            if e.params.get("law") == "table":
+                tab = ("deflection_mm", "spring") if e.type == "spring" else ("deformation_mm", "stop")
+                ref = float(e.params["free_length_mm" if e.type == "spring" else "contact_length_mm"])
+                for tag, k, band in table_tendons(e.type, ref, e.params[tab[0]], e.params["force_n"]):
+                    tn = f"{key}_t{tag}"
+                    tendons.append(f'    <spatial name="{tn}" stiffness="{_f(k)}" springlength="{band}" '
+                                   f'class="{tab[1]}">{path}</spatial>')
+                    names.append(tn)
+            elif e.type == "spring" and e.params.get("law", "linear") == "linear":
                 k, lf = float(e.params["stiffness_n_per_mm"]), float(e.params["free_length_mm"])
                 tendons.append(f'    <spatial name="{key}" stiffness="{_f(k)}" springlength="{_f(lf)}" '
                                f'class="spring">{path}</spatial>')

@@ -41,9 +41,15 @@ forces and load (tested).
 * ``{chain}_chassis_{side}``: force the chassis joint applies to the arm/link at
   ``point_mm`` (SR: ``chassis_points[0]``, on the pivot axis; SS: the chassis point).  SR
   also ``moment_nmm``: the pivot's moment about ``point_mm``, without its component along
-  the pivot axis (the bushing's torque, reported under ``elements``).
+  the pivot axis (the bushing's torque, reported under ``elements``); an SS link that carries
+  points also ``moment_nmm``, its universal joint's moment about ``point_mm`` (normal to both
+  cross axes: the joint is free about them).
 * ``{lever}_chassis_{side}``: the same for an anti-roll-bar lever (its axial moment is the
   bar's torque).
+* carrier_revolute / carrier_spherical chains: ``{chain}_carrier_{side}`` and
+  ``{chain}_chassis_{side}`` (the same joint) the force the chassis applies to the carrier at the
+  joint origin ``chassis_points[0]``; a revolute one also ``moment_nmm`` without its component
+  along the axis (the bushing's torque, under ``elements``).
 * strut chains (McPherson): ``{chain}_chassis_{side}`` the top-mount force the chassis applies
   to the damper rod at N0; ``{chain}_carrier_{side}`` the force (and moment about N0, ~0) the
   rod applies to the carrier at N0, ``axis`` the current damper axis and ``axial_n`` the
@@ -64,7 +70,7 @@ import pinocchio as pin
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.core.loading_path import PathResult, eigenvalues, loading_path, local_newton, paths_on_rays, zero_load_equilibrium
-from comparison.core.model import SIDES, SuspensionModel
+from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
@@ -311,7 +317,7 @@ class PinocchioSolver:
     def _reduced_at(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> ReducedState:
         _, ev, _, _, _, Q, K = self._state(z, loads)
         return ReducedState(z_mm=np.array(z, dtype=float), q_n=Q, k_n_per_mm=K,
-                            closure_mm=float(np.max(np.abs(ev.c))))
+                            closure_mm=float(np.max(np.abs(ev.c), initial=0.0)))
 
     def _callback(self, loads: dict[str, np.ndarray]):
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
@@ -435,7 +441,8 @@ class PinocchioSolver:
         angles, angle_rates = {}, {}
         for b, s_up in si.up.items():
             iq, iv = car._idx[(side, b)]
-            angles[b], angle_rates[b] = s_up * float(q[iq]), s_up * float(t[iv])
+            name = si.angle_names.get(b, b)
+            angles[name], angle_rates[name] = s_up * float(q[iq]), s_up * float(t[iv])
         return WheelKinematics(
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=a.copy(), spindle_axis_rate=-skew(a) @ omega,
@@ -461,7 +468,7 @@ class PinocchioSolver:
         result = EquilibriumResult(
             solver=self.name, method=method, load_mode=self.load_mode, converged=converged, status=status,
             z_gs_mm=float(ev.z[0]), z_gd_mm=float(ev.z[1]), residual_n=float(np.max(np.abs(Q))),
-            constraint_residual_mm=float(np.max(np.abs(ev.c))), iterations=0, evaluations=1, time_s=0.0,
+            constraint_residual_mm=float(np.max(np.abs(ev.c), initial=0.0)), iterations=0, evaluations=1, time_s=0.0,
             left=sides["left"], right=sides["right"], elements=self._elements(q),
             loads_n={s: loads[s].tolist() for s in SIDES},
         )
@@ -561,6 +568,9 @@ class PinocchioSolver:
                 if c.type == "strut":
                     out.update(self._strut_reactions(s, c, f_on2, joint_force))
                     continue
+                if c.type in CARRIER_JOINT_TYPES:
+                    out.update(self._carrier_joint_reactions(s, c, joint_force))
+                    continue
                 cl_name = f"{c.name}_carrier_{s}"
                 f_carrier = -f_on2[cl_name]
                 p = car.point(s, c.carrier_point, CARRIER)
@@ -571,6 +581,8 @@ class PinocchioSolver:
                     u = o - p  # the link joint sits at its chassis point
                     entry["axial_n"] = float(f_carrier @ u / np.linalg.norm(u))
                     chassis["axial_n"] = entry["axial_n"]
+                    if c.link_points:   # a link that carries points: its universal joint's moment too
+                        chassis["moment_nmm"] = mom.tolist()
                 else:
                     u = car.sides[s].axes[c.name]
                     chassis["moment_nmm"] = (mom - (mom @ u) * u).tolist()
@@ -590,6 +602,22 @@ class PinocchioSolver:
                             "axial_n": float(f_body @ (w - p) / np.linalg.norm(w - p)),
                             "end_force_n": fe.tolist(), "end_point_mm": oe.tolist()}
         return out, joint_check
+
+    def _carrier_joint_reactions(self, s, c, joint_force) -> dict:
+        """A carrier joined to the body: the carrier's tree joint force (RNEA), what the chassis
+        applies to the carrier at the joint origin (chassis_points[0]), under both the chain's
+        ``_carrier_`` and ``_chassis_`` keys (one joint, no arm between them).  A revolute carrier's
+        moment is reported without its component along the axis (the bushing's torque, under
+        ``elements``); a spherical one carries no moment."""
+        f, mom, o = joint_force(s, CARRIER)
+        entries = []
+        for _ in range(2):   # the joint is both the chain's carrier joint and its chassis joint
+            entry = {"force_n": f.tolist(), "point_mm": o.tolist()}
+            if c.type == "carrier_revolute":
+                u = self.car.sides[s].axes[CARRIER]
+                entry["moment_nmm"] = (mom - (mom @ u) * u).tolist()
+            entries.append(entry)
+        return {f"{c.name}_carrier_{s}": entries[0], f"{c.name}_chassis_{s}": entries[1]}
 
     def _strut_reactions(self, s, c, f_on2, joint_force) -> dict:
         """A strut's top-mount force (ball multipliers) and what the rod applies to the carrier

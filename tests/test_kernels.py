@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analytic.elements import LinearLaw, OddStepLaw, StepLaw, law_knots
+from analytic.elements import LinearLaw, OddStepLaw, StepLaw, TableLaw, law_knots
 from analytic.equilibrium import AnalyticSolver
 from analytic.fast import FastAnalytic
 from analytic.kernels import _equilibrium as E
@@ -61,7 +61,9 @@ def test_law_knots_reproduce_every_law():
     """The kernel's knot evaluation equals each reference law (force and slope) everywhere, kinks
     included; a knots-carrying law is taken as it says (piecewise linear, end slopes extended)."""
     laws = [LinearLaw(17.1), StepLaw((2.0, 4.0, 11.0), (81.0, 216.0, 332.0)),
-            OddStepLaw((8.0, 14.0, 22.0), (76.0, 350.0, 1000.0))]
+            OddStepLaw((8.0, 14.0, 22.0), (76.0, 350.0, 1000.0)),
+            TableLaw((-20.0, -5.0, 0.0, 6.0, 25.0), (-900.0, -60.0, 40.0, 200.0, 1500.0)),
+            TableLaw((0.0, 3.0, 9.0), (0.0, 120.0, 900.0), zero_below=True)]
     ds = np.concatenate([np.linspace(-30.0, 30.0, 241), [0.0, 2.0, 4.0, 11.0, 8.0, 14.0, 22.0, -8.0, -14.0]])
     for law in laws:
         kd, kf, zero_below, odd = law_knots(law)

@@ -40,10 +40,13 @@ _MESSAGES = {K.NO_ASSEMBLY: "the mechanism does not assemble", K.SINGULAR: "eq. 
 
 def supported(model: SuspensionModel) -> bool:
     """True when the kernel knows every chain, lever and body of ``model``."""
-    if {f.name for f in dataclasses.fields(Chain)} - _CHAIN_FIELDS:
-        return False
-    if {f.name for f in dataclasses.fields(Lever)} - _LEVER_FIELDS:
-        return False
+    # any chain or lever field the kernel does not know must hold its default (e.g. no link points)
+    for cls, known, items in ((Chain, _CHAIN_FIELDS, model.chains), (Lever, _LEVER_FIELDS, model.levers)):
+        for f in dataclasses.fields(cls):
+            if f.name in known:
+                continue
+            if f.default is dataclasses.MISSING or any(getattr(x, f.name) != f.default for x in items):
+                return False
     if set(model.bodies) - {"chassis", "carrier"}:
         return False
     for c in model.chains:

@@ -17,7 +17,13 @@ from typing import Any
 import numpy as np
 
 from .errors import ModelError
-from .validate import ELEMENT_TYPES, LINE_ELEMENT_TYPES, check_element  # noqa: F401 (re-exported)
+from .validate import (  # noqa: F401 (re-exported)
+    CARRIER_JOINT_TYPES,
+    ELEMENT_TYPES,
+    LINE_ELEMENT_TYPES,
+    REVOLUTE_CHAIN_TYPES,
+    check_element,
+)
 
 SIDES = ("left", "right")
 MIRROR = np.diag([1.0, -1.0, 1.0])  # ISO 8855 left -> right: Y -> -Y
@@ -26,8 +32,13 @@ MIRROR = np.diag([1.0, -1.0, 1.0])  # ISO 8855 left -> right: Y -> -Y
 # chassis points it names.  "strut" is the McPherson guidance of eq. (40)-(41): a line fixed
 # to the carrier (the damper axis, through carrier_point and, at design, the chassis point)
 # that must pass through the chassis point N0 (the strut's top mount).
-CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1, "strut": 2}
-CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1}
+# "carrier_revolute" / "carrier_spherical": the carrier itself joined to the body (the carrier IS
+# the arm): a revolute joint about the line through two chassis points (5 constraints: the
+# trailing / semi-trailing arm) or a spherical joint at one chassis point (3 constraints; with
+# two SS links, Chrono's ThreeLinkIRS).  Their ``carrier_point`` is a carrier point off the
+# joint (its reference: the up sign, the eq. 19 frame), not a joint of its own.
+CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1, "strut": 2, "carrier_revolute": 5, "carrier_spherical": 3}
+CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1, "carrier_revolute": 2, "carrier_spherical": 1}
 
 
 # Vertical force range per wheel (N) of a model's Figure 8-style sweep when the file gives none.
@@ -42,7 +53,16 @@ class Chain:
     spherical to the carrier at ``carrier_point``.  SS: link of fixed length between
     ``chassis_points[0]`` and ``carrier_point``.  strut (McPherson, eq. 40-41): the carrier
     line through ``carrier_point`` with the design direction carrier_point -> chassis_points[0]
-    keeps passing through ``chassis_points[0]`` (N0).
+    keeps passing through ``chassis_points[0]`` (N0).  carrier_revolute: the carrier turns about
+    the line ``chassis_points[0] -> chassis_points[1]`` (5 constraints).  carrier_spherical: the
+    carrier turns about the fixed point ``chassis_points[0]`` (3 constraints).  For these two
+    ``carrier_point`` is a carrier point off the joint, the chain's reference.
+
+    An SS link that carries points (``link_points``) is a body: universal joint at the chassis
+    point, spherical at the carrier point.  The universal joint's cross turns about
+    ``universal_axes[0]`` (fixed to the chassis) and the link about ``universal_axes[1]``
+    (fixed to the link, normal to the first), left side, unit: this fixes the link's spin about
+    its own line, which places a point off that line (Chrono's ChMultiLink trailing link).
     """
 
     name: str
@@ -50,6 +70,9 @@ class Chain:
     chassis_points: tuple[str, ...]
     carrier_point: str
     arm_points: tuple[str, ...] = ()
+    link_points: tuple[str, ...] = ()
+    # (chassis-fixed axis, link-fixed axis) of the universal joint, left side, unit; SS with link_points only
+    universal_axes: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     @property
     def n_constraints(self) -> int:
@@ -113,6 +136,8 @@ class SideGeometry:
     points: dict[str, np.ndarray]
     spindle_axis: np.ndarray
     lever_axes: dict[str, np.ndarray]
+    # chain name -> (chassis-fixed, link-fixed) universal-joint axes of each SS link with points
+    universal_axes: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.points[name]
@@ -156,6 +181,8 @@ class SuspensionModel:
             points=points,
             spindle_axis=m @ self.spindle_axis_left,
             lever_axes={lv.name: m @ lv.axis for lv in self.levers},
+            universal_axes={c.name: (m @ np.array(c.universal_axes[0]), m @ np.array(c.universal_axes[1]))
+                            for c in self.chains if c.universal_axes is not None},
         )
 
     @property
@@ -182,12 +209,12 @@ class SuspensionModel:
 
     def body_of(self, point: str) -> str:
         """Name of the body a hardpoint is fixed to: 'chassis', 'carrier', a chain
-        name (arm points) or a lever name (lever ends)."""
+        name (arm points, link points) or a lever name (lever ends)."""
         for body, pts in self.bodies.items():
             if point in pts:
                 return body
         for c in self.chains:
-            if point in c.arm_points:
+            if point in c.arm_points or point in c.link_points:
                 return c.name
         for lv in self.levers:
             if point == lv.end:

@@ -7,13 +7,25 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   suspension's frame, placed on the chassis by the vehicle file's ``"Suspension Location"``
   (a translation).  ``//`` and ``/* */`` comments are allowed (rapidjson kParseCommentsFlag).
 * Spindle axis: Y turned by -camber about X, then by -toe about Z on the left side.
+* MultiLink's trailing link is a body (universal joint at the chassis, spherical at the upright)
+  that carries the spring: an SS chain with ``link_points`` (:func:`_link_chain` says which JSON
+  axis is fixed to which body).
 * ``"Spindle"."COM"`` is the wheel centre.  Control arms are revolute to the chassis about
   the line front -> back and spherical to the upright; tie rods are distance constraints (or
   universal-spherical bodies: the same single constraint on the upright); the MacPherson strut is
   a cylindrical joint on the line upright spring point -> chassis spring point with a
   universal joint at the chassis point.
-* A TSDA force is F = P - k (L - L0) (> 0 pushes the ends apart) plus, when both
-  ``"Minimum Length"`` and ``"Maximum Length"`` are given, a fixed 11-point stop table.
+* SemiTrailingArm: the arm is revolute to the chassis about ``"Location Chassis Outer"`` ->
+  ``"Location Chassis Inner"`` (a ChJoint with the arm's ``"Bushing Data"``) and carries the
+  spindle: a ``carrier_revolute`` chain.  ThreeLinkIRS: the trailing arm is spherical to the
+  chassis at ``"Location Chassis"`` (``"Bushing Data Chassis"``) and carries the spindle; the
+  upper and lower links are universal to the chassis and spherical to the arm (one distance
+  constraint each): a ``carrier_spherical`` chain and two SS chains.
+* A TSDA force is F = P - k (L - L0), or F = P - y(L - L0) with the table y of ``"Spring Curve
+  Data"`` (> 0 pushes the ends apart; ``NonlinearSpringForce`` in ``src/chrono/utils/
+  ChForceFunctors.cpp``), plus, when both ``"Minimum Length"`` and ``"Maximum Length"`` are
+  given, a fixed 11-point stop table (``SpringForce::enable_stops``).  Both tables import as
+  the model's tabulated law, without fitting.
 """
 
 from __future__ import annotations
@@ -34,10 +46,6 @@ M_TO_MM = 1000.0
 
 # Templates the present chain types cannot express: what each one would need.
 NOT_EXPRESSIBLE = {
-    "ThreeLinkIRS": "a carrier joined to the body by a spherical joint (its trailing arm); the present chain "
-                    "types (SR, SS, strut) have no such chain",
-    "SemiTrailingArm": "a carrier joined to the body by a revolute joint (the semi-trailing arm); the present chain "
-                       "types (SR, SS, strut) have no such chain",
     "SingleWishbone": "a carrier joined to its arm by a revolute joint",
     "SolidAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
     "SolidThreeLinkAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
@@ -195,6 +203,28 @@ _POINTS = {
         ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
         ("SHOCK_L", "Shock", "Location Link", "link:trailing_link"),
     ],
+    # the trailing arm carries the spindle: its points are carrier points
+    "SemiTrailingArm": [
+        ("TA_O", "Trailing Arm", "Location Chassis Outer", "chassis"),
+        ("TA_I", "Trailing Arm", "Location Chassis Inner", "chassis"),
+        ("TA_S", "Trailing Arm", "Location Spindle", "carrier"),
+        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
+        ("SPRING_A", "Spring", "Location Arm", "carrier"),
+        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
+        ("SHOCK_A", "Shock", "Location Arm", "carrier"),
+    ],
+    "ThreeLinkIRS": [
+        ("TA_C", "Trailing Arm", "Location Chassis", "chassis"),
+        ("TA_S", "Trailing Arm", "Location Spindle", "carrier"),
+        ("UL_C", "Upper Link", "Location Chassis", "chassis"),
+        ("UL_A", "Upper Link", "Location Arm", "carrier"),
+        ("LL_C", "Lower Link", "Location Chassis", "chassis"),
+        ("LL_A", "Lower Link", "Location Arm", "carrier"),
+        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
+        ("SPRING_A", "Spring", "Location Arm", "carrier"),
+        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
+        ("SHOCK_A", "Shock", "Location Arm", "carrier"),
+    ],
 }
 
 # chains per template: (name, type, chassis points, carrier point, JSON block)
@@ -214,6 +244,14 @@ _CHAINS = {
                   ("lateral", "SS", ["LAT_C"], "LAT_U", "Lateral"),
                   ("trailing_link", "SS", ["TL_C"], "TL_U", "Trailing Link"),
                   ("tierod", "SS", ["TIEROD_C"], "TIEROD_U", "Tierod")],
+    # Chrono's revolute axis is TA_O - TA_I (ChSemiTrailingArm: the joint frame's Z)
+    # The carrier joints' reference point (any carrier point off the joint) is the spring's arm point,
+    # a point the statics uses; "Location Spindle" (where Chrono's arm holds the spindle) is a point
+    # of the same rigid carrier that carries nothing.
+    "SemiTrailingArm": [("trailing_arm", "carrier_revolute", ["TA_I", "TA_O"], "SPRING_A", "Trailing Arm")],
+    "ThreeLinkIRS": [("trailing_arm", "carrier_spherical", ["TA_C"], "SPRING_A", "Trailing Arm"),
+                     ("upper_link", "SS", ["UL_C"], "UL_A", "Upper Link"),
+                     ("lower_link", "SS", ["LL_C"], "LL_A", "Lower Link")],
 }
 
 # line elements per template: (element name, JSON block, chassis point, other point)
@@ -222,7 +260,14 @@ _TSDA = {
     "DoubleWishboneReduced": [("shock", "Shock", "SHOCK_C", "SHOCK_U")],
     "MacPhersonStrut": [("spring", "Spring", "SPRING_C", "SPRING_U"), ("shock", "Shock", "SHOCK_C", "SHOCK_U")],
     "MultiLink": [("spring", "Spring", "SPRING_C", "SPRING_L"), ("shock", "Shock", "SHOCK_C", "SHOCK_L")],
+    "SemiTrailingArm": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
+    "ThreeLinkIRS": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
 }
+
+# ThreeLinkIRS joint bushings (block, key): Chrono's ChJoint bushings, compliant in every direction
+_IRS_BUSHINGS = [("Trailing Arm", "Bushing Data Chassis"), ("Upper Link", "Bushing Data Arm"),
+                 ("Upper Link", "Bushing Data Chassis"), ("Lower Link", "Bushing Data Arm"),
+                 ("Lower Link", "Bushing Data Chassis")]
 
 SUPPORTED = sorted(_POINTS)
 
@@ -375,9 +420,58 @@ def chrono_hardpoints(suspension: str | Path, **options: Any) -> dict[str, np.nd
 
 
 # -- elements --------------------------------------------------------------------------------
+# Chrono's fixed stop table: SpringForce::enable_stops (src/chrono/utils/ChForceFunctors.cpp, "From
+# ADAMS/Car example"), deformation (m) -> force (N), the same table for bump and rebound; the
+# bump acts when L < "Minimum Length" (F += bump(L_min - L)), the rebound when L > "Maximum
+# Length" (F -= rebound(L - L_max)).
+CHRONO_STOP_TABLE = ((0.0, 0.0), (2.0e-3, 200.0), (4.0e-3, 400.0), (6.0e-3, 600.0), (8.0e-3, 800.0),
+                     (10.0e-3, 1000.0), (20.0e-3, 2500.0), (30.0e-3, 4500.0), (40.0e-3, 7500.0),
+                     (50.0e-3, 12500.0), (60.0e-3, 125000.0))
+# Chrono's tables (ChFunctionInterp, extrapolation off by default) hold their end values outside
+# the table, while the model's table law continues its end pieces: a knot this far beyond each
+# end with the end force makes the end pieces flat, the same law as Chrono's.
+FLAT_EXTENSION_MM = 1.0
+
+
+def _flat_ends(d_mm: list[float], f_n: list[float], low_end: bool = True) -> tuple[list[float], list[float]]:
+    """A table with flat pieces added beyond its ends (below the first knot if ``low_end``)."""
+    d, f = [d_mm[-1] + FLAT_EXTENSION_MM], [f_n[-1]]
+    d, f = [*d_mm, *d], [*f_n, *f]
+    if low_end:
+        d, f = [d_mm[0] - FLAT_EXTENSION_MM, *d], [f_n[0], *f]
+    return d, f
+
+
+def _spring_curve(b: dict, where: str, preload: float) -> tuple[list[float], list[float]]:
+    """Chrono's "Spring Curve Data" [[x (m), y (N)], ...] as the model's table: Chrono's force is
+    F = P - y(L - L0) (> 0 pushes the ends apart; NonlinearSpringForce::evaluate), so the knots are
+    deflection_mm = -1000 x (compression positive) with force_n = P - y, in increasing deflection."""
+    curve = b["Spring Curve Data"]
+    if not isinstance(curve, list) or not curve:
+        raise ModelError(f"{where} \"Spring Curve Data\" must be a non-empty array of [deformation m, force N] pairs")
+    pts = []
+    for i, row in enumerate(curve):
+        if not (isinstance(row, list) and len(row) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)):
+            raise ModelError(f"{where} \"Spring Curve Data\" row {i} is {row!r}, expected [deformation m, force N] "
+                             "(two finite numbers)")
+        pts.append((float(row[0]), float(row[1])))
+    xs = sorted(x for x, _ in pts)    # Chrono keeps its points sorted (a std::map)
+    for a, c in zip(xs, xs[1:]):
+        if a == c:
+            raise ModelError(f"{where} \"Spring Curve Data\" gives deformation {a:g} m twice (Chrono refuses a "
+                             "repeated point)")
+    pts.sort(key=lambda r: -r[0])
+    d = [round(-x * M_TO_MM, 9) + 0.0 for x, _ in pts]   # as the hardpoints: no binary noise of m -> mm
+    f = [preload - y + 0.0 for _, y in pts]
+    return _flat_ends(d, f)
+
+
 def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po: str,
                    draft: Draft) -> list[dict[str, Any]]:
-    """The static part of one Chrono TSDA (spring or shock block) as model elements."""
+    """The static part of one Chrono TSDA (spring or shock block) as model elements: its spring
+    (linear, or tabulated from "Spring Curve Data") and, when "Minimum Length" and "Maximum
+    Length" are both given, Chrono's fixed bump and rebound stop tables on the same line."""
     where = f"{geo.what} \"{block_name}\""
     b = geo.doc.get(block_name)
     if b is None:
@@ -389,11 +483,8 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
     if "Map Data" in b:
         raise ModelError(f"{where} has \"Map Data\" (a force map over length and speed): no element law of the "
                          "model format expresses it")
-    if "Spring Curve Data" in b:
-        raise ModelError(f"{where} has \"Spring Curve Data\" (a tabulated force against deflection): the model "
-                         "format has no tabulated law yet (needs the tabulated law of issue 15); its linear and "
-                         "eq. (42) laws would only fit it")
-    if "Spring Coefficient" not in b:
+    curve = "Spring Curve Data" in b
+    if "Spring Coefficient" not in b and not curve:
         if "Minimum Length" in b or "Maximum Length" in b:
             draft.ignored.append(f"{where}: \"Minimum Length\"/\"Maximum Length\" without a spring law: Chrono "
                                  "enables stops only on a spring functor")
@@ -403,32 +494,58 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
         return []
     for p in (pc, po):
         if p not in geo.points:
-            raise ModelError(f"{where} has a \"Spring Coefficient\" but its end points are missing")
-    k = _number(b, "Spring Coefficient", where)
-    if k <= 0:
-        raise ModelError(f"{where} \"Spring Coefficient\" {k} must be positive (N/m)")
+            raise ModelError(f"{where} has a spring law but its end points are missing")
     free = _number(b, "Free Length", where)
     preload = float(b.get("Preload", 0.0))
-    if ("Minimum Length" in b) and ("Maximum Length" in b):
-        raise ModelError(f"{where} has \"Minimum Length\"/\"Maximum Length\": they switch on Chrono's fixed 11-point "
-                         "bump/rebound table (0-60 mm, from an ADAMS/Car example), ten linear pieces that the "
-                         "3-piece eq. (42) stop law cannot express; needs the tabulated law of issue 15")
+    if curve:
+        if "Spring Coefficient" in b:
+            draft.ignored.append(f"{where}: \"Spring Coefficient\" (Chrono uses \"Spring Curve Data\" when both "
+                                 "are given)")
+        d_mm, f_n = _spring_curve(b, where, preload)
+        draft.conversions.append(
+            f"{where}: \"Spring Curve Data\" (x = L − L0 in m, y in N; Chrono's force F = P − y(x), > 0 pushing "
+            f"the ends apart) → law = \"table\" without fitting: deflection_mm = −1000·x (compression positive, "
+            f"knots in increasing deflection, rounded to 1e-9 mm), force_n = P − y (\"Preload\" P = {preload:g} N"
+            f"{' built in' if preload else ''}); Chrono holds the end forces outside its table, so a flat piece "
+            f"{FLAT_EXTENSION_MM:g} mm beyond each end keeps them; free_length_mm = 1000·L0 = {free * M_TO_MM:g}")
+        spring = {"name": name, "type": "spring", "between": [pc, po], "law": "table",
+                  "free_length_mm": free * M_TO_MM, "deflection_mm": d_mm, "force_n": f_n}
+    else:
+        k = _number(b, "Spring Coefficient", where)
+        if k <= 0:
+            raise ModelError(f"{where} \"Spring Coefficient\" {k} must be positive (N/m)")
+        free_mm = (free + preload / k) * M_TO_MM
+        k_mm = k / M_TO_MM
+        text = (f"{where}: F = P − k (L − L0) with k = {k:g} N/m → stiffness_n_per_mm = {k_mm:g}; L0 = {free:g} m")
+        if preload:
+            text += (f", \"Preload\" P = {preload:g} N folded into the free length: "
+                     f"free_length_mm = (L0 + P/k) × 1000 = {free_mm:.6f} (exact for a linear spring)")
+        else:
+            text += f" → free_length_mm = {free_mm:g}"
+        draft.conversions.append(text)
+        spring = {"name": name, "type": "spring", "between": [pc, po], "law": "linear",
+                  "stiffness_n_per_mm": k_mm, "free_length_mm": free_mm}
+    if "Damping Coefficient" in b or "Damping Curve Data" in b:
+        draft.ignored.append(f"{where}: its damping (no force at rest)")
+    out = [spring]
     if ("Minimum Length" in b) != ("Maximum Length" in b):
         draft.ignored.append(f"{where}: only one of \"Minimum Length\"/\"Maximum Length\"; Chrono enables its stops "
                              "only when both are given, so neither acts")
-    free_mm = (free + preload / k) * M_TO_MM
-    k_mm = k / M_TO_MM
-    text = (f"{where}: F = P − k (L − L0) with k = {k:g} N/m → stiffness_n_per_mm = {k_mm:g}; L0 = {free:g} m")
-    if preload:
-        text += (f", \"Preload\" P = {preload:g} N folded into the free length: "
-                 f"free_length_mm = (L0 + P/k) × 1000 = {free_mm:.6f} (exact for a linear spring)")
-    else:
-        text += f" → free_length_mm = {free_mm:g}"
-    draft.conversions.append(text)
-    if "Damping Coefficient" in b or "Damping Curve Data" in b:
-        draft.ignored.append(f"{where}: its damping (no force at rest)")
-    return [{"name": name, "type": "spring", "between": [pc, po], "law": "linear",
-             "stiffness_n_per_mm": k_mm, "free_length_mm": free_mm}]
+    elif "Minimum Length" in b:
+        lmin, lmax = _number(b, "Minimum Length", where), _number(b, "Maximum Length", where)
+        d_mm, f_n = _flat_ends([x * M_TO_MM for x, _ in CHRONO_STOP_TABLE], [f for _, f in CHRONO_STOP_TABLE],
+                               low_end=False)
+        for kind, length in (("bump_stop", lmin), ("rebound_stop", lmax)):
+            out.append({"name": f"{name}_{kind}", "type": kind, "between": [pc, po], "law": "table",
+                        "contact_length_mm": length * M_TO_MM, "deformation_mm": d_mm, "force_n": f_n})
+        draft.conversions.append(
+            f"{where}: \"Minimum Length\" {lmin:g} m and \"Maximum Length\" {lmax:g} m switch on Chrono's fixed "
+            "stop table (SpringForce::enable_stops, 11 points 0–60 mm up to 125000 N, from an ADAMS/Car example) → "
+            f"{name}_bump_stop (contact_length_mm = {lmin * M_TO_MM:g}, acting below it) and {name}_rebound_stop "
+            f"(contact_length_mm = {lmax * M_TO_MM:g}, acting above it), law = \"table\" on the spring's line: "
+            "deformation m × 1000 → deformation_mm, force N as given, and a flat piece "
+            f"{FLAT_EXTENSION_MM:g} mm beyond 60 mm (Chrono holds 125000 N there)")
+    return out
 
 
 def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, Any]]:
@@ -437,9 +554,9 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
     if not isinstance(b, dict) or "Bushing Data" not in b:
         return []
     where = f"{geo.what} \"{block}\".\"Bushing Data\""
-    if ctype != "SR":
+    if ctype not in ("SR", "carrier_revolute"):
         raise ModelError(f"{where}: a bushing on an {ctype} chain; the model's bushing element acts only about an "
-                         "SR arm's revolute axis")
+                         "SR arm's or a revolute carrier's axis")
     bd = b["Bushing Data"]
     for key in ("Stiffness Linear", "Stiffness Rotational"):
         _number(bd, key, where)
@@ -461,6 +578,59 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
              "torsional_stiffness_nmm_per_rad": kr * M_TO_MM}]
 
 
+def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
+    """What the SemiTrailingArm / ThreeLinkIRS conversions take from Chrono and what they leave out
+    (ThreeLinkIRS joint bushings: rigid joints are faithful only without a "DOF" stiffness)."""
+    if geo.template == "SemiTrailingArm":
+        draft.conversions.append("SemiTrailingArm: the trailing arm carries the spindle (a revolute joint for the "
+                                 "wheel spin only), so the arm is the carrier; its revolute joint to the chassis about "
+                                 "TA_I → TA_O (Chrono's axis TA_O − TA_I) is a carrier_revolute chain")
+        return
+    draft.conversions.append("ThreeLinkIRS: the trailing arm carries the spindle, so the arm is the carrier; its "
+                             "spherical joint to the chassis at TA_C is a carrier_spherical chain; the upper and "
+                             "lower links (universal joint to the chassis, spherical to the arm) impose one distance "
+                             "constraint each on the arm: SS chains (their masses and \"Universal Joint Axis\", which "
+                             "only stops the link's spin about its own line, are not used)")
+    for block, key in _IRS_BUSHINGS:
+        b = geo.doc.get(block)
+        if not isinstance(b, dict) or key not in b:
+            continue
+        where = f"{geo.what} \"{block}\".\"{key}\""
+        if isinstance(b[key], dict) and "DOF" in b[key]:
+            raise ModelError(f"{where} has a \"DOF\" block: a stiffness on the joint's free rotations, which no "
+                             "element of the model format expresses on a spherical joint or a link")
+        draft.approximations.append(f"{where}: Chrono's joint is a bushing, compliant in its constrained directions; "
+                                    "here an ideal joint (rigid)")
+
+
+def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: Draft) -> dict[str, Any]:
+    """The keys of an SS chain that carries points: Chrono's universal-spherical link body.
+
+    ChMultiLink builds the trailing link's universal joint as ``ChLinkUniversal::Initialize(link,
+    chassis, frame)`` with the frame's X axis along ``"Universal Joint Axis Chassis"`` and its Y
+    axis along ``"Universal Joint Axis Link"``; ChLinkUniversal keeps dot(X of the frame on body 1,
+    Y of the frame on body 2) = 0 with body 1 the link.  So, whatever the JSON names suggest, the
+    axis fixed to the link is "Universal Joint Axis Chassis" and the axis fixed to the chassis is
+    "Universal Joint Axis Link" (checked in ChMultiLink.cpp and ChLinkUniversal.cpp)."""
+    where = f"{geo.what} \"{block}\""
+    b = _get(geo.doc, block, geo.what)
+    on_chassis = _vec_m(b, "Universal Joint Axis Link", where)
+    on_link = _vec_m(b, "Universal Joint Axis Chassis", where)
+    for v, key in ((on_chassis, "Universal Joint Axis Link"), (on_link, "Universal Joint Axis Chassis")):
+        if np.linalg.norm(v) < 1e-12:
+            raise ModelError(f"{where} \"{key}\" is zero, expected a direction")
+    draft.conversions.append(
+        f"{where}: a body with a universal joint at the chassis and a spherical joint at the upright, carrying "
+        f"{', '.join(link_points)}: an SS chain with link_points. Chrono's ChLinkUniversal keeps dot(x1, y2) = 0 "
+        "with body 1 the link, x1 along \"Universal Joint Axis Chassis\" and y2 (on the chassis) along "
+        "\"Universal Joint Axis Link\": universal_axis_chassis = \"Universal Joint Axis Link\" "
+        f"{on_chassis.tolist()}, universal_axis_link = \"Universal Joint Axis Chassis\" {on_link.tolist()} "
+        "(directions, normalised by the loader)")
+    return {"link_points": link_points,
+            "universal_axis_chassis": [float(x) + 0.0 for x in on_chassis],
+            "universal_axis_link": [float(x) + 0.0 for x in on_link]}
+
+
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
@@ -470,11 +640,6 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     geo = ChronoGeometry(suspension, vehicle=vehicle, tire=tire, axle=axle, wheel_radius_mm=wheel_radius_mm,
                          steering_locked=steering_locked)
     t = geo.template
-    if t == "MultiLink":
-        raise ModelError(f"{geo.what} cannot be imported faithfully: its spring and shock (\"Spring\"/\"Shock\" "
-                         "\"Location Link\") act on the trailing link, a universal–spherical link; in the present "
-                         "model format SS links carry no points (only SR arms have arm_points). Needs a link chain "
-                         "that carries points (issue 15, 'links that carry points')")
     draft = Draft(format="Chrono::Vehicle suspension JSON", template=t, sources=geo.sources, model={},
                   point_sources=dict(geo.point_sources), conversions=list(geo.conversions),
                   approximations=list(geo.approximations), notes=list(geo.notes))
@@ -484,9 +649,12 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     for ename, block, pc, po in _TSDA[t]:
         elements += _tsda_elements(geo, ename, block, pc, po, draft)
     if not any(e["type"] == "spring" for e in elements):
-        raise ModelError(f"{geo.what} has no spring with a \"Spring Coefficient\": nothing holds the wheel up")
+        raise ModelError(f"{geo.what} has no spring with a \"Spring Coefficient\" or \"Spring Curve Data\": "
+                         "nothing holds the wheel up")
     for chain in _CHAINS[t]:
         elements += _bushing(geo, chain, draft)
+    if t in ("SemiTrailingArm", "ThreeLinkIRS"):
+        _carrier_joint_notes(geo, draft)
 
     used = {"G", "K"} | {p for e in elements for p in e.get("between", [])}
     for _, _, cps, cp, _ in _CHAINS[t]:
@@ -495,11 +663,14 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
         draft.ignored.append(f"point {p} ({geo.point_sources[p]}): carries no static element")
     points = {p: v for p, v in geo.points.items() if p in used}
     chains = []
-    for cname, ctype, cps, cp, _ in _CHAINS[t]:
+    for cname, ctype, cps, cp, block in _CHAINS[t]:
         c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
         arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
         if arm:
             c["arm_points"] = arm
+        link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
+        if link:
+            c.update(_link_chain(geo, block, link, draft))
         chains.append(c)
     tierod = geo.doc.get("Tierod")
     if isinstance(tierod, dict) and "Mass" in tierod:

@@ -16,6 +16,26 @@ The issue-16 figures, compiled kernels (analytic/kernels) against the readable r
 * the first call in a fresh process (numba's cache loaded from disk, compiled on the first run).
 
 ``--reference`` adds the reference's own set-up, grid and Hooke-Jeeves figures (slow).
+
+Measured 2026-12-16 on the 2-core VM of docs/performance.md, quiet (load 0.8), min / median:
+
+=====================================================  ==================  ===================  ===========
+what                                                   kernel              reference            issue-16 aim
+=====================================================  ==================  ===================  ===========
+position analysis, one side, whole call                9.2 / 9.6 us        385 / 393 us         <= 20 us
+solve(method="fast"), whole call                       0.146 / 0.159 ms    10.1 / 10.5 ms       <= 0.05 ms
+solve() (newton, exact finish)                         0.367 / 0.408 ms    11.9 / 12.4 ms       <= 0.2 ms
+solve_batch 10 000 cases, 2 threads / 1 thread         146 k / 97 k per s  38 k per s           100 k / 50 k
+solve_batch 10^6 cases                                 5.3 us per case, +71 MB (outputs)         20 us, 200 MB
+study sample: variant + set-up + Z_G at 5 loads        5.3 / 5.6 ms (variant 0.4 ms)            <= 5 ms
+fresh process: set-up + first solve (cache on disk)    0.44-0.52 s; compiling (fresh clone) ~28 s CPU once
+=====================================================  ==================  ===================  ===========
+
+The fast call's remaining gap: the loading path takes 52 evaluations of eq. (13) on the tables
+(12 load steps, the reference's rule), 75 us in the kernel (~1.4 us each: two Chebyshev series of
+degree 48 over the 15 + 9 columns eq. 13 reads), plus ~21 us of Python (argument checks, the
+result object).  The newton call adds the exact finish through loading_path.local_newton (Python)
+with 2-4 exact position analyses (9 us each) and the recheck of the exact residuals.
 """
 
 from __future__ import annotations

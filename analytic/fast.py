@@ -24,7 +24,10 @@ analytic/virtual_work.py, the same function as the exact path's.
 
 from __future__ import annotations
 
+import functools
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +41,41 @@ MAX_DEGREE = 384
 EDGE_MARGIN_MM = 1.0
 MAX_ITERATIONS = 60
 MAX_STEP_MM = 15.0
+# solve_batch on the kernel works in chunks of at most this many cases, on batch_threads() threads
+BATCH_CHUNK = 65536
+MIN_THREAD_CASES = 256
+
+
+def batch_threads() -> int:
+    """Threads for solve_batch: every core this process may use (ANALYTIC_BATCH_THREADS overrides)."""
+    env = os.environ.get("ANALYTIC_BATCH_THREADS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:       # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@functools.lru_cache(maxsize=8)
+def _nodes(degree: int) -> np.ndarray:
+    """The degree + 1 Chebyshev points of the first kind, increasing (read-only, shared)."""
+    x = np.sort(C.chebpts1(degree + 1))
+    x.flags.writeable = False
+    return x
+
+
+@functools.lru_cache(maxsize=8)
+def _interpolation(degree: int) -> np.ndarray:
+    """The matrix taking values at :func:`_nodes` to Chebyshev coefficients: interpolation at
+    degree + 1 points of the first kind (what chebfit's least squares gives there, by the discrete
+    orthogonality of T_k at those points: c_k = (2 - [k = 0]) / n sum_j T_k(x_j) f_j)."""
+    x = _nodes(degree)
+    n = degree + 1
+    m = np.cos(np.outer(np.arange(n), np.arccos(x))) * (2.0 / n)
+    m[0] *= 0.5
+    m.flags.writeable = False
+    return m
 
 
 class SideTable:
@@ -73,16 +111,23 @@ class SideTable:
     def _z(self, x):
         return 0.5 * (self.lo + self.hi) + 0.5 * (self.hi - self.lo) * x
 
+    def _rows(self, zs: np.ndarray) -> np.ndarray:
+        if hasattr(self._kin, "rows"):     # the position-analysis kernel (analytic/kernels/side.py)
+            return self._kin.rows(zs)[0]
+        return np.array([self._row(z) for z in zs])
+
     def _fit(self, degree: int) -> np.ndarray:
-        x = np.sort(C.chebpts1(degree + 1))
-        values = np.array([self._row(z) for z in self._z(x)])      # continuation along the nodes
-        return C.chebfit(x, values, degree)
+        x = _nodes(degree)
+        values = self._rows(self._z(x))      # continuation along the nodes
+        return _interpolation(degree) @ values
 
     def _check(self, coef: np.ndarray, degree: int) -> float:
-        x = np.sort(C.chebpts1(degree + 1))
+        x = _nodes(degree)
         mid = 0.5 * (x[1:] + x[:-1])
-        exact = np.array([self._row(z) for z in self._z(mid)])
-        return float(np.max(np.abs(C.chebval(mid, coef).T - exact)))
+        exact = self._rows(self._z(mid))
+        # the series at the midpoints as one matrix product (chebval's Clenshaw loop is Python)
+        series = np.cos(np.outer(np.arccos(mid), np.arange(degree + 1))) @ coef
+        return float(np.max(np.abs(series - exact)))
 
     def covers(self, z: float) -> bool:
         return self.lo <= z <= self.hi
@@ -191,9 +236,15 @@ class FastAnalytic:
         self.vw = solver.vw
         t0 = time.perf_counter()
         # the tables hold geometry only: a solver with other element laws may share them
-        self.tables = tables or {side: SideTables(solver.kin.side(side), solver.cols, self.model.contact_point,
+        self.tables = tables or {side: SideTables(solver.analysis_side(side), solver.cols, self.model.contact_point,
                                                   self.model.travel_z_g_mm)
                                  for side in ("left", "right")}
+        # the tables and eq. (13) on the compiled kernels (analytic/kernels), when the solver uses them
+        self.kernel = None
+        if getattr(solver, "use_kernels", False):
+            from .kernels.halfcar import KernelTables
+
+            self.kernel = KernelTables(self.tables, self.vw)
         self.setup_s = time.perf_counter() - t0
         lo, hi = self.model.travel_z_g_mm
         # the batch Newton works inside the travel and the tables
@@ -215,6 +266,8 @@ class FastAnalytic:
     def residual_jacobian(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, want_jac: bool = True):
         """F (n, 2) of eq. (13) and, if asked, dF/dZ (n, 2, 2), at n positions z (n, 2)."""
         z = np.atleast_2d(z)
+        if self.kernel is not None and len(z) and np.all(z >= self.kernel.tr[:, 0]) and np.all(z <= self.kernel.tr[:, 1]):
+            return self.kernel.residual_jacobian(z, fl, fr, want_jac)
         vl, dvl = self.columns("left", z[:, 0], want_jac)
         vr, dvr = self.columns("right", z[:, 1], want_jac)
         return self.vw.residual_jacobian(vl, dvl, vr, dvr, fl, fr)
@@ -234,6 +287,8 @@ class FastAnalytic:
         n = len(fl)
         design = self.model.design_z_g_mm
         z = np.full((n, 2), design) if z0 is None else np.clip(np.array(z0, float).reshape(n, 2), self.lo, self.hi)
+        if self.kernel is not None:
+            return self._solve_batch_kernel(fl, fr, z, tol, t0)
         F, J = self.residual_jacobian(z, fl, fr)
         active = np.ones(n, dtype=bool)
         outside = np.zeros(n, dtype=bool)     # cases whose equilibrium is beyond the travel
@@ -280,6 +335,56 @@ class FastAnalytic:
                 break
         res = np.max(np.abs(F), axis=1)
         return BatchResult(z[:, 0].copy(), z[:, 1].copy(), res, (res <= tol) & ~outside, outside, it,
+                           time.perf_counter() - t0)
+
+    def _solve_batch_kernel(self, fl: np.ndarray, fr: np.ndarray, z: np.ndarray, tol: float, t0: float) -> BatchResult:
+        """solve_batch on the kernel (analytic/kernels/_equilibrium.batch, on batch_threads() threads): the same per-case Newton
+        (step capped at MAX_STEP_MM, backtracking on |F| inside [lo, hi]) on all cores, in chunks of
+        BATCH_CHUNK cases (bounded memory), BLAS threads pinned to one (threadpoolctl; the kernel uses
+        none, the fallbacks' numpy does).  A case the Newton cannot finish (a kink, the travel end,
+        outside the tables) is solved by the reference batch Newton above from the same start, so the
+        answers are those of the reference's rules; each case is independent, so the results do not
+        depend on the number of threads."""
+        from threadpoolctl import threadpool_limits
+
+        from .kernels import _equilibrium as E
+
+        n = len(fl)
+        kt = self.kernel
+        fl, fr, z = np.ascontiguousarray(fl), np.ascontiguousarray(fr), np.ascontiguousarray(z)
+        start = z.copy()
+        status = np.empty(n, dtype=np.int64)
+        iters = np.zeros(n, dtype=np.int64)
+        res = np.empty(n)
+        lo, hi = float(self.lo), float(self.hi)
+        def run(a: int) -> None:
+            b = min(n, a + chunk)
+            E.batch(fl[a:b], fr[a:b], kt.tc, kt.td, kt.tr, kt.wi, kt.wf, float(tol), lo, hi, z[a:b],
+                    status[a:b], iters[a:b], res[a:b], MAX_STEP_MM, MAX_ITERATIONS)
+
+        threads = batch_threads() if n >= 2 * MIN_THREAD_CASES else 1
+        # chunks: at most BATCH_CHUNK cases, at least a few per thread (balance)
+        chunk = max(MIN_THREAD_CASES, min(BATCH_CHUNK, -(-n // (4 * threads))))
+        with threadpool_limits(limits=1, user_api="blas"):
+            if threads == 1:
+                for a in range(0, n, chunk):
+                    run(a)
+            else:
+                with ThreadPoolExecutor(max_workers=threads) as pool:
+                    list(pool.map(run, range(0, n, chunk)))
+            outside = np.zeros(n, dtype=bool)
+            rest = np.flatnonzero(status != E.OK)
+            if len(rest):
+                saved, self.kernel = self.kernel, None
+                try:
+                    sub = self.solve_batch(fl[rest], fr[rest], z0=start[rest], tol=tol)
+                finally:
+                    self.kernel = saved
+                z[rest, 0], z[rest, 1] = sub.z_gs_mm, sub.z_gd_mm
+                res[rest], outside[rest] = sub.residual_n, sub.outside_travel
+                iters[rest] = sub.iterations
+        conv = (res <= tol) & ~outside
+        return BatchResult(z[:, 0].copy(), z[:, 1].copy(), res, conv, outside, int(iters.max(initial=0)),
                            time.perf_counter() - t0)
 
     def _scalar_F(self, zs: float, zd: float, fl, fr) -> np.ndarray:

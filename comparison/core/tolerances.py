@@ -166,3 +166,26 @@ COMPARE_STIFFNESS_ALPHA_PER_REL_CHANGE = 2.0
 # After one Gauss-Newton step on the re-solved variant (comparison.compare.refine_ranking) the
 # bias of alpha is squared: (1e-2)^2 relative.  Measured (M1 z +2 mm): 1.99999 mm, 5e-6 relative.
 COMPARE_REFINED_ALPHA_REL = COMPARE_HARDPOINT_ALPHA_REL ** 2
+
+# --- Compiled kernels against the reference implementation (tests/test_kernels.py) --------------
+
+# The numba kernels (analytic/kernels) solve the same equations as the readable reference with other
+# operation orders: both position analyses are taken to round-off (the reference's answer polished by
+# one more Newton step of its own eq. 19), where coordinates of O(700) mm carry ~1e-13 mm per ulp and
+# a chain of ~10 operations a few ulp; so 1e-12 mm (issue 16) on positions and on Z_G at equilibria
+# polished to round-off (the 2x2 Newton's error is |Q| / K ~ 1e-12 N / 17 N/mm ~ 6e-14 mm).  Reduced
+# speeds (unitless, O(1)) and rotations (rad) to the same number.
+KERNEL_AGREEMENT_MM = 1e-12
+# 1e-12 mm is ~9 ulp of a 700 mm coordinate; models written with larger coordinates get the same
+# number of ulp (measured: 5.7e-13 mm on the reference model, 1.02e-12 mm at |Y| = 950 mm on
+# sr3ss_rear, where 1e-12 mm is below 9 ulp).
+KERNEL_AGREEMENT_SCALE_MM = 700.0
+
+
+def kernel_agreement_mm(scale_mm: float) -> float:
+    """KERNEL_AGREEMENT_MM for coordinates of size ``scale_mm`` (the largest |coordinate|)."""
+    return KERNEL_AGREEMENT_MM * max(1.0, float(scale_mm) / KERNEL_AGREEMENT_SCALE_MM)
+
+# eq. (13) itself, relative to the largest term: terms of O(5e3) N summed in another order differ by
+# a few ulp (2e-16 relative each).
+KERNEL_RESIDUAL_REL = 1e-13

@@ -749,7 +749,7 @@ class AnalyticSolver:
             terms = self.vw.side(v, None, f, contributions=True)
             vw[side] = {k: float(x[0]) for k, x in terms.contributions.items()}
             row = v[0]
-            ups = self.kin.side(side).up_signs
+            ups = self.analysis_side(side).up_signs      # reporting signs only (the kernel side has them too)
             for e in self.line_elements:
                 length = float(row[ix[f"L:{e.name}"]])
                 d, force, en = e.evaluate(length)
@@ -768,7 +768,7 @@ class AnalyticSolver:
         for bar in self.bars:
             twist, _, q1, q2, _ = self.vw.bar(bar, vl, None, vr, None)
             # reported as phi_left - phi_right with phi > 0 when the lever end moves up
-            phi = self.kin.left.up_signs[bar.target] * float(twist[0])
+            phi = self.analysis_side("left").up_signs[bar.target] * float(twist[0])
             _, torque, en = bar.evaluate(phi)
             elements[bar.name] = ElementState(bar.name, bar.name, bar.type, None, phi, torque, en, True)
             vw["left"][bar.name], vw["right"][bar.name] = float(q1[0]), float(q2[0])

@@ -106,7 +106,10 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         "fast_solve_ms": lambda i: analytic.solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n, method="fast"),
         "newton_solve_ms": lambda i: analytic.solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n,
                                                     method="newton"),
-        "position_analysis_ms": lambda i: analytic.kinematics("left", zs[i % len(zs)]),
+        # the position analysis the solves use (the compiled kernel's, analytic.analysis_side), and
+        # the protocol's kinematics() report built on the readable reference implementation
+        "position_analysis_ms": lambda i: analytic.analysis_side("left").solve(zs[i % len(zs)]),
+        "kinematics_report_ms": lambda i: analytic.kinematics("left", zs[i % len(zs)]),
         "mujoco_table2_ms": lambda i: engines["mujoco"].solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n),
         "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(refs[i % len(refs)].left_n,
                                                                     refs[i % len(refs)].right_n),

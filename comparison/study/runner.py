@@ -141,12 +141,11 @@ class _Context:
         self.elements = element_keys(model)
 
     def fast_solver(self, model: SuspensionModel):
-        """A fresh solver for every model variant; the base model's solver (built once per worker)
-        when only loads vary.  Why not share the geometry between element variants
-        (``with_model``): the solvers warm-start their position analysis from the last one, which
-        changes the last bits of a result with the history, and the same spec must give the same
-        bits on any number of workers.  The fast path's answers depend on its tables only (checked
-        by the determinism tests), so the base solver may serve every load-only sample."""
+        """A fresh solver for every model variant (its set-up on the compiled kernels is a few ms);
+        the base model's solver (built once per worker) when only loads vary: an answer depends on
+        the solver's model and the load only (every position analysis starts from the set-up's
+        anchors; tested by the determinism tests), so the same spec gives the same bits on any
+        number of workers."""
         if model is not self.model:
             return make_solver(self.spec.fast_solver, model)
         if self.base_fast is None:
@@ -200,8 +199,8 @@ def _check_stable(results: dict, who: str) -> None:
 
 def _cross_check(ctx: _Context, model: SuspensionModel, loads, fast: dict) -> dict[str, float]:
     """Every cross-check solver on every load case (default methods: the exact ones); pairwise
-    differences against the tolerances.  Fresh solvers for every sample: an exact solve's last
-    bits depend on the solver's history (warm-started position analyses), the data must not."""
+    differences against the tolerances.  Fresh solvers for every sample: each variant is its
+    own model (the engines' tables are shared between solvers of one geometry)."""
     res = {}
     for s in ctx.spec.cross_check:
         solver = make_solver(s, model)

@@ -44,6 +44,7 @@ finishes.  Units: mm, N, N/mm.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -117,8 +118,32 @@ class _Counter:
 
 
 def eigenvalues(k: np.ndarray) -> np.ndarray:
-    """Eigenvalues (ascending) of the symmetric part of a reduced stiffness K (N/mm)."""
+    """Eigenvalues (ascending) of the symmetric part of a reduced stiffness K (N/mm); for the
+    2x2 of (Z_Gs, Z_Gd) in closed form, m -+ hypot((a - d)/2, b) (the driver calls it at every
+    point: numpy's general routine costs ~20 us of dispatch for four numbers)."""
+    if k.shape == (2, 2):
+        a, d, b = float(k[0, 0]), float(k[1, 1]), 0.5 * (float(k[0, 1]) + float(k[1, 0]))
+        m, r = 0.5 * (a + d), math.hypot(0.5 * (a - d), b)
+        return np.array([m - r, m + r])
     return np.linalg.eigvalsh(0.5 * (k + k.T))
+
+
+def _solve(k: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """K^-1 q: for the 2x2 by Cramer's rule, raising LinAlgError where K is singular (as
+    numpy.linalg.solve does); other sizes by numpy."""
+    if k.shape != (2, 2):
+        return np.linalg.solve(k, q)
+    a, b, c, d = float(k[0, 0]), float(k[0, 1]), float(k[1, 0]), float(k[1, 1])
+    det = a * d - b * c
+    if det == 0.0 or not math.isfinite(det):
+        raise np.linalg.LinAlgError("Singular matrix")
+    q0, q1 = float(q[0]), float(q[1])
+    return np.array([(d * q0 - b * q1) / det, (a * q1 - c * q0) / det])
+
+
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm (math.hypot for the 2-vectors of the reduced problem)."""
+    return math.hypot(float(v[0]), float(v[1])) if len(v) == 2 else float(np.linalg.norm(v))
 
 
 def _positive_definite(k: np.ndarray) -> bool:
@@ -144,14 +169,14 @@ def _flow_step(st: ReducedState, cap: float) -> np.ndarray:
 
     floor = max(0.0, -mu[0])                 # 1/h must exceed -min eig K
     lo = floor * (1 + 1e-9) + 1e-12          # the largest h allowed
-    if np.linalg.norm(step(lo)) <= cap:
+    if _norm(step(lo)) <= cap:
         return step(lo)
     hi = max(2 * lo, 1.0)
-    while np.linalg.norm(step(hi)) > cap:
+    while _norm(step(hi)) > cap:
         hi *= 4.0
     for _ in range(60):                       # |dz(1/h)| decreases with 1/h: bisect to |dz| = cap
         mid = 0.5 * (lo + hi)
-        if np.linalg.norm(step(mid)) > cap:
+        if _norm(step(mid)) > cap:
             lo = mid
         else:
             hi = mid
@@ -165,13 +190,13 @@ def _newton_polish(reduced: _Counter, st: ReducedState, lam: float, tol_n: float
         if np.max(np.abs(st.q_n)) <= tol_n:
             return st, it
         try:
-            dz = np.linalg.solve(st.k_n_per_mm, st.q_n)
+            dz = _solve(st.k_n_per_mm, st.q_n)
         except np.linalg.LinAlgError as exc:
             raise ConvergenceError(f"singular reduced stiffness at Z_G = {st.z_mm.tolist()} mm") from exc
-        t, merit = 1.0, float(np.linalg.norm(st.q_n))
+        t, merit = 1.0, float(_norm(st.q_n))
         for _ in range(40):
             trial = _try(reduced, st.z_mm + t * dz, lam)
-            if trial is not None and np.linalg.norm(trial.q_n) < (1 - 1e-4 * t) * merit:
+            if trial is not None and _norm(trial.q_n) < (1 - 1e-4 * t) * merit:
                 break
             t *= 0.5
         else:
@@ -199,16 +224,16 @@ def overdamped_flow(reduced: _Counter, z: np.ndarray, lam: float, tol_n: float,
         pd = _positive_definite(st.k_n_per_mm)
         if pd:
             try:
-                dn = np.linalg.solve(st.k_n_per_mm, st.q_n)
+                dn = _solve(st.k_n_per_mm, st.q_n)
             except np.linalg.LinAlgError:
                 dn = None
-            if dn is not None and np.linalg.norm(dn) <= NEWTON_HANDOVER_MM:
+            if dn is not None and _norm(dn) <= NEWTON_HANDOVER_MM:
                 try:
                     done, _ = _newton_polish(reduced, st, lam, tol_n)
                 except ConvergenceError:
                     done = None
                 if done is not None and _positive_definite(done.k_n_per_mm) \
-                        and np.linalg.norm(done.z_mm - st.z_mm) <= 2 * NEWTON_HANDOVER_MM:
+                        and _norm(done.z_mm - st.z_mm) <= 2 * NEWTON_HANDOVER_MM:
                     return done, n
         elif np.max(np.abs(st.q_n)) <= tol_n:
             # resting on a saddle or a maximum: leave it along the softest direction, downwards
@@ -259,24 +284,24 @@ def _corrector(reduced: _Counter, z: np.ndarray, lam: float, tol_n: float) -> Re
         if np.max(np.abs(st.q_n)) <= tol_n:
             return st if _positive_definite(st.k_n_per_mm) else None
         try:
-            dz = np.linalg.solve(st.k_n_per_mm, st.q_n)
+            dz = _solve(st.k_n_per_mm, st.q_n)
         except np.linalg.LinAlgError:
             return None
-        if tol_n == PATH_RESIDUAL_N and np.linalg.norm(dz) <= PATH_STEP_TOL_MM \
+        if tol_n == PATH_RESIDUAL_N and _norm(dz) <= PATH_STEP_TOL_MM \
                 and _positive_definite(st.k_n_per_mm):
             return st
-        if not np.all(np.isfinite(dz)) or np.linalg.norm(dz) > MAX_PATH_STEP_MM:
+        if not np.all(np.isfinite(dz)) or _norm(dz) > MAX_PATH_STEP_MM:
             return None
-        t, merit = 1.0, float(np.linalg.norm(st.q_n))
+        t, merit = 1.0, float(_norm(st.q_n))
         for _ in range(8):
             trial = _try(reduced, st.z_mm + t * dz, lam)
-            if trial is not None and np.linalg.norm(trial.q_n) < (1 - 1e-4 * t) * merit:
+            if trial is not None and _norm(trial.q_n) < (1 - 1e-4 * t) * merit:
                 break
             t *= 0.5
         else:
             return None
         st = trial
-        if np.linalg.norm(st.z_mm - z) > MAX_PATH_STEP_MM:
+        if _norm(st.z_mm - z) > MAX_PATH_STEP_MM:
             return None
     return None
 
@@ -287,17 +312,17 @@ def _same_branch(counter: _Counter, st: ReducedState, lam: float, nxt: ReducedSt
     stiffness it is; otherwise it is either the branch bending at a stop's kink (then the branch
     passes near the middle of the chord at the middle load) or another branch beyond a fold
     stepped over (then it does not: the middle load has no stable equilibrium there)."""
-    step = float(np.linalg.norm(predicted - st.z_mm))
+    step = float(_norm(predicted - st.z_mm))
     soft_before, soft_after = eigenvalues(st.k_n_per_mm)[0], eigenvalues(nxt.k_n_per_mm)[0]
     steady = 0.5 * soft_before <= soft_after <= 2.0 * soft_before
-    if steady and np.linalg.norm(nxt.z_mm - predicted) <= max(PREDICTOR_SLACK_MM, 0.5 * step):
+    if steady and _norm(nxt.z_mm - predicted) <= max(PREDICTOR_SLACK_MM, 0.5 * step):
         return True
     # the softest stiffness jumped (a kink, or a fold crossed onto a stiffer branch) or the
     # landing is off its prediction: the branch must pass near the chord's middle
-    chord = float(np.linalg.norm(nxt.z_mm - st.z_mm))
+    chord = float(_norm(nxt.z_mm - st.z_mm))
     middle = 0.5 * (st.z_mm + nxt.z_mm)
     mid = _corrector(counter, middle, 0.5 * (lam + target), PATH_RESIDUAL_N)
-    return mid is not None and float(np.linalg.norm(mid.z_mm - middle)) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
+    return mid is not None and float(_norm(mid.z_mm - middle)) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
 
 
 def loading_path(reduced: Reduced, start: ReducedState, tol_n: float) -> PathResult:
@@ -382,10 +407,10 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             if one is None:
                 slope = np.zeros(2)
             else:
-                slope = np.linalg.solve(st.k_n_per_mm, (one.q_n - st.q_n) / (1.0 - lam))
+                slope = _solve(st.k_n_per_mm, (one.q_n - st.q_n) / (1.0 - lam))
             tangent = (st, slope)
-        if np.linalg.norm(slope) * dl > MAX_PATH_STEP_MM:
-            dl = max(MIN_LAMBDA_STEP, MAX_PATH_STEP_MM / np.linalg.norm(slope))
+        if _norm(slope) * dl > MAX_PATH_STEP_MM:
+            dl = max(MIN_LAMBDA_STEP, MAX_PATH_STEP_MM / _norm(slope))
         target = min(end, lam + dl)
         predicted = st.z_mm + slope * (target - lam)
         nxt = _corrector(counter, predicted, target, PATH_RESIDUAL_N)
@@ -418,7 +443,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
                                    f"mechanism does not assemble: the load has no answer inside the travel "
                                    f"the mechanism reaches") from exc
         flows += n
-        if np.linalg.norm(landed.z_mm - fold_z) > SNAP_MIN_MM:
+        if _norm(landed.z_mm - fold_z) > SNAP_MIN_MM:
             snaps.append({"lambda": fold_lam, "fold_z_mm": fold_z.tolist(), "to_z_mm": landed.z_mm.tolist()})
             false_folds = 0
         else:   # the fold lies a little further on; the flow only settled on the same branch

@@ -158,3 +158,26 @@ def test_fuzz_many_variants_agree(model_name):
     tally, notes = fuzz(model_name, seeds)
     print(model_name, dict(tally))
     _assert_tally(tally, notes)
+
+
+@pytest.mark.parametrize("model_name, seed, case", [
+    # the path folds where the rebound stop lets go (K jumps from +478 to -15 N/mm, never through 0)
+    # and snaps towards heights where the mechanism does not assemble
+    ("alexandru2022_2sr1ss", 100001, "skidding"),
+    # the path runs into a dead point; MuJoCo's assembly still accepted the locked pose (K ~ 1e12 N/mm)
+    ("fivelink_rear", 200003, "traction"),
+])
+def test_formerly_mixed_refusals_are_one_verdict(model_name, seed, case):
+    """Two variants on which the solvers used to refuse with different error classes (a stall
+    reported as ConvergenceError by some, TravelRangeError by others): one verdict for all."""
+    model = load_model(ASSETS / model_name)
+    variant = perturbed(model, seed, AMPLITUDES_MM[seed % len(AMPLITUDES_MM)])
+    loads = default_loads(variant)[case]
+    verdicts = {}
+    for name in SOLVERS:
+        try:
+            make_solver(name, variant).solve(*loads)
+            verdicts[name] = "answer"
+        except SuspensionError as exc:
+            verdicts[name] = type(exc).__name__
+    assert set(verdicts.values()) == {"TravelRangeError"}, verdicts

@@ -108,3 +108,36 @@ def test_a_snap_towards_heights_that_do_not_assemble_refuses_the_load():
     start = lp.zero_load_equilibrium(red, np.array([-2.0, -2.0]), TOL_N)
     with pytest.raises(TravelRangeError, match="snaps through at load factor 0.5"):
         lp.loading_path(red, start, TOL_N)
+
+
+def _piecewise(f: float, g, k, assembles=lambda z: True):
+    """Two uncoupled wheels, each with the elastic force g(z) (stiffness k(z)) under lam * f."""
+    def reduced(z: np.ndarray, lam: float) -> ReducedState:
+        if not all(assembles(zi) for zi in z):
+            raise AssemblyError(f"does not assemble at {z}")
+        q = S_N * (lam * f - np.array([g(zi) for zi in z]))
+        return ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=S_N * np.diag([k(zi) for zi in z]), closure_mm=0.0)
+
+    return reduced
+
+
+def test_a_fold_at_a_kink_snaps_through():
+    """A stop that lets go: stiffness 2 up to z = 1 (g = 2z), then -0.5 (an unstable stretch) up to
+    z = 3, then 3.  The stiff branch ends at the kink with K = 2, not at a zero eigenvalue: under
+    f = 4 it folds at lam = 1/2 (g(1) = 2), snaps to g = 2 on the last piece, 1 + 3 (z - 3) = 2,
+    z = 10/3, and ends at lam = 1 on 1 + 3 (z - 3) = 4, z = 4."""
+    def g(z):
+        return 2 * z if z <= 1 else (2 - 0.5 * (z - 1) if z <= 3 else 1 + 3 * (z - 3))
+
+    def k(z):
+        return 2.0 if z <= 1 else (-0.5 if z <= 3 else 3.0)
+
+    red = _piecewise(4.0, g, k)
+    start = lp.zero_load_equilibrium(red, np.array([0.0, 0.0]), TOL_N)
+    r = lp.loading_path(red, start, TOL_N)
+    assert r.z_mm == pytest.approx([4.0, 4.0], abs=1e-9)
+    assert r.stable and len(r.snap_through) == 1
+    snap = r.snap_through[0]
+    assert snap["lambda"] == pytest.approx(0.5, abs=1e-6)
+    assert snap["fold_z_mm"] == pytest.approx([1.0, 1.0], abs=1e-5)
+    assert snap["to_z_mm"] == pytest.approx([10 / 3, 10 / 3], abs=1e-5)

@@ -306,6 +306,32 @@ def _corrector(reduced: _Counter, z: np.ndarray, lam: float, tol_n: float) -> Re
     return None
 
 
+# A branch that ends stiffer than this many times the zero-load state's largest stiffness ends at a
+# dead point of the linkage (the reduced speeds vanish: Z_G cannot move further, K -> infinity),
+# which is where the mechanism stops assembling, whatever a solver's assembly tolerance still
+# accepts there.  Real suspensions' rates vary by < 1e3 over the travel (stops included: from
+# ~10 to ~2100 N/mm on the reference), so 1e6 is far from any branch that still moves.
+LOCK_STIFFNESS_RATIO = 1e6
+
+# How far past a stiff branch's end the driver looks for a kink fold (mm): a stop or a table knot
+# where the branch's stiffness jumps from positive to indefinite, so that the eigenvalue never
+# passes through zero smoothly (a fold at a kink).  Of the order of the continuation's resolution.
+KINK_PROBE_MM = (1e-3, 1e-2)
+
+
+def _kink_fold(counter: _Counter, st: ReducedState, lam: float, slope: np.ndarray) -> bool:
+    """Does the branch end at a kink beyond which K is not positive definite (so the suspension
+    snaps there, as at a smooth fold)?  Probed a little along the path's direction at this load."""
+    n = _norm(slope)
+    if not n > 0.0 or not math.isfinite(n):
+        return False
+    for h in KINK_PROBE_MM:
+        beyond = _try(counter, st.z_mm + (h / n) * slope, lam)
+        if beyond is not None and eigenvalues(beyond.k_n_per_mm)[0] <= 0.0:
+            return True
+    return False
+
+
 def _same_branch(counter: _Counter, st: ReducedState, lam: float, nxt: ReducedState, target: float,
                  predicted: np.ndarray) -> bool:
     """Is ``nxt`` on the branch of ``st``?  Near its prediction and with a similar softest
@@ -385,6 +411,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
     dl, steps, flows, false_folds = 1.0, 0, 0, 0
     snaps: list[dict] = []
     k_scale = float(np.max(np.abs(eigenvalues(st.k_n_per_mm))))
+    k_start = max(k_scale, 1e-300)
     tangent: tuple[ReducedState, np.ndarray] | None = None   # (point, slope) of the last tangent
     i_stop = 0
     while i_stop < len(stops):
@@ -425,9 +452,10 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             continue
         # the branch cannot be continued: a fold, or the end of assembly
         mu = eigenvalues(st.k_n_per_mm)
-        folding = mu[0] <= FOLD_EIGENVALUE_RATIO * k_scale
+        folding = mu[0] <= FOLD_EIGENVALUE_RATIO * k_scale or _kink_fold(counter, st, lam, slope)
         probe = _try(counter, st.z_mm + slope * MIN_LAMBDA_STEP, target)
-        if probe is None and not folding:
+        locked = mu[0] > LOCK_STIFFNESS_RATIO * k_start
+        if (probe is None or locked) and not folding:
             raise TravelRangeError(f"no answer inside the travel: the loading path reaches the end of assembly at Z_G = "
                                    f"({st.z_mm[0]:.3f}, {st.z_mm[1]:.3f}) mm under {lam:.6f} of the load")
         if not folding or false_folds >= MAX_FALSE_FOLDS:

@@ -144,9 +144,10 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
             v["speedup_vs_scipy_root"] = base["scipy_root_ms"]["median_ms"] / v["median_ms"]
             v["aim_ms"] = AIMS.get(k)
             v["aim_met"] = v["median_ms"] <= AIMS[k] if k in AIMS else None
-            log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f} ms  aim <= {AIMS.get(k)} ms "
-                f"({'met' if v['aim_met'] else 'NOT met'});  {v['speedup_vs_grid']:8.0f}x the grid, "
-                f"{v['speedup_vs_scipy_root']:6.1f}x scipy root")
+            aim = (f"aim <= {AIMS[k]} ms ({'met' if v['aim_met'] else 'NOT met'})" if k in AIMS
+                   else "(no aim)".ljust(26))
+            log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f} ms  {aim};  "
+                f"{v['speedup_vs_grid']:8.0f}x the grid, {v['speedup_vs_scipy_root']:6.1f}x scipy root")
     b = figs["batch_cases_per_s"]
     b["aim_met"] = b["median_per_s"] >= AIMS["batch_cases_per_s"]
     b["speedup_vs_scipy_root"] = b["median_per_s"] * base["scipy_root_ms"]["median_ms"] / 1e3

@@ -42,7 +42,7 @@ import numpy as np
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
-from comparison.core.loading_path import PathResult, loading_path, local_newton, zero_load_equilibrium
+from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import EquilibriumResult, Status
@@ -55,7 +55,7 @@ from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
 from .mujoco_tabulated import MujocoTables
 from .rays import ray_sweep
-from .tabulated import finish
+from .tabulated import finish, tabulated_rule
 
 # The tables of the tabulated route end this far (mm) inside the last start-table entry that
 # assembles next to one that does not (a square-root branch point no series resolves).
@@ -186,22 +186,9 @@ class MujocoSolver:
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
-        cb = self._callback(loads)
-
-        def run(reduced) -> PathResult:
-            if z0 is None:
-                return loading_path(reduced, self.zero_load_state(), RESIDUAL_N)
-            return local_newton(reduced, np.asarray(z0, dtype=float), RESIDUAL_N)
-
         tables = self.tables()
-        if tables is not None:
-            try:
-                out = finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
-                out.route = "table"
-                return out
-            except ConvergenceError:
-                pass
-        return run(cb)
+        return tabulated_rule(self._callback(loads), self.zero_load_state, tables,
+                              lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N)
 
     def zero_load_state(self) -> ReducedState:
         """The stable zero-load equilibrium from the design (cached: a function of the model);

@@ -29,16 +29,15 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
-from comparison.core.protocol import ReducedState
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
-from .tabulated import ChebyshevTable, cached_table, geometry_key
+from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
 _DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
 
 
-class MujocoTables:
+class MujocoTables(TabulatedReduced):
     """Checked per-side tables of one :class:`mbs.mujoco_eval.MujocoEngine`'s kinematics and the
     reduced problem on them.  ModelError where a passive force is not of the kinds above, the
     mechanism does not assemble over the range, or no series of moderate degree fits (the solver
@@ -151,22 +150,6 @@ class MujocoTables:
         j = int(np.flatnonzero(m.jnt_qposadr == qposadr)[0])
         return int(m.jnt_dofadr[j])
 
-    def covers(self, z: np.ndarray) -> bool:
-        return bool(self.lo <= z[0] <= self.hi and self.lo <= z[1] <= self.hi)
-
-    def reduced(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """(Q, K) on the tables at z (inside them) under ``loads`` (module docstring)."""
-        q0, q1, k00, k01, k11, f0, f1, g0, g1 = self.parts(z, loads)
-        return np.array([q0 + f0, q1 + f1]), np.array([[k00 + g0, k01], [k01, k11 + g1]])
-
-    def parts(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[float, ...]:
-        """The elements' Q_0, Q_1, K_00, K_01, K_11 and the load's Q_0, Q_1, K_00, K_11 (the load's
-        part is linear in the load, and diagonal: each side's load moves its own side) on the tables
-        at z.  Plain floats on the few coordinates: numpy's per-call overhead exceeds their
-        arithmetic."""
-        z0, z1 = (float(x) for x in z)
-        return self._parts(z0, z1, [loads[s].tolist() for s in SIDES])
-
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         L = [0.0] * self.n
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
@@ -207,24 +190,3 @@ class MujocoTables:
         for row, a, b in self._shared:
             k01 -= df[row] * vds[0][a] * vds[1][b]
         return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
-
-    def callback(self, loads: dict[str, np.ndarray], exact):
-        """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
-        else ``exact(z, lam)`` (the solver's real evaluation).  The parts at each z are kept for
-        the one solve (the path asks for lam and 1 at a point): a function of (z, lam, loads) only."""
-        memo: dict[tuple[float, float], tuple] = {}
-        lo, hi, per_side = self.lo, self.hi, [loads[s].tolist() for s in SIDES]
-
-        def reduced(z: np.ndarray, lam: float) -> ReducedState:
-            z = np.asarray(z, dtype=float)
-            z0, z1 = z.tolist()
-            if not (lo <= z0 <= hi and lo <= z1 <= hi):
-                return exact(z, lam)
-            p = memo.get((z0, z1))
-            if p is None:
-                p = memo[(z0, z1)] = self._parts(z0, z1, per_side)
-            q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
-            return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
-                                k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),
-                                closure_mm=self.table.max_error)
-        return reduced

@@ -73,7 +73,7 @@ import pinocchio as pin
 
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
-from comparison.core.loading_path import PathResult, eigenvalues, loading_path, local_newton, zero_load_equilibrium
+from comparison.core.loading_path import PathResult, eigenvalues, local_newton, zero_load_equilibrium
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
@@ -85,7 +85,7 @@ from .pinocchio_elements import Forces, contact_point, cross, line_energy, line_
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
 from .rays import ray_sweep
-from .tabulated import finish
+from .tabulated import finish, tabulated_rule
 
 # A configuration must stay on the design assembly branch: every joint within this angle of
 # its design position (a flipped branch turns an arm or link by ~180 deg).
@@ -388,22 +388,9 @@ class PinocchioSolver:
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
-        cb = self._callback(loads)
-
-        def run(reduced) -> PathResult:
-            if z0 is None:
-                return loading_path(reduced, self.zero_load(), RESIDUAL_N)
-            return local_newton(reduced, np.asarray(z0, dtype=float), RESIDUAL_N)
-
         tables = self.tables()
-        if tables is not None:
-            try:
-                out = finish(run(tables.callback(loads, cb)), self._finish_callback(loads, tables), RESIDUAL_N)
-                out.route = "table"
-                return out
-            except ConvergenceError:
-                pass
-        return run(cb)
+        return tabulated_rule(self._callback(loads), self.zero_load, tables,
+                              lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N)
 
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Q (N, conjugate to Z_Gs, Z_Gd) and K = -dQ/dz (N/mm, exact) at the given heights,

@@ -21,9 +21,10 @@ from collections.abc import Callable
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from comparison.core.errors import ModelError
-from comparison.core.loading_path import PathResult, Reduced, local_newton
-from comparison.core.model import SuspensionModel
+from comparison.core.errors import ConvergenceError, ModelError
+from comparison.core.loading_path import PathResult, Reduced, loading_path, local_newton
+from comparison.core.model import SIDES, SuspensionModel
+from comparison.core.protocol import ReducedState
 
 START_DEGREE = 48
 MAX_DEGREE = 192
@@ -161,3 +162,73 @@ def finish(path: PathResult, exact: Reduced, tol_n: float) -> PathResult:
                       evaluations=path.evaluations + fin.evaluations)
     out.exact_evaluations = fin.evaluations   # the engine's real evaluations (the rest on the tables)
     return out
+
+
+class TabulatedReduced:
+    """The reduced problem on an engine's tables, from the engine's own ``_parts(z0, z1, loads)``:
+    (the elements' Q_0, Q_1, K_00, K_01, K_11, the load's Q_0, Q_1, K_00, K_11; the load's part is
+    linear in the load and diagonal, each side's load moving its own side).  A subclass (each
+    engine's tables) sets ``table``, ``lo``, ``hi`` and writes ``_parts``; this is only how the
+    parts combine under lam * loads, the same for every engine."""
+
+    table: ChebyshevTable
+    lo: float
+    hi: float
+
+    def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        raise NotImplementedError
+
+    def covers(self, z: np.ndarray) -> bool:
+        return bool(self.lo <= z[0] <= self.hi and self.lo <= z[1] <= self.hi)
+
+    def reduced(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, K) on the tables at z (inside them) under ``loads``."""
+        q0, q1, k00, k01, k11, f0, f1, g0, g1 = self.parts(z, loads)
+        return np.array([q0 + f0, q1 + f1]), np.array([[k00 + g0, k01], [k01, k11 + g1]])
+
+    def parts(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> tuple[float, ...]:
+        """The parts at z, in plain floats on the few coordinates (numpy's per-call overhead
+        exceeds their arithmetic)."""
+        z0, z1 = (float(x) for x in z)
+        return self._parts(z0, z1, [loads[s].tolist() for s in SIDES])
+
+    def callback(self, loads: dict[str, np.ndarray], exact: Reduced) -> Reduced:
+        """reduced(z, lam) for the loading path under lam * loads: the tables where they cover z,
+        else ``exact(z, lam)`` (the solver's real evaluation).  The parts at each z are kept for
+        the one solve (the path asks for lam and 1 at a point): a function of (z, lam, loads) only."""
+        memo: dict[tuple[float, float], tuple] = {}
+        lo, hi, per_side = self.lo, self.hi, [loads[s].tolist() for s in SIDES]
+
+        def reduced(z: np.ndarray, lam: float) -> ReducedState:
+            z = np.asarray(z, dtype=float)
+            z0, z1 = z.tolist()
+            if not (lo <= z0 <= hi and lo <= z1 <= hi):
+                return exact(z, lam)
+            p = memo.get((z0, z1))
+            if p is None:
+                p = memo[(z0, z1)] = self._parts(z0, z1, per_side)
+            q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
+            return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
+                                k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),
+                                closure_mm=self.table.max_error)
+        return reduced
+
+
+def tabulated_rule(exact: Reduced, zero_load: Callable[[], ReducedState], tables: TabulatedReduced | None,
+                   finish_callback: Callable[[], Reduced], loads: dict[str, np.ndarray], z0, tol_n: float) -> PathResult:
+    """An engine's answer of the rule (loading path, or local Newton from z0): on its tables with the
+    exact finish; on the exact route ``exact`` where there are no tables or the tabulated path
+    stalls (its decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
+    def run(reduced: Reduced) -> PathResult:
+        if z0 is None:
+            return loading_path(reduced, zero_load(), tol_n)
+        return local_newton(reduced, np.asarray(z0, dtype=float), tol_n)
+
+    if tables is not None:
+        try:
+            out = finish(run(tables.callback(loads, exact)), finish_callback(), tol_n)
+            out.route = "table"
+            return out
+        except ConvergenceError:
+            pass
+    return run(exact)

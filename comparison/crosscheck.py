@@ -119,6 +119,11 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     return points
 
 
+def wheel_rates(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:
+    """{solver: the wheel rate (N/mm) at every point} of a sweep run with ``wheel_rates=True``."""
+    return {s: np.array([p.results[s].extra["wheel_rate_n_per_mm"] for p in points]) for s in solvers}
+
+
 def _task_model(model: SuspensionModel, models: dict | None, name: str) -> SuspensionModel:
     return (models or {}).get(name, model)
 

@@ -313,19 +313,6 @@ def wheel_rate(solver, result: EquilibriumResult) -> float:
                     result.loads_n["right"])["wheel_rate_n_per_mm"]
 
 
-def sweep_wheel_rates(model: SuspensionModel, points, solvers: Sequence[str], *,
-                      load_mode: str = "geometric") -> dict[str, np.ndarray]:
-    """The wheel rate at every point of a cross-check sweep (comparison.crosscheck.run_sweep),
-    each solver from its own tangent stiffness: {solver: array (N/mm)}."""
-    from .solvers import make_solver
-
-    out = {}
-    for name in solvers:
-        s = make_solver(name, model, load_mode=load_mode)
-        out[name] = np.array([wheel_rate(s, p.results[name]) for p in points])
-    return out
-
-
 # ---------------------------------------------------------------------------
 # the report (the JSON of ``python -m comparison kc``)
 

@@ -38,8 +38,8 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
     """Z_G against the vertical force per wheel for every solver (stop zones shaded) and the
     pairwise |dZ_G|.  With ``design_z_g_mm`` the upper panel shows the travel from design
     (Z_G - design) with the design height marked; with ``wheel_rates`` ({solver: array, N/mm},
-    e.g. from :func:`comparison.kc.sweep_wheel_rates`) a wheel-rate panel is added; without a
-    ``title``, :func:`figure8_title` of ``model_name``."""
+    e.g. :func:`comparison.crosscheck.wheel_rates` of a sweep run with ``wheel_rates=True``) a
+    wheel-rate panel is added; without a ``title``, :func:`figure8_title` of ``model_name``."""
     plt = _pyplot()
     if title is None:
         title = figure8_title(model_name or "model")

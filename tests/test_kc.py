@@ -351,13 +351,13 @@ def test_kc_command_lists_and_ranges():
 
 
 def test_figure8_png_travel_and_wheel_rate(model, tmp_path):
-    from comparison.crosscheck import run_sweep, symmetric_loads
+    from comparison.crosscheck import run_sweep, symmetric_loads, wheel_rates
     from comparison.plots import figure8_png, figure8_title
 
     assert "Alexandru" in figure8_title("alexandru2022_2sr1ss")
     assert "Alexandru" not in figure8_title("fivelink_rear") and "paper" not in figure8_title("fivelink_rear")
-    points = run_sweep(model, symmetric_loads([1000.0, 2620.0, 4000.0]), ["analytic"])
-    rates = kc.sweep_wheel_rates(model, points, ["analytic"])
+    points = run_sweep(model, symmetric_loads([1000.0, 2620.0, 4000.0]), ["analytic"], wheel_rates=True)
+    rates = wheel_rates(points, ["analytic"])
     assert rates["analytic"][1] == pytest.approx(17.86, abs=0.01)
     path = figure8_png(points, ["analytic"], tmp_path / "f8.png", model_name=model.name,
                        design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)

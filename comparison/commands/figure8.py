@@ -8,8 +8,6 @@ import csv
 import os
 from pathlib import Path
 
-import numpy as np
-
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
@@ -89,7 +87,7 @@ def run(args) -> int:
     from comparison.check import sweep_failures
     from comparison.core import tolerances
     from comparison.core.loader import load_model
-    from comparison.crosscheck import run_sweep, symmetric_loads
+    from comparison.crosscheck import run_sweep, symmetric_loads, wheel_rates
     from comparison.plots import figure8_png
 
     from .sweep import agreement_line
@@ -104,9 +102,7 @@ def run(args) -> int:
     workers = args.workers or os.cpu_count() or 1
     points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
                        workers=workers, wheel_rates=geometric)
-    # each solver's own wheel rate at each of its points, computed beside its sweep
-    rates = ({s: np.array([p.results[s].extra["wheel_rate_n_per_mm"] for p in points]) for s in solvers}
-             if geometric else None)
+    rates = wheel_rates(points, solvers) if geometric else None   # each solver's own, beside its sweep
     ensure_dir(out)
     with atomic_path(png_path) as tmp:
         figure8_png(points, solvers, tmp, model_name=model.name, design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)

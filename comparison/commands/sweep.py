@@ -30,7 +30,7 @@ def run(args) -> int:
     from comparison.cli import print_json
     from comparison.core import tolerances
     from comparison.core.loader import load_model
-    from comparison.crosscheck import pair_differences, run_sweep, sweep_loads
+    from comparison.crosscheck import pair_differences, run_sweep, sweep_loads, wheel_rates
 
     solvers = parse_solvers(args.solvers)
     model = load_model(args.model)
@@ -38,9 +38,10 @@ def run(args) -> int:
     from comparison import kc
     from comparison.solvers import make_solver
 
-    points = run_sweep(model, loads, solvers, load_mode=args.load_mode)
     # the K&C columns, each solver from its own tangent stiffness (wheel rates: geometric load only)
-    rates = kc.sweep_wheel_rates(model, points, solvers) if args.load_mode == "geometric" else {}
+    geometric = args.load_mode == "geometric"
+    points = run_sweep(model, loads, solvers, load_mode=args.load_mode, wheel_rates=geometric)
+    rates = wheel_rates(points, solvers) if geometric else {}
     rollers = {s: make_solver(s, model, load_mode=args.load_mode) for s in solvers} if args.kind == "roll" else {}
     rows = []
     for i, p in enumerate(points):

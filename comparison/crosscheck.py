@@ -87,19 +87,17 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
 
         bar = tqdm(total=len(pairs) * len(solvers), desc="solves", unit="pt", leave=True)
     done = []
-    run_id = next(_RUN_IDS)
     if workers == 1:
         for name, i, part in tasks:
-            done.append((name, i, _sweep_task((run_id, name), _task_model(model, models, name), name, part,
+            done.append((name, i, _sweep_task(None, _task_model(model, models, name), name, part,
                                               load_mode, (methods or {}).get(name), wheel_rates)))
             if bar is not None:
                 bar.update(len(part))
-        for name in solvers:
-            _TASK_SOLVERS.pop((run_id, name), None)
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
+        run_id = next(_RUN_IDS)   # the workers' solver-cache key of this run
         # spawn, not fork: the parent may hold threads (progress bar, BLAS) that fork would copy locked
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
@@ -135,14 +133,17 @@ _TASK_SOLVERS: dict = {}
 _TASK_SOLVERS_MAX = 8
 
 
-def _sweep_task(key: tuple, model: SuspensionModel, name: str, pairs, load_mode: str, method: str | None,
+def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, load_mode: str, method: str | None,
                 wheel_rates: bool) -> list[EquilibriumResult]:
-    """One solver's sweep over ``pairs`` (runs in a worker process, or in-process)."""
-    solver = _TASK_SOLVERS.get(key)
+    """One solver's sweep over ``pairs`` (in a worker process, its solver kept under ``key``; or
+    in-process, ``key`` None: the one task of each solver)."""
+    solver = None if key is None else _TASK_SOLVERS.get(key)
     if solver is None:
-        if len(_TASK_SOLVERS) >= _TASK_SOLVERS_MAX:
-            _TASK_SOLVERS.clear()
-        solver = _TASK_SOLVERS[key] = make_solver(name, model, load_mode=load_mode)
+        solver = make_solver(name, model, load_mode=load_mode)
+        if key is not None:
+            if len(_TASK_SOLVERS) >= _TASK_SOLVERS_MAX:
+                _TASK_SOLVERS.clear()
+            _TASK_SOLVERS[key] = solver
     results = solver.sweep(pairs, method=method)
     if wheel_rates:
         from .kc import wheel_rate

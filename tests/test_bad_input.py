@@ -83,6 +83,8 @@ def test_usage_error_is_clear(capsys, argv, message):
     (["check", "--tolerance-mm", "nan"], r"argument --tolerance-mm: 'nan' is not a finite number"),
     (["sweep", "--base", "inf"], r"argument --base: 'inf' is not a finite number"),
     (["loads", "--speed-kmh", "nan"], r"argument --speed-kmh: 'nan' is not a finite number"),
+    (["figure8", "--workers", "0"], r"argument --workers: '0' must be > 0"),
+    (["figure8", "--workers", "two"], r"argument --workers: 'two' is not a whole number"),
     ([*"equilibrium --solver mujoco --left 0 0 1 --right 0 0 1 --settle-timestep -1".split()],
      r"argument --settle-timestep: '-1' must be > 0"),
 ])

@@ -644,19 +644,21 @@ def solve_anchored(z, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, s, ds, pts, spd
 
 
 @njit(cache=True)
+def work_buffers(pi):
+    """The scratch arrays of one position analysis, sized from the layout ``pi``: s, ds (9), the
+    point table and its speeds (n, 3), lever angles, rotations and their rates, kin6 (4, 3)."""
+    nch, nc, nsr, na, nl = pi[0], pi[1], pi[4], pi[5], pi[6]
+    npt = nch + nc + na + nl
+    nr = max(nsr + nl, 1)
+    return (np.empty(9), np.empty(9), np.empty((npt, 3)), np.empty((npt, 3)), np.empty(max(nl, 1)),
+            np.empty(nr), np.empty(nr), np.empty((4, 3)))
+
+
+@njit(cache=True)
 def rows_at(zs, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, ncols, out, closure):
     """The columns at every height of ``zs`` (each from its nearest anchor); status of the first
     failure (its index in the second entry), else (OK, -1)."""
-    nch, nc, nsr, na, nl = pi[0], pi[1], pi[4], pi[5], pi[6]
-    npt = nch + nc + na + nl
-    s = np.empty(9)
-    ds = np.empty(9)
-    pts = np.empty((npt, 3))
-    spd = np.empty((npt, 3))
-    phi = np.empty(max(nl, 1))
-    rot = np.empty(nsr + nl)
-    rr = np.empty(nsr + nl)
-    kin6 = np.empty((4, 3))
+    s, ds, pts, spd, phi, rot, rr, kin6 = work_buffers(pi)
     o = layout(pi)
     for j in range(zs.shape[0]):
         st, _, c = solve_anchored(zs[j], anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, s, ds, pts, spd, phi, rot, rr, kin6)
@@ -673,21 +675,12 @@ def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm,
     step that fails or jumps to another branch (trapezoid test), the ends bracketed to edge_mm;
     the positions reached are kept as anchors (every >= half a continuation step, and the ends).
     Returns (lo, hi, number of anchors)."""
-    nch, nc, nsr, na, nl = pi[0], pi[1], pi[4], pi[5], pi[6]
-    npt = nch + nc + na + nl
-    s = np.empty(9)
-    ds = np.empty(9)
-    pts = np.empty((npt, 3))
-    spd = np.empty((npt, 3))
-    phi = np.empty(max(nl, 1))
-    rot = np.empty(nsr + nl)
-    rr = np.empty(nsr + nl)
-    kin6 = np.empty((4, 3))
+    s, ds, pts, spd, phi, rot, rr, kin6 = work_buffers(pi)
     start = np.empty(9)
     no_retry = np.full(9, np.nan)
     a_s = np.empty(9)
     a_ds = np.empty(9)
-    a_phi = np.empty(max(nl, 1))
+    a_phi = np.empty(phi.shape[0])
     n = 1
     anc_s[0, :] = design_s
     anc_ds[0, :] = design_ds

@@ -122,9 +122,7 @@ class KernelSide:
         self._setup(geo)
 
     def _buffers(self):
-        nl = max(self.n_levers, 1)
-        return (np.empty(9), np.empty(9), np.empty((self.n_points, 3)), np.empty((self.n_points, 3)),
-                np.empty(nl), np.empty(max(self.n_rot, 1)), np.empty(max(self.n_rot, 1)), np.empty((4, 3)))
+        return K.work_buffers(self.pi)
 
     def _setup(self, geo: SideKinematics) -> None:
         s, ds, pts, spd, phi, rot, rr, kin6 = self._buffers()

@@ -367,7 +367,12 @@ class AnalyticSolver:
 
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The position analysis of section 4 for ``side`` at Z_G = ``z_g`` (eq. 19), with the reduced
-        speeds of eq. (39) as ``rates``; ``extra`` holds the arm and lever angles (rad, "up" > 0)."""
+        speeds of eq. (39) as ``rates``; ``extra`` holds the arm and lever angles (rad, "up" > 0).
+        On the kernel where it applies (analytic/kernel_kinematics.py, the same report)."""
+        if self.use_kernels:
+            from .kernel_kinematics import kernel_kinematics
+
+            return kernel_kinematics(self, side, z_g)
         st = self.kin.side(side).solve(float(z_g))
         g, k = self.model.wheel_centre, self.model.contact_point
         points = dict(st.points)

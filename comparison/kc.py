@@ -306,11 +306,42 @@ def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=
     return out
 
 
+def result_stiffness(result: EquilibriumResult) -> np.ndarray | None:
+    """The reduced tangent stiffness K = -dQ/dz (2x2, N/mm) the solver reported with ``result``
+    (``extra["stiffness_n_per_mm"]``: the K its stability verdict was built from), or None."""
+    k = result.extra.get("stiffness_n_per_mm") if isinstance(result.extra, dict) else None
+    if k is None:
+        return None
+    k = np.asarray(k, dtype=float)
+    return k if k.shape == (2, 2) and np.all(np.isfinite(k)) else None
+
+
+def wheel_rate_at(solver, zs: float, zd: float, left, right, k_n_per_mm=None) -> float:
+    """The ``wheel_rate_n_per_mm`` of :func:`rates_at` alone: dFz/dZ_Gs along the symmetric
+    vertical sweep, 1 / (K^-1 b)_0 with b = (dK_z/dZ_Gs, dK_z/dZ_Gd) the contact points' vertical
+    rates (eq. 38 along eq. 39: Q_i holds F_i . dK_i/dZ_i, eq. 13) from the solver's own kinematics
+    and K its own tangent stiffness (``k_n_per_mm`` when given, else ``solver.reduced``).  Only
+    what the wheel rate needs: no compliance, camber or roll figures."""
+    if getattr(solver, "load_mode", "geometric") != "geometric":
+        raise ValueError("K&C rates need the geometric load mode (the load at K, eq. 38)")
+    if k_n_per_mm is None:
+        k_n_per_mm = reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm
+    k = np.asarray(k_n_per_mm, dtype=float)
+    bl = float(solver.kinematics("left", zs).rates["K"][2])
+    br = float(solver.kinematics("right", zd).rates["K"][2])
+    # dz_sym = K^-1 b (Cramer's rule on the 2x2: the first entry only)
+    det = float(k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0])
+    return det / float(k[1, 1] * bl - k[0, 1] * br)
+
+
 def wheel_rate(solver, result: EquilibriumResult) -> float:
     """dFz/dZ_Gs along the symmetric vertical sweep at ``result``'s position and loads (N/mm),
-    from ``solver``'s own tangent stiffness (the solver that produced ``result``)."""
-    return rates_at(solver, result.z_gs_mm, result.z_gd_mm, result.loads_n["left"],
-                    result.loads_n["right"])["wheel_rate_n_per_mm"]
+    from ``solver``'s own tangent stiffness (the solver that produced ``result``): the K it
+    reported with the result where it did (:func:`result_stiffness`), else its ``reduced``; and
+    its own contact-point rates.  Equal to ``rates_at(...)["wheel_rate_n_per_mm"]``
+    (tests/test_kc_wheel_rate.py: <= 1e-9 relative on a sweep, every solver)."""
+    return wheel_rate_at(solver, result.z_gs_mm, result.z_gd_mm, result.loads_n["left"], result.loads_n["right"],
+                         result_stiffness(result))
 
 
 # ---------------------------------------------------------------------------

@@ -8,6 +8,7 @@ which is how a test proves that the cross-check can fail.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -65,7 +66,7 @@ _RUN_IDS = itertools.count()
 
 def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dict | None = None,
               load_mode: str = "geometric", methods: dict | None = None, progress: bool = False,
-              workers: int = 1, wheel_rates: bool = False) -> list[SweepPoint]:
+              workers: int = 1, wheel_rates: bool = False, keep_extra: tuple[str, ...] | None = None) -> list[SweepPoint]:
     """Solve every load pair with every solver: each solver's ``sweep`` (the loading-path answer of
     each pair, equal to its ``solve``; continuation along the load ray inside one sweep).
 
@@ -74,6 +75,10 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     pair's answer depends only on that pair).  With ``wheel_rates`` every result's
     ``extra["wheel_rate_n_per_mm"]`` is the solver's own wheel rate at that point (kc.wheel_rate),
     computed where the result was.
+
+    ``keep_extra``: each result comes back as a plain EquilibriumResult whose ``extra`` holds only
+    those keys (plus the wheel rate), for a caller that reads no other: the extras a solver defers
+    (point lists, multipliers) are then never computed, nor sent between processes.
     """
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
@@ -90,7 +95,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     if workers == 1:
         for name, i, part in tasks:
             done.append((name, i, _sweep_task(None, _task_model(model, models, name), name, part,
-                                              load_mode, (methods or {}).get(name), wheel_rates)))
+                                              load_mode, (methods or {}).get(name), wheel_rates, keep_extra)))
             if bar is not None:
                 bar.update(len(part))
     else:
@@ -102,7 +107,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = {pool.submit(_sweep_task, (run_id, name), _task_model(model, models, name), name, part,
-                                   load_mode, (methods or {}).get(name), wheel_rates): (name, i, len(part))
+                                   load_mode, (methods or {}).get(name), wheel_rates, keep_extra): (name, i, len(part))
                        for name, i, part in tasks}
             for f in as_completed(futures):
                 name, i, n = futures[f]
@@ -134,7 +139,7 @@ _TASK_SOLVERS_MAX = 8
 
 
 def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, load_mode: str, method: str | None,
-                wheel_rates: bool) -> list[EquilibriumResult]:
+                wheel_rates: bool, keep_extra: tuple[str, ...] | None = None) -> list[EquilibriumResult]:
     """One solver's sweep over ``pairs`` (in a worker process, its solver kept under ``key``; or
     in-process, ``key`` None: the one task of each solver)."""
     solver = None if key is None else _TASK_SOLVERS.get(key)
@@ -150,15 +155,30 @@ def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, loa
 
         for r in results:
             r.extra["wheel_rate_n_per_mm"] = wheel_rate(solver, r)
+    if keep_extra is not None:
+        keep = tuple(keep_extra) + (("wheel_rate_n_per_mm",) if wheel_rates else ())
+        results = [_lean(r, keep) for r in results]
     return results
+
+
+_RESULT_FIELDS = tuple(f.name for f in dataclasses.fields(EquilibriumResult) if f.name != "extra")
+def _lean(result: EquilibriumResult, keep: tuple[str, ...]) -> EquilibriumResult:
+    """A plain copy of ``result`` with only the ``keep`` keys of its extra (read one by one: a
+    deferred entry not kept is never computed)."""
+    extra = result.extra
+    kept = {k: extra[k] for k in keep if k in extra}
+    return EquilibriumResult(**{f: getattr(result, f) for f in _RESULT_FIELDS}, extra=kept)
 
 
 def pair_differences(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:
     """|dZ_G| (max over both wheels) per pair of solvers, per point."""
-    out = {}
-    for a, b in itertools.combinations(solvers, 2):
-        out[f"{a}-{b}"] = np.array([np.max(np.abs(p.z(a) - p.z(b))) for p in points])
-    return out
+    z = {s: heights(points, s) for s in solvers}
+    return {f"{a}-{b}": np.max(np.abs(z[a] - z[b]), axis=1) for a, b in itertools.combinations(solvers, 2)}
+
+
+def heights(points: list[SweepPoint], solver: str) -> np.ndarray:
+    """(n, 2) array of (Z_Gs, Z_Gd) in mm of ``solver`` at every point."""
+    return np.array([(p.results[solver].z_gs_mm, p.results[solver].z_gd_mm) for p in points], dtype=float).reshape(-1, 2)
 
 
 def element_force_differences(points: list[SweepPoint], solvers) -> dict[str, tuple[float, str]]:
@@ -168,7 +188,8 @@ def element_force_differences(points: list[SweepPoint], solvers) -> dict[str, tu
         worst, where = 0.0, ""
         for p in points:
             ea, eb = p.results[a].elements, p.results[b].elements
-            for k in ea.keys() & eb.keys():
+            keys = ea.keys() & eb.keys() if ea.keys() != eb.keys() else ea.keys()
+            for k in keys:
                 d = abs(ea[k].force - eb[k].force)
                 if d > worst:
                     worst, where = d, k

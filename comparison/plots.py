@@ -6,6 +6,7 @@ travel from design; element forces and wheel rate against the travel."""
 from __future__ import annotations
 
 import itertools
+import re
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,43 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+# At most this many markers per line: a marker at each of 5001 points is 5001 artists' worth of
+# drawing (and hides the lines under it); the line itself keeps every point.
+MAX_MARKERS = 80
+_SUPERSCRIPT = str.maketrans("-−0123456789", "⁻⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+_MATHTEXT_POWER = re.compile(r"^\$\\mathdefault\{(-?)(?:([0-9.]+)\\times)?([0-9.]+)\^\{(-?[0-9]+)\}\}\$$")
+
+
+def _log_formatter():
+    """matplotlib's log-axis labels (the same ticks labelled: LogFormatterSciNotation) typeset as
+    plain text, 10⁻¹⁶ and 6×10², instead of mathtext, whose parser costs ~20 ms per label."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLog(LogFormatterSciNotation):
+        def __call__(self, x, pos=None):
+            text = super().__call__(x, pos)
+            m = _MATHTEXT_POWER.match(text)
+            if m is None:
+                return text.replace(r"$\mathdefault{", "").replace("}$", "") if text.startswith("$") else text
+            sign, coeff, base, exponent = m.groups()
+            head = f"{sign.replace('-', '−')}{coeff + '×' if coeff else ''}{base}"
+            return head + exponent.translate(_SUPERSCRIPT)
+
+    return PlainLog
+
+
+def _plain_log_labels(ax) -> None:
+    """The y axis of ``ax`` (log scale) labelled by :func:`_log_formatter` (major and minor ticks)."""
+    cls = _log_formatter()
+    major, minor = ax.yaxis.get_major_formatter(), ax.yaxis.get_minor_formatter()
+    ax.yaxis.set_major_formatter(cls(base=major._base, labelOnlyBase=major.labelOnlyBase))
+    ax.yaxis.set_minor_formatter(cls(base=minor._base, labelOnlyBase=minor.labelOnlyBase))
+
+
+def _markevery(n: int) -> int:
+    return max(1, -(-n // MAX_MARKERS))
 
 
 def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_name: str | None = None,
@@ -60,8 +98,9 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
             hi = f[stop] + (f[stop + 1] - f[stop]) / 2 if stop + 1 < len(f) else f[stop]
             ax.axvspan(lo, hi, color=colour, alpha=0.12, lw=0)
         ax.plot([], [], color=colour, alpha=0.3, lw=8, label=f"{kind.replace('_', ' ')} in contact")
+    every = _markevery(len(f))
     for s in solvers:
-        ax.plot(f, [p.results[s].z_gs_mm - offset for p in points], label=f"{s}", **STYLES.get(s, {}))
+        ax.plot(f, [p.results[s].z_gs_mm - offset for p in points], label=f"{s}", markevery=every, **STYLES.get(s, {}))
     if design_z_g_mm is None:
         ax.set_ylabel("wheel-centre height $Z_G$ [mm]")
     else:
@@ -72,8 +111,9 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
     if wheel_rates:
         for s in solvers:
             if s in wheel_rates:
-                axr.plot(f, wheel_rates[s], label=s, **STYLES.get(s, {}))
+                axr.plot(f, wheel_rates[s], label=s, markevery=every, **STYLES.get(s, {}))
         axr.set_yscale("log")
+        _plain_log_labels(axr)
         axr.set_ylabel("wheel rate $dF_z/dZ_G$ [N/mm]")
         axr.grid(alpha=0.3, which="both")
         axr.legend(fontsize=8, loc="upper left")
@@ -81,10 +121,12 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=9)
     floor = 1e-16
-    for a, b in itertools.combinations(solvers, 2):
-        d = np.array([np.max(np.abs(p.results[a].z - p.results[b].z)) for p in points])
+    from .crosscheck import pair_differences
+
+    for (a, b), d in zip(itertools.combinations(solvers, 2), pair_differences(points, solvers).values()):
         axd.semilogy(f, np.maximum(d, floor), label=f"|{a} − {b}|", lw=1.2)
     axd.set_yscale("log")
+    _plain_log_labels(axd)
     axd.set_ylabel(r"$|\Delta Z_G|$ [mm]")
     axd.set_xlabel("vertical force on each wheel $F_z$ [N]")
     axd.set_ylim(floor / 2, 1e-3)

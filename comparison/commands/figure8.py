@@ -13,6 +13,10 @@ from comparison.core.tolerances import Z_AGREEMENT_MM
 
 from ._common import add_model, add_solvers, model_force_range, parse_solvers, positive_float, positive_int
 
+# The extras figure8 reads of a result: the joint reactions (the verdict compares them,
+# comparison.check.pair_failures) and the wheel rate.  Nothing else is computed or sent back.
+FIGURE8_EXTRA = ("reactions",)
+
 
 def add_arguments(p):
     add_model(p)
@@ -45,13 +49,15 @@ def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None) -> P
                    + [f"residual_n_{s}" for s in solvers] + [f"constraint_mm_{s}" for s in solvers] + ["active_stops"]
                    + [f"wheel_rate_n_per_mm_{s}" for s in solvers if s in wheel_rates]
                    + [f"{c}_{s}" for s in solvers for c in columns[s]])
+        rated = [s for s in solvers if s in wheel_rates]
         for i, p in enumerate(points):
+            values = {s: element_columns(p.results[s]) for s in solvers}     # once per point and solver
             w.writerow([p.fz_n] + [repr(p.results[s].z_gs_mm) for s in solvers] + [repr(float(d[i])) for d in diffs.values()]
                        + [repr(p.results[s].residual_n) for s in solvers]
                        + [repr(p.results[s].constraint_residual_mm) for s in solvers]
                        + [" ".join(p.results[solvers[0]].active_elements())]
-                       + [repr(float(wheel_rates[s][i])) for s in solvers if s in wheel_rates]
-                       + [repr(element_columns(p.results[s])[c]) for s in solvers for c in columns[s]])
+                       + [repr(float(wheel_rates[s][i])) for s in rated]
+                       + [repr(values[s][c]) for s in solvers for c in columns[s]])
     return path
 
 
@@ -101,7 +107,7 @@ def run(args) -> int:
     geometric = args.load_mode == "geometric"
     workers = args.workers or os.cpu_count() or 1
     points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
-                       workers=workers, wheel_rates=geometric)
+                       workers=workers, wheel_rates=geometric, keep_extra=FIGURE8_EXTRA)
     rates = wheel_rates(points, solvers) if geometric else None   # each solver's own, beside its sweep
     ensure_dir(out)
     with atomic_path(png_path) as tmp:

@@ -61,6 +61,11 @@ def sweep_loads(kind: str, fz_values, base_n: float = 0.0) -> list[tuple[np.ndar
 # Load pairs per task of a parallel sweep: large enough that a task's set-up and its own loading
 # path from zero load are a small share of its work, small enough to balance two or more cores.
 SWEEP_CHUNK_POINTS = 500
+# ... except for a solver whose set-up in a fresh process outweighs its solves: the analytic
+# solver's (compiled kernels loaded from the cache, tables built, ~1-2 s) is paid by one process
+# only when its whole sweep is one task (5001 solves and wheel rates take ~3 s); the engines'
+# (~0.3-0.7 s, imports included) are chunked.  Measured: docs/performance.md, figure8.
+SWEEP_CHUNK_POINTS_BY_SOLVER = {"analytic": 20_000}
 _RUN_IDS = itertools.count()
 
 
@@ -84,8 +89,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     points = [SweepPoint(np.asarray(left, float), np.asarray(right, float)) for left, right in loads]
     pairs = [(p.left_n, p.right_n) for p in points]
-    chunk = SWEEP_CHUNK_POINTS if workers > 1 else max(1, len(pairs))
-    tasks = [(name, i, pairs[i:i + chunk]) for name in solvers for i in range(0, len(pairs), chunk)]
+    tasks = _tasks(solvers, pairs, workers)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -120,6 +124,23 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
         for k, r in enumerate(results):
             points[i + k].results[name] = r
     return points
+
+
+def _tasks(solvers, pairs: list, workers: int) -> list[tuple[str, int, list]]:
+    """(solver, first index, pairs) per task: one task per solver in-process; in parallel, each
+    solver's sweep in equal chunks of at most its chunk size, the solvers' chunks interleaved
+    (the one-task solvers first) so that the processes start on different solvers."""
+    n = len(pairs)
+    if workers == 1:
+        return [(name, 0, pairs) for name in solvers]
+    per_solver = []
+    for name in solvers:
+        size = SWEEP_CHUNK_POINTS_BY_SOLVER.get(name, SWEEP_CHUNK_POINTS)
+        count = max(1, -(-n // size))
+        cuts = [k * n // count for k in range(count + 1)]       # sizes differ by one at most: no tail task
+        per_solver.append([(name, a, pairs[a:b]) for a, b in zip(cuts, cuts[1:]) if b > a])
+    per_solver.sort(key=len)                         # stable: the one-task solvers first
+    return [t for row in itertools.zip_longest(*per_solver) for t in row if t is not None]
 
 
 def wheel_rates(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:

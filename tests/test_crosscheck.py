@@ -151,6 +151,7 @@ def test_parallel_chunked_sweep_equals_the_serial_one(model, monkeypatch):
     loads = symmetric_loads([0.0, 900.0, 1700.0, 2620.0, 3300.0, 4200.0, 5000.0])
     serial = run_sweep(model, loads, ("analytic", "mujoco"), wheel_rates=True)
     monkeypatch.setattr(xc, "SWEEP_CHUNK_POINTS", 3)       # 3 chunks per solver, 6 tasks on 2 processes
+    monkeypatch.setattr(xc, "SWEEP_CHUNK_POINTS_BY_SOLVER", {})     # the analytic sweep chunked too
     parallel = run_sweep(model, loads, ("analytic", "mujoco"), workers=2, wheel_rates=True)
     for a, b in zip(serial, parallel):
         assert a.fz_n == b.fz_n

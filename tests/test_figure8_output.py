@@ -96,3 +96,24 @@ def test_log_labels_are_matplotlibs_without_mathtext():
     for n in (1, 80, 81, 5001, 100_001):
         every = _markevery(n)
         assert len(range(0, n, every)) <= MAX_MARKERS and (every == 1) == (n <= MAX_MARKERS)
+
+
+def test_parallel_tasks_cover_every_pair_once_solvers_interleaved():
+    """The parallel layout (crosscheck._tasks): every (solver, pair) in exactly one task, equal
+    chunks per solver, the analytic sweep whole, the processes' first tasks of different solvers."""
+    from comparison.crosscheck import SWEEP_CHUNK_POINTS, _tasks
+
+    pairs = list(range(5001))
+    for workers in (1, 2, 4):
+        tasks = _tasks(["analytic", "pinocchio", "mujoco"], pairs, workers)
+        for name in ("analytic", "pinocchio", "mujoco"):
+            mine = sorted((i, part) for n, i, part in tasks if n == name)
+            assert [x for _, part in mine for x in part] == pairs
+            assert all(part == pairs[i:i + len(part)] for i, part in mine)
+            sizes = {len(p) for _, p in mine}
+            assert max(sizes) - min(sizes) <= 1 and (workers == 1 or name == "analytic" or max(sizes) <= SWEEP_CHUNK_POINTS)
+        if workers > 1:
+            assert [n for n, _, _ in tasks[:3]] == ["analytic", "pinocchio", "mujoco"]
+            assert sum(n == "analytic" for n, _, _ in tasks) == 1
+        else:
+            assert len(tasks) == 3

@@ -89,6 +89,19 @@ def print_summary(s: dict) -> None:
         print(f"  {'+'.join(z['stops']):40s} {z['from_n']:7.0f}-{z['to_n']:<7.0f} N  {z['wheel_rate_n_per_mm']:9.2f} N/mm")
 
 
+def _preload_matplotlib() -> None:
+    """Import matplotlib (Agg) in a thread of this process, which only waits during the sweep."""
+    import threading
+
+    def load():
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401
+
+    threading.Thread(target=load, name="preload-matplotlib", daemon=True).start()
+
+
 def run(args) -> int:
     from comparison.check import sweep_failures
     from comparison.core import tolerances
@@ -106,6 +119,8 @@ def run(args) -> int:
     fz = model_force_range(model, args.fz, 50.0)
     geometric = args.load_mode == "geometric"
     workers = args.workers or os.cpu_count() or 1
+    if workers > 1:
+        _preload_matplotlib()      # while the workers sweep: the plot then starts at once
     points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
                        workers=workers, wheel_rates=geometric, keep_extra=FIGURE8_EXTRA)
     rates = wheel_rates(points, solvers) if geometric else None   # each solver's own, beside its sweep

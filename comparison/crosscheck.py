@@ -128,7 +128,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
 
 def _tasks(solvers, pairs: list, workers: int) -> list[tuple[str, int, list]]:
     """(solver, first index, pairs) per task: one task per solver in-process; in parallel, each
-    solver's sweep in equal chunks of at most its chunk size, the solvers' chunks interleaved
+    solver's sweep in chunks of its chunk size, the solvers' chunks interleaved
     (the one-task solvers first) so that the processes start on different solvers."""
     n = len(pairs)
     if workers == 1:
@@ -136,9 +136,9 @@ def _tasks(solvers, pairs: list, workers: int) -> list[tuple[str, int, list]]:
     per_solver = []
     for name in solvers:
         size = SWEEP_CHUNK_POINTS_BY_SOLVER.get(name, SWEEP_CHUNK_POINTS)
-        count = max(1, -(-n // size))
-        cuts = [k * n // count for k in range(count + 1)]       # sizes differ by one at most: no tail task
-        per_solver.append([(name, a, pairs[a:b]) for a, b in zip(cuts, cuts[1:]) if b > a])
+        # the same chunks as ever (an engine's ray sweep shares one loading path per chunk: other
+        # chunks would give the same equilibria, to its residual tolerance, not the same bits)
+        per_solver.append([(name, i, pairs[i:i + size]) for i in range(0, n, size)])
     per_solver.sort(key=len)                         # stable: the one-task solvers first
     return [t for row in itertools.zip_longest(*per_solver) for t in row if t is not None]
 

@@ -99,8 +99,8 @@ def test_log_labels_are_matplotlibs_without_mathtext():
 
 
 def test_parallel_tasks_cover_every_pair_once_solvers_interleaved():
-    """The parallel layout (crosscheck._tasks): every (solver, pair) in exactly one task, equal
-    chunks per solver, the analytic sweep whole, the processes' first tasks of different solvers."""
+    """The parallel layout (crosscheck._tasks): every (solver, pair) in exactly one task, the
+    engines' chunks as before, the analytic sweep whole, the processes' first tasks of different solvers."""
     from comparison.crosscheck import SWEEP_CHUNK_POINTS, _tasks
 
     pairs = list(range(5001))
@@ -110,8 +110,8 @@ def test_parallel_tasks_cover_every_pair_once_solvers_interleaved():
             mine = sorted((i, part) for n, i, part in tasks if n == name)
             assert [x for _, part in mine for x in part] == pairs
             assert all(part == pairs[i:i + len(part)] for i, part in mine)
-            sizes = {len(p) for _, p in mine}
-            assert max(sizes) - min(sizes) <= 1 and (workers == 1 or name == "analytic" or max(sizes) <= SWEEP_CHUNK_POINTS)
+            if workers > 1 and name != "analytic":      # the engines' chunks as ever: 500 pairs from 0
+                assert [i for i, _ in mine] == list(range(0, len(pairs), SWEEP_CHUNK_POINTS))
         if workers > 1:
             assert [n for n, _, _ in tasks[:3]] == ["analytic", "pinocchio", "mujoco"]
             assert sum(n == "analytic" for n, _, _ in tasks) == 1

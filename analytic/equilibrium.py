@@ -388,6 +388,15 @@ class AnalyticSolver:
                    "contact_point_design_name": k, "camber_deg": st.camber_deg, "toe_deg": st.toe_deg},
         )
 
+    def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
+        """dK/dZ_G (eq. 38 along eq. 39) of the left contact point at Z_Gs = zs and the right one
+        at Z_Gd = zd: :meth:`kinematics`' ``rates["K"]``, without the rest of the report."""
+        if self.use_kernels:
+            from .kernel_kinematics import contact_point_rate
+
+            return contact_point_rate(self, "left", zs), contact_point_rate(self, "right", zd)
+        return self.kinematics("left", zs).rates["K"], self.kinematics("right", zd).rates["K"]
+
     def decoupled(self, fl: np.ndarray, fr: np.ndarray) -> bool:
         """eq. (17) applies: no bar, or loads mirror-equal (the bar does not twist)."""
         no_bar = not self.bars or all(b.k == 0.0 for b in self.bars)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import TravelRangeError
 from comparison.core.protocol import WheelKinematics
@@ -33,20 +35,26 @@ def _layout(solver, ks) -> tuple[list[str], list[str]]:
     return cached
 
 
-def kernel_kinematics(solver, side: str, z_g: float) -> WheelKinematics:
-    """``solver.kinematics(side, z_g)`` from the kernel's position analysis (``solver`` an
-    analytic.equilibrium.AnalyticSolver whose ``kernel_sides`` is not None).  Refuses as the
-    reference does: TravelRangeError for a non-finite Z_G or one outside the travel,
-    AssemblyError where the mechanism does not assemble."""
-    model = solver.model
+def _checked(model, side: str, z_g: float) -> float:
+    """Z_G as a float, refused as the reference refuses it (TravelRangeError)."""
     z = float(z_g)
-    ks = solver.kernel_sides.side(side)
     if not math.isfinite(z):
         raise TravelRangeError(f"{side} side: Z_G = {z} is not a finite number")
     lo, hi = model.travel_z_g_mm
     if not lo <= z <= hi:
         raise TravelRangeError(f"{side} side: Z_G = {z:.6g} mm is outside the travel range "
                                f"[{lo}, {hi}] mm of model '{model.name}'")
+    return z
+
+
+def kernel_kinematics(solver, side: str, z_g: float) -> WheelKinematics:
+    """``solver.kinematics(side, z_g)`` from the kernel's position analysis (``solver`` an
+    analytic.equilibrium.AnalyticSolver whose ``kernel_sides`` is not None).  Refuses as the
+    reference does: TravelRangeError for a non-finite Z_G or one outside the travel,
+    AssemblyError where the mechanism does not assemble."""
+    model = solver.model
+    z = _checked(model, side, z_g)
+    ks = solver.kernel_sides.side(side)
     s, ds, pts, spd, rot, rot_rate, kin6, closure = ks.solve(z)
     names, rot_names = _layout(solver, ks)
     points = {n: pts[i] for i, n in enumerate(names)}
@@ -69,3 +77,10 @@ def kernel_kinematics(solver, side: str, z_g: float) -> WheelKinematics:
                "camber_deg": camber_deg(axis), "toe_deg": toe_deg(axis)},
     )
 
+
+
+def contact_point_rate(solver, side: str, z_g: float) -> np.ndarray:
+    """``kernel_kinematics(solver, side, z_g).rates["K"]`` alone (dK/dZ_G, eq. 38 along eq. 39):
+    the same kernel analysis and refusals, without the report's dictionaries."""
+    z = _checked(solver.model, side, z_g)
+    return solver.kernel_sides.side(side).solve(z)[6][3].copy()

@@ -316,6 +316,16 @@ def result_stiffness(result: EquilibriumResult) -> np.ndarray | None:
     return k if k.shape == (2, 2) and np.all(np.isfinite(k)) else None
 
 
+def contact_point_rates(solver, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
+    """dK/dZ_G of the left contact point at Z_Gs = zs and of the right one at Z_Gd = zd, from the
+    solver's own kinematics: its optional ``contact_point_rates`` (the protocol's lighter form,
+    comparison/core/protocol.py), else ``kinematics(side, z).rates["K"]``."""
+    light = getattr(solver, "contact_point_rates", None)
+    if callable(light):
+        return light(zs, zd)
+    return solver.kinematics("left", zs).rates["K"], solver.kinematics("right", zd).rates["K"]
+
+
 def wheel_rate_at(solver, zs: float, zd: float, left, right, k_n_per_mm=None) -> float:
     """The ``wheel_rate_n_per_mm`` of :func:`rates_at` alone: dFz/dZ_Gs along the symmetric
     vertical sweep, 1 / (K^-1 b)_0 with b = (dK_z/dZ_Gs, dK_z/dZ_Gd) the contact points' vertical
@@ -327,8 +337,7 @@ def wheel_rate_at(solver, zs: float, zd: float, left, right, k_n_per_mm=None) ->
     if k_n_per_mm is None:
         k_n_per_mm = reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm
     k = np.asarray(k_n_per_mm, dtype=float)
-    bl = float(solver.kinematics("left", zs).rates["K"][2])
-    br = float(solver.kinematics("right", zd).rates["K"][2])
+    bl, br = (float(r[2]) for r in contact_point_rates(solver, zs, zd))
     # dz_sym = K^-1 b (Cramer's rule on the 2x2: the first entry only)
     det = float(k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0])
     return det / float(k[1, 1] * bl - k[0, 1] * br)

@@ -422,4 +422,30 @@ class MujocoSolver:
                                extra={"camber_deg": camber, "toe_deg": toe})
 
 
+    def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
+        """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd): the
+        ``rates["K"]`` of :meth:`kinematics` (the same Jacobians and free motions) for both wheels
+        from one assembly (the sides are separate mechanisms) and nothing else (the wheel rate)."""
+        eng, m, d = self.engine, self.m, self.d
+        _, ev, _ = eng.assemble_at(np.array([zs, zd], dtype=float))
+        motions = free_motions(ev)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        zhat = np.array([0.0, 0.0, 1.0])
+        out = []
+        for i, side in enumerate(SIDES):
+            t = motions[:, i]
+            mujoco.mj_jacSite(m, d, jacp, None, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE,
+                                                                  f"{self.model.wheel_centre}_{side}"))
+            dg = jacp @ t
+            mujoco.mj_jacBody(m, d, jacp, jacr, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
+                                                                  self.build.carrier_body[side]))
+            a = eng.spindle(side)
+            da = np.cross(jacr @ t, a)
+            v = zhat - a[2] * a
+            vn = float(np.linalg.norm(v))
+            n = v / vn
+            dv = -da[2] * a - a[2] * da
+            out.append(dg - eng.radius * (dv - n * (n @ dv)) / vn)
+        return out[0], out[1]
+
 __all__ = ["MujocoSolver", "ModelError", "AssemblyError"]

@@ -529,6 +529,22 @@ class PinocchioSolver:
                    "contact_point_design_name": m.contact_point},
         )
 
+    def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
+        """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd): the
+        ``rates["K"]`` of :meth:`kinematics` for both wheels from one assembly (the sides are
+        separate mechanisms) and nothing else (the wheel rate, comparison/kc.py)."""
+        car, forces = self.car, self.forces
+        q, ev = self._assembled(np.array([float(zs), float(zd)]))
+        motions = free_motions(ev)
+        out = []
+        for i, side in enumerate(SIDES):
+            t = motions[:, i]
+            fg = forces.g_frames[side]
+            g, jg = car.position(fg).copy(), car.jacobian(fg)
+            _, dk_dth = contact_point(g, forces.spindle(side), forces.radius)
+            out.append(jg[:3] @ t + dk_dth @ (jg[3:] @ t))
+        return out[0], out[1]
+
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
         car, forces = self.car, self.forces

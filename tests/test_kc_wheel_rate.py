@@ -77,3 +77,17 @@ def test_sweep_wheel_rates_are_each_solvers_own(model, built):
         for p, w in zip(points, rates[name]):
             want = _oracle(built[name], p.results[name])
             assert abs(w - want) <= WHEEL_RATE_REL * abs(want), (name, p.fz_n)
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_contact_point_rates_are_the_kinematics_rates(built, name):
+    """The protocol's optional light form: both wheels' dK/dZ_G at (zs, zd) equal each side's
+    ``kinematics(side, z).rates["K"]`` (1e-12 relative), heights equal or not."""
+    s = built[name]
+    lo, hi = s.model.travel_z_g_mm
+    for zs, zd in ((lo + 1.0, lo + 1.0), (0.5 * (lo + hi), hi - 2.0), (hi - 1.0, lo + 3.0), (111.0, 111.0)):
+        rl, rr = s.contact_point_rates(zs, zd)
+        for got, side, z in ((rl, "left", zs), (rr, "right", zd)):
+            want = s.kinematics(side, z).rates["K"]
+            assert np.max(np.abs(np.asarray(got) - want)) <= EXACT_K_REL * max(1.0, float(np.max(np.abs(want)))), \
+                (name, side, z, got, want)

@@ -17,6 +17,11 @@ Rules every implementation keeps:
   stiffness K = -dQ/dz, from the solver's own equations); an unconverged result is never returned,
   it is raised as :class:`~comparison.core.errors.ConvergenceError`.
 
+Optional, for what needs only the contact points' rates (the wheel rate, comparison/kc.py):
+``contact_point_rates(zs, zd) -> (dK_left/dZ_Gs, dK_right/dZ_Gd)``, equal to
+``kinematics(side, z).rates["K"]`` of each side (tests/test_kc_wheel_rate.py); without it the
+callers use ``kinematics``.
+
 Units: mm, N, N*mm, rad; ISO 8855 axes; z = (Z_Gs, Z_Gd), the wheel-centre heights.
 """
 

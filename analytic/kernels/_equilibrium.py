@@ -5,11 +5,14 @@ The reference is analytic/virtual_work.py (eq. 13 over arrays of columns), analy
 (tables, batch Newton) and comparison/core/loading_path.py (the rule); tests/test_kernels.py holds
 the kernels to them.  Arguments are flat arrays (see analytic/kernels/halfcar.py for the layout):
 
-* tables: ``tc`` (2, D+1, nv) Chebyshev coefficients of the columns eq. (13) reads (only those),
-  ``td`` (2, D, nd) those of the derivatives it reads, ``tr`` (2, 2) each side's range [lo, hi]
-  (degrees padded with zeros);
+* tables: ``tc`` (2, D+1, W) Chebyshev coefficients, per side and degree one contiguous row of
+  the W = nv + nd columns eq. (13) reads: the nv values, then the nd derivatives its Jacobian
+  reads (the derivative series, of degree D-1, padded with a zero row); ``td`` (1, 1, W) the
+  sign of each column between the sides when the right table is the left one up to signs
+  (bitwise), else zeros; ``tr`` (2, 2) each side's range [lo, hi] (degrees padded with zeros);
 * the work of eq. (13): ``wi`` int64 (header, then per line element its value and derivative
-  columns, knot offset and count, flags, deformation sign; per bushing and bar their columns),
+  columns, knot offset and count, flags, deformation sign; per bushing and bar their columns;
+  on the tables the derivative columns index the merged row, after the values),
   ``wf`` float64 (per line
   element direction and reference length, per bushing k, per bar k and c = u_l . u_r, then every
   law's knots, analytic/elements.law_knots).
@@ -68,29 +71,32 @@ def law(wf, off, n, flags, d):
 
 @njit(cache=True)
 def columns(tc, td, tr, side, z, want_jac, v, dv):
-    """One side's columns at z from its table (SideTable.values_and_derivatives), the Chebyshev
-    basis by its three-term recurrence T_k+1 = 2x T_k - T_k-1 (the reference takes cos(k arccos x);
-    the two agree to a few ulp on [-1, 1])."""
+    """One side's columns at z from its table (SideTable.values_and_derivatives): v[0:W] gets
+    every column of the merged table ``tc[side]`` (the values eq. 13 reads, then the derivatives
+    its Jacobian reads; see analytic/kernels/halfcar.KernelTables), so derivatives are always
+    evaluated (they cost one more pass of the same loop).  The Chebyshev basis by its three-term
+    recurrence T_k+1 = 2x T_k - T_k-1 (the reference takes cos(k arccos x); the two agree to a few
+    ulp on [-1, 1]).  The loop runs over the contiguous row of W columns per k (SIMD across
+    columns, summation order in k unchanged).  ``td``, ``want_jac`` and ``dv`` are unused here
+    (kept so that every caller's signature and buffers stay as they were)."""
     lo, hi = tr[side, 0], tr[side, 1]
     x = (2.0 * z - (lo + hi)) / (hi - lo)
     x = min(1.0, max(-1.0, x))
-    nk, nc, nd = tc.shape[1], tc.shape[2], td.shape[2]
-    for c in range(nc):
-        v[c] = 0.0
-    for c in range(nd):
-        dv[c] = 0.0
-    t_prev, b = 1.0, 1.0
-    for k in range(nk):
-        if k == 1:
-            b = x
-        elif k > 1:
-            t_next = 2.0 * x * b - t_prev
-            t_prev, b = b, t_next
-        for c in range(nc):
-            v[c] += b * tc[side, k, c]
-        if want_jac and k < nk - 1:
-            for c in range(nd):
-                dv[c] += b * td[side, k, c]
+    t = tc[side]
+    nk, w = t.shape[0], t.shape[1]
+    for c in range(w):
+        v[c] = t[0, c]
+    if nk < 2:
+        return
+    for c in range(w):
+        v[c] += x * t[1, c]
+    t_prev, b = 1.0, x
+    x2 = 2.0 * x
+    for k in range(2, nk):
+        t_next = x2 * b - t_prev
+        t_prev, b = b, t_next
+        for c in range(w):
+            v[c] += b * t[k, c]
 
 
 @njit(cache=True)
@@ -159,12 +165,24 @@ def from_columns(vl, dvl, vr, dvr, fl, fr, wi, wf, want_jac, ev):
 
 @njit(cache=True)
 def evaluate(z0, z1, fl, fr, tc, td, tr, wi, wf, want_jac, ev, vl, dvl, vr, dvr):
-    """eq. (13) on the tables at (z0, z1) (see from_columns); False outside the tables."""
+    """eq. (13) on the tables at (z0, z1) (see from_columns); False outside the tables.
+
+    Both sides in one pass where they are the same table up to each column's sign (``td[0, 0]``
+    holds those signs, zero when the sides are not mirror-equal: checked bitwise at set-up,
+    KernelTables) and z0 == z1 (symmetric loading): the right side's columns are then the left
+    ones times their signs, bitwise what the right table gives (negation is exact, and so is the
+    sum of negated terms).  ``vl``/``vr`` hold the merged columns (values and derivatives), so
+    they serve as their own derivative rows; ``dvl``/``dvr`` are unused."""
     if not (tr[0, 0] <= z0 <= tr[0, 1] and tr[1, 0] <= z1 <= tr[1, 1]):
         return False
     columns(tc, td, tr, 0, z0, want_jac, vl, dvl)
-    columns(tc, td, tr, 1, z1, want_jac, vr, dvr)
-    from_columns(vl, dvl, vr, dvr, fl, fr, wi, wf, want_jac, ev)
+    sg = td[0, 0]
+    if z0 == z1 and sg[0] != 0.0:
+        for c in range(sg.shape[0]):
+            vr[c] = sg[c] * vl[c]
+    else:
+        columns(tc, td, tr, 1, z1, want_jac, vr, dvr)
+    from_columns(vl, vl, vr, vr, fl, fr, wi, wf, want_jac, ev)
     return True
 
 

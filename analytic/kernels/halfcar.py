@@ -42,17 +42,23 @@ def needed_columns(vw) -> tuple[list[int], list[int]]:
     return sorted(set(values)), sorted(set(derivs))
 
 
-def pack_work(vw, compressed: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def pack_work(vw, compressed: bool = False, derivatives: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(wi, wf) of an analytic/virtual_work.VirtualWork (eq. 13's element terms).  Column indices
-    refer to the full rows of virtual_work.Columns, or with ``compressed`` to the value and
-    derivative columns of :func:`needed_columns` in that order (the tables' compressed form)."""
+    refer to the full rows of virtual_work.Columns, or with ``compressed`` to the tables' merged
+    row (:class:`KernelTables`: the value columns of :func:`needed_columns`, then its derivative
+    columns).  ``derivatives="merged"`` (with full value columns): values from a full row (the
+    exact position analysis'), derivatives from the tables' merged row (the exact finish's
+    Newton matrix, analytic/kernels/_finish.py)."""
     ix = vw.cols.index
+    values, derivs = needed_columns(vw)
+    merged_d = {c: len(values) + i for i, c in enumerate(derivs)}
     if compressed:
-        values, derivs = needed_columns(vw)
         vm = {c: i for i, c in enumerate(values)}
-        dm = {c: i for i, c in enumerate(derivs)}
+        dm = merged_d
     else:
         vm = dm = {c: c for c in range(vw.cols.ncols)}
+        if derivatives == "merged":
+            dm = merged_d
     lines, bushings, bars = vw.lines, vw.bushings, vw.bars
     dk = vw._dk
     wi = [len(lines), len(bushings), len(bars), vm[dk], dm[dk], 0]
@@ -77,6 +83,26 @@ def pack_work(vw, compressed: bool = False) -> tuple[np.ndarray, np.ndarray]:
     return np.array(wi, dtype=np.int64), np.array(wf, dtype=float)
 
 
+def mirror_signs(tc: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    """Per column, +1 or -1 when the right side's table is the left one times that sign, bitwise
+    (a mirrored model: the right side's lateral coordinates and rotations about mirrored axes
+    change sign); zeros when any column differs otherwise or the ranges differ (then the kernel
+    evaluates each side's own table)."""
+    w = tc.shape[2]
+    if not np.array_equal(tr[0], tr[1]):
+        return np.zeros(w)
+    sg = np.empty(w)
+    for c in range(w):
+        a, b = tc[0, :, c], tc[1, :, c]
+        if np.array_equal(a, b):
+            sg[c] = 1.0
+        elif np.array_equal(a, -b):
+            sg[c] = -1.0
+        else:
+            return np.zeros(w)
+    return sg
+
+
 class KernelTables:
     """The main (travel) tables of both sides as flat arrays, with the element data of one solver."""
 
@@ -84,14 +110,21 @@ class KernelTables:
         left, right = tables["left"].main, tables["right"].main
         nk = max(left.coef.shape[0], right.coef.shape[0])
         values, derivs = needed_columns(vw)
-        self.tc = np.zeros((2, nk, len(values)))
-        self.td = np.zeros((2, nk - 1, len(derivs)))
+        nv, nd = len(values), len(derivs)
+        # one contiguous row of every column eq. (13) reads per side and degree (values, then
+        # derivatives; the derivative series is one degree shorter: its last row stays zero)
+        self.tc = np.zeros((2, nk, nv + nd))
         for i, t in enumerate((left, right)):
-            self.tc[i, :t.coef.shape[0]] = t.coef[:, values]
-            self.td[i, :t.dcoef.shape[0]] = t.dcoef[:, derivs]
+            self.tc[i, :t.coef.shape[0], :nv] = t.coef[:, values]
+            self.tc[i, :t.dcoef.shape[0], nv:] = t.dcoef[:, derivs]
         self.tr = np.array([[left.lo, left.hi], [right.lo, right.hi]])
+        self.n_values = nv
+        self.td = np.zeros((1, 1, nv + nd))
+        self.td[0, 0] = mirror_signs(self.tc, self.tr)
+        self.mirrored = bool(self.td[0, 0, 0] != 0.0)
         self.wi, self.wf = pack_work(vw, compressed=True)
         self.wi_full, self.wf_full = pack_work(vw)
+        self.wi_mixed, _ = pack_work(vw, derivatives="merged")
 
     def covers(self, z) -> bool:
         return bool(self.tr[0, 0] <= z[0] <= self.tr[0, 1] and self.tr[1, 0] <= z[1] <= self.tr[1, 1])
@@ -116,8 +149,8 @@ class KernelTables:
     def evaluation(self, z, fl, fr):
         """(Q_el, Q_load, dQ_el/dz, dQ_load/dz) at one position, or None outside the tables."""
         ev = np.empty(12)
-        nc, nd = self.tc.shape[2], self.td.shape[2]
-        bufs = (np.empty(nc), np.empty(nd), np.empty(nc), np.empty(nd))
+        w = self.tc.shape[2]
+        bufs = (np.empty(w), np.empty(w), np.empty(w), np.empty(w))
         if not E.evaluate(float(z[0]), float(z[1]), fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, True, ev, *bufs):
             return None
         return ev

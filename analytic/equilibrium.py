@@ -110,6 +110,22 @@ def _cached(key: str, build):
     return value
 
 
+def _force(force, side: str) -> np.ndarray:
+    """check_force's answer for the usual inputs (a list, tuple or (3,) array of three finite
+    numbers) without its numpy dispatch (~5 us a call); always a new array (a lazily built result
+    reads the loads later: the caller's array may have changed by then).  Anything else goes
+    through check_force, with its errors and words."""
+    if type(force) in (list, tuple) or (isinstance(force, np.ndarray) and force.shape == (3,)):
+        try:
+            x, y, z = force
+            x, y, z = float(x), float(y), float(z)
+        except (TypeError, ValueError):
+            return check_force(force, side)
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            return np.array((x, y, z))
+    return np.array(check_force(force, side), dtype=float)
+
+
 def _quick_newton(cb, z: np.ndarray, max_iter: int = 30) -> np.ndarray | None:
     """Newton with backtracking on |Q| from z at the full load (the scan's many starts: a start
     that does not converge is dropped quickly); None when it does not reach RESIDUAL_N."""
@@ -175,6 +191,7 @@ class AnalyticSolver:
         self._fast = None
         self._fast_error: ModelError | None = None
         self._zero_load: ReducedState | None = None
+        self._kernel_route = None       # per-solver constants of _kernel_solve (False: no kernel route)
 
     @property
     def kin(self) -> HalfCarKinematics:
@@ -458,12 +475,12 @@ class AnalyticSolver:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
         ``find_all`` also lists the other equilibria inside the travel in
         ``extra["other_equilibria"]`` (:meth:`equilibria`; costs a scan)."""
+        t0 = time.perf_counter()                  # time_s covers the whole call
         method = check_method(self, method)
-        fl, fr = check_force(left, "left"), check_force(right, "right")
+        fl, fr = _force(left, "left"), _force(right, "right")
         z0 = check_z0(z0)
         if tol is not None and not (math.isfinite(tol) and tol > 0):
             raise ValueError(f"tol {tol!r} must be a positive number (N)")
-        t0 = time.perf_counter()
         self.evaluations = 0
         exact_tol = RESIDUAL_N if tol is None else tol
         if z0 is None and not find_all and method in ("fast", "newton") and self.use_kernels:
@@ -520,70 +537,119 @@ class AnalyticSolver:
         r.time_s = time.perf_counter() - t0
         return r
 
+    def _kernel_constants(self):
+        """What every kernel solve of this solver reads, built once (functions of the model only):
+        (the tables' kernel, the exact finish's kernel or None, the zero-load heights as an array
+        and as a list, the main tables' largest error (mm), the travel); None when the solver has
+        no kernel route or no zero-load equilibrium (the reference then raises, with its words)."""
+        c = self._kernel_route
+        if c is None:
+            c = False
+            fast = self._fast_or_none()
+            kt = getattr(fast, "kernel", None)
+            if kt is not None:
+                try:
+                    zero = self.zero_load_state()
+                except ModelError:
+                    zero = None
+                if zero is not None:
+                    from .kernels._finish import ExactFinish
+
+                    ks = self.kernel_sides
+                    finish = ExactFinish.of(kt, ks) if ks is not None else None
+                    # the kernel route reads the main tables only: their error, not that of
+                    # extensions other calls may have built (a result depends on its call alone)
+                    err = float(max(t.main.max_error for t in fast.tables.values()))
+                    c = (kt, finish, np.array(zero.z_mm, float), [float(v) for v in zero.z_mm], err,
+                         tuple(float(v) for v in self.travel))
+            self._kernel_route = c
+        return c or None
+
     def _kernel_solve(self, fl, fr, method: str, tol: float | None, t0: float) -> EquilibriumResult | None:
         """``solve`` without z0 on the kernels (analytic/kernels/_equilibrium.rule_path): the
         loading-path rule's regular case on the tables, for ``newton`` finished on the exact
-        eq. (13) as the reference does (positions from the kernel).  None when the case is not
-        regular (a fold, the end of the tables, outside the travel, ...): the caller then runs the
-        reference.  The result is a LazyResult: element states, virtual-work rows, camber and toe,
-        eigenvalues are built when read."""
+        eq. (13) by the finish kernel (analytic/kernels/_finish.py; the Python route
+        ``local_newton`` where that kernel falls back).  None when the case is not regular (a
+        fold, the end of the tables, outside the travel, ...): the caller then runs the reference.
+        The result is a LazyResult: element states, virtual-work rows, camber and toe,
+        eigenvalues are built when read; only the fields every result carries are computed here,
+        on Python floats (no numpy round-trips on 2-vectors)."""
         from .kernels._equilibrium import OK
         from .lazy import LazyResult
 
-        fast = self._fast_or_none()
-        kt = getattr(fast, "kernel", None)
-        if kt is None:
+        consts = self._kernel_constants()
+        if consts is None:
             return None
-        try:
-            zero = self.zero_load_state()
-        except ModelError:
-            return None                      # the reference raises it, with its words
+        kt, finish, zero_z, zero_list, table_error, (lo, hi) = consts
         exact_tol = RESIDUAL_N if tol is None else tol
         path_tol = RESIDUAL_N if method == "fast" and tol is None else exact_tol
-        status, z, q, k, info = kt.rule(zero.z_mm, fl, fr, path_tol)
+        status, z, q, k, info = kt.rule(zero_z, fl, fr, path_tol)
         if status != OK:
             return None
-        fast_evals, its = int(info[0]), int(info[2])
+        fast_evals, its, lambda_steps = int(info[0]), int(info[2]), int(info[1])
+        exact_evals = 0
         if method == "fast":
-            st = ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=float(fast.max_table_error))
+            closure = table_error
             source, message = "table", "loading-path rule on the tabulated position analysis"
         else:
-            try:
-                fin = lp.local_newton(self.reduced_callback(fl, fr, q="exact", k="table"), z, exact_tol)
-            except (ConvergenceError, TravelRangeError, AssemblyError):
-                return None
-            if np.max(np.abs(fin.state.q_n)) > exact_tol:
-                return None
-            z, st, its = fin.z_mm, fin.state, its + fin.newton_iterations
             source, message = "exact", "loading-path rule (tabulated), finished on the exact eq. (13)"
-            # accepted only on the exact residuals recomputed at the answer (as the reference's result)
-            vl, _, vr, _, _ = self._columns(z, "exact", "none")
-            if float(np.max(np.abs(kt.residual_from_columns(vl[0], vr[0], fl, fr)))) > exact_tol:
-                return None
-        if not self._inside(z):
+            fin = finish.run(z, fl, fr, exact_tol) if finish is not None else None
+            if fin is not None and fin[0] == OK:
+                _, z, q, k, fin_its, exact_evals, closure = fin
+                its += fin_its
+            else:
+                found = self._python_finish(z, fl, fr, exact_tol)
+                if found is None:
+                    return None
+                z, q, k, fin_its, closure = found
+                its += fin_its
+                exact_evals = self.evaluations
+        self.evaluations = exact_evals
+        z0_, z1_ = z.tolist()
+        if not (lo <= z0_ <= hi and lo <= z1_ <= hi):      # NaN is outside
             return None
-        kk = st.k_n_per_mm
-        a, d, b = kk[0, 0], kk[1, 1], 0.5 * (kk[0, 1] + kk[1, 0])
-        stable = bool(0.5 * (a + d) - math.hypot(0.5 * (a - d), b) > 0)
-        exact_evals = self.evaluations
-        residual = float(np.max(np.abs(st.q_n)))
-        extra_more = {"evaluations_fast": fast_evals, "evaluations_exact": int(exact_evals), "path_route": "table",
-                      "lambda_steps": int(info[1]), "flow_steps": 0}
+        (a, b1), (b2, d) = k.tolist()
+        b = 0.5 * (b1 + b2)
+        stable = 0.5 * (a + d) - math.hypot(0.5 * (a - d), b) > 0
+        q0, q1 = q.tolist()
+        residual = max(abs(q0), abs(q1))
+        evaluations = fast_evals + exact_evals
+        extra_more = {"evaluations_fast": fast_evals, "evaluations_exact": exact_evals, "path_route": "table",
+                      "lambda_steps": lambda_steps, "flow_steps": 0}
 
         def build() -> dict:
+            st = ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=closure)
             r = self._result(z, fl, fr, method, source, converged=True, state=st, iterations=its,
-                             evaluations=fast_evals + exact_evals, elapsed=0.0, message=message)
+                             evaluations=evaluations, elapsed=0.0, message=message)
             return {"elements": r.elements, "extra": r.extra | extra_more, "left": r.left, "right": r.right,
-                    "stiffness_eigenvalues_n_per_mm": lp.eigenvalues(st.k_n_per_mm).tolist()}
+                    "stiffness_eigenvalues_n_per_mm": lp.eigenvalues(k).tolist()}
 
         r = LazyResult(
             build, solver=self.name, method=method, load_mode=self.load_mode, converged=True,
-            status=Status.of(True, stable), z_gs_mm=float(z[0]), z_gd_mm=float(z[1]), residual_n=residual,
-            constraint_residual_mm=float(st.closure_mm), iterations=int(its), evaluations=fast_evals + exact_evals,
+            status=Status.CONVERGED if stable else Status.UNSTABLE, z_gs_mm=z0_, z_gd_mm=z1_, residual_n=residual,
+            constraint_residual_mm=closure, iterations=its, evaluations=evaluations,
             time_s=0.0, loads_n={"left": fl.tolist(), "right": fr.tolist()}, stable=stable, snap_through=[],
-            zero_load_z_mm=zero.z_mm.tolist(), message=message)
+            zero_load_z_mm=list(zero_list), message=message)
         r.time_s = time.perf_counter() - t0         # the whole call
         return r
+
+    def _python_finish(self, z, fl, fr, exact_tol):
+        """The exact finish in Python (loading_path.local_newton on the exact residuals with the
+        tabulated K), accepted only on the exact residuals recomputed at the answer: (z, Q, K,
+        iterations, closure_mm), or None where it does not converge."""
+        self.evaluations = 0
+        try:
+            fin = lp.local_newton(self.reduced_callback(fl, fr, q="exact", k="table"), z, exact_tol)
+        except (ConvergenceError, TravelRangeError, AssemblyError):
+            return None
+        if np.max(np.abs(fin.state.q_n)) > exact_tol:
+            return None
+        vl, _, vr, _, _ = self._columns(fin.z_mm, "exact", "none")
+        kt = self.fast.kernel
+        if float(np.max(np.abs(kt.residual_from_columns(vl[0], vr[0], fl, fr)))) > exact_tol:
+            return None
+        st = fin.state
+        return fin.z_mm, st.q_n, st.k_n_per_mm, fin.newton_iterations, float(st.closure_mm)
 
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         """One result per load pair, each equal to ``solve`` of that pair."""

@@ -162,6 +162,11 @@ def test_non_convergence_raises(model, monkeypatch):
         return shifted
 
     monkeypatch.setattr(solver, "reduced_callback", biased)
+    # the finish kernel (analytic/kernels/_finish.py) evaluates eq. (13) itself: without it the
+    # finish is the Python route, whose exact residuals are the biased ones
+    from analytic.kernels._finish import ExactFinish
+
+    monkeypatch.setattr(ExactFinish, "of", classmethod(lambda cls, tables, sides: None))
     with pytest.raises(ConvergenceError):
         solver.solve((0, 0, 3000), (0, 0, 3000))
 

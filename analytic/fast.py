@@ -36,7 +36,12 @@ from numpy.polynomial import chebyshev as C
 from comparison.core.errors import ModelError, TravelRangeError
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL as TABLE_TOL  # derivation there
 
-START_DEGREE = 48
+# The first degree tried (then doubled until the check passes).  The columns are analytic in Z_G:
+# their Chebyshev coefficients fall to the round-off of the position analysis (~5e-13) by degree
+# ~24 on the models in assets/ (fivelink_rear: ~32), so 24 passes the check there with a smaller
+# error than 48 (3e-12 against 1.2e-11 on the reference model: a higher degree only interpolates
+# more of that round-off), at half the cost of every evaluation and of the set-up.
+START_DEGREE = 24
 MAX_DEGREE = 384
 EDGE_MARGIN_MM = 1.0
 MAX_ITERATIONS = 60

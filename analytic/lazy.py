@@ -11,11 +11,15 @@ the same attributes).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 from comparison.core.result import EquilibriumResult
 
 LAZY_FIELDS = ("elements", "extra", "left", "right", "stiffness_eigenvalues_n_per_mm")
+# every other field: given all of them, __init__ sets them directly (the dataclass __init__
+# would set the lazy ones too, only to have them unset again: half the cost of a kernel solve's result)
+EAGER_FIELDS = frozenset(f.name for f in dataclasses.fields(EquilibriumResult)) - frozenset(LAZY_FIELDS)
 
 
 def _lazy(name: str) -> property:
@@ -41,9 +45,12 @@ class LazyResult(EquilibriumResult):
     stiffness_eigenvalues_n_per_mm = _lazy("stiffness_eigenvalues_n_per_mm")
 
     def __init__(self, builder: Callable[[], dict], **fields):
-        super().__init__(**fields)
-        for n in LAZY_FIELDS:
-            self.__dict__.pop(n, None)      # unset: built on first read
+        if fields.keys() == EAGER_FIELDS:
+            self.__dict__.update(fields)
+        else:                               # some left to their defaults: the dataclass's own checks
+            super().__init__(**fields)
+            for n in LAZY_FIELDS:
+                self.__dict__.pop(n, None)  # unset: built on first read
         self.__dict__["_builder"] = builder
 
     def _materialize(self) -> None:

@@ -540,8 +540,9 @@ class AnalyticSolver:
     def _kernel_constants(self):
         """What every kernel solve of this solver reads, built once (functions of the model only):
         (the tables' kernel, the exact finish's kernel or None, the zero-load heights as an array
-        and as a list, the main tables' largest error (mm), the travel); None when the solver has
-        no kernel route or no zero-load equilibrium (the reference then raises, with its words)."""
+        and as a list, the main tables' largest error (mm), the travel, the kernels' OK status,
+        the LazyResult class: imported once); None when the solver has no kernel route or no
+        zero-load equilibrium (the reference then raises, with its words)."""
         c = self._kernel_route
         if c is None:
             c = False
@@ -553,7 +554,9 @@ class AnalyticSolver:
                 except ModelError:
                     zero = None
                 if zero is not None:
+                    from .kernels._equilibrium import OK
                     from .kernels._finish import ExactFinish
+                    from .lazy import LazyResult
 
                     ks = self.kernel_sides
                     finish = ExactFinish.of(kt, ks) if ks is not None else None
@@ -561,7 +564,7 @@ class AnalyticSolver:
                     # extensions other calls may have built (a result depends on its call alone)
                     err = float(max(t.main.max_error for t in fast.tables.values()))
                     c = (kt, finish, np.array(zero.z_mm, float), [float(v) for v in zero.z_mm], err,
-                         tuple(float(v) for v in self.travel))
+                         tuple(float(v) for v in self.travel), OK, LazyResult)
             self._kernel_route = c
         return c or None
 
@@ -574,13 +577,10 @@ class AnalyticSolver:
         The result is a LazyResult: element states, virtual-work rows, camber and toe,
         eigenvalues are built when read; only the fields every result carries are computed here,
         on Python floats (no numpy round-trips on 2-vectors)."""
-        from .kernels._equilibrium import OK
-        from .lazy import LazyResult
-
         consts = self._kernel_constants()
         if consts is None:
             return None
-        kt, finish, zero_z, zero_list, table_error, (lo, hi) = consts
+        kt, finish, zero_z, zero_list, table_error, (lo, hi), OK, LazyResult = consts
         exact_tol = RESIDUAL_N if tol is None else tol
         path_tol = RESIDUAL_N if method == "fast" and tol is None else exact_tol
         status, z, q, k, info = kt.rule(zero_z, fl, fr, path_tol)
@@ -608,7 +608,7 @@ class AnalyticSolver:
         z0_, z1_ = z.tolist()
         if not (lo <= z0_ <= hi and lo <= z1_ <= hi):      # NaN is outside
             return None
-        (a, b1), (b2, d) = k.tolist()
+        (a, b1), (b2, d) = k.tolist()   # Python floats: numpy scalars cost ~10x per operation
         b = 0.5 * (b1 + b2)
         stable = 0.5 * (a + d) - math.hypot(0.5 * (a - d), b) > 0
         q0, q1 = q.tolist()

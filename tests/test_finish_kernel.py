@@ -94,7 +94,7 @@ def test_newton_solves_by_the_finish_kernel_equal_the_python_finish(solvers):
     s = solvers["alexandru2022_2sr1ss"]
     python = AnalyticSolver(s.model)
     python._kernel_constants()
-    python._kernel_route = python._kernel_route[:1] + (None,) + python._kernel_route[2:]
+    python._kernel_route = python._kernel_route[:1] + (None,) + python._kernel_route[2:]   # no finish kernel
     m = s.model
     cases = [(r.left_n, r.right_n) for r in m.reference_equilibria] + list(zip(*_loads(3, 5)))
     for left, right in cases:

@@ -4,7 +4,8 @@
 worker, a command) pays the compilation (~30 s of CPU on a 2-core machine); later processes load
 the cached machine code in well under a second.  It solves one model (default: the reference
 model in ``assets/``) through every kernel entry point: set-up, zero-load flow, the loading path,
-the exact finish, a batch, and one position analysis.
+the exact finish (analytic/kernels/_finish.py, through ``solve()``), a batch, and one position
+analysis.
 """
 
 from __future__ import annotations

@@ -5,7 +5,11 @@
   analytic/kernels/_equilibrium.py), every line law through analytic/elements.law_knots, so that a
   new law with knots (a tabulated law) needs no change here.
 * :class:`KernelTables`: the checked tables (analytic/fast.py) as flat arrays, and the kernels of
-  eq. (13), the loading-path rule's regular case and the batch Newton on them.
+  eq. (13), the loading-path rule's regular case and the batch Newton on them.  Layout: per side
+  and degree one contiguous row of the columns eq. (13) reads, values then derivatives (the
+  kernel's inner loop runs along it: SIMD across columns); :func:`mirror_signs` records, checked
+  bitwise, whether the right table is the left one up to column signs (then one pass serves both
+  sides at z0 == z1).
 """
 
 from __future__ import annotations

@@ -115,7 +115,11 @@ def _force(force, side: str) -> np.ndarray:
     numbers) without its numpy dispatch (~5 us a call); always a new array (a lazily built result
     reads the loads later: the caller's array may have changed by then).  Anything else goes
     through check_force, with its errors and words."""
-    if type(force) in (list, tuple) or (isinstance(force, np.ndarray) and force.shape == (3,)):
+    if type(force) is np.ndarray and force.dtype == np.float64 and force.shape == (3,):
+        x, y, z = force.tolist()
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            return force.copy()
+    elif type(force) in (list, tuple) or (isinstance(force, np.ndarray) and force.shape == (3,)):
         try:
             x, y, z = force
             x, y, z = float(x), float(y), float(z)

@@ -155,3 +155,36 @@ def test_one_pass_of_mirror_equal_sides_is_bitwise_both_tables(solvers, name):
     tc[1, 3, 0] += 1e-15
     assert not mirror_signs(tc, kt.tr).any()
     assert not mirror_signs(kt.tc, kt.tr + np.array([[0.0, 0.0], [0.0, 1e-9]])).any()
+
+
+def test_quick_force_check_is_check_force():
+    """The solve's quick argument check (analytic/equilibrium._force) gives check_force's answer
+    (always a new float array: the lazy result reads the loads later) and check_force's refusal,
+    word for word, on every kind of input."""
+    import re
+
+    from analytic.equilibrium import _force
+    from comparison.core.checks import check_force
+    from comparison.core.errors import LoadError
+
+    f = np.array([0.0, 0.0, 2620.0])
+    good = [f, (0, 0, 1), [1.5, 2, 3], np.array([1, 2, 3]), np.array([1, 2, 3], dtype=np.float32),
+            ["1.5", "2", "3"], (True, False, 1), np.array([-0.0, 1e300, -5.0])]
+    bad = [(0, 0), (0, 0, 0, 0), "123", "abc", (0, 0, float("nan")), np.array([1.0, np.inf, 0.0]), np.ones((3, 1)),
+           None, 5.0, (1j, 0, 0), [[1, 2, 3]], [0, 0, "x"], np.array([np.nan, 0.0, 0.0])]
+    for g in good:
+        a, b = _force(g, "left"), check_force(g, "left")
+        assert a.dtype == np.float64 and a.shape == (3,) and np.array_equal(a, b) and a is not g, g
+    for x in bad:
+        with pytest.raises(LoadError) as expected:
+            check_force(x, "right")
+        with pytest.raises(LoadError, match=re.escape(str(expected.value))):
+            _force(x, "right")
+    # the result does not follow the caller's array after the call
+    s = AnalyticSolver(load_model(ASSETS / "alexandru2022_2sr1ss"))
+    left, right = np.array([0.0, 0.0, 2620.0]), np.array([0.0, 0.0, 2620.0])
+    r = s.solve(left, right, method="fast")
+    expect = s.solve(left, right, method="fast").extra["residuals_n"]   # built at once
+    left[2] = right[2] = 4000.0
+    assert r.extra["residuals_n"] == expect and r.loads_n["left"] == [0.0, 0.0, 2620.0]
+    assert max(abs(v) for v in expect) <= RESIDUAL_N

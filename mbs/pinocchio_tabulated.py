@@ -27,6 +27,7 @@ from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
 from .pinocchio_elements import line_law
+from .pinocchio_kernels import pack_laws, tabulated_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
 
@@ -67,6 +68,25 @@ class PinocchioTables(TabulatedReduced):
         for slot in self.slots["right"]:
             self._slot_side[slot] = 1
         self._kt_nz = [(a, b, float(self.Kt[a, b])) for a, b in zip(*np.nonzero(self.Kt), strict=True)]
+        self._pack_kernel()
+
+    def _pack_kernel(self) -> None:
+        """The flat arrays of the compiled parts (mbs/pinocchio_kernels.tabulated_parts): both
+        sides' series side by side, the layout, the law rows, the torsional nonzeros."""
+        blocks = [self.series[s]._both for s in SIDES]
+        lay, at = [], 0
+        for s, blk in zip(SIDES, blocks, strict=True):
+            nl, nt = self.widths[s]
+            lay.append([at, self._width[s], nl, nt])
+            at += blk.shape[1]
+        idx = [k for s in SIDES for k in self.lines[s]] + [k for s in SIDES for k in self.slots[s]]
+        kt = self._kt_nz
+        sr = self.series["left"]
+        self._kernel_args = (
+            float(sr._a), float(sr._b), np.ascontiguousarray(np.hstack(blocks)), np.array(lay, dtype=np.int64),
+            np.array(idx, dtype=np.int64), np.array([k[0] for k in kt], dtype=np.int64),
+            np.array([k[1] for k in kt], dtype=np.int64), np.array([k[2] for k in kt], dtype=float),
+            np.array(self._slot_side, dtype=np.int64), *pack_laws(self.elements))
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):
@@ -95,6 +115,15 @@ class PinocchioTables(TabulatedReduced):
         return np.array(out)
 
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts at (z0, z1) under per-side loads (TabulatedReduced), compiled: the same
+        sums as :meth:`_parts_reference` (tests/test_pinocchio_kernels.py)."""
+        (a0, a1, a2), (b0, b1, b2) = loads
+        return tabulated_parts(z0, z1, a0, a1, a2, b0, b1, b2, *self._kernel_args)
+
+    def _parts_reference(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        """The readable parts (the reference of the compiled :meth:`_parts`): per side the
+        series' values and derivatives, the line laws (``line_law``) and the load's rates, then
+        the torsional elements' Kt coupling both sides."""
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         theta = [0.0] * self.ntors
         dth = [0.0] * self.ntors      # dtheta/dz and d2theta/dz2 along its own side's Z_G

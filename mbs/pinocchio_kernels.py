@@ -1,0 +1,187 @@
+"""Compiled (numba) element laws of the Pinocchio solver and its tabulated reduced parts.
+
+The readable laws in :mod:`mbs.pinocchio_elements` (``line_law``: springs linear, tabulated or
+eq. 42; stops eq. 42 or tabulated) and the readable parts of :mod:`mbs.pinocchio_tabulated`
+(``PinocchioTables._parts_reference``) stay the reference; tests/test_pinocchio_kernels.py holds
+these kernels to them (the laws bit for bit, at and on both sides of every knot).  Nothing here
+knows another solver: the arrays are packed from the Pinocchio solver's own element list and
+table layout.
+
+Packing (:func:`pack_laws`): every line element is a piecewise-linear law of its deformation
+d = a + b L (spring d = L_free - L, bump stop d = L_contact - L, rebound stop
+d = L - L_contact), its force on end b along a->b s f(d) (s = -1 for a rebound stop: it pulls b
+to a) and d(force)/dL = -f'(d) in every case.  Paper eq. (42) is the table
+(0, d_I, d_II, d_III) -> (0, k_I d_I, k_II d_II, k_III d_III), zero for d <= 0: the same segment
+search and the same arithmetic as ``eq42``.  An eq. (42) spring is odd in d (sign(d) f(|d|)).
+
+Units: mm, N, N/mm.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from numba import njit
+
+LINEAR, TABLE, ODD_TABLE = 0, 1, 2
+
+
+def pack_laws(elements) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(li, lf, x, f) of the line elements ``elements`` (comparison.model.Element, in order):
+    li[j] = (kind, zero below d = 0, first knot, number of knots), lf[j] = (a, b, s, k_linear),
+    x, f the knots of all tables end to end."""
+    li, lf, xs, fs = [], [], [], []
+
+    def knots(kind: int, zero_below: bool, x, f) -> list[int]:
+        start = len(xs)
+        xs.extend(float(v) for v in x)
+        fs.extend(float(v) for v in f)
+        return [kind, int(zero_below), start, len(x)]
+
+    def eq42(p: dict) -> tuple[list, list]:   # as mbs.pinocchio_elements.eq42 builds its points
+        return [0.0, *p["d_mm"]], [0.0, *(k * di for k, di in zip(p["k_secant_n_per_mm"], p["d_mm"], strict=True))]
+
+    for e in elements:
+        p = e.params
+        if e.type == "spring":
+            a, b, s = float(p["free_length_mm"]), -1.0, 1.0
+            law = p.get("law", "linear")
+            if law == "linear":
+                li.append([LINEAR, 0, 0, 0])
+                lf.append([a, b, s, float(p["stiffness_n_per_mm"])])
+                continue
+            if law == "table":
+                li.append(knots(TABLE, False, p["deflection_mm"], p["force_n"]))
+            else:
+                li.append(knots(ODD_TABLE, True, *eq42(p)))
+        else:
+            if e.type == "bump_stop":
+                a, b, s = float(p["contact_length_mm"]), -1.0, 1.0
+            elif e.type == "rebound_stop":
+                a, b, s = -float(p["contact_length_mm"]), 1.0, -1.0
+            else:
+                raise ValueError(f"element '{e.name}' of type {e.type!r} is not a line element")
+            if p.get("law", "eq42") == "table":
+                li.append(knots(TABLE, True, p["deformation_mm"], p["force_n"]))
+            else:
+                li.append(knots(TABLE, True, *eq42(p)))
+        lf.append([a, b, s, 0.0])
+    return (np.array(li, dtype=np.int64).reshape(-1, 4), np.array(lf, dtype=float).reshape(-1, 4),
+            np.array(xs, dtype=float), np.array(fs, dtype=float))
+
+
+@njit(cache=True)
+def _law(j, length, li, lf, x, f):
+    """(force on end b along a->b, its derivative d/dL) of line element j at length L."""
+    d = lf[j, 0] + lf[j, 1] * length
+    kind = li[j, 0]
+    if kind == LINEAR:
+        k = lf[j, 3]
+        return lf[j, 2] * (k * d), -k
+    sign = 1.0
+    if kind == ODD_TABLE and d < 0.0:
+        sign, d = -1.0, -d
+    if li[j, 1] != 0 and d <= 0.0:
+        return 0.0, 0.0
+    s, n = li[j, 2], li[j, 3]
+    i = 1
+    while i < n - 1 and d > x[s + i]:   # at a knot, the piece on its left
+        i += 1
+    slope = (f[s + i] - f[s + i - 1]) / (x[s + i] - x[s + i - 1])
+    return lf[j, 2] * (sign * (f[s + i - 1] + slope * (d - x[s + i - 1]))), -slope
+
+
+@njit(cache=True)
+def line_laws(lengths, li, lf, x, f):
+    """(n, 2): force on end b along a->b and d/dL of each line element at its length."""
+    out = np.empty((lengths.shape[0], 2))
+    for j in range(lengths.shape[0]):
+        out[j, 0], out[j, 1] = _law(j, lengths[j], li, lf, x, f)
+    return out
+
+
+@njit(cache=True)
+def tabulated_parts(z0, z1, f00, f01, f02, f10, f11, f12, a, b, both, lay, idx, kt_a, kt_b, kt_v, slot_side,
+                    li, lf, x, f):
+    """The Pinocchio tables' reduced parts at (z0, z1) (see ``PinocchioTables._parts_reference``):
+    (Q_0, Q_1, K_00, K_01, K_11 of the elements, Q_0, Q_1, K_00, K_11 of the loads f0*, f1*).
+
+    ``both``: each side's Chebyshev coefficients [values | d/dz] in its columns lay[s, 0] on
+    (side width w = lay[s, 1], nl = lay[s, 2] line elements, nt = lay[s, 3] torsional slots;
+    columns L, L', theta, theta', K' of the load point); ``idx``: the law row of each side's line
+    elements, then each side's slots (left first); the torsional stiffness's nonzeros
+    (kt_a, kt_b, kt_v) and each slot's side."""
+    q = np.zeros(2)
+    kd = np.zeros(2)
+    qf = np.zeros(2)
+    kf = np.zeros(2)
+    ntors = slot_side.shape[0]
+    theta = np.zeros(ntors)
+    dth = np.zeros(ntors)
+    ddth = np.zeros(ntors)
+    nk = both.shape[0]
+    line_at, slot_at = 0, lay[0, 2] + lay[1, 2]
+    for i in range(2):
+        z = z0 if i == 0 else z1
+        c0, w, nl, nt = lay[i, 0], lay[i, 1], lay[i, 2], lay[i, 3]
+        xz = min(1.0, max(-1.0, a * z + b))
+        vd = np.zeros(2 * w)                           # values, then derivatives (offset w)
+        tp, tk = 1.0, xz                               # T_0, T_1; T_k+1 = 2 x T_k - T_k-1
+        for j in range(2 * w):
+            vd[j] = both[0, c0 + j]
+        for k in range(1, nk):
+            for j in range(2 * w):
+                vd[j] += tk * both[k, c0 + j]
+            tp, tk = tk, 2.0 * xz * tk - tp
+        qs, ks = 0.0, 0.0
+        for r in range(nl):
+            fr, dfr = _law(idx[line_at + r], vd[r], li, lf, x, f)
+            xp = vd[nl + r]
+            qs += fr * xp
+            ks -= dfr * xp * xp + fr * vd[w + nl + r]
+        line_at += nl
+        g0, g1, g2 = (f00, f01, f02) if i == 0 else (f10, f11, f12)
+        qf[i] = g0 * vd[w - 3] + g1 * vd[w - 2] + g2 * vd[w - 1]
+        kf[i] = -(g0 * vd[2 * w - 3] + g1 * vd[2 * w - 2] + g2 * vd[2 * w - 1])
+        for r in range(nt):
+            slot = idx[slot_at + r]
+            theta[slot] = vd[2 * nl + r]
+            dth[slot] = vd[2 * nl + nt + r]
+            ddth[slot] = vd[w + 2 * nl + nt + r]
+        slot_at += nt
+        q[i], kd[i] = qs, ks
+    k01 = 0.0
+    if ntors:
+        g = np.zeros(ntors)                            # Kt theta (its few nonzeros)
+        for n in range(kt_a.shape[0]):
+            ia, ib, kab = kt_a[n], kt_b[n], kt_v[n]
+            g[ia] += kab * theta[ib]
+            if slot_side[ia] == slot_side[ib]:
+                kd[slot_side[ia]] += dth[ia] * kab * dth[ib]
+            elif slot_side[ia] == 0:
+                k01 += dth[ia] * kab * dth[ib]
+        for ia in range(ntors):
+            side = slot_side[ia]
+            q[side] -= dth[ia] * g[ia]                 # Q[tv] = -Kt q[tq] (Forces.joint_torques)
+            kd[side] += ddth[ia] * g[ia]
+    return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
+
+
+def main() -> int:
+    """Compile the kernels into numba's disk cache (``python -m mbs.pinocchio_kernels``): solves
+    one Table 2 case of the reference model on the Pinocchio solver."""
+    from pathlib import Path
+
+    from comparison.core.loader import load_model
+
+    from .pinocchio_solver import PinocchioSolver
+
+    model = load_model(Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss")
+    ref = model.reference_equilibria[0]
+    PinocchioSolver(model).solve(ref.left_n, ref.right_n)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from comparison.core.model import SIDES
 
+from .pinocchio_kernels import line_laws, pack_laws
 from .pinocchio_tree import CARRIER, PinocchioHalfCar, Z
 
 
@@ -285,6 +286,8 @@ class Forces:
             S[nb] = 0.0
             return S
 
+        # the line laws as flat arrays for the compiled laws (mbs/pinocchio_kernels.py)
+        self.laws = pack_laws([le.element for le in self.lines])
         self._ia = np.array([slot(le.fid_a) for le in self.lines], dtype=int)
         self._ib = np.array([slot(le.fid_b) for le in self.lines], dtype=int)
         self._ra = np.array([row(le.body_a) for le in self.lines], dtype=int)
@@ -379,7 +382,7 @@ class Forces:
         pa, pb = P[self._ia], P[self._ib]
         d = pb - pa
         L = np.sqrt(np.einsum("ij,ij->i", d, d))
-        law = np.array([line_law(le.element, float(x)) for le, x in zip(self.lines, L, strict=True)]).reshape(-1, 2)
+        law = line_laws(L, *self.laws)   # line_law of each element, compiled
         u = d / L[:, None]
         fb = law[:, :1] * u
         W = np.empty((self._nb + 1, 6))

@@ -27,7 +27,7 @@ from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
 from .pinocchio_elements import line_law
-from .pinocchio_kernels import pack_laws, tabulated_parts
+from .pinocchio_kernels import tabulated_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
 
@@ -82,11 +82,12 @@ class PinocchioTables(TabulatedReduced):
         idx = [k for s in SIDES for k in self.lines[s]] + [k for s in SIDES for k in self.slots[s]]
         kt = self._kt_nz
         sr = self.series["left"]
+        forces = self.solver.forces
         self._kernel_args = (
             float(sr._a), float(sr._b), np.ascontiguousarray(np.hstack(blocks)), np.array(lay, dtype=np.int64),
             np.array(idx, dtype=np.int64), np.array([k[0] for k in kt], dtype=np.int64),
             np.array([k[1] for k in kt], dtype=np.int64), np.array([k[2] for k in kt], dtype=float),
-            np.array(self._slot_side, dtype=np.int64), *pack_laws(self.elements))
+            np.array(self._slot_side, dtype=np.int64), *forces.laws)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):

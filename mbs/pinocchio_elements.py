@@ -181,6 +181,12 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
+def contact_position(g: np.ndarray, a: np.ndarray, r: float) -> np.ndarray:
+    """K of :func:`contact_point` alone (the same arithmetic, without dK/dtheta)."""
+    v = Z - float(a[2]) * a
+    return g - r * (v / float(np.sqrt(v @ v)))
+
+
 def contact_point(g: np.ndarray, a: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
     """Geometric contact point K = G - r unit(z - (z.a) a) (eq. 38) and dK/dtheta (3x3).
 

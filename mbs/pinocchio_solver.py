@@ -81,7 +81,7 @@ from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
 from .lazy import LazyExtra
-from .pinocchio_elements import Forces, contact_point, cross, line_energy, line_force, skew
+from .pinocchio_elements import Forces, contact_point, contact_position, cross, line_energy, line_force, skew
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
 from .rays import ray_sweep
@@ -131,6 +131,14 @@ class PinocchioSolver:
                     qc += range(jm.idx_q, jm.idx_q + jm.nq)
                     vc += range(jm.idx_v, jm.idx_v + jm.nv)
             self._cols[s] = (np.array(qc, dtype=int), np.array(vc, dtype=int))
+        # the branch check's rotation columns, one group per joint (prismatic slides have none)
+        groups = [cols for cols in car.angular_v.values() if len(cols)]
+        self._branch_cols = np.concatenate(groups).astype(int) if groups else np.zeros(0, dtype=int)
+        self._branch_starts = np.cumsum([0] + [len(g) for g in groups[:-1]]).astype(int)
+        # the result's element keys, in _elements' order (their states are computed when read)
+        forces = self.forces
+        self._element_keys = ([le.key for le in forces.lines] + [b[0] for b in forces.bushings]
+                              + [b[0] for b in forces.bars])
         self._check_design_jacobian()
         # the heave grid: node k at Z_G = z_design + k HEAVE_STEP_MM on both sides, (q, T) or
         # None where the mechanism does not assemble; node k is built from node k -/+ 1 only
@@ -172,8 +180,10 @@ class PinocchioSolver:
     def _on_branch(self, q: np.ndarray) -> bool:
         """Every joint within BRANCH_MAX_ANGLE_RAD of design (the carrier's rotation too; a
         strut's slide is a length, not checked)."""
-        dq = pin.difference(self.car.model, self.car.q_design, q)
-        return all(np.linalg.norm(dq[cols]) <= BRANCH_MAX_ANGLE_RAD for cols in self.car.angular_v.values())
+        if not self._branch_cols.size:
+            return True
+        dq = pin.difference(self.car.model, self.car.q_design, q)[self._branch_cols]
+        return bool(np.all(np.sqrt(np.add.reduceat(dq * dq, self._branch_starts)) <= BRANCH_MAX_ANGLE_RAD))
 
     def _assemble_from(self, q0: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ConstraintEvaluation]:
         """Assembly at z from q0, polished by one more Gauss-Newton step to round-off (the residual
@@ -537,7 +547,7 @@ class PinocchioSolver:
         for s in SIDES:
             a = forces.spindle(s)
             g = car.position(forces.g_frames[s]).copy()
-            k, _ = contact_point(g, a, forces.radius)
+            k = contact_position(g, a, forces.radius)
             sides[s] = SideState(
                 z_g_mm=float(g[2]), g_mm=g.tolist(), k_mm=k.tolist(),
                 camber_deg=float(np.degrees(np.arcsin(-a[2]))),
@@ -547,10 +557,21 @@ class PinocchioSolver:
             solver=self.name, method=method, load_mode=self.load_mode, converged=converged, status=status,
             z_gs_mm=float(ev.z[0]), z_gd_mm=float(ev.z[1]), residual_n=float(np.max(np.abs(Q))),
             constraint_residual_mm=float(np.max(np.abs(ev.c), initial=0.0)), iterations=0, evaluations=1, time_s=0.0,
-            left=sides["left"], right=sides["right"], elements=self._elements(q),
+            left=sides["left"], right=sides["right"], elements=LazyExtra(),
             loads_n={s: loads[s].tolist() for s in SIDES},
         )
         q = np.array(q, dtype=float)
+        states: list[dict[str, ElementState]] = []
+
+        def element_states() -> dict[str, ElementState]:   # read when asked (the tree at q then)
+            if not states:
+                if car.current != q.tobytes():
+                    car.update(q)
+                states.append(self._elements(q))
+            return states[0]
+
+        for key in self._element_keys:
+            result.elements.defer(key, lambda key=key: element_states()[key])
 
         def points() -> dict:   # read when asked (the tree is re-evaluated at q then)
             if car.current != q.tobytes():

@@ -26,7 +26,8 @@ import pinocchio as pin
 
 from comparison.core.model import SIDES
 
-from .pinocchio_kernels import line_laws, pack_laws
+from .pinocchio_kernels import body_wrenches as compiled_wrenches
+from .pinocchio_kernels import pack_laws
 from .pinocchio_tree import CARRIER, PinocchioHalfCar, Z
 
 
@@ -304,6 +305,9 @@ class Forces:
         self._ip = {s: slot(car.sides[s].k_carrier_frame if self.load_mode == "carrier" else self.g_frames[s])
                     for s in SIDES}
         self._rc = {s: car.body_row[(s, CARRIER)] for s in SIDES}
+        self._ip_rows = np.array([self._ip[s] for s in SIDES], dtype=np.int64)
+        self._rc_rows = np.array([self._rc[s] for s in SIDES], dtype=np.int64)
+        self._no_spindles = np.zeros((2, 3))
         cls = car.closures
         load_slots = [self._ip[s] for s in SIDES]
         self._fids = fids
@@ -385,27 +389,14 @@ class Forces:
         the loads on each moving body (rows in ``car.body_row`` order); car.update(q) first.
         Keeps what :meth:`stiffness` needs at the same configuration."""
         P = self._positions()
+        geometric = self.load_mode != "carrier"
+        spindles = {s: self.spindle(s) for s in SIDES} if geometric else {}
+        W, u, L, law, fb = compiled_wrenches(
+            P, self._ia, self._ib, self._ra, self._rb, self._nb + 1, self._ip_rows, self._rc_rows,
+            np.array([loads[s] for s in SIDES], dtype=float),
+            np.array([spindles[s] for s in SIDES]) if geometric else self._no_spindles,
+            geometric, float(self.radius), *self.laws)
         pa, pb = P[self._ia], P[self._ib]
-        d = pb - pa
-        L = np.sqrt(np.einsum("ij,ij->i", d, d))
-        law = line_laws(L, *self.laws)   # line_law of each element, compiled
-        u = d / L[:, None]
-        fb = law[:, :1] * u
-        W = np.empty((self._nb + 1, 6))
-        W[:, :3] = self._Sab @ fb
-        W[:, 3:] = self._Sb @ vcross(pb, fb) - self._Sa @ vcross(pa, fb)
-        spindles = {}
-        for side in SIDES:
-            f = loads[side]
-            rc = self._rc[side]
-            p = P[self._ip[side]]
-            if self.load_mode == "carrier":
-                mom = 0.0
-            else:
-                spindles[side] = a = self.spindle(side)
-                mom = contact_moment(a, f, self.radius)
-            W[rc, :3] += f
-            W[rc, 3:] += cross(p, f) + mom
         self._state = (P, pa, pb, u, L, law, fb, W, spindles, loads)
         return W[:self._nb]
 

@@ -19,6 +19,7 @@ Units: mm, N, N/mm.
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -99,6 +100,59 @@ def line_laws(lengths, li, lf, x, f):
     for j in range(lengths.shape[0]):
         out[j, 0], out[j, 1] = _law(j, lengths[j], li, lf, x, f)
     return out
+
+
+@njit(cache=True)
+def _cross_into(out, row, col, p, f, sign):
+    out[row, col] += sign * (p[1] * f[2] - p[2] * f[1])
+    out[row, col + 1] += sign * (p[2] * f[0] - p[0] * f[2])
+    out[row, col + 2] += sign * (p[0] * f[1] - p[1] * f[0])
+
+
+@njit(cache=True)
+def body_wrenches(P, ia, ib, ra, rb, nrows, ip, rc, loads, spindles, geometric, radius, li, lf, x, f):
+    """``Forces.body_wrenches`` compiled: (W, u, L, law, fb), W the world wrenches (force; moment
+    about the origin) on each body row (row nrows - 1, the chassis, left zero) of the line
+    elements between frame positions P[ia] -> P[ib] on rows ra -> rb and of each side's load
+    ``loads[s]`` at P[ip[s]] on row rc[s]; ``geometric``: the load acts at the geometric contact
+    point, its extra moment dK/dtheta^T F in the closed form of ``contact_moment`` (unit spindle
+    axes ``spindles[s]``)."""
+    n = ia.shape[0]
+    W = np.zeros((nrows, 6))
+    u = np.empty((n, 3))
+    L = np.empty(n)
+    law = np.empty((n, 2))
+    fb = np.empty((n, 3))
+    for j in range(n):
+        pa, pb = P[ia[j]], P[ib[j]]
+        d0, d1, d2 = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+        L[j] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        law[j, 0], law[j, 1] = _law(j, L[j], li, lf, x, f)
+        u[j, 0], u[j, 1], u[j, 2] = d0 / L[j], d1 / L[j], d2 / L[j]
+        for k in range(3):
+            fb[j, k] = law[j, 0] * u[j, k]
+            W[rb[j], k] += fb[j, k]
+            W[ra[j], k] -= fb[j, k]
+        _cross_into(W, rb[j], 3, pb, fb[j], 1.0)
+        _cross_into(W, ra[j], 3, pa, fb[j], -1.0)
+    for s in range(2):
+        g = loads[s]
+        r = rc[s]
+        for k in range(3):
+            W[r, k] += g[k]
+        _cross_into(W, r, 3, P[ip[s]], g, 1.0)
+        if geometric:   # contact_moment: r/|v| [((a.f) - a_z f_z)/|v|^2 (a x z) + a_z (a x f)]
+            a = spindles[s]
+            c = a[2]
+            n2 = 1.0 - c * c
+            beta = (a[0] * g[0] + a[1] * g[1] + a[2] * g[2] - c * g[2]) / n2
+            h = radius / math.sqrt(n2)
+            W[r, 3] += h * (beta * a[1] + c * (a[1] * g[2] - a[2] * g[1]))
+            W[r, 4] += h * (-beta * a[0] + c * (a[2] * g[0] - a[0] * g[2]))
+            W[r, 5] += h * (c * (a[0] * g[1] - a[1] * g[0]))
+    for k in range(6):
+        W[nrows - 1, k] = 0.0
+    return W, u, L, law, fb
 
 
 @njit(cache=True)

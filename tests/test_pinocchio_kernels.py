@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from comparison.core.model import Element
-from mbs.pinocchio_elements import line_law
+from mbs.pinocchio_elements import contact_moment, line_law
 from mbs.pinocchio_kernels import line_laws, pack_laws
 from mbs.pinocchio_solver import PinocchioSolver
 
@@ -145,15 +145,17 @@ def test_compiled_parts_equal_the_readable_parts(reference_tables, model):
     assert np.max(np.abs(got - want) / scale) < 1e-12
 
 
-def test_body_wrenches_with_compiled_laws(reference_tables, model):
-    """The exact evaluation's wrenches equal the element-by-element sum of the readable laws."""
-    solver, _ = reference_tables
+@pytest.mark.parametrize("load_mode", ["geometric", "carrier"])
+def test_compiled_body_wrenches_equal_the_readable_sum(model, load_mode):
+    """The exact evaluation's wrenches (compiled) equal the element-by-element and load-by-load
+    sum of the readable laws (line_law, contact_moment) at an assembled configuration."""
+    solver = PinocchioSolver(model, load_mode=load_mode)
     ref = model.reference_equilibria[1]
     loads = {"left": np.array(ref.left_n, float), "right": np.array(ref.right_n, float)}
     q = solver.assemble([ref.z_gs_mm, ref.z_gd_mm])
     car, forces = solver.car, solver.forces
     car.update(q)
-    W = forces.body_wrenches({s: np.zeros(3) for s in loads})
+    W = forces.body_wrenches(loads)
     want = np.zeros_like(W)
     for le in forces.lines:
         pa, pb = car.position(le.fid_a), car.position(le.fid_b)
@@ -165,4 +167,30 @@ def test_body_wrenches_with_compiled_laws(reference_tables, model):
             if row is not None:
                 want[row, :3] += f
                 want[row, 3:] += np.cross(p, f)
-    assert np.allclose(W, want, rtol=0.0, atol=1e-9 * np.max(np.abs(want)))
+    for s in ("left", "right"):
+        row, f = car.body_row[(s, "carrier")], loads[s]
+        frame = car.sides[s].k_carrier_frame if load_mode == "carrier" else forces.g_frames[s]
+        want[row, :3] += f
+        want[row, 3:] += np.cross(car.position(frame), f)
+        if load_mode == "geometric":
+            want[row, 3:] += contact_moment(forces.spindle(s), f, forces.radius)
+    assert np.allclose(W, want, rtol=0.0, atol=1e-13 * np.max(np.abs(want)))
+
+
+def test_element_states_are_computed_when_read(model):
+    """A solve does not build its element states; the first read builds all of them once, at the
+    equilibrium's configuration (the tree moved elsewhere in between), equal to _elements there."""
+    solver = PinocchioSolver(model)
+    calls = []
+    inner = solver._elements
+    solver._elements = lambda q: calls.append(1) or inner(q)
+    ref = model.reference_equilibria[2]
+    res = solver.solve(ref.left_n, ref.right_n)
+    assert calls == [] and list(res.elements) == solver._element_keys
+    q = solver.assemble([res.z_gs_mm, res.z_gd_mm])
+    solver.solve([0.0, 0.0, 500.0], [0.0, 0.0, 4000.0])   # the tree now elsewhere
+    states = dict(res.elements)
+    assert calls == [1]
+    solver.car.update(q)
+    assert states == inner(q)
+    assert res.to_dict()["elements"] == {k: e.to_dict() for k, e in inner(q).items()} and calls == [1]

@@ -155,9 +155,53 @@ def body_wrenches(P, ia, ib, ra, rb, nrows, ip, rc, loads, spindles, geometric, 
     return W, u, L, law, fb
 
 
+HEADER = 12   # iv[:HEADER] of pack_parts: nl0, nt0, nl1, nt1, c0, w0, c1, w1, nkt, ntors, nlaws, nknots
+
+
+def pack_parts(a: float, b: float, lay, idx, kt, slot_side, laws) -> tuple[np.ndarray, np.ndarray]:
+    """(iv, fv): everything :func:`tabulated_parts` reads besides the series, in one int and one
+    float array (a call's cost grows with its number of array arguments).  ``lay`` rows
+    (column offset, width, nl, nt) per side, ``idx`` the law rows then the slots, ``kt`` the
+    torsional nonzeros (a, b, k), ``laws`` :func:`pack_laws`'s arrays."""
+    li, lf, x, f = laws
+    lay = np.asarray(lay, dtype=np.int64).reshape(2, 4)
+    head = [lay[0, 2], lay[0, 3], lay[1, 2], lay[1, 3], lay[0, 0], lay[0, 1], lay[1, 0], lay[1, 1],
+            len(kt), len(slot_side), li.shape[0], x.shape[0]]
+    iv = np.concatenate([np.array(head, dtype=np.int64), np.asarray(idx, dtype=np.int64),
+                         np.array([k[0] for k in kt], dtype=np.int64), np.array([k[1] for k in kt], dtype=np.int64),
+                         np.asarray(slot_side, dtype=np.int64), li.ravel()]).astype(np.int64)
+    fv = np.concatenate([[float(a), float(b)], [float(k[2]) for k in kt], lf.ravel(), x, f]).astype(float)
+    return iv, fv
+
+
 @njit(cache=True)
-def tabulated_parts(z0, z1, f00, f01, f02, f10, f11, f12, a, b, both, lay, idx, kt_a, kt_b, kt_v, slot_side,
-                    li, lf, x, f):
+def tabulated_parts(z0, z1, f00, f01, f02, f10, f11, f12, both, iv, fv):
+    """:func:`_parts` on the arrays of :func:`pack_parts` (unpacked here as views)."""
+    nl0, nt0, nl1, nt1 = iv[0], iv[1], iv[2], iv[3]
+    nkt, ntors, nlaws, nknots = iv[8], iv[9], iv[10], iv[11]
+    lay = np.empty((2, 4), dtype=np.int64)
+    lay[0, 0], lay[0, 1], lay[0, 2], lay[0, 3] = iv[4], iv[5], nl0, nt0
+    lay[1, 0], lay[1, 1], lay[1, 2], lay[1, 3] = iv[6], iv[7], nl1, nt1
+    at = HEADER
+    idx = iv[at:at + nl0 + nl1 + nt0 + nt1]
+    at += nl0 + nl1 + nt0 + nt1
+    kt_a, kt_b = iv[at:at + nkt], iv[at + nkt:at + 2 * nkt]
+    at += 2 * nkt
+    slot_side = iv[at:at + ntors]
+    at += ntors
+    li = iv[at:at + 4 * nlaws].reshape((nlaws, 4))
+    a, b = fv[0], fv[1]
+    kt_v = fv[2:2 + nkt]
+    at = 2 + nkt
+    lf = fv[at:at + 4 * nlaws].reshape((nlaws, 4))
+    at += 4 * nlaws
+    x, f = fv[at:at + nknots], fv[at + nknots:at + 2 * nknots]
+    return _parts(z0, z1, f00, f01, f02, f10, f11, f12, a, b, both, lay, idx, kt_a, kt_b, kt_v, slot_side,
+                  li, lf, x, f)
+
+
+@njit(cache=True)
+def _parts(z0, z1, f00, f01, f02, f10, f11, f12, a, b, both, lay, idx, kt_a, kt_b, kt_v, slot_side, li, lf, x, f):
     """The Pinocchio tables' reduced parts at (z0, z1) (see ``PinocchioTables._parts_reference``):
     (Q_0, Q_1, K_00, K_01, K_11 of the elements, Q_0, Q_1, K_00, K_11 of the loads f0*, f1*).
 

@@ -330,7 +330,8 @@ class PinocchioSolver:
         if A.shape[0] == A.shape[1]:
             try:
                 Ai = np.linalg.inv(A)
-                if np.all(np.isfinite(Ai)) and np.abs(A).sum(0).max() * np.abs(Ai).sum(0).max() < 1e10:
+                # the 1-norm condition number (NaN or inf in Ai fail the comparison too)
+                if np.abs(A).sum(0).max() * np.abs(Ai).sum(0).max() < 1e10:
                     return Ai[:, nc:], Ai.T @ Qg
             except np.linalg.LinAlgError:
                 pass

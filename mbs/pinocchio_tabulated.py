@@ -27,7 +27,7 @@ from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
 from .pinocchio_elements import line_law
-from .pinocchio_kernels import tabulated_parts
+from .pinocchio_kernels import pack_parts, tabulated_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
 
@@ -80,14 +80,10 @@ class PinocchioTables(TabulatedReduced):
             lay.append([at, self._width[s], nl, nt])
             at += blk.shape[1]
         idx = [k for s in SIDES for k in self.lines[s]] + [k for s in SIDES for k in self.slots[s]]
-        kt = self._kt_nz
         sr = self.series["left"]
         forces = self.solver.forces
-        self._kernel_args = (
-            float(sr._a), float(sr._b), np.ascontiguousarray(np.hstack(blocks)), np.array(lay, dtype=np.int64),
-            np.array(idx, dtype=np.int64), np.array([k[0] for k in kt], dtype=np.int64),
-            np.array([k[1] for k in kt], dtype=np.int64), np.array([k[2] for k in kt], dtype=float),
-            np.array(self._slot_side, dtype=np.int64), *forces.laws)
+        self._both = np.ascontiguousarray(np.hstack(blocks))
+        self._iv, self._fv = pack_parts(sr._a, sr._b, lay, idx, self._kt_nz, self._slot_side, forces.laws)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):
@@ -119,7 +115,7 @@ class PinocchioTables(TabulatedReduced):
         """The parts at (z0, z1) under per-side loads (TabulatedReduced), compiled: the same
         sums as :meth:`_parts_reference` (tests/test_pinocchio_kernels.py)."""
         (a0, a1, a2), (b0, b1, b2) = loads
-        return tabulated_parts(z0, z1, a0, a1, a2, b0, b1, b2, *self._kernel_args)
+        return tabulated_parts(z0, z1, a0, a1, a2, b0, b1, b2, self._both, self._iv, self._fv)
 
     def _parts_reference(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         """The readable parts (the reference of the compiled :meth:`_parts`): per side the

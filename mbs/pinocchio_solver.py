@@ -145,6 +145,7 @@ class PinocchioSolver:
         ev = self._constraint_evaluation(car.q_design)
         self._nodes: dict[int, tuple[np.ndarray, np.ndarray] | None] = {0: (car.q_design.copy(), free_motions(ev))}
         self._intervals: dict[int, tuple | None] = {}   # Hermite data between nodes j, j + 1
+        self._spans: dict[tuple[int, int], tuple | None] = {}   # their columns per side (_side_span)
         self._edge = {1: 0, -1: 0}                      # furthest assembled node upwards, downwards
         self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly
         self._zero: ReducedState | None = None   # the zero-load equilibrium (model only)
@@ -252,6 +253,21 @@ class PinocchioSolver:
                 self._intervals[j] = (a[0], d, a[1], carry @ b[1])
         return self._intervals[j]
 
+    def _side_span(self, j0: int, i: int) -> tuple | None:
+        """Side i's columns of the Hermite data between nodes j0, j0 + 1 (``_interval``), or None
+        unless both ends are reached from the design node (the grid is built outwards only);
+        kept (a function of the model only)."""
+        key = (j0, i)
+        if key not in self._spans:
+            inside = self._reach(j0)[0] == j0 and self._reach(j0 + 1)[0] == j0 + 1
+            span = self._interval(j0) if inside else None
+            if span is not None:
+                qc, vc = self._cols[SIDES[i]]
+                qa, d, ta, tb = span
+                span = (qa[qc], d[vc], ta[vc, i], tb[vc, i])
+            self._spans[key] = span
+        return self._spans[key]
+
     def _start(self, z: np.ndarray) -> np.ndarray:
         """The assembly start for z (a function of z and the model only): per side, the cubic
         Hermite interpolant of the heave grid (error O(h^4): Gauss-Newton closes in one or two
@@ -262,16 +278,13 @@ class PinocchioSolver:
             qc, vc = self._cols[s]
             u = (z[i] - self.z_design) / HEAVE_STEP_MM
             j0 = int(np.floor(u))
-            # both ends reached from the design node (the grid is built outwards only)
-            inside = self._reach(j0)[0] == j0 and self._reach(j0 + 1)[0] == j0 + 1
-            span = self._interval(j0) if inside else None
+            span = self._side_span(j0, i)
             if span is not None:
                 qa, d, ta, tb = span
                 x = u - j0
                 h10, h01, h11 = x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
-                xi = h10 * HEAVE_STEP_MM * ta[:, i] + h01 * d + h11 * HEAVE_STEP_MM * tb[:, i]
-                base[qc] = qa[qc]
-                dv[vc] = xi[vc]
+                base[qc] = qa
+                dv[vc] = h10 * HEAVE_STEP_MM * ta + h01 * d + h11 * HEAVE_STEP_MM * tb
             else:
                 j, node = self._reach(int(np.round(u)))
                 base[qc] = node[0][qc]

@@ -277,7 +277,9 @@ def main() -> int:
 
     model = load_model(Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss")
     ref = model.reference_equilibria[0]
-    PinocchioSolver(model).solve(ref.left_n, ref.right_n)
+    solver = PinocchioSolver(model)
+    solver.solve(ref.left_n, ref.right_n)
+    line_laws(np.array([100.0] * len(solver.forces.lines)), *solver.forces.laws)
     return 0
 
 

@@ -556,10 +556,11 @@ class PinocchioSolver:
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
         car, forces = self.car, self.forces
-        car.update(q)
-        sides = {}
+        if car.current != q.tobytes():
+            car.update(q)
+        sides, spindles = {}, {}
         for s in SIDES:
-            a = forces.spindle(s)
+            a = spindles[s] = forces.spindle(s)
             g = car.position(forces.g_frames[s]).copy()
             k = contact_position(g, a, forces.radius)
             sides[s] = SideState(
@@ -595,7 +596,7 @@ class PinocchioSolver:
 
         result.extra = LazyExtra()
         result.extra.defer("points_mm", points)
-        result.extra["spindle_axis"] = {s: forces.spindle(s).tolist() for s in SIDES}
+        result.extra["spindle_axis"] = {s: spindles[s].tolist() for s in SIDES}
         return result
 
     def _equilibrium_result(self, path: PathResult, loads, method, t0) -> EquilibriumResult:

@@ -7,7 +7,8 @@ smooth function of that side's Z_G: for every line element its length L and rate
 (``Forces.load_jacobian`` T: the geometric contact point K of eq. 38, or the carrier point).  They
 are tabulated at set-up over the travel (:class:`mbs.tabulated.ChebyshevTable`, checked between
 the nodes to KINEMATIC_TABLE_TOL).  The element laws are applied afterwards with the engine's own
-law code (``line_law``, the torsional stiffness matrix of ``Forces``), so the stops' kinks are exact:
+law code (``line_law``, the torsional stiffness matrix of ``Forces``; compiled in
+mbs/pinocchio_kernels.py, ``_parts_reference`` the readable oracle), so the stops' kinks are exact:
 
     Q_s = sum_e f_e(L_e) L_e' + F_s . K_s' - Theta_s'^T Kt theta,
     K   = -dQ/dz  (the same terms differentiated: f_e' L_e'^2 + f_e L_e'', F . K'', Kt).

@@ -81,7 +81,7 @@ from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
 from .lazy import LazyExtra
-from .pinocchio_elements import Forces, contact_point, cross, line_energy, line_force, skew
+from .pinocchio_elements import Forces, contact_point, contact_position, cross, line_energy, line_force, skew
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
 from .rays import ray_sweep
@@ -131,12 +131,21 @@ class PinocchioSolver:
                     qc += range(jm.idx_q, jm.idx_q + jm.nq)
                     vc += range(jm.idx_v, jm.idx_v + jm.nv)
             self._cols[s] = (np.array(qc, dtype=int), np.array(vc, dtype=int))
+        # the branch check's rotation columns, one group per joint (prismatic slides have none)
+        groups = [cols for cols in car.angular_v.values() if len(cols)]
+        self._branch_cols = np.concatenate(groups).astype(int) if groups else np.zeros(0, dtype=int)
+        self._branch_starts = np.cumsum([0] + [len(g) for g in groups[:-1]]).astype(int)
+        # the result's element keys, in _elements' order (their states are computed when read)
+        forces = self.forces
+        self._element_keys = ([le.key for le in forces.lines] + [b[0] for b in forces.bushings]
+                              + [b[0] for b in forces.bars])
         self._check_design_jacobian()
         # the heave grid: node k at Z_G = z_design + k HEAVE_STEP_MM on both sides, (q, T) or
         # None where the mechanism does not assemble; node k is built from node k -/+ 1 only
         ev = self._constraint_evaluation(car.q_design)
         self._nodes: dict[int, tuple[np.ndarray, np.ndarray] | None] = {0: (car.q_design.copy(), free_motions(ev))}
         self._intervals: dict[int, tuple | None] = {}   # Hermite data between nodes j, j + 1
+        self._spans: dict[tuple[int, int], tuple | None] = {}   # their columns per side (_side_span)
         self._edge = {1: 0, -1: 0}                      # furthest assembled node upwards, downwards
         self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly
         self._zero: ReducedState | None = None   # the zero-load equilibrium (model only)
@@ -172,8 +181,10 @@ class PinocchioSolver:
     def _on_branch(self, q: np.ndarray) -> bool:
         """Every joint within BRANCH_MAX_ANGLE_RAD of design (the carrier's rotation too; a
         strut's slide is a length, not checked)."""
-        dq = pin.difference(self.car.model, self.car.q_design, q)
-        return all(np.linalg.norm(dq[cols]) <= BRANCH_MAX_ANGLE_RAD for cols in self.car.angular_v.values())
+        if not self._branch_cols.size:
+            return True
+        dq = pin.difference(self.car.model, self.car.q_design, q)[self._branch_cols]
+        return bool(np.all(np.sqrt(np.add.reduceat(dq * dq, self._branch_starts)) <= BRANCH_MAX_ANGLE_RAD))
 
     def _assemble_from(self, q0: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ConstraintEvaluation]:
         """Assembly at z from q0, polished by one more Gauss-Newton step to round-off (the residual
@@ -242,6 +253,21 @@ class PinocchioSolver:
                 self._intervals[j] = (a[0], d, a[1], carry @ b[1])
         return self._intervals[j]
 
+    def _side_span(self, j0: int, i: int) -> tuple | None:
+        """Side i's columns of the Hermite data between nodes j0, j0 + 1 (``_interval``), or None
+        unless both ends are reached from the design node (the grid is built outwards only);
+        kept (a function of the model only)."""
+        key = (j0, i)
+        if key not in self._spans:
+            inside = self._reach(j0)[0] == j0 and self._reach(j0 + 1)[0] == j0 + 1
+            span = self._interval(j0) if inside else None
+            if span is not None:
+                qc, vc = self._cols[SIDES[i]]
+                qa, d, ta, tb = span
+                span = (qa[qc], d[vc], ta[vc, i], tb[vc, i])
+            self._spans[key] = span
+        return self._spans[key]
+
     def _start(self, z: np.ndarray) -> np.ndarray:
         """The assembly start for z (a function of z and the model only): per side, the cubic
         Hermite interpolant of the heave grid (error O(h^4): Gauss-Newton closes in one or two
@@ -252,16 +278,13 @@ class PinocchioSolver:
             qc, vc = self._cols[s]
             u = (z[i] - self.z_design) / HEAVE_STEP_MM
             j0 = int(np.floor(u))
-            # both ends reached from the design node (the grid is built outwards only)
-            inside = self._reach(j0)[0] == j0 and self._reach(j0 + 1)[0] == j0 + 1
-            span = self._interval(j0) if inside else None
+            span = self._side_span(j0, i)
             if span is not None:
                 qa, d, ta, tb = span
                 x = u - j0
                 h10, h01, h11 = x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
-                xi = h10 * HEAVE_STEP_MM * ta[:, i] + h01 * d + h11 * HEAVE_STEP_MM * tb[:, i]
-                base[qc] = qa[qc]
-                dv[vc] = xi[vc]
+                base[qc] = qa
+                dv[vc] = h10 * HEAVE_STEP_MM * ta + h01 * d + h11 * HEAVE_STEP_MM * tb
             else:
                 j, node = self._reach(int(np.round(u)))
                 base[qc] = node[0][qc]
@@ -320,7 +343,8 @@ class PinocchioSolver:
         if A.shape[0] == A.shape[1]:
             try:
                 Ai = np.linalg.inv(A)
-                if np.all(np.isfinite(Ai)) and np.abs(A).sum(0).max() * np.abs(Ai).sum(0).max() < 1e10:
+                # the 1-norm condition number (NaN or inf in Ai fail the comparison too)
+                if np.abs(A).sum(0).max() * np.abs(Ai).sum(0).max() < 1e10:
                     return Ai[:, nc:], Ai.T @ Qg
             except np.linalg.LinAlgError:
                 pass
@@ -532,12 +556,13 @@ class PinocchioSolver:
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
         car, forces = self.car, self.forces
-        car.update(q)
-        sides = {}
+        if car.current != q.tobytes():
+            car.update(q)
+        sides, spindles = {}, {}
         for s in SIDES:
-            a = forces.spindle(s)
+            a = spindles[s] = forces.spindle(s)
             g = car.position(forces.g_frames[s]).copy()
-            k, _ = contact_point(g, a, forces.radius)
+            k = contact_position(g, a, forces.radius)
             sides[s] = SideState(
                 z_g_mm=float(g[2]), g_mm=g.tolist(), k_mm=k.tolist(),
                 camber_deg=float(np.degrees(np.arcsin(-a[2]))),
@@ -547,10 +572,21 @@ class PinocchioSolver:
             solver=self.name, method=method, load_mode=self.load_mode, converged=converged, status=status,
             z_gs_mm=float(ev.z[0]), z_gd_mm=float(ev.z[1]), residual_n=float(np.max(np.abs(Q))),
             constraint_residual_mm=float(np.max(np.abs(ev.c), initial=0.0)), iterations=0, evaluations=1, time_s=0.0,
-            left=sides["left"], right=sides["right"], elements=self._elements(q),
+            left=sides["left"], right=sides["right"], elements=LazyExtra(),
             loads_n={s: loads[s].tolist() for s in SIDES},
         )
         q = np.array(q, dtype=float)
+        states: list[dict[str, ElementState]] = []
+
+        def element_states() -> dict[str, ElementState]:   # read when asked (the tree at q then)
+            if not states:
+                if car.current != q.tobytes():
+                    car.update(q)
+                states.append(self._elements(q))
+            return states[0]
+
+        for key in self._element_keys:
+            result.elements.defer(key, lambda key=key: element_states()[key])
 
         def points() -> dict:   # read when asked (the tree is re-evaluated at q then)
             if car.current != q.tobytes():
@@ -560,7 +596,7 @@ class PinocchioSolver:
 
         result.extra = LazyExtra()
         result.extra.defer("points_mm", points)
-        result.extra["spindle_axis"] = {s: forces.spindle(s).tolist() for s in SIDES}
+        result.extra["spindle_axis"] = {s: spindles[s].tolist() for s in SIDES}
         return result
 
     def _equilibrium_result(self, path: PathResult, loads, method, t0) -> EquilibriumResult:

@@ -64,7 +64,7 @@ SWEEP_CHUNK_POINTS = 500
 # ... except for a solver whose set-up in a fresh process outweighs its solves: the analytic
 # solver's (compiled kernels loaded from the cache, tables built, ~1-2 s) is paid by one process
 # only when its whole sweep is one task (5001 solves and wheel rates take ~3 s); the engines'
-# (~0.3-0.7 s, imports included) are chunked.  Measured: docs/performance.md, figure8.
+# (~0.3-0.7 s, imports included) are chunked (measured on figure8 --fz 0:5000:1).
 SWEEP_CHUNK_POINTS_BY_SOLVER = {"analytic": 20_000}
 _RUN_IDS = itertools.count()
 
@@ -183,6 +183,8 @@ def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, loa
 
 
 _RESULT_FIELDS = tuple(f.name for f in dataclasses.fields(EquilibriumResult) if f.name != "extra")
+
+
 def _lean(result: EquilibriumResult, keep: tuple[str, ...]) -> EquilibriumResult:
     """A plain copy of ``result`` with only the ``keep`` keys of its extra (read one by one: a
     deferred entry not kept is never computed)."""

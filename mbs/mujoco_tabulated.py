@@ -32,6 +32,8 @@ from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
+from .mujoco_kernels import pack
+from .mujoco_kernels import parts as _kernel_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
 _DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
@@ -117,6 +119,10 @@ class MujocoTables(TabulatedReduced):
         # the tendons with a share on both sides: (row, column of its rate on the left, on the right)
         at = [{row: self.widths[s][0] + r for r, row in enumerate(self._row_list[s])} for s in SIDES]
         self._shared = [(row, at[0][row], at[1][row]) for row in at[0] if row in at[1]]
+        # the compiled kernel's flat arrays (mbs.mujoco_kernels: layout in its docstring)
+        self._cl, self._cr = (np.ascontiguousarray(self.series[s]._both) for s in SIDES)
+        self._ti, self._tf = pack(self.widths, self._row_list, self._kj_list, self._shared, k_t, self._lo_t,
+                                  self._hi_t, self.table._a, self.table._b)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only): per side
@@ -151,14 +157,25 @@ class MujocoTables(TabulatedReduced):
         return int(m.jnt_dofadr[j])
 
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts at (z0, z1) under ``loads`` (TabulatedReduced): the compiled kernel
+        (mbs.mujoco_kernels.parts, MuJoCo's laws over arrays), one call."""
+        (f00, f01, f02), (f10, f11, f12) = loads
+        return _kernel_parts(z0, z1, f00, f01, f02, f10, f11, f12, self._cl, self._cr, self._ti, self._tf)
+
+    def _parts_reference(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts by the readable per-element implementation: the reference of the kernel
+        (tests/test_mujoco_kernels.py)."""
+        return self._combine_reference([self.series[s].both(z).tolist() for s, z in zip(SIDES, (z0, z1))], loads)
+
+    def _combine_reference(self, vds: list[list[float]], loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts from both sides' columns ``vds`` ([values | d/dz] per side), element by element
+        with the engine's own law code (MujocoEngine.tendon_springs, MuJoCo's dead bands)."""
         L = [0.0] * self.n
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        vds = []
-        for i, (s, z) in enumerate(zip(SIDES, (z0, z1))):
+        for i, s in enumerate(SIDES):
             nt, nj = self.widths[s]
             w = self._width[s]
-            vd = self.series[s].both(z).tolist()       # values, then derivatives (offset w)
-            vds.append(vd)
+            vd = vds[i]       # values, then derivatives (offset w)
             for r, row in enumerate(self._row_list[s]):
                 L[row] += vd[r]
             qs, ks = 0.0, 0.0

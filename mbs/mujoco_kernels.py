@@ -1,0 +1,152 @@
+r"""Compiled (numba) kernel of the MuJoCo solver's tabulated reduced problem: MuJoCo's own passive
+force laws applied to its own tabulated kinematics (mbs/mujoco_tabulated.py), one call per point.
+
+This is the MuJoCo solver's code, not a shared law: the laws are those MuJoCo applies in
+``mj_passive`` (engine_passive.c), read from the compiled MjModel, never from the model file or
+another solver:
+
+* a tendon spring with its dead band [lo, hi] = ``tendon_lengthspring`` and stiffness k =
+  ``tendon_stiffness``: force -k (L - lo) below lo, 0 inside, -k (L - hi) above hi (a zero-width
+  band, lo = hi, is a plain spring; ``hi = inf`` a one-sided band: the stops' contact, eq. 42, and
+  the table springs' pieces, including a negative k);
+* a hinge or slide stiffness k = ``jnt_stiffness`` about ``qpos_spring``: -k (q - q_spring);
+* the bar's fixed tendon: a tendon spring on sum coef q over both sides' lever hinges.
+
+The readable per-element implementation (:meth:`mbs.mujoco_tabulated.MujocoTables._parts_reference`)
+is the reference, and tests/test_mujoco_kernels.py holds this kernel to it (the laws bit for bit at
+knots and on both sides of every kink; the whole evaluation to round-off).
+
+Arrays are flat (a numba call costs per argument): ``cl``, ``cr`` each side's
+:class:`mbs.tabulated.ChebyshevSeries` ``[values | d/dz]`` coefficients (D+1, 2 w_s); ``ti`` int64
+``[n, nt_l, nj_l, nt_r, nj_r, nshared, rows_l..., rows_r..., (row, col_l, col_r) * nshared]``;
+``tf`` float64 ``[a, b, k_t * n, lo_t * n, hi_t * n, kj_l..., kj_r...]`` (x = a z + b maps the
+table's range to [-1, 1]).  Per side the columns are [tendon parts (nt), their rates, hinge angles -
+springref (nj), their rates, the load point's rate (3)] (MujocoTables._row).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+HEADER = 6
+
+
+@njit(cache=True)
+def columns(c: np.ndarray, x: float, out: np.ndarray) -> None:
+    """out = sum_k T_k(x) c[k] (one side's values and derivatives, ChebyshevSeries.both), the
+    basis by the three-term recurrence T_k+1 = 2x T_k - T_k-1 (the reference takes cos(k arccos x);
+    the two agree to a few ulp on [-1, 1])."""
+    nk, nc = c.shape
+    for j in range(nc):
+        out[j] = c[0, j]
+    if nk == 1:
+        return
+    t_prev, t = 1.0, x
+    for k in range(1, nk):
+        if k > 1:
+            t_next = 2.0 * x * t - t_prev
+            t_prev, t = t, t_next
+        for j in range(nc):
+            out[j] += t * c[k, j]
+
+
+@njit(cache=True)
+def tendon_laws(lengths: np.ndarray, k: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                force: np.ndarray, slope: np.ndarray) -> None:
+    """MuJoCo's tendon spring with dead band, per tendon: force = -k ex, ex = (L - lo if L < lo)
+    + (L - hi if L > hi), the same expression as MujocoEngine.tendon_springs; slope dF/dL = -k
+    outside the band (or for a zero-width band), 0 inside (the one-sided derivative on the segment
+    L is on: at L = lo < hi exactly, the band's)."""
+    for i in range(lengths.shape[0]):
+        x, a, b, kk = lengths[i], lo[i], hi[i], k[i]
+        ex = (x - a if x < a else 0.0) + (x - b if x > b else 0.0)
+        force[i] = -kk * ex
+        slope[i] = -kk if (x < a or x > b or a == b) else 0.0
+
+
+@njit(cache=True)
+def from_columns(vl: np.ndarray, vr: np.ndarray, f00: float, f01: float, f02: float, f10: float, f11: float,
+                 f12: float, ti: np.ndarray, tf: np.ndarray):
+    """The parts (Q_0, Q_1, K_00, K_01, K_11 of the elements; Q_0, Q_1, K_00, K_11 of the load) from
+    both sides' columns ``vl``, ``vr`` ([values | d/dz], see the module docstring): the same sums in
+    the same order as the reference, so equal to it for equal columns."""
+    n = ti[0]
+    lengths = np.zeros(n)
+    force = np.empty(n)
+    slope = np.empty(n)
+    q = np.zeros(2)
+    kd = np.zeros(2)
+    qf = np.zeros(2)
+    kf = np.zeros(2)
+    rows_at = HEADER
+    kj_at = 2 + 3 * n
+    for i in range(2):
+        vd = vl if i == 0 else vr
+        nt, nj = ti[1 + 2 * i], ti[2 + 2 * i]
+        w = 2 * (nt + nj) + 3
+        for r in range(nt):
+            lengths[ti[rows_at + r]] += vd[r]
+        qs, ks = 0.0, 0.0
+        for j in range(nj):
+            kj = tf[kj_at + j]
+            th, thp, thpp = vd[2 * nt + j], vd[2 * nt + nj + j], vd[w + 2 * nt + nj + j]
+            qs -= kj * th * thp
+            ks += kj * (thp * thp + th * thpp)
+        if i == 0:
+            g0, g1, g2 = f00, f01, f02
+        else:
+            g0, g1, g2 = f10, f11, f12
+        qf[i] = g0 * vd[w - 3] + g1 * vd[w - 2] + g2 * vd[w - 1]
+        kf[i] = -(g0 * vd[2 * w - 3] + g1 * vd[2 * w - 2] + g2 * vd[2 * w - 1])
+        q[i], kd[i] = qs, ks
+        rows_at += nt
+        kj_at += nj
+    tendon_laws(lengths, tf[2: 2 + n], tf[2 + n: 2 + 2 * n], tf[2 + 2 * n: 2 + 3 * n], force, slope)
+    rows_at = HEADER
+    for i in range(2):
+        vd = vl if i == 0 else vr
+        nt, nj = ti[1 + 2 * i], ti[2 + 2 * i]
+        w = 2 * (nt + nj) + 3
+        qs, ks = 0.0, 0.0
+        for r in range(nt):
+            row = ti[rows_at + r]
+            xp, fr = vd[nt + r], force[row]
+            qs += fr * xp
+            ks -= slope[row] * xp * xp + fr * vd[w + nt + r]
+        q[i] += qs
+        kd[i] += ks
+        rows_at += nt
+    # a tendon on both sides (the bar's fixed tendon): the coupling
+    k01 = 0.0
+    for s in range(ti[5]):
+        row, a, b = ti[rows_at + 3 * s], ti[rows_at + 3 * s + 1], ti[rows_at + 3 * s + 2]
+        k01 -= slope[row] * vl[a] * vr[b]
+    return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
+
+
+@njit(cache=True)
+def parts(z0: float, z1: float, f00: float, f01: float, f02: float, f10: float, f11: float, f12: float,
+          cl: np.ndarray, cr: np.ndarray, ti: np.ndarray, tf: np.ndarray):
+    """MujocoTables._parts at (z0, z1) (inside the tables) under the loads (f0*, f1*): both sides'
+    columns from their series, then :func:`from_columns`."""
+    a, b = tf[0], tf[1]
+    vl = np.empty(cl.shape[1])
+    vr = np.empty(cr.shape[1])
+    columns(cl, min(1.0, max(-1.0, a * z0 + b)), vl)
+    columns(cr, min(1.0, max(-1.0, a * z1 + b)), vr)
+    return from_columns(vl, vr, f00, f01, f02, f10, f11, f12, ti, tf)
+
+
+def pack(widths: dict, rows: dict, kj: dict, shared: list, k_t: np.ndarray, lo_t: np.ndarray, hi_t: np.ndarray,
+         a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """(ti, tf) of the kernel (module docstring) from MujocoTables' per-side layout: ``widths``
+    {side: (nt, nj)}, ``rows`` {side: rows in the stiff-tendon list}, ``kj`` {side: hinge
+    stiffnesses}, ``shared`` [(row, column on the left, on the right)], the stiff tendons' k, lo, hi."""
+    sides = list(widths)
+    head = [len(k_t), *widths[sides[0]], *widths[sides[1]], len(shared)]
+    ti = np.array(head + [int(r) for s in sides for r in rows[s]] + [int(v) for t in shared for v in t],
+                  dtype=np.int64)
+    tf = np.concatenate([[float(a), float(b)], np.asarray(k_t, float), np.asarray(lo_t, float),
+                         np.asarray(hi_t, float), *[np.asarray(kj[s], float) for s in sides]])
+    return ti, np.ascontiguousarray(tf)

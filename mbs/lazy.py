@@ -2,7 +2,8 @@
 
 A solve returns what it must at once; the reactions (Pinocchio's RNEA, MuJoCo's multipliers)
 are built on first access of their key, or of the whole dict (``items()``, ``to_dict``,
-``json``, ``copy``, pickling), so every JSON key stays.  Numerics-free plumbing shared by both
+``json``, ``copy``, pickling), so every JSON key stays; a :class:`LazyResult` builds its element
+states and side states on first read the same way.  Numerics-free plumbing shared by both
 engines.
 """
 
@@ -10,6 +11,23 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from typing import Any
+
+from comparison.core.result import EquilibriumResult
+
+LAZY_RESULT_FIELDS = ("elements", "left", "right")
+
+
+def _lazy_field(name: str) -> property:
+    def get(self):
+        d = self.__dict__
+        if name not in d:
+            self._materialize()
+        return d[name]
+
+    def put(self, value):
+        self.__dict__[name] = value
+
+    return property(get, put, doc=f"``{name}``, built on first read")
 
 
 class _Pending:
@@ -87,3 +105,37 @@ class LazyExtra(dict):
 
     def __reduce_ex__(self, protocol):
         return (dict, (self.copy(),))
+
+
+class LazyResult(EquilibriumResult):
+    """An :class:`~comparison.core.result.EquilibriumResult` whose ``elements``, ``left`` and
+    ``right`` (element states, camber, toe, contact points) come from ``builder()`` (a dict with
+    those three names) on the first read of any of them; every other field is set at once.
+    Assigning a lazy field sets it; pickling builds them first (the builder is not pickled).  The
+    JSON keys are unchanged (``to_dict`` reads the same attributes).  The builder must work from
+    its own copy of what it reads (later evaluations overwrite an engine's data)."""
+
+    elements = _lazy_field("elements")
+    left = _lazy_field("left")
+    right = _lazy_field("right")
+
+    def __init__(self, builder: Callable[[], dict], **fields):
+        super().__init__(**fields)
+        for n in LAZY_RESULT_FIELDS:
+            self.__dict__.pop(n, None)      # unset: built on first read
+        self.__dict__["_builder"] = builder
+
+    def _materialize(self) -> None:
+        builder = self.__dict__.pop("_builder", None)
+        if builder is None:
+            return
+        built = builder()
+        for n in LAZY_RESULT_FIELDS:
+            self.__dict__.setdefault(n, built[n])
+
+    def __getstate__(self):
+        self._materialize()
+        return {k: v for k, v in self.__dict__.items() if k != "_builder"}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)

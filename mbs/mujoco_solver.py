@@ -49,7 +49,7 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import RESIDUAL_N
 
 from .assembly import free_motions
-from .lazy import LazyExtra
+from .lazy import LazyExtra, LazyResult
 from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
 from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
@@ -301,31 +301,40 @@ class MujocoSolver:
     def _result(self, d, lam, loads, method, converged, status, residual_n, closure_mm, iterations, evaluations,
                 dt, extra=None) -> EquilibriumResult:
         eng = self.engine
-        sides = eng.sides(d)
-        springs = eng.tendon_springs(d)
-        res = EquilibriumResult(
-            solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
-            z_gs_mm=sides["left"].z_g_mm, z_gd_mm=sides["right"].z_g_mm, residual_n=float(residual_n),
-            constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
-            time_s=float(dt), left=sides["left"], right=sides["right"], elements=eng.elements(d, springs),
-            loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
-        # the reactions and multipliers when first read (``lam`` may be a function giving them): from
-        # a copy of what they need of ``d``, which later evaluations overwrite
-        at = SimpleNamespace(site_xpos=d.site_xpos.copy())
+        # what the element and side states, the reactions and multipliers are built from when first
+        # read (``lam`` may be a function giving the multipliers): a copy of what they read of ``d``,
+        # which later evaluations overwrite
+        at = SimpleNamespace(site_xpos=d.site_xpos.copy(), xmat=d.xmat.copy(), ten_length=d.ten_length.copy(),
+                             qpos=d.qpos.copy())
         got: list = []
+
+        def springs():
+            if "springs" not in at.__dict__:
+                at.springs = eng.tendon_springs(at)
+            return at.springs
+
+        def states() -> dict:
+            sides = eng.sides(at)
+            return {"elements": eng.elements(at, springs()), "left": sides["left"], "right": sides["right"]}
 
         def multipliers() -> np.ndarray:
             if not got:
                 got.append(np.asarray(lam() if callable(lam) else lam))
             return got[0]
 
+        zg = [float(at.site_xpos[eng.g_site[s]][2]) for s in SIDES]
+        res = LazyResult(
+            states, solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
+            z_gs_mm=zg[0], z_gd_mm=zg[1], residual_n=float(residual_n),
+            constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
+            time_s=float(dt), loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
         res.extra = LazyExtra()
-        res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs))
+        res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs()))
         res.extra["reactions_note"] = self.reactions.note
         res.extra.defer("multipliers", lambda: dict(zip(self.reactions.row_labels, multipliers().tolist())))
         res.extra.update({"mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)})
         if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K
-            res.extra["load_point_mm"] = {s: d.site_xpos[eng.k_site[s]].tolist() for s in SIDES}
+            res.extra["load_point_mm"] = {s: at.site_xpos[eng.k_site[s]].tolist() for s in SIDES}
         if extra:
             res.extra.update(extra)
         return res

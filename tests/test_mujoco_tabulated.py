@@ -122,3 +122,20 @@ def test_tabulated_route_takes_a_table_law(edit_model):
         a, b = s.solve([0, 0, f], [0, 0, f]), exact.solve([0, 0, f], [0, 0, f])
         assert a.extra["path_route"] == "table"
         assert_results_agree(a, b, f)
+
+
+def test_element_and_side_states_are_built_when_read(solver, monkeypatch):
+    """A result's element and side states come from its own configuration when first read, after
+    later solves have overwritten the engine's data, equal to those read at once."""
+    calls = []
+    real = solver.engine.elements
+    monkeypatch.setattr(solver.engine, "elements", lambda *a, **k: calls.append(1) or real(*a, **k))
+    r = solver.solve([0, 1500, 3500], [0, 800, 1700])
+    assert calls == [] and "elements" not in r.__dict__
+    solver.solve([0, 0, 1000], [0, 0, 1000])
+    late = r.to_dict()
+    assert calls == [1]
+    now = solver.solve([0, 1500, 3500], [0, 800, 1700])
+    assert now.elements == r.elements and now.left == r.left and now.right == r.right
+    assert {k: v for k, v in now.to_dict().items() if k != "time_s"} == {k: v for k, v in late.items() if k != "time_s"}
+    assert r.active_elements() == now.active_elements()

@@ -42,6 +42,12 @@ START_TABLE_STEP_MM = 1.0
 # truncation h^2 w'''/6 ~ 1e-12 relative for lengths of O(100) mm, round-off
 # eps |w| / (h K) ~ 2e-16 * 5e3 N / (1e-3 mm * 17 N/mm) ~ 6e-11 relative.
 STIFFNESS_STEP_MM = FD_STEP_MM
+# The round-off floor of MuJoCo's closure rows, in ulps of the largest coordinate: efc_pos is a
+# difference of site positions of O(scale) computed through a chain of a few bodies, so a
+# configuration at round-off closes to a few ulps of the scale (measured <= 9 on the assets, e.g.
+# 6e-13 mm at 700 mm); the assembly's last step is skipped there (it cannot improve on it: Q at
+# such a configuration moved by the step by ~1e-9 N, the same as between two assembled starts).
+ROUNDOFF_ULPS = 16
 
 
 @dataclass
@@ -99,6 +105,7 @@ class MujocoEngine:
         # closures are judged relative to the size of the coordinates (tolerances.closure_mm)
         self.scale_mm = float(np.max(np.abs(self.d.site_xpos)))
         self.closure_tol_mm = closure_mm(self.scale_mm)
+        self.roundoff_mm = ROUNDOFF_ULPS * float(np.spacing(self.scale_mm))
         ev0 = self.constraints(self.qpos0)
         self._table: dict[int, tuple] = {0: (self.qpos0.copy(), free_motions(ev0))}
         self._edge: dict[int, int | None] = {1: None, -1: None}   # first k that does not assemble
@@ -167,16 +174,19 @@ class MujocoEngine:
             q[self.side_qpos[s]] = self.retract(qk, tk[:, i] * dz)[self.side_qpos[s]]
         return q
 
-    def assemble_at(self, z: np.ndarray) -> tuple[np.ndarray, ConstraintEvaluation, int]:
+    def assemble_at(self, z: np.ndarray, start: np.ndarray | None = None) -> tuple[np.ndarray, ConstraintEvaluation, int]:
         """(q, its constraint evaluation, Newton steps) with Z_G = z imposed; AssemblyError where
-        MuJoCo's closures cannot be met.  Leaves ``self.d`` evaluated at q."""
+        MuJoCo's closures cannot be met.  ``start``: where Gauss-Newton starts (a function of z
+        and the model only, e.g. the tabulated route's qpos; default the start table's).  Leaves
+        ``self.d`` evaluated at q."""
         z = np.asarray(z, dtype=float)
-        q, ev, it = assemble(self._start(z), z, self.constraints, self.retract, self.closure_tol_mm,
-                             "the MuJoCo half-car")
+        q, ev, it = assemble(self._start(z) if start is None else start, z, self.constraints, self.retract,
+                             self.closure_tol_mm, "the MuJoCo half-car")
         # one more Newton step towards the round-off floor (~1e-13 mm), kept if it closes better:
-        # a closure error of 1e-11 mm in a stop of 2e3 N/mm would be 2e-8 N of noise in Q
+        # a closure error of 1e-11 mm in a stop of 2e3 N/mm would be 2e-8 N of noise in Q; none
+        # where the closure is at that floor already (a step cannot improve on round-off)
         err = float(np.max(np.abs(np.concatenate([ev.c, ev.z - z]))))
-        if err > 1e-2 * self.closure_tol_mm:
+        if err > max(1e-2 * self.closure_tol_mm, self.roundoff_mm):
             try:
                 dq = np.linalg.solve(np.vstack([ev.J, ev.Jz]), -np.concatenate([ev.c, ev.z - z]))
                 q2 = self.retract(q, dq)
@@ -242,10 +252,10 @@ class MujocoEngine:
         return d.qfrc_passive + self.load_qfrc(loads, d)
 
     # -- the reduced problem --------------------------------------------------------------------
-    def balance(self, z: np.ndarray, loads) -> Balance:
-        """Q = T^T r at Z_G = z (assembled), and the split r = J^T alpha + Jz^T g, also of the
-        elements' and the load's parts of r separately (``parts``)."""
-        q, ev, it = self.assemble_at(z)
+    def balance(self, z: np.ndarray, loads, start: np.ndarray | None = None) -> Balance:
+        """Q = T^T r at Z_G = z (assembled from ``start``, see :meth:`assemble_at`), and the split
+        r = J^T alpha + Jz^T g, also of the elements' and the load's parts of r separately (``parts``)."""
+        q, ev, it = self.assemble_at(z, start)
         rp, rl = self.d.qfrc_passive.copy(), self.load_qfrc(loads)
         nc = ev.J.shape[0]
         bmat = np.vstack([ev.J, ev.Jz])

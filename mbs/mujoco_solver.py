@@ -176,7 +176,8 @@ class MujocoSolver:
             if not tables.covers(z):
                 self._finished = None
                 return self._combine(z, self._parts(z, ld), 1.0)
-            b = self.engine.balance(z, ld)
+            # assembled from the tables' qpos (at round-off already: one or two MuJoCo evaluations)
+            b = self.engine.balance(z, ld, tables.qpos_at(z))
             self._finished = (self._key(z, ld), b)
             return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=tables.reduced(z, ld)[1],
                                 closure_mm=float(np.max(np.abs(b.ev.c), initial=0.0)))

@@ -32,7 +32,7 @@ from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
-from .mujoco_kernels import pack
+from .mujoco_kernels import columns, pack
 from .mujoco_kernels import parts as _kernel_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
@@ -96,11 +96,18 @@ class MujocoTables(TabulatedReduced):
             n = 2 * (nt + nj) + 3
             cols[s] = list(range(at, at + n))
             at += n
+        # then each side's qpos entries: the exact finish's assembly starts from them (mj_fwdPosition
+        # normalises the interpolated quaternions; one Gauss-Newton step closes to round-off)
+        qcols = {}
+        for s in SIDES:
+            qcols[s] = list(range(at, at + len(engine.side_qpos[s])))
+            at += len(qcols[s])
         key = geometry_key(engine.model, "mujoco", engine.load_mode, float(lo), float(hi), int(m.nq), int(m.nv),
                            [(s, m.tendon(t).name, w) for s in SIDES for _, t, w in self.tendon_parts[s]],
-                           self.stiff_joints)
+                           self.stiff_joints, "qpos")
         self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
         self.series = {s: self.table.series(cols[s]) for s in SIDES}
+        self._qcoef = {s: np.ascontiguousarray(self.table.coef[:, qcols[s]]) for s in SIDES}
         self.lo, self.hi = self.table.lo, self.table.hi
         self.n = len(self.stiff_tendons)
         self._rows = {s: np.array([p[0] for p in self.tendon_parts[s]], dtype=int) for s in SIDES}
@@ -149,7 +156,22 @@ class MujocoTables(TabulatedReduced):
             ang = [float(q[qa]) - ref for qa, _, _, ref in self.stiff_joints[s]]
             dang = [float(t[dof]) for _, dof, _, _ in self.stiff_joints[s]]
             out += [*parts, *rates, *ang, *dang, *dks[:, i].tolist()]
+        for s in SIDES:
+            out += q[eng.side_qpos[s]].tolist()
         return np.array(out)
+
+    def qpos_at(self, z: np.ndarray) -> np.ndarray:
+        """MuJoCo's assembled qpos at Z_G = z (inside the tables) from the tables, to their accuracy
+        (a start for the exact assembly, not an assembled configuration)."""
+        eng = self.engine
+        q = eng.qpos0.copy()
+        a, b = self.table._a, self.table._b
+        for s, zi in zip(SIDES, z, strict=True):
+            c = self._qcoef[s]
+            v = np.empty(c.shape[1])
+            columns(c, min(1.0, max(-1.0, a * float(zi) + b)), v)
+            q[eng.side_qpos[s]] = v
+        return q
 
     def _dof_of(self, qposadr: int) -> int:
         m = self.engine.m

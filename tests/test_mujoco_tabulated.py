@@ -139,3 +139,21 @@ def test_element_and_side_states_are_built_when_read(solver, monkeypatch):
     assert now.elements == r.elements and now.left == r.left and now.right == r.right
     assert {k: v for k, v in now.to_dict().items() if k != "time_s"} == {k: v for k, v in late.items() if k != "time_s"}
     assert r.active_elements() == now.active_elements()
+
+
+def test_exact_finish_is_one_or_two_mujoco_evaluations(model, solver, monkeypatch):
+    """The finish assembles from the tables' qpos, which close MuJoCo's rows to round-off: one
+    evaluation of MuJoCo's rows per exact evaluation, two at most (a Gauss-Newton step)."""
+    tables = solver.tables()
+    rng = np.random.default_rng(RNG_SEED)
+    for z in rng.uniform(tables.lo, tables.hi, size=(10, 2)):
+        ev = solver.engine.constraints(tables.qpos_at(z))
+        assert np.max(np.abs(np.concatenate([ev.c, ev.z - z]))) <= solver.engine.closure_tol_mm, z
+    calls = []
+    real = solver.engine.constraints
+    monkeypatch.setattr(solver.engine, "constraints", lambda q: calls.append(1) or real(q))
+    for r in model.reference_equilibria:
+        calls.clear()
+        res = solver.solve(r.left_n, r.right_n)
+        assert res.extra["path_route"] == "table" and res.residual_n <= tol.RESIDUAL_N
+        assert 1 <= len(calls) <= 2 * res.extra["evaluations_exact"], len(calls)

@@ -31,6 +31,7 @@ from comparison.core.result import ElementState, SideState
 from comparison.core.tolerances import FD_STEP_MM, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions
+from .mujoco_kernels import balance_algebra
 from .mujoco_model import build_mjcf, compile_mjcf
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
@@ -257,19 +258,14 @@ class MujocoEngine:
         r = J^T alpha + Jz^T g, also of the elements' and the load's parts of r separately (``parts``)."""
         q, ev, it = self.assemble_at(z, start)
         rp, rl = self.d.qfrc_passive.copy(), self.load_qfrc(loads)
-        nc = ev.J.shape[0]
-        bmat = np.vstack([ev.J, ev.Jz])
-        try:
-            binv = np.linalg.inv(bmat)
-        except np.linalg.LinAlgError:
-            binv = None
+        nc, nv = ev.J.shape
+        # B = [J; Jz] square: free_motions(ev) = B^-1 [0; I], and B^T [alpha; g] = r is the exact
+        # split r = J^T alpha + Jz^T g, g = T^T r, both from the one inverse (one compiled call)
+        binv, ag = np.empty((nv, nv)), np.empty((nv, 2))
         # ||B^-1||_F ||B||_F >= cond(B): a dead point (the closures lose rank) is refused
-        if binv is None or not math.sqrt(np.square(binv).sum() * np.square(bmat).sum()) < 1e9:
+        if not balance_algebra(ev.J, ev.Jz, rp, rl, binv, ag) < 1e9:
             raise AssemblyError(f"the closure Jacobian is singular at Z_G = {np.asarray(z).tolist()} mm (a dead point)")
-        # B square: free_motions(ev) = B^-1 [0; I], and B^T [alpha; g] = r is the exact split
-        # r = J^T alpha + Jz^T g, g = T^T r, both from the one inverse
         t = binv[:, nc:]
-        ag = binv.T @ np.column_stack([rp, rl])
         g = ag[nc:, 0] + ag[nc:, 1]
         return Balance(q=q, ev=ev, r=rp + rl, T=t, g=g, alpha=ag[:nc, 0] + ag[:nc, 1], iterations=it,
                        ten_length=self.d.ten_length.copy(),

@@ -150,3 +150,69 @@ def pack(widths: dict, rows: dict, kj: dict, shared: list, k_t: np.ndarray, lo_t
     tf = np.concatenate([[float(a), float(b)], np.asarray(k_t, float), np.asarray(lo_t, float),
                          np.asarray(hi_t, float), *[np.asarray(kj[s], float) for s in sides]])
     return ti, np.ascontiguousarray(tf)
+
+
+@njit(cache=True)
+def balance_algebra(J: np.ndarray, Jz: np.ndarray, rp: np.ndarray, rl: np.ndarray, binv: np.ndarray,
+                    ag: np.ndarray) -> float:
+    """The dense algebra of MujocoEngine.balance: binv = B^-1 of B = [J; Jz] (square: the closure
+    rows and the two wheel-centre heights) by Gauss-Jordan elimination with partial pivoting, and
+    ag[:, 0] = B^-T rp, ag[:, 1] = B^-T rl (the split r = J^T alpha + Jz^T g of each part of r).
+    Returns ||B^-1||_F ||B||_F (>= cond B), inf where B is singular or the inverse not finite."""
+    nc, n = J.shape
+    a = np.empty((n, n))
+    bsq = 0.0
+    for i in range(n):
+        for j in range(n):
+            v = J[i, j] if i < nc else Jz[i - nc, j]
+            a[i, j] = v
+            bsq += v * v
+            binv[i, j] = 1.0 if i == j else 0.0
+    for col in range(n):
+        p, big = col, abs(a[col, col])
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > big:
+                p, big = r, abs(a[r, col])
+        if not big > 0.0:
+            return np.inf
+        if p != col:
+            for j in range(n):
+                a[p, j], a[col, j] = a[col, j], a[p, j]
+                binv[p, j], binv[col, j] = binv[col, j], binv[p, j]
+        inv_piv = 1.0 / a[col, col]
+        for j in range(n):
+            a[col, j] *= inv_piv
+            binv[col, j] *= inv_piv
+        for r in range(n):
+            if r != col:
+                f = a[r, col]
+                if f != 0.0:
+                    for j in range(n):
+                        a[r, j] -= f * a[col, j]
+                        binv[r, j] -= f * binv[col, j]
+    isq = 0.0
+    for i in range(n):
+        sp, sl = 0.0, 0.0
+        for k in range(n):
+            v = binv[k, i]
+            isq += v * v
+            sp += v * rp[k]
+            sl += v * rl[k]
+        ag[i, 0], ag[i, 1] = sp, sl
+    out = np.sqrt(bsq * isq)
+    return out if np.isfinite(out) else np.inf
+
+
+@njit(cache=True)
+def fill_qpos(cl: np.ndarray, cr: np.ndarray, il: np.ndarray, ir: np.ndarray, xl: float, xr: float,
+              q: np.ndarray) -> None:
+    """q[il], q[ir] = each side's tabulated qpos entries at x (the Chebyshev variable) from their
+    coefficients ``cl``, ``cr`` (MujocoTables.qpos_at)."""
+    vl = np.empty(cl.shape[1])
+    vr = np.empty(cr.shape[1])
+    columns(cl, xl, vl)
+    columns(cr, xr, vr)
+    for k in range(il.shape[0]):
+        q[il[k]] = vl[k]
+    for k in range(ir.shape[0]):
+        q[ir[k]] = vr[k]

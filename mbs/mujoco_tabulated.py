@@ -32,7 +32,7 @@ from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
-from .mujoco_kernels import columns, pack
+from .mujoco_kernels import fill_qpos, pack
 from .mujoco_kernels import parts as _kernel_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
@@ -108,6 +108,7 @@ class MujocoTables(TabulatedReduced):
         self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
         self.series = {s: self.table.series(cols[s]) for s in SIDES}
         self._qcoef = {s: np.ascontiguousarray(self.table.coef[:, qcols[s]]) for s in SIDES}
+        self._qidx = {s: np.asarray(engine.side_qpos[s], dtype=np.int64) for s in SIDES}
         self.lo, self.hi = self.table.lo, self.table.hi
         self.n = len(self.stiff_tendons)
         self._rows = {s: np.array([p[0] for p in self.tendon_parts[s]], dtype=int) for s in SIDES}
@@ -163,14 +164,11 @@ class MujocoTables(TabulatedReduced):
     def qpos_at(self, z: np.ndarray) -> np.ndarray:
         """MuJoCo's assembled qpos at Z_G = z (inside the tables) from the tables, to their accuracy
         (a start for the exact assembly, not an assembled configuration)."""
-        eng = self.engine
-        q = eng.qpos0.copy()
+        q = self.engine.qpos0.copy()
         a, b = self.table._a, self.table._b
-        for s, zi in zip(SIDES, z, strict=True):
-            c = self._qcoef[s]
-            v = np.empty(c.shape[1])
-            columns(c, min(1.0, max(-1.0, a * float(zi) + b)), v)
-            q[eng.side_qpos[s]] = v
+        z0, z1 = float(z[0]), float(z[1])
+        fill_qpos(self._qcoef["left"], self._qcoef["right"], self._qidx["left"], self._qidx["right"],
+                  min(1.0, max(-1.0, a * z0 + b)), min(1.0, max(-1.0, a * z1 + b)), q)
         return q
 
     def _dof_of(self, qposadr: int) -> int:

@@ -177,3 +177,30 @@ def test_kernel_columns_are_the_series(tables):
             out = np.empty(c.shape[1])
             K.columns(c, min(1.0, max(-1.0, tables.table._a * z + tables.table._b)), out)
             assert np.all(np.abs(out - tables.series[s].both(float(z))) <= 64 * np.finfo(float).eps * scale), z
+
+
+def test_balance_algebra_is_the_inverse(tables):
+    """The compiled inverse and split of MujocoEngine.balance against numpy's LAPACK inverse, on
+    MuJoCo's own closure rows over the travel and on random matrices; a singular B is refused."""
+    eng = tables.engine
+    rng = np.random.default_rng(RNG_SEED)
+    mats = []
+    for z in rng.uniform(tables.lo, tables.hi, size=(8, 2)):
+        _, ev, _ = eng.assemble_at(z)
+        mats.append((ev.J, ev.Jz))
+    for _ in range(8):
+        b = rng.normal(size=(12, 12)) + 4.0 * np.eye(12)
+        mats.append((b[:10], b[10:]))
+    for J, Jz in mats:
+        B = np.vstack([J, Jz])
+        rp, rl = rng.normal(size=12) * 1e3, rng.normal(size=12) * 1e3
+        binv, ag = np.empty((12, 12)), np.empty((12, 2))
+        cond = K.balance_algebra(np.ascontiguousarray(J), np.ascontiguousarray(Jz), rp, rl, binv, ag)
+        want = np.linalg.inv(B)
+        assert np.max(np.abs(binv - want)) <= 1e-13 * np.linalg.cond(B) * np.max(np.abs(want))
+        assert np.allclose(ag, want.T @ np.column_stack([rp, rl]), rtol=1e-12, atol=1e-12 * np.max(np.abs(ag)))
+        assert cond == pytest.approx(np.linalg.norm(want) * np.linalg.norm(B), rel=1e-12)
+        assert cond >= np.linalg.cond(B)
+    J = np.ones((10, 12))
+    assert K.balance_algebra(J, np.ones((2, 12)), np.ones(12), np.ones(12), np.empty((12, 12)),
+                             np.empty((12, 2))) == np.inf

@@ -94,10 +94,18 @@ class MujocoSolver:
     def _loads(left, right) -> dict[str, np.ndarray]:
         return {"left": check_force(left, "left"), "right": check_force(right, "right")}
 
+    def _start(self, z: np.ndarray) -> np.ndarray | None:
+        """Where the assembly at z starts: the tabulated route's qpos where its tables cover z (at
+        round-off already), else None (the engine's start table).  The tables are a function of the
+        model (built on first need), so the start is too."""
+        tables = self.tables()
+        return tables.qpos_at(z) if tables is not None and tables.covers(z) else None
+
     def _parts(self, z, loads) -> tuple:
         """(Q_elements, Q_load, K_elements, K_load, closure) at Z_G = z under ``loads``."""
         eng = self.engine
-        b = eng.balance(np.asarray(z, dtype=float), loads)
+        z = np.asarray(z, dtype=float)
+        b = eng.balance(z, loads, self._start(z))
         kp, kl = eng.stiffness_parts(b, loads)
         return b.parts[1], b.parts[3], kp, kl, float(np.max(np.abs(b.ev.c), initial=0.0))
 
@@ -396,7 +404,8 @@ class MujocoSolver:
             raise ValueError(f"side '{side}' is unknown, expected one of {list(SIDES)}")
         eng, m, d = self.engine, self.m, self.d
         i = SIDES.index(side)
-        q, ev, _ = eng.assemble_at(np.array([z_g, z_g], dtype=float))
+        zz = np.array([z_g, z_g], dtype=float)
+        q, ev, _ = eng.assemble_at(zz, self._start(zz))
         t = free_motions(ev)[:, i]
         names = set(self.model.side(side).points)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))

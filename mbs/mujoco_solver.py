@@ -57,6 +57,12 @@ from .mujoco_tabulated import MujocoTables
 from .rays import ray_sweep
 from .tabulated import finish, tabulated_rule
 
+
+def _max_abs(v: np.ndarray) -> float:
+    """max |v_i| (0 for no entries) in plain floats (numpy's reduction costs more for a few numbers)."""
+    return max(map(abs, v.tolist()), default=0.0)
+
+
 # The tables of the tabulated route end this far (mm) inside the last start-table entry that
 # assembles next to one that does not (a square-root branch point no series resolves).
 TABLE_EDGE_MARGIN_MM = 2.0
@@ -188,7 +194,7 @@ class MujocoSolver:
             b = self.engine.balance(z, ld, tables.qpos_at(z))
             self._finished = (self._key(z, ld), b)
             return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=tables.reduced(z, ld)[1],
-                                closure_mm=float(np.max(np.abs(b.ev.c), initial=0.0)))
+                                closure_mm=_max_abs(b.ev.c))
         return reduced
 
     def _rule(self, loads, z0) -> PathResult:
@@ -227,10 +233,10 @@ class MujocoSolver:
         """The loading-path equilibrium (or the local Newton from ``z0``) under the wheel forces;
         ``method="settle"`` then settles MuJoCo's dynamic model from it (``settle``: options of
         mbs.mujoco_settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4})."""
+        t0 = time.perf_counter()
         method = check_method(self, method)
         loads = self._loads(left, right)
         z0 = check_z0(z0)
-        t0 = time.perf_counter()
         if z0 is None:
             try:
                 path = self._rule(loads, None)
@@ -244,7 +250,8 @@ class MujocoSolver:
         else:
             path = self._rule(loads, z0)
             how = f"local Newton from z0 = {list(z0)} mm"
-        res, q = self._answer(path, loads, "newton", time.perf_counter() - t0, how)
+        res, q = self._answer(path, loads, "newton", 0.0, how)
+        res.time_s = time.perf_counter() - t0   # the whole call, the result included
         if method == "settle":
             opts = self.settle_options if not settle else SettleOptions.make(
                 **{**self.settle_options.__dict__, **settle})
@@ -289,11 +296,11 @@ class MujocoSolver:
         if fin is not None and fin[0] == self._key(path.z_mm, loads) and np.array_equal(self.d.qpos, fin[1].q):
             b = fin[1]   # the exact finish's last evaluation, at the answer (self.d holds it)
         else:
-            b = self.engine.balance(path.z_mm, loads)   # self.d holds the answer from here
+            b = self.engine.balance(path.z_mm, loads, self._start(path.z_mm))   # self.d holds the answer from here
         st = path.state
         mu = path.eigenvalues_n_per_mm
         res = self._result(self.d, lambda: self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
-                           float(np.max(np.abs(st.q_n))), float(np.max(np.abs(b.ev.c), initial=0.0)),
+                           _max_abs(st.q_n), _max_abs(b.ev.c),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
                             "path_route": getattr(path, "route", "exact"),

@@ -216,3 +216,23 @@ def fill_qpos(cl: np.ndarray, cr: np.ndarray, il: np.ndarray, ir: np.ndarray, xl
         q[il[k]] = vl[k]
     for k in range(ir.shape[0]):
         q[ir[k]] = vr[k]
+
+
+def main() -> int:
+    """Compile these kernels into numba's disk cache (mbs/__pycache__): ``python -m
+    mbs.mujoco_kernels``, run once by .ci/setup, so that no later process compiles them (~3 s of
+    CPU); a process that loads them from the cache pays numba's start-up (~1 s, shared with every
+    other numba kernel it loads)."""
+    from pathlib import Path
+
+    from comparison.model import load_model
+    from mbs.mujoco_solver import MujocoSolver
+
+    model = load_model(Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss")
+    ref = model.reference_equilibria[0]
+    MujocoSolver(model).solve(ref.left_n, ref.right_n)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -16,8 +16,9 @@ The readable per-element implementation (:meth:`mbs.mujoco_tabulated.MujocoTable
 is the reference, and tests/test_mujoco_kernels.py holds this kernel to it (the laws bit for bit at
 knots and on both sides of every kink; the whole evaluation to round-off).
 
-Arrays are flat (a numba call costs per argument): ``cl``, ``cr`` each side's
-:class:`mbs.tabulated.ChebyshevSeries` ``[values | d/dz]`` coefficients (D+1, 2 w_s); ``ti`` int64
+Arrays are flat (a numba call costs per argument): ``c`` (2, D+1, W) both sides' Chebyshev
+coefficients of the columns the sums read (:func:`compact_columns`: a side's values, then the
+derivatives d/dz of its rates and of its load-point rate, zero-padded to W); ``ti`` int64
 ``[n, nt_l, nj_l, nt_r, nj_r, nshared, rows_l..., rows_r..., (row, col_l, col_r) * nshared]``;
 ``tf`` float64 ``[a, b, k_t * n, lo_t * n, hi_t * n, kj_l..., kj_r...]`` (x = a z + b maps the
 table's range to [-1, 1]).  Per side the columns are [tendon parts (nt), their rates, hinge angles -
@@ -69,8 +70,8 @@ def tendon_laws(lengths: np.ndarray, k: np.ndarray, lo: np.ndarray, hi: np.ndarr
 def from_columns(vl: np.ndarray, vr: np.ndarray, f00: float, f01: float, f02: float, f10: float, f11: float,
                  f12: float, ti: np.ndarray, tf: np.ndarray):
     """The parts (Q_0, Q_1, K_00, K_01, K_11 of the elements; Q_0, Q_1, K_00, K_11 of the load) from
-    both sides' columns ``vl``, ``vr`` ([values | d/dz], see the module docstring): the same sums in
-    the same order as the reference, so equal to it for equal columns."""
+    both sides' compact columns ``vl``, ``vr`` (:func:`compact_columns`): the same sums in the same
+    order as the reference, so equal to it for equal columns."""
     n = ti[0]
     lengths = np.zeros(n)
     force = np.empty(n)
@@ -90,7 +91,7 @@ def from_columns(vl: np.ndarray, vr: np.ndarray, f00: float, f01: float, f02: fl
         qs, ks = 0.0, 0.0
         for j in range(nj):
             kj = tf[kj_at + j]
-            th, thp, thpp = vd[2 * nt + j], vd[2 * nt + nj + j], vd[w + 2 * nt + nj + j]
+            th, thp, thpp = vd[2 * nt + j], vd[2 * nt + nj + j], vd[w + nt + j]
             qs -= kj * th * thp
             ks += kj * (thp * thp + th * thpp)
         if i == 0:
@@ -98,7 +99,7 @@ def from_columns(vl: np.ndarray, vr: np.ndarray, f00: float, f01: float, f02: fl
         else:
             g0, g1, g2 = f10, f11, f12
         qf[i] = g0 * vd[w - 3] + g1 * vd[w - 2] + g2 * vd[w - 1]
-        kf[i] = -(g0 * vd[2 * w - 3] + g1 * vd[2 * w - 2] + g2 * vd[2 * w - 1])
+        kf[i] = -(g0 * vd[w + nt + nj] + g1 * vd[w + nt + nj + 1] + g2 * vd[w + nt + nj + 2])
         q[i], kd[i] = qs, ks
         rows_at += nt
         kj_at += nj
@@ -113,7 +114,7 @@ def from_columns(vl: np.ndarray, vr: np.ndarray, f00: float, f01: float, f02: fl
             row = ti[rows_at + r]
             xp, fr = vd[nt + r], force[row]
             qs += fr * xp
-            ks -= slope[row] * xp * xp + fr * vd[w + nt + r]
+            ks -= slope[row] * xp * xp + fr * vd[w + r]
         q[i] += qs
         kd[i] += ks
         rows_at += nt
@@ -127,15 +128,33 @@ def from_columns(vl: np.ndarray, vr: np.ndarray, f00: float, f01: float, f02: fl
 
 @njit(cache=True)
 def parts(z0: float, z1: float, f00: float, f01: float, f02: float, f10: float, f11: float, f12: float,
-          cl: np.ndarray, cr: np.ndarray, ti: np.ndarray, tf: np.ndarray):
+          c: np.ndarray, ti: np.ndarray, tf: np.ndarray):
     """MujocoTables._parts at (z0, z1) (inside the tables) under the loads (f0*, f1*): both sides'
     columns from their series, then :func:`from_columns`."""
     a, b = tf[0], tf[1]
-    vl = np.empty(cl.shape[1])
-    vr = np.empty(cr.shape[1])
-    columns(cl, min(1.0, max(-1.0, a * z0 + b)), vl)
-    columns(cr, min(1.0, max(-1.0, a * z1 + b)), vr)
+    vl = np.empty(c.shape[2])
+    vr = np.empty(c.shape[2])
+    columns(c[0], min(1.0, max(-1.0, a * z0 + b)), vl)
+    columns(c[1], min(1.0, max(-1.0, a * z1 + b)), vr)
     return from_columns(vl, vr, f00, f01, f02, f10, f11, f12, ti, tf)
+
+
+def compact_columns(nt: int, nj: int) -> np.ndarray:
+    """Which of a side's ``[values | d/dz]`` columns (ChebyshevSeries.both, a side of w = 2 (nt +
+    nj) + 3 columns, MujocoTables._row) the sums read, in the kernel's order: every value, then the
+    derivatives of the nt tendon rates, of the nj hinge rates and of the 3 load-point rates."""
+    w = 2 * (nt + nj) + 3
+    return np.array([*range(w), *range(w + nt, w + 2 * nt), *range(w + 2 * nt + nj, 2 * w)], dtype=np.int64)
+
+
+def pack_coefficients(both: list[np.ndarray], keep: list[np.ndarray]) -> np.ndarray:
+    """The kernel's ``c`` (2, D+1, W): each side's ``[values | d/dz]`` coefficients ``both[i]`` at
+    its columns ``keep[i]``, zero-padded to the wider side."""
+    width = max(len(k) for k in keep)
+    out = np.zeros((2, both[0].shape[0], width))
+    for i in range(2):
+        out[i, :, : len(keep[i])] = both[i][:, keep[i]]
+    return out
 
 
 def pack(widths: dict, rows: dict, kj: dict, shared: list, k_t: np.ndarray, lo_t: np.ndarray, hi_t: np.ndarray,

@@ -32,7 +32,7 @@ from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
-from .mujoco_kernels import fill_qpos, pack
+from .mujoco_kernels import compact_columns, fill_qpos, pack, pack_coefficients
 from .mujoco_kernels import parts as _kernel_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
@@ -128,7 +128,8 @@ class MujocoTables(TabulatedReduced):
         at = [{row: self.widths[s][0] + r for r, row in enumerate(self._row_list[s])} for s in SIDES]
         self._shared = [(row, at[0][row], at[1][row]) for row in at[0] if row in at[1]]
         # the compiled kernel's flat arrays (mbs.mujoco_kernels: layout in its docstring)
-        self._cl, self._cr = (np.ascontiguousarray(self.series[s]._both) for s in SIDES)
+        self._keep = [compact_columns(*self.widths[s]) for s in SIDES]
+        self._c = pack_coefficients([self.series[s]._both for s in SIDES], self._keep)
         self._ti, self._tf = pack(self.widths, self._row_list, self._kj_list, self._shared, k_t, self._lo_t,
                                   self._hi_t, self.table._a, self.table._b)
 
@@ -180,7 +181,7 @@ class MujocoTables(TabulatedReduced):
         """The parts at (z0, z1) under ``loads`` (TabulatedReduced): the compiled kernel
         (mbs.mujoco_kernels.parts, MuJoCo's laws over arrays), one call."""
         (f00, f01, f02), (f10, f11, f12) = loads
-        return _kernel_parts(z0, z1, f00, f01, f02, f10, f11, f12, self._cl, self._cr, self._ti, self._tf)
+        return _kernel_parts(z0, z1, f00, f01, f02, f10, f11, f12, self._c, self._ti, self._tf)
 
     def _parts_reference(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         """The parts by the readable per-element implementation: the reference of the kernel

@@ -71,8 +71,10 @@ def _columns_with_length(t, vds, row: int, length: float) -> list[list[float]]:
 
 
 def _kernel(t, vds, loads):
+    """The kernel's sums on the same columns (those it reads, K.compact_columns)."""
     (f00, f01, f02), (f10, f11, f12) = loads
-    return K.from_columns(np.array(vds[0]), np.array(vds[1]), f00, f01, f02, f10, f11, f12, t._ti, t._tf)
+    vl, vr = (np.array(v)[k] for v, k in zip(vds, t._keep, strict=True))
+    return K.from_columns(vl, vr, f00, f01, f02, f10, f11, f12, t._ti, t._tf)
 
 
 @pytest.mark.parametrize("which", ["reference", "table_law"])
@@ -171,12 +173,30 @@ def test_kernel_equals_the_per_element_implementation_over_the_tables(which, tab
 def test_kernel_columns_are_the_series(tables):
     """One side's [values | d/dz] by the recurrence against ChebyshevSeries.both (cos(k arccos x))."""
     rng = np.random.default_rng(RNG_SEED)
-    for s, c in zip(SIDES, (tables._cl, tables._cr), strict=True):
-        scale = np.sum(np.abs(c), axis=0)
+    for i, s in enumerate(SIDES):
+        c, keep = tables._c[i], tables._keep[i]
+        assert np.all(c[:, len(keep):] == 0.0)
+        scale = np.sum(np.abs(c), axis=0)[: len(keep)]
         for z in [tables.lo, tables.hi, *rng.uniform(tables.lo, tables.hi, 50)]:
             out = np.empty(c.shape[1])
             K.columns(c, min(1.0, max(-1.0, tables.table._a * z + tables.table._b)), out)
-            assert np.all(np.abs(out - tables.series[s].both(float(z))) <= 64 * np.finfo(float).eps * scale), z
+            want = tables.series[s].both(float(z))[keep]
+            assert np.all(np.abs(out[: len(keep)] - want) <= 64 * np.finfo(float).eps * scale), z
+
+
+def test_compact_columns_are_those_the_reference_reads(tables):
+    """Every column the per-element sums read is kept: the reference gives the same parts with
+    the other columns replaced by NaN."""
+    rng = np.random.default_rng(RNG_SEED)
+    z = rng.uniform(tables.lo, tables.hi, size=2)
+    vds = [tables.series[s].both(float(zi)).tolist() for s, zi in zip(SIDES, z)]
+    loads = _loads(rng)
+    masked = []
+    for v, keep in zip(vds, tables._keep, strict=True):
+        m = np.full(len(v), np.nan)
+        m[keep] = np.array(v)[keep]
+        masked.append(m.tolist())
+    assert tables._combine_reference(masked, loads) == tables._combine_reference(vds, loads)
 
 
 def test_balance_algebra_is_the_inverse(tables):

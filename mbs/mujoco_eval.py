@@ -31,7 +31,7 @@ from comparison.core.result import ElementState, SideState
 from comparison.core.tolerances import FD_STEP_MM, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions
-from .mujoco_kernels import balance_algebra
+from .mujoco_kernels import balance_algebra, geometric_load_qfrc
 from .mujoco_model import build_mjcf, compile_mjcf
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
@@ -89,6 +89,12 @@ class MujocoEngine:
         self.qpos0 = m.qpos0.copy()
         self._jacp = np.zeros((3, m.nv))
         self._jac6 = np.zeros((6, m.nv))
+        # the compiled load's arguments: both sides' Jacobians (G's translation, the carrier's
+        # rotation), the carriers' body ids and local spindle axes
+        self._jac2 = np.zeros((2, 6, m.nv))
+        self._jac2_views = [(self._jac2[i, :3], self._jac2[i, 3:]) for i in range(2)]
+        self._carriers = np.array([self.carrier[s] for s in SIDES], dtype=np.int64)
+        self._axes = np.array([self._axis_local[s] for s in SIDES], dtype=float)
         self.ten_j = np.zeros((m.ntendon, m.nv))
         # the qpos entries of each side (body names end in _left / _right): the two wheels'
         # mechanisms are separate subtrees, so a start can combine two heave positions
@@ -216,7 +222,23 @@ class MujocoEngine:
         return d.site_xpos[self.g_site[side]] - self.radius * v / np.linalg.norm(v)
 
     def load_qfrc(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
-        """Generalised force of the wheel loads at the current kinematics of ``d``."""
+        """Generalised force of the wheel loads at the current kinematics of ``d``: in the geometric
+        mode MuJoCo's Jacobians of G and of the carriers' rotation and one compiled call
+        (mbs.mujoco_kernels.geometric_load_qfrc, the expressions of :meth:`_load_qfrc_reference`)."""
+        if self.load_mode == "carrier":
+            return self._load_qfrc_reference(loads, d, m)
+        m, d = m or self.m, d or self.d
+        jac = self._jac2
+        for i, s in enumerate(SIDES):
+            mujoco.mj_jacSite(m, d, self._jac2_views[i][0], self._jac2_views[i][1], self.g_site[s])
+        out = np.empty(m.nv)
+        geometric_load_qfrc(d.xmat, self._carriers, self._axes, np.array([loads["left"], loads["right"]], dtype=float),
+                            self.radius, jac, out)
+        return out
+
+    def _load_qfrc_reference(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
+        """:meth:`load_qfrc` side by side in Python (the readable reference; the carrier mode's
+        implementation)."""
         m, d = m or self.m, d or self.d
         out = np.zeros(m.nv)
         jac6 = self._jac6

@@ -237,6 +237,38 @@ def fill_qpos(cl: np.ndarray, cr: np.ndarray, il: np.ndarray, ir: np.ndarray, xl
         q[ir[k]] = vr[k]
 
 
+@njit(cache=True)
+def geometric_load_qfrc(xmat: np.ndarray, carriers: np.ndarray, axes: np.ndarray, forces: np.ndarray,
+                        radius: float, jac: np.ndarray, out: np.ndarray) -> None:
+    """out = sum over the sides of [f; M] . J_6 (MujocoEngine.load_qfrc, geometric mode): the wheel
+    force f at G plus the moment M = (r/|v|) a x ((a.w) z + (z.a) w) on the carrier (paper eq. 38;
+    a the spindle axis = xmat of the carrier times its local axis, v = z - (z.a) a, n = v/|v|,
+    w = (I - n n^T) f), mapped with MuJoCo's Jacobians ``jac[i]`` (6, nv: translational rows of G,
+    then the carrier's rotational rows).  The same expressions as the readable reference
+    (MujocoEngine._load_qfrc_reference)."""
+    nv = out.shape[0]
+    for j in range(nv):
+        out[j] = 0.0
+    for i in range(2):
+        x = xmat[carriers[i]]
+        b0, b1, b2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        a0 = x[0] * b0 + x[1] * b1 + x[2] * b2
+        a1 = x[3] * b0 + x[4] * b1 + x[5] * b2
+        a2 = x[6] * b0 + x[7] * b1 + x[8] * b2
+        v0, v1, v2 = -a2 * a0, -a2 * a1, 1.0 - a2 * a2
+        vn = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        n0, n1, n2 = v0 / vn, v1 / vn, v2 / vn
+        f0, f1, f2 = forces[i, 0], forces[i, 1], forces[i, 2]
+        nf = n0 * f0 + n1 * f1 + n2 * f2
+        w0, w1, w2 = f0 - n0 * nf, f1 - n1 * nf, f2 - n2 * nf
+        u0, u1, u2 = a2 * w0, a2 * w1, a2 * w2 + a0 * w0 + a1 * w1 + a2 * w2
+        c = radius / vn
+        m0, m1, m2 = c * (a1 * u2 - a2 * u1), c * (a2 * u0 - a0 * u2), c * (a0 * u1 - a1 * u0)
+        for j in range(nv):
+            out[j] += (f0 * jac[i, 0, j] + f1 * jac[i, 1, j] + f2 * jac[i, 2, j]
+                       + m0 * jac[i, 3, j] + m1 * jac[i, 4, j] + m2 * jac[i, 5, j])
+
+
 def main() -> int:
     """Compile these kernels into numba's disk cache (mbs/__pycache__): ``python -m
     mbs.mujoco_kernels``, run once by .ci/setup, so that no later process compiles them (~3 s of

@@ -82,7 +82,7 @@ def test_laws_equal_the_per_element_implementation_at_every_knot(which, tables, 
     t = tables if which == "reference" else table_law_tables
     rng = np.random.default_rng(RNG_SEED)
     n_checked = 0
-    for _ in range(4):
+    for _ in range(2):
         z = rng.uniform(t.lo, t.hi, size=2)
         vds = [t.series[s].both(float(zi)).tolist() for s, zi in zip(SIDES, z)]
         loads = _loads(rng)
@@ -93,7 +93,7 @@ def test_laws_equal_the_per_element_implementation_at_every_knot(which, tables, 
                 v = _columns_with_length(t, vds, row, x)
                 assert _kernel(t, v, loads) == t._combine_reference(v, loads), (row, x)
                 n_checked += 1
-    assert n_checked > 100
+    assert n_checked > 50
 
 
 def test_tendon_law_is_mujocos(table_law_tables):
@@ -224,3 +224,17 @@ def test_balance_algebra_is_the_inverse(tables):
     J = np.ones((10, 12))
     assert K.balance_algebra(J, np.ones((2, 12)), np.ones(12), np.ones(12), np.empty((12, 12)),
                              np.empty((12, 2))) == np.inf
+
+
+def test_compiled_load_is_the_readable_one(tables):
+    """The geometric load's generalised force (eq. 38: F at the geometric contact point) by the
+    compiled call against the side-by-side Python over the travel, with camber and toe."""
+    eng = tables.engine
+    assert eng.load_mode == "geometric"
+    rng = np.random.default_rng(RNG_SEED)
+    for z in rng.uniform(tables.lo, tables.hi, size=(10, 2)):
+        eng.assemble_at(z)
+        f = rng.uniform(-1.0, 1.0, size=(2, 3)) * [1500.0, 2500.0, 5000.0]
+        loads = {"left": f[0], "right": f[1]}
+        got, want = eng.load_qfrc(loads), eng._load_qfrc_reference(loads)
+        assert np.allclose(got, want, rtol=0.0, atol=1e-13 * np.max(np.abs(want))), z

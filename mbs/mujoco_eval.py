@@ -187,6 +187,13 @@ class MujocoEngine:
         and the model only, e.g. the tabulated route's qpos; default the start table's).  Leaves
         ``self.d`` evaluated at q."""
         z = np.asarray(z, dtype=float)
+        if start is not None:   # a start at round-off already (the tables' qpos): nothing to do
+            ev = self.constraints(start)
+            z0, z1 = z.tolist()
+            e0, e1 = ev.z.tolist()
+            err = max(max(map(abs, ev.c.tolist()), default=0.0), abs(e0 - z0), abs(e1 - z1))
+            if err <= max(1e-2 * self.closure_tol_mm, self.roundoff_mm) and ev.J.shape[0] + 2 == self.m.nv:
+                return start, ev, 0
         q, ev, it = assemble(self._start(z) if start is None else start, z, self.constraints, self.retract,
                              self.closure_tol_mm, "the MuJoCo half-car")
         # one more Newton step towards the round-off floor (~1e-13 mm), kept if it closes better:

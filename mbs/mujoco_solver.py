@@ -14,10 +14,12 @@ assembly starts come from a model-only table of heave positions.
 
 The tabulated route (:mod:`mbs.mujoco_tabulated`, built once per model): the loading path runs on
 checked Chebyshev tables of MuJoCo's own per-side kinematics with MuJoCo's passive-force laws
-applied exactly, and the answer is finished by Newton on MuJoCo's real Q (usually one evaluation),
-so it is MuJoCo's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on
-them stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
-Reactions and multipliers are computed when first read (:class:`mbs.lazy.LazyExtra`).
+applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco_kernels`), and the answer is
+finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
+one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
+the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
+(``extra["path_route"]`` says which).  Reactions and multipliers (:class:`mbs.lazy.LazyExtra`),
+element and side states (:class:`mbs.lazy.LazyResult`) are computed when first read.
 
 Methods
 -------

@@ -9,15 +9,23 @@ motion T (MuJoCo's tendon Jacobian ``ten_J`` T, T's entry of the hinge) are smoo
 that side's Z_G; so is the rate of the load point (T^T of MuJoCo's own load generalised force
 under unit loads: the geometric contact point of eq. 38 or the carrier site).  They are tabulated
 at set-up over the travel (:class:`mbs.tabulated.ChebyshevTable`, checked between the nodes to
-KINEMATIC_TABLE_TOL).  The laws are applied afterwards with the engine's own law code
-(:meth:`mbs.mujoco_eval.MujocoEngine.tendon_springs`, MuJoCo's dead bands; the hinge stiffness
--k (q - springref)), so the stops' kinks are exact:
+KINEMATIC_TABLE_TOL).  The laws are applied afterwards, MuJoCo's dead-band tendon springs and
+hinge stiffness -k (q - springref) from the compiled model's parameters, so the stops' kinks are
+exact:
 
     Q_s = sum_t f_t(L_t) dL_t/dz_s + sum_j -k_j q_j dq_j/dz_s + F_s . dK_s/dz_s,   K = -dQ/dz.
 
+One evaluation is one call of the compiled kernel :func:`mbs.mujoco_kernels.parts` (both sides'
+columns and every law over flat arrays); :meth:`MujocoTables._parts_reference` is the readable
+element-by-element implementation with the engine's own law code
+(:meth:`mbs.mujoco_eval.MujocoEngine.tendon_springs`), the kernel's reference and oracle
+(tests/test_mujoco_kernels.py).
+
 The loading path runs on these; the answer is finished by Newton on MuJoCo's real evaluations
-(exact Q = T^T (qfrc_passive + Q_load), the tabulated K as Newton's matrix).  Where a z leaves the
-tables the real evaluation is used.
+(exact Q = T^T (qfrc_passive + Q_load), the tabulated K as Newton's matrix).  The tables also carry
+each side's qpos, so that the finish's assembly starts at round-off (one MuJoCo evaluation of the
+closure rows, :meth:`MujocoTables.qpos_at`).  Where a z leaves the tables the real evaluation is
+used.
 """
 
 from __future__ import annotations

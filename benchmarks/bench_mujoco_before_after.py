@@ -94,14 +94,17 @@ def main(argv=None) -> int:
         dz = max(dz, abs(a.z_gs_mm - b.z_gs_mm), abs(a.z_gd_mm - b.z_gd_mm))
         df = max(df, max(abs(a.elements[k].force - b.elements[k].force) for k in a.elements))
     times = {k: [] for k in solvers}
+    cpu = {k: [] for k in solvers}   # CPU time too: a loaded machine preempts the wall clock
     for i in range(args.repeats):
         r = refs[i % len(refs)]
         for k, s in solvers.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s.solve(r.left_n, r.right_n)
             times[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
     for k, v in times.items():
-        print(f"mujoco_table2_ms {k:6s} min {np.min(v) * 1e3:.3f} median {np.median(v) * 1e3:.3f} ms")
+        print(f"mujoco_table2_ms {k:6s} min {np.min(v) * 1e3:.3f} median {np.median(v) * 1e3:.3f} ms "
+              f"(CPU min {np.min(cpu[k]) * 1e3:.3f} median {np.median(cpu[k]) * 1e3:.3f} ms)")
     print(f"ratio before/after: min {np.min(times['before']) / np.min(times['after']):.2f}x, "
           f"median {np.median(times['before']) / np.median(times['after']):.2f}x")
     print(f"answers: max |dZ_G| {dz:.3g} mm, max |d element force| {df:.3g} N")

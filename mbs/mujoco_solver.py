@@ -186,16 +186,20 @@ class MujocoSolver:
         """reduced(z, lam) for the exact finish: MuJoCo's real Q at the assembled z, the tabulated
         K as Newton's matrix (the exact one outside the tables).  Keeps its last Balance for the
         result (``self.d`` is then evaluated at it)."""
+        per_side = [loads[s].tolist() for s in SIDES]
+
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
-            ld = {s: lam * loads[s] for s in SIDES}
-            if not tables.covers(z):
+            ld = loads if lam == 1.0 else {s: lam * loads[s] for s in SIDES}   # the finish: lam = 1
+            z0, z1 = z.tolist()
+            if not (tables.lo <= z0 <= tables.hi and tables.lo <= z1 <= tables.hi):
                 self._finished = None
                 return self._combine(z, self._parts(z, ld), 1.0)
             # assembled from the tables' qpos (at round-off already: one or two MuJoCo evaluations)
             b = self.engine.balance(z, ld, tables.qpos_at(z))
             self._finished = (self._key(z, ld), b)
-            return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=tables.reduced(z, ld)[1],
+            _, _, k00, k01, k11, _, _, g0, g1 = tables._parts(z0, z1, [[lam * f for f in v] for v in per_side])
+            return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=np.array([[k00 + g0, k01], [k01, k11 + g1]]),
                                 closure_mm=_max_abs(b.ev.c))
         return reduced
 

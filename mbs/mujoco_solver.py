@@ -293,13 +293,13 @@ class MujocoSolver:
 
     def _answer(self, path: PathResult, loads, method: str, dt: float, how: str) -> tuple[EquilibriumResult, np.ndarray]:
         zmin, zmax = self.model.travel_z_g_mm
-        for s, z in zip(SIDES, path.z_mm):
+        for s, z in zip(SIDES, path.z_mm.tolist()):
             if not zmin <= z <= zmax:
                 raise TravelRangeError(f"the equilibrium of the {s} wheel at Z_G = {z:.6f} mm (MuJoCo) is outside "
                                        f"the travel [{zmin}, {zmax}] mm under loads "
                                        f"{ {k: v.tolist() for k, v in loads.items()} }")
         fin = self._finished
-        if fin is not None and fin[0] == self._key(path.z_mm, loads) and np.array_equal(self.d.qpos, fin[1].q):
+        if fin is not None and fin[0] == self._key(path.z_mm, loads) and self.d.qpos.tobytes() == fin[1].q.tobytes():
             b = fin[1]   # the exact finish's last evaluation, at the answer (self.d holds it)
         else:
             b = self.engine.balance(path.z_mm, loads, self._start(path.z_mm))   # self.d holds the answer from here
@@ -399,7 +399,8 @@ class MujocoSolver:
         ``extra["virtual_work_n"]``; ``extra["residuals_n"]`` = T^T r = Q."""
         t0 = time.perf_counter()
         loads = self._loads(left, right)
-        b = self.engine.balance(np.array([zs, zd], dtype=float), loads)
+        z = np.array([zs, zd], dtype=float)
+        b = self.engine.balance(z, loads, self._start(z))
         vw = self.engine.virtual_work(b, loads)
         res = self._result(self.d, self.engine.multipliers(b), loads, "evaluate", False, Status.EVALUATED,
                            float(np.max(np.abs(b.g))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,

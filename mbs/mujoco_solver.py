@@ -86,6 +86,7 @@ class MujocoSolver:
         self.engine = MujocoEngine(model, self.load_mode, tree_root)
         self.build, self.m, self.d = self.engine.build, self.engine.m, self.engine.d
         self.reactions = Reactions(self.engine)
+        self._reactions_note = self.reactions.note   # fixed by the MJCF (formatted once)
         self.settle_options = SettleOptions.make(
             timestep_s=settle_timestep_s, solref=settle_solref, solimp=settle_solimp, duration_s=settle_duration_s,
             spring_damping_ns_per_mm=settle_damping_ns_per_mm)
@@ -352,7 +353,7 @@ class MujocoSolver:
             time_s=float(dt), loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
         res.extra = LazyExtra()
         res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs()))
-        res.extra["reactions_note"] = self.reactions.note
+        res.extra["reactions_note"] = self._reactions_note
         res.extra.defer("multipliers", lambda: dict(zip(self.reactions.row_labels, multipliers().tolist())))
         res.extra.update({"mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)})
         if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K

@@ -31,6 +31,7 @@ from comparison.core.result import ElementState, SideState
 from comparison.core.tolerances import FD_STEP_MM, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions
+from .mujoco_kernels import balance_algebra, geometric_load_qfrc
 from .mujoco_model import build_mjcf, compile_mjcf
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
@@ -42,6 +43,12 @@ START_TABLE_STEP_MM = 1.0
 # truncation h^2 w'''/6 ~ 1e-12 relative for lengths of O(100) mm, round-off
 # eps |w| / (h K) ~ 2e-16 * 5e3 N / (1e-3 mm * 17 N/mm) ~ 6e-11 relative.
 STIFFNESS_STEP_MM = FD_STEP_MM
+# The round-off floor of MuJoCo's closure rows, in ulps of the largest coordinate: efc_pos is a
+# difference of site positions of O(scale) computed through a chain of a few bodies, so a
+# configuration at round-off closes to a few ulps of the scale (measured <= 9 on the assets, e.g.
+# 6e-13 mm at 700 mm); the assembly's last step is skipped there (it cannot improve on it: Q at
+# such a configuration moved by the step by ~1e-9 N, the same as between two assembled starts).
+ROUNDOFF_ULPS = 16
 
 
 @dataclass
@@ -82,6 +89,12 @@ class MujocoEngine:
         self.qpos0 = m.qpos0.copy()
         self._jacp = np.zeros((3, m.nv))
         self._jac6 = np.zeros((6, m.nv))
+        # the compiled load's arguments: both sides' Jacobians (G's translation, the carrier's
+        # rotation), the carriers' body ids and local spindle axes
+        self._jac2 = np.zeros((2, 6, m.nv))
+        self._jac2_views = [(self._jac2[i, :3], self._jac2[i, 3:]) for i in range(2)]
+        self._carriers = np.array([self.carrier[s] for s in SIDES], dtype=np.int64)
+        self._axes = np.array([self._axis_local[s] for s in SIDES], dtype=float)
         self.ten_j = np.zeros((m.ntendon, m.nv))
         # the qpos entries of each side (body names end in _left / _right): the two wheels'
         # mechanisms are separate subtrees, so a start can combine two heave positions
@@ -99,6 +112,7 @@ class MujocoEngine:
         # closures are judged relative to the size of the coordinates (tolerances.closure_mm)
         self.scale_mm = float(np.max(np.abs(self.d.site_xpos)))
         self.closure_tol_mm = closure_mm(self.scale_mm)
+        self.roundoff_mm = ROUNDOFF_ULPS * float(np.spacing(self.scale_mm))
         ev0 = self.constraints(self.qpos0)
         self._table: dict[int, tuple] = {0: (self.qpos0.copy(), free_motions(ev0))}
         self._edge: dict[int, int | None] = {1: None, -1: None}   # first k that does not assemble
@@ -167,16 +181,26 @@ class MujocoEngine:
             q[self.side_qpos[s]] = self.retract(qk, tk[:, i] * dz)[self.side_qpos[s]]
         return q
 
-    def assemble_at(self, z: np.ndarray) -> tuple[np.ndarray, ConstraintEvaluation, int]:
+    def assemble_at(self, z: np.ndarray, start: np.ndarray | None = None) -> tuple[np.ndarray, ConstraintEvaluation, int]:
         """(q, its constraint evaluation, Newton steps) with Z_G = z imposed; AssemblyError where
-        MuJoCo's closures cannot be met.  Leaves ``self.d`` evaluated at q."""
+        MuJoCo's closures cannot be met.  ``start``: where Gauss-Newton starts (a function of z
+        and the model only, e.g. the tabulated route's qpos; default the start table's).  Leaves
+        ``self.d`` evaluated at q."""
         z = np.asarray(z, dtype=float)
-        q, ev, it = assemble(self._start(z), z, self.constraints, self.retract, self.closure_tol_mm,
-                             "the MuJoCo half-car")
+        if start is not None:   # a start at round-off already (the tables' qpos): nothing to do
+            ev = self.constraints(start)
+            z0, z1 = z.tolist()
+            e0, e1 = ev.z.tolist()
+            err = max(max(map(abs, ev.c.tolist()), default=0.0), abs(e0 - z0), abs(e1 - z1))
+            if err <= max(1e-2 * self.closure_tol_mm, self.roundoff_mm) and ev.J.shape[0] + 2 == self.m.nv:
+                return start, ev, 0
+        q, ev, it = assemble(self._start(z) if start is None else start, z, self.constraints, self.retract,
+                             self.closure_tol_mm, "the MuJoCo half-car")
         # one more Newton step towards the round-off floor (~1e-13 mm), kept if it closes better:
-        # a closure error of 1e-11 mm in a stop of 2e3 N/mm would be 2e-8 N of noise in Q
+        # a closure error of 1e-11 mm in a stop of 2e3 N/mm would be 2e-8 N of noise in Q; none
+        # where the closure is at that floor already (a step cannot improve on round-off)
         err = float(np.max(np.abs(np.concatenate([ev.c, ev.z - z]))))
-        if err > 1e-2 * self.closure_tol_mm:
+        if err > max(1e-2 * self.closure_tol_mm, self.roundoff_mm):
             try:
                 dq = np.linalg.solve(np.vstack([ev.J, ev.Jz]), -np.concatenate([ev.c, ev.z - z]))
                 q2 = self.retract(q, dq)
@@ -205,7 +229,23 @@ class MujocoEngine:
         return d.site_xpos[self.g_site[side]] - self.radius * v / np.linalg.norm(v)
 
     def load_qfrc(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
-        """Generalised force of the wheel loads at the current kinematics of ``d``."""
+        """Generalised force of the wheel loads at the current kinematics of ``d``: in the geometric
+        mode MuJoCo's Jacobians of G and of the carriers' rotation and one compiled call
+        (mbs.mujoco_kernels.geometric_load_qfrc, the expressions of :meth:`_load_qfrc_reference`)."""
+        if self.load_mode == "carrier":
+            return self._load_qfrc_reference(loads, d, m)
+        m, d = m or self.m, d or self.d
+        jac = self._jac2
+        for i, s in enumerate(SIDES):
+            mujoco.mj_jacSite(m, d, self._jac2_views[i][0], self._jac2_views[i][1], self.g_site[s])
+        out = np.empty(m.nv)
+        geometric_load_qfrc(d.xmat, self._carriers, self._axes, np.array([loads["left"], loads["right"]], dtype=float),
+                            self.radius, jac, out)
+        return out
+
+    def _load_qfrc_reference(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
+        """:meth:`load_qfrc` side by side in Python (the readable reference; the carrier mode's
+        implementation)."""
         m, d = m or self.m, d or self.d
         out = np.zeros(m.nv)
         jac6 = self._jac6
@@ -242,24 +282,19 @@ class MujocoEngine:
         return d.qfrc_passive + self.load_qfrc(loads, d)
 
     # -- the reduced problem --------------------------------------------------------------------
-    def balance(self, z: np.ndarray, loads) -> Balance:
-        """Q = T^T r at Z_G = z (assembled), and the split r = J^T alpha + Jz^T g, also of the
-        elements' and the load's parts of r separately (``parts``)."""
-        q, ev, it = self.assemble_at(z)
+    def balance(self, z: np.ndarray, loads, start: np.ndarray | None = None) -> Balance:
+        """Q = T^T r at Z_G = z (assembled from ``start``, see :meth:`assemble_at`), and the split
+        r = J^T alpha + Jz^T g, also of the elements' and the load's parts of r separately (``parts``)."""
+        q, ev, it = self.assemble_at(z, start)
         rp, rl = self.d.qfrc_passive.copy(), self.load_qfrc(loads)
-        nc = ev.J.shape[0]
-        bmat = np.vstack([ev.J, ev.Jz])
-        try:
-            binv = np.linalg.inv(bmat)
-        except np.linalg.LinAlgError:
-            binv = None
+        nc, nv = ev.J.shape
+        # B = [J; Jz] square: free_motions(ev) = B^-1 [0; I], and B^T [alpha; g] = r is the exact
+        # split r = J^T alpha + Jz^T g, g = T^T r, both from the one inverse (one compiled call)
+        binv, ag = np.empty((nv, nv)), np.empty((nv, 2))
         # ||B^-1||_F ||B||_F >= cond(B): a dead point (the closures lose rank) is refused
-        if binv is None or not math.sqrt(np.square(binv).sum() * np.square(bmat).sum()) < 1e9:
+        if not balance_algebra(ev.J, ev.Jz, rp, rl, binv, ag) < 1e9:
             raise AssemblyError(f"the closure Jacobian is singular at Z_G = {np.asarray(z).tolist()} mm (a dead point)")
-        # B square: free_motions(ev) = B^-1 [0; I], and B^T [alpha; g] = r is the exact split
-        # r = J^T alpha + Jz^T g, g = T^T r, both from the one inverse
         t = binv[:, nc:]
-        ag = binv.T @ np.column_stack([rp, rl])
         g = ag[nc:, 0] + ag[nc:, 1]
         return Balance(q=q, ev=ev, r=rp + rl, T=t, g=g, alpha=ag[:nc, 0] + ag[:nc, 1], iterations=it,
                        ten_length=self.d.ten_length.copy(),

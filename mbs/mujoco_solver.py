@@ -14,10 +14,12 @@ assembly starts come from a model-only table of heave positions.
 
 The tabulated route (:mod:`mbs.mujoco_tabulated`, built once per model): the loading path runs on
 checked Chebyshev tables of MuJoCo's own per-side kinematics with MuJoCo's passive-force laws
-applied exactly, and the answer is finished by Newton on MuJoCo's real Q (usually one evaluation),
-so it is MuJoCo's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on
-them stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
-Reactions and multipliers are computed when first read (:class:`mbs.lazy.LazyExtra`).
+applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco_kernels`), and the answer is
+finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
+one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
+the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
+(``extra["path_route"]`` says which).  Reactions and multipliers (:class:`mbs.lazy.LazyExtra`),
+element and side states (:class:`mbs.lazy.LazyResult`) are computed when first read.
 
 Methods
 -------
@@ -49,13 +51,19 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import RESIDUAL_N
 
 from .assembly import free_motions
-from .lazy import LazyExtra
+from .lazy import LazyExtra, LazyResult
 from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
 from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
 from .mujoco_tabulated import MujocoTables
 from .rays import ray_sweep
 from .tabulated import finish, tabulated_rule
+
+
+def _max_abs(v: np.ndarray) -> float:
+    """max |v_i| (0 for no entries) in plain floats (numpy's reduction costs more for a few numbers)."""
+    return max(map(abs, v.tolist()), default=0.0)
+
 
 # The tables of the tabulated route end this far (mm) inside the last start-table entry that
 # assembles next to one that does not (a square-root branch point no series resolves).
@@ -78,6 +86,7 @@ class MujocoSolver:
         self.engine = MujocoEngine(model, self.load_mode, tree_root)
         self.build, self.m, self.d = self.engine.build, self.engine.m, self.engine.d
         self.reactions = Reactions(self.engine)
+        self._reactions_note = self.reactions.note   # fixed by the MJCF (formatted once)
         self.settle_options = SettleOptions.make(
             timestep_s=settle_timestep_s, solref=settle_solref, solimp=settle_solimp, duration_s=settle_duration_s,
             spring_damping_ns_per_mm=settle_damping_ns_per_mm)
@@ -94,10 +103,18 @@ class MujocoSolver:
     def _loads(left, right) -> dict[str, np.ndarray]:
         return {"left": check_force(left, "left"), "right": check_force(right, "right")}
 
+    def _start(self, z: np.ndarray) -> np.ndarray | None:
+        """Where the assembly at z starts: the tabulated route's qpos where its tables cover z (at
+        round-off already), else None (the engine's start table).  The tables are a function of the
+        model (built on first need), so the start is too."""
+        tables = self.tables()
+        return tables.qpos_at(z) if tables is not None and tables.covers(z) else None
+
     def _parts(self, z, loads) -> tuple:
         """(Q_elements, Q_load, K_elements, K_load, closure) at Z_G = z under ``loads``."""
         eng = self.engine
-        b = eng.balance(np.asarray(z, dtype=float), loads)
+        z = np.asarray(z, dtype=float)
+        b = eng.balance(z, loads, self._start(z))
         kp, kl = eng.stiffness_parts(b, loads)
         return b.parts[1], b.parts[3], kp, kl, float(np.max(np.abs(b.ev.c), initial=0.0))
 
@@ -170,16 +187,21 @@ class MujocoSolver:
         """reduced(z, lam) for the exact finish: MuJoCo's real Q at the assembled z, the tabulated
         K as Newton's matrix (the exact one outside the tables).  Keeps its last Balance for the
         result (``self.d`` is then evaluated at it)."""
+        per_side = [loads[s].tolist() for s in SIDES]
+
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
-            ld = {s: lam * loads[s] for s in SIDES}
-            if not tables.covers(z):
+            ld = loads if lam == 1.0 else {s: lam * loads[s] for s in SIDES}   # the finish: lam = 1
+            z0, z1 = z.tolist()
+            if not (tables.lo <= z0 <= tables.hi and tables.lo <= z1 <= tables.hi):
                 self._finished = None
                 return self._combine(z, self._parts(z, ld), 1.0)
-            b = self.engine.balance(z, ld)
+            # assembled from the tables' qpos (at round-off already: one or two MuJoCo evaluations)
+            b = self.engine.balance(z, ld, tables.qpos_at(z))
             self._finished = (self._key(z, ld), b)
-            return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=tables.reduced(z, ld)[1],
-                                closure_mm=float(np.max(np.abs(b.ev.c), initial=0.0)))
+            _, _, k00, k01, k11, _, _, g0, g1 = tables._parts(z0, z1, [[lam * f for f in v] for v in per_side])
+            return ReducedState(z_mm=z.copy(), q_n=b.g.copy(), k_n_per_mm=np.array([[k00 + g0, k01], [k01, k11 + g1]]),
+                                closure_mm=_max_abs(b.ev.c))
         return reduced
 
     def _rule(self, loads, z0) -> PathResult:
@@ -218,10 +240,10 @@ class MujocoSolver:
         """The loading-path equilibrium (or the local Newton from ``z0``) under the wheel forces;
         ``method="settle"`` then settles MuJoCo's dynamic model from it (``settle``: options of
         mbs.mujoco_settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4})."""
+        t0 = time.perf_counter()
         method = check_method(self, method)
         loads = self._loads(left, right)
         z0 = check_z0(z0)
-        t0 = time.perf_counter()
         if z0 is None:
             try:
                 path = self._rule(loads, None)
@@ -235,7 +257,8 @@ class MujocoSolver:
         else:
             path = self._rule(loads, z0)
             how = f"local Newton from z0 = {list(z0)} mm"
-        res, q = self._answer(path, loads, "newton", time.perf_counter() - t0, how)
+        res, q = self._answer(path, loads, "newton", 0.0, how)
+        res.time_s = time.perf_counter() - t0   # the whole call, the result included
         if method == "settle":
             opts = self.settle_options if not settle else SettleOptions.make(
                 **{**self.settle_options.__dict__, **settle})
@@ -271,20 +294,20 @@ class MujocoSolver:
 
     def _answer(self, path: PathResult, loads, method: str, dt: float, how: str) -> tuple[EquilibriumResult, np.ndarray]:
         zmin, zmax = self.model.travel_z_g_mm
-        for s, z in zip(SIDES, path.z_mm):
+        for s, z in zip(SIDES, path.z_mm.tolist()):
             if not zmin <= z <= zmax:
                 raise TravelRangeError(f"the equilibrium of the {s} wheel at Z_G = {z:.6f} mm (MuJoCo) is outside "
                                        f"the travel [{zmin}, {zmax}] mm under loads "
                                        f"{ {k: v.tolist() for k, v in loads.items()} }")
         fin = self._finished
-        if fin is not None and fin[0] == self._key(path.z_mm, loads) and np.array_equal(self.d.qpos, fin[1].q):
+        if fin is not None and fin[0] == self._key(path.z_mm, loads) and self.d.qpos.tobytes() == fin[1].q.tobytes():
             b = fin[1]   # the exact finish's last evaluation, at the answer (self.d holds it)
         else:
-            b = self.engine.balance(path.z_mm, loads)   # self.d holds the answer from here
+            b = self.engine.balance(path.z_mm, loads, self._start(path.z_mm))   # self.d holds the answer from here
         st = path.state
         mu = path.eigenvalues_n_per_mm
         res = self._result(self.d, lambda: self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
-                           float(np.max(np.abs(st.q_n))), float(np.max(np.abs(b.ev.c), initial=0.0)),
+                           _max_abs(st.q_n), _max_abs(b.ev.c),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
                             "path_route": getattr(path, "route", "exact"),
@@ -301,31 +324,40 @@ class MujocoSolver:
     def _result(self, d, lam, loads, method, converged, status, residual_n, closure_mm, iterations, evaluations,
                 dt, extra=None) -> EquilibriumResult:
         eng = self.engine
-        sides = eng.sides(d)
-        springs = eng.tendon_springs(d)
-        res = EquilibriumResult(
-            solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
-            z_gs_mm=sides["left"].z_g_mm, z_gd_mm=sides["right"].z_g_mm, residual_n=float(residual_n),
-            constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
-            time_s=float(dt), left=sides["left"], right=sides["right"], elements=eng.elements(d, springs),
-            loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
-        # the reactions and multipliers when first read (``lam`` may be a function giving them): from
-        # a copy of what they need of ``d``, which later evaluations overwrite
-        at = SimpleNamespace(site_xpos=d.site_xpos.copy())
+        # what the element and side states, the reactions and multipliers are built from when first
+        # read (``lam`` may be a function giving the multipliers): a copy of what they read of ``d``,
+        # which later evaluations overwrite
+        at = SimpleNamespace(site_xpos=d.site_xpos.copy(), xmat=d.xmat.copy(), ten_length=d.ten_length.copy(),
+                             qpos=d.qpos.copy())
         got: list = []
+
+        def springs():
+            if "springs" not in at.__dict__:
+                at.springs = eng.tendon_springs(at)
+            return at.springs
+
+        def states() -> dict:
+            sides = eng.sides(at)
+            return {"elements": eng.elements(at, springs()), "left": sides["left"], "right": sides["right"]}
 
         def multipliers() -> np.ndarray:
             if not got:
                 got.append(np.asarray(lam() if callable(lam) else lam))
             return got[0]
 
+        zg = [float(at.site_xpos[eng.g_site[s]][2]) for s in SIDES]
+        res = LazyResult(
+            states, solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
+            z_gs_mm=zg[0], z_gd_mm=zg[1], residual_n=float(residual_n),
+            constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
+            time_s=float(dt), loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
         res.extra = LazyExtra()
-        res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs))
-        res.extra["reactions_note"] = self.reactions.note
+        res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs()))
+        res.extra["reactions_note"] = self._reactions_note
         res.extra.defer("multipliers", lambda: dict(zip(self.reactions.row_labels, multipliers().tolist())))
         res.extra.update({"mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)})
         if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K
-            res.extra["load_point_mm"] = {s: d.site_xpos[eng.k_site[s]].tolist() for s in SIDES}
+            res.extra["load_point_mm"] = {s: at.site_xpos[eng.k_site[s]].tolist() for s in SIDES}
         if extra:
             res.extra.update(extra)
         return res
@@ -368,7 +400,8 @@ class MujocoSolver:
         ``extra["virtual_work_n"]``; ``extra["residuals_n"]`` = T^T r = Q."""
         t0 = time.perf_counter()
         loads = self._loads(left, right)
-        b = self.engine.balance(np.array([zs, zd], dtype=float), loads)
+        z = np.array([zs, zd], dtype=float)
+        b = self.engine.balance(z, loads, self._start(z))
         vw = self.engine.virtual_work(b, loads)
         res = self._result(self.d, self.engine.multipliers(b), loads, "evaluate", False, Status.EVALUATED,
                            float(np.max(np.abs(b.g))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,
@@ -386,7 +419,8 @@ class MujocoSolver:
             raise ValueError(f"side '{side}' is unknown, expected one of {list(SIDES)}")
         eng, m, d = self.engine, self.m, self.d
         i = SIDES.index(side)
-        q, ev, _ = eng.assemble_at(np.array([z_g, z_g], dtype=float))
+        zz = np.array([z_g, z_g], dtype=float)
+        q, ev, _ = eng.assemble_at(zz, self._start(zz))
         t = free_motions(ev)[:, i]
         names = set(self.model.side(side).points)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-OK, NO_ASSEMBLY, SINGULAR, LEVER, NONFINITE = 0, 1, 2, 3, 4
+OK, NO_ASSEMBLY, SINGULAR, LEVER, NONFINITE, LINK_DEAD, REVOLUTE_REACH = 0, 1, 2, 3, 4, 5, 6
 
 # the constants of analytic/kinematics.py, imported there: the kernel follows the same rules
 from analytic.kinematics import (  # noqa: E402
@@ -37,7 +37,10 @@ from analytic.kinematics import (  # noqa: E402
     RETRY_STEP_MM,
 )
 
-HEADER = 10   # nch, nc, nd, ns, nsr, na, nl, nline, nrot, contact point index (in the point table)
+# nch, nc, nd, ns, nsr (revolute chains: SR and carrier_revolute), na, nl, nline, nrot, contact point
+# index (in the point table), nb (spherical carriers' ball centres), rev (1: a revolute carrier, eq. 19
+# in closed form), nlk (SS links that carry points), nlp (their points)
+HEADER = 14
 _UNK = np.array([0, 1, 3, 4, 5, 6, 7, 8], dtype=np.int64)
 
 
@@ -45,7 +48,8 @@ _UNK = np.array([0, 1, 3, 4, 5, 6, 7, 8], dtype=np.int64)
 def layout(pi):
     """Offsets of the blocks of p3, ps and pi (see side.py)."""
     nch, nc, nd, ns, nsr, na, nl, nline, nrot = pi[0], pi[1], pi[2], pi[3], pi[4], pi[5], pi[6], pi[7], pi[8]
-    o = np.empty(40, dtype=np.int64)
+    nb, rev, nlk, nlp = pi[10], pi[11], pi[12], pi[13]
+    o = np.empty(60, dtype=np.int64)
     # p3 blocks
     k = 0
     o[0] = k          # chassis points
@@ -80,6 +84,20 @@ def layout(pi):
     k += 1
     o[15] = k           # design s (G, G', G'')
     k += 3
+    o[40] = k           # spherical carrier: ball centre, carrier-frame coordinates (eq. 20)
+    k += nb
+    o[41] = k           # spherical carrier: ball centre on the chassis (B0)
+    k += nb
+    o[42] = k           # revolute carrier: axis point A
+    k += rev
+    o[43] = k           # revolute carrier: unit axis u
+    k += rev
+    o[44] = k           # link that carries points: chassis (universal-joint) point
+    k += nlk
+    o[45] = k           # link: the joint's chassis-fixed axis u
+    k += nlk
+    o[46] = k           # link points: link-frame coordinates
+    k += nlp
     # ps blocks
     k = 0
     o[20] = k          # distance rows: squared length
@@ -94,6 +112,10 @@ def layout(pi):
     k += 1
     o[25] = k           # closure tolerance
     k += 1
+    o[47] = k           # link: gamma = v . e (design)
+    k += nlk
+    o[48] = k           # link: sigma, the side of v
+    k += nlk
     # pi blocks
     k = HEADER
     o[30] = k          # distance rows: carrier index
@@ -114,6 +136,10 @@ def layout(pi):
     k += nrot
     o[38] = k        # rotation columns: its index
     k += nrot
+    o[49] = k        # link: its carrier point (carrier index)
+    k += nlk
+    o[50] = k        # link point: its link
+    k += nlp
     return o
 
 
@@ -283,6 +309,17 @@ def rows(s, p3, ps, pi, o, res, jac, cpts, p, a, dp, da, want_jac, v3, m33, m39)
                     dn = dp[i, k] + loc[0] * da[i, 0, k] + loc[1] * da[i, 1, k] + loc[2] * da[i, 2, k]
                     acc += w[i] * de - en[i] * dn
                 jac[3 + nd + r, k] = acc
+    # a spherical carrier: its ball centre B, placed by eq. (20), stays at the chassis point B0 (3 rows,
+    # lengths); eq. (28) for their Jacobian: dB/ds = dP/ds + sum_j b_j dA[:, j]/ds
+    for r in range(pi[10]):
+        bl = p3[o[40] + r]
+        bc = p3[o[41] + r]
+        row0 = 3 + nd + ns + 3 * r
+        for i in range(3):
+            res[row0 + i] = (p[i] + (a[i, 0] * bl[0] + a[i, 1] * bl[1] + a[i, 2] * bl[2])) - bc[i]
+            if want_jac:
+                for k in range(9):
+                    jac[row0 + i, k] = dp[i, k] + (bl[0] * da[i, 0, k] + bl[1] * da[i, 1, k] + bl[2] * da[i, 2, k])
 
 
 @njit(cache=True)
@@ -379,14 +416,96 @@ def newton(z, s, p3, ps, pi, o, res, jac, cpts, p, a, dp, da, v3, m33, m39, m, b
 
 
 @njit(cache=True)
+def _rotate(u, sn, cs, x, out):
+    """out = R(u, theta) x by Rodrigues, R = I + sin K + (1 - cos) K^2, K = skew(u), with sn = sin,
+    cs = 1 - cos (analytic/kinematics._rotation); the matrix is formed as the reference forms it."""
+    k = np.empty((3, 3))
+    k[0, 0], k[0, 1], k[0, 2] = 0.0, -u[2], u[1]
+    k[1, 0], k[1, 1], k[1, 2] = u[2], 0.0, -u[0]
+    k[2, 0], k[2, 1], k[2, 2] = -u[1], u[0], 0.0
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            kk = k[i, 0] * k[0, j] + k[i, 1] * k[1, j] + k[i, 2] * k[2, j]
+            rij = ((1.0 if i == j else 0.0) + sn * k[i, j]) + cs * kk
+            acc += rij * x[j]
+        out[i] = acc
+
+
+@njit(cache=True)
+def revolute(z, s, p3, ps, pi, o, res, cpts, p, a, dp, da, v3, m33, m39):
+    """The revolute carrier in closed form (SideKinematics._revolute_position): every carrier point
+    turns rigidly about the fixed axis (A, u); Z_G(theta) = c + alpha cos(theta) + beta sin(theta)
+    gives theta = atan2(beta, alpha) +- acos((Z_G - c) / hypot(alpha, beta)), the root nearest to the
+    angle of the start s (in place).  G, G', G'' turned by it solve eq. (19); the carrier points follow
+    from eq. (20), the frame with its derivatives for eq. (39).  Returns (status, closure)."""
+    ap = p3[o[42]]
+    u = p3[o[43]]
+    sd = p3[o[15]:o[15] + 3]
+    r = np.empty(3)
+    for i in range(3):
+        r[i] = sd[0, i] - ap[i]
+    rp = r[0] * u[0] + r[1] * u[1] + r[2] * u[2]
+    perp = np.empty(3)
+    for i in range(3):
+        perp[i] = r[i] - rp * u[i]
+    wz = u[0] * perp[1] - u[1] * perp[0]
+    c, alpha, beta = ap[2] + rp * u[2], perp[2], wz
+    h = math.hypot(alpha, beta)
+    x = (z - c) / h
+    if not (-1.0 <= x <= 1.0):
+        return REVOLUTE_REACH, math.inf
+    g = np.empty(3)
+    for i in range(3):
+        g[i] = s[i] - ap[i]
+    cx0 = perp[1] * g[2] - perp[2] * g[1]
+    cx1 = perp[2] * g[0] - perp[0] * g[2]
+    cx2 = perp[0] * g[1] - perp[1] * g[0]
+    prev = math.atan2(cx0 * u[0] + cx1 * u[1] + cx2 * u[2], perp[0] * g[0] + perp[1] * g[1] + perp[2] * g[2])
+    base, off = math.atan2(beta, alpha), math.acos(x)
+    c1, c2 = base + off, base - off
+    theta = c1 if abs(_wrap(c1 - prev)) <= abs(_wrap(c2 - prev)) else c2
+    theta = prev + _wrap(theta - prev)
+    sn, cs = math.sin(theta), 1.0 - math.cos(theta)
+    d = np.empty(3)
+    out = np.empty(3)
+    for q in range(3):
+        for i in range(3):
+            d[i] = sd[q, i] - ap[i]
+        _rotate(u, sn, cs, d, out)
+        for i in range(3):
+            s[3 * q + i] = ap[i] + out[i]
+    s[2] = z                         # Z_G is the imposed coordinate (equal to round-off)
+    _rotate(u, sn, cs, r, out)
+    frame(s, p, a, dp, da, True, v3, m33, m39)
+    for q in range(pi[1]):
+        loc = p3[o[1] + q]
+        for i in range(3):
+            cpts[q, i] = p[i] + (a[i, 0] * loc[0] + a[i, 1] * loc[1] + a[i, 2] * loc[2])
+    tri = p3[o[14]]
+    for r_ in range(8):
+        res[r_] = 0.0
+    for q in range(3):
+        i0, i1 = (6, 3) if q == 0 else ((6, 0) if q == 1 else (3, 0))
+        acc = 0.0
+        for i in range(3):
+            dd = s[i0 + i] - s[i1 + i]
+            acc += dd * dd
+        res[q] = acc - tri[q]
+    res[3] = (ap[2] + out[2]) - z
+    return OK, _closure(res, ps, o)
+
+
+@njit(cache=True)
 def _continue(z, start, step_mm, s, p3, ps, pi, o, res, jac, cpts, p, a, dp, da):
+    """SideKinematics._continue: Newton at intermediate heights when the jump exceeds step_mm (the
+    revolute carrier: its closed form at each of them, each root nearest to the last)."""
     v3 = np.empty((9, 3))
     m33 = np.empty((3, 3, 3))
     m39 = np.empty((4, 3, 9))
     m = np.empty((8, 8))
     b = np.empty(8)
     du = np.empty(8)
-    """SideKinematics._continue: Newton at intermediate heights when the jump exceeds step_mm."""
     z0 = start[2]
     gap = z - z0
     n_steps = max(1, int(math.ceil(abs(gap) / step_mm)))
@@ -395,8 +514,12 @@ def _continue(z, start, step_mm, s, p3, ps, pi, o, res, jac, cpts, p, a, dp, da)
     total = 0
     closure = math.inf
     for k in range(1, n_steps + 1):
-        st, it, closure = newton(z0 + gap * k / n_steps, s, p3, ps, pi, o, res, jac, cpts, p, a, dp, da,
-                               v3, m33, m39, m, b, du)
+        if pi[11]:
+            it = 0
+            st, closure = revolute(z0 + gap * k / n_steps, s, p3, ps, pi, o, res, cpts, p, a, dp, da, v3, m33, m39)
+        else:
+            st, it, closure = newton(z0 + gap * k / n_steps, s, p3, ps, pi, o, res, jac, cpts, p, a, dp, da,
+                                     v3, m33, m39, m, b, du)
         total += it
         if st != OK:
             return st, total, closure
@@ -415,20 +538,37 @@ def state(s, p3, ps, pi, o, jac, cpts, p, a, dp, da, phi_prev, ds, pts, spd, phi
     own axes) and rates, the lever angles (phi_out), and kin6 = (axis, d axis, K, dK) with the
     contact point K of eq. (38).  Returns a status."""
     nch, nc, nsr, na, nl = pi[0], pi[1], pi[4], pi[5], pi[6]
-    m = np.empty((8, 8))
-    b = np.empty(8)
-    x = np.empty(8)
-    for r in range(8):
-        b[r] = -jac[r, 2]
+    if pi[11]:
+        # the revolute carrier (SideKinematics._revolute_speeds): eq. (39) reduces to
+        # dtheta/dZ_G = 1 / (u x (G - A))_z, and dX/dZ_G = dtheta/dZ_G u x (X - A)
+        ap = p3[o[42]]
+        u = p3[o[43]]
+        g0, g1, g2 = s[0] - ap[0], s[1] - ap[1], s[2] - ap[2]
+        dz = u[0] * g1 - u[1] * g0
+        if abs(dz) < 1e-12 * math.sqrt(g0 * g0 + g1 * g1 + g2 * g2):
+            return SINGULAR
+        rate = 1.0 / dz
+        for q in range(3):
+            x0, x1, x2 = s[3 * q] - ap[0], s[3 * q + 1] - ap[1], s[3 * q + 2] - ap[2]
+            ds[3 * q] = rate * (u[1] * x2 - u[2] * x1)
+            ds[3 * q + 1] = rate * (u[2] * x0 - u[0] * x2)
+            ds[3 * q + 2] = rate * (u[0] * x1 - u[1] * x0)
+        ds[2] = 1.0
+    else:
+        m = np.empty((8, 8))
+        b = np.empty(8)
+        x = np.empty(8)
+        for r in range(8):
+            b[r] = -jac[r, 2]
+            for c in range(8):
+                m[r, c] = jac[r, _UNK[c]]
+        if not lu_solve(m, b, x):
+            return SINGULAR
+        for i in range(9):
+            ds[i] = 0.0
+        ds[2] = 1.0
         for c in range(8):
-            m[r, c] = jac[r, _UNK[c]]
-    if not lu_solve(m, b, x):
-        return SINGULAR
-    for i in range(9):
-        ds[i] = 0.0
-    ds[2] = 1.0
-    for c in range(8):
-        ds[_UNK[c]] = x[c]
+            ds[_UNK[c]] = x[c]
     dpz = np.zeros(3)
     daz = np.zeros((3, 3))
     for i in range(3):
@@ -497,6 +637,12 @@ def state(s, p3, ps, pi, o, jac, cpts, p, a, dp, da, phi_prev, ds, pts, spd, phi
         spd[ip, 0] = rate * (u[1] * d2 - u[2] * d1)
         spd[ip, 1] = rate * (u[2] * d0 - u[0] * d2)
         spd[ip, 2] = rate * (u[0] * d1 - u[1] * d0)
+    # points on SS links with a universal joint (analytic/kinematics._LinkData): before the levers,
+    # whose drop links may end on them
+    if pi[12]:
+        st = _link_points(p3, ps, pi, o, pts, spd, nch + nc + na + nl)
+        if st != OK:
+            return st
     # levers: W on its circle at the drop-link length from R (SideKinematics._lever)
     for lv in range(nl):
         li = pi[o[34] + lv]
@@ -564,6 +710,99 @@ def state(s, p3, ps, pi, o, jac, cpts, p, a, dp, da, phi_prev, ds, pts, spd, phi
     for i in range(9):
         if not math.isfinite(s[i]) or not math.isfinite(ds[i]):
             return NONFINITE
+    return OK
+
+
+@njit(cache=True)
+def _link_points(p3, ps, pi, o, pts, spd, first):
+    """Every point of every SS link that carries points, and its reduced speed (_LinkData.frame and
+    .points): the link frame X_L = e = unit(M - A), Y_L = unit(v - gamma e), Z_L = X_L x Y_L (built as
+    eq. 25 builds the carrier's) with the link-fixed axis of the universal joint
+    v = (gamma / rho) p_1 + sigma sqrt(1 - gamma^2 / rho^2) p_2 in the plane normal to the joint's
+    chassis-fixed axis u; a link point is r_S = r_A + A_L [r_S]_L (eq. 20), its speed dA_L [r_S]_L
+    by the chain rule from dM/dZ_G.  Link points fill the point table from row ``first``."""
+    nch, nlk, nlp = pi[0], pi[12], pi[13]
+    w = np.empty(3)
+    e = np.empty(3)
+    dew = np.empty((3, 3))
+    q = np.empty(3)
+    p1 = np.empty(3)
+    dp1q = np.empty((3, 3))
+    y = np.empty(3)
+    dyw = np.empty((3, 3))
+    al = np.empty((3, 3))
+    dal = np.empty((3, 3))
+    de = np.empty(3)
+    dq = np.empty(3)
+    dp1 = np.empty(3)
+    dv = np.empty(3)
+    dy = np.empty(3)
+    for lk in range(nlk):
+        anc = p3[o[44] + lk]
+        u = p3[o[45] + lk]
+        gamma = ps[o[47] + lk]
+        sigma = ps[o[48] + lk]
+        mi = nch + pi[o[49] + lk]
+        for i in range(3):
+            w[i] = pts[mi, i] - anc[i]
+        _unit_jac(w, e, dew)
+        eu = e[0] * u[0] + e[1] * u[1] + e[2] * u[2]
+        for i in range(3):
+            q[i] = e[i] - eu * u[i]
+        rho = _unit_jac(q, p1, dp1q)
+        p2_0 = u[1] * p1[2] - u[2] * p1[1]
+        p2_1 = u[2] * p1[0] - u[0] * p1[2]
+        p2_2 = u[0] * p1[1] - u[1] * p1[0]
+        c = gamma / rho
+        s2 = 1.0 - c * c
+        if s2 <= 0.0:
+            return LINK_DEAD
+        sn = sigma * math.sqrt(s2)
+        w[0] = (c * p1[0] + sn * p2_0) - gamma * e[0]
+        w[1] = (c * p1[1] + sn * p2_1) - gamma * e[1]
+        w[2] = (c * p1[2] + sn * p2_2) - gamma * e[2]
+        _unit_jac(w, y, dyw)
+        for i in range(3):
+            al[i, 0] = e[i]
+            al[i, 1] = y[i]
+        al[0, 2] = e[1] * y[2] - e[2] * y[1]
+        al[1, 2] = e[2] * y[0] - e[0] * y[2]
+        al[2, 2] = e[0] * y[1] - e[1] * y[0]
+        # the derivatives along Z_G
+        for i in range(3):
+            de[i] = dew[i, 0] * spd[mi, 0] + dew[i, 1] * spd[mi, 1] + dew[i, 2] * spd[mi, 2]
+        deu = de[0] * u[0] + de[1] * u[1] + de[2] * u[2]
+        for i in range(3):
+            dq[i] = de[i] - deu * u[i]
+        for i in range(3):
+            dp1[i] = dp1q[i, 0] * dq[0] + dp1q[i, 1] * dq[1] + dp1q[i, 2] * dq[2]
+        drho = p1[0] * dq[0] + p1[1] * dq[1] + p1[2] * dq[2]
+        dc = -gamma * drho / (rho * rho)
+        dsn = -c * dc / sn
+        ux0 = u[1] * dp1[2] - u[2] * dp1[1]
+        ux1 = u[2] * dp1[0] - u[0] * dp1[2]
+        ux2 = u[0] * dp1[1] - u[1] * dp1[0]
+        dv[0] = ((dc * p1[0] + c * dp1[0]) + dsn * p2_0) + sn * ux0
+        dv[1] = ((dc * p1[1] + c * dp1[1]) + dsn * p2_1) + sn * ux1
+        dv[2] = ((dc * p1[2] + c * dp1[2]) + dsn * p2_2) + sn * ux2
+        for i in range(3):
+            w[i] = dv[i] - gamma * de[i]
+        for i in range(3):
+            dy[i] = dyw[i, 0] * w[0] + dyw[i, 1] * w[1] + dyw[i, 2] * w[2]
+        for i in range(3):
+            dal[i, 0] = de[i]
+            dal[i, 1] = dy[i]
+        dal[0, 2] = (de[1] * y[2] - de[2] * y[1]) + (e[1] * dy[2] - e[2] * dy[1])
+        dal[1, 2] = (de[2] * y[0] - de[0] * y[2]) + (e[2] * dy[0] - e[0] * dy[2])
+        dal[2, 2] = (de[0] * y[1] - de[1] * y[0]) + (e[0] * dy[1] - e[1] * dy[0])
+        for k in range(nlp):
+            if pi[o[50] + k] != lk:
+                continue
+            x = p3[o[46] + k]
+            ip = first + k
+            for i in range(3):
+                pts[ip, i] = anc[i] + (al[i, 0] * x[0] + al[i, 1] * x[1] + al[i, 2] * x[2])
+                spd[ip, i] = dal[i, 0] * x[0] + dal[i, 1] * x[1] + dal[i, 2] * x[2]
     return OK
 
 
@@ -648,7 +887,7 @@ def work_buffers(pi):
     """The scratch arrays of one position analysis, sized from the layout ``pi``: s, ds (9), the
     point table and its speeds (n, 3), lever angles, rotations and their rates, kin6 (4, 3)."""
     nch, nc, nsr, na, nl = pi[0], pi[1], pi[4], pi[5], pi[6]
-    npt = nch + nc + na + nl
+    npt = nch + nc + na + nl + pi[13]
     nr = max(nsr + nl, 1)
     return (np.empty(9), np.empty(9), np.empty((npt, 3)), np.empty((npt, 3)), np.empty(max(nl, 1)),
             np.empty(nr), np.empty(nr), np.empty((4, 3)))

@@ -7,10 +7,11 @@ position analysis in the kernel.  It answers what the solver's hot paths need: t
 analytic/virtual_work.Columns at any Z_G (one or many), as a function of Z_G and the model alone
 (every analysis starts from the set-up's nearest anchor, as the reference does).
 
-The kernel knows the chain types SR, SS and strut (eq. 40-41), points carried by SR arms, and
-anti-roll-bar levers driven by a drop link.  :func:`supported` says whether a model uses only
-those; a model with anything else (e.g. new chain types) is left to the reference implementation
-(the solver falls back to analytic/kinematics.py).
+The kernel knows the chain types SR, SS and strut (eq. 40-41), points carried by SR arms and by SS
+links with a universal joint (``link_points``), the carriers joined to the body (``carrier_spherical``:
+three more rows of eq. 19; ``carrier_revolute``: the closed form), and anti-roll-bar levers driven by
+a drop link.  :func:`supported` says whether a model uses only those; a model with anything else
+is left to the reference implementation (the solver falls back to analytic/kinematics.py).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import dataclasses
 import numpy as np
 
 from comparison.core.errors import AssemblyError, ModelError
-from comparison.core.model import Chain, Lever, SuspensionModel
+from comparison.core.model import REVOLUTE_CHAIN_TYPES, Chain, Lever, SuspensionModel
 
 from ..kinematics import (
     ASSEMBLY_EDGE_MM,
@@ -30,12 +31,14 @@ from ..kinematics import (
 )
 from . import _position as K
 
-_CHAIN_FIELDS = {"name", "type", "chassis_points", "carrier_point", "arm_points"}
+_CHAIN_FIELDS = {"name", "type", "chassis_points", "carrier_point", "arm_points", "link_points", "universal_axes"}
 _LEVER_FIELDS = {"name", "pivot", "axis", "end", "link_name", "link_point"}
-KNOWN_CHAINS = ("SR", "SS", "strut")
+KNOWN_CHAINS = ("SR", "SS", "strut", "carrier_revolute", "carrier_spherical")
 MAX_ANCHORS = 256
 _MESSAGES = {K.NO_ASSEMBLY: "the mechanism does not assemble", K.SINGULAR: "eq. (19) Jacobian is singular (dead point)",
-             K.LEVER: "a drop link cannot reach its lever", K.NONFINITE: "non-finite positions or reduced speeds"}
+             K.LEVER: "a drop link cannot reach its lever", K.NONFINITE: "non-finite positions or reduced speeds",
+             K.LINK_DEAD: "a link reaches the dead point of its universal joint",
+             K.REVOLUTE_REACH: "the revolute carrier cannot reach that height"}
 
 
 def supported(model: SuspensionModel) -> bool:
@@ -50,8 +53,10 @@ def supported(model: SuspensionModel) -> bool:
     if set(model.bodies) - {"chassis", "carrier"}:
         return False
     for c in model.chains:
-        if c.type not in KNOWN_CHAINS or (c.arm_points and c.type != "SR"):
+        if c.type not in KNOWN_CHAINS or (c.arm_points and c.type != "SR") or (c.link_points and c.type != "SS"):
             return False
+    if sum(c.type == "carrier_revolute" for c in model.chains) > 1:
+        return False
     return True
 
 
@@ -78,9 +83,11 @@ class KernelSide:
         self.up_signs, self.lever_axes = geo.up_signs, geo.lever_axes
         chassis = list(geo.chassis_points)
         carrier = geo.carrier_names
-        sr = [c for c in geo.chains if c.type == "SR"]
+        sr = [c for c in geo.chains if c.type in REVOLUTE_CHAIN_TYPES]      # the rotations' chains
         arm = [(ap, i, x0) for i, c in enumerate(sr) for ap, x0 in c.arm_points.items()]
-        names = chassis + carrier + [a[0] for a in arm] + [lv.end for lv in geo.levers]
+        links = [c for c in geo.chains if c.link is not None]
+        lpts = [(lp, i, x) for i, c in enumerate(links) for lp, x in c.link.local.items()]
+        names = chassis + carrier + [a[0] for a in arm] + [lv.end for lv in geo.levers] + [q[0] for q in lpts]
         index: dict[str, int] = {}
         for i, n in enumerate(names):
             index.setdefault(n, i)
@@ -91,10 +98,11 @@ class KernelSide:
             rot_spec = [(0, sr_index[r]) if r in sr_index else (1, lever_index[r]) for r in rotations]
             lines = [(index[a], index[b]) for a, b in line_points]
             cp = index[model.contact_point]
-            links = [index[lv.link_point] for lv in geo.levers]
+            lever_links = [index[lv.link_point] for lv in geo.levers]
         except KeyError as exc:
             raise ModelError(f"model '{model.name}': point or rotation {exc} unknown to the kernel") from exc
         nd, ns = geo._n_dist, len(geo._strut_index)
+        rev = None if geo._revolute is None else geo._revolute[:2]     # (A, u) of the revolute carrier
         z3 = np.zeros((0, 3))
 
         def block(rows):
@@ -107,13 +115,20 @@ class KernelSide:
             block([a[2] for a in arm]),
             block([lv.centre for lv in geo.levers]), block([lv.e1 for lv in geo.levers]),
             block([lv.e2 for lv in geo.levers]), block([lv.axis for lv in geo.levers]),
-            geo.spindle_local.reshape(1, 3), geo.tri2.reshape(1, 3), geo.s_design.reshape(3, 3)])
+            geo.spindle_local.reshape(1, 3), geo.tri2.reshape(1, 3), geo.s_design.reshape(3, 3),
+            block(geo._ball_local), block(geo._ball_chassis),
+            block([] if rev is None else [rev[0], rev[1]]),
+            block([c.link.anchor for c in links]), block([c.link.u for c in links]), block([q[2] for q in lpts])])
         ps = np.concatenate([geo._dist_l2, geo.row_scale, [lv.radius for lv in geo.levers],
-                             [lv.link_length for lv in geo.levers], [geo.wheel_radius, geo.closure_tol_mm]])
-        header = [len(chassis), len(carrier), nd, ns, len(sr), len(arm), len(geo.levers), len(lines), len(rot_spec), cp]
+                             [lv.link_length for lv in geo.levers], [geo.wheel_radius, geo.closure_tol_mm],
+                             [c.link.gamma for c in links], [c.link.sigma for c in links]])
+        header = [len(chassis), len(carrier), nd, ns, len(sr), len(arm), len(geo.levers), len(lines), len(rot_spec), cp,
+                  len(geo._ball_local), int(rev is not None), len(links), len(lpts)]
+        assert len(header) == K.HEADER
         pi = np.concatenate([header, geo._dist_index, geo._strut_index, [c.carrier_index for c in sr],
-                             [a[1] for a in arm], links, [ln[0] for ln in lines], [ln[1] for ln in lines],
-                             [r[0] for r in rot_spec], [r[1] for r in rot_spec]]).astype(np.int64)
+                             [a[1] for a in arm], lever_links, [ln[0] for ln in lines], [ln[1] for ln in lines],
+                             [r[0] for r in rot_spec], [r[1] for r in rot_spec],
+                             [c.carrier_index for c in links], [q[1] for q in lpts]]).astype(np.int64)
         self.p3, self.ps, self.pi = np.ascontiguousarray(p3), np.ascontiguousarray(ps, dtype=float), pi
         self.n_points, self.n_levers = len(names), len(geo.levers)
         self.n_rot = len(sr) + len(geo.levers)

@@ -77,12 +77,13 @@ CHORD_MAX_CLOSURE_MM = 1e-2
 # Larger jumps in Z_G are taken in steps of this size so Newton stays on the assembly branch.
 CONTINUATION_STEP_MM = 20.0
 RETRY_STEP_MM = 2.0
-# The range where the mechanism assembles is searched from design outward up to this many travel
-# widths (at most ASSEMBLY_SEARCH_MAX_MM) beyond each end of the travel (a sane bound: the loading
-# path may leave the travel while the mechanism assembles; far beyond it nothing is asked), and its
-# ends located by bisection to ASSEMBLY_EDGE_MM.
-ASSEMBLY_SEARCH_TRAVELS = 1.0
-ASSEMBLY_SEARCH_MAX_MM = 100.0
+# The range where the mechanism assembles is searched from design outward as far as its chains reach
+# (:meth:`SideKinematics.chain_reach_mm`: beyond it no chain can close, so the search bound is never
+# taken for an end of assembly that is not one -- the loading path may leave the travel by far, and
+# the engines follow it there), and its ends located by bisection to ASSEMBLY_EDGE_MM.  A search
+# bound is kept this far inside the reach: at the reach itself a chain is stretched straight (a dead
+# point), which the bisection locates from the assembled side.
+ASSEMBLY_REACH_MARGIN_MM = 1e-3
 ASSEMBLY_EDGE_MM = 1e-6
 # A march step whose move differs from the trapezoid rule on its end speeds by more than this
 # fraction of the step (times 1 + the larger speed) has jumped to another assembly branch.
@@ -420,6 +421,13 @@ class SideKinematics:
             self.levers.append(_LeverData(lv.name, lv.end, lv.link_point, piv, u, centre, e1, _cross(u, e1),
                                           rad, link, up_sign(u, centre, w, f"lever '{lv.name}'")))
 
+        # where the assembly range is searched (see ASSEMBLY_REACH_MARGIN_MM)
+        r_lo, r_hi = self.chain_reach_mm(model, pts)
+        design = float(self.s_design[2])
+        lo, hi = self.travel
+        self.search_bounds_mm = (min(lo, design, r_lo + ASSEMBLY_REACH_MARGIN_MM),
+                                 max(hi, design, r_hi - ASSEMBLY_REACH_MARGIN_MM))
+
         # closure tolerance of this model's coordinates (tolerances.closure_mm)
         self.coordinate_scale_mm = float(max(np.max(np.abs(p)) for p in pts.values()))
         self.closure_tol_mm = closure_mm(self.coordinate_scale_mm)
@@ -443,6 +451,26 @@ class SideKinematics:
         self._anchors = [(self.design_state.s, self.design_state.ds, dict(self._last_lever_phi))]
         self.assembly_range_mm = self._assembly_range()
         self._restore(self._anchors[0])
+
+    @staticmethod
+    def chain_reach_mm(model: SuspensionModel, pts: dict[str, np.ndarray]) -> tuple[float, float]:
+        """Heights of the wheel centre G beyond which some chain cannot close (mm): a chassis point q
+        held at a fixed distance from a carrier point M (SR: both axis points, SS: its chassis point,
+        eq. 19) bounds |G - q| <= |G - M| + |M - q| (the carrier is rigid), so Z_G lies within
+        q_z -+ that sum; a carrier joint's chassis points are fixed to the carrier too, |G - q| is
+        constant.  A strut (eq. 40-41) slides and bounds nothing.  The tightest bounds of all chains."""
+        g = pts[model.wheel_centre]
+        lo, hi = -math.inf, math.inf
+        for c in model.chains:
+            if c.type == "strut":
+                continue
+            m = pts[c.carrier_point]
+            for name in c.chassis_points:
+                q = pts[name]
+                r = float(np.linalg.norm(g - q)) if c.type in CARRIER_JOINT_TYPES else \
+                    float(np.linalg.norm(g - m) + np.linalg.norm(m - q))
+                lo, hi = max(lo, float(q[2]) - r), min(hi, float(q[2]) + r)
+        return lo, hi
 
     # -- carriers joined to the body (carrier_revolute, carrier_spherical) ---------------------
     @staticmethod
@@ -526,16 +554,13 @@ class SideKinematics:
 
     def _assembly_range(self) -> tuple[float, float]:
         """The range of Z_G around design where the mechanism assembles (one branch, reached by
-        continuation from design), searched outward up to ASSEMBLY_SEARCH_TRAVELS travel widths
-        beyond the travel.  Each march step starts from the last assembled position; a failed
+        continuation from design), searched outward to the search bounds (the chains' reach,
+        :meth:`chain_reach_mm`).  Each march step starts from the last assembled position; a failed
         step (no assembly, or a jump to another branch) is halved, so the end is bracketed and
         bisected to ASSEMBLY_EDGE_MM from the assembled side.  The positions reached are kept as anchors, so that any later solve
         starts close to its answer on the design's branch."""
-        lo, hi = self.travel
-        width = min(ASSEMBLY_SEARCH_TRAVELS * (hi - lo), ASSEMBLY_SEARCH_MAX_MM)
         design = float(self.s_design[2])
         ends = []
-        self.search_bounds_mm = (min(lo, design) - width, max(hi, design) + width)
         for bound in self.search_bounds_mm:
             sign = 1.0 if bound > design else -1.0
             good, anchor, h = design, self._anchors[0], CONTINUATION_STEP_MM

@@ -17,6 +17,7 @@ is left to the reference implementation (the solver falls back to analytic/kinem
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -25,8 +26,7 @@ from comparison.core.model import REVOLUTE_CHAIN_TYPES, Chain, Lever, Suspension
 
 from ..kinematics import (
     ASSEMBLY_EDGE_MM,
-    ASSEMBLY_SEARCH_MAX_MM,
-    ASSEMBLY_SEARCH_TRAVELS,
+    CONTINUATION_STEP_MM,
     SideKinematics,
 )
 from . import _position as K
@@ -34,7 +34,6 @@ from . import _position as K
 _CHAIN_FIELDS = {"name", "type", "chassis_points", "carrier_point", "arm_points", "link_points", "universal_axes"}
 _LEVER_FIELDS = {"name", "pivot", "axis", "end", "link_name", "link_point"}
 KNOWN_CHAINS = ("SR", "SS", "strut", "carrier_revolute", "carrier_spherical")
-MAX_ANCHORS = 256
 _MESSAGES = {K.NO_ASSEMBLY: "the mechanism does not assemble", K.SINGULAR: "eq. (19) Jacobian is singular (dead point)",
              K.LEVER: "a drop link cannot reach its lever", K.NONFINITE: "non-finite positions or reduced speeds",
              K.LINK_DEAD: "a link reaches the dead point of its universal joint",
@@ -148,12 +147,12 @@ class KernelSide:
             raise ModelError(f"model '{self.model.name}', {self.side} side: the mechanism does not assemble at its "
                              f"design position Z_G = {self.s_design[2]:.6g} mm: "
                              f"{status_error(self.side, float(self.s_design[2]), st)}")
-        lo, hi = self.travel
-        width = min(ASSEMBLY_SEARCH_TRAVELS * (hi - lo), ASSEMBLY_SEARCH_MAX_MM)
-        design = float(self.s_design[2])
-        self.search_bounds_mm = (min(lo, design) - width, max(hi, design) + width)
-        anc_s, anc_ds = np.empty((MAX_ANCHORS, 9)), np.empty((MAX_ANCHORS, 9))
-        anc_phi = np.empty((MAX_ANCHORS, max(self.n_levers, 1)))
+        self.search_bounds_mm = geo.search_bounds_mm      # the chains' reach (SideKinematics.chain_reach_mm)
+        # an anchor is kept every >= half a continuation step, and at each end: this many at most
+        b_lo, b_hi = self.search_bounds_mm
+        cap = int(math.ceil((b_hi - b_lo) / (0.5 * CONTINUATION_STEP_MM))) + 4
+        anc_s, anc_ds = np.empty((cap, 9)), np.empty((cap, 9))
+        anc_phi = np.empty((cap, max(self.n_levers, 1)))
         a_lo, a_hi, n = K.assembly_march(s.copy(), ds.copy(), phi.copy(), self.search_bounds_mm[0],
                                          self.search_bounds_mm[1], ASSEMBLY_EDGE_MM, self.p3, self.ps, self.pi,
                                          anc_s, anc_ds, anc_phi)

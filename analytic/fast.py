@@ -39,6 +39,10 @@ from comparison.core.tolerances import KINEMATIC_TABLE_TOL as TABLE_TOL  # deriv
 START_DEGREE = 48
 MAX_DEGREE = 384
 EDGE_MARGIN_MM = 1.0
+# The tables reach this many travel widths (at most EXTENSION_MAX_MM) beyond the travel, where the
+# assembly range allows (the loading path rarely goes farther; the exact analysis serves it there).
+EXTENSION_TRAVELS = 1.0
+EXTENSION_MAX_MM = 100.0
 MAX_ITERATIONS = 60
 MAX_STEP_MM = 15.0
 # solve_batch on the kernel works in chunks of at most this many cases, on batch_threads() threads
@@ -148,14 +152,18 @@ class SideTable:
 
 
 def extension_ranges(kin, travel: tuple[float, float]) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
-    """The parts of the range where the mechanism assembles below and above the travel, less
-    EDGE_MARGIN_MM at an end where it stops assembling (the kinematics have a square-root branch
-    point there, which no series of moderate degree resolves; the exact analysis serves it)."""
+    """The parts of the range where the mechanism assembles below and above the travel, at most
+    EXTENSION_TRAVELS travel widths (at most EXTENSION_MAX_MM) beyond it, less EDGE_MARGIN_MM at an
+    end where it stops assembling (the kinematics have a square-root branch point there, which no
+    series of moderate degree resolves; the exact analysis serves it, and everything farther)."""
     a_lo, a_hi = kin.assembly_range_mm
     lo, hi = travel
     b_lo, b_hi = kin.search_bounds_mm        # where the search stopped without an edge
-    below = (a_lo + (EDGE_MARGIN_MM if a_lo > b_lo else 0.0), lo)
-    above = (hi, a_hi - (EDGE_MARGIN_MM if a_hi < b_hi else 0.0))
+    t_lo, t_hi = kin.travel
+    design = float(kin.s_design[2])
+    width = min(EXTENSION_TRAVELS * (t_hi - t_lo), EXTENSION_MAX_MM)
+    below = (max(min(t_lo, design) - width, a_lo + (EDGE_MARGIN_MM if a_lo > b_lo else 0.0)), lo)
+    above = (hi, min(max(t_hi, design) + width, a_hi - (EDGE_MARGIN_MM if a_hi < b_hi else 0.0)))
     return (below if below[1] - below[0] > EDGE_MARGIN_MM else None,
             above if above[1] - above[0] > EDGE_MARGIN_MM else None)
 

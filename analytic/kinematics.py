@@ -301,8 +301,16 @@ class SideKinematics:
         self.model = model
         self.side = side
         geo = model.side(side)
-        pts = geo.points
-        self.chassis_points = {p: pts[p] for p in model.bodies["chassis"]}
+        # Every coordinate of the analysis is taken relative to a local origin, the design wheel
+        # centre (issue 16): the frame of eq. (21)-(25) is built from G, G', G'' a few tens of mm
+        # apart, so an ulp of their coordinates is amplified by the lever of the farthest carrier
+        # point (K: ~5x); relative to G the coordinates are ~4x smaller and so is their ulp.  Global
+        # coordinates (KinematicState, assembly_range_mm, solve's Z_G) are local + origin, added once.
+        self.origin = np.array(geo.points[model.wheel_centre], dtype=float)
+        self._origin9 = np.tile(self.origin, 3)
+        pts = {p: x - self.origin for p, x in geo.points.items()}
+        self.chassis_points = {p: geo.points[p] for p in model.bodies["chassis"]}
+        self._chassis_local = {p: pts[p] for p in model.bodies["chassis"]}
         self._chassis_speeds = {p: _frozen_zero() for p in model.bodies["chassis"]}
         self.wheel_radius = model.wheel_radius_mm
         self.travel = model.travel_z_g_mm
@@ -326,12 +334,13 @@ class SideKinematics:
             raise ModelError("no carrier guidance point is at least 1 mm off the spindle axis and off the "
                              "wheel-centre plane; the carrier frame G, G', G'' (Figure 4) cannot be built")
         self.reference_point = ref
-        self.s_design = np.concatenate([g, g1, g2])
+        self._s_local = np.concatenate([g, g1, g2])          # design s, local (the analysis' own)
+        self.s_design = self._s_local + self._origin9         # and global
         # Rigid triangle G G' G'' (first three rows of eq. 19)
         self.tri2 = np.array([(g2 - g1) @ (g2 - g1), (g2 - g) @ (g2 - g), (g1 - g) @ (g1 - g)])
 
         # eq. (20): local coordinates of every carrier point in the design frame
-        p0, a0, _, _ = carrier_frame(self.s_design)
+        p0, a0, _, _ = carrier_frame(self._s_local)
         self.carrier_names = list(model.bodies["carrier"])
         self.carrier_local = np.array([a0.T @ (pts[n] - p0) for n in self.carrier_names])
         self.spindle_local = a0.T @ axis
@@ -422,14 +431,14 @@ class SideKinematics:
                                           rad, link, up_sign(u, centre, w, f"lever '{lv.name}'")))
 
         # where the assembly range is searched (see ASSEMBLY_REACH_MARGIN_MM)
-        r_lo, r_hi = self.chain_reach_mm(model, pts)
+        r_lo, r_hi = self.chain_reach_mm(model, geo.points)
         design = float(self.s_design[2])
         lo, hi = self.travel
         self.search_bounds_mm = (min(lo, design, r_lo + ASSEMBLY_REACH_MARGIN_MM),
                                  max(hi, design, r_hi - ASSEMBLY_REACH_MARGIN_MM))
 
         # closure tolerance of this model's coordinates (tolerances.closure_mm)
-        self.coordinate_scale_mm = float(max(np.max(np.abs(p)) for p in pts.values()))
+        self.coordinate_scale_mm = float(max(np.max(np.abs(p)) for p in geo.points.values()))
         self.closure_tol_mm = closure_mm(self.coordinate_scale_mm)
         self.up_signs = {c.name: c.up_sign for c in self.chains if c.type in REVOLUTE_CHAIN_TYPES}
         self.up_signs |= {lv.name: lv.up_sign for lv in self.levers}
@@ -437,7 +446,7 @@ class SideKinematics:
         if not setup:
             return
 
-        self._last_s = self.s_design.copy()
+        self._last_s = self._s_local.copy()
         self._last_ds = np.zeros(9)
         self._frozen_jac = None           # Jacobian (unknown columns) at the last solution
         self._last_lever_phi = {lv.name: 0.0 for lv in self.levers}
@@ -448,7 +457,7 @@ class SideKinematics:
         except AssemblyError as exc:
             raise ModelError(f"model '{model.name}', {side} side: the mechanism does not assemble at its design "
                              f"position Z_G = {self.s_design[2]:.6g} mm: {exc}") from exc
-        self._anchors = [(self.design_state.s, self.design_state.ds, dict(self._last_lever_phi))]
+        self._anchors = [(self._last_s, self.design_state.ds, dict(self._last_lever_phi))]
         self.assembly_range_mm = self._assembly_range()
         self._restore(self._anchors[0])
 
@@ -497,7 +506,7 @@ class SideKinematics:
             u = u / np.linalg.norm(u)
             cd.axis, cd.r0_perp = u, (m - ch[0]) - ((m - ch[0]) @ u) * u
             cd.up_sign = up_sign(u, ch[0], m, f"chain '{c.name}'")
-            self._revolute = (ch[0], u, self.s_design.copy())
+            self._revolute = (ch[0], u, self._s_local.copy())
             return []
         return [(a0.T @ (ch[0] - p0), ch[0])]
 
@@ -520,8 +529,9 @@ class SideKinematics:
         h = math.hypot(alpha, beta)
         x = (z_g - c) / h
         if not -1.0 <= x <= 1.0:
-            raise AssemblyError(f"{self.side} side: the revolute carrier cannot reach Z_G = {z_g} mm (its wheel "
-                                f"centre turns between {c - h:.6g} and {c + h:.6g} mm)")
+            oz = self.origin[2]
+            raise AssemblyError(f"{self.side} side: the revolute carrier cannot reach Z_G = {z_g + oz:.9g} mm (its "
+                                f"wheel centre turns between {c - h + oz:.6g} and {c + h + oz:.6g} mm)")
         g = s0[0:3] - a_pt
         prev = math.atan2(_cross(r_perp, g) @ u, r_perp @ g)
         base, off = math.atan2(beta, alpha), math.acos(x)
@@ -545,7 +555,8 @@ class SideKinematics:
         a_pt, u, _ = self._revolute
         dz = _cross(u, s[0:3] - a_pt)[2]
         if abs(dz) < 1e-12 * math.sqrt((s[0:3] - a_pt) @ (s[0:3] - a_pt)):
-            raise AssemblyError(f"{self.side} side: the revolute carrier is at a dead point at Z_G = {s[2]} mm "
+            raise AssemblyError(f"{self.side} side: the revolute carrier is at a dead point at Z_G = "
+                                f"{s[2] + self.origin[2]:.9g} mm "
                                 "(the wheel centre moves horizontally)")
         rate = 1.0 / dz
         ds = np.concatenate([rate * _cross(u, s[3 * k:3 * k + 3] - a_pt) for k in range(3)])
@@ -559,33 +570,36 @@ class SideKinematics:
         step (no assembly, or a jump to another branch) is halved, so the end is bracketed and
         bisected to ASSEMBLY_EDGE_MM from the assembled side.  The positions reached are kept as anchors, so that any later solve
         starts close to its answer on the design's branch."""
-        design = float(self.s_design[2])
+        oz = float(self.origin[2])
+        design = float(self._s_local[2])          # the march runs in local heights (Z_G - origin_z)
         ends = []
-        for bound in self.search_bounds_mm:
+        for bound_g in self.search_bounds_mm:
+            bound = bound_g - oz
             sign = 1.0 if bound > design else -1.0
             good, anchor, h = design, self._anchors[0], CONTINUATION_STEP_MM
             while h >= ASSEMBLY_EDGE_MM and good != bound:
                 z = bound if abs(bound - good) <= h else good + sign * h
                 self._restore(anchor)
                 try:
-                    st = self.solve(float(z), check_travel=False, use_anchors=False, retry=False)
+                    st = self._solve(float(z), float(z) + oz, None, use_anchors=False, retry=False)
                 except AssemblyError:
                     h *= 0.5          # the march halves its own step: no retry inside solve
                     continue
                 # the step must stay on the branch: past a fold Newton may land on another assembly
                 # branch; the move must match the reduced speeds at both ends (trapezoid rule)
                 step = float(z) - good
-                miss = float(np.max(np.abs(st.s - anchor[0] - 0.5 * step * (anchor[1] + st.ds))))
+                s = self._last_s
+                miss = float(np.max(np.abs(s - anchor[0] - 0.5 * step * (anchor[1] + st.ds))))
                 speed = max(np.max(np.abs(anchor[1])), np.max(np.abs(st.ds)))
                 if miss > BRANCH_MISS_FRACTION * abs(step) * (1.0 + speed):
                     h *= 0.5
                     continue
-                anchor = (st.s, st.ds, dict(self._last_lever_phi))
+                anchor = (s, st.ds, dict(self._last_lever_phi))
                 if abs(z - self._anchors[-1][0][2]) >= 0.5 * CONTINUATION_STEP_MM or z == bound:
                     self._anchors.append(anchor)
                 good, h = float(z), min(2.0 * h, CONTINUATION_STEP_MM)
             ends.append(good)
-        return (min(ends), max(ends))
+        return (min(ends) + oz, max(ends) + oz)
 
     def _restore(self, anchor) -> None:
         self._last_s, self._last_ds, phis = anchor[0].copy(), anchor[1].copy(), anchor[2]
@@ -639,8 +653,8 @@ class SideKinematics:
             jac[self._ball_rows] = (dp[None] + np.einsum("rj,ijk->rik", self._ball_local, da)).reshape(-1, 9)
         return res, jac, pts, (p, a, dp, da)
 
-    def _newton(self, z_g: float, s0: np.ndarray):
-        """Newton-Kantorovich on eq. (19) at Z_G = z_g from s0; returns the solution, the
+    def _newton(self, z: float, s0: np.ndarray):
+        """Newton-Kantorovich on eq. (19) at the local height z (Z_G - origin_z) from s0 (local); returns the solution, the
         iteration count and the full evaluation (residuals, Jacobian, frame) at the solution,
         which also serves the reduced speeds of eq. (39).
 
@@ -652,9 +666,10 @@ class SideKinematics:
         residual counterpart of the paper's step test (eq. 29-30), relative to the size of the
         coordinates."""
         if self._revolute is not None:
-            return self._revolute_position(z_g, s0)
+            return self._revolute_position(z, s0)
         s = s0.copy()
-        s[2] = z_g
+        s[2] = z
+        z_g = f"{z + self.origin[2]:.9g}"          # for the messages
         jac_u = self._frozen_jac
         res = None
         previous = best = math.inf
@@ -715,26 +730,31 @@ class SideKinematics:
         if not a_lo <= z_g <= a_hi:
             raise AssemblyError(f"{self.side} side: the mechanism does not assemble at Z_G = {z_g:.6g} mm "
                                 f"(it assembles over [{a_lo:.6f}, {a_hi:.6f}] mm)")
+        s0 = None if s0 is None else np.asarray(s0, dtype=float) - self._origin9
+        return self._solve(z_g - float(self.origin[2]), z_g, s0, use_anchors, retry)
+
+    def _solve(self, z: float, z_g: float, s0: np.ndarray | None, use_anchors: bool, retry: bool) -> KinematicState:
+        """:meth:`solve` at the local height z = Z_G - origin_z (s0 local), reported at Z_G = z_g."""
         if s0 is None and use_anchors and self._anchors:
             # start from the set-up's nearest anchor, never from the previous call: the result is
             # then a function of z_g and the model alone, to the last bit (protocol)
-            self._restore(min(self._anchors, key=lambda a: abs(a[0][2] - z_g)))
+            self._restore(min(self._anchors, key=lambda a: abs(a[0][2] - z)))
             self._frozen_jac = None
         if s0 is None:
             # Continuation from the previous position with its tangent (eq. 39) as predictor.
-            gap = z_g - self._last_s[2]
+            gap = z - self._last_s[2]
             start = self._last_s + self._last_ds * gap if abs(gap) <= CONTINUATION_STEP_MM else self._last_s
         else:
             start = s0
         try:
-            s, iters, ev = self._continue(z_g, start)
+            s, iters, ev = self._continue(z, start)
         except AssemblyError:
             if s0 is not None or not retry:
                 raise
             # the predictor (a tangent near a dead point is steep) or the step left the branch:
             # again from the last position itself, in short steps
             self._frozen_jac = None
-            s, iters, ev = self._continue(z_g, self._last_s, RETRY_STEP_MM)
+            s, iters, ev = self._continue(z, self._last_s, RETRY_STEP_MM)
         state = self._state(z_g, s, iters, ev)
         self._last_s, self._last_ds = s, state.ds
         return state
@@ -750,6 +770,8 @@ class SideKinematics:
 
     # -- everything else at a solved position ----------------------------------------------
     def _state(self, z_g: float, s: np.ndarray, iterations: int, ev=None) -> KinematicState:
+        """Everything at the solved local position s (Z_G = z_g): computed relative to the origin,
+        reported in global coordinates (local + origin, once per point)."""
         res, jac, cpts, (p, a, dp, da) = ev if ev is not None else self._residual_jacobian(s)
         # eq. (39): A v = B, the derivative of eq. (19) along Z_G
         if jac is None:
@@ -761,7 +783,7 @@ class SideKinematics:
         dp_dz = dp @ ds
         da_dz = da @ ds                                     # 3x3
         cspeeds = dp_dz + self.carrier_local @ da_dz.T
-        points = dict(self.chassis_points)
+        points = dict(self._chassis_local)
         speeds = dict(self._chassis_speeds)
         for i, n in enumerate(self.carrier_names):
             points[n], speeds[n] = cpts[i], cspeeds[i]
@@ -801,8 +823,12 @@ class SideKinematics:
         k = g - self.wheel_radius * n
         dk = dg - self.wheel_radius * (dn_dv @ dv)
         closure = float(np.max(np.abs(res) / self.row_scale))
-        state = KinematicState(self.side, z_g, s, ds, points, speeds, angles, rates, axis, daxis, k, dk, closure,
-                               iterations, rot_a, rot_r)
+        o = self.origin
+        s_g = s + self._origin9
+        s_g[2] = z_g                          # the imposed coordinate, exactly
+        moving = {n: x + o for n, x in points.items() if n not in self.chassis_points}
+        state = KinematicState(self.side, z_g, s_g, ds, self.chassis_points | moving, speeds, angles, rates, axis,
+                               daxis, k + o, dk, closure, iterations, rot_a, rot_r)
         for name, val in (("positions", s), ("reduced speeds", ds)):
             if not np.all(np.isfinite(val)):
                 raise AssemblyError(f"{self.side} side: non-finite {name} at Z_G = {z_g} mm")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analytic.fast import TABLE_TOL
+from analytic.fast import EXTENSION_MAX_MM, TABLE_TOL
 from comparison.core.errors import TravelRangeError
 from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, FAST_VS_EXACT_MM, RESIDUAL_N
 
@@ -18,6 +18,7 @@ def test_table_is_checked_against_the_position_analysis(analytic):
     kin = analytic.kin.left
     lo, hi = kin.assembly_range_mm
     assert lo < analytic.travel[0] and hi > analytic.travel[1]
+    hi = min(hi, analytic.travel[1] + EXTENSION_MAX_MM)     # as far as the tables reach beyond the travel
     for z in (20.0, 33.3, 111.0, 157.77, 200.0, lo + 5.0, 0.5 * (lo + 20.0), 260.0, hi - 5.0):
         assert fast.tables["left"].covers(z), z
         exact = analytic.cols.row(kin.solve(z, check_travel=False), analytic.model.contact_point)

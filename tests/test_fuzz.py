@@ -181,3 +181,25 @@ def test_formerly_mixed_refusals_are_one_verdict(model_name, seed, case):
         except SuspensionError as exc:
             verdicts[name] = type(exc).__name__
     assert set(verdicts.values()) == {"TravelRangeError"}, verdicts
+
+
+def test_a_search_bound_is_not_an_end_of_assembly():
+    """semi_trailing_arm, seed 500516 (+-30 mm): the zero-load equilibrium lies at 820.9 mm, past the
+    analytic assembly search's old bound (100 mm beyond the travel, 819.9 mm), which it used to take
+    for an end of assembly and refuse the whole model (ModelError).  The search now runs to the
+    chains' reach: the zero-load flow continues, and each load gets the engines' verdict."""
+    model = load_model(ASSETS / "semi_trailing_arm")
+    seed = 500516
+    variant = perturbed(model, seed, AMPLITUDES_MM[seed % len(AMPLITUDES_MM)])
+    solvers = {name: make_solver(name, variant) for name in SOLVERS}
+    zero = solvers["analytic"].zero_load_state().z_mm
+    assert np.all(zero > model.travel_z_g_mm[1] + 100.0)
+    for case, loads in default_loads(variant).items():
+        verdicts = {}
+        for name, solver in solvers.items():
+            try:
+                solver.solve(*loads)
+                verdicts[name] = "answer"
+            except SuspensionError as exc:
+                verdicts[name] = type(exc).__name__
+        assert set(verdicts.values()) == {"TravelRangeError"}, (case, verdicts)

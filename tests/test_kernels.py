@@ -22,7 +22,7 @@ from analytic.equilibrium import AnalyticSolver
 from analytic.fast import FastAnalytic
 from analytic.kernels import _equilibrium as E
 from analytic.kinematics import _UNKNOWN
-from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N, kernel_agreement_mm
+from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N
 from comparison.model import load_model
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -42,7 +42,8 @@ def solvers():
 def _polished_reference_row(solver, side: str, z: float) -> np.ndarray:
     """The reference position analysis at z, one more Newton step of its own eq. (19)."""
     kin = solver.kin.side(side)
-    s = kin.solve(z, check_travel=False).s.copy()
+    kin.solve(z, check_travel=False)
+    s = kin._last_s.copy()                 # the analysis' own (local) coordinates
     res, jac, _, _ = kin._residual_jacobian(s)
     s[_UNKNOWN] += np.linalg.solve(jac[:, _UNKNOWN], -res)
     return solver.cols.row(kin._state(z, s, 0), solver.model.contact_point)
@@ -102,8 +103,8 @@ def _check_positions(pair, sides, n):
         rows, closure = ks.rows(zs)
         assert np.all(closure <= ks.closure_tol_mm)
         expect = np.array([_polished_reference_row(ref, side, z) for z in zs])
-        tol = kernel_agreement_mm(ref.kin.side(side).coordinate_scale_mm)   # 1e-12 mm up to 700 mm
-        assert np.max(np.abs(rows - expect)) <= tol, (m.name, side, np.max(np.abs(rows - expect)))
+        # flat, whatever the coordinates' size (both analyses work relative to a local origin)
+        assert np.max(np.abs(rows - expect)) <= KERNEL_AGREEMENT_MM, (m.name, side, np.max(np.abs(rows - expect)))
 
 
 def test_position_kernel_matches_reference_model(solvers):
@@ -203,14 +204,15 @@ def _cases(model, n_random, seed, n_sweep=11):
     return cases + list(zip(fl, fr))
 
 
-def _check_solves(pair, n_random, seed, methods=("fast", "newton"), newton_cases=None, n_sweep=11):
+def _check_solves(pair, n_random, seed, methods=("fast", "newton"), newton_cases=None, n_sweep=11, cases=None):
     """The rule's answer (no z0) by the kernel solver against the reference solver (kernels=False,
-    the loading path in Python; for ``fast`` on the same tables), both polished to round-off."""
+    the loading path in Python; for ``fast`` on the same tables), both polished to round-off;
+    ``cases`` ((left, right) pairs) replaces the default Table 2 + sweep + random cases."""
     kernel, ref = pair
     ref_fast = AnalyticSolver(kernel.model, kernels=False)
     ref_fast._fast = FastAnalytic(ref_fast, tables=kernel.fast.tables)
     table = _reference_fast(kernel)
-    for i, (left, right) in enumerate(_cases(kernel.model, n_random, seed, n_sweep)):
+    for i, (left, right) in enumerate(cases if cases is not None else _cases(kernel.model, n_random, seed, n_sweep)):
         fl, fr = np.asarray(left, float), np.asarray(right, float)
         for method in methods:
             if method == "newton" and newton_cases is not None and i >= newton_cases:

@@ -98,6 +98,8 @@ def layout(pi):
     k += nlk
     o[46] = k           # link points: link-frame coordinates
     k += nlp
+    o[51] = k           # the local origin (SideKinematics.origin): every other entry is relative to it
+    k += 1
     # ps blocks
     k = 0
     o[20] = k          # distance rows: squared length
@@ -807,17 +809,19 @@ def _link_points(p3, ps, pi, o, pts, spd, first):
 
 
 @njit(cache=True)
-def columns_row(s, pts, spd, rot, rot_rate, kin6, pi, o, row):
+def columns_row(s, pts, spd, rot, rot_rate, kin6, pi, o, row, origin, z_g):
     """The columns of analytic/virtual_work.Columns.row: G, K, dK, Kc, dKc, axis, then (L, dL) per
-    line element, then (rotation, rate) per SR arm and lever."""
+    line element, then (rotation, rate) per SR arm and lever.  Positions are local: the points are
+    reported as local + origin (as SideKinematics._state does), Z_G as the imposed z_g."""
     nch, nsr, nline, nrot, cpi = pi[0], pi[4], pi[7], pi[8], pi[9]
     for i in range(3):
-        row[i] = s[i]
-        row[3 + i] = kin6[2, i]
+        row[i] = s[i] + origin[i]
+        row[3 + i] = kin6[2, i] + origin[i]
         row[6 + i] = kin6[3, i]
-        row[9 + i] = pts[cpi, i]
+        row[9 + i] = pts[cpi, i] + origin[i]
         row[12 + i] = spd[cpi, i]
         row[15 + i] = kin6[0, i]
+    row[2] = z_g
     c = 18
     for e in range(nline):
         ia, ib = pi[o[35] + e], pi[o[36] + e]
@@ -895,16 +899,18 @@ def work_buffers(pi):
 
 @njit(cache=True)
 def rows_at(zs, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, ncols, out, closure):
-    """The columns at every height of ``zs`` (each from its nearest anchor); status of the first
+    """The columns at every height of ``zs`` (global Z_G; each from its nearest anchor); status of the first
     failure (its index in the second entry), else (OK, -1)."""
     s, ds, pts, spd, phi, rot, rr, kin6 = work_buffers(pi)
     o = layout(pi)
+    origin = p3[o[51]]
     for j in range(zs.shape[0]):
-        st, _, c = solve_anchored(zs[j], anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, s, ds, pts, spd, phi, rot, rr, kin6)
+        st, _, c = solve_anchored(zs[j] - origin[2], anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, s, ds, pts, spd, phi,
+                                  rot, rr, kin6)
         if st != OK:
             return st, j
         closure[j] = c
-        columns_row(s, pts, spd, rot, rr, kin6, pi, o, out[j])
+        columns_row(s, pts, spd, rot, rr, kin6, pi, o, out[j], origin, zs[j])
     return OK, -1
 
 

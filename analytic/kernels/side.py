@@ -108,16 +108,17 @@ class KernelSide:
             return np.asarray(rows, float).reshape(-1, 3) if len(rows) else z3
 
         p3 = np.concatenate([
-            block([geo.chassis_points[n] for n in chassis]), geo.carrier_local.reshape(-1, 3),
+            block([geo._chassis_local[n] for n in chassis]), geo.carrier_local.reshape(-1, 3),
             block(geo._dist_chassis), block(geo._strut_chassis), block(geo._strut_normals),
             block([c.chassis[0] for c in sr]), block([c.axis for c in sr]), block([c.r0_perp for c in sr]),
             block([a[2] for a in arm]),
             block([lv.centre for lv in geo.levers]), block([lv.e1 for lv in geo.levers]),
             block([lv.e2 for lv in geo.levers]), block([lv.axis for lv in geo.levers]),
-            geo.spindle_local.reshape(1, 3), geo.tri2.reshape(1, 3), geo.s_design.reshape(3, 3),
+            geo.spindle_local.reshape(1, 3), geo.tri2.reshape(1, 3), geo._s_local.reshape(3, 3),
             block(geo._ball_local), block(geo._ball_chassis),
             block([] if rev is None else [rev[0], rev[1]]),
-            block([c.link.anchor for c in links]), block([c.link.u for c in links]), block([q[2] for q in lpts])])
+            block([c.link.anchor for c in links]), block([c.link.u for c in links]), block([q[2] for q in lpts]),
+            geo.origin.reshape(1, 3)])
         ps = np.concatenate([geo._dist_l2, geo.row_scale, [lv.radius for lv in geo.levers],
                              [lv.link_length for lv in geo.levers], [geo.wheel_radius, geo.closure_tol_mm],
                              [c.link.gamma for c in links], [c.link.sigma for c in links]])
@@ -132,7 +133,10 @@ class KernelSide:
         self.n_points, self.n_levers = len(names), len(geo.levers)
         self.n_rot = len(sr) + len(geo.levers)
         self.ncols = 18 + 2 * len(lines) + 2 * len(rot_spec)
-        self.s_design = geo.s_design.copy()
+        self.s_design = geo.s_design.copy()              # global
+        self._s_local = geo._s_local.copy()              # the kernel's own (local) coordinates
+        self.origin, self._oz = geo.origin.copy(), float(geo.origin[2])
+        self._chassis_global = np.array([geo.chassis_points[n] for n in chassis]).reshape(-1, 3)
         self._setup(geo)
 
     def _buffers(self):
@@ -141,7 +145,7 @@ class KernelSide:
     def _setup(self, geo: SideKinematics) -> None:
         s, ds, pts, spd, phi, rot, rr, kin6 = self._buffers()
         zero_phi = np.zeros(max(self.n_levers, 1))
-        st, _, _ = K.solve_from(float(self.s_design[2]), self.s_design.copy(), zero_phi, self.p3, self.ps, self.pi,
+        st, _, _ = K.solve_from(float(self._s_local[2]), self._s_local.copy(), zero_phi, self.p3, self.ps, self.pi,
                                 s, ds, pts, spd, phi, rot, rr, kin6, np.full(9, np.nan))
         if st != K.OK:
             raise ModelError(f"model '{self.model.name}', {self.side} side: the mechanism does not assemble at its "
@@ -153,10 +157,10 @@ class KernelSide:
         cap = int(math.ceil((b_hi - b_lo) / (0.5 * CONTINUATION_STEP_MM))) + 4
         anc_s, anc_ds = np.empty((cap, 9)), np.empty((cap, 9))
         anc_phi = np.empty((cap, max(self.n_levers, 1)))
-        a_lo, a_hi, n = K.assembly_march(s.copy(), ds.copy(), phi.copy(), self.search_bounds_mm[0],
-                                         self.search_bounds_mm[1], ASSEMBLY_EDGE_MM, self.p3, self.ps, self.pi,
-                                         anc_s, anc_ds, anc_phi)
-        self.assembly_range_mm = (float(a_lo), float(a_hi))
+        # the march in local heights, as SideKinematics._assembly_range
+        a_lo, a_hi, n = K.assembly_march(s.copy(), ds.copy(), phi.copy(), b_lo - self._oz, b_hi - self._oz,
+                                         ASSEMBLY_EDGE_MM, self.p3, self.ps, self.pi, anc_s, anc_ds, anc_phi)
+        self.assembly_range_mm = (float(a_lo) + self._oz, float(a_hi) + self._oz)
         self.anchors = (anc_s[:n].copy(), anc_ds[:n].copy(), anc_phi[:n].copy(), int(n))
 
     def _check(self, z: float) -> None:
@@ -192,12 +196,19 @@ class KernelSide:
 
     def solve(self, z: float):
         """(s, ds, points (n, 3), speeds (n, 3), rotations, rates, (axis, d axis, K, dK), closure)
-        at Z_G = z: the full position analysis, arrays in the point table's order."""
-        self._check(float(z))
+        at Z_G = z: the full position analysis, arrays in the point table's order, positions global
+        (the kernel's local ones + origin, as SideKinematics._state reports them)."""
+        z = float(z)
+        self._check(z)
         s, ds, pts, spd, phi, rot, rr, kin6 = self._buffers()
         a_s, a_ds, a_phi, n = self.anchors
-        st, _, c = K.solve_anchored(float(z), a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi,
+        st, _, c = K.solve_anchored(z - self._oz, a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi,
                                     s, ds, pts, spd, phi, rot, rr, kin6)
         if st != K.OK:
-            raise status_error(self.side, float(z), st)
+            raise status_error(self.side, z, st)
+        s = s + np.tile(self.origin, 3)
+        s[2] = z
+        pts = pts + self.origin
+        pts[:len(self._chassis_global)] = self._chassis_global
+        kin6[2] += self.origin
         return s, ds, pts, spd, rot[:self.n_rot], rr[:self.n_rot], kin6, c

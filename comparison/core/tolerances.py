@@ -171,20 +171,30 @@ COMPARE_REFINED_ALPHA_REL = COMPARE_HARDPOINT_ALPHA_REL ** 2
 
 # The numba kernels (analytic/kernels) solve the same equations as the readable reference with other
 # operation orders: both position analyses are taken to round-off (the reference's answer polished by
-# one more Newton step of its own eq. 19), where coordinates of O(700) mm carry ~1e-13 mm per ulp and
-# a chain of ~10 operations a few ulp; so 1e-12 mm (issue 16) on positions and on Z_G at equilibria
-# polished to round-off (the 2x2 Newton's error is |Q| / K ~ 1e-12 N / 17 N/mm ~ 6e-14 mm).  Reduced
-# speeds (unitless, O(1)) and rotations (rad) to the same number.
+# one more Newton step of its own eq. 19) and both work relative to a local origin, the design wheel
+# centre (SideKinematics.origin: the coordinates they carry are then O(100-700) mm whatever the model's
+# frame, ~1e-13 mm or less per ulp, and a chain of ~10 operations is a few ulp); so 1e-12 mm (issue 16)
+# on positions and on Z_G at equilibria polished to round-off (the 2x2 Newton's error is |Q| / K ~
+# 1e-12 N / 17 N/mm ~ 6e-14 mm), flat, on every model.  Reduced speeds (unitless, O(1)) and rotations
+# (rad) to the same number.  Measured (301 heights, both sides): 2.3e-13 mm on the reference model,
+# 4.5e-13 on sr3ss_rear (1.02e-12 in global coordinates: an ulp of |Y| = 950 mm, 1.1e-13, on G' 86 mm
+# from G, is turned by the frame of eq. 21-25 onto K 470 mm away, x 5), 6.8e-13 on semi_trailing_arm.
 KERNEL_AGREEMENT_MM = 1e-12
-# 1e-12 mm is ~9 ulp of a 700 mm coordinate; models written with larger coordinates get the same
-# number of ulp (measured: 5.7e-13 mm on the reference model, 1.02e-12 mm at |Y| = 950 mm on
-# sr3ss_rear, where 1e-12 mm is below 9 ulp).
-KERNEL_AGREEMENT_SCALE_MM = 700.0
+# Where the reference's own answer is determined less well, no implementation can agree with it better:
+# its round-off spread (how far further Newton steps of its own eq. 19 at round-off move a column) is
+# the floor.  three_link_irs: the ball centre of the spherical carrier lies 700 mm from the carrier
+# frame's origin P, so its three rows of eq. (19), P + A b - B0, carry ~|b| x 2 ulp(1) (A's unit vectors)
+# + ulp(700) ~ 2e-13 mm of round-off; the frame (G, G', G'' 100-200 mm apart) turns that onto K
+# ~5x: measured spread 1.36e-12 mm, and 3e-14 mm with the same rows evaluated in 80-bit arithmetic
+# (so the floor is the rows' round-off, not the method).  The kernel is then held to that spread.
+KERNEL_SPREAD_FACTOR = 1.0
 
 
-def kernel_agreement_mm(scale_mm: float) -> float:
-    """KERNEL_AGREEMENT_MM for coordinates of size ``scale_mm`` (the largest |coordinate|)."""
-    return KERNEL_AGREEMENT_MM * max(1.0, float(scale_mm) / KERNEL_AGREEMENT_SCALE_MM)
+def kernel_agreement_mm(scale_mm: float | None = None, spread_mm: float = 0.0) -> float:
+    """KERNEL_AGREEMENT_MM, flat whatever the size of the coordinates (``scale_mm`` is accepted for
+    older callers and no longer matters: the analyses work relative to a local origin), or the
+    reference's own round-off spread ``spread_mm`` (KERNEL_SPREAD_FACTOR) where that is larger."""
+    return max(KERNEL_AGREEMENT_MM, KERNEL_SPREAD_FACTOR * float(spread_mm))
 
 # eq. (13) itself, relative to the largest term: terms of O(5e3) N summed in another order differ by
 # a few ulp (2e-16 relative each).

@@ -12,9 +12,14 @@ analytic/kernels/side.py for the layout:
 * ``ps`` float64: the scalars (squared lengths, row scales, lever radii and link lengths, ...);
 * ``pi`` int64: the block sizes (header of ``HEADER`` entries) and the index arrays.
 
+Every coordinate is relative to the reference's local origin (SideKinematics.origin, the design wheel
+centre; heights z = Z_G - origin_z); :func:`columns_row` and the wrapper report global ones.
+
 Status codes returned by the kernels: OK, NO_ASSEMBLY (Newton stalls, leaves the branch or does not
-converge), SINGULAR (eq. 19 Jacobian singular: a dead point), LEVER (a drop link cannot reach its
-lever), NONFINITE.  The Python wrapper turns them into AssemblyError with the reference's words.
+converge), SINGULAR (eq. 19 Jacobian singular, or the revolute carrier's wheel centre moving
+horizontally: a dead point), LEVER (a drop link cannot reach its lever), NONFINITE, LINK_DEAD (an SS
+link at the dead point of its universal joint), REVOLUTE_REACH (a height the revolute carrier's wheel
+centre cannot reach).  The Python wrapper turns them into AssemblyError with the reference's words.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from analytic.kernels.side import supported
 from analytic.kinematics import _UNKNOWN, SideKinematics
 from comparison.core.tolerances import kernel_agreement_mm
 from comparison.model import load_model, model_from_dict
-from tests.test_kernels import _check_solves, _random_loads
+from tests.test_kernels import _check_batch, _check_residuals, _check_solves, _random_loads
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 ALL = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file())
@@ -140,6 +140,16 @@ def test_kernel_solves_match_reference_on_the_new_chains(name):
 def test_kernel_solves_match_reference_on_the_new_chains_many(name):
     m = load_model(ASSETS / name)
     _check_solves((AnalyticSolver(m), AnalyticSolver(m, kernels=False)), 0, 0, cases=_model_cases(m, 60, 22, 51))
+
+
+@pytest.mark.parametrize("name", NEW_CHAINS)
+def test_kernel_eq13_and_batch_on_the_new_chains(name):
+    """eq. (13) on the kernel-built tables and solve_batch's roots: kernel = reference (numpy) on the
+    same tables, now that these models have compiled tables."""
+    kernel = AnalyticSolver(load_model(ASSETS / name))
+    assert kernel.fast.kernel is not None
+    _check_residuals(kernel, 150, 31)
+    _check_batch(kernel, 150, 32)
 
 
 def _revolute_reach(model) -> tuple[float, float]:

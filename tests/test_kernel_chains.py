@@ -152,6 +152,14 @@ def test_kernel_eq13_and_batch_on_the_new_chains(name):
     _check_batch(kernel, 150, 32)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NEW_CHAINS)
+def test_kernel_eq13_and_batch_10000_on_the_new_chains(name):
+    kernel = AnalyticSolver(load_model(ASSETS / name))
+    _check_residuals(kernel, 10000, 33)
+    _check_batch(kernel, 10000, 34)
+
+
 def _revolute_reach(model) -> tuple[float, float]:
     """Lowest and highest Z_G of the wheel centre turning about the revolute carrier's axis: the
     circle of G about (A, u) has centre height A_z + ((G - A).u) u_z and half-height

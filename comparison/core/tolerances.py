@@ -182,11 +182,14 @@ COMPARE_REFINED_ALPHA_REL = COMPARE_HARDPOINT_ALPHA_REL ** 2
 KERNEL_AGREEMENT_MM = 1e-12
 # Where the reference's own answer is determined less well, no implementation can agree with it better:
 # its round-off spread (how far further Newton steps of its own eq. 19 at round-off move a column) is
-# the floor.  three_link_irs: the ball centre of the spherical carrier lies 700 mm from the carrier
-# frame's origin P, so its three rows of eq. (19), P + A b - B0, carry ~|b| x 2 ulp(1) (A's unit vectors)
-# + ulp(700) ~ 2e-13 mm of round-off; the frame (G, G', G'' 100-200 mm apart) turns that onto K
-# ~5x: measured spread 1.36e-12 mm, and 3e-14 mm with the same rows evaluated in 80-bit arithmetic
-# (so the floor is the rows' round-off, not the method).  The kernel is then held to that spread.
+# the floor.  three_link_irs: the ball centre of the spherical carrier lies |b| = 700 mm from the
+# carrier frame's origin P, so its three rows of eq. (19), P + A b - B0, carry |b| x 2 ulp(1) (A's unit
+# vectors, 4.4e-16) + ulp(700) / 2 (5.7e-14) ~ 3.7e-13 mm of round-off at most; the last Newton step
+# passes it to s (measured: 2.3e-13 mm between kernel and reference, a common X shift of G, G', G''),
+# and the frame (G, G', G'' 100-200 mm apart) passes s onto K ~2.5x: the reference's own spread over
+# 3-5 further Newton steps is 1.36e-12 mm (s: 5.4e-13), and 3e-14 mm with eq. (19) evaluated in 80-bit
+# arithmetic (so the floor is the rows' round-off, not the method).  The kernel differs from the
+# reference by 1.36e-12 mm there (6 ulp of K_y = 1066 mm); it is held to the reference's spread.
 KERNEL_SPREAD_FACTOR = 1.0
 
 

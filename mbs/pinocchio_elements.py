@@ -26,6 +26,8 @@ import pinocchio as pin
 
 from comparison.core.model import SIDES
 
+from .pinocchio_kernels import body_wrenches as compiled_wrenches
+from .pinocchio_kernels import pack_laws
 from .pinocchio_tree import CARRIER, PinocchioHalfCar, Z
 
 
@@ -180,6 +182,12 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
+def contact_position(g: np.ndarray, a: np.ndarray, r: float) -> np.ndarray:
+    """K of :func:`contact_point` alone (the same arithmetic, without dK/dtheta)."""
+    v = Z - float(a[2]) * a
+    return g - r * (v / float(np.sqrt(v @ v)))
+
+
 def contact_point(g: np.ndarray, a: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
     """Geometric contact point K = G - r unit(z - (z.a) a) (eq. 38) and dK/dtheta (3x3).
 
@@ -285,6 +293,8 @@ class Forces:
             S[nb] = 0.0
             return S
 
+        # the line laws as flat arrays for the compiled laws (mbs/pinocchio_kernels.py)
+        self.laws = pack_laws([le.element for le in self.lines])
         self._ia = np.array([slot(le.fid_a) for le in self.lines], dtype=int)
         self._ib = np.array([slot(le.fid_b) for le in self.lines], dtype=int)
         self._ra = np.array([row(le.body_a) for le in self.lines], dtype=int)
@@ -295,6 +305,9 @@ class Forces:
         self._ip = {s: slot(car.sides[s].k_carrier_frame if self.load_mode == "carrier" else self.g_frames[s])
                     for s in SIDES}
         self._rc = {s: car.body_row[(s, CARRIER)] for s in SIDES}
+        self._ip_rows = np.array([self._ip[s] for s in SIDES], dtype=np.int64)
+        self._rc_rows = np.array([self._rc[s] for s in SIDES], dtype=np.int64)
+        self._no_spindles = np.zeros((2, 3))
         cls = car.closures
         load_slots = [self._ip[s] for s in SIDES]
         self._fids = fids
@@ -376,27 +389,14 @@ class Forces:
         the loads on each moving body (rows in ``car.body_row`` order); car.update(q) first.
         Keeps what :meth:`stiffness` needs at the same configuration."""
         P = self._positions()
+        geometric = self.load_mode != "carrier"
+        spindles = {s: self.spindle(s) for s in SIDES} if geometric else {}
+        W, u, L, law, fb = compiled_wrenches(
+            P, self._ia, self._ib, self._ra, self._rb, self._nb + 1, self._ip_rows, self._rc_rows,
+            np.array([loads[s] for s in SIDES], dtype=float),
+            np.array([spindles[s] for s in SIDES]) if geometric else self._no_spindles,
+            geometric, float(self.radius), *self.laws)
         pa, pb = P[self._ia], P[self._ib]
-        d = pb - pa
-        L = np.sqrt(np.einsum("ij,ij->i", d, d))
-        law = np.array([line_law(le.element, float(x)) for le, x in zip(self.lines, L, strict=True)]).reshape(-1, 2)
-        u = d / L[:, None]
-        fb = law[:, :1] * u
-        W = np.empty((self._nb + 1, 6))
-        W[:, :3] = self._Sab @ fb
-        W[:, 3:] = self._Sb @ vcross(pb, fb) - self._Sa @ vcross(pa, fb)
-        spindles = {}
-        for side in SIDES:
-            f = loads[side]
-            rc = self._rc[side]
-            p = P[self._ip[side]]
-            if self.load_mode == "carrier":
-                mom = 0.0
-            else:
-                spindles[side] = a = self.spindle(side)
-                mom = contact_moment(a, f, self.radius)
-            W[rc, :3] += f
-            W[rc, 3:] += cross(p, f) + mom
         self._state = (P, pa, pb, u, L, law, fb, W, spindles, loads)
         return W[:self._nb]
 

@@ -74,16 +74,17 @@ def test_finish_kernel_is_the_python_finish(solvers, name):
 
 
 def test_finish_kernel_falls_back_where_python_would_not_converge(solvers):
-    """A tolerance below round-off (the line search cannot reduce |Q| further) and a start where
-    the mechanism does not assemble: FALLBACK (the solver then takes the Python route), never OK."""
+    """A tolerance no residual meets (negative: round-off can land |Q| on exactly 0, so a tiny
+    positive one is not certain to be missed) and a start where the mechanism does not assemble:
+    FALLBACK (the solver then takes the Python route), never OK."""
     s = solvers["alexandru2022_2sr1ss"]
     kt, finish, zero = s._kernel_constants()[:3]
     f = np.array([0.0, 0.0, 2620.0])
     st, z, _, _, _ = kt.rule(zero, f, f, RESIDUAL_N)
     assert st == E.OK
-    assert finish.run(z, f, f, 1e-30)[0] == FALLBACK
+    assert finish.run(z, f, f, -1.0)[0] == FALLBACK
     with pytest.raises(ConvergenceError):
-        lp.local_newton(s.reduced_callback(f, f, q="exact", k="table"), z, 1e-30)
+        lp.local_newton(s.reduced_callback(f, f, q="exact", k="table"), z, -1.0)
     assert finish.run(np.array([np.nan, z[1]]), f, f, RESIDUAL_N)[0] == FALLBACK
 
 

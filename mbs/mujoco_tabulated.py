@@ -9,15 +9,23 @@ motion T (MuJoCo's tendon Jacobian ``ten_J`` T, T's entry of the hinge) are smoo
 that side's Z_G; so is the rate of the load point (T^T of MuJoCo's own load generalised force
 under unit loads: the geometric contact point of eq. 38 or the carrier site).  They are tabulated
 at set-up over the travel (:class:`mbs.tabulated.ChebyshevTable`, checked between the nodes to
-KINEMATIC_TABLE_TOL).  The laws are applied afterwards with the engine's own law code
-(:meth:`mbs.mujoco_eval.MujocoEngine.tendon_springs`, MuJoCo's dead bands; the hinge stiffness
--k (q - springref)), so the stops' kinks are exact:
+KINEMATIC_TABLE_TOL).  The laws are applied afterwards, MuJoCo's dead-band tendon springs and
+hinge stiffness -k (q - springref) from the compiled model's parameters, so the stops' kinks are
+exact:
 
     Q_s = sum_t f_t(L_t) dL_t/dz_s + sum_j -k_j q_j dq_j/dz_s + F_s . dK_s/dz_s,   K = -dQ/dz.
 
+One evaluation is one call of the compiled kernel :func:`mbs.mujoco_kernels.parts` (both sides'
+columns and every law over flat arrays); :meth:`MujocoTables._parts_reference` is the readable
+element-by-element implementation with the engine's own law code
+(:meth:`mbs.mujoco_eval.MujocoEngine.tendon_springs`), the kernel's reference and oracle
+(tests/test_mujoco_kernels.py).
+
 The loading path runs on these; the answer is finished by Newton on MuJoCo's real evaluations
-(exact Q = T^T (qfrc_passive + Q_load), the tabulated K as Newton's matrix).  Where a z leaves the
-tables the real evaluation is used.
+(exact Q = T^T (qfrc_passive + Q_load), the tabulated K as Newton's matrix).  The tables also carry
+each side's qpos, so that the finish's assembly starts at round-off (one MuJoCo evaluation of the
+closure rows, :meth:`MujocoTables.qpos_at`).  Where a z leaves the tables the real evaluation is
+used.
 """
 
 from __future__ import annotations
@@ -32,6 +40,8 @@ from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from .assembly import free_motions
+from .mujoco_kernels import compact_columns, fill_qpos, pack, pack_coefficients
+from .mujoco_kernels import parts as _kernel_parts
 from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 
 _DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
@@ -94,11 +104,19 @@ class MujocoTables(TabulatedReduced):
             n = 2 * (nt + nj) + 3
             cols[s] = list(range(at, at + n))
             at += n
+        # then each side's qpos entries: the exact finish's assembly starts from them (mj_fwdPosition
+        # normalises the interpolated quaternions; one Gauss-Newton step closes to round-off)
+        qcols = {}
+        for s in SIDES:
+            qcols[s] = list(range(at, at + len(engine.side_qpos[s])))
+            at += len(qcols[s])
         key = geometry_key(engine.model, "mujoco", engine.load_mode, float(lo), float(hi), int(m.nq), int(m.nv),
                            [(s, m.tendon(t).name, w) for s in SIDES for _, t, w in self.tendon_parts[s]],
-                           self.stiff_joints)
+                           self.stiff_joints, "qpos")
         self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
         self.series = {s: self.table.series(cols[s]) for s in SIDES}
+        self._qcoef = {s: np.ascontiguousarray(self.table.coef[:, qcols[s]]) for s in SIDES}
+        self._qidx = {s: np.asarray(engine.side_qpos[s], dtype=np.int64) for s in SIDES}
         self.lo, self.hi = self.table.lo, self.table.hi
         self.n = len(self.stiff_tendons)
         self._rows = {s: np.array([p[0] for p in self.tendon_parts[s]], dtype=int) for s in SIDES}
@@ -117,6 +135,11 @@ class MujocoTables(TabulatedReduced):
         # the tendons with a share on both sides: (row, column of its rate on the left, on the right)
         at = [{row: self.widths[s][0] + r for r, row in enumerate(self._row_list[s])} for s in SIDES]
         self._shared = [(row, at[0][row], at[1][row]) for row in at[0] if row in at[1]]
+        # the compiled kernel's flat arrays (mbs.mujoco_kernels: layout in its docstring)
+        self._keep = [compact_columns(*self.widths[s]) for s in SIDES]
+        self._c = pack_coefficients([self.series[s]._both for s in SIDES], self._keep)
+        self._ti, self._tf = pack(self.widths, self._row_list, self._kj_list, self._shared, k_t, self._lo_t,
+                                  self._hi_t, self.table._a, self.table._b)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only): per side
@@ -143,7 +166,19 @@ class MujocoTables(TabulatedReduced):
             ang = [float(q[qa]) - ref for qa, _, _, ref in self.stiff_joints[s]]
             dang = [float(t[dof]) for _, dof, _, _ in self.stiff_joints[s]]
             out += [*parts, *rates, *ang, *dang, *dks[:, i].tolist()]
+        for s in SIDES:
+            out += q[eng.side_qpos[s]].tolist()
         return np.array(out)
+
+    def qpos_at(self, z: np.ndarray) -> np.ndarray:
+        """MuJoCo's assembled qpos at Z_G = z (inside the tables) from the tables, to their accuracy
+        (a start for the exact assembly, not an assembled configuration)."""
+        q = self.engine.qpos0.copy()
+        a, b = self.table._a, self.table._b
+        z0, z1 = float(z[0]), float(z[1])
+        fill_qpos(self._qcoef["left"], self._qcoef["right"], self._qidx["left"], self._qidx["right"],
+                  min(1.0, max(-1.0, a * z0 + b)), min(1.0, max(-1.0, a * z1 + b)), q)
+        return q
 
     def _dof_of(self, qposadr: int) -> int:
         m = self.engine.m
@@ -151,14 +186,25 @@ class MujocoTables(TabulatedReduced):
         return int(m.jnt_dofadr[j])
 
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts at (z0, z1) under ``loads`` (TabulatedReduced): the compiled kernel
+        (mbs.mujoco_kernels.parts, MuJoCo's laws over arrays), one call."""
+        (f00, f01, f02), (f10, f11, f12) = loads
+        return _kernel_parts(z0, z1, f00, f01, f02, f10, f11, f12, self._c, self._ti, self._tf)
+
+    def _parts_reference(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts by the readable per-element implementation: the reference of the kernel
+        (tests/test_mujoco_kernels.py)."""
+        return self._combine_reference([self.series[s].both(z).tolist() for s, z in zip(SIDES, (z0, z1))], loads)
+
+    def _combine_reference(self, vds: list[list[float]], loads: list[list[float]]) -> tuple[float, ...]:
+        """The parts from both sides' columns ``vds`` ([values | d/dz] per side), element by element
+        with the engine's own law code (MujocoEngine.tendon_springs, MuJoCo's dead bands)."""
         L = [0.0] * self.n
         q, kd, qf, kf = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        vds = []
-        for i, (s, z) in enumerate(zip(SIDES, (z0, z1))):
+        for i, s in enumerate(SIDES):
             nt, nj = self.widths[s]
             w = self._width[s]
-            vd = self.series[s].both(z).tolist()       # values, then derivatives (offset w)
-            vds.append(vd)
+            vd = vds[i]       # values, then derivatives (offset w)
             for r, row in enumerate(self._row_list[s]):
                 L[row] += vd[r]
             qs, ks = 0.0, 0.0

@@ -9,8 +9,8 @@ same point names, rates, angles (``up`` > 0), rotations, spindle axis, closure a
 tests/test_kernel_kinematics.py holds the two to <= 1e-12 mm (and 1e-12 relative on the rates).
 
 The kernel's point table (``KernelSide.point_index``) lists the chassis points, the carrier
-points, the points carried by SR arms and the lever ends, in the reference's order; its rotations
-are the SR arms' (in the model's chain order) and then the levers'.
+points, the points carried by arms and links and the lever ends, in the reference's order; its
+rotations are the revolute chains' (in the reference's chain order) and then the levers'.
 """
 
 from __future__ import annotations
@@ -28,8 +28,13 @@ def _layout(solver, ks) -> tuple[list[str], list[str]]:
     """(point names in the kernel's table order, rotation names in its order), kept on the side."""
     cached = getattr(ks, "_protocol_layout", None)
     if cached is None:
+        from comparison.core.model import REVOLUTE_CHAIN_TYPES
+
+        from .kinematics import SideKinematics
+
         names = sorted(ks.point_index, key=ks.point_index.__getitem__)
-        rotations = [c.name for c in solver.model.chains if c.type == "SR"] + [lv.name for lv in solver.model.levers]
+        geo = SideKinematics(solver.model, ks.side, setup=False)     # the chains as KernelSide packs them
+        rotations = [c.name for c in geo.chains if c.type in REVOLUTE_CHAIN_TYPES] + [lv.name for lv in geo.levers]
         cached = (names, rotations)
         ks._protocol_layout = cached
     return cached

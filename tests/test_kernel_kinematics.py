@@ -45,8 +45,10 @@ def pairs():
 
 
 def _reference_report(ref: AnalyticSolver, side: str, z: float, s: np.ndarray):
-    """The reference's report quantities at position s (its ``_state``, as ``kinematics()`` maps them)."""
-    st = ref.kin.side(side)._state(z, s.copy(), 0)
+    """The reference's report quantities at the global position s (its ``_state``, which takes the
+    position relative to its local origin, as ``kinematics()`` maps them)."""
+    kin = ref.kin.side(side)
+    st = kin._state(z, s - kin._origin9, 0)
     points, rates = dict(st.points), dict(st.speeds)
     points["G"], rates["G"] = st.s[0:3], st.ds[0:3]
     points["K"], rates["K"] = st.contact_point, st.contact_point_rate
@@ -71,14 +73,20 @@ def _check(pair, sides, n):
                 assert list(got.extra[key]) == list(plain.extra[key])
             assert (got.solver, got.side, got.z_g_mm) == (plain.solver, plain.side, plain.z_g_mm)
             assert got.extra["contact_point_design_name"] == plain.extra["contact_point_design_name"]
-            # the position: against the reference polished by one more step of its eq. (19)
-            s_ref = ref.kin.side(side).solve(z).s.copy()
-            res, jac, _, _ = kin._residual_jacobian(s_ref)
-            s_ref[_UNKNOWN] += np.linalg.solve(jac[:, _UNKNOWN], -res)
             s_k = np.concatenate([got.points_mm["G"], kernel.kernel_sides.side(side).solve(z)[0][3:]])
-            assert np.max(np.abs(s_k - s_ref)) <= KERNEL_AGREEMENT_MM, (m.name, side, z)
-            # everything derived from it: the reference's own state at the kernel's position
-            st, points, rates = _reference_report(ref, side, z, kernel.kernel_sides.side(side).solve(z)[0])
+            if kin._revolute is None:
+                # the position: against the reference polished by one more step of its eq. (19)
+                s_ref = kin.solve(z).s - kin._origin9        # its eq. (19) runs in local coordinates
+                res, jac, _, _ = kin._residual_jacobian(s_ref)
+                s_ref[_UNKNOWN] += np.linalg.solve(jac[:, _UNKNOWN], -res)
+                s_ref += kin._origin9
+                assert np.max(np.abs(s_k - s_ref)) <= KERNEL_AGREEMENT_MM, (m.name, side, z)
+                # everything derived from it: the reference's own state at the kernel's position
+                st, points, rates = _reference_report(ref, side, z, kernel.kernel_sides.side(side).solve(z)[0])
+            else:
+                # a revolute carrier: the reference's position is its closed form (no Newton to polish)
+                st, points, rates = kin.solve(z), plain.points_mm, plain.rates
+                assert np.max(np.abs(s_k - st.s)) <= KERNEL_AGREEMENT_MM, (m.name, side, z)
             for name in points:
                 assert np.max(np.abs(got.points_mm[name] - points[name])) <= KERNEL_AGREEMENT_MM, (m.name, name, z)
                 scale = max(1.0, float(np.max(np.abs(rates[name]))))

@@ -296,19 +296,31 @@ class AnalyticSolver:
             dvr = fast.columns("right", z[1:2])[1]
         return vl, dvl, vr, dvr, max(cl, cr)
 
-    def _state(self, z, fl, fr, q: str = "exact", k: str = "table") -> ReducedState:
+    def _state(self, z, fl, fr, q: str = "exact", k: str = "table", lam: float | None = None) -> ReducedState:
+        """Q and K at z under the loads (fl, fr), or lam (fl, fr) when ``lam`` is given (the kernel
+        route then also gives dQ/dlam = Q_load and dK/dlam, for free: eq. 13 is linear in the loads)."""
         z = np.asarray(z, dtype=float)
         if q == "table" and k == "table" and self.use_kernels:
             fast = self._fast_or_none()
             kt = getattr(fast, "kernel", None)
             if kt is not None and kt.covers(z):
                 ev = kt.evaluation(z, fl, fr)     # eq. (13) on the kernel: the same tables and laws
-                q_n = np.array([ev[0] + ev[2], ev[1] + ev[3]])
-                k_n = -np.array([[ev[4] + ev[8], ev[5] + ev[9]], [ev[6] + ev[10], ev[7] + ev[11]]])
-                return ReducedState(z_mm=z.copy(), q_n=q_n, k_n_per_mm=k_n, closure_mm=float(fast.max_table_error))
+                s = 1.0 if lam is None else float(lam)
+                q_n = np.array([ev[0] + s * ev[2], ev[1] + s * ev[3]])
+                k_n = -np.array([[ev[4] + s * ev[8], ev[5] + s * ev[9]], [ev[6] + s * ev[10], ev[7] + s * ev[11]]])
+                dq, dk = (None, None) if lam is None else (ev[2:4].copy(), -ev[8:12].reshape(2, 2))
+                return ReducedState(z_mm=z.copy(), q_n=q_n, k_n_per_mm=k_n, closure_mm=float(fast.max_table_error),
+                                    dq_dlam_n=dq, dk_dlam_n_per_mm=dk)
         vl, dvl, vr, dvr, closure = self._columns(z, q, k)
-        F, J = self.vw.residual_jacobian(vl, dvl, vr, dvr, fl, fr)
-        return ReducedState(z_mm=z.copy(), q_n=F[0], k_n_per_mm=-J[0], closure_mm=float(closure))
+        if lam is None:
+            F, J = self.vw.residual_jacobian(vl, dvl, vr, dvr, fl, fr)
+            return ReducedState(z_mm=z.copy(), q_n=F[0], k_n_per_mm=-J[0], closure_mm=float(closure))
+        F, J = self.vw.residual_jacobian(vl, dvl, vr, dvr, lam * fl, lam * fr)
+        c = self.vw._dk           # the load's terms of eq. (13), F . dK/dZ_G per side: dQ/dlam
+        dq = np.array([vl[0, c:c + 3] @ fl, vr[0, c:c + 3] @ fr])
+        dk = -np.diag([dvl[0, c:c + 3] @ fl, dvr[0, c:c + 3] @ fr])
+        return ReducedState(z_mm=z.copy(), q_n=F[0], k_n_per_mm=-J[0], closure_mm=float(closure),
+                            dq_dlam_n=dq, dk_dlam_n_per_mm=dk)
 
     def reduced_callback(self, left, right, *, q: str = "table", k: str = "table") -> Callable[[np.ndarray, float], ReducedState]:
         """``reduced(z, lam)`` for comparison.core.loading_path under lam*(left, right): Q and K
@@ -317,7 +329,7 @@ class AnalyticSolver:
         fl, fr = check_force(left, "left"), check_force(right, "right")
 
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
-            st = self._state(z, lam * fl, lam * fr, q, k)
+            st = self._state(z, fl, fr, q, k, lam=lam)
             reduced.last_z = st.z_mm
             return st
 

@@ -208,9 +208,11 @@ class TabulatedReduced:
             if p is None:
                 p = memo[(z0, z1)] = self._parts(z0, z1, per_side)
             q0, q1, k00, k01, k11, f0, f1, g0, g1 = p
+            # the load's part is linear in lam: dQ/dlam and dK/dlam come with the parts
             return ReducedState(z_mm=z.copy(), q_n=np.array([q0 + lam * f0, q1 + lam * f1]),
                                 k_n_per_mm=np.array([[k00 + lam * g0, k01], [k01, k11 + lam * g1]]),
-                                closure_mm=self.table.max_error)
+                                closure_mm=self.table.max_error, dq_dlam_n=np.array([f0, f1]),
+                                dk_dlam_n_per_mm=np.array([[g0, 0.0], [0.0, g1]]))
         return reduced
 
 

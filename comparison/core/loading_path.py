@@ -87,6 +87,20 @@ PREDICTOR_SLACK_MM = 0.05
 SNAP_MIN_MM = 1e-2
 # Assembly edges are located to this resolution (mm).
 EDGE_RESOLUTION_MM = 1e-6
+# The load step after an accepted step, from the corrector's work (standard continuation practice):
+# the predictor's error |z - z_predicted| relative to the predicted step |z_predicted - z_last|.
+# Below STEP_GROW_BELOW the predictor is good far beyond this step: grow it by STEP_GROW (the cap
+# MAX_PATH_STEP_MM still bounds the change of z); above STEP_SHRINK_ABOVE the corrector had to
+# travel a large part of the step: shrink it by STEP_SHRINK; in between keep it.
+STEP_GROW_BELOW = 0.1
+STEP_GROW = 2.0
+STEP_SHRINK_ABOVE = 0.5
+STEP_SHRINK = 0.5
+# A refused step (the corrector failed or landed off the branch) is retried with the load step
+# times this.  Halving saved a few more evaluations on the assets but walks onto a kink fold's far
+# side (a point within PATH_STEP_TOL_MM of the stable piece extrapolated past the kink), moving
+# the snap's lambda by ~4e-6 in the closed-form kink test: a quarter, as before.
+REFUSED_STEP = 0.25
 
 
 @dataclass
@@ -403,16 +417,43 @@ def _at_stop(counter: _Counter, st: ReducedState, lam: float, tol_n: float, poli
                       evaluations=n)
 
 
+def _tangent(counter: _Counter, st: ReducedState, lam: float, own: bool = True) -> np.ndarray:
+    """The path's tangent at a point, dz/dlam = K^-1 dQ/dlam ((P2) differentiated along the path:
+    K dz - dQ/dlam dlam = 0).  dQ/dlam comes with the state when the solver gives it
+    (``ReducedState.dq_dlam_n``); else, Q being affine in lam at fixed z (the loads are lam F), it
+    is (Q(z; 1) - Q(z; lam)) / (1 - lam), one more evaluation.  Zero where that point does not
+    assemble or K is singular (the step is then bounded by the corrector alone).  ``own``: ``st``
+    was evaluated by this path's callback (the start, the zero-load state, was not: its dQ/dlam is
+    that of zero load)."""
+    dq = st.dq_dlam_n if own else None
+    if dq is None:
+        one = _try(counter, st.z_mm, 1.0)
+        if one is None:
+            return np.zeros(len(st.z_mm))
+        dq = (one.q_n - st.q_n) / (1.0 - lam)
+    try:
+        return _solve(st.k_n_per_mm, dq)
+    except np.linalg.LinAlgError:
+        return np.zeros(len(st.z_mm))
+
+
 def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: list[float],
                   polish: Sequence[Reduced | None] | None, results: list) -> None:
-    """The loop of :func:`loading_path_stops`: appends one PathResult per stop reached."""
+    """The loop of :func:`loading_path_stops`: appends one PathResult per stop reached.
+
+    Predictor: the exact tangent at the last point (:func:`_tangent`) and, where the last step
+    stayed on one smooth piece of the branch, the curvature from the change of the tangent over
+    it (second order).  Step: the change of z is capped at MAX_PATH_STEP_MM along the tangent;
+    the load step grows or shrinks with the corrector's work (standard continuation practice):
+    the predictor's error relative to the step (STEP_GROW_BELOW, STEP_SHRINK_ABOVE)."""
     st, lam = start, 0.0
-    prev: tuple[np.ndarray, float] | None = None
     dl, steps, flows, false_folds = 1.0, 0, 0, 0
     snaps: list[dict] = []
     k_scale = float(np.max(np.abs(eigenvalues(st.k_n_per_mm))))
     k_start = max(k_scale, 1e-300)
-    tangent: tuple[ReducedState, np.ndarray] | None = None   # (point, slope) of the last tangent
+    slope: np.ndarray | None = None          # the tangent at st, computed when a step needs it
+    last: tuple[np.ndarray, float] | None = None   # (tangent, load step) of a last step that was smooth
+    prev: tuple[np.ndarray, float] | None = None   # the last point (z, lam), for the secant
     i_stop = 0
     while i_stop < len(stops):
         end = stops[i_stop]
@@ -421,36 +462,42 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
                                     start, snaps, steps, flows))
             i_stop += 1
             continue
+        if slope is None:
+            # without dQ/dlam from the solver the tangent costs an evaluation: the secant through
+            # the last two points then (first order), the tangent only where the path (re)starts
+            exact = st.dq_dlam_n is not None or prev is None
+            slope = _tangent(counter, st, lam, st is not start) if exact else (st.z_mm - prev[0]) / (lam - prev[1])
+            curvature = (slope - last[0]) / last[1] if exact and last is not None else None
         dl = min(dl, end - lam)
-        # predictor: secant through the last two points, else the tangent dz/dlam = K^-1 dQ/dlam
-        # (computed once per point: a retry with a shorter step reuses it)
-        if prev is not None and lam > prev[1]:
-            slope = (st.z_mm - prev[0]) / (lam - prev[1])
-        elif tangent is not None and tangent[0] is st:
-            slope = tangent[1]
-        else:
-            # the loads are lam F, so Q is affine in lam at fixed z: dQ/dlam = (Q(z; 1) - Q(z; lam)) / (1 - lam)
-            one = _try(counter, st.z_mm, 1.0)
-            if one is None:
-                slope = np.zeros(2)
-            else:
-                slope = _solve(st.k_n_per_mm, (one.q_n - st.q_n) / (1.0 - lam))
-            tangent = (st, slope)
         if _norm(slope) * dl > MAX_PATH_STEP_MM:
             dl = max(MIN_LAMBDA_STEP, MAX_PATH_STEP_MM / _norm(slope))
         target = min(end, lam + dl)
-        predicted = st.z_mm + slope * (target - lam)
+        h = target - lam
+        predicted = st.z_mm + slope * h
+        if curvature is not None:
+            predicted = predicted + (0.5 * h * h) * curvature
         nxt = _corrector(counter, predicted, target, PATH_RESIDUAL_N)
         if nxt is not None and _same_branch(counter, st, lam, nxt, target, predicted):
-            prev, st, lam = (st.z_mm, lam), nxt, target
+            step = float(_norm(predicted - st.z_mm))
+            error = float(_norm(nxt.z_mm - predicted))
+            soft_before, soft_after = eigenvalues(st.k_n_per_mm)[0], eigenvalues(nxt.k_n_per_mm)[0]
+            smooth = 0.5 * soft_before <= soft_after <= 2.0 * soft_before
+            last = (slope, h) if smooth and exact else None
+            prev, st, lam, slope = (st.z_mm, lam), nxt, target, None
             k_scale = max(k_scale, float(np.max(np.abs(eigenvalues(st.k_n_per_mm)))))
             steps += 1
-            dl = min(1.0, 2.0 * dl)
+            if error <= STEP_GROW_BELOW * step:
+                dl = min(1.0, STEP_GROW * dl)
+            elif error > STEP_SHRINK_ABOVE * step and smooth:
+                dl = STEP_SHRINK * dl
             continue
         if dl > MIN_LAMBDA_STEP:
-            dl *= 0.25
+            dl *= REFUSED_STEP
             continue
-        # the branch cannot be continued: a fold, or the end of assembly
+        # the branch cannot be continued: a fold, or the end of assembly.  Its direction is the
+        # tangent (a secant through two points this close may point anywhere)
+        if not exact:
+            slope, exact = _tangent(counter, st, lam, st is not start), True
         mu = eigenvalues(st.k_n_per_mm)
         folding = mu[0] <= FOLD_EIGENVALUE_RATIO * k_scale or _kink_fold(counter, st, lam, slope)
         probe = _try(counter, st.z_mm + slope * MIN_LAMBDA_STEP, target)
@@ -476,9 +523,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             false_folds = 0
         else:   # the fold lies a little further on; the flow only settled on the same branch
             false_folds += 1
-        st, lam, prev, dl = landed, snap_lam, None, 1e-3
-
-
+        st, lam, dl, slope, last, prev = landed, snap_lam, 1e-3, None, None, None
 
 
 def local_newton(reduced: Reduced, z0: np.ndarray, tol_n: float) -> PathResult:

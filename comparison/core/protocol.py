@@ -57,12 +57,20 @@ class WheelKinematics:
 @dataclass(frozen=True)
 class ReducedState:
     """The reduced problem at a position z: Q (the generalised forces conjugate to Z_Gs, Z_Gd, N,
-    the virtual-work residuals of eq. 13 in the analytic solver) and K = -dQ/dz (N/mm)."""
+    the virtual-work residuals of eq. 13 in the analytic solver) and K = -dQ/dz (N/mm).
+
+    Under the loads lam F, Q(z; lam) = Q_el(z) + lam Q_load(z) is affine in lam, so a solver that
+    evaluates Q_load apart has dQ/dlam = Q_load (N) and dK/dlam = -dQ_load/dz (N/mm) for free: it
+    may give them in ``dq_dlam_n`` / ``dk_dlam_n_per_mm`` (the loading path's tangent dz/dlam =
+    K^-1 dQ/dlam then costs no evaluation); None where it does not (the path then evaluates Q at
+    lam = 1 at the same z)."""
 
     z_mm: np.ndarray
     q_n: np.ndarray
     k_n_per_mm: np.ndarray
     closure_mm: float
+    dq_dlam_n: np.ndarray | None = None
+    dk_dlam_n_per_mm: np.ndarray | None = None
 
 
 @runtime_checkable

@@ -262,3 +262,43 @@ def test_lazy_result_is_complete_and_pickles(solvers):
     d = pickle.loads(pickle.dumps(c))
     assert d.elements.keys() == c.elements.keys() and d.z_gs_mm == c.z_gs_mm
     assert math.isfinite(a.time_s) and a.time_s > 0
+
+
+def test_kernel_rule_walks_the_reference_path_step_for_step(solvers):
+    """The kernel's rule (rule_path) is an exact mirror of the reference rule
+    (comparison/core/loading_path.py on the same tables and eq. 13, through the solver's own
+    callback): on Table 2 and the check cases of the reference model the same load steps and the
+    same evaluations (the kernel's two more: its polish evaluates the path's end again and takes one
+    round-off step), and the same answer."""
+    from comparison.check import check_cases
+    from comparison.core import loading_path as lp
+
+    kernel = solvers["alexandru2022_2sr1ss"][0]
+    kt, zero = kernel.fast.kernel, kernel.zero_load_state()
+    table = _reference_fast(kernel)
+    for case in check_cases(kernel.model):
+        fl, fr = np.asarray(case.left_n, float), np.asarray(case.right_n, float)
+        status, z, _, _, info = kt.rule(zero.z_mm, fl, fr, RESIDUAL_N)
+        ref = lp.loading_path(kernel.reduced_callback(fl, fr), zero, RESIDUAL_N)
+        assert status == E.OK, case.name
+        assert int(info[1]) == ref.lambda_steps, case.name
+        assert int(info[0]) == ref.evaluations + 2, case.name
+        za = _polish(table, z[None], fl[None], fr[None])[0]
+        zb = _polish(table, ref.z_mm[None], fl[None], fr[None])[0]
+        assert np.max(np.abs(za - zb)) <= KERNEL_AGREEMENT_MM, case.name
+
+
+def test_rule_evaluations_on_table_2_stay_cut(solvers):
+    """The rule's cost on the paper's Table 2 (reference rule, the solver's table callback): the
+    exact tangent (free dQ/dlam), the second-order predictor and the corrector-driven step cut it
+    from 351 evaluations (the secant rule before, 2026-12-16) to ~303; a bound between the two, so
+    that the gain cannot silently regress (counts, not a timing)."""
+    from comparison.core import loading_path as lp
+
+    kernel = solvers["alexandru2022_2sr1ss"][0]
+    zero = kernel.zero_load_state()
+    total = 0
+    for r in kernel.model.reference_equilibria:
+        fl, fr = np.asarray(r.left_n, float), np.asarray(r.right_n, float)
+        total += lp.loading_path(kernel.reduced_callback(fl, fr), zero, RESIDUAL_N).evaluations
+    assert total <= 320, total

@@ -24,9 +24,10 @@ S_N = 1e3     # force scale: a suspension's (kN), so the path's force tolerances
 ROOT_4 = float(np.real([r for r in np.roots([1, 0, -3, -4]) if abs(r.imag) < 1e-12][0]))  # ~2.1958
 
 
-def arch(f: tuple[float, float], coupling: float = 0.0, assembles=lambda z: True):
+def arch(f: tuple[float, float], coupling: float = 0.0, assembles=lambda z: True, tangent: bool = False):
     """Two arches (one per wheel) under lam * f, coupled by a spring k_c (z1 - z2) like a bar
-    (forces in units of S_N)."""
+    (forces in units of S_N); with ``tangent`` the states carry dQ/dlam = S_N f (the path's free
+    tangent), else the path evaluates it."""
     f = np.asarray(f, float)
 
     def reduced(z: np.ndarray, lam: float) -> ReducedState:
@@ -36,7 +37,8 @@ def arch(f: tuple[float, float], coupling: float = 0.0, assembles=lambda z: True
         c = coupling * np.array([z[0] - z[1], z[1] - z[0]])
         q = S_N * (lam * f - g - c)
         k = S_N * (np.diag(3 * z**2 - 3) + coupling * np.array([[1.0, -1.0], [-1.0, 1.0]]))
-        return ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=k, closure_mm=0.0)
+        return ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=k, closure_mm=0.0,
+                            dq_dlam_n=S_N * f if tangent else None)
 
     return reduced
 
@@ -46,8 +48,9 @@ def test_zero_load_flow_rests_at_the_stable_equilibrium_of_its_basin():
     assert st.z_mm == pytest.approx([-math.sqrt(3), math.sqrt(3)], abs=1e-12)
 
 
-def test_a_fold_snaps_through_to_the_other_branch():
-    red = arch((4.0, 4.0))
+@pytest.mark.parametrize("tangent", [False, True])
+def test_a_fold_snaps_through_to_the_other_branch(tangent):
+    red = arch((4.0, 4.0), tangent=tangent)
     start = lp.zero_load_equilibrium(red, np.array([-2.0, -2.0]), TOL_N)
     r = lp.loading_path(red, start, TOL_N)
     assert r.z_mm == pytest.approx([ROOT_4, ROOT_4], abs=1e-12)
@@ -60,9 +63,10 @@ def test_a_fold_snaps_through_to_the_other_branch():
     assert snap["to_z_mm"] == pytest.approx([2.0, 2.0], abs=5e-3)
 
 
-def test_only_the_wheel_that_folds_snaps():
+@pytest.mark.parametrize("tangent", [False, True])
+def test_only_the_wheel_that_folds_snaps(tangent):
     # f = (4, 1): the left arch folds at lam = 1/2, the right one never (g = lam stays < 2)
-    red = arch((4.0, 1.0))
+    red = arch((4.0, 1.0), tangent=tangent)
     start = lp.zero_load_equilibrium(red, np.array([-2.0, -2.0]), TOL_N)
     r = lp.loading_path(red, start, TOL_N)
     right = float(np.real([x for x in np.roots([1, 0, -3, -1]) if abs(x.imag) < 1e-12 and x.real < -1][0]))
@@ -70,8 +74,9 @@ def test_only_the_wheel_that_folds_snaps():
     assert [s["lambda"] for s in r.snap_through] == pytest.approx([0.5], abs=1e-6)
 
 
-def test_without_a_fold_the_path_ends_on_the_root_of_its_branch():
-    red = arch((1.0, 1.0), coupling=0.5)
+@pytest.mark.parametrize("tangent", [False, True])
+def test_without_a_fold_the_path_ends_on_the_root_of_its_branch(tangent):
+    red = arch((1.0, 1.0), coupling=0.5, tangent=tangent)
     start = lp.zero_load_equilibrium(red, np.array([-2.0, -2.0]), TOL_N)
     r = lp.loading_path(red, start, TOL_N)
     root = float(np.real([x for x in np.roots([1, 0, -3, -1]) if abs(x.imag) < 1e-12 and x.real < -1][0]))
@@ -141,3 +146,19 @@ def test_a_fold_at_a_kink_snaps_through():
     assert snap["lambda"] == pytest.approx(0.5, abs=1e-6)
     assert snap["fold_z_mm"] == pytest.approx([1.0, 1.0], abs=1e-5)
     assert snap["to_z_mm"] == pytest.approx([10 / 3, 10 / 3], abs=1e-5)
+
+
+def test_the_free_tangent_is_the_evaluated_one():
+    """dQ/dlam given by the solver (ReducedState.dq_dlam_n) and dQ/dlam evaluated by the path at
+    lam = 1 are the same tangent: the same answer, the given one without its evaluation."""
+    z = np.array([-1.7, -1.9])
+    st = arch((1.0, 0.5), coupling=0.5, tangent=True)(z, 0.3)
+    counter = lp._Counter(arch((1.0, 0.5), coupling=0.5))
+    given = lp._tangent(counter, st, 0.3)
+    assert counter.n == 0
+    evaluated = lp._tangent(counter, st, 0.3, own=False)
+    assert counter.n == 1
+    assert given == pytest.approx(evaluated, rel=1e-12)
+    # and it is dz/dlam of the branch: K dz/dlam = dQ/dlam, here S_N f / (S_N (3 z^2 - 3) + coupling)
+    k = S_N * (np.diag(3 * z**2 - 3) + 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]]))
+    assert k @ given == pytest.approx(S_N * np.array([1.0, 0.5]), rel=1e-12)

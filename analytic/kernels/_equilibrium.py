@@ -36,6 +36,11 @@ from comparison.core.loading_path import (
     PATH_RESIDUAL_N,
     PATH_STEP_TOL_MM,
     PREDICTOR_SLACK_MM,
+    REFUSED_STEP,
+    STEP_GROW,
+    STEP_GROW_BELOW,
+    STEP_SHRINK,
+    STEP_SHRINK_ABOVE,
 )
 
 W_HEADER = 6      # nline, nbush, nbar, dK value column, dK derivative column, unused
@@ -313,9 +318,11 @@ def polish(z, lam, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, max_iter):
 def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     """The loading-path rule on the tables in its regular case: continuation (P2) of
     comparison/core/loading_path.py from the zero-load equilibrium ``zs`` along lam F to lam = 1 on
-    a branch whose K stays positive definite, with the reference's predictor bound, corrector and
-    branch test (a corrector landing off its prediction or a jump of the softest stiffness is
-    accepted only when the branch passes near the chord's middle); then Newton at lam = 1 to
+    a branch whose K stays positive definite, with the reference's predictor (the exact tangent
+    K^-1 Q_load, second order where the last step was smooth) and its bound, its load-step policy,
+    corrector and branch test (a corrector landing off its prediction or a jump of the softest
+    stiffness is accepted only when the branch passes near the chord's middle): step for step the
+    reference's path, the same evaluations (tests/test_kernels.py); then Newton at lam = 1 to
     ``tol`` and one round-off step.  Everything else -- a fold (the snap-through), the end of the
     tables or of assembly, a stall -- returns FALLBACK: the reference implementation then solves
     the case.  On a positive-definite branch the equilibrium reached is unique, so the regular
@@ -339,6 +346,12 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     dl = 1.0
     steps = 0
     slope = np.empty(2)
+    curv = np.empty(2)
+    last_slope = np.empty(2)
+    last_h = 0.0
+    have_last = False       # the last step stayed on one smooth piece: its tangents give the curvature
+    have_curv = False
+    need_slope = True
     pred = np.empty(2)
     zn = np.empty(2)
     qn = np.empty(2)
@@ -349,23 +362,27 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     qm = np.empty(2)
     km = np.empty((2, 2))
     qlm = np.empty(2)
-    have_prev = False
-    zprev = np.empty(2)
-    lprev = 0.0
     while lam < 1.0:
+        if need_slope:
+            # the tangent dz/dlam = K^-1 dQ/dlam (loading_path._tangent; dQ/dlam = Q_load, free)
+            if not solve2(kc, qld, slope):
+                info[0] = cnt[0]
+                return FALLBACK
+            have_curv = have_last
+            if have_last:
+                curv[0], curv[1] = (slope[0] - last_slope[0]) / last_h, (slope[1] - last_slope[1]) / last_h
+            need_slope = False
         dl = min(dl, 1.0 - lam)
-        if have_prev and lam > lprev:
-            slope[0] = (zc[0] - zprev[0]) / (lam - lprev)
-            slope[1] = (zc[1] - zprev[1]) / (lam - lprev)
-        elif not solve2(kc, qld, slope):
-            info[0] = cnt[0]
-            return FALLBACK
         ns = math.hypot(slope[0], slope[1])
         if ns * dl > MAX_PATH_STEP_MM:
             dl = max(1e-9, MAX_PATH_STEP_MM / ns)
         target = min(1.0, lam + dl)
-        pred[0], pred[1] = zc[0] + slope[0] * (target - lam), zc[1] + slope[1] * (target - lam)
+        h = target - lam
+        pred[0], pred[1] = zc[0] + slope[0] * h, zc[1] + slope[1] * h
+        if have_curv:
+            pred[0], pred[1] = pred[0] + (0.5 * h * h) * curv[0], pred[1] + (0.5 * h * h) * curv[1]
         accepted = False
+        steady = False
         if _corrector(pred, target, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt):
             step = math.hypot(pred[0] - zc[0], pred[1] - zc[1])
             soft_b, soft_a = min_eig(kc), min_eig(kn)
@@ -379,19 +396,25 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
                               zm, qm, km, qlm, cnt):
                     accepted = math.hypot(zm[0] - mid[0], zm[1] - mid[1]) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
         if accepted:
-            zprev[0], zprev[1] = zc[0], zc[1]
-            lprev = lam
-            have_prev = True
+            error = math.hypot(zn[0] - pred[0], zn[1] - pred[1])
+            have_last = steady
+            if steady:
+                last_slope[0], last_slope[1] = slope[0], slope[1]
+                last_h = h
             zc[0], zc[1] = zn[0], zn[1]
             qc[0], qc[1] = qn[0], qn[1]
             kc[:, :] = kn
             qld[0], qld[1] = qldn[0], qldn[1]
             lam = target
             steps += 1
-            dl = min(1.0, 2.0 * dl)
+            need_slope = True
+            if error <= STEP_GROW_BELOW * step:
+                dl = min(1.0, STEP_GROW * dl)
+            elif error > STEP_SHRINK_ABOVE * step and steady:
+                dl = STEP_SHRINK * dl
             continue
         if dl > MIN_KERNEL_LAMBDA_STEP:
-            dl *= 0.25
+            dl *= REFUSED_STEP
             continue
         info[0] = cnt[0]
         info[1] = steps

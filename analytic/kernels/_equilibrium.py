@@ -29,6 +29,7 @@ from comparison.core.loading_path import (
     FLOW_STEP_CONVEX_MM,
     FLOW_STEP_MM,
     FOLD_EIGENVALUE_RATIO,  # noqa: F401 (documented: a fold is left to the reference)
+    KINK_PAST,
     MAX_CORRECTOR_ITERATIONS,
     MAX_FLOW_STEPS,
     MAX_PATH_STEP_MM,
@@ -39,6 +40,8 @@ from comparison.core.loading_path import (
     REFUSED_STEP,
     STEP_GROW,
     STEP_GROW_BELOW,
+    STEP_GROW_FAST,
+    STEP_GROW_FAST_BELOW,
     STEP_SHRINK,
     STEP_SHRINK_ABOVE,
 )
@@ -227,13 +230,18 @@ def _state(z, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, q, k, cnt):
 
 
 @njit(cache=True)
-def _corrector(zp, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, z, q, k, qld, cnt):
+def _corrector(zp, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, z, q, k, qld, cnt, first):
     """loading_path._corrector at PATH_RESIDUAL_N: Newton at fixed lam from the predictor with
-    backtracking; True when it converges near the predictor to a stable point (z, q, k, qld)."""
+    backtracking; True when it converges near the predictor to a stable point (z, q, k, qld).
+    ``first`` (9 floats: Q, K row major, Q_load, then 1) receives the state at the predictor
+    (first[8] = 0 when the predictor is outside the tables)."""
     z[0], z[1] = zp[0], zp[1]
+    first[8] = 0.0
     if not _state(z, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, q, k, cnt):
         return False
     qld[0], qld[1] = ev[2], ev[3]
+    first[0], first[1], first[2], first[3], first[4], first[5] = q[0], q[1], k[0, 0], k[0, 1], k[1, 0], k[1, 1]
+    first[6], first[7], first[8] = ev[2], ev[3], 1.0
     dz = np.empty(2)
     zt = np.empty(2)
     qt = np.empty(2)
@@ -362,6 +370,12 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     qm = np.empty(2)
     km = np.empty((2, 2))
     qlm = np.empty(2)
+    first = np.zeros(9)
+    mfirst = np.zeros(9)
+    tn = np.empty(2)
+    kf = np.empty((2, 2))
+    qf = np.empty(2)
+    zb = np.empty(2)
     while lam < 1.0:
         if need_slope:
             # the tangent dz/dlam = K^-1 dQ/dlam (loading_path._tangent; dQ/dlam = Q_load, free)
@@ -383,8 +397,10 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             pred[0], pred[1] = pred[0] + (0.5 * h * h) * curv[0], pred[1] + (0.5 * h * h) * curv[1]
         accepted = False
         steady = False
-        if _corrector(pred, target, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt):
-            step = math.hypot(pred[0] - zc[0], pred[1] - zc[1])
+        converged = _corrector(pred, target, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt,
+                               first)
+        step = math.hypot(pred[0] - zc[0], pred[1] - zc[1])
+        if converged:
             soft_b, soft_a = min_eig(kc), min_eig(kn)
             steady = 0.5 * soft_b <= soft_a <= 2.0 * soft_b
             if steady and math.hypot(zn[0] - pred[0], zn[1] - pred[1]) <= max(PREDICTOR_SLACK_MM, 0.5 * step):
@@ -392,8 +408,22 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             else:
                 chord = math.hypot(zn[0] - zc[0], zn[1] - zc[1])
                 mid[0], mid[1] = 0.5 * (zc[0] + zn[0]), 0.5 * (zc[1] + zn[1])
-                if _corrector(mid, 0.5 * (lam + target), fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr,
-                              zm, qm, km, qlm, cnt):
+                # the corrector starts on the two tangent lines' model (loading_path._mid_start)
+                zm[0], zm[1] = mid[0], mid[1]
+                if solve2(kn, qldn, tn):
+                    m = 0.5 * h
+                    d0, d1 = slope[0] - tn[0], slope[1] - tn[1]
+                    den = d0 * d0 + d1 * d1
+                    kink = h
+                    if den > 0.0:
+                        kink = (d0 * (zn[0] - zc[0] - tn[0] * h) + d1 * (zn[1] - zc[1] - tn[1] * h)) / den
+                    if m <= kink:
+                        zm[0], zm[1] = zc[0] + slope[0] * m, zc[1] + slope[1] * m
+                    else:
+                        zm[0], zm[1] = zn[0] + tn[0] * (m - h), zn[1] + tn[1] * (m - h)
+                start = np.array([zm[0], zm[1]])
+                if _corrector(start, 0.5 * (lam + target), fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr,
+                              zm, qm, km, qlm, cnt, mfirst):
                     accepted = math.hypot(zm[0] - mid[0], zm[1] - mid[1]) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
         if accepted:
             error = math.hypot(zn[0] - pred[0], zn[1] - pred[1])
@@ -408,13 +438,38 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             lam = target
             steps += 1
             need_slope = True
-            if error <= STEP_GROW_BELOW * step:
+            if error <= STEP_GROW_FAST_BELOW * step:
+                dl = min(1.0, STEP_GROW_FAST * dl)
+            elif error <= STEP_GROW_BELOW * step:
                 dl = min(1.0, STEP_GROW * dl)
             elif error > STEP_SHRINK_ABOVE * step and steady:
                 dl = STEP_SHRINK * dl
             continue
         if dl > MIN_KERNEL_LAMBDA_STEP:
-            dl *= REFUSED_STEP
+            # loading_path._kink_step: just past the kink where the tangent lines meet, if inside
+            past = -1.0
+            seen = converged or first[8] == 1.0
+            if converged:
+                qf[0], qf[1] = qn[0], qn[1]
+                kf[:, :] = kn
+                zb[0], zb[1] = zn[0], zn[1]
+                tl0, tl1 = qldn[0], qldn[1]
+            elif seen:
+                qf[0], qf[1] = first[0], first[1]
+                kf[0, 0], kf[0, 1], kf[1, 0], kf[1, 1] = first[2], first[3], first[4], first[5]
+                zb[0], zb[1] = pred[0], pred[1]
+                tl0, tl1 = first[6], first[7]
+            if seen and solve2(kf, qf, tn):
+                zb[0], zb[1] = zb[0] + tn[0], zb[1] + tn[1]
+                qf[0], qf[1] = tl0, tl1
+                if solve2(kf, qf, tn):
+                    d0, d1 = slope[0] - tn[0], slope[1] - tn[1]
+                    den = d0 * d0 + d1 * d1
+                    if den > 0.0:
+                        kink = (d0 * (zb[0] - zc[0] - tn[0] * h) + d1 * (zb[1] - zc[1] - tn[1] * h)) / den
+                        if 0.0 < kink < h and math.isfinite(kink):
+                            past = kink + KINK_PAST * (h - kink)
+            dl = past if past > 1e-9 else dl * REFUSED_STEP
             continue
         info[0] = cnt[0]
         info[1] = steps

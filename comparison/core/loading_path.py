@@ -94,6 +94,8 @@ EDGE_RESOLUTION_MM = 1e-6
 # travel a large part of the step: shrink it by STEP_SHRINK; in between keep it.
 STEP_GROW_BELOW = 0.1
 STEP_GROW = 2.0
+STEP_GROW_FAST_BELOW = 0.01     # ... and below this (a near-straight stretch) by STEP_GROW_FAST
+STEP_GROW_FAST = 4.0
 STEP_SHRINK_ABOVE = 0.5
 STEP_SHRINK = 0.5
 # A refused step (the corrector failed or landed off the branch) is retried with the load step
@@ -101,6 +103,10 @@ STEP_SHRINK = 0.5
 # side (a point within PATH_STEP_TOL_MM of the stable piece extrapolated past the kink), moving
 # the snap's lambda by ~4e-6 in the closed-form kink test: a quarter, as before.
 REFUSED_STEP = 0.25
+# ... unless the refused step crossed a stop's kink that the tangents locate (_kink_step): the next
+# step then ends this fraction of the rest of the refused step past the kink (just past it: the
+# chord then stays close to the branch, and the step after starts on the new piece).
+KINK_PAST = 0.05
 
 
 @dataclass
@@ -158,6 +164,11 @@ def _solve(k: np.ndarray, q: np.ndarray) -> np.ndarray:
 def _norm(v: np.ndarray) -> float:
     """Euclidean norm (math.hypot for the 2-vectors of the reduced problem)."""
     return math.hypot(float(v[0]), float(v[1])) if len(v) == 2 else float(np.linalg.norm(v))
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """a . b (for the 2-vectors in plain floats, as the compiled mirror computes it)."""
+    return float(a[0]) * float(b[0]) + float(a[1]) * float(b[1]) if len(a) == 2 else float(a @ b)
 
 
 def _positive_definite(k: np.ndarray) -> bool:
@@ -287,13 +298,17 @@ def zero_load_equilibrium(reduced: Reduced, z_design: np.ndarray, tol_n: float) 
     return st
 
 
-def _corrector(reduced: _Counter, z: np.ndarray, lam: float, tol_n: float) -> ReducedState | None:
+def _corrector(reduced: _Counter, z: np.ndarray, lam: float, tol_n: float,
+               first: list | None = None) -> ReducedState | None:
     """Newton at fixed lam from the predictor, with backtracking on |Q| (a full step can overshoot
     a stop's kink); None unless it converges near the predictor to a stable point: a step that
-    would leave the branch is refused, not followed."""
+    would leave the branch is refused, not followed.  ``first`` receives the state at the
+    predictor."""
     st = _try(reduced, z, lam)
     if st is None:
         return None
+    if first is not None:
+        first.append(st)
     for _ in range(MAX_CORRECTOR_ITERATIONS):
         if np.max(np.abs(st.q_n)) <= tol_n:
             return st if _positive_definite(st.k_n_per_mm) else None
@@ -346,8 +361,51 @@ def _kink_fold(counter: _Counter, st: ReducedState, lam: float, slope: np.ndarra
     return False
 
 
+def _mid_start(st: ReducedState, lam: float, slope: np.ndarray | None, nxt: ReducedState, target: float) -> np.ndarray:
+    """Where the corrector of the branch test starts at the middle load: on the branch's model of
+    two tangent lines (st's and nxt's, meeting at a stop's kink), exact where the pieces are
+    straight, so that it converges in an evaluation or two; the chord's middle without both
+    tangents.  Only the start: the test is where the corrector lands."""
+    middle = 0.5 * (st.z_mm + nxt.z_mm)
+    if slope is None or nxt.dq_dlam_n is None:
+        return middle
+    try:
+        t_n = _solve(nxt.k_n_per_mm, nxt.dq_dlam_n)
+    except np.linalg.LinAlgError:
+        return middle
+    h, m = target - lam, 0.5 * (target - lam)
+    dt = slope - t_n
+    den = _dot(dt, dt)
+    kink = _dot(dt, nxt.z_mm - st.z_mm - t_n * h) / den if den > 0.0 else h
+    return st.z_mm + slope * m if m <= kink else nxt.z_mm + t_n * (m - h)
+
+
+def _kink_step(st: ReducedState, lam: float, slope: np.ndarray, seen: ReducedState, target: float) -> float | None:
+    """After a refused step: the load step to just past a stop's kink, where the tangent line of
+    ``st`` meets the branch's line at the refused step's load (through the Newton point of the
+    state ``seen`` there, along its tangent), when that lies inside the refused step; else None.
+    A step that ends just past a kink keeps the chord close to the branch (the branch test then
+    passes at the first try) and the next step starts on the new piece with its own tangent."""
+    if seen.dq_dlam_n is None:
+        return None
+    try:
+        z_b = seen.z_mm + _solve(seen.k_n_per_mm, seen.q_n)
+        t_b = _solve(seen.k_n_per_mm, seen.dq_dlam_n)
+    except np.linalg.LinAlgError:
+        return None
+    h = target - lam
+    dt = slope - t_b
+    den = _dot(dt, dt)
+    if not den > 0.0:
+        return None
+    kink = _dot(dt, z_b - st.z_mm - t_b * h) / den
+    if not (0.0 < kink < h) or not math.isfinite(kink):
+        return None
+    return kink + KINK_PAST * (h - kink)
+
+
 def _same_branch(counter: _Counter, st: ReducedState, lam: float, nxt: ReducedState, target: float,
-                 predicted: np.ndarray) -> bool:
+                 predicted: np.ndarray, slope: np.ndarray | None = None) -> bool:
     """Is ``nxt`` on the branch of ``st``?  Near its prediction and with a similar softest
     stiffness it is; otherwise it is either the branch bending at a stop's kink (then the branch
     passes near the middle of the chord at the middle load) or another branch beyond a fold
@@ -361,7 +419,7 @@ def _same_branch(counter: _Counter, st: ReducedState, lam: float, nxt: ReducedSt
     # landing is off its prediction: the branch must pass near the chord's middle
     chord = float(_norm(nxt.z_mm - st.z_mm))
     middle = 0.5 * (st.z_mm + nxt.z_mm)
-    mid = _corrector(counter, middle, 0.5 * (lam + target), PATH_RESIDUAL_N)
+    mid = _corrector(counter, _mid_start(st, lam, slope, nxt, target), 0.5 * (lam + target), PATH_RESIDUAL_N)
     return mid is not None and float(_norm(mid.z_mm - middle)) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
 
 
@@ -443,9 +501,14 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
 
     Predictor: the exact tangent at the last point (:func:`_tangent`) and, where the last step
     stayed on one smooth piece of the branch, the curvature from the change of the tangent over
-    it (second order).  Step: the change of z is capped at MAX_PATH_STEP_MM along the tangent;
-    the load step grows or shrinks with the corrector's work (standard continuation practice):
-    the predictor's error relative to the step (STEP_GROW_BELOW, STEP_SHRINK_ABOVE)."""
+    it (second order); the secant where the solver gives no dQ/dlam.  Step: the change of z is
+    capped at MAX_PATH_STEP_MM along the tangent; the load step grows or shrinks with the
+    corrector's work (standard continuation practice): the predictor's error relative to the step
+    (STEP_GROW_FAST_BELOW, STEP_GROW_BELOW, STEP_SHRINK_ABOVE).  A refused step is retried to just
+    past the stop's kink it crossed where the tangents locate one (:func:`_kink_step`), else with
+    REFUSED_STEP of its load step.  Every accepted step passes the same branch test as before
+    (:func:`_same_branch`); the kernel analytic/kernels/_equilibrium.rule_path mirrors this loop
+    step for step."""
     st, lam = start, 0.0
     dl, steps, flows, false_folds = 1.0, 0, 0, 0
     snaps: list[dict] = []
@@ -476,8 +539,9 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
         predicted = st.z_mm + slope * h
         if curvature is not None:
             predicted = predicted + (0.5 * h * h) * curvature
-        nxt = _corrector(counter, predicted, target, PATH_RESIDUAL_N)
-        if nxt is not None and _same_branch(counter, st, lam, nxt, target, predicted):
+        first: list[ReducedState] = []
+        nxt = _corrector(counter, predicted, target, PATH_RESIDUAL_N, first)
+        if nxt is not None and _same_branch(counter, st, lam, nxt, target, predicted, slope if exact else None):
             step = float(_norm(predicted - st.z_mm))
             error = float(_norm(nxt.z_mm - predicted))
             soft_before, soft_after = eigenvalues(st.k_n_per_mm)[0], eigenvalues(nxt.k_n_per_mm)[0]
@@ -486,13 +550,17 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             prev, st, lam, slope = (st.z_mm, lam), nxt, target, None
             k_scale = max(k_scale, float(np.max(np.abs(eigenvalues(st.k_n_per_mm)))))
             steps += 1
-            if error <= STEP_GROW_BELOW * step:
+            if error <= STEP_GROW_FAST_BELOW * step:
+                dl = min(1.0, STEP_GROW_FAST * dl)
+            elif error <= STEP_GROW_BELOW * step:
                 dl = min(1.0, STEP_GROW * dl)
             elif error > STEP_SHRINK_ABOVE * step and smooth:
                 dl = STEP_SHRINK * dl
             continue
         if dl > MIN_LAMBDA_STEP:
-            dl *= REFUSED_STEP
+            past = _kink_step(st, lam, slope, nxt if nxt is not None else first[0], target) \
+                if exact and (first or nxt is not None) else None
+            dl = past if past is not None and past > MIN_LAMBDA_STEP else dl * REFUSED_STEP
             continue
         # the branch cannot be continued: a fold, or the end of assembly.  Its direction is the
         # tangent (a secant through two points this close may point anywhere)

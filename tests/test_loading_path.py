@@ -162,3 +162,68 @@ def test_the_free_tangent_is_the_evaluated_one():
     # and it is dz/dlam of the branch: K dz/dlam = dQ/dlam, here S_N f / (S_N (3 z^2 - 3) + coupling)
     k = S_N * (np.diag(3 * z**2 - 3) + 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]]))
     assert k @ given == pytest.approx(S_N * np.array([1.0, 0.5]), rel=1e-12)
+
+
+# A suspension's stops in closed form: per wheel a piecewise-linear elastic force (a stiff rebound
+# stop, the spring's pieces, a bump stop), the wheels coupled by a bar k_c; the branch is made of
+# straight pieces meeting at kinks, like the reference model's (stiffness 786 -> 100 -> 19 -> 93
+# N/mm along Table 2's paths).
+STOP_KNOTS_MM = np.array([-50.0, 0.0, 1.0, 5.0, 80.0, 200.0])
+STOP_RATES_N_PER_MM = np.array([800.0, 800.0, 100.0, 19.0, 100.0])
+STOP_BAR_N_PER_MM = 5.0
+
+
+def _stop_force(z: float) -> tuple[float, float]:
+    i = int(np.clip(np.searchsorted(STOP_KNOTS_MM, z) - 1, 0, len(STOP_RATES_N_PER_MM) - 1))
+    base = np.concatenate([[0.0], np.cumsum(STOP_RATES_N_PER_MM * np.diff(STOP_KNOTS_MM))])
+    base -= STOP_RATES_N_PER_MM[0] * -STOP_KNOTS_MM[0]          # g(0) = 0: the zero-load state at 0
+    return float(base[i] + STOP_RATES_N_PER_MM[i] * (z - STOP_KNOTS_MM[i])), float(STOP_RATES_N_PER_MM[i])
+
+
+def stops(f: tuple[float, float], tangent: bool):
+    f = np.asarray(f, float)
+    bar = STOP_BAR_N_PER_MM * np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+    def reduced(z: np.ndarray, lam: float) -> ReducedState:
+        g, k = zip(*(_stop_force(float(x)) for x in z))
+        q = lam * f - np.array(g) - bar @ z
+        return ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=np.diag(k) + bar, closure_mm=0.0,
+                            dq_dlam_n=f.copy() if tangent else None)
+
+    return reduced
+
+
+def _stops_root(f) -> np.ndarray:
+    """The equilibrium in closed form: on each pair of pieces the equations are linear; the one
+    pair whose solution lies on its own pieces (g is increasing: the root is unique)."""
+    n = len(STOP_RATES_N_PER_MM)
+    for i in range(n):
+        for j in range(n):
+            k = np.diag([STOP_RATES_N_PER_MM[i], STOP_RATES_N_PER_MM[j]]) + \
+                STOP_BAR_N_PER_MM * np.array([[1.0, -1.0], [-1.0, 1.0]])
+            g0 = [_stop_force(STOP_KNOTS_MM[p])[0] - STOP_RATES_N_PER_MM[p] * STOP_KNOTS_MM[p] for p in (i, j)]
+            z = np.linalg.solve(k, np.asarray(f, float) - np.array(g0))
+            if all(STOP_KNOTS_MM[p] <= z[w] <= STOP_KNOTS_MM[p + 1] for w, p in enumerate((i, j))):
+                return z
+    raise AssertionError("no root")
+
+
+STOP_LOADS_N = [(2700.0, 2700.0), (2700.0, 2000.0), (2000.0, 1500.0), (3000.0, 2900.0)]
+
+
+def test_a_path_over_stops_ends_on_the_closed_form_root_in_few_evaluations():
+    """Over the kinks of the stops the path ends on the closed-form root, with or without the
+    solver's dQ/dlam.  With it (the exact tangent at every point, the kinks located by the
+    tangents) the four paths take <= 100 evaluations in all: the rule before (secant predictor,
+    one extra evaluation per tangent, quartering at every kink) took 134 (33, 30, 27, 44), the
+    present one 94; the bound fails on the old rule."""
+    total = 0
+    for f in STOP_LOADS_N:
+        root = _stops_root(f)
+        start = lp.zero_load_equilibrium(stops(f, True), np.array([0.5, -0.5]), TOL_N)
+        for tangent in (False, True):
+            r = lp.loading_path(stops(f, tangent), start, TOL_N)
+            assert r.z_mm == pytest.approx(root, abs=1e-9) and r.stable and not r.snap_through
+            if tangent:
+                total += r.evaluations
+    assert total <= 100, total

@@ -290,9 +290,10 @@ def test_kernel_rule_walks_the_reference_path_step_for_step(solvers):
 
 def test_rule_evaluations_on_table_2_stay_cut(solvers):
     """The rule's cost on the paper's Table 2 (reference rule, the solver's table callback): the
-    exact tangent (free dQ/dlam), the second-order predictor and the corrector-driven step cut it
-    from 351 evaluations (the secant rule before, 2026-12-16) to ~303; a bound between the two, so
-    that the gain cannot silently regress (counts, not a timing)."""
+    exact tangent (free dQ/dlam), the second-order predictor, the corrector-driven step and the
+    kinks located by the tangents cut it from 351 evaluations (the secant rule before, 2026-12-16;
+    50, 76, 47, 70, 108) to 211 (27, 42, 23, 54, 65); a bound between the two, so that the gain
+    cannot silently regress (counts, not a timing)."""
     from comparison.core import loading_path as lp
 
     kernel = solvers["alexandru2022_2sr1ss"][0]
@@ -301,4 +302,4 @@ def test_rule_evaluations_on_table_2_stay_cut(solvers):
     for r in kernel.model.reference_equilibria:
         fl, fr = np.asarray(r.left_n, float), np.asarray(r.right_n, float)
         total += lp.loading_path(kernel.reduced_callback(fl, fr), zero, RESIDUAL_N).evaluations
-    assert total <= 320, total
+    assert total <= 240, total

@@ -371,6 +371,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     km = np.empty((2, 2))
     qlm = np.empty(2)
     first = np.zeros(9)
+    kink_tried = False      # one retry to a located kink per point (loading_path._continuation)
     mfirst = np.zeros(9)
     tn = np.empty(2)
     kf = np.empty((2, 2))
@@ -438,6 +439,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             lam = target
             steps += 1
             need_slope = True
+            kink_tried = False
             if error <= STEP_GROW_FAST_BELOW * step:
                 dl = min(1.0, STEP_GROW_FAST * dl)
             elif error <= STEP_GROW_BELOW * step:
@@ -448,7 +450,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
         if dl > MIN_KERNEL_LAMBDA_STEP:
             # loading_path._kink_step: just past the kink where the tangent lines meet, if inside
             past = -1.0
-            seen = converged or first[8] == 1.0
+            seen = (converged or first[8] == 1.0) and not kink_tried
             if converged:
                 qf[0], qf[1] = qn[0], qn[1]
                 kf[:, :] = kn
@@ -469,7 +471,11 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
                         kink = (d0 * (zb[0] - zc[0] - tn[0] * h) + d1 * (zb[1] - zc[1] - tn[1] * h)) / den
                         if 0.0 < kink < h and math.isfinite(kink):
                             past = kink + KINK_PAST * (h - kink)
-            dl = past if past > 1e-9 else dl * REFUSED_STEP
+            if past > 1e-9:
+                dl = past
+                kink_tried = True
+            else:
+                dl *= REFUSED_STEP
             continue
         info[0] = cnt[0]
         info[1] = steps

@@ -517,6 +517,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
     slope: np.ndarray | None = None          # the tangent at st, computed when a step needs it
     last: tuple[np.ndarray, float] | None = None   # (tangent, load step) of a last step that was smooth
     prev: tuple[np.ndarray, float] | None = None   # the last point (z, lam), for the secant
+    kink_tried = False                       # a refused step from st was retried to a located kink
     i_stop = 0
     while i_stop < len(stops):
         end = stops[i_stop]
@@ -547,7 +548,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             soft_before, soft_after = eigenvalues(st.k_n_per_mm)[0], eigenvalues(nxt.k_n_per_mm)[0]
             smooth = 0.5 * soft_before <= soft_after <= 2.0 * soft_before
             last = (slope, h) if smooth and exact else None
-            prev, st, lam, slope = (st.z_mm, lam), nxt, target, None
+            prev, st, lam, slope, kink_tried = (st.z_mm, lam), nxt, target, None, False
             k_scale = max(k_scale, float(np.max(np.abs(eigenvalues(st.k_n_per_mm)))))
             steps += 1
             if error <= STEP_GROW_FAST_BELOW * step:
@@ -558,9 +559,14 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
                 dl = STEP_SHRINK * dl
             continue
         if dl > MIN_LAMBDA_STEP:
+            # one retry to a located kink per point: a kink located again just short of each refused
+            # step would shrink the step by little each time
             past = _kink_step(st, lam, slope, nxt if nxt is not None else first[0], target) \
-                if exact and (first or nxt is not None) else None
-            dl = past if past is not None and past > MIN_LAMBDA_STEP else dl * REFUSED_STEP
+                if exact and not kink_tried and (first or nxt is not None) else None
+            if past is not None and past > MIN_LAMBDA_STEP:
+                dl, kink_tried = past, True
+            else:
+                dl *= REFUSED_STEP
             continue
         # the branch cannot be continued: a fold, or the end of assembly.  Its direction is the
         # tangent (a secant through two points this close may point anywhere)
@@ -591,7 +597,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             false_folds = 0
         else:   # the fold lies a little further on; the flow only settled on the same branch
             false_folds += 1
-        st, lam, dl, slope, last, prev = landed, snap_lam, 1e-3, None, None, None
+        st, lam, dl, slope, last, prev, kink_tried = landed, snap_lam, 1e-3, None, None, None, False
 
 
 def local_newton(reduced: Reduced, z0: np.ndarray, tol_n: float) -> PathResult:

@@ -214,9 +214,9 @@ STOP_LOADS_N = [(2700.0, 2700.0), (2700.0, 2000.0), (2000.0, 1500.0), (3000.0, 2
 def test_a_path_over_stops_ends_on_the_closed_form_root_in_few_evaluations():
     """Over the kinks of the stops the path ends on the closed-form root, with or without the
     solver's dQ/dlam.  With it (the exact tangent at every point, the kinks located by the
-    tangents) the four paths take <= 125 evaluations in all: the rule before (secant predictor,
+    tangents) the four paths take <= 110 evaluations in all: the rule before (secant predictor,
     one extra evaluation per tangent, quartering at every kink) took 134 (33, 30, 27, 44), the
-    present one 117; the bound fails on the old rule."""
+    present one 94; the bound fails on the old rule."""
     total = 0
     for f in STOP_LOADS_N:
         root = _stops_root(f)
@@ -226,4 +226,4 @@ def test_a_path_over_stops_ends_on_the_closed_form_root_in_few_evaluations():
             assert r.z_mm == pytest.approx(root, abs=1e-9) and r.stable and not r.snap_through
             if tangent:
                 total += r.evaluations
-    assert total <= 125, total
+    assert total <= 110, total

@@ -30,6 +30,7 @@ from comparison.core.loading_path import (
     FLOW_STEP_MM,
     FOLD_EIGENVALUE_RATIO,  # noqa: F401 (documented: a fold is left to the reference)
     KINK_PAST,
+    KINK_RETRIES,
     MAX_CORRECTOR_ITERATIONS,
     MAX_FLOW_STEPS,
     MAX_PATH_STEP_MM,
@@ -371,7 +372,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     km = np.empty((2, 2))
     qlm = np.empty(2)
     first = np.zeros(9)
-    kink_tried = False      # one retry to a located kink per point (loading_path._continuation)
+    kink_tries = 0          # retries to a located kink from this point (loading_path._continuation)
     mfirst = np.zeros(9)
     tn = np.empty(2)
     kf = np.empty((2, 2))
@@ -439,7 +440,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             lam = target
             steps += 1
             need_slope = True
-            kink_tried = False
+            kink_tries = 0
             if error <= STEP_GROW_FAST_BELOW * step:
                 dl = min(1.0, STEP_GROW_FAST * dl)
             elif error <= STEP_GROW_BELOW * step:
@@ -450,7 +451,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
         if dl > MIN_KERNEL_LAMBDA_STEP:
             # loading_path._kink_step: just past the kink where the tangent lines meet, if inside
             past = -1.0
-            seen = (converged or first[8] == 1.0) and not kink_tried
+            seen = (converged or first[8] == 1.0) and kink_tries < KINK_RETRIES
             if converged:
                 qf[0], qf[1] = qn[0], qn[1]
                 kf[:, :] = kn
@@ -473,7 +474,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
                             past = kink + KINK_PAST * (h - kink)
             if past > 1e-9:
                 dl = past
-                kink_tried = True
+                kink_tries += 1
             else:
                 dl *= REFUSED_STEP
             continue

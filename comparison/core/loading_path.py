@@ -107,6 +107,7 @@ REFUSED_STEP = 0.25
 # step then ends this fraction of the rest of the refused step past the kink (just past it: the
 # chord then stays close to the branch, and the step after starts on the new piece).
 KINK_PAST = 0.05
+KINK_RETRIES = 3                # ... at most this many times from one point (then REFUSED_STEP only)
 
 
 @dataclass
@@ -517,7 +518,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
     slope: np.ndarray | None = None          # the tangent at st, computed when a step needs it
     last: tuple[np.ndarray, float] | None = None   # (tangent, load step) of a last step that was smooth
     prev: tuple[np.ndarray, float] | None = None   # the last point (z, lam), for the secant
-    kink_tried = False                       # a refused step from st was retried to a located kink
+    kink_tries = 0                           # refused steps from st retried to a located kink
     i_stop = 0
     while i_stop < len(stops):
         end = stops[i_stop]
@@ -548,7 +549,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             soft_before, soft_after = eigenvalues(st.k_n_per_mm)[0], eigenvalues(nxt.k_n_per_mm)[0]
             smooth = 0.5 * soft_before <= soft_after <= 2.0 * soft_before
             last = (slope, h) if smooth and exact else None
-            prev, st, lam, slope, kink_tried = (st.z_mm, lam), nxt, target, None, False
+            prev, st, lam, slope, kink_tries = (st.z_mm, lam), nxt, target, None, 0
             k_scale = max(k_scale, float(np.max(np.abs(eigenvalues(st.k_n_per_mm)))))
             steps += 1
             if error <= STEP_GROW_FAST_BELOW * step:
@@ -559,12 +560,12 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
                 dl = STEP_SHRINK * dl
             continue
         if dl > MIN_LAMBDA_STEP:
-            # one retry to a located kink per point: a kink located again just short of each refused
-            # step would shrink the step by little each time
+            # KINK_RETRIES retries to a located kink per point: a kink located again just short of
+            # each refused step would shrink the step by little each time
             past = _kink_step(st, lam, slope, nxt if nxt is not None else first[0], target) \
-                if exact and not kink_tried and (first or nxt is not None) else None
+                if exact and kink_tries < KINK_RETRIES and (first or nxt is not None) else None
             if past is not None and past > MIN_LAMBDA_STEP:
-                dl, kink_tried = past, True
+                dl, kink_tries = past, kink_tries + 1
             else:
                 dl *= REFUSED_STEP
             continue
@@ -597,7 +598,7 @@ def _continuation(counter: _Counter, start: ReducedState, tol_n: float, stops: l
             false_folds = 0
         else:   # the fold lies a little further on; the flow only settled on the same branch
             false_folds += 1
-        st, lam, dl, slope, last, prev, kink_tried = landed, snap_lam, 1e-3, None, None, None, False
+        st, lam, dl, slope, last, prev, kink_tries = landed, snap_lam, 1e-3, None, None, None, 0
 
 
 def local_newton(reduced: Reduced, z0: np.ndarray, tol_n: float) -> PathResult:

@@ -903,6 +903,27 @@ def work_buffers(pi):
 
 
 @njit(cache=True)
+def solve_global(z, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, chassis_global):
+    """:func:`solve_anchored` at the global height ``z`` into fresh arrays, reported globally (the
+    local positions + the origin, the chassis points as given, s[2] = z exactly): KernelSide.solve
+    in one call.  (status, closure, s, ds, points, speeds, rotations, rates, kin6)."""
+    s, ds, pts, spd, phi, rot, rr, kin6 = work_buffers(pi)
+    origin = p3[layout(pi)[51]]
+    st, _, c = solve_anchored(z - origin[2], anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, s, ds, pts, spd, phi,
+                              rot, rr, kin6)
+    if st == OK:
+        for k in range(9):
+            s[k] += origin[k % 3]
+        s[2] = z
+        for j in range(pts.shape[0]):
+            for i in range(3):
+                pts[j, i] = chassis_global[j, i] if j < chassis_global.shape[0] else pts[j, i] + origin[i]
+        for i in range(3):
+            kin6[2, i] += origin[i]
+    return st, c, s, ds, pts, spd, rot, rr, kin6
+
+
+@njit(cache=True)
 def rows_at(zs, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, ncols, out, closure):
     """The columns at every height of ``zs`` (global Z_G; each from its nearest anchor); status of the first
     failure (its index in the second entry), else (OK, -1)."""

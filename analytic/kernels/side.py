@@ -200,15 +200,9 @@ class KernelSide:
         (the kernel's local ones + origin, as SideKinematics._state reports them)."""
         z = float(z)
         self._check(z)
-        s, ds, pts, spd, phi, rot, rr, kin6 = self._buffers()
         a_s, a_ds, a_phi, n = self.anchors
-        st, _, c = K.solve_anchored(z - self._oz, a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi,
-                                    s, ds, pts, spd, phi, rot, rr, kin6)
+        st, c, s, ds, pts, spd, rot, rr, kin6 = K.solve_global(z, a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi,
+                                                               self._chassis_global)
         if st != K.OK:
             raise status_error(self.side, z, st)
-        s = s + np.tile(self.origin, 3)
-        s[2] = z
-        pts = pts + self.origin
-        pts[:len(self._chassis_global)] = self._chassis_global
-        kin6[2] += self.origin
         return s, ds, pts, spd, rot[:self.n_rot], rr[:self.n_rot], kin6, c

@@ -461,7 +461,8 @@ class MujocoSolver:
         ``rates["K"]`` of :meth:`kinematics` (the same Jacobians and free motions) for both wheels
         from one assembly (the sides are separate mechanisms) and nothing else (the wheel rate)."""
         eng, m, d = self.engine, self.m, self.d
-        _, ev, _ = eng.assemble_at(np.array([zs, zd], dtype=float))
+        z = np.array([zs, zd], dtype=float)
+        _, ev, _ = eng.assemble_at(z, self._start(z))      # from the tables' qpos, as kinematics()
         motions = free_motions(ev)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         zhat = np.array([0.0, 0.0, 1.0])

@@ -28,7 +28,7 @@ from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.result import ElementState, SideState
-from comparison.core.tolerances import FD_STEP_MM, closure_mm
+from comparison.core.tolerances import CLOSURE_ROUNDOFF_ULPS, FD_STEP_MM, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions
 from .mujoco_kernels import balance_algebra, geometric_load_qfrc
@@ -43,12 +43,8 @@ START_TABLE_STEP_MM = 1.0
 # truncation h^2 w'''/6 ~ 1e-12 relative for lengths of O(100) mm, round-off
 # eps |w| / (h K) ~ 2e-16 * 5e3 N / (1e-3 mm * 17 N/mm) ~ 6e-11 relative.
 STIFFNESS_STEP_MM = FD_STEP_MM
-# The round-off floor of MuJoCo's closure rows, in ulps of the largest coordinate: efc_pos is a
-# difference of site positions of O(scale) computed through a chain of a few bodies, so a
-# configuration at round-off closes to a few ulps of the scale (measured <= 9 on the assets, e.g.
-# 6e-13 mm at 700 mm); the assembly's last step is skipped there (it cannot improve on it: Q at
-# such a configuration moved by the step by ~1e-9 N, the same as between two assembled starts).
-ROUNDOFF_ULPS = 16
+# The round-off floor of MuJoCo's closure rows (derivation at tolerances.CLOSURE_ROUNDOFF_ULPS).
+ROUNDOFF_ULPS = CLOSURE_ROUNDOFF_ULPS
 
 
 @dataclass

@@ -102,14 +102,19 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
     }, max(1, 3 // scale))
     base["scipy_root_evaluations"] = _scipy_root(analytic, ref0.left_n, ref0.right_n, design)
     reps = max(20, 200 // scale)
+    # two interleaved groups: the analytic calls among themselves, the engines among themselves (an
+    # engine solve between two analytic calls evicts the caches a user's loop of solves keeps warm,
+    # which triples the position analysis' median; docs/performance.md has both measurements)
     figs = _interleaved({
         "fast_solve_ms": lambda i: analytic.solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n, method="fast"),
         "newton_solve_ms": lambda i: analytic.solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n,
                                                     method="newton"),
         # the position analysis the solves use (the compiled kernel's, analytic.analysis_side), and
-        # the protocol's kinematics() report built on the readable reference implementation
+        # the protocol's kinematics() report built from it (analytic/kernel_kinematics.py)
         "position_analysis_ms": lambda i: analytic.analysis_side("left").solve(zs[i % len(zs)]),
         "kinematics_report_ms": lambda i: analytic.kinematics("left", zs[i % len(zs)]),
+    }, reps)
+    figs |= _interleaved({
         "mujoco_table2_ms": lambda i: engines["mujoco"].solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n),
         "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(refs[i % len(refs)].left_n,
                                                                     refs[i % len(refs)].right_n),

@@ -21,6 +21,15 @@ def closure_mm(scale_mm: float) -> float:
     return CLOSURE_REL * max(COORDINATE_SCALE_FLOOR_MM, float(scale_mm))
 
 
+# The round-off floor of an engine's closure rows, in ulps of the largest coordinate: a closure row
+# is a difference of point positions of O(scale) computed through a chain of a few bodies, so a
+# configuration at round-off closes to a few ulps of the scale (MuJoCo's efc_pos measured <= 9 ulps
+# on the assets, e.g. 6e-13 mm at 700 mm).  An assembly already there skips its last Newton step:
+# it cannot improve on it (Q moved by such a step by ~1e-9 N, as between two assembled starts).
+# 16 ulps = 2.3e-12 mm at 1e3 mm, below CLOSURE_MM.
+CLOSURE_ROUNDOFF_ULPS = 16
+
+
 # Unbalanced generalised force conjugate to Z_G.  Each solver's own error in Z_G is
 # RESIDUAL_N / K_min, K_min the softest reduced stiffness at an answer (~14 N/mm on the perturbed
 # variants of the regression pack, 17 N/mm on the reference): 1e-9 N gives < 7.2e-11 mm, inside

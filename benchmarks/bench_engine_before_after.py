@@ -1,11 +1,11 @@
-"""MuJoCo's Table 2 solve, before and after, in ONE process (interleaved, min / median): the
+"""An engine's Table 2 solve, before and after, in ONE process (interleaved, min / median): the
 revision at BEFORE (a checkout's ``mbs`` package imported under another name) against this one.
 
     git -C /work/main archive REV mbs | tar -x -C /tmp/before && mv /tmp/before/mbs /tmp/before/mbs_before
-    .venv/bin/python benchmarks/bench_mujoco_before_after.py /tmp/before [--repeats N]
+    .venv/bin/python benchmarks/bench_engine_before_after.py {mujoco,pinocchio} /tmp/before [--repeats N]
 
-The timed call is bench's ``mujoco_table2_ms`` (``solve`` of the Table 2 cases in turn on a set-up
-solver); the answers of both are compared (Z_G, every element force), and the time of the pieces
+The timed call is bench's ``mujoco_table2_ms`` / ``pinocchio_table2_ms`` (``solve`` of the Table 2
+cases in turn on a set-up solver); the answers of both are compared (Z_G, every element force), and the time of the pieces
 of one solve is split by timers (the loading path's table evaluations, the exact finish, the
 result, the rest: the loading-path driver).  Prints numbers.
 """
@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))   # this checkout's packages, not an installed copy's
 
 from comparison.model import load_model  # noqa: E402
-from mbs.mujoco_solver import MujocoSolver  # noqa: E402
 
 MODEL = ROOT / "assets" / "alexandru2022_2sr1ss"
+ENGINES = {"mujoco": ("mujoco_solver", "MujocoSolver"), "pinocchio": ("pinocchio_solver", "PinocchioSolver")}
 
 
 def _split(solver, pkg: str, refs, rounds: int = 40) -> dict:
@@ -76,15 +76,18 @@ def _split(solver, pkg: str, refs, rounds: int = 40) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
+    ap.add_argument("engine", choices=sorted(ENGINES), help="the engine timed")
     ap.add_argument("before", help="folder holding the old revision's mbs package as mbs_before/")
     ap.add_argument("--repeats", type=int, default=400)
     args = ap.parse_args(argv)
     sys.path.insert(0, args.before)
-    old_cls = importlib.import_module("mbs_before.mujoco_solver").MujocoSolver
+    module, cls_name = ENGINES[args.engine]
+    old_cls = getattr(importlib.import_module(f"mbs_before.{module}"), cls_name)
+    new_cls = getattr(importlib.import_module(f"mbs.{module}"), cls_name)
     model = load_model(MODEL)
     refs = model.reference_equilibria
-    solvers = {"before": old_cls(model), "after": MujocoSolver(model)}
-    assert sys.modules[MujocoSolver.__module__].__file__.startswith(str(ROOT))
+    solvers = {"before": old_cls(model), "after": new_cls(model)}
+    assert sys.modules[new_cls.__module__].__file__.startswith(str(ROOT))
     for s in solvers.values():
         for r in refs:
             s.solve(r.left_n, r.right_n)
@@ -103,12 +106,14 @@ def main(argv=None) -> int:
             times[k].append(time.perf_counter() - t0)
             cpu[k].append(time.process_time() - c0)
     for k, v in times.items():
-        print(f"mujoco_table2_ms {k:6s} min {np.min(v) * 1e3:.3f} median {np.median(v) * 1e3:.3f} ms "
+        print(f"{args.engine}_table2_ms {k:6s} min {np.min(v) * 1e3:.3f} median {np.median(v) * 1e3:.3f} ms "
               f"(CPU min {np.min(cpu[k]) * 1e3:.3f} median {np.median(cpu[k]) * 1e3:.3f} ms)")
     print(f"ratio before/after: min {np.min(times['before']) / np.min(times['after']):.2f}x, "
           f"median {np.median(times['before']) / np.median(times['after']):.2f}x")
     print(f"answers: max |dZ_G| {dz:.3g} mm, max |d element force| {df:.3g} N")
     for k, pkg in (("before", "mbs_before"), ("after", "mbs")):
+        if not all(hasattr(solvers[k], a) for a in ("tables", "_answer")):
+            continue            # the split needs the tabulated route's hooks
         sp = _split(solvers[k], pkg, refs)
         print(f"{k}: {sp['total']:.3f} ms per case (fastest of 40 sequences): " + ", ".join(
             f"{name} {v:.3f}" for name, v in sp.items() if name not in ("total", "table evaluations per case"))

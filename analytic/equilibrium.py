@@ -584,9 +584,10 @@ class AnalyticSolver:
                 except ModelError:
                     zero = None
                 if zero is not None:
+                    from comparison.core.lazy import LazyResult
+
                     from .kernels._equilibrium import OK
                     from .kernels._finish import ExactFinish
-                    from .lazy import LazyResult
 
                     ks = self.kernel_sides
                     finish = ExactFinish.of(kt, ks) if ks is not None else None

@@ -18,8 +18,8 @@ applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco_kernels`), a
 finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
 one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
 the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
-(``extra["path_route"]`` says which).  Reactions and multipliers (:class:`mbs.lazy.LazyExtra`),
-element and side states (:class:`mbs.lazy.LazyResult`) are computed when first read.
+(``extra["path_route"]`` says which).  Reactions and multipliers (:class:`comparison.core.lazy.LazyExtra`),
+element and side states (:class:`comparison.core.lazy.LazyResult`) are computed when first read.
 
 Methods
 -------
@@ -44,6 +44,7 @@ import numpy as np
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
+from comparison.core.lazy import LazyExtra, LazyResult
 from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
@@ -51,7 +52,6 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import RESIDUAL_N
 
 from .assembly import free_motions
-from .lazy import LazyExtra, LazyResult
 from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
 from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
@@ -347,7 +347,8 @@ class MujocoSolver:
 
         zg = [float(at.site_xpos[eng.g_site[s]][2]) for s in SIDES]
         res = LazyResult(
-            states, solver=self.name, method=method, load_mode=self.load_mode, converged=bool(converged), status=status,
+            states, lazy=("elements", "left", "right"), solver=self.name, method=method, load_mode=self.load_mode,
+            converged=bool(converged), status=status,
             z_gs_mm=zg[0], z_gd_mm=zg[1], residual_n=float(residual_n),
             constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
             time_s=float(dt), loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})

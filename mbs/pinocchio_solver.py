@@ -32,7 +32,7 @@ exactly, the answer finished by Newton on Pinocchio's real Q (usually one evalua
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
 stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
 
-Joint reactions come from the multipliers, computed when first read (:class:`mbs.lazy.LazyExtra`):
+Joint reactions come from the multipliers, computed when first read (:class:`comparison.core.lazy.LazyExtra`):
 each ball joint's force is ``R1 lam`` of its closure; the forces at the tree joints (chassis
 pivots of arms, links and levers) are Pinocchio's RNEA joint forces at v = a = 0 under every
 external and closure force, so that each body is in equilibrium under its reactions, element
@@ -73,6 +73,7 @@ import pinocchio as pin
 
 from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
+from comparison.core.lazy import LazyExtra
 from comparison.core.loading_path import PathResult, eigenvalues, local_newton, zero_load_equilibrium
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
@@ -80,7 +81,6 @@ from comparison.core.result import ElementState, EquilibriumResult, SideState, S
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
-from .lazy import LazyExtra
 from .pinocchio_elements import Forces, contact_point, contact_position, cross, line_energy, line_force, skew
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar

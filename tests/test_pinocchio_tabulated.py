@@ -1,5 +1,5 @@
 """The Pinocchio solver's tabulated route (mbs/pinocchio_tabulated.py) and the numerics it shares
-with MuJoCo's (mbs/tabulated.py, mbs/lazy.py).
+with MuJoCo's (mbs/tabulated.py, comparison/core/lazy.py).
 
 Oracles: the engine's own exact evaluation (Q and K at an assembled configuration, no table) and
 its exact route (the loading path on exact evaluations): the tabulated route must give the same
@@ -16,8 +16,8 @@ import pytest
 
 from comparison.core import tolerances as tol
 from comparison.core.errors import ModelError
+from comparison.core.lazy import LazyExtra
 from comparison.model import load_model
-from mbs.lazy import LazyExtra
 from mbs.pinocchio_solver import PinocchioSolver
 from mbs.tabulated import ChebyshevTable, geometry_key
 from tests.conftest import ROOT

@@ -1,20 +1,27 @@
-"""A result's ``extra`` whose costly entries (joint reactions, point lists) are computed when read.
+"""Results whose costly parts are built when first read (issue 16: what ``solve()`` must return is
+cheap): result types, numerics-free, used by every solver.
 
-A solve returns what it must at once; the reactions (Pinocchio's RNEA, MuJoCo's multipliers)
-are built on first access of their key, or of the whole dict (``items()``, ``to_dict``,
-``json``, ``copy``, pickling), so every JSON key stays; a :class:`LazyResult` builds its element
-states and side states on first read the same way.  Numerics-free plumbing shared by both
-engines.
+* :class:`LazyExtra`: a result's ``extra`` whose costly entries (joint reactions, point lists) are
+  computed on first access of their key, or of the whole dict (``items()``, ``to_dict``, ``json``,
+  ``copy``, pickling), so every JSON key stays.
+* :class:`LazyResult`: an :class:`~comparison.core.result.EquilibriumResult` some of whose fields
+  (``lazy``, a subset of LAZY_FIELDS: element states, side states, extra, eigenvalues) come from a
+  builder called on the first read of any of them; every other field is set at once.  Assigning a
+  lazy field sets it.  Pickling builds everything first (the builder is not pickled).  The JSON
+  keys are unchanged (``to_dict`` reads the same attributes).  A builder must work from its own copy
+  of what it reads (later evaluations overwrite an engine's data).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from comparison.core.result import EquilibriumResult
+from .result import EquilibriumResult
 
-LAZY_RESULT_FIELDS = ("elements", "left", "right")
+LAZY_FIELDS = ("elements", "extra", "left", "right", "stiffness_eigenvalues_n_per_mm")
+_ALL_FIELDS = frozenset(f.name for f in dataclasses.fields(EquilibriumResult))
 
 
 def _lazy_field(name: str) -> property:
@@ -108,29 +115,35 @@ class LazyExtra(dict):
 
 
 class LazyResult(EquilibriumResult):
-    """An :class:`~comparison.core.result.EquilibriumResult` whose ``elements``, ``left`` and
-    ``right`` (element states, camber, toe, contact points) come from ``builder()`` (a dict with
-    those three names) on the first read of any of them; every other field is set at once.
-    Assigning a lazy field sets it; pickling builds them first (the builder is not pickled).  The
-    JSON keys are unchanged (``to_dict`` reads the same attributes).  The builder must work from
-    its own copy of what it reads (later evaluations overwrite an engine's data)."""
+    """See the module docstring; ``builder()`` returns a dict with every name of ``lazy``."""
 
     elements = _lazy_field("elements")
+    extra = _lazy_field("extra")
     left = _lazy_field("left")
     right = _lazy_field("right")
+    stiffness_eigenvalues_n_per_mm = _lazy_field("stiffness_eigenvalues_n_per_mm")
 
-    def __init__(self, builder: Callable[[], dict], **fields):
-        super().__init__(**fields)
-        for n in LAZY_RESULT_FIELDS:
-            self.__dict__.pop(n, None)      # unset: built on first read
-        self.__dict__["_builder"] = builder
+    def __init__(self, builder: Callable[[], dict], *, lazy: tuple[str, ...] = LAZY_FIELDS, **fields):
+        unknown = set(lazy) - set(LAZY_FIELDS)
+        if unknown:
+            raise ValueError(f"LazyResult: fields {sorted(unknown)} cannot be built lazily, expected some of {LAZY_FIELDS}")
+        if fields.keys() | set(lazy) == _ALL_FIELDS and not fields.keys() & set(lazy):
+            # every other field given: set directly (the dataclass __init__ would set the lazy ones
+            # too, only to have them unset again: half the cost of a kernel solve's result)
+            self.__dict__.update(fields)
+        else:                               # some left to their defaults: the dataclass's own checks
+            super().__init__(**fields)
+            for n in lazy:
+                self.__dict__.pop(n, None)  # unset: built on first read
+        self.__dict__["_builder"] = (builder, tuple(lazy))
 
     def _materialize(self) -> None:
-        builder = self.__dict__.pop("_builder", None)
-        if builder is None:
+        pending = self.__dict__.pop("_builder", None)
+        if pending is None:
             return
+        builder, lazy = pending
         built = builder()
-        for n in LAZY_RESULT_FIELDS:
+        for n in lazy:
             self.__dict__.setdefault(n, built[n])
 
     def __getstate__(self):

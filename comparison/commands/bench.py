@@ -135,10 +135,12 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         m = 1_000_000
         fl = np.column_stack([rng.uniform(-2500, 1500, m), rng.uniform(-2500, 2500, m), rng.uniform(500, 5000, m)])
         fr = np.column_stack([rng.uniform(-2500, 1500, m), rng.uniform(-2500, 2500, m), rng.uniform(500, 5000, m)])
-        tracemalloc.start()
         t0 = time.perf_counter()
         analytic.solve_batch(fl, fr)
         dt = time.perf_counter() - t0
+        # memory in a second run: tracemalloc slows every Python allocation (~6x on this batch)
+        tracemalloc.start()
+        analytic.solve_batch(fl, fr)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         figs["batch_1e6"] = {"per_case_us": dt / m * 1e6, "peak_traced_mib": peak / 2**20}

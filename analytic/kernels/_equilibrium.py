@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+import comparison.core.loading_path as _rule
+from comparison.core.jit_cache import refresh
 from comparison.core.loading_path import (
     FLOW_STEP_CONVEX_MM,
     FLOW_STEP_MM,
@@ -686,3 +688,7 @@ def flow(zs, lam, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
         kc[:, :] = kt
     info[0] = cnt[0]
     return FALLBACK
+
+
+# the rule's constants above are frozen into the compiled code (comparison/core/jit_cache.py)
+refresh(__name__, [_rule])

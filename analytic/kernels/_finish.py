@@ -24,12 +24,14 @@ runs the Python route from the same start.
 
 from __future__ import annotations
 
-import hashlib
 import math
-from pathlib import Path
 
 import numpy as np
 from numba import njit
+
+import analytic.kinematics as _kinematics
+import comparison.core.loading_path as _rule
+from comparison.core.jit_cache import refresh
 
 from . import _equilibrium as E
 from . import _position as P
@@ -132,24 +134,9 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
     return FALLBACK, math.nan
 
 
-def _refresh_stale_cache() -> None:
-    """numba's disk cache of a function is keyed on its own file only, but these kernels compile
-    the position analysis (_position.py) and eq. (13) (_equilibrium.py) into themselves: when
-    either source changes, the cached finish would keep the old code.  So the digest of those
-    sources is kept beside the cache and the cache of this file is flushed when it changes."""
-    try:
-        digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (P, E))).hexdigest()
-        stamp = Path(finish._cache.cache_path) / "_finish.dependencies"
-        if stamp.exists() and stamp.read_text() == digest:
-            return
-        for f in (_exact_row, exact_state, finish):
-            f._cache.flush()
-        stamp.write_text(digest)
-    except (OSError, AttributeError):      # no writable cache, or another numba: compile as usual
-        return
-
-
-_refresh_stale_cache()
+# these kernels compile the position analysis and eq. (13), with the constants those freeze, into
+# themselves (comparison/core/jit_cache.py)
+refresh(__name__, [P, E, _kinematics, _rule])
 
 
 class ExactFinish:

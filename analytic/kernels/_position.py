@@ -29,9 +29,12 @@ import math
 import numpy as np
 from numba import njit
 
+from comparison.core.jit_cache import refresh
+
 OK, NO_ASSEMBLY, SINGULAR, LEVER, NONFINITE, LINK_DEAD, REVOLUTE_REACH = 0, 1, 2, 3, 4, 5, 6
 
 # the constants of analytic/kinematics.py, imported there: the kernel follows the same rules
+import analytic.kinematics as _kinematics  # noqa: E402
 from analytic.kinematics import (  # noqa: E402
     BRANCH_MISS_FRACTION,
     CONTINUATION_STEP_MM,
@@ -997,3 +1000,7 @@ def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm,
             h = min(2.0 * h, CONTINUATION_STEP_MM)
         ends[e] = good
     return min(ends[0], ends[1]), max(ends[0], ends[1]), n
+
+
+# the constants above are frozen into the compiled code (comparison/core/jit_cache.py)
+refresh(__name__, [_kinematics])

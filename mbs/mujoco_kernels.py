@@ -30,26 +30,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from comparison.core.jit_cache import refresh
+
+from . import tabulated_kernels
+from .tabulated_kernels import series_columns as columns
+
 HEADER = 6
-
-
-@njit(cache=True)
-def columns(c: np.ndarray, x: float, out: np.ndarray) -> None:
-    """out = sum_k T_k(x) c[k] (one side's values and derivatives, ChebyshevSeries.both), the
-    basis by the three-term recurrence T_k+1 = 2x T_k - T_k-1 (the reference takes cos(k arccos x);
-    the two agree to a few ulp on [-1, 1])."""
-    nk, nc = c.shape
-    for j in range(nc):
-        out[j] = c[0, j]
-    if nk == 1:
-        return
-    t_prev, t = 1.0, x
-    for k in range(1, nk):
-        if k > 1:
-            t_next = 2.0 * x * t - t_prev
-            t_prev, t = t, t_next
-        for j in range(nc):
-            out[j] += t * c[k, j]
 
 
 @njit(cache=True)
@@ -284,6 +270,8 @@ def main() -> int:
     MujocoSolver(model).solve(ref.left_n, ref.right_n)
     return 0
 
+
+refresh(__name__, [tabulated_kernels])      # columns() is compiled into parts() and fill_qpos()
 
 if __name__ == "__main__":
     raise SystemExit(main())

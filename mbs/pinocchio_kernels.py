@@ -25,6 +25,11 @@ import sys
 import numpy as np
 from numba import njit
 
+from comparison.core.jit_cache import refresh
+
+from . import tabulated_kernels
+from .tabulated_kernels import series_columns
+
 LINEAR, TABLE, ODD_TABLE = 0, 1, 2
 
 
@@ -218,20 +223,13 @@ def _parts(z0, z1, f00, f01, f02, f10, f11, f12, a, b, both, lay, idx, kt_a, kt_
     theta = np.zeros(ntors)
     dth = np.zeros(ntors)
     ddth = np.zeros(ntors)
-    nk = both.shape[0]
     line_at, slot_at = 0, lay[0, 2] + lay[1, 2]
     for i in range(2):
         z = z0 if i == 0 else z1
         c0, w, nl, nt = lay[i, 0], lay[i, 1], lay[i, 2], lay[i, 3]
         xz = min(1.0, max(-1.0, a * z + b))
-        vd = np.zeros(2 * w)                           # values, then derivatives (offset w)
-        tp, tk = 1.0, xz                               # T_0, T_1; T_k+1 = 2 x T_k - T_k-1
-        for j in range(2 * w):
-            vd[j] = both[0, c0 + j]
-        for k in range(1, nk):
-            for j in range(2 * w):
-                vd[j] += tk * both[k, c0 + j]
-            tp, tk = tk, 2.0 * xz * tk - tp
+        vd = np.empty(2 * w)                           # values, then derivatives (offset w)
+        series_columns(both[:, c0:c0 + 2 * w], xz, vd)
         qs, ks = 0.0, 0.0
         for r in range(nl):
             fr, dfr = _law(idx[line_at + r], vd[r], li, lf, x, f)
@@ -282,6 +280,8 @@ def main() -> int:
     line_laws(np.array([100.0] * len(solver.forces.lines)), *solver.forces.laws)
     return 0
 
+
+refresh(__name__, [tabulated_kernels])      # series_columns() is compiled into _parts()
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -57,7 +57,7 @@ from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
 from .mujoco_tabulated import MujocoTables
 from .rays import ray_sweep
-from .tabulated import finish, tabulated_rule
+from .tabulated import sweep_route, tabulated_rule
 
 
 def _max_abs(v: np.ndarray) -> float:
@@ -376,16 +376,7 @@ class MujocoSolver:
         cases = [self._loads(left, right) for left, right in loads]
         tables = self.tables()
 
-        def make_reduced(case):
-            cb = self._callback(case)
-            return cb if tables is None else tables.callback(case, cb)
-
-        def finish_case(path, case):
-            if tables is None:
-                return path
-            out = finish(path, self._finish_callback(case, tables), RESIDUAL_N)
-            out.route = "table"
-            return out
+        make_reduced, finish_case = sweep_route(tables, self._callback, self._finish_callback, RESIDUAL_N)
 
         def answer(path, case, share):
             how = (f"loading path from the zero-load equilibrium: {path.lambda_steps} continuation steps, "

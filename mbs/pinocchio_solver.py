@@ -85,7 +85,7 @@ from .pinocchio_elements import Forces, contact_point, contact_position, cross, 
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
 from .rays import ray_sweep
-from .tabulated import finish, tabulated_rule
+from .tabulated import sweep_route, tabulated_rule
 
 # A configuration must stay on the design assembly branch: every joint within this angle of
 # its design position (a flipped branch turns an arm or link by ~180 deg).
@@ -469,16 +469,7 @@ class PinocchioSolver:
         cases = [{"left": check_force(left, "left"), "right": check_force(right, "right")} for left, right in loads]
         tables = self.tables()
 
-        def make_reduced(case):
-            cb = self._callback(case)
-            return cb if tables is None else tables.callback(case, cb)
-
-        def finish_case(path, case):
-            if tables is None:
-                return path
-            out = finish(path, self._finish_callback(case, tables), RESIDUAL_N)
-            out.route = "table"
-            return out
+        make_reduced, finish_case = sweep_route(tables, self._callback, self._finish_callback, RESIDUAL_N)
 
         def answer(path, case, share):
             t1 = time.perf_counter() - share

@@ -234,3 +234,23 @@ def tabulated_rule(exact: Reduced, zero_load: Callable[[], ReducedState], tables
         except ConvergenceError:
             pass
     return run(exact)
+
+
+def sweep_route(tables: TabulatedReduced | None, callback: Callable[[dict], Reduced],
+                finish_callback: Callable[[dict, TabulatedReduced], Reduced], tol_n: float):
+    """(make_reduced, finish_case) of an engine's ray sweep (mbs/rays.ray_sweep), the sweep's form
+    of :func:`tabulated_rule`: each case's path on the engine's tables where it has them (its exact
+    ``callback(case)`` elsewhere), finished on its real evaluations (``finish_callback(case,
+    tables)``) to ``tol_n``."""
+    def make_reduced(case: dict) -> Reduced:
+        cb = callback(case)
+        return cb if tables is None else tables.callback(case, cb)
+
+    def finish_case(path: PathResult, case: dict) -> PathResult:
+        if tables is None:
+            return path
+        out = finish(path, finish_callback(case, tables), tol_n)
+        out.route = "table"
+        return out
+
+    return make_reduced, finish_case

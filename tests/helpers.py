@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from comparison.core import tolerances as tol
 
 
@@ -14,3 +16,28 @@ def assert_results_agree(ra, rb, what) -> None:
     for k, e in ra.elements.items():
         assert abs(e.force - rb.elements[k].force) <= tol.ELEMENT_FORCE_AGREEMENT_N, (what, k)
         assert e.active == rb.elements[k].active, (what, k)
+
+
+def tabulated_route_cases(model, slow: bool) -> list:
+    """Load cases for an engine's tabulated route against its exact route: Table 2 (by default its
+    stationary and its skidding, asymmetric case) and a roll case."""
+    refs = model.reference_equilibria if slow else [model.reference_equilibria[i] for i in (0, -1)]
+    return [(r.left_n, r.right_n) for r in refs] + [([0, 1500, 3500], [0, 800, 1700])]
+
+
+def assert_tabulated_route_is_exact(solver, exact_solver, cases, *, extra_evaluations: int | None = None) -> None:
+    """An engine's tabulated route (``solver``) gives its exact route's answers (``exact_solver``):
+    finished on its real Q to RESIDUAL_N in 1-3 real evaluations, the same equilibrium, element
+    forces, stability and stiffness eigenvalues; with ``extra_evaluations``, fewer evaluations
+    than the exact route's plus that many (the same path, plus the finish)."""
+    for left, right in cases:
+        a, b = solver.solve(left, right), exact_solver.solve(left, right)
+        assert a.residual_n <= tol.RESIDUAL_N
+        assert a.extra["path_route"] == "table" and b.extra["path_route"] == "exact"
+        assert 1 <= a.extra["evaluations_exact"] <= 3 and b.extra["evaluations_exact"] == b.evaluations
+        assert_results_agree(a, b, (left, right))
+        assert a.stable == b.stable
+        assert np.allclose(a.stiffness_eigenvalues_n_per_mm, b.stiffness_eigenvalues_n_per_mm,
+                           rtol=tol.KC_RATE_AGREEMENT_REL)
+        if extra_evaluations is not None:
+            assert a.evaluations < b.evaluations + extra_evaluations

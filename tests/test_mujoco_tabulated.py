@@ -16,7 +16,7 @@ from comparison.core.errors import ModelError
 from comparison.model import load_model
 from mbs.mujoco_solver import MujocoSolver
 from tests.conftest import ROOT
-from tests.helpers import assert_results_agree
+from tests.helpers import assert_results_agree, assert_tabulated_route_is_exact, tabulated_route_cases
 
 RNG_SEED = 16
 
@@ -61,30 +61,12 @@ def test_tables_match_the_exact_reduced_problem_every_model(asset):
 
 
 def test_tabulated_route_is_the_exact_route(model, solver, exact_solver):
-    _same_answers(solver, exact_solver, _cases(model, slow=False))
+    assert_tabulated_route_is_exact(solver, exact_solver, tabulated_route_cases(model, slow=False))
 
 
 @pytest.mark.slow
 def test_tabulated_route_is_the_exact_route_every_table2_case(model, solver, exact_solver):
-    _same_answers(solver, exact_solver, _cases(model, slow=True))
-
-
-def _cases(model, slow: bool) -> list:
-    """Table 2 (by default its stationary and its skidding, asymmetric case) and a roll case."""
-    refs = model.reference_equilibria if slow else [model.reference_equilibria[i] for i in (0, -1)]
-    return [(r.left_n, r.right_n) for r in refs] + [([0, 1500, 3500], [0, 800, 1700])]
-
-
-def _same_answers(solver, exact_solver, cases) -> None:
-    for left, right in cases:
-        a, b = solver.solve(left, right), exact_solver.solve(left, right)
-        assert a.residual_n <= tol.RESIDUAL_N
-        assert a.extra["path_route"] == "table" and b.extra["path_route"] == "exact"
-        assert 1 <= a.extra["evaluations_exact"] <= 3 and b.extra["evaluations_exact"] == b.evaluations
-        assert_results_agree(a, b, (left, right))
-        assert a.stable == b.stable
-        assert np.allclose(a.stiffness_eigenvalues_n_per_mm, b.stiffness_eigenvalues_n_per_mm,
-                           rtol=tol.KC_RATE_AGREEMENT_REL)
+    assert_tabulated_route_is_exact(solver, exact_solver, tabulated_route_cases(model, slow=True))
 
 
 def test_sweep_on_the_tables_is_each_solve(solver, exact_solver):

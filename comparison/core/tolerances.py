@@ -202,10 +202,10 @@ KERNEL_AGREEMENT_MM = 1e-12
 KERNEL_SPREAD_FACTOR = 1.0
 
 
-def kernel_agreement_mm(scale_mm: float | None = None, spread_mm: float = 0.0) -> float:
-    """KERNEL_AGREEMENT_MM, flat whatever the size of the coordinates (``scale_mm`` is accepted for
-    older callers and no longer matters: the analyses work relative to a local origin), or the
-    reference's own round-off spread ``spread_mm`` (KERNEL_SPREAD_FACTOR) where that is larger."""
+def kernel_agreement_mm(spread_mm: float = 0.0) -> float:
+    """KERNEL_AGREEMENT_MM, flat whatever the size of the coordinates (the analyses work relative
+    to a local origin), or the reference's own round-off spread ``spread_mm``
+    (KERNEL_SPREAD_FACTOR) where that is larger."""
     return max(KERNEL_AGREEMENT_MM, KERNEL_SPREAD_FACTOR * float(spread_mm))
 
 # eq. (13) itself, relative to the largest term: terms of O(5e3) N summed in another order differ by

@@ -45,7 +45,7 @@ def _loads(n, seed):
 @pytest.mark.parametrize("name", MODELS)
 def test_finish_kernel_is_the_python_finish(solvers, name):
     """From the tabulated path's end and from starts 1e-3 mm off it (Newton steps taken): the
-    same iterations, the same number of exact evaluations, the same answer to <= 1e-12 mm, Q and
+    same iterations, the same number of exact evaluations, the same answer to <= KERNEL_AGREEMENT_MM, Q and
     K to round-off, both accepted on exact residuals <= RESIDUAL_N."""
     s = solvers[name]
     consts = s._kernel_constants()
@@ -90,7 +90,7 @@ def test_finish_kernel_falls_back_where_python_would_not_converge(solvers):
 
 def test_newton_solves_by_the_finish_kernel_equal_the_python_finish(solvers):
     """solve(method="newton") through the finish kernel against the same solver with the kernel
-    finish disabled (the Python finish): the same answer to <= 1e-12 mm, the same iterations and
+    finish disabled (the Python finish): the same answer to <= KERNEL_AGREEMENT_MM, the same iterations and
     evaluations, status, stability and element forces."""
     s = solvers["alexandru2022_2sr1ss"]
     python = AnalyticSolver(s.model)

@@ -179,33 +179,37 @@ COMPARE_REFINED_ALPHA_REL = COMPARE_HARDPOINT_ALPHA_REL ** 2
 # --- Compiled kernels against the reference implementation (tests/test_kernels.py) --------------
 
 # The numba kernels (analytic/kernels) solve the same equations as the readable reference with other
-# operation orders: both position analyses are taken to round-off (the reference's answer polished by
-# one more Newton step of its own eq. 19) and both work relative to a local origin, the design wheel
-# centre (SideKinematics.origin: the coordinates they carry are then O(100-700) mm whatever the model's
-# frame, ~1e-13 mm or less per ulp, and a chain of ~10 operations is a few ulp); so 1e-12 mm (issue 16)
-# on positions and on Z_G at equilibria polished to round-off (the 2x2 Newton's error is |Q| / K ~
-# 1e-12 N / 17 N/mm ~ 6e-14 mm), flat, on every model.  Reduced speeds (unitless, O(1)) and rotations
-# (rad) to the same number.  Measured (301 heights, both sides): 2.3e-13 mm on the reference model,
-# 4.5e-13 on sr3ss_rear (1.02e-12 in global coordinates: an ulp of |Y| = 950 mm, 1.1e-13, on G' 86 mm
-# from G, is turned by the frame of eq. 21-25 onto K 470 mm away, x 5), 6.8e-13 on semi_trailing_arm.
-KERNEL_AGREEMENT_MM = 1e-12
-# Where the reference's own answer is determined less well, no implementation can agree with it better:
-# its round-off spread (how far further Newton steps of its own eq. 19 at round-off move a column) is
-# the floor.  three_link_irs: the ball centre of the spherical carrier lies |b| = 700 mm from the
-# carrier frame's origin P, so its three rows of eq. (19), P + A b - B0, carry |b| x 2 ulp(1) (A's unit
-# vectors, 4.4e-16) + ulp(700) / 2 (5.7e-14) ~ 3.7e-13 mm of round-off at most; the last Newton step
-# passes it to s (measured: 2.3e-13 mm between kernel and reference, a common X shift of G, G', G''),
-# and the frame (G, G', G'' 100-200 mm apart) passes s onto K ~2.5x: the reference's own spread over
-# 3-5 further Newton steps is 1.36e-12 mm (s: 5.4e-13), and 3e-14 mm with eq. (19) evaluated in 80-bit
-# arithmetic (so the floor is the rows' round-off, not the method).  The kernel differs from the
-# reference by 1.36e-12 mm there (6 ulp of K_y = 1066 mm); it is held to the reference's spread.
-KERNEL_SPREAD_FACTOR = 1.0
+# operation orders, and numba compiles them for the host CPU (vector width, FMA, libm), while the
+# reference runs through numpy's BLAS for that CPU.  Neither answer is "the" root: each implementation
+# stops where its own rows of eq. (19) are at round-off, i.e. somewhere in a ball of radius
+# r = |C J^-1| * gamma_n * sum|terms| about the exact root (J the Jacobian of eq. 19, C the map onto the
+# reported columns, gamma_n ~ n u the worst-case rounding of an n-term row in ANY order, with or without
+# FMA: FMA and reordering only move the answer inside that ball).  So two implementations differ by at
+# most the ball's diameter 2r, on every CPU.
+#
+# r is estimated where it is measured best, by the reference itself: its round-off spread, how far
+# SPREAD_STEPS further Newton steps of its own eq. (19) at round-off move any column (a sample of the
+# ball, so an underestimate of r).  Measured 2026-12-22 on all 7 assets + the spherical-carrier SR-arm
+# variant, 41 heights per side, on the host (AMD EPYC, FMA + AVX2) and with NUMBA_CPU_NAME=generic
+# (identical to the last bit): kernel-vs-reference |diff| / spread <= 1.5 (three_link_irs at 15 heights,
+# 1.364e-12 / 9.09e-13 mm; the SR-arm variant 1.30e-11 / 1.22e-11, its Jacobian near a dead point).
+# The factor: 2 (the diameter) x 5 (the spread of three samples against the ball's radius, and CPUs
+# with AVX-512 or another libm) = 10, which is also ~7x the worst ratio seen.
+KERNEL_SPREAD_FACTOR = 10.0
+
+# Where the spread is at its floor (well-conditioned chains: every step lands on the same float) the
+# floor is the columns' own ulp: coordinates up to 2048 mm (whole-vehicle frames included) have
+# ulp = 2**-42 mm = 2.3e-13 mm; measured worst on both CPUs: 3.52e-13 mm = 1.5 ulp (multilink_rear;
+# 2.27e-13 = 1 ulp on the reference model, fivelink_rear, mcpherson_rear, semi_trailing_arm).  Two
+# answers 1 ulp each side of the root differ by 2 ulp; x KERNEL_SPREAD_FACTOR: 20 ulp = 4.5e-12 mm,
+# still 20x inside Z_AGREEMENT_MM (the cross-check), so a real kernel fault (>= 1e-9 mm) is caught.
+KERNEL_FLOOR_ULPS = 2.0
+KERNEL_AGREEMENT_MM = KERNEL_SPREAD_FACTOR * KERNEL_FLOOR_ULPS * 2.0 ** -42
 
 
 def kernel_agreement_mm(spread_mm: float = 0.0) -> float:
-    """KERNEL_AGREEMENT_MM, flat whatever the size of the coordinates (the analyses work relative
-    to a local origin), or the reference's own round-off spread ``spread_mm``
-    (KERNEL_SPREAD_FACTOR) where that is larger."""
+    """The kernel-vs-reference bound (mm): the floor KERNEL_AGREEMENT_MM, or KERNEL_SPREAD_FACTOR
+    times the reference's own measured round-off spread ``spread_mm`` where that is larger."""
     return max(KERNEL_AGREEMENT_MM, KERNEL_SPREAD_FACTOR * float(spread_mm))
 
 # eq. (13) itself, relative to the largest term: terms of O(5e3) N summed in another order differ by

@@ -25,6 +25,8 @@ def add_arguments(p):
     p.add_argument("--load-mode", default="geometric", choices=("geometric", "carrier"))
     p.add_argument("--no-kc", action="store_true", help="skip the K&C figures (heave table and rates, docs/kc.md)")
     p.add_argument("--junit", default=None, metavar="FILE", help="also write a JUnit XML report to FILE")
+    p.add_argument("--html", default=None, metavar="FILE",
+                   help="also write a self-contained HTML page (verdict, failures, plot, provenance) to FILE")
     add_json(p)
 
 
@@ -66,6 +68,8 @@ def run(args) -> int:
     folders = parse_compare_models(args.compare_model, solvers)
     if args.junit:
         check_output_file(args.junit, "--junit")
+    if args.html:
+        check_output_file(args.html, "--html")
     model = load_model(args.model)
     models = {name: load_model(folder) for name, folder in folders.items()}
     rep = run_check(model, solvers, models=models, tolerance_mm=args.tolerance_mm, load_mode=args.load_mode,
@@ -75,6 +79,10 @@ def run(args) -> int:
 
         ensure_dir(Path(args.junit).parent)
         write_text_atomic(args.junit, rep.junit_xml())
+    if args.html:
+        from comparison.report_html import check_page, write_page
+
+        write_page(args.html, check_page(rep, model, models))
     if args.json:
         print_json(rep.to_dict())
     else:

@@ -31,6 +31,8 @@ def add_arguments(p):
                    "500-point chunk of each solver's sweep)")
     p.add_argument("--tolerance-mm", type=positive_float, default=None,
                    help=f"Z_G agreement tolerance in mm (default: tolerances.Z_AGREEMENT_MM = {Z_AGREEMENT_MM:g})")
+    p.add_argument("--html", default=None, metavar="FILE",
+                   help="also write a self-contained HTML page (verdict, failures, plot, provenance) to FILE")
 
 
 def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None) -> Path:
@@ -116,6 +118,7 @@ def run(args) -> int:
     model = load_model(args.model)
     png_path = check_output_file(out / f"figure8_{model.name}.png", "the plot")
     csv_path = check_output_file(out / f"figure8_{model.name}.csv", "the CSV table")
+    html_path = check_output_file(args.html, "--html") if args.html else None
     fz = model_force_range(model, args.fz, 50.0)
     geometric = args.load_mode == "geometric"
     workers = args.workers or os.cpu_count() or 1
@@ -133,5 +136,11 @@ def run(args) -> int:
     print(f"wrote {png_path}\nwrote {table}")
     z_tol = tolerances.Z_AGREEMENT_MM if args.tolerance_mm is None else args.tolerance_mm
     failures = sweep_failures(points, solvers, z_tol)
-    print(agreement_line(failures, len(points), solvers, z_tol))
+    verdict = agreement_line(failures, len(points), solvers, z_tol)
+    if html_path:
+        from comparison.report_html import figure8_page, write_page
+
+        write_page(html_path, figure8_page(model, solvers, s, failures, verdict, png_path.read_bytes(), len(points)))
+        print(f"wrote {html_path}")
+    print(verdict)
     return 1 if failures else 0

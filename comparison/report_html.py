@@ -19,6 +19,7 @@ import base64
 import hashlib
 import html
 import math
+import re
 import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
@@ -28,6 +29,8 @@ import numpy as np
 
 from .core.io import ensure_dir, write_text_atomic
 from .core.model import SuspensionModel
+
+_SECTION = re.compile(r'<section id="([a-z0-9-]+)"><h2>(.*?)</h2>')
 
 # What the page may load: its own inline CSS and data: images, nothing from anywhere.
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
@@ -41,6 +44,8 @@ body { font: 15px/1.45 system-ui, -apple-system, "Segoe UI", sans-serif; margin:
 #verdict .line { font-size: 19px; margin-top: 4px; }
 #verdict .counts { font-size: 16px; margin-top: 6px; opacity: 0.95; }
 #verdict .what { font-size: 14px; margin-top: 6px; opacity: 0.9; }
+#verdict nav { font-size: 14px; margin-top: 6px; }
+#verdict nav a { color: #fff; }
 main { padding: 4px 28px 28px; }
 h2 { margin: 22px 0 8px; font-size: 20px; border-bottom: 1px solid #d0d7de; }
 h3 { margin: 14px 0 6px; font-size: 16px; }
@@ -226,7 +231,13 @@ def _page(title: str, passed: bool, line: str, counts: dict, what: str, sections
         f'<header id="verdict" class="{cls}" data-passed="{str(passed).lower()}">',
         f'<div class="word">{word}</div><div class="line">{_e(line)}</div>',
         f'<div class="counts">{counts_text}</div><div class="what">{_e(what)} · written {stamp}</div>',
-        "</header><main>", *sections, "</main></body></html>", ""])
+        f"<nav>{_nav(sections)}</nav></header><main>", *sections, "</main></body></html>", ""])
+
+
+def _nav(sections: list[str]) -> str:
+    """Links to the page's sections (a long failure list pushes the plot far down)."""
+    found = [m.groups() for m in (_SECTION.match(x) for x in sections) if m]
+    return " · ".join(f'<a href="#{ident}">{title}</a>' for ident, title in found)
 
 
 def _section(ident: str, title: str, body: str) -> str:

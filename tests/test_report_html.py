@@ -240,6 +240,9 @@ def test_page_is_self_contained(which, request):
         for attr in ("src", "href", "srcset", "action", "poster", "data", "background"):
             value = n.attrs.get(attr)
             assert value is None or value.startswith("data:") or value.startswith("#"), (n.tag, attr, value[:80])
+    ids = {n.attrs.get("id") for n in root.iter()}
+    links = [a.attrs["href"] for a in root.iter("a")]
+    assert links and all(h.startswith("#") and h[1:] in ids for h in links), links   # in-page links only
     css = "".join(n.text() for n in root.iter("style"))
     assert "url(" not in css and "@import" not in css
     csp = [m.attrs["content"] for m in root.iter("meta") if m.attrs.get("http-equiv") == "Content-Security-Policy"]

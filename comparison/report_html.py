@@ -30,6 +30,7 @@ import numpy as np
 from .core.io import ensure_dir, write_text_atomic
 from .core.model import SuspensionModel
 
+_PROVENANCE_HEADING = re.compile(r"^## +(provenance\b|sources?$)", re.IGNORECASE)   # hand-written / generated READMEs
 _SECTION = re.compile(r'<section id="([a-z0-9-]+)"><h2>(.*?)</h2>')
 
 # What the page may load: its own inline CSS and data: images, nothing from anywhere.
@@ -158,7 +159,7 @@ def readme_provenance(model: SuspensionModel) -> str | None:
     keep, out = True, []
     for line in readme.read_text(encoding="utf-8", errors="replace").splitlines():
         if line.startswith("## "):
-            keep = any(w in line.lower() for w in ("provenance", "source"))
+            keep = _PROVENANCE_HEADING.match(line) is not None
         if keep:
             out.append(line)
     return "\n".join(out).strip() or None
@@ -181,37 +182,39 @@ def _provenance_section(model: SuspensionModel, models: dict | None, solvers: li
 
 
 def _markdown(text: str) -> str:
-    """The few markdown forms a model README uses: headings, pipe tables, bullets, paragraphs
-    (every text escaped; inline markup is left as written)."""
-    out, para, table = [], [], []
-
-    def flush():
-        if para:
-            out.append(f"<p>{_e(' '.join(para))}</p>")
-            para.clear()
-        if table:
-            rows = [[c.strip() for c in r.strip().strip("|").split("|")] for r in table
-                    if not set(r.replace("|", "").strip()) <= set("-: ")]
-            head, *rest = rows
-            out.append(_table(_head(head), ["".join(f"<td>{_e(c)}</td>" for c in r) for r in rest]))
-            table.clear()
+    """The few markdown forms a model README uses: headings, pipe tables, bullet lists (an item
+    may go on over indented lines), paragraphs; every text escaped, inline markup left as written."""
+    blocks: list[tuple[str, list[str]]] = []          # (kind, lines): h, table, ul, p
 
     for line in text.splitlines():
         s = line.strip()
-        if s.startswith("|"):
-            if para:
-                flush()
-            table.append(s)
-            continue
-        if table or not s or s.startswith(("#", "* ", "- ")):
-            flush()
-        if s.startswith("#"):
-            out.append(f"<h4>{_e(s.lstrip('#').strip())}</h4>")
+        kind = blocks[-1][0] if blocks else None
+        if not s:
+            blocks.append(("", []))
+        elif s.startswith("#"):
+            blocks.append(("h", [s.lstrip("#").strip()]))
+        elif s.startswith("|"):
+            blocks.append(("table", [s])) if kind != "table" else blocks[-1][1].append(s)
         elif s.startswith(("* ", "- ")):
-            out.append(f"<ul><li>{_e(s[2:])}</li></ul>")
-        elif s:
-            para.append(s)
-    flush()
+            blocks.append(("ul", [s[2:]])) if kind != "ul" else blocks[-1][1].append(s[2:])
+        elif kind == "ul" and line[:1].isspace():
+            blocks[-1][1][-1] += " " + s                 # an item's continuation line
+        elif kind == "p":
+            blocks[-1][1].append(s)
+        else:
+            blocks.append(("p", [s]))
+    out = []
+    for kind, lines in blocks:
+        if kind == "h":
+            out.append(f"<h4>{_e(lines[0])}</h4>")
+        elif kind == "p":
+            out.append(f"<p>{_e(' '.join(lines))}</p>")
+        elif kind == "ul":
+            out.append("<ul>" + "".join(f"<li>{_e(item)}</li>" for item in lines) + "</ul>")
+        elif kind == "table":
+            rows = [[c.strip() for c in r.strip("|").split("|")] for r in lines
+                    if not set(r.replace("|", "").strip()) <= set("-: ")]      # not the |---| rule
+            out.append(_table(_head(rows[0]), ["".join(f"<td>{_e(c)}</td>" for c in r) for r in rows[1:]]))
     return "\n".join(out)
 
 

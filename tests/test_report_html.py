@@ -279,17 +279,22 @@ def test_provenance_names_the_model_and_its_file_hashes(failing_check, passing_c
         assert title in prov
         if readme_phrase:
             assert readme_phrase in prov
-    # with --compare-model the variant each solver read is told apart
+    # the README's provenance table is a table on the page, one row per item
     prov = parse(failing_check[2]).by_id("provenance")
+    tables = [[[c.text() for c in tr.iter() if c.tag in ("th", "td")] for tr in t.iter("tr")] for t in prov.iter("table")]
+    (readme_table,) = [t for t in tables if t[0] == ["data", "source"]]
+    assert readme_table[1][0] == "hardpoints (`[hardpoints]`)" and "Table 1" in readme_table[1][1]
+    # with --compare-model the variant each solver read is told apart
     header = [th.text() for th in next(prov.iter("tr")).iter("th")]
     assert header == ["", "analytic", "mujoco"]
     assert "stiffer_spring" in prov.text()
 
 
-def test_new_report_fields_appear_without_page_changes(passing_check):
+def test_new_report_fields_appear_without_page_changes(passing_check, monkeypatch):
     """The page reads the report generically: a new failure key, a new verdict kind and a new
     top-level entry show up as they are."""
     rep, model, _ = passing_check
+    monkeypatch.setattr("comparison.report_html.check_sweep_png", lambda *a: (None, "not drawn in this test"))
 
     class Extended:
         def __getattr__(self, name):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -394,12 +395,14 @@ def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: boo
     return out
 
 
-def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequence[float],
+def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequence[float] | None,
            solvers: Sequence[str] = ("analytic", "pinocchio", "mujoco"), *, vehicle=None,
-           bar_share: bool = True) -> dict[str, Any]:
+           bar_share: bool = True, notes: Sequence[str] = ()) -> dict[str, Any]:
     """``{"heave": [...], "rates": [...]}`` of issue 14: each solver's figures under
     ``"solvers"`` (heave) or its own name (rates); the heave keys also at the row's top level
-    from the first solver (the analytic one by default); the largest pairwise differences."""
+    from the first solver (the analytic one by default); the largest pairwise differences.
+    ``fz_values`` None: the model's own loads (:func:`default_loads_n`, from the first solver),
+    said in ``"notes"`` and ``"defaults"``."""
     from .solvers import make_solver
 
     built, skipped = {}, {}
@@ -413,6 +416,11 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     if not built:
         raise ValueError(f"no solver among {list(solvers)} gives the K&C figures: {skipped}")
     solvers = list(built)
+    notes, defaults = list(notes), {}
+    if fz_values is None:
+        fz_values, how = default_loads_n(built[solvers[0]], model)
+        defaults["fz_n"] = {"values": list(fz_values), "source": how}
+        notes.append(f"loads {', '.join(f'{f:g}' for f in fz_values)} N: {how} ({solvers[0]})")
     per_z = {name: heave(s, model, z_values, vehicle=vehicle) for name, s in built.items()}
     heave_rows = []
     for i in range(len(z_values)):
@@ -438,7 +446,8 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     rate_diff = [pairwise_differences({n: r[n] for n in solvers}, relative=True) for r in rate_rows]
     return {"model": model.name, "solvers": list(solvers), "skipped": skipped, "design_z_g_mm": model.design_z_g_mm,
             "heave": heave_rows, "rates": rate_rows,
-            "max_pairwise": {"heave_abs": _max_over(heave_diff), "rates_rel": _max_over(rate_diff)}}
+            "max_pairwise": {"heave_abs": _max_over(heave_diff), "rates_rel": _max_over(rate_diff)},
+            "notes": notes, "defaults": defaults}
 
 
 def _max_over(diffs: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, float]]:
@@ -472,6 +481,66 @@ def force_travel(model: SuspensionModel, solvers: Sequence[str], fz_values: Sequ
                      "wheel_rate_n_per_mm": [wheel_rate(s, r) for r in results],
                      "elements": elements}
     return out
+
+
+# ---------------------------------------------------------------------------
+# defaults from the model (issue 24): its design load, its load range, its own vehicle
+
+
+def design_load_n(solver, model: SuspensionModel) -> float:
+    """The vertical force per wheel (N, both wheels alike) that holds both wheel centres at the
+    design height.  Q is linear in the load (eq. 13: Q = Q_el + B F), so from the solver's own Q
+    at design under no load and under a unit load: F = -Q_el / (Q(1 N) - Q_el)."""
+    z = model.design_z_g_mm
+    zero, unit = np.zeros(3), np.array([0.0, 0.0, 1.0])
+    q0 = float(reduced_state(solver, z, z, zero, zero).q_n[0])
+    q1 = float(reduced_state(solver, z, z, unit, unit).q_n[0])
+    if q1 == q0:
+        raise ModelError(f"model '{model.name}': a vertical contact force does no work at the design height")
+    return -q0 / (q1 - q0)
+
+
+def default_loads_n(solver, model: SuspensionModel) -> tuple[list[float], str]:
+    """Three vertical loads per wheel (N) for the rates when none are given, from the model: its
+    design load and the middles between it and the ends of its ``load_range_n`` (so one below,
+    one at and one above design, none at a range end where stops usually sit).  A design load
+    outside the load range falls back to the range's quarters.  Returns (loads, how)."""
+    lo, hi = model.load_range_n
+    f_design = design_load_n(solver, model)
+    if lo < f_design < hi:
+        loads = [(lo + f_design) / 2.0, f_design, (f_design + hi) / 2.0]
+        how = (f"the model's design load {round(f_design):d} N (holds Z_G at {model.design_z_g_mm:g} mm) and the "
+               f"middles to the ends of its load_range_n [{lo:g}, {hi:g}] N")
+    else:
+        loads = [lo + (hi - lo) * t for t in (0.25, 0.5, 0.75)]
+        how = (f"the quarters of the model's load_range_n [{lo:g}, {hi:g}] N (its design load "
+               f"{round(f_design):d} N is not inside the range)")
+    return [float(round(f)) for f in loads], how
+
+
+# The importers write one header line per source file into model.toml
+# ("# vehicle: NAME (sha256 ...)", comparison/importers/__init__.py); the loader keeps no comments.
+_IMPORTED_VEHICLE = re.compile(r"^#\s*vehicle:\s*(\S+)", re.MULTILINE)
+
+
+def imported_vehicle(model: SuspensionModel) -> str | None:
+    """The vehicle file a model was imported with (its name as the importer recorded it), or None."""
+    if model.folder is None or not (model.folder / "model.toml").is_file():
+        return None
+    head = (model.folder / "model.toml").read_text(encoding="utf-8", errors="replace")[:4000]
+    m = _IMPORTED_VEHICLE.search(head)
+    return m.group(1) if m else None
+
+
+def no_vehicle_note(model: SuspensionModel) -> str:
+    """Why a report carries no anti-squat / anti-lift % when no vehicle was given."""
+    source = imported_vehicle(model)
+    if source is not None:
+        return (f"no anti-squat / anti-lift %: model '{model.name}' was imported with the vehicle file "
+                f"'{source}', whose CG height and drive are not in the model folder; give --vehicle DIR "
+                "(a vehicle folder like assets/sedan_midsize) for them")
+    return (f"no anti-squat / anti-lift %: model '{model.name}' names no vehicle; give --vehicle DIR "
+            "(a vehicle folder like assets/sedan_midsize) for them")
 
 
 def missing_protocol(solver, needs: Sequence[str] = ("kinematics",)) -> str | None:

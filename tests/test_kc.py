@@ -327,7 +327,7 @@ def test_kc_command_json_and_pngs(tmp_path, capsys):
     from comparison.cli import main
 
     assert main(["kc", "--z", "50,111,165", "--fz", "2620", "--solvers", "analytic", "--json",
-                 "--out", str(tmp_path)]) == 0
+                 "--vehicle", str(ROOT / "assets" / "sedan_midsize"), "--out", str(tmp_path)]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert [r["z_g_mm"] for r in rep["heave"]] == [50.0, 111.0, 165.0]
     row = rep["heave"][1]
@@ -339,6 +339,51 @@ def test_kc_command_json_and_pngs(tmp_path, capsys):
     assert rates["analytic"]["wheel_rate_n_per_mm"] == pytest.approx(17.86, abs=0.01)   # README: ~18 N/mm
     for png in ("kc_heave_alexandru2022_2sr1ss.png", "kc_forces_alexandru2022_2sr1ss.png"):
         assert (tmp_path / png).stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------------------
+# defaults from the model (issue 24): design load, load range, the model's own vehicle
+
+
+def test_design_load_holds_the_design_height(model, analytic):
+    """Paper Table 2: 'stationary empty', 2620 N per wheel, holds Z_G = 111 mm (the design
+    height) within the paper's resolution; the loading-path solve at the design load found from
+    Q's linearity lands on the design height."""
+    f = kc.design_load_n(analytic, model)
+    rate = kc.rates(analytic, model, 2620.0)["wheel_rate_n_per_mm"]
+    assert abs(f - 2620.0) <= tol.TABLE2_MM * rate
+    assert analytic.solve([0, 0, f], [0, 0, f]).z_gs_mm == pytest.approx(model.design_z_g_mm, abs=1e-6)
+
+
+def test_default_loads_straddle_the_design_load(model, analytic):
+    loads, how = kc.default_loads_n(analytic, model)
+    f = kc.design_load_n(analytic, model)
+    lo, hi = model.load_range_n
+    assert loads == [round((lo + f) / 2), round(f), round((f + hi) / 2)] and "design load" in how
+    # a model designed at zero load (Chrono's habit): the quarters of its load range instead
+    irs = load_model(ROOT / "assets" / "three_link_irs")
+    loads, how = kc.default_loads_n(make_solver("analytic", irs), irs)
+    lo, hi = irs.load_range_n
+    assert loads == [round(lo + (hi - lo) * q) for q in (0.25, 0.5, 0.75)] and "quarters" in how
+
+
+def test_kc_without_a_vehicle_gives_no_anti_figures_and_says_why(tmp_path, capsys):
+    from comparison.cli import main
+
+    assert main(["kc", "--z", "111", "--fz", "2620", "--solvers", "analytic", "--no-bar-share"]) == 0
+    out = capsys.readouterr().out
+    assert "note: no anti-squat / anti-lift %: model 'alexandru2022_2sr1ss' names no vehicle" in out
+    # a model imported with a vehicle file (the importer's header line) is told so
+    folder = tmp_path / "imported"
+    folder.mkdir()
+    text = (ROOT / "assets" / "alexandru2022_2sr1ss" / "model.toml").read_text()
+    (folder / "model.toml").write_text("# vehicle: SUV_Vehicle.json (sha256 00)\n" + text)
+    assert main(["kc", "--model", str(folder), "--z", "111", "--solvers", "analytic", "--no-bar-share",
+                 "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert not any(k.startswith("anti_squat_pct") for k in rep["heave"][0])
+    assert any("imported with the vehicle file 'SUV_Vehicle.json'" in n for n in rep["notes"])
+    assert [r["fz_n"] for r in rep["rates"]] == rep["defaults"]["fz_n"]["values"] == [1310.0, 2620.0, 3810.0]
 
 
 def test_kc_command_lists_and_ranges():

@@ -154,3 +154,18 @@ def parse_range(text: str, what: str = "range", max_points: int = MAX_RANGE_POIN
         raise UsageError(f"{what} '{text}' has {ratio + 1:.3g} points, more than {max_points}; use a larger STEP")
     count = math.floor(ratio + 1e-9) + 1
     return start + step * np.arange(count)
+
+
+def parse_values(text: str, what: str) -> np.ndarray:
+    """A comma-separated list ('50,70,111') or a range START:STOP:STEP ('40:170:5')."""
+    if ":" in text:
+        return parse_range(text, what)
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UsageError(f"{what} '{text}' must be numbers separated by commas, or START:STOP:STEP") from None
+    if not values:
+        raise UsageError(f"{what} '{text}' names no value")
+    if not all(np.isfinite(values)):
+        raise UsageError(f"{what} '{text}' holds a value that is not a finite number")
+    return np.array(values)

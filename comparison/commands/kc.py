@@ -5,27 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from comparison.core.errors import UsageError
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 
-from ._common import DEFAULT_MODEL, add_json, add_model, model_force_range, parse_range, parse_solvers
-
-DEFAULT_VEHICLE = DEFAULT_MODEL.parent / "sedan_midsize"
-
-
-def parse_values(text: str, what: str) -> np.ndarray:
-    """A comma-separated list ('50,70,111') or a range START:STOP:STEP ('40:170:5')."""
-    if ":" in text:
-        return parse_range(text, what)
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise UsageError(f"{what} '{text}' must be numbers separated by commas, or START:STOP:STEP") from None
-    if not values:
-        raise UsageError(f"{what} '{text}' names no value")
-    if not all(np.isfinite(values)):
-        raise UsageError(f"{what} '{text}' holds a value that is not a finite number")
-    return np.array(values)
+from ._common import add_json, add_model, model_force_range, parse_solvers, parse_values
 
 
 def add_arguments(p):
@@ -33,11 +15,12 @@ def add_arguments(p):
     p.add_argument("--z", default=None, help="wheel-centre heights (mm) of the heave table: a list 50,70,111 or "
                    "START:STOP:STEP (default: the model's travel in 10 mm steps)")
     p.add_argument("--fz", default=None, help="vertical forces per wheel (N) of the rates, list or range "
-                   "(default: 1000,2620,4000)")
+                   "(default: the model's design load and the middles to the ends of its load_range_n)")
     p.add_argument("--solvers", default="analytic,pinocchio,mujoco", help="comma-separated (default %(default)s); "
                    "a solver without the protocol's kinematics is skipped with a note")
-    p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE),
-                   help="vehicle folder for anti-squat / anti-lift in %% (default: assets/sedan_midsize; 'none': off)")
+    p.add_argument("--vehicle", default=None,
+                   help="vehicle folder for anti-squat / anti-lift in %% (e.g. assets/sedan_midsize; default: none, "
+                   "the figures are left out with a note; 'none': off)")
     p.add_argument("--no-bar-share", action="store_true", help="skip the anti-roll bar's share of the roll stiffness")
     p.add_argument("--out", default=None, help="write the PNGs into this folder")
     add_json(p)
@@ -55,12 +38,14 @@ def run(args) -> int:
     model = load_model(args.model)
     lo, hi = model.travel_z_g_mm
     z = parse_values(args.z, "--z") if args.z else np.arange(lo, hi + 1e-9, 10.0)
-    fz = parse_values(args.fz, "--fz") if args.fz else np.array([1000.0, 2620.0, 4000.0])
+    fz = parse_values(args.fz, "--fz") if args.fz else None      # None: the model's own (kc.default_loads_n)
     if args.out:       # the output places, before the work
         out = check_output_dir(args.out, "--out")
         pngs = [check_output_file(out / f"kc_{kind}_{model.name}.png", "the plot") for kind in ("heave", "forces")]
-    vehicle = None if args.vehicle.lower() == "none" else load_vehicle(args.vehicle)
-    rep = kc.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share)
+    given = args.vehicle is not None and args.vehicle.lower() != "none"
+    vehicle = load_vehicle(args.vehicle) if given else None
+    notes = [kc.no_vehicle_note(model)] if args.vehicle is None else []
+    rep = kc.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share, notes=notes)
     for name, why in rep["skipped"].items():
         print(f"note: {name} skipped: {why}", file=sys.stderr)
     if args.out:
@@ -102,6 +87,8 @@ def _fmt(v, spec) -> str:
 def print_tables(rep: dict) -> None:
     """The heave table and the rates as text (left wheel; first solver; pairwise maxima)."""
     ref = rep["solvers"][0]
+    for note in rep.get("notes", ()):
+        print(f"note: {note}")
     print(f"model {rep['model']}: heave, left wheel ({ref}; camber + top outward, toe + toe-in, ISO 8855)")
     print("  ".join(f"{h:>10s}" for _, h, _ in HEAVE_COLUMNS))
     for r in rep["heave"]:

@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 
-from ._common import add_json, add_model, parse_range
+from ._common import add_json, add_model, parse_values
 
 
 def add_arguments(p):
     add_model(p)
-    p.add_argument("--z", default=None, help="wheel-centre heights START:STOP:STEP in mm (default: the model's travel, 5 mm)")
+    p.add_argument("--z", default=None, help="wheel-centre heights (mm): a list 50,70,111 or START:STOP:STEP "
+                   "(default: the model's travel, 5 mm)")
     p.add_argument("--side", choices=("left", "right"), default="left")
     add_json(p)
 
@@ -57,7 +58,7 @@ def run(args) -> int:
 
     model = load_model(args.model)
     lo, hi = model.travel_z_g_mm
-    z = parse_range(args.z, "--z") if args.z else np.arange(lo, hi + 1e-9, 5.0)
+    z = parse_values(args.z, "--z") if args.z else np.arange(lo, hi + 1e-9, 5.0)
     rows = kinematic_points(model, z, args.side)
     if args.json:
         print_json({"model": model.name, "side": args.side, "points": rows})

@@ -63,6 +63,9 @@ from .solvers import make_solver
 FZ_UNITS = {"n": 1.0, "kn": 1e3}          # -> N
 Z_UNITS = {"mm": 1.0, "m": 1e3}           # -> mm
 SIDES = ("left", "right", "both")
+# what the Z column is measured from: the body-fixed origin (Z_G itself) or the design position
+# (wheel travel, + bump, as Adams/Car and OptimumK export it)
+Z_REFERENCES = ("absolute", "design")
 HARDPOINT_STEP_MM = 0.05                  # see the module docstring
 ELEMENT_STEP_REL = 1e-4
 DEFAULT_TOP = 10
@@ -89,11 +92,16 @@ class ExternalCurve:
     z_mm: np.ndarray
     rows: list[int]                     # the file's line number of each point
     resolution_mm: float                # half a unit of the last digit printed in the Z column (median)
+    z_reference: str = "absolute"       # "absolute": the column is Z_G; "design": travel from the design Z_G
 
     def to_dict(self) -> dict:
         return {"path": self.path, "sha256": self.sha256, "fz_column": self.fz_column, "z_column": self.z_column,
                 "fz_unit": self.fz_unit, "z_unit": self.z_unit, "points": int(len(self.fz_n)),
-                "resolution_mm": self.resolution_mm}
+                "resolution_mm": self.resolution_mm, "z_reference": self.z_reference}
+
+    def z_g_mm(self, design_z_g_mm: float) -> np.ndarray:
+        """The curve's wheel-centre heights Z_G (mm): the column itself, or design + travel."""
+        return self.z_mm + design_z_g_mm if self.z_reference == "design" else self.z_mm
 
 
 def _split_unit(name: str) -> tuple[str, str | None]:
@@ -117,6 +125,27 @@ def _looks_like_z(name: str) -> bool:
     b = _norm(_split_unit(name)[0])
     return b in ("z", "zg", "z_g", "z_wheel", "wheel_z", "wheel_centre_z", "wheel_center_z") or b.startswith(
         ("z_g_", "zg_"))
+
+
+def _looks_like_travel(name: str) -> bool:
+    """Wheel travel from the design position (Adams/Car's 'wheel_travel', OptimumK's 'Travel')."""
+    b = _norm(_split_unit(name)[0])
+    return b in ("travel", "wheel_travel", "z_travel", "travel_z", "vertical_travel", "jounce", "wheel_jounce",
+                 "bump_travel") or b.startswith(("wheel_travel_", "travel_"))
+
+
+def _looks_like_z_or_travel(name: str) -> bool:
+    return _looks_like_z(name) or _looks_like_travel(name)
+
+
+def _z_reference(column: str, given: str | None) -> str:
+    """``given`` (--z-reference), else 'design' for a column named like a travel, else 'absolute'."""
+    if given is None:
+        return "design" if _looks_like_travel(column) else "absolute"
+    g = given.strip().lower()
+    if g not in Z_REFERENCES:
+        raise UsageError(f"--z-reference '{given}' is not one of {', '.join(Z_REFERENCES)}")
+    return g
 
 
 def _find_column(header: list[str], given: str | None, option: str, looks, what: str, path: str) -> int:
@@ -179,12 +208,15 @@ def _half_last_digit(cell: str) -> float:
 
 
 def read_curve(path: str | Path, *, fz_column: str | None = None, z_column: str | None = None,
-               fz_unit: str | None = None, z_unit: str | None = None) -> ExternalCurve:
+               fz_unit: str | None = None, z_unit: str | None = None, z_reference: str | None = None) -> ExternalCurve:
     """The force-travel curve in ``path`` (CSV, ``,``/``;``/tab separated, ``#`` comments, a header
     row), converted to N and mm.  Columns: named here or recognised in the header (``fz_n``,
     ``Fz [kN]``; ``z_g_mm``, ``Z_G [m]``); units: given here or by the header's suffix (they must
     agree).  UsageError naming the column and line for a missing, ambiguous or unknown column or
-    unit, a short row, a cell that is not a finite number, or fewer than two points."""
+    unit, a short row, a cell that is not a finite number, or fewer than two points.
+    ``z_reference``: 'absolute' (the column is Z_G) or 'design' (travel from the design height,
+    + bump); by default 'design' for a column named like a travel (``wheel_travel_mm``, ``travel``,
+    ``jounce``), else 'absolute'."""
     p = Path(path)
     if not p.is_file():
         raise UsageError(f"results file '{path}' does not exist or is not a file")
@@ -204,7 +236,9 @@ def read_curve(path: str | Path, *, fz_column: str | None = None, z_column: str 
         raise UsageError(f"results file '{path}' line {lines[0][0]} is numbers, expected a header row naming the "
                          "columns (e.g. fz_n,z_g_mm)")
     i_fz = _find_column(header, fz_column, "--fz-column", _looks_like_fz, "the vertical force", str(path))
-    i_z = _find_column(header, z_column, "--z-column", _looks_like_z, "the wheel-centre height Z_G", str(path))
+    i_z = _find_column(header, z_column, "--z-column", _looks_like_z_or_travel,
+                       "the wheel-centre height Z_G (or the wheel travel from design)", str(path))
+    reference = _z_reference(header[i_z], z_reference)
     if i_fz == i_z:
         raise UsageError(f"{path}: the force and Z_G columns are the same column '{header[i_fz]}'")
     u_fz = _unit(header[i_fz], fz_unit, "--fz-unit", FZ_UNITS, str(path))
@@ -222,7 +256,7 @@ def read_curve(path: str | Path, *, fz_column: str | None = None, z_column: str 
         raise UsageError(f"results file '{path}' has {len(fz)} data row(s), expected at least 2 points of a curve")
     return ExternalCurve(path=str(path), sha256=hashlib.sha256(data).hexdigest(), fz_column=header[i_fz],
                          z_column=header[i_z], fz_unit=u_fz, z_unit=u_z, fz_n=np.array(fz), z_mm=np.array(z),
-                         rows=where, resolution_mm=float(np.median(res)))
+                         rows=where, resolution_mm=float(np.median(res)), z_reference=reference)
 
 
 def _is_number(text: str) -> bool:
@@ -430,7 +464,8 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
         raise UsageError(f"reference solver '{reference}' is not among the solvers {solvers}")
     check_curve_loads(curve, model)
     points = run_sweep(model, symmetric_loads(curve.fz_n), solvers, load_mode=load_mode)
-    ext = np.concatenate([curve.z_mm, curve.z_mm]) if side == "both" else curve.z_mm
+    z_ext = curve.z_g_mm(model.design_z_g_mm)
+    ext = np.concatenate([z_ext, z_ext]) if side == "both" else z_ext
     fz = np.concatenate([curve.fz_n, curve.fz_n]) if side == "both" else curve.fz_n
     sides = (["left"] * len(curve.fz_n) + ["right"] * len(curve.fz_n)) if side == "both" else [side] * len(fz)
     z = {s: _side_z(points, s, side) for s in solvers}
@@ -464,6 +499,7 @@ def compare(model: SuspensionModel, curve: ExternalCurve, *, solvers=ALL_SOLVERS
     return {
         "model": model.name,
         "model_folder": str(model.folder) if model.folder else None,
+        "design_z_g_mm": model.design_z_g_mm,
         "external": curve.to_dict(),
         "side": side,
         "solvers": solvers,
@@ -504,6 +540,22 @@ def write_rows(report: dict, fh) -> None:
                    + [repr(r["difference_mm"][s]) for s in solvers])
 
 
+def best_explanation(report: dict) -> dict | None:
+    """The best single explanation as the table reports it: the first re-solved row of the refined
+    ranking when there is one (its alpha and share from the nonlinear model), else the first row of
+    the linear ranking; ``{"parameter", "unit", "alpha", "explained_percent", "refined"}`` or None."""
+    refined = [r for r in report.get("refined_ranking") or () if "refined_alpha" in r]
+    if refined:
+        r = refined[0]
+        return {"parameter": r["parameter"], "unit": r["unit"], "alpha": r["refined_alpha"],
+                "explained_percent": r["refined_explained_percent"], "refined": True}
+    if report["ranking"]:
+        r = report["ranking"][0]
+        return {"parameter": r["parameter"], "unit": r["unit"], "alpha": r["alpha"],
+                "explained_percent": r["explained_percent"], "refined": False}
+    return None
+
+
 def compare_png(report: dict, path: Path) -> Path:
     """The external curve over the solvers' curves (Z_G against the load) and a panel of the
     differences external - solver (mm)."""
@@ -532,10 +584,11 @@ def compare_png(report: dict, path: Path) -> Path:
     axd.set_ylabel(r"external − solver $\Delta Z_G$ [mm]")
     axd.set_xlabel("vertical force on each wheel $F_z$ [N]")
     axd.grid(alpha=0.3)
-    if report["ranking"]:
-        best = report["ranking"][0]
+    best = best_explanation(report)
+    if best is not None:
+        how = "re-solved" if best["refined"] else "first-order estimate"
         axd.set_title(f"best single explanation: {best['parameter']} {best['alpha']:+.4g} {best['unit']} "
-                      f"({best['explained_percent']:.1f} % of the difference)", fontsize=9)
+                      f"({best['explained_percent']:.1f} % of the difference, {how})", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -106,6 +106,38 @@ def test_a_curve_printed_coarsely_is_judged_at_its_own_resolution(model, tmp_pat
     assert 0 < rep["max_abs_difference_mm"]["analytic"] <= 5e-4 and not rep["differs"]
 
 
+def test_wheel_travel_from_design_is_recognised_by_its_column_or_the_option(model, base, tmp_path):
+    """Adams/Car and OptimumK export travel from design (+ bump): Z_G = design + travel.  The
+    solver's own curve written as travel shows no difference, whether the column's name says so
+    or --z-reference does; read as absolute heights it would differ by the design height."""
+    travel = base[0] - model.design_z_g_mm
+    for header, options in (("fz_n,wheel_travel_mm", {}), ("Fz [N];Travel [mm]", {}),
+                            ("fz_n,z_mm", {"z_reference": "design"})):
+        p = write_curve(tmp_path / "t.csv", FZ, travel, header=header.replace(";", ","))
+        curve = read_curve(p, **options)
+        assert curve.z_reference == "design", header
+        rep = compare(model, curve, solvers=["analytic"], sensitivities=base[1])
+        assert rep["max_abs_difference_mm"]["analytic"] <= 1e-9 and not rep["differs"], header
+        assert rep["external"]["z_reference"] == "design"
+    absolute = read_curve(p, z_reference="absolute")
+    rep = compare(model, absolute, solvers=["analytic"], sensitivities=base[1])
+    assert rep["max_abs_difference_mm"]["analytic"] == pytest.approx(model.design_z_g_mm, abs=1e-6)
+    with pytest.raises(UsageError, match="--z-reference 'zero' is not one of absolute, design"):
+        read_curve(p, z_reference="zero")
+
+
+def test_the_plot_quotes_the_re_solved_explanation_the_table_reports():
+    from comparison.compare import best_explanation
+
+    row = {"parameter": "hp:M1:z_mm", "unit": "mm", "alpha": 0.334, "explained_percent": 99.1}
+    rep = {"ranking": [row], "refined_ranking": [dict(row, refined_alpha=0.341, refined_explained_percent=99.9)]}
+    assert best_explanation(rep) == {"parameter": "hp:M1:z_mm", "unit": "mm", "alpha": 0.341,
+                                     "explained_percent": 99.9, "refined": True}
+    rep["refined_ranking"] = [dict(row, refined_note="outside the travel")]      # not re-solved
+    assert best_explanation(rep)["alpha"] == 0.334 and not best_explanation(rep)["refined"]
+    assert best_explanation({"ranking": [], "refined_ranking": []}) is None
+
+
 def test_the_ranking_is_least_squares_on_the_columns():
     """alpha and the share by hand on a made-up matrix: dZ = 3 S_0 exactly, S_1 orthogonal."""
     class S:

@@ -19,6 +19,10 @@ def add_arguments(p):
     p.add_argument("--fz-column", default=None, metavar="NAME", help="the force column (default: found in the header)")
     p.add_argument("--z-column", default=None, metavar="NAME",
                    help="the wheel-centre height column (default: found in the header)")
+    p.add_argument("--z-reference", default=None, choices=("design", "absolute"),
+                   help="what the Z column is measured from: 'absolute' (Z_G) or 'design' (wheel travel from the "
+                        "design height, + bump, as Adams/Car and OptimumK export it); default: 'design' for a column "
+                        "named like a travel (wheel_travel_mm, travel, jounce), else 'absolute'")
     p.add_argument("--fz-unit", default=None, choices=("N", "kN", "n", "kn"),
                    help="unit of the force column (default: the header's suffix, e.g. fz_n, 'Fz [kN]')")
     p.add_argument("--z-unit", default=None, choices=("mm", "m"),
@@ -44,8 +48,9 @@ def add_arguments(p):
 def print_report(rep: dict, files: list) -> None:
     ext = rep["external"]
     solvers = rep["solvers"]
+    travel = f", travel from design Z_G {rep['design_z_g_mm']:g} mm" if ext.get("z_reference") == "design" else ""
     print(f"external curve {ext['path']} ({ext['points']} points; columns '{ext['fz_column']}' [{ext['fz_unit']}], "
-          f"'{ext['z_column']}' [{ext['z_unit']}]; sha256 {ext['sha256'][:12]}...) against model {rep['model']}, "
+          f"'{ext['z_column']}' [{ext['z_unit']}{travel}]; sha256 {ext['sha256'][:12]}...) against model {rep['model']}, "
           f"{rep['side']} wheel")
     print(f"  {'Fz N':>9s} {'side':5s} {'external':>12s} " + " ".join(f"{s:>12s}" for s in solvers)
           + " " + " ".join(f"{'ext-' + s:>14s}" for s in solvers))
@@ -95,7 +100,8 @@ def run(args) -> int:
     png = check_output_file(out / f"compare_{model.name}.png", "the plot")
     table = check_output_file(out / f"compare_{model.name}.csv", "the CSV table")
     curve = read_curve(args.results, fz_column=args.fz_column, z_column=args.z_column,
-                       fz_unit=args.fz_unit.lower() if args.fz_unit else None, z_unit=args.z_unit)
+                       fz_unit=args.fz_unit.lower() if args.fz_unit else None, z_unit=args.z_unit,
+                       z_reference=args.z_reference)
     rep = compare(model, curve, solvers=solvers, side=args.side, reference=args.reference, parameters=args.params,
                   top=args.top, load_mode=args.load_mode, rank=not args.no_ranking,
                   refine=min(args.refine, args.top))

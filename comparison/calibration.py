@@ -18,6 +18,7 @@ from scipy.optimize import least_squares
 from comparison.core.errors import ConvergenceError, ModelError, TravelRangeError
 from comparison.core.model import SuspensionModel
 from comparison.core.tolerances import TABLE2_MM
+from comparison.core.variants import parse_parameter as parse_variant_parameter
 from comparison.core.variants import set_element_parameter
 from comparison.solvers import make_solver
 
@@ -43,14 +44,18 @@ class CalibrationResult:
 
 
 def parse_parameter(model: SuspensionModel, spec: str) -> tuple[str, str, int | None]:
-    """'spring.stiffness_n_per_mm' or 'bump_stop.k_secant_n_per_mm[1]' -> (element, key, index)."""
-    if "." not in spec:
-        raise ModelError(f"parameter '{spec}' must be ELEMENT.KEY, e.g. spring.stiffness_n_per_mm")
-    name, key = spec.split(".", 1)
-    index = None
-    if key.endswith("]") and "[" in key:
-        key, idx = key[:-1].split("[")
-        index = int(idx)
+    """'el:spring:stiffness_n_per_mm' or 'el:bump_stop:k_secant_n_per_mm[1]' (the one parameter
+    syntax, core/variants.py; the older 'spring.stiffness_n_per_mm' is its alias) -> (element, key,
+    index).  Only element parameters are fitted."""
+    try:
+        kind, parsed = parse_variant_parameter(spec)
+    except ModelError:
+        raise ModelError(f"parameter '{spec}' must be el:ELEMENT:KEY[i] (or ELEMENT.KEY[i]), "
+                         "e.g. el:spring:stiffness_n_per_mm") from None
+    if kind != "el":
+        raise ModelError(f"parameter '{spec}': calibrate fits element parameters (el:ELEMENT:KEY[i]), not "
+                         "hardpoint coordinates")
+    name, key, index = parsed
     params = model.element(name).params if name in {e.name for e in model.elements} else None
     if params is None:
         raise ModelError(f"parameter '{spec}': element '{name}' not in model '{model.name}'")
@@ -82,7 +87,8 @@ def _updates(model, specs, values) -> dict:
 def calibrate(model: SuspensionModel, parameters: list[str], *, start: dict[str, float] | None = None,
               bounds: tuple[float, float] = (0.2, 5.0), measurements=None, name: str | None = None,
               resolution_mm: float = TABLE2_MM) -> CalibrationResult:
-    """Fit ``parameters`` (ELEMENT.KEY[INDEX]) so that the analytic equilibria match ``measurements``
+    """Fit ``parameters`` (el:ELEMENT:KEY[INDEX] or its alias ELEMENT.KEY[INDEX]) so that the analytic
+    equilibria match ``measurements``
     (default: the model's reference equilibria).  ``start`` overrides start values; the bounds are
     factors on the start values; ``resolution_mm`` is the measurements' resolution (the paper's
     Table 2: 0.05 mm), used to call a parameter direction undetermined."""
@@ -92,6 +98,9 @@ def calibrate(model: SuspensionModel, parameters: list[str], *, start: dict[str,
     if not meas:
         raise ModelError(f"model '{model.name}' has no reference equilibria to calibrate against")
     specs = [parse_parameter(model, s) for s in parameters]
+    twice = sorted({s for s, p in zip(parameters, specs) if specs.count(p) > 1})
+    if twice:
+        raise ModelError(f"calibrate: parameters {twice} name the same parameter (in either spelling) more than once")
     x_start = np.array([float(start[s]) if start and s in start else _get(model, p) for s, p in zip(parameters, specs)])
     if np.any(x_start <= 0):
         raise ModelError("calibrate: start values must be > 0 (parameters are fitted relative to them)")

@@ -219,6 +219,30 @@ def _value(model, spec):
     return _get(model, parse_parameter(model, spec))
 
 
+def test_one_parameter_syntax_with_calibrates_older_spelling_as_alias(model):
+    """el:ELEMENT:KEY[i] everywhere (compare, sensitivity, study, calibrate); calibrate's
+    ELEMENT.KEY[i] names the same parameter in every command."""
+    from comparison.calibration import calibrate, parse_parameter
+    from comparison.commands.calibrate import parse_start
+    from comparison.core.errors import ModelError
+    from comparison.core.variants import nominal_value
+
+    for dotted, colon in (("bump_stop.k_secant_n_per_mm[1]", "el:bump_stop:k_secant_n_per_mm[1]"),
+                          ("spring.stiffness_n_per_mm", "el:spring:stiffness_n_per_mm")):
+        assert parse_parameter(model, dotted) == parse_parameter(model, colon)
+        assert nominal_value(model, dotted) == nominal_value(model, colon)
+    assert parse_parameter(model, "el:bump_stop:k_secant_n_per_mm[1]") == ("bump_stop", "k_secant_n_per_mm", 1)
+    assert nominal_value(model, "spring.stiffness_n_per_mm") == model.element("spring").params["stiffness_n_per_mm"]
+    with pytest.raises(ModelError, match="'hp:M1:z_mm': calibrate fits element parameters"):
+        parse_parameter(model, "hp:M1:z_mm")
+    with pytest.raises(ModelError, match="'spring' must be el:ELEMENT:KEY"):
+        parse_parameter(model, "spring")
+    with pytest.raises(ModelError, match="name the same parameter .* more than once"):
+        calibrate(model, ["spring.stiffness_n_per_mm", "el:spring:stiffness_n_per_mm"])
+    assert parse_start(["el:spring:stiffness_n_per_mm=20"], ["spring.stiffness_n_per_mm"]) == \
+        {"spring.stiffness_n_per_mm": 20.0}
+
+
 def test_calibrate_cli_never_overwrites(tmp_path):
     from tests.conftest import REFERENCE
 

@@ -21,7 +21,8 @@ DEFAULT_PARAMETERS = [
 def add_arguments(p):
     add_model(p)
     p.add_argument("--params", default=",".join(DEFAULT_PARAMETERS),
-                   help="comma-separated ELEMENT.KEY[INDEX] to fit (default: %(default)s)")
+                   help="comma-separated element parameters el:ELEMENT:KEY[INDEX] to fit (the parameter syntax of "
+                   "compare, sensitivity and study; ELEMENT.KEY[INDEX] is its alias) (default: %(default)s)")
     p.add_argument("--start", action="append", default=[], metavar="PARAM=VALUE",
                    help="start value of a parameter (repeatable); default: the model's value")
     p.add_argument("--bounds", nargs=2, type=positive_float, default=(0.2, 5.0), metavar=("LO", "HI"),
@@ -35,6 +36,7 @@ def add_arguments(p):
 def parse_start(items: list[str], params: list[str]) -> dict[str, float]:
     """``--start PARAM=VALUE`` items -> {param: value > 0}; a UsageError naming the item otherwise."""
     from comparison.core.errors import UsageError
+    from comparison.core.variants import canonical_parameter
 
     start = {}
     for item in items:
@@ -42,8 +44,10 @@ def parse_start(items: list[str], params: list[str]) -> dict[str, float]:
         key = key.strip()
         if not eq:
             raise UsageError(f"--start '{item}' must be PARAM=VALUE")
-        if key not in params:
+        same = [q for q in params if canonical_parameter(q) == canonical_parameter(key)]   # either spelling
+        if not same:
             raise UsageError(f"--start '{item}': '{key}' is not among --params {params}")
+        key = same[0]
         try:
             v = finite_float(value)
         except argparse.ArgumentTypeError as exc:

@@ -33,6 +33,18 @@ _HP = re.compile(r"^hp:([^:]+):([xyz])_mm$")
 _EL = re.compile(r"^el:([^:]+):([A-Za-z0-9_]+)(?:\[(\d+)\])?$")
 
 
+# ``calibrate``'s older spelling of an element parameter, ELEMENT.KEY[i]: an alias of el:ELEMENT:KEY[i]
+_DOTTED = re.compile(r"^([^:.\s]+)\.([A-Za-z0-9_]+(?:\[\d+\])?)$")
+
+
+def canonical_parameter(name: str) -> str:
+    """The one parameter syntax (docs/model-format.md, "Parameter names"): ``hp:<point>:<x|y|z>_mm``
+    and ``el:<element>:<param>[i]``; ``calibrate``'s ``ELEMENT.KEY[i]`` is accepted as an alias
+    of ``el:ELEMENT:KEY[i]``.  Anything else is returned as it is (its parser names the error)."""
+    m = _DOTTED.match(name.strip())
+    return f"el:{m.group(1)}:{m.group(2)}" if m else name.strip()
+
+
 def hardpoint_parameter(point: str, axis: str) -> str:
     """The name of a hardpoint coordinate parameter."""
     return f"hp:{point}:{axis}_mm"
@@ -77,10 +89,11 @@ def parse_parameter(name: str) -> tuple[str, tuple]:
     m = _HP.match(name)
     if m:
         return "hp", (m.group(1), AXES[m.group(2)])
-    m = _EL.match(name)
+    m = _EL.match(canonical_parameter(name))
     if m:
         return "el", (m.group(1), m.group(2), None if m.group(3) is None else int(m.group(3)))
-    raise ModelError(f"parameter '{name}' is not 'hp:<point>:<x|y|z>_mm' or 'el:<element>:<param>[i]'")
+    raise ModelError(f"parameter '{name}' is not 'hp:<point>:<x|y|z>_mm' or 'el:<element>:<param>[i]' "
+                     "(or its alias '<element>.<param>[i]')")
 
 
 def nominal_value(model: SuspensionModel, name: str) -> float:

@@ -64,6 +64,13 @@ def _run(capsys, argv):
     (["kc", "--fz", "1000,nan"], r"--fz '1000,nan' holds a value that is not a finite number"),
     (["kc", "--solvers", "analytic,analytic"], r"more than once"),
     (["kc", "--out", "/dev/null/never"], r"--out '/dev/null/never' cannot be created: '/dev/null' is a file"),
+    (["study", "--spec", "never.toml", "--out", "never", "--samples", "0"],
+     r"--samples 0 must be a positive whole number of samples"),
+    (["study", "--spec", "never.toml", "--out", "never", "--samples", "-5"],
+     r"--samples -5 must be a positive whole number of samples"),
+    (["study", "--spec", "never.toml", "--out", "never", "--workers", "0"], r"--workers 0 must be a positive whole"),
+    (["study", "--spec", "never.toml", "--out", "/dev/null/never"],
+     r"--out '/dev/null/never' cannot be created: '/dev/null' is a file"),
 ])
 def test_usage_error_is_clear(capsys, argv, message):
     import re

@@ -5,6 +5,7 @@ killed worker, a resumed study.  Oracles: the distributions' own moments, an ind
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -12,6 +13,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -71,13 +73,112 @@ def test_spec_errors_name_the_item(model):
         spec_from_dict({**base, "parameters": [{"element": "spring", "param": "stiffness", "levels": [1.0]}]}, model)
 
 
+def test_unknown_spec_keys_are_refused_with_the_nearest_name(model):
+    base = load_study()
+    for data, message in (
+            ({**base, "study": {**base["study"], "seeed": 3}}, "[study] has unknown key 'seeed': did you mean 'seed'?"),
+            ({**base, "solver": {}}, "the study file has unknown key 'solver': did you mean 'solvers'?"),
+            ({**base, "solvers": {**base["solvers"], "cross_check_fractoin": 0.5}},
+             "did you mean 'cross_check_fraction'?"),
+            ({**base, "parameters": [{"hardpoints": ["M1"], "axis": "z", "distribution": "normal", "sigma": 1.0}]},
+             "[[parameters]] 0 (hardpoints) has unknown key 'axis': did you mean 'axes'?"),
+            ({**base, "parameters": [{"load": "both", "axis": "z", "side": "left", "levels": [1.0]}]},
+             "[[parameters]] 0 (load) has unknown key 'side'"),
+            ({**base, "load_cases": [{"name": "a", "left_n": [0, 0, 1], "right_n": [0, 0, 1], "rigth_n": 1}]},
+             "[[load_cases]] 0 has unknown key 'rigth_n': did you mean 'right_n'?")):
+        with pytest.raises(ModelError, match=re.escape(message)):
+            spec_from_dict(data, model)
+
+
+def test_hardpoint_side_is_honoured(model):
+    base = load_study()
+
+    def names(side):
+        table = {"hardpoints": ["M1"], "axes": "z", "distribution": "normal", "sigma": 0.1}
+        table |= {} if side is None else {"side": side}
+        return [p.name for p in spec_from_dict({**base, "parameters": [table]}, model).parameters]
+
+    assert names(None) == names("both") == ["hp:M1:z_mm"]          # the point and its mirror together
+    assert names("right") == ["hp_right:M1:z_mm"] and names("left") == ["hp_left:M1:z_mm"]
+    assert names("each") == ["hp_left:M1:z_mm", "hp_right:M1:z_mm"]
+    with pytest.raises(ModelError, match="side 'rigth' must be one of"):
+        names("rigth")
+
+
+def test_one_side_hardpoint_variants_are_mirror_images(model):
+    """Moving a left point alone, or its right twin alone by the same Z offset, gives mirrored
+    equilibria under equal loads (Z_Gs and Z_Gd swapped); the other side's points stay put."""
+    from comparison.core.variants import nominal_value, variant
+
+    a = 1.0
+    left = variant(model, {"hp_left:M1:z_mm": nominal_value(model, "hp_left:M1:z_mm") + a})
+    right = variant(model, {"hp_right:M1:z_mm": nominal_value(model, "hp_right:M1:z_mm") + a})
+    design_right = model.side("right").points
+    assert np.array_equal(left.side("right").points["M1"], design_right["M1"])
+    assert left.side("left").points["M1"][2] == model.side("left").points["M1"][2] + a
+    assert right.side("right").points["M1"][2] == design_right["M1"][2] + a
+    assert np.array_equal(right.side("left").points["M1"], model.side("left").points["M1"])
+    f = [0.0, 0.0, 2620.0]
+    zl = make_solver("analytic", left).solve(f, f)
+    zr = make_solver("analytic", right).solve(f, f)
+    assert abs(zl.z_gs_mm - zl.z_gd_mm) > 0.01                     # the sides differ now
+    assert zl.z_gs_mm == pytest.approx(zr.z_gd_mm, abs=1e-9) and zl.z_gd_mm == pytest.approx(zr.z_gs_mm, abs=1e-9)
+    # the wheel centre moved on one side carries its contact point along, on that side only
+    g = variant(model, {"hp_left:G:z_mm": nominal_value(model, "hp_left:G:z_mm") + a})
+    assert g.side("left").points["K"][2] == model.side("left").points["K"][2] + a
+    assert np.array_equal(g.side("right").points["K"], design_right["K"])
+
+
+def test_summary_counts_outputs_not_computed_apart_from_failures():
+    """Three samples: one cross-checked and fine, one fine but not cross-checked, one failed."""
+    from comparison.study.report import summary
+
+    t = pa.table({"sample": [0, 1, 2], "cross_checked": [True, False, False],
+                  "error_class": [None, None, "TravelRangeError"], "error_message": [None, None, "below"],
+                  "z_gs_mm:c": [100.0, 101.0, None], "xc_max_dz_mm": [1e-12, None, None]})
+    rows = {r["output"]: r for r in summary(t)}
+    assert (rows["z_gs_mm:c"]["n"], rows["z_gs_mm:c"]["failures"], rows["z_gs_mm:c"]["not_computed"]) == (2, 1, 0)
+    assert (rows["xc_max_dz_mm"]["n"], rows["xc_max_dz_mm"]["failures"], rows["xc_max_dz_mm"]["not_computed"]) \
+        == (1, 0, 2)
+
+
+def test_histograms_bin_by_the_sample_count_one_panel_per_quantity_with_units(tmp_path):
+    from comparison.study.report import axis_label, bin_count, plot_histograms
+
+    rng = np.random.default_rng(1)
+    z = 111.0 + rng.normal(0.0, 0.1, 200)
+    # numpy's 'auto' rule: at least Sturges' log2(200) + 1 -> 9 bins; Freedman-Diaconis' width
+    # 2 IQR n^(-1/3) = 0.46 sigma over a range of ~5.5 sigma -> ~12; far from the old 50
+    assert 9 <= bin_count(z) <= 20
+    assert bin_count(rng.normal(size=100_000)) == 60 and bin_count(np.ones(5)) == 1
+    t = pa.table({"sample": np.arange(200), "cross_checked": np.zeros(200, bool),
+                  "error_class": pa.array([None] * 200, pa.string()), "error_message": pa.array([None] * 200, pa.string()),
+                  "z_gs_mm:empty": z, "z_gd_mm:empty": z, "force_n:spring_left:empty": 2000.0 + z})
+    panels = plot_histograms(t, ["z_gs_mm:empty", "z_gd_mm:empty", "force_n:spring_left:empty"], tmp_path / "h.png")
+    assert panels == [["z_gs_mm:empty", "z_gd_mm:empty"], ["force_n:spring_left:empty"]]
+    assert axis_label(panels[0]) == "z_gs = z_gd [mm]" and axis_label(panels[1]) == "force spring_left [N]"
+    assert axis_label(["torque_nmm:anti_roll_bar:c"]) == "torque anti_roll_bar [N·mm]"
+    assert (tmp_path / "h.png").stat().st_size > 5_000
+
+
+def test_study_refuses_a_rerun_without_resume_before_any_work(in_process, capsys):
+    out, _ = in_process
+    before = sorted(p.name for p in out.iterdir())
+    assert main(["study", "--spec", str(MODEL_DIR / "studies" / "design.toml"), "--out", str(out),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"--out '{out}' already holds a study; pass --resume" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == before
+
+
 def test_example_specs_parse(model):
     from comparison.study.spec import load_spec
 
     tol = load_spec(MODEL_DIR / "studies" / "tolerance.toml", model)
     assert tol.samples == 100_000 and tol.design == "lhs"
     n_points = len(model.hardpoints_left) - 1           # every hardpoint but the contact point
-    assert len(tol.parameters) == 3 * n_points
+    assert len(tol.parameters) == 2 * 3 * n_points      # side = "each": left and right independently
+    assert {p.name.split(":")[0] for p in tol.parameters} == {"hp_left", "hp_right"}
     assert all(abs(3 * p.sigma - 0.5) < 1e-12 for p in tol.parameters)
     assert int(cross_checked(np.arange(tol.samples), tol.cross_check_fraction).sum()) == 1000
     des = load_spec(MODEL_DIR / "studies" / "design.toml", model)

@@ -41,17 +41,26 @@ def _interrupt(signum, frame):
 
 def run(args) -> int:
     from comparison.cli import print_json
+    from comparison.core.errors import UsageError
+    from comparison.core.io import check_output_dir
     from comparison.core.loader import load_model
     from comparison.study.report import report
     from comparison.study.runner import run_study
     from comparison.study.spec import load_spec
+    from comparison.study.store import Store
 
     if args.samples is not None and args.samples < 1:
-        raise ValueError(f"--samples {args.samples} must be a positive integer")
+        raise UsageError(f"--samples {args.samples} must be a positive whole number of samples")
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers {args.workers} must be a positive integer")
+        raise UsageError(f"--workers {args.workers} must be a positive whole number of processes")
+    if args.chunk is not None and args.chunk < 1:
+        raise UsageError(f"--chunk {args.chunk} must be a positive whole number of samples per task")
     if args.scheduler and args.workers:
-        raise ValueError("--workers starts a local cluster; it cannot be combined with --scheduler")
+        raise UsageError("--workers starts a local cluster; it cannot be combined with --scheduler")
+    out = check_output_dir(args.out, "--out")          # before any work
+    if not args.resume and Store(out).holds_study():
+        raise UsageError(f"--out '{out}' already holds a study; pass --resume to finish it, or choose a new "
+                         "--out folder")
     model = load_model(args.model)
     spec = load_spec(args.spec, model, args.samples)
     # Ctrl-C and SIGTERM (a batch system's stop) end the study cleanly: chunks written so far stay,
@@ -77,12 +86,14 @@ def run(args) -> int:
           f"{run_.samples_per_s:.2f} samples/s, {run_.chunks} tasks of <= {run_.chunk_samples} samples, "
           f"Dask overhead {100 * run_.overhead_share:.1f} %" + (f"; {run_.skipped} already done" if run_.skipped else ""))
     print(f"  failures: {rep['errors'] or 'none'}")
-    print(f"  {'output':42s} {'mean':>12s} {'std':>10s} {'min':>12s} {'max':>12s} {'fail':>5s}")
+    print(f"  {'output':42s} {'mean':>12s} {'std':>10s} {'min':>12s} {'max':>12s} {'n':>7s} {'fail':>5s} "
+          f"{'n/a':>7s}   (n/a: not computed, e.g. not cross-checked)")
     for r in rep["summary"]:
+        counts = f"{r['n']:7d} {r['failures']:5d} {r['not_computed']:7d}"
         if r["output"].startswith("z_g") and "mean" in r:
-            print(f"  {r['output']:42s} {r['mean']:12.5f} {r['std']:10.3g} {r['min']:12.5f} {r['max']:12.5f} {r['failures']:5d}")
+            print(f"  {r['output']:42s} {r['mean']:12.5f} {r['std']:10.3g} {r['min']:12.5f} {r['max']:12.5f} {counts}")
         elif r["output"].startswith("xc_") and "mean" in r:
-            print(f"  {r['output']:42s} {r['mean']:12.3g} {r['std']:10.3g} {r['min']:12.3g} {r['max']:12.3g} {r['failures']:5d}")
+            print(f"  {r['output']:42s} {r['mean']:12.3g} {r['std']:10.3g} {r['min']:12.3g} {r['max']:12.3g} {counts}")
     if rep["tornado_output"]:
         coefs = rep["src"][rep["tornado_output"]]["coefficients"]
         top = sorted(coefs.items(), key=lambda kv: -abs(kv[1]))[:5]

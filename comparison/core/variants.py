@@ -29,7 +29,10 @@ from .model import SuspensionModel
 
 AXES = {"x": 0, "y": 1, "z": 2}
 NON_NUMERIC_PARAMS = ("between", "chain", "lever", "law")
-_HP = re.compile(r"^hp:([^:]+):([xyz])_mm$")
+# hp: moves a left point and its mirror (both sides); hp_left: / hp_right: one side only, the
+# other staying at its design position (the right side in its own global coordinates, Y < 0)
+_HP = re.compile(r"^hp(?:_(left|right))?:([^:]+):([xyz])_mm$")
+HARDPOINT_SIDES = {"both": "hp", "left": "hp_left", "right": "hp_right"}
 _EL = re.compile(r"^el:([^:]+):([A-Za-z0-9_]+)(?:\[(\d+)\])?$")
 
 
@@ -45,13 +48,23 @@ def canonical_parameter(name: str) -> str:
     return f"el:{m.group(1)}:{m.group(2)}" if m else name.strip()
 
 
-def hardpoint_parameter(point: str, axis: str) -> str:
-    """The name of a hardpoint coordinate parameter."""
-    return f"hp:{point}:{axis}_mm"
+def hardpoint_parameter(point: str, axis: str, side: str = "both") -> str:
+    """The name of a hardpoint coordinate parameter: ``hp:`` (both sides), ``hp_left:``, ``hp_right:``."""
+    return f"{HARDPOINT_SIDES[side]}:{point}:{axis}_mm"
 
 
-def hardpoint_parameters(model: SuspensionModel, points: list[str] | None = None, axes: str = "xyz") -> list[str]:
-    """Every coordinate parameter of ``points`` (default: every hardpoint except the contact point)."""
+def hardpoint_side(name: str) -> str:
+    """'both', 'left' or 'right': which side's point a hardpoint parameter moves."""
+    m = _HP.match(name)
+    if not m:
+        raise ModelError(f"parameter '{name}' is not a hardpoint coordinate 'hp[_left|_right]:<point>:<x|y|z>_mm'")
+    return m.group(1) or "both"
+
+
+def hardpoint_parameters(model: SuspensionModel, points: list[str] | None = None, axes: str = "xyz",
+                         side: str = "both") -> list[str]:
+    """Every coordinate parameter of ``points`` (default: every hardpoint except the contact point)
+    on ``side`` (both: the left point and its mirror together; left or right: that side alone)."""
     if points is None:
         points = [p for p in model.hardpoints_left if p != model.contact_point]
     out = []
@@ -64,7 +77,7 @@ def hardpoint_parameters(model: SuspensionModel, points: list[str] | None = None
         for a in axes:
             if a not in AXES:
                 raise ModelError(f"axis '{a}' of hardpoint '{p}' is not one of x, y, z")
-            out.append(hardpoint_parameter(p, a))
+            out.append(hardpoint_parameter(p, a, side))
     return out
 
 
@@ -88,11 +101,11 @@ def parse_parameter(name: str) -> tuple[str, tuple]:
     """``("hp", (point, axis_index))`` or ``("el", (element, param, index or None))``."""
     m = _HP.match(name)
     if m:
-        return "hp", (m.group(1), AXES[m.group(2)])
+        return "hp", (m.group(2), AXES[m.group(3)])
     m = _EL.match(canonical_parameter(name))
     if m:
         return "el", (m.group(1), m.group(2), None if m.group(3) is None else int(m.group(3)))
-    raise ModelError(f"parameter '{name}' is not 'hp:<point>:<x|y|z>_mm' or 'el:<element>:<param>[i]' "
+    raise ModelError(f"parameter '{name}' is not 'hp[_left|_right]:<point>:<x|y|z>_mm' or 'el:<element>:<param>[i]' "
                      "(or its alias '<element>.<param>[i]')")
 
 
@@ -103,6 +116,8 @@ def nominal_value(model: SuspensionModel, name: str) -> float:
         point, axis = key
         if point not in model.hardpoints_left:
             raise ModelError(f"parameter '{name}': hardpoint '{point}' not in model '{model.name}'")
+        if hardpoint_side(name) == "right":
+            return float(model.side("right").points[point][axis])
         return float(model.hardpoints_left[point][axis])
     element, param, index = key
     e = model.element(element)
@@ -133,11 +148,46 @@ def set_element_parameter(model: SuspensionModel, updates: dict[str, dict[str, A
         params[param] = lst
 
 
+def _moved_hardpoints(model: SuspensionModel, hp: dict[str, dict[str, dict[int, float]]]) -> dict[str, Any]:
+    """A copy of ``model.raw`` with the coordinates ``hp[side][point][axis]`` set: 'both' in
+    [hardpoints] (the right side follows as the mirror unless [hardpoints_right] names the point);
+    'left' or 'right' alone by writing the other side's design point into [hardpoints_right] (or the
+    right one there).  Moving the wheel centre moves the contact point with it, on its side(s)."""
+    raw = copy.deepcopy(model.raw)
+    left = raw["hardpoints"]
+    right = raw.setdefault("hardpoints_right", {})
+    design_right = {p: [float(c) for c in v] for p, v in model.side("right").points.items()}
+
+    def move(points, point, coords, right_side):
+        old = [float(c) for c in (points.get(point) or (design_right[point] if right_side else left[point]))]
+        new = list(old)
+        for axis, v in coords.items():
+            new[axis] = v
+        points[point] = new
+        if point == model.wheel_centre:
+            # the wheel moves as a whole: the contact point keeps its offset from the centre
+            k = points.get(model.contact_point) or (design_right if right_side else left)[model.contact_point]
+            points[model.contact_point] = [float(k[i]) + new[i] - old[i] for i in range(3)]
+
+    for point, coords in hp["both"].items():
+        move(left, point, coords, False)
+    for point, coords in hp["left"].items():
+        pinned = [point] + ([model.contact_point] if point == model.wheel_centre else [])
+        for p in pinned:                      # the right side keeps its design position
+            right.setdefault(p, design_right[p])
+        move(left, point, coords, False)
+    for point, coords in hp["right"].items():
+        move(right, point, coords, True)
+    if not right:
+        del raw["hardpoints_right"]
+    return raw
+
+
 def variant(model: SuspensionModel, values: dict[str, float]) -> SuspensionModel:
     """A validated copy of ``model`` with the parameters in ``values`` set to the given (absolute)
     values.  Only element parameters: :meth:`SuspensionModel.with_params` (the geometry object is
     shared).  Any hardpoint: the loader on a modified copy of ``model.raw``."""
-    hp: dict[str, dict[int, float]] = {}
+    hp: dict[str, dict[str, dict[int, float]]] = {"both": {}, "left": {}, "right": {}}
     el: dict[str, dict[str, Any]] = {}
     for name, value in values.items():
         kind, key = parse_parameter(name)
@@ -146,24 +196,12 @@ def variant(model: SuspensionModel, values: dict[str, float]) -> SuspensionModel
             if key[0] == model.contact_point:
                 raise ModelError(f"parameter '{name}': the contact point follows the wheel centre "
                                  f"'{model.wheel_centre}' (eq. 38); vary the wheel centre instead")
-            hp.setdefault(key[0], {})[key[1]] = float(value)
+            hp[hardpoint_side(name)].setdefault(key[0], {})[key[1]] = float(value)
         else:
             set_element_parameter(model, el, key, value)
     out = model
-    if hp:
-        raw = copy.deepcopy(model.raw)
-        points = raw["hardpoints"]
-        for point, coords in hp.items():
-            old = [float(c) for c in points[point]]
-            new = list(old)
-            for axis, v in coords.items():
-                new[axis] = v
-            points[point] = new
-            if point == model.wheel_centre:
-                # the wheel moves as a whole: the contact point keeps its offset from the centre
-                k = [float(c) for c in points[model.contact_point]]
-                points[model.contact_point] = [k[i] + new[i] - old[i] for i in range(3)]
-        out = model_from_dict(raw, folder=model.folder)
+    if any(hp.values()):
+        out = model_from_dict(_moved_hardpoints(model, hp), folder=model.folder)
         if out.elements != model.elements:   # raw keeps the file's parameters; carry changed ones over
             out = out.with_params({e.name: dict(e.params) for e in model.elements}, name=model.name)
     if el:

@@ -1,8 +1,10 @@
 """What a study says: summary.csv, histograms and a tornado plot of standardised regression
 coefficients.
 
-Statistics use the samples that succeeded (``error_class`` null); the failure count of each
-output is every other sample.  The ranking is the standardised regression coefficient (SRC) of
+Statistics use the samples that succeeded (``error_class`` null).  Of the others, an output counts
+as ``failures`` the failed samples that would have computed it, and as ``not_computed`` the samples
+that never compute it (the cross-check outputs ``xc_*`` of a sample that was not cross-checked),
+so n + failures + not_computed is the sample count.  The ranking is the standardised regression coefficient (SRC) of
 each parameter in a least-squares fit y = b0 + sum_j b_j x_j over the successful samples:
 SRC_j = b_j sigma(x_j) / sigma(y), the change of the output in its standard deviations per
 standard deviation of the parameter.  For a near-linear response (R^2 close to 1) the SRC_j^2 add
@@ -18,7 +20,8 @@ import numpy as np
 import pyarrow as pa
 
 QUANTILES = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
-SUMMARY_FIELDS = ("output", "n", "failures", "mean", "std", *(f"q{round(100 * q):02d}" for q in QUANTILES), "min", "max")
+SUMMARY_FIELDS = ("output", "n", "failures", "not_computed", "mean", "std",
+                  *(f"q{round(100 * q):02d}" for q in QUANTILES), "min", "max")
 
 
 def output_names(table: pa.Table) -> list[str]:
@@ -43,15 +46,26 @@ def _values(table: pa.Table, name: str) -> tuple[np.ndarray, np.ndarray]:
     return vals, mask
 
 
+def _computed_by(table: pa.Table, name: str) -> np.ndarray:
+    """Which samples compute output ``name``: the cross-checked ones for an ``xc_`` output, else all."""
+    if name.startswith("xc_") and "cross_checked" in table.column_names:
+        return np.asarray(table.column("cross_checked").to_numpy(zero_copy_only=False), dtype=bool)
+    return np.ones(table.num_rows, dtype=bool)
+
+
 def summary(table: pa.Table) -> list[dict]:
-    """One row per output: n, failures, mean, std, quantiles, min, max over successful samples."""
+    """One row per output: n, failures, not_computed (module docstring), mean, std, quantiles, min,
+    max over successful samples."""
     ok = _ok(table)
     rows = []
     for name in output_names(table):
         vals, present = _values(table, name)
-        use = ok & present
+        scope = _computed_by(table, name)
+        use = ok & present & scope
         v = vals[use]
-        row = {"output": name, "n": int(use.sum()), "failures": int(len(vals) - use.sum())}
+        failures = int((~ok & scope).sum())
+        row = {"output": name, "n": int(use.sum()), "failures": failures,
+               "not_computed": int(len(vals) - use.sum() - failures)}
         if len(v):
             row |= {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
                     "min": float(v.min()), "max": float(v.max())}
@@ -120,31 +134,97 @@ def plot_tornado(coefs: dict[str, float], r2: float, output: str, path: Path, to
     plt.close(fig)
 
 
-def plot_histograms(table: pa.Table, outputs: list[str], path: Path, bins: int = 50) -> None:
+MAX_BINS = 60       # a histogram of 10^5 samples needs no more to show its shape
+
+
+def bin_count(values: np.ndarray) -> int:
+    """Bins for a histogram of ``values``: numpy's 'auto' rule (the larger of Sturges' and
+    Freedman-Diaconis' counts: ~9 for 200 samples), capped at MAX_BINS; 1 for no spread."""
+    v = np.asarray(values, float)
+    if len(v) < 2 or np.ptp(v) == 0:
+        return 1
+    return int(min(MAX_BINS, max(1, len(np.histogram_bin_edges(v, bins="auto")) - 1)))
+
+
+# unit of an output column from the suffix of its quantity (z_gs_mm:case, force_n:spring_left:case)
+_UNITS = (("_n_per_mm", "N/mm"), ("_nm_per_deg", "N·m/deg"), ("_deg_per_deg", "deg/deg"), ("_nmm", "N·mm"),
+          ("_mm", "mm"), ("_deg", "deg"), ("_n", "N"))
+
+
+def _quantity(name: str) -> tuple[str, str, str]:
+    """(quantity, unit, where): 'force_n:spring_left:braking' -> ('force spring_left', 'N', 'braking')."""
+    parts = name.split(":")
+    if parts[0] == "kc":
+        parts = parts[1:]
+    quantity, where = parts[0], ":".join(parts[2:] if len(parts) > 2 else parts[1:])
+    for suffix, u in _UNITS:
+        if quantity.endswith(suffix):
+            head = quantity[: -len(suffix)] + (f" {parts[1]}" if len(parts) > 2 else "")
+            return head, u, where
+    return quantity + (f" {parts[1]}" if len(parts) > 2 else ""), "", where
+
+
+def axis_label(names: list[str]) -> str:
+    """The x label of a panel: its quantities and their unit, ['z_gs_mm:c', 'z_gd_mm:c'] ->
+    'z_gs = z_gd [mm]'; the unit from the quantity's suffix (mm, N, N·mm, deg, N/mm, ...)."""
+    q = [_quantity(n) for n in names]
+    unit = q[0][1]
+    return " = ".join(h for h, _, _ in q) + (f" [{unit}]" if unit else "")
+
+
+def panel_title(names: list[str]) -> str:
+    """The load case the panel's outputs belong to (or their names when they differ)."""
+    where = {_quantity(n)[2] for n in names}
+    return f"load case '{where.pop()}'" if len(where) == 1 and "" not in where else " = ".join(names)
+
+
+def distinct_panels(table: pa.Table, outputs: list[str], mask: np.ndarray) -> list[list[str]]:
+    """Outputs grouped by equal values sample by sample (z_gs = z_gd in a symmetric study): one
+    histogram per distinct quantity, titled with every name it stands for."""
+    groups: list[tuple[np.ndarray, list[str]]] = []
+    for name in outputs:
+        v, present = _values(table, name)
+        v = np.where(mask & present, v, np.nan)
+        for values, names in groups:
+            if np.array_equal(values, v, equal_nan=True):
+                names.append(name)
+                break
+        else:
+            groups.append((v, [name]))
+    return [names for _, names in groups]
+
+
+def plot_histograms(table: pa.Table, outputs: list[str], path: Path) -> list[list[str]]:
+    """One histogram per distinct output (:func:`distinct_panels`) over the successful samples,
+    bins by :func:`bin_count`, the value's unit on the x axis; returns the panels' output names."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     ok = _ok(table)
-    n = len(outputs)
+    panels = distinct_panels(table, outputs, ok)
+    n = len(panels)
     cols = min(3, n)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
-    for ax, name in zip(axes.flat, outputs):
-        v, present = _values(table, name)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax, names in zip(axes.flat, panels):
+        v, present = _values(table, names[0])
         v = v[ok & present]
-        ax.hist(v, bins=bins, color="tab:gray")
+        ax.hist(v, bins=bin_count(v), color="tab:gray")
         if len(v):
             ax.axvline(v.mean(), color="tab:red", lw=1)
-        ax.set_title(name, fontsize=8)
+        ax.set_title(panel_title(names), fontsize=8)
+        ax.set_xlabel(axis_label(names), fontsize=8)
+        ax.set_ylabel("samples", fontsize=7)
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    fig.suptitle(f"{int(ok.sum())} successful samples of {table.num_rows}", fontsize=9)
+    fig.suptitle(f"{int(ok.sum())} successful samples of {table.num_rows} (red line: mean)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+    return panels
 
 
 def report(table: pa.Table, out: str | Path) -> dict:

@@ -53,6 +53,7 @@ from typing import Any
 
 from comparison.core.errors import ModelError
 from comparison.core.model import SuspensionModel
+from comparison.core.validate import check_keys
 from comparison.core.variants import AXES, hardpoint_parameters, nominal_value, parse_parameter
 
 DESIGNS = ("monte-carlo", "lhs", "sobol", "factorial")
@@ -60,6 +61,19 @@ DISTRIBUTIONS = ("normal", "uniform", "levels")
 SOLVER_NAMES = ("analytic", "pinocchio", "mujoco")
 LOAD_SIDES = ("left", "right", "both")
 OUTPUTS = ("z_g", "element_forces", "kc")   # comparison.study.runner.OUTPUTS computes each
+# hardpoint tables: which side's points vary.  both: the left point and its mirror together (one
+# value); left / right: that side alone; each: both sides, independently (hp_left: and hp_right:)
+HARDPOINT_SIDES = ("each", "both", "left", "right")
+# every key the study file may hold (a misspelt key is refused with the nearest name, like the
+# model loader's, instead of falling back to a default silently)
+TOP_KEYS = ("study", "solvers", "outputs", "parameters", "load_cases")
+STUDY_KEYS = ("name", "samples", "seed", "design", "chunk_seconds")
+SOLVER_KEYS = ("fast", "cross_check", "cross_check_fraction")
+DISTRIBUTION_KEYS = ("distribution", "sigma", "mean", "low", "high", "half_width", "levels")
+PARAMETER_KEYS = {"hardpoints": ("hardpoints", "axes", "side") + DISTRIBUTION_KEYS,
+                  "element": ("element", "param") + DISTRIBUTION_KEYS,
+                  "load": ("load", "axis") + DISTRIBUTION_KEYS}
+LOAD_CASE_KEYS = ("name", "left_n", "right_n")
 
 
 @dataclass(frozen=True)
@@ -174,6 +188,7 @@ def parse_parameters(items: list, model: SuspensionModel) -> tuple[Parameter, ..
         keys = [k for k in ("hardpoints", "element", "load") if k in t]
         if len(keys) != 1:
             raise ModelError(f"{what} must name exactly one of 'hardpoints', 'element', 'load' (has {keys})")
+        check_keys(t, PARAMETER_KEYS[keys[0]], f"{what} ({keys[0]})")
         if "hardpoints" in t:
             pts = t["hardpoints"]
             points = None if pts == "*" else pts
@@ -182,8 +197,13 @@ def parse_parameters(items: list, model: SuspensionModel) -> tuple[Parameter, ..
             axes = t.get("axes", "xyz")
             if not isinstance(axes, str) or not axes or any(a not in AXES for a in axes) or len(set(axes)) != len(axes):
                 raise ModelError(f"{what}: 'axes' {axes!r} must be letters from 'xyz', each once")
-            for name in hardpoint_parameters(model, points, axes):
-                out.append(_distribution(t, what, name, "hp", nominal_value(model, name)))
+            side = t.get("side", "both")
+            if side not in HARDPOINT_SIDES:
+                raise ModelError(f"{what}: side {side!r} must be one of {HARDPOINT_SIDES} (each: both sides, "
+                                 "independently; both: a point and its mirror together)")
+            for s in ("left", "right") if side == "each" else (side,):
+                for name in hardpoint_parameters(model, points, axes, s):
+                    out.append(_distribution(t, what, name, "hp", nominal_value(model, name)))
         elif "element" in t:
             if "param" not in t:
                 raise ModelError(f"{what} names element '{t['element']}' but no 'param'")
@@ -216,6 +236,7 @@ def _load_cases(data: dict, model: SuspensionModel) -> tuple[LoadCase, ...]:
     cases = []
     for i, c in enumerate(items):
         what = f"[[load_cases]] {i}"
+        check_keys(c, LOAD_CASE_KEYS, what)
         try:
             name = str(c["name"])
             left, right = [float(v) for v in c["left_n"]], [float(v) for v in c["right_n"]]
@@ -248,7 +269,10 @@ def load_spec(path: str | Path, model: SuspensionModel, samples: int | None = No
 
 
 def spec_from_dict(data: dict, model: SuspensionModel, samples: int | None = None) -> StudySpec:
+    check_keys(data, TOP_KEYS, "the study file")
     study = data.get("study", {})
+    check_keys(study, STUDY_KEYS, "[study]")
+    check_keys(data.get("solvers", {}), SOLVER_KEYS, "[solvers]")
     name = str(study.get("name", "study"))
     design = study.get("design", "monte-carlo")
     if design not in DESIGNS:

@@ -57,6 +57,10 @@ class Store:
             return []
         return sorted(p for p in self.chunks.iterdir() if CHUNK_RE.match(p.name))
 
+    def holds_study(self) -> bool:
+        """True when the folder holds a study already (its study.json or a chunk)."""
+        return (self.out / "study.json").exists() or bool(self.chunk_files())
+
     def open(self, meta: dict, resume: bool) -> None:
         """Create the folder for a new study, or check that a resumed one is the same study."""
         meta_path = self.out / "study.json"
@@ -68,7 +72,7 @@ class Store:
                 raise ModelError(f"--resume: the study in '{self.out}' was made from another spec, model or "
                                  "sample count; use a new --out folder")
         else:
-            if meta_path.exists() or self.chunk_files():
+            if self.holds_study():
                 raise FileExistsError(f"'{self.out}' already holds a study; pass --resume to finish it, "
                                       "or choose a new --out folder")
             self.out.mkdir(parents=True, exist_ok=True)

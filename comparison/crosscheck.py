@@ -221,7 +221,8 @@ def element_force_differences(points: list[SweepPoint], solvers) -> dict[str, tu
 
 
 def stop_engagement(points: list[SweepPoint], solver: str = "analytic") -> dict[str, dict]:
-    """For each stop (left wheel), the force range where it is in contact along the sweep."""
+    """For each stop of either wheel (its element key, ``bump_stop_left``, ``rebound_stop_right``),
+    the force range where it is in contact along the sweep."""
     out: dict[str, dict] = {}
     names = [k for k, e in points[0].results[solver].elements.items() if e.type in ("bump_stop", "rebound_stop")]
     for k in names:
@@ -231,20 +232,54 @@ def stop_engagement(points: list[SweepPoint], solver: str = "analytic") -> dict[
     return out
 
 
-def zone_rates(points: list[SweepPoint], solver: str = "analytic") -> list[dict]:
-    """Wheel rate (dF/dZ_G, N/mm, least squares) in each zone of constant stop contact."""
+# A zone of constant stop contact is split between two points whose wheel rates differ by more
+# than this fraction of the larger: a stop's eq. (42) breakpoint or a table law's knot is a jump of
+# the rate (the reference model's stops: 786 -> 101 N/mm, 93 -> 350 -> 392 N/mm), while the smooth
+# kinematic drift of a free zone is ~1 % per 50 N step (18.9 -> 16.9 N/mm over 1750-3100 N).
+ZONE_RATE_JUMP = 0.10
+
+
+def _local_rates(f: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """dF/dZ_G at each point from the sweep itself when no solver rates are given: the slope of
+    the segment that ends there (the first point takes the first segment's)."""
+    if len(f) < 2:
+        return np.full(len(f), math.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        seg = np.diff(f) / np.diff(z)
+    return np.concatenate([seg[:1], seg])
+
+
+def zone_rates(points: list[SweepPoint], solver: str = "analytic", rates=None,
+               jump: float = ZONE_RATE_JUMP) -> list[dict]:
+    """Wheel rate (dF/dZ_G, N/mm, least squares over the zone's points) in each zone of constant
+    stop contact, a zone split where the local wheel rate jumps by more than ``jump`` (a fraction
+    of the larger, ZONE_RATE_JUMP) between two points.  ``rates``: the solver's own wheel rate at
+    each point (crosscheck.wheel_rates); without it, the slopes of the sweep's segments.  Each zone
+    also gives the range of the local rates in it (``rate_min/max_n_per_mm``); a one-point zone's
+    rate is its local rate."""
+    f = np.array([p.fz_n for p in points], float)
+    z = np.array([p.results[solver].z_gs_mm for p in points], float)
+    k = np.asarray(rates, float) if rates is not None else _local_rates(f, z)
     zones: list[dict] = []
-    for p in points:
+    for i, p in enumerate(points):
         key = tuple(sorted(p.results[solver].active_elements()))
-        if not zones or zones[-1]["stops"] != key:
-            zones.append({"stops": key, "f": [], "z": []})
-        zones[-1]["f"].append(p.fz_n)
-        zones[-1]["z"].append(p.results[solver].z_gs_mm)
+        big = max(abs(k[i]), abs(k[i - 1])) if i else 0.0
+        jumped = bool(i) and np.isfinite(big) and big > 0 and abs(k[i] - k[i - 1]) > jump * big
+        if not zones or zones[-1]["stops"] != key or jumped:
+            zones.append({"stops": key, "i": []})
+        zones[-1]["i"].append(i)
     out = []
     for zn in zones:
-        rate = float(np.polyfit(zn["z"], zn["f"], 1)[0]) if len(zn["f"]) >= 2 and np.ptp(zn["z"]) > 0 else math.nan
-        out.append({"stops": list(zn["stops"]) or ["none"], "from_n": zn["f"][0], "to_n": zn["f"][-1],
-                    "points": len(zn["f"]), "wheel_rate_n_per_mm": rate})
+        i = np.array(zn["i"])
+        if len(i) >= 2 and np.ptp(z[i]) > 0:
+            rate = float(np.polyfit(z[i], f[i], 1)[0])
+        else:
+            rate = float(k[i[0]])
+        ki = k[i][np.isfinite(k[i])]
+        out.append({"stops": list(zn["stops"]) or ["none"], "from_n": float(f[i[0]]), "to_n": float(f[i[-1]]),
+                    "points": len(i), "wheel_rate_n_per_mm": rate,
+                    "rate_min_n_per_mm": float(ki.min()) if len(ki) else math.nan,
+                    "rate_max_n_per_mm": float(ki.max()) if len(ki) else math.nan})
     return out
 
 

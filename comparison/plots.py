@@ -78,6 +78,18 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
     (Z_G - design) with the design height marked; with ``wheel_rates`` ({solver: array, N/mm},
     e.g. :func:`comparison.crosscheck.wheel_rates` of a sweep run with ``wheel_rates=True``) a
     wheel-rate panel is added; without a ``title``, :func:`figure8_title` of ``model_name``."""
+    fig = figure8_figure(points, solvers, title, model_name=model_name, design_z_g_mm=design_z_g_mm,
+                         wheel_rates=wheel_rates)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    _pyplot().close(fig)
+    return path
+
+
+def figure8_figure(points, solvers, title: str | None = None, *, model_name: str | None = None,
+                   design_z_g_mm: float | None = None, wheel_rates: dict | None = None):
+    """The figure of :func:`figure8_png` (not saved).  A stop's legend entry only where its zone
+    is shaded (a stop of that type in contact somewhere in the sweep)."""
     plt = _pyplot()
     if title is None:
         title = figure8_title(model_name or "model")
@@ -97,7 +109,8 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
             lo = f[start] - (f[start] - f[start - 1]) / 2 if start > 0 else f[start]
             hi = f[stop] + (f[stop + 1] - f[stop]) / 2 if stop + 1 < len(f) else f[stop]
             ax.axvspan(lo, hi, color=colour, alpha=0.12, lw=0)
-        ax.plot([], [], color=colour, alpha=0.3, lw=8, label=f"{kind.replace('_', ' ')} in contact")
+        if act.any():          # a legend entry only for a zone that is shaded
+            ax.plot([], [], color=colour, alpha=0.3, lw=8, label=f"{kind.replace('_', ' ')} in contact")
     every = _markevery(len(f))
     for s in solvers:
         ax.plot(f, [p.results[s].z_gs_mm - offset for p in points], label=f"{s}", markevery=every, **STYLES.get(s, {}))
@@ -138,10 +151,7 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
     if len(solvers) > 1:
         axd.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def kc_heave_png(report: dict, path: Path) -> Path:
@@ -170,15 +180,31 @@ def kc_heave_png(report: dict, path: Path) -> Path:
     return path
 
 
-def kc_forces_png(curves: dict, model_name: str, path: Path) -> Path:
-    """Element forces (line elements in N, torques in N*m) and wheel rate against the travel
-    from design, from :func:`comparison.kc.force_travel` ({solver: curves})."""
+# A torque below this (N*mm) is nothing carried: the anti-roll bar under equal loads twists by
+# round-off only (|T| <= 1.3e-11 N*mm on the reference model, docs/studies.md).
+NO_TORQUE_NMM = 1e-6
+
+
+def carries_torque(curves: dict) -> bool:
+    """Whether any element of a :func:`comparison.kc.force_travel` result carries a torque."""
+    return any(unit != "N" and np.max(np.abs(np.asarray(values, float)), initial=0.0) > NO_TORQUE_NMM
+               for c in curves.values() for unit, values in c["elements"].values())
+
+
+def kc_forces_figure(curves: dict, model_name: str):
+    """The figure of :func:`kc_forces_png` (not saved): force, torque (only when an element carries
+    one, :func:`carries_torque`) and wheel-rate panels."""
     plt = _pyplot()
-    fig, (axf, axt, axr) = plt.subplots(3, 1, figsize=(8, 10), sharex=True)
+    torque = carries_torque(curves)
+    fig, axes = plt.subplots(3 if torque else 2, 1, figsize=(8, 10 if torque else 7.5), sharex=True)
+    axf, axr = axes[0], axes[-1]
+    axt = axes[1] if torque else None
     ref = next(iter(curves))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (key, (unit, _)) in enumerate(curves[ref]["elements"].items()):
         ax = axf if unit == "N" else axt
+        if ax is None:
+            continue
         for s, c in curves.items():
             y = np.asarray(c["elements"][key][1], float) * (1.0 if unit == "N" else 1e-3)
             style = dict(STYLES.get(s, {}), color=colours[i % len(colours)])
@@ -186,21 +212,31 @@ def kc_forces_png(curves: dict, model_name: str, path: Path) -> Path:
     for s, c in curves.items():
         axr.plot(c["travel_mm"], c["wheel_rate_n_per_mm"], label=s, **STYLES.get(s, {}))
     axf.set_ylabel("line-element force [N]\n(spring: compression > 0)")
-    axt.set_ylabel("torque [N·m]")
+    if axt is not None:
+        axt.set_ylabel("torque [N·m]")
     axr.set_ylabel("wheel rate $dF_z/dZ_G$ [N/mm]")
     axr.set_yscale("log")
     axr.set_xlabel("wheel travel from design [mm] (+ bump), equal vertical forces on both wheels")
-    for ax in (axf, axt, axr):
+    for ax in axes:
         ax.axvline(0.0, color="grey", lw=0.8, ls="-.")
         ax.grid(alpha=0.3, which="both")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
-    axf.set_title(f"{model_name}: element forces and wheel rate along the symmetric sweep "
-                  f"(line style = solver: {', '.join(curves)})", fontsize=9)
+    # two lines: one would run past the figure's edges with a long model name
+    axf.set_title(f"{model_name}: element forces and wheel rate along the symmetric sweep\n"
+                  f"(line style = solver: {', '.join(curves)})"
+                  + ("" if torque else "; no element carries a torque"), fontsize=9)
     fig.tight_layout()
+    return fig
+
+
+def kc_forces_png(curves: dict, model_name: str, path: Path) -> Path:
+    """Element forces (line elements in N, torques in N*m) and wheel rate against the travel
+    from design, from :func:`comparison.kc.force_travel` ({solver: curves})."""
+    fig = kc_forces_figure(curves, model_name)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 

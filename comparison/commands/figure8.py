@@ -61,8 +61,17 @@ def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None) -> P
     return path
 
 
-def summary(points, solvers) -> dict:
-    from comparison.crosscheck import element_force_differences, pair_differences, stop_engagement, zone_rates
+def summary(points, solvers, rates: dict | None = None) -> dict:
+    """max |dZ_G| and element-force differences per pair; where each stop of either wheel is in
+    contact; the wheel rate by zone (split where the rate jumps, crosscheck.zone_rates, from the
+    reference solver's own rates when ``rates`` has them)."""
+    from comparison.crosscheck import (
+        ZONE_RATE_JUMP,
+        element_force_differences,
+        pair_differences,
+        stop_engagement,
+        zone_rates,
+    )
 
     ref = "analytic" if "analytic" in solvers else solvers[0]
     diffs = pair_differences(points, solvers)
@@ -71,7 +80,8 @@ def summary(points, solvers) -> dict:
         "max_abs_dz_mm": {k: float(v.max()) for k, v in diffs.items()},
         "max_abs_element_force_difference": {k: {"value": v[0], "element": v[1]} for k, v in forces.items()},
         "stops": stop_engagement(points, ref),
-        "zones": zone_rates(points, ref),
+        "zones": zone_rates(points, ref, (rates or {}).get(ref)),
+        "zone_rate_jump": ZONE_RATE_JUMP,
     }
 
 
@@ -80,13 +90,20 @@ def print_summary(s: dict) -> None:
     for k, v in s["max_abs_dz_mm"].items():
         f = s["max_abs_element_force_difference"][k]
         print(f"  {k:22s} {v:10.3e}   max element-force difference {f['value']:.3e} ({f['element']})")
-    print("stops (left wheel):")
-    for k, v in s["stops"].items():
-        where = f"in contact from {v['from_n']:.0f} N to {v['to_n']:.0f} N" if v["in_contact"] else "never in contact"
-        print(f"  {k:22s} {where}")
-    print("wheel rate by zone:")
+    if s["stops"]:
+        print("stops of both wheels (element: where in contact along the sweep):")
+        for k, v in s["stops"].items():
+            where = f"in contact from {v['from_n']:.0f} N to {v['to_n']:.0f} N" if v["in_contact"] else "never in contact"
+            print(f"  {k:22s} {where}")
+    else:
+        print("stops: the model has none")
+    jump = s["zone_rate_jump"]
+    print(f"wheel rate by zone (stops in contact; a zone split where the rate jumps by more than {jump:.0%}):")
     for z in s["zones"]:
-        print(f"  {'+'.join(z['stops']):40s} {z['from_n']:7.0f}-{z['to_n']:<7.0f} N  {z['wheel_rate_n_per_mm']:9.2f} N/mm")
+        spread = (f"  (local {z['rate_min_n_per_mm']:.2f}-{z['rate_max_n_per_mm']:.2f})"
+                  if z["points"] > 1 and z["rate_max_n_per_mm"] > z["rate_min_n_per_mm"] else "")
+        print(f"  {'+'.join(z['stops']):40s} {z['from_n']:7.0f}-{z['to_n']:<7.0f} N  "
+              f"{z['wheel_rate_n_per_mm']:9.2f} N/mm{spread}")
 
 
 def _preload_matplotlib() -> None:
@@ -128,7 +145,7 @@ def run(args) -> int:
     with atomic_path(png_path) as tmp:
         figure8_png(points, solvers, tmp, model_name=model.name, design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)
     table = write_csv(points, solvers, csv_path, rates)
-    s = summary(points, solvers)
+    s = summary(points, solvers, rates)
     print_summary(s)
     print(f"wrote {png_path}\nwrote {table}")
     z_tol = tolerances.Z_AGREEMENT_MM if args.tolerance_mm is None else args.tolerance_mm

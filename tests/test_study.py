@@ -85,7 +85,9 @@ def test_unknown_spec_keys_are_refused_with_the_nearest_name(model):
             ({**base, "parameters": [{"load": "both", "axis": "z", "side": "left", "levels": [1.0]}]},
              "[[parameters]] 0 (load) has unknown key 'side'"),
             ({**base, "load_cases": [{"name": "a", "left_n": [0, 0, 1], "right_n": [0, 0, 1], "rigth_n": 1}]},
-             "[[load_cases]] 0 has unknown key 'rigth_n': did you mean 'right_n'?")):
+             "[[load_cases]] 0 has unknown key 'rigth_n': did you mean 'right_n'?"),
+            ({**base, "parameters": base["parameters"][0]},
+             "'parameters' must be an array of tables written [[parameters]], got dict")):
         with pytest.raises(ModelError, match=re.escape(message)):
             spec_from_dict(data, model)
 

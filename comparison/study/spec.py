@@ -21,6 +21,7 @@ Format (docs/studies.md)::
     [[parameters]]                # hardpoint coordinates: offsets from the design position, mm
     hardpoints = "*"              # or a list of names; "*" = every hardpoint but the contact point
     axes = "xyz"                  # one axis or several
+    side = "each"                 # each (left and right independently) | both (mirrored, default) | left | right
     distribution = "normal"
     sigma = 0.1666667             # mm
 
@@ -80,7 +81,7 @@ LOAD_CASE_KEYS = ("name", "left_n", "right_n")
 class Parameter:
     """One scalar varied by the study; ``name`` is its Parquet column (``p:`` + name)."""
 
-    name: str                  # hp:M1:z_mm | el:spring:stiffness_n_per_mm | load:both:z_n
+    name: str                  # hp:M1:z_mm (hp_left:, hp_right:) | el:spring:stiffness_n_per_mm | load:both:z_n
     kind: str                  # hp | el | load
     nominal: float             # the model's value (0 for load offsets)
     distribution: str          # normal | uniform | levels
@@ -178,8 +179,16 @@ def _distribution(t: dict, what: str, name: str, kind: str, nominal: float) -> P
     return Parameter(name, kind, nominal, "uniform", low=low, high=high)
 
 
+def _array_of_tables(items, key: str) -> None:
+    """``[[key]]`` written as ``[key]`` (one table) is a dict: refused, saying how to write it."""
+    if not isinstance(items, list):
+        raise ModelError(f"'{key}' must be an array of tables written [[{key}]], got {type(items).__name__} "
+                         f"(write [[{key}]] once per item, not [{key}])")
+
+
 def parse_parameters(items: list, model: SuspensionModel) -> tuple[Parameter, ...]:
     """The ``[[parameters]]`` tables, expanded (one Parameter per scalar)."""
+    _array_of_tables(items, "parameters")
     out: list[Parameter] = []
     for i, t in enumerate(items):
         what = f"[[parameters]] {i}"
@@ -233,6 +242,7 @@ def _load_cases(data: dict, model: SuspensionModel) -> tuple[LoadCase, ...]:
             raise ModelError(f"model '{model.name}' has no reference equilibria: give [[load_cases]] in the study")
         items = [{"name": r.regime, "left_n": r.left_n.tolist(), "right_n": r.right_n.tolist()}
                  for r in model.reference_equilibria]
+    _array_of_tables(items, "load_cases")
     cases = []
     for i, c in enumerate(items):
         what = f"[[load_cases]] {i}"

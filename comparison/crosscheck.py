@@ -232,10 +232,12 @@ def stop_engagement(points: list[SweepPoint], solver: str = "analytic") -> dict[
     return out
 
 
-# A zone of constant stop contact is split between two points whose wheel rates differ by more
-# than this fraction of the larger: a stop's eq. (42) breakpoint or a table law's knot is a jump of
-# the rate (the reference model's stops: 786 -> 101 N/mm, 93 -> 350 -> 392 N/mm), while the smooth
-# kinematic drift of a free zone is ~1 % per 50 N step (18.9 -> 16.9 N/mm over 1750-3100 N).
+# A zone of constant stop contact is split where its local wheel rates would spread by more than
+# this fraction of their largest: so one number stands for every point of a zone to within 10 %.
+# A stop's eq. (42) breakpoint or a table law's knot is a jump of the rate (the reference model's
+# stops: 786 -> 101 N/mm, 93 -> 350 -> 392 N/mm) and splits at once; a smooth drift splits where
+# it has added up (the reference's free zone, 18.9 -> 16.5 N/mm over 1750-3100 N, near its end;
+# multilink_rear's 75 -> 40 N/mm over its whole range, into bands).
 ZONE_RATE_JUMP = 0.10
 
 
@@ -249,12 +251,19 @@ def _local_rates(f: np.ndarray, z: np.ndarray) -> np.ndarray:
     return np.concatenate([seg[:1], seg])
 
 
+def _spreads(rates: np.ndarray, jump: float) -> bool:
+    """Whether ``rates`` (the finite ones) spread by more than ``jump`` of their largest magnitude."""
+    r = rates[np.isfinite(rates)]
+    return len(r) > 1 and float(np.ptp(r)) > jump * float(np.max(np.abs(r)))
+
+
 def zone_rates(points: list[SweepPoint], solver: str = "analytic", rates=None,
                jump: float = ZONE_RATE_JUMP) -> list[dict]:
     """Wheel rate (dF/dZ_G, N/mm, least squares over the zone's points) in each zone of constant
-    stop contact, a zone split where the local wheel rate jumps by more than ``jump`` (a fraction
-    of the larger, ZONE_RATE_JUMP) between two points.  ``rates``: the solver's own wheel rate at
-    each point (crosscheck.wheel_rates); without it, the slopes of the sweep's segments.  Each zone
+    stop contact, a zone split before the point whose local wheel rate would make the zone's rates
+    spread by more than ``jump`` (a fraction of their largest magnitude, ZONE_RATE_JUMP).
+    ``rates``: the solver's own wheel rate at each point (crosscheck.wheel_rates); without it, the
+    slopes of the sweep's segments.  Each zone
     also gives the range of the local rates in it (``rate_min/max_n_per_mm``); a one-point zone's
     rate is its local rate."""
     f = np.array([p.fz_n for p in points], float)
@@ -263,9 +272,7 @@ def zone_rates(points: list[SweepPoint], solver: str = "analytic", rates=None,
     zones: list[dict] = []
     for i, p in enumerate(points):
         key = tuple(sorted(p.results[solver].active_elements()))
-        big = max(abs(k[i]), abs(k[i - 1])) if i else 0.0
-        jumped = bool(i) and np.isfinite(big) and big > 0 and abs(k[i] - k[i - 1]) > jump * big
-        if not zones or zones[-1]["stops"] != key or jumped:
+        if not zones or zones[-1]["stops"] != key or _spreads(k[zones[-1]["i"] + [i]], jump):
             zones.append({"stops": key, "i": []})
         zones[-1]["i"].append(i)
     out = []

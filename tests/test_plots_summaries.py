@@ -96,11 +96,21 @@ def test_wheel_rate_zones_split_where_the_rate_jumps():
     # given rates: the solver's own, not the segments'
     rates = np.where(f <= 500.0, 10.0, 100.0)
     assert len(zone_rates(_sweep(f, z), rates=rates)) == 2
-    # a smooth drift below the stated fraction per step stays one zone, its range reported
-    k = 20.0 * (1.0 - 0.5 * ZONE_RATE_JUMP) ** np.arange(len(f))
+    # a smooth drift: one zone while it spreads by at most the stated fraction, its range reported
+    k = 20.0 * (1.0 - 0.0075 * np.arange(len(f)))              # 20 -> 18.5 N/mm: 7.5 %
     one = zone_rates(_sweep(f, z), rates=k)
-    assert len(one) == 1 and one[0]["rate_min_n_per_mm"] == pytest.approx(k.min())
+    assert len(one) == 1 and one[0]["rate_min_n_per_mm"] == pytest.approx(18.5)
     assert one[0]["rate_max_n_per_mm"] == pytest.approx(20.0)
+    # ... and bands where it spreads further (20 -> 10 N/mm), each within the fraction
+    k = 20.0 * (1.0 - 0.047 * np.arange(len(f)))
+    bands = zone_rates(_sweep(f, z), rates=k)
+    assert len(bands) > 2 and bands[0]["from_n"] == 0.0 and bands[-1]["to_n"] == 1000.0
+    for b, nxt in zip(bands, bands[1:] + [None]):
+        within = k[(f >= b["from_n"]) & (f <= b["to_n"])]
+        assert np.ptp(within) <= ZONE_RATE_JUMP * within.max()            # each band within the fraction
+        if nxt is not None:                                                  # ... and as long as it can be
+            longer = k[(f >= b["from_n"]) & (f <= nxt["from_n"])]
+            assert np.ptp(longer) > ZONE_RATE_JUMP * longer.max()
 
 
 def test_figure8_summary_says_whose_stops_and_how_zones_are_cut(capsys):
@@ -114,7 +124,8 @@ def test_figure8_summary_says_whose_stops_and_how_zones_are_cut(capsys):
     assert "stops of both wheels (element: where in contact along the sweep):" in out
     assert "stops (left wheel):" not in out
     assert any(ln.split() == ["bump_stop_right", "never", "in", "contact"] for ln in out)
-    assert "wheel rate by zone (stops in contact; a zone split where the rate jumps by more than 10%):" in out
+    assert "wheel rate by zone (stops in contact; a zone split where its local rates would spread by more than " \
+        "10%):" in out
     assert any("10.00 N/mm  (local 9.50-10.50)" in ln for ln in out)
     print_summary(base | {"stops": {}})
     assert "stops: the model has none" in capsys.readouterr().out.splitlines()

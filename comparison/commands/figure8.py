@@ -98,7 +98,8 @@ def print_summary(s: dict) -> None:
     else:
         print("stops: the model has none")
     jump = s["zone_rate_jump"]
-    print(f"wheel rate by zone (stops in contact; a zone split where the rate jumps by more than {jump:.0%}):")
+    print(f"wheel rate by zone (stops in contact; a zone split where its local rates would spread by more "
+          f"than {jump:.0%}):")
     for z in s["zones"]:
         spread = (f"  (local {z['rate_min_n_per_mm']:.2f}-{z['rate_max_n_per_mm']:.2f})"
                   if z["points"] > 1 and z["rate_max_n_per_mm"] > z["rate_min_n_per_mm"] else "")

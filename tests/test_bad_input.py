@@ -69,6 +69,9 @@ def _run(capsys, argv):
     (["study", "--spec", "never.toml", "--out", "never", "--samples", "-5"],
      r"--samples -5 must be a positive whole number of samples"),
     (["study", "--spec", "never.toml", "--out", "never", "--workers", "0"], r"--workers 0 must be a positive whole"),
+    (["study", "--spec", "never.toml", "--out", "never", "--chunk", "0"], r"--chunk 0 must be a positive whole"),
+    (["study", "--spec", "never.toml", "--out", "never", "--workers", "2", "--scheduler", "tcp://h:1"],
+     r"--workers starts a local cluster; it cannot be combined with --scheduler"),
     (["study", "--spec", "never.toml", "--out", "/dev/null/never"],
      r"--out '/dev/null/never' cannot be created: '/dev/null' is a file"),
 ])

@@ -355,6 +355,15 @@ def test_design_load_holds_the_design_height(model, analytic):
     assert analytic.solve([0, 0, f], [0, 0, f]).z_gs_mm == pytest.approx(model.design_z_g_mm, abs=1e-6)
 
 
+def test_design_load_refused_where_a_vertical_force_does_no_work(model):
+    class Flat:             # Q independent of the load: the contact point does not move with Z_G
+        def reduced(self, zs, zd, left, right):
+            return ReducedState(np.array([zs, zd]), np.array([-5.0, -5.0]), np.eye(2), 0.0)
+
+    with pytest.raises(ModelError, match="a vertical contact force does no work at the design height"):
+        kc.design_load_n(Flat(), model)
+
+
 def test_default_loads_straddle_the_design_load(model, analytic):
     loads, how = kc.default_loads_n(analytic, model)
     f = kc.design_load_n(analytic, model)

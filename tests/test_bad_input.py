@@ -39,7 +39,8 @@ def _run(capsys, argv):
     (["sweep", "--fz", "0:5000"], r"--fz '0:5000' must be START:STOP:STEP"),
     (["sweep", "--fz", "5000:0:100"], r"STEP must be non-zero and go from START towards STOP"),
     (["figure8", "--fz", "0:5000:1e-7", "--out", "never"], r"more than 100001"),
-    (["kinematics", "--z", "nan"], r"--z 'nan' must be START:STOP:STEP"),
+    (["kinematics", "--z", "nan"], r"--z 'nan' holds a value that is not a finite number"),
+    (["kinematics", "--z", "50,x"], r"--z '50,x' must be numbers separated by commas, or START:STOP:STEP"),
     (["kinematics", "--z", "50:60:inf"], r"--z '50:60:inf': STEP is inf, expected a finite number"),
     (["discrepancy", "--reference", "adams"], r"--reference 'adams' is not among the solvers \['analytic', 'pinocchio', 'mujoco'\]"),
     (["discrepancy", "--compare-model", "mujoco"], r"--compare-model 'mujoco' must be SOLVER=DIR"),
@@ -63,6 +64,16 @@ def _run(capsys, argv):
     (["kc", "--fz", "1000,nan"], r"--fz '1000,nan' holds a value that is not a finite number"),
     (["kc", "--solvers", "analytic,analytic"], r"more than once"),
     (["kc", "--out", "/dev/null/never"], r"--out '/dev/null/never' cannot be created: '/dev/null' is a file"),
+    (["study", "--spec", "never.toml", "--out", "never", "--samples", "0"],
+     r"--samples 0 must be a positive whole number of samples"),
+    (["study", "--spec", "never.toml", "--out", "never", "--samples", "-5"],
+     r"--samples -5 must be a positive whole number of samples"),
+    (["study", "--spec", "never.toml", "--out", "never", "--workers", "0"], r"--workers 0 must be a positive whole"),
+    (["study", "--spec", "never.toml", "--out", "never", "--chunk", "0"], r"--chunk 0 must be a positive whole"),
+    (["study", "--spec", "never.toml", "--out", "never", "--workers", "2", "--scheduler", "tcp://h:1"],
+     r"--workers starts a local cluster; it cannot be combined with --scheduler"),
+    (["study", "--spec", "never.toml", "--out", "/dev/null/never"],
+     r"--out '/dev/null/never' cannot be created: '/dev/null' is a file"),
 ])
 def test_usage_error_is_clear(capsys, argv, message):
     import re

@@ -206,8 +206,42 @@ def test_vehicle_axles_steering_and_bars(tmp_path):
     assert draft.model["hardpoints"]["G"][0] == pytest.approx(1250.0 - 40.0, abs=1e-9)     # the front axle
     doc["Axles"][1]["Antirollbar Input File"] = "generic/antirollbar/AntirollBarRSD.json"
     both.write_text(json.dumps(doc))
-    with pytest.raises(ModelError, match=r"axle 1 has an anti-roll bar"):
+    with pytest.raises(ModelError, match=r"axle 1 has an anti-roll bar.*pass --no-bar"):
         import_chrono(DATA / "DoubleWishbone.json", vehicle=both, axle=1)
+    # without the bar on purpose: the same suspension as without a bar, the omission recorded
+    plain = import_chrono(DATA / "DoubleWishbone.json", vehicle=vehicle, axle=1)
+    draft = import_chrono(DATA / "DoubleWishbone.json", vehicle=both, axle=1, no_bar=True)
+    assert draft.model["hardpoints"] == plain.model["hardpoints"]
+    assert draft.model["elements"] == plain.model["elements"]
+    assert any("AntirollBarRSD.json" in a and "--no-bar" in a for a in draft.approximations)
+    assert not any("--no-bar" in a for a in plain.approximations)
+
+
+def test_cli_no_bar_is_recorded_in_the_readme(tmp_path):
+    from comparison.cli import main
+
+    doc = json.loads((DATA / "Vehicle_DoubleWishbones.json").read_text())
+    doc["Axles"][1]["Antirollbar Input File"] = "generic/antirollbar/AntirollBarRSD.json"
+    vehicle = tmp_path / "V.json"
+    vehicle.write_text(json.dumps(doc))
+    args = ["import", "chrono", str(DATA / "DoubleWishbone.json"), "--vehicle", str(vehicle), "--tire", str(TIRE),
+            "--no-mjcf"]
+    assert main([*args, "--out", str(tmp_path / "refused")]) == 2
+    assert not (tmp_path / "refused").exists()
+    out = tmp_path / "nobar"
+    assert main([*args, "--no-bar", "--out", str(out)]) == 0
+    readme = (out / "README.md").read_text()
+    assert "anti-roll bar" in readme and "--no-bar" in readme
+
+
+def test_tmeasy_tyre_radius_is_read_from_its_design_block():
+    # van_TMeasyTire.json: "Design": {"Unloaded Radius [m]": 0.376} and no top-level radius
+    tyre = json.loads(strip_comments((DATA / "van_TMeasyTire.json").read_text()))
+    assert "Radius" not in tyre and "Unloaded Radius" not in tyre
+    geo = ChronoGeometry(DATA / "SemiTrailingArm.json", tire=DATA / "van_TMeasyTire.json")
+    assert geo.radius_mm == pytest.approx(1000.0 * tyre["Design"]["Unloaded Radius [m]"], rel=1e-15)
+    assert geo.points["G"][2] - geo.points["K"][2] == pytest.approx(376.0, abs=1e-9)
+    assert any('"Design"."Unloaded Radius [m]"' in c for c in geo.conversions)
 
 
 def test_no_tire_gives_a_marked_default():

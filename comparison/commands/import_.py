@@ -30,9 +30,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     c.add_argument("suspension", help="the suspension JSON file")
     c.add_argument("--vehicle", help="vehicle JSON placing the suspension (\"Suspension Location\", steering)")
     c.add_argument("--axle", type=int, help="axle index in --vehicle (default: the axle using this file)")
-    c.add_argument("--tire", help="tire JSON giving the wheel radius (\"Radius\")")
+    c.add_argument("--tire", help="tire JSON giving the wheel radius (\"Radius\", or TMeasy's \"Design\"."
+                                  "\"Unloaded Radius [m]\")")
     c.add_argument("--steering-locked", action="store_true",
                    help="on a steered axle, hold the steering at design (tie rod fixed to the chassis)")
+    c.add_argument("--no-bar", action="store_true",
+                   help="import an axle that has an anti-roll bar without the bar (on purpose; noted in the README)")
     _common(c)
     a = sub.add_parser("adams", help="Adams/Car subsystem file (.sub, TeimOrbit)")
     a.add_argument("subsystem", help="the .sub file")
@@ -61,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
         from comparison.importers.chrono import import_chrono
 
         draft = import_chrono(args.suspension, vehicle=args.vehicle, tire=args.tire, name=name, axle=args.axle,
-                              wheel_radius_mm=args.wheel_radius_mm, steering_locked=args.steering_locked)
+                              wheel_radius_mm=args.wheel_radius_mm, steering_locked=args.steering_locked,
+                              no_bar=args.no_bar)
     else:
         from comparison.importers.adams import import_adams
 

@@ -277,7 +277,8 @@ class ChronoGeometry:
     file places the suspension, Z shifted so that the design contact point K is at Z = 0."""
 
     def __init__(self, suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
-                 axle: int | None = None, wheel_radius_mm: float | None = None, steering_locked: bool = False):
+                 axle: int | None = None, wheel_radius_mm: float | None = None, steering_locked: bool = False,
+                 no_bar: bool = False):
         self.path = Path(suspension)
         self.doc = read_json(self.path, "suspension")
         self.sources = [source_file("suspension", self.path)]
@@ -297,7 +298,7 @@ class ChronoGeometry:
                              f"known templates: {SUPPORTED}")
         self.what = f"Chrono template '{self.template}' ({self.path.name})"
         self.steered = False
-        offset = self._vehicle(vehicle, axle, steering_locked)
+        offset = self._vehicle(vehicle, axle, steering_locked, no_bar)
         self.radius_mm = self._radius(tire, wheel_radius_mm)
 
         points: dict[str, np.ndarray] = {}
@@ -339,7 +340,7 @@ class ChronoGeometry:
         self.points = {p: np.round(v, 9) + 0.0 for p, v in points.items()}
         self.conversions.append("coordinates rounded to 1e-9 mm (removes the binary noise of the m → mm product)")
 
-    def _vehicle(self, vehicle, axle, steering_locked) -> np.ndarray:
+    def _vehicle(self, vehicle, axle, steering_locked, no_bar) -> np.ndarray:
         if vehicle is None:
             self.notes.append("no vehicle file: the points stay in the suspension's own frame (X as in the file) and "
                               "the tie rod is taken as fixed to the chassis, as Chrono does on an axle without "
@@ -369,9 +370,13 @@ class ChronoGeometry:
             raise ModelError(f"{where} uses the suspension file '{used}', not '{self.path.name}'")
         loc = _vec_m(a, "Suspension Location", where)
         if "Antirollbar Input File" in a:
-            raise ModelError(f"{where} has an anti-roll bar (\"Antirollbar Input File\": Chrono's RSD bar between "
-                             "two arms); its lever and drop-link points are in that file, which the importer does "
-                             "not read: import without the bar is not faithful")
+            bar = f"{where} has an anti-roll bar (\"Antirollbar Input File\" '{a['Antirollbar Input File']}')"
+            if not no_bar:
+                raise ModelError(f"{bar}: Chrono's RSD bar between two arms, whose lever and drop-link points are in "
+                                 "that file, which the importer does not read; pass --no-bar to import the "
+                                 "suspension without the bar on purpose (roll cases then differ from the vehicle)")
+            self.approximations.append(f"{bar}, left out on purpose (--no-bar): the model has no bar, so it "
+                                       "matches the vehicle in heave but is softer in roll")
         if "Steering Index" in a:
             self.steered = True
             if not steering_locked:
@@ -401,16 +406,19 @@ class ChronoGeometry:
         tpath = Path(tire)
         tdoc = read_json(tpath, "tire")
         self.sources.append(source_file("tire", tpath))
-        for key in ("Radius", "Unloaded Radius"):
-            if key in tdoc:
-                r = _number(tdoc, key, f"tire file '{tpath}'")
+        # rigid, Fiala, Pacejka files keep it at the top level; TMeasy / TMsimple files in "Design"
+        for block, key in ((None, "Radius"), (None, "Unloaded Radius"), ("Design", "Unloaded Radius [m]")):
+            d = tdoc if block is None else tdoc.get(block)
+            if isinstance(d, dict) and key in d:
+                name = key if block is None else f"{block}\".\"{key}"
+                r = _number(d, key, f"tire file '{tpath}'" + ("" if block is None else f" \"{block}\""))
                 if r <= 0:
-                    raise ModelError(f"tire file '{tpath}' \"{key}\" {r} must be positive")
-                self.conversions.append(f"wheel radius {r * M_TO_MM:g} mm: \"{key}\" of tire file '{tpath.name}' "
+                    raise ModelError(f"tire file '{tpath}' \"{name}\" {r} must be positive")
+                self.conversions.append(f"wheel radius {r * M_TO_MM:g} mm: \"{name}\" of tire file '{tpath.name}' "
                                         f"(template {tdoc.get('Template', '?')})")
                 return r * M_TO_MM
-        raise ModelError(f"tire file '{tpath}' (template {tdoc.get('Template', '?')}) has no \"Radius\" or "
-                         "\"Unloaded Radius\"; pass --wheel-radius-mm instead")
+        raise ModelError(f"tire file '{tpath}' (template {tdoc.get('Template', '?')}) has no \"Radius\", "
+                         "\"Unloaded Radius\" or \"Design\".\"Unloaded Radius [m]\"; pass --wheel-radius-mm instead")
 
 
 def chrono_hardpoints(suspension: str | Path, **options: Any) -> dict[str, np.ndarray]:
@@ -634,11 +642,11 @@ def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: 
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
-                  steering_locked: bool = False) -> Draft:
+                  steering_locked: bool = False, no_bar: bool = False) -> Draft:
     """A :class:`~comparison.importers.Draft` of the model for a Chrono suspension file, or
     ModelError naming the template and what the model format is missing."""
     geo = ChronoGeometry(suspension, vehicle=vehicle, tire=tire, axle=axle, wheel_radius_mm=wheel_radius_mm,
-                         steering_locked=steering_locked)
+                         steering_locked=steering_locked, no_bar=no_bar)
     t = geo.template
     draft = Draft(format="Chrono::Vehicle suspension JSON", template=t, sources=geo.sources, model={},
                   point_sources=dict(geo.point_sources), conversions=list(geo.conversions),

@@ -88,6 +88,10 @@ ASSEMBLY_EDGE_MM = 1e-6
 # A march step whose move differs from the trapezoid rule on its end speeds by more than this
 # fraction of the step (times 1 + the larger speed) has jumped to another assembly branch.
 BRANCH_MISS_FRACTION = 0.25
+# Where no carrier point gives G' and G'' by projection (Figure 4), they are placed this far from G
+# along the spindle axis and from G' along the carrier's vertical axis: any length gives the same
+# frame; one of a carrier's size keeps the rigid-triangle rows of eq. (19) scaled as with a real point.
+VIRTUAL_FRAME_OFFSET_MM = 100.0
 
 
 def _unit_and_jac(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -320,20 +324,24 @@ class SideKinematics:
         # Characteristic points (Figure 4): G' and G'' are the projections of a carrier
         # guidance point (M1, the first chain's) on the spindle axis and on the carrier's
         # vertical axis; at design the vertical axis is the global Z made normal to the spindle.
+        vert = _Z - (_Z @ axis) * axis
+        vert /= np.linalg.norm(vert)
         ref = None
         for name in self._reference_candidates(model):
             m = pts[name]
             g1 = g + ((m - g) @ axis) * axis
-            vert = _Z - (_Z @ axis) * axis
-            vert /= np.linalg.norm(vert)
             g2 = g1 + ((m - g1) @ vert) * vert
             if np.linalg.norm(g - g1) > 1.0 and np.linalg.norm(g2 - g1) > 1.0:
                 ref = name
                 break
         if ref is None:
-            raise ModelError("no carrier guidance point is at least 1 mm off the spindle axis and off the "
-                             "wheel-centre plane; the carrier frame G, G', G'' (Figure 4) cannot be built")
-        self.reference_point = ref
+            # Every carrier point lies on the spindle axis, in the wheel-centre plane or at hub
+            # height (a valid carrier, e.g. Chrono's VW van semi-trailing arm): G' and G'' are then
+            # points of the carrier placed as Figure 4 places them, on the spindle axis inboard of G
+            # and on the carrier's vertical axis above G'; the frame of eq. (21)-(25) is the same.
+            g1 = g - VIRTUAL_FRAME_OFFSET_MM * axis
+            g2 = g1 + VIRTUAL_FRAME_OFFSET_MM * vert
+        self.reference_point = ref          # None: G', G'' placed on the axes, not projected from a point
         self._s_local = np.concatenate([g, g1, g2])          # design s, local (the analysis' own)
         self.s_design = self._s_local + self._origin9         # and global
         # Rigid triangle G G' G'' (first three rows of eq. 19)

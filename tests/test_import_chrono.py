@@ -180,12 +180,12 @@ def test_double_wishbone_with_vehicle_spring_on_the_lower_arm(tmp_path):
     out = write_import(draft, tmp_path / "dw", mjcf=False)
     model, readme = _check_imported(out, src)
     assert "Vehicle_DoubleWishbones.json" in readme and "Suspension Location" in readme
-    # the ranges are the model's: the force at the top of the travel is the load range's end
+    # the ranges are the model's: the top load settles STATE_MARGIN_MM below the top of the travel
     lo, hi = model.travel_z_g_mm
     solver = make_solver("analytic", model)
     top = model.load_range_n[1]
     r = solver.solve([0.0, 0.0, top], [0.0, 0.0, top])
-    assert hi - 1.0 < r.z_gs_mm <= hi
+    assert hi - ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm <= hi - ranges.STATE_MARGIN_MM
 
 
 def test_vehicle_axles_steering_and_bars(tmp_path):
@@ -447,3 +447,66 @@ def test_imported_models_agree_across_the_three_solvers(tmp_path, sample):
     for name in ("pinocchio", "mujoco"):
         for (left, _), ra, rb in zip(loads, ref, make_solver(name, model).sweep(loads)):
             assert_results_agree(ra, rb, f"{sample} {name} Fz {left[2]:.0f} N")
+
+
+def _van(tmp_path, mjcf: bool = False):
+    draft = import_chrono(DATA / "van_SemiTrailingArm.json", tire=DATA / "van_TMeasyTire.json", name="van")
+    return draft, write_import(draft, tmp_path / "van", mjcf=mjcf)
+
+
+def test_van_with_every_carrier_point_at_hub_height_imports(tmp_path):
+    # VW T2 rear: the arm's spindle and spring points lie on the spindle axis, every point at hub
+    # height, so no carrier point gives G' and G'' by projection (Figure 4); a valid mechanism all the same
+    draft, out = _van(tmp_path)
+    hp = draft.model["hardpoints"]
+    assert all(hp[p][2] == hp["G"][2] for p in draft.model["bodies"]["carrier"] if p != "K")
+    model = load_model(out)
+    solver = make_solver("analytic", model)
+    a, b = np.array(hp["TA_I"]), np.array(hp["TA_O"])
+    u = (b - a) / np.linalg.norm(b - a)
+    design = solver.kinematics("left", hp["G"][2])
+    for z in (model.travel_z_g_mm[0] + 5.0, hp["G"][2] + 80.0):
+        k = solver.kinematics("left", z)
+        assert k.points_mm["G"][2] == pytest.approx(z, abs=1e-9)
+        # a rigid turn about the arm's axis (oracle: the revolute joint itself): every carrier point
+        # keeps its distances to both axis points, and the spindle axis its angle to the arm's axis
+        for p in ("G", "SPRING_A"):             # (K, the wheel circle's lowest point, is not on the carrier)
+            for q in (a, b):
+                assert np.linalg.norm(k.points_mm[p] - q) == pytest.approx(np.linalg.norm(design.points_mm[p] - q),
+                                                                           abs=1e-9)
+        assert k.spindle_axis @ u == pytest.approx(design.spindle_axis @ u, abs=1e-12)
+    # the unloaded wheel and the top load settle inside the travel
+    lo, hi = model.travel_z_g_mm
+    for f in model.load_range_n:
+        r = solver.solve([0.0, 0.0, f], [0.0, 0.0, f])
+        assert lo + ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm < hi - ranges.STATE_MARGIN_MM + 1.0
+
+
+@pytest.mark.slow
+def test_van_check_passes_in_three_solvers(tmp_path):
+    from comparison.cli import main
+
+    _, out = _van(tmp_path, mjcf=True)
+    assert main(["check", "--model", str(out), "--no-kc"]) == 0
+
+
+def test_travel_holds_the_unloaded_and_the_top_states_hmmwv_rear(tmp_path):
+    # HMMWV rear: at design ± 150 mm the unloaded wheel settles 2.9 mm above the bottom of the travel
+    # (on its rebound stop), too close for a light wheel braked or pushed sideways (issue 24: such a
+    # wheel settled at 316.906 mm, below the 317.0 mm end); the lower search is extended
+    draft = import_chrono(DATA / "HMMWV_DoubleWishboneRear.json", tire=DATA / "HMMWV_RigidTire.json", name="hmmwv")
+    zd = draft.model["hardpoints"]["G"][2]
+    out = write_import(draft, tmp_path / "hmmwv", mjcf=False)
+    model = load_model(out)
+    lo, hi = model.travel_z_g_mm
+    assert lo < zd - ranges.MAX_TRAVEL_MM and hi == pytest.approx(zd + ranges.MAX_TRAVEL_MM, abs=0.1)
+    assert model.load_range_n[0] == 0.0
+    solver = make_solver("analytic", model)
+    unloaded = solver.solve([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    assert unloaded.z_gs_mm > lo + ranges.STATE_MARGIN_MM
+    assert unloaded.z_gs_mm < zd - ranges.MAX_TRAVEL_MM + ranges.STATE_MARGIN_MM   # the default travel was too short
+    top = model.load_range_n[1]
+    r = solver.solve([0.0, 0.0, top], [0.0, 0.0, top])
+    assert hi - ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm <= hi - ranges.STATE_MARGIN_MM
+    readme = (out / "README.md").read_text()
+    assert "lower search bound was extended" in readme

@@ -26,6 +26,12 @@ RESOLUTION_MM = 0.5        # bisection stops when the assembly limit is brackete
 DEAD_POINT_MARGIN_MM = 2.0  # kept between the travel end and an assembly limit (a dead point)
 WALK_STEP_MM = 2.0         # step of the branch-continuity walk over the travel found
 GRID_POINTS = 41           # heights at which the force-travel curve is checked for monotonicity
+# The load range's end states (the unloaded wheel, the top load) settle at least this far inside the
+# travel: the check's and a user's cases add lateral and roll loads to them, which move a wheel a
+# few mm (the HMMWV rear's sliding case moved its lightly loaded wheel 3 mm below the unloaded one).
+STATE_MARGIN_MM = 10.0
+EXTENSION_MARGINS = 2       # the lower search bound grows by this many margins at a time ...
+MAX_EXTENSIONS = 5          # ... at most this many times (up to 100 mm beyond --max-travel-mm)
 
 
 @dataclass
@@ -43,6 +49,8 @@ class Ranges:
     monotonic: bool
     probes: int
     notes: list[str] = field(default_factory=list)
+    # vertical contact force holding the wheel STATE_MARGIN_MM inside each travel end
+    force_at_states_n: tuple[float, float] | None = None
 
 
 def _solver(model_dict: dict[str, Any], travel: tuple[float, float]):
@@ -98,22 +106,15 @@ def vertical_force_n(solver, z: float) -> float:
     return -float(sum(v for k, v in rows.items() if k != "load")) / load
 
 
-def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAVEL_MM) -> Ranges:
-    """Travel: the heights over which the analytic solver assembles the mechanism, searched by
-    bisection up to ``max_travel_mm`` each way from the design height, kept DEAD_POINT_MARGIN_MM
-    inside an assembly limit and rounded inwards to 0.1 mm.  Load range: the vertical contact
-    forces that hold the wheels at the two travel ends, lower end clipped at 0, rounded inwards
-    to 1 N.  ModelError when the model does not assemble at design or the elements give no
-    positive load range."""
-    if not (math.isfinite(max_travel_mm) and max_travel_mm > 1.0):
-        raise ValueError(f"max_travel_mm {max_travel_mm!r} must be a number > 1 mm")
-    meta = model_dict["model"]
-    zd = float(model_dict["hardpoints"][meta["wheel_centre"]][2])
+def _travel(model_dict: dict[str, Any], zd: float, down_bound: float, up_bound: float) -> tuple:
+    """The travel the analytic solver assembles, searched by bisection up to ``down_bound`` /
+    ``up_bound`` below / above the design height ``zd``, cut at the first branch change, kept
+    DEAD_POINT_MARGIN_MM inside an assembly limit and rounded inwards to 0.1 mm.  Returns
+    (lo, hi, (assembly limit or bound below, above), (why below, why above), probes)."""
     small = RESOLUTION_MM
-    _solver(model_dict, (zd - small, zd + small))      # a genuine model error surfaces here, unmasked
-    probes = 1
+    probes = 0
 
-    def end(sign: float) -> tuple[float, str]:
+    def end(sign: float, bound: float) -> tuple[float, str]:
         nonlocal probes
 
         def ok(d: float) -> bool:
@@ -122,16 +123,16 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
             lo, hi = (zd - small, zd + d) if sign > 0 else (zd - d, zd + small)
             return _assembles(model_dict, (lo, hi))
 
-        if ok(max_travel_mm):
-            return max_travel_mm, "search bound"
-        good, bad = small, max_travel_mm
+        if ok(bound):
+            return bound, "search bound"
+        good, bad = small, bound
         while bad - good > RESOLUTION_MM:
             mid = 0.5 * (good + bad)
             good, bad = (mid, bad) if ok(mid) else (good, mid)
         return good, "assembly"
 
-    down, why_lo = end(-1.0)
-    up, why_hi = end(+1.0)
+    down, why_lo = end(-1.0, down_bound)
+    up, why_hi = end(+1.0, up_bound)
     # A set-up can succeed past a dead point when a continuation step lands on another assembly
     # branch (seen on Chrono's generic double wishbone: its upper ball joint jumps 140 mm).  Walk
     # the solver's own answers outwards and cut the travel at the first jump.
@@ -145,23 +146,59 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
     lo = zd - down + (DEAD_POINT_MARGIN_MM if why_lo != "search bound" else 0.0)
     hi = zd + up - (DEAD_POINT_MARGIN_MM if why_hi != "search bound" else 0.0)
     lo, hi = math.ceil(lo * 10.0) / 10.0, math.floor(hi * 10.0) / 10.0
-    if not lo < zd < hi:
-        raise ModelError(f"model '{meta['name']}': the mechanism assembles only over [{zd - down:.1f}, "
-                         f"{zd + up:.1f}] mm of Z_G around the design height {zd:.3f} mm; too little travel "
-                         f"to keep {DEAD_POINT_MARGIN_MM} mm from the dead points")
-    solver = _solver(model_dict, (lo, hi))
+    return lo, hi, (zd - down, zd + up), (why_lo, why_hi), probes
+
+
+def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAVEL_MM) -> Ranges:
+    """Travel: the heights over which the analytic solver assembles the mechanism (:func:`_travel`,
+    up to ``max_travel_mm`` each way), searched further down (up to MAX_EXTENSIONS times by
+    STATE_MARGIN_MM) while the unloaded wheel would settle less than STATE_MARGIN_MM above its
+    bottom.  Load range: the vertical contact forces that hold the wheels STATE_MARGIN_MM inside
+    the two travel ends, lower end clipped at 0, rounded inwards to 1 N: the zero-load state (when
+    the range starts at 0) and the top load settle at least that far inside the travel.  ModelError
+    when the model does not assemble at design or the elements give no positive load range."""
+    if not (math.isfinite(max_travel_mm) and max_travel_mm > 1.0):
+        raise ValueError(f"max_travel_mm {max_travel_mm!r} must be a number > 1 mm")
+    meta = model_dict["model"]
+    zd = float(model_dict["hardpoints"][meta["wheel_centre"]][2])
+    _solver(model_dict, (zd - RESOLUTION_MM, zd + RESOLUTION_MM))   # a genuine model error surfaces here, unmasked
+    probes = 1
+    notes: list[str] = []
+    down_bound = max_travel_mm
+    for extension in range(MAX_EXTENSIONS + 1):
+        lo, hi, limits, why, n = _travel(model_dict, zd, down_bound, max_travel_mm)
+        probes += n
+        if not lo + STATE_MARGIN_MM < zd < hi - STATE_MARGIN_MM:
+            raise ModelError(f"model '{meta['name']}': the mechanism assembles only over [{limits[0]:.1f}, "
+                             f"{limits[1]:.1f}] mm of Z_G around the design height {zd:.3f} mm; too little travel "
+                             f"to keep {DEAD_POINT_MARGIN_MM} mm from the dead points and {STATE_MARGIN_MM} mm "
+                             "around the load range's states")
+        solver = _solver(model_dict, (lo, hi))
+        f_low_state = vertical_force_n(solver, lo + STATE_MARGIN_MM)
+        if f_low_state <= 0.0 or why[0] != "search bound" or extension == MAX_EXTENSIONS:
+            break
+        down_bound += EXTENSION_MARGINS * STATE_MARGIN_MM
+    if down_bound > max_travel_mm:
+        notes.append(f"the travel's lower search bound was extended to design − {down_bound:g} mm (beyond "
+                     f"± {max_travel_mm:g} mm) so that the unloaded wheel settles at least {STATE_MARGIN_MM:g} mm "
+                     "above the bottom of the travel")
+    if f_low_state > 0.0:
+        notes.append(f"the unloaded wheel would settle less than {STATE_MARGIN_MM:g} mm above the bottom of the "
+                     f"travel ({why[0]}): the load range starts at {f_low_state:.1f} N, not at 0")
     grid = np.linspace(lo, hi, GRID_POINTS)
     forces = np.array([vertical_force_n(solver, float(z)) for z in grid])
     f_lo, f_hi = float(forces[0]), float(forces[-1])
-    load_lo, load_hi = math.ceil(max(0.0, f_lo)), math.floor(f_hi)
+    f_high_state = vertical_force_n(solver, hi - STATE_MARGIN_MM)
+    load_lo, load_hi = math.ceil(max(0.0, f_low_state)), math.floor(f_high_state)
     if not load_hi > load_lo:
-        raise ModelError(f"model '{meta['name']}': the vertical contact force is {f_lo:.1f} N at the bottom of "
-                         f"the travel ({lo} mm) and {f_hi:.1f} N at the top ({hi} mm); the elements give no "
-                         "positive load range (a spring missing or acting the wrong way?)")
+        raise ModelError(f"model '{meta['name']}': the vertical contact force is {f_low_state:.1f} N "
+                         f"{STATE_MARGIN_MM:g} mm above the bottom of the travel ({lo} mm) and {f_high_state:.1f} N "
+                         f"{STATE_MARGIN_MM:g} mm below its top ({hi} mm); the elements give no positive load range "
+                         "(a spring missing or acting the wrong way?)")
     monotonic = bool(np.all(np.diff(forces) > 0.0))
-    notes = []
     if not monotonic:
         notes.append("the force-travel curve is not increasing everywhere over the travel (a snap-through or a "
                      "negative wheel rate); loads in the range may have more than one equilibrium")
-    return Ranges(zd, (zd - down, zd + up), (why_lo, why_hi), (lo, hi), (f_lo, f_hi),
-                  vertical_force_n(solver, zd), (float(load_lo), float(load_hi)), float(max_travel_mm), monotonic, probes, notes)
+    return Ranges(zd, limits, why, (lo, hi), (f_lo, f_hi), vertical_force_n(solver, zd),
+                  (float(load_lo), float(load_hi)), float(max_travel_mm), monotonic, probes, notes,
+                  (f_low_state, f_high_state))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import Draft
-from .ranges import DEAD_POINT_MARGIN_MM, Ranges
+from .ranges import DEAD_POINT_MARGIN_MM, STATE_MARGIN_MM, Ranges
 
 
 def _fmt(v: float) -> str:
@@ -70,6 +70,7 @@ def render(draft: Draft, model: dict[str, Any], rng: Ranges, mjcf_status: str, *
     lines += ["", "## Source data not imported", ""]
     lines += [f"* {i}" for i in draft.ignored] or ["* none"]
     lo, hi = rng.travel_z_g_mm
+    states = rng.force_at_states_n or rng.force_at_ends_n
     why = {"assembly": f"the assembly limit found by the analytic solver, kept {DEAD_POINT_MARGIN_MM} mm inside",
            "branch change": f"where the analytic solver's positions jump to another assembly branch (a dead "
                             f"point its set-up stepped over), kept {DEAD_POINT_MARGIN_MM} mm inside",
@@ -86,10 +87,14 @@ def render(draft: Draft, model: dict[str, Any], rng: Ranges, mjcf_status: str, *
         f"0.5 mm on whether the analytic solver sets up over the trial range ({rng.probes} set-ups); "
         "rounded inwards to 0.1 mm.",
         f"* `load_range_n` = [{_fmt(meta['load_range_n'][0])}, {_fmt(meta['load_range_n'][1])}] N: the vertical "
-        f"contact force per wheel (both wheels alike) that holds the wheels at the travel ends, "
-        f"{rng.force_at_ends_n[0]:.1f} N at {_fmt(lo)} mm and {rng.force_at_ends_n[1]:.1f} N at {_fmt(hi)} mm, "
-        "from the analytic solver's virtual-work rates (F = −Q_elements / Q_unit load); lower end clipped at 0, "
-        "rounded inwards to 1 N. "
+        f"contact force per wheel (both wheels alike) that holds the wheels {_fmt(STATE_MARGIN_MM)} mm inside the "
+        f"travel ends, {states[0]:.1f} N at {_fmt(lo + STATE_MARGIN_MM)} mm and {states[1]:.1f} N at "
+        f"{_fmt(hi - STATE_MARGIN_MM)} mm ({rng.force_at_ends_n[0]:.1f} N and {rng.force_at_ends_n[1]:.1f} N at the "
+        "ends themselves), from the analytic solver's virtual-work rates (F = −Q_elements / Q_unit load); lower "
+        "end clipped at 0, rounded inwards to 1 N; so the unloaded state and the top load settle at least "
+        f"{_fmt(STATE_MARGIN_MM)} mm inside the travel. The range is for the geometric load (at the contact "
+        "point K); with `--load-mode carrier` the same forces move the wheel differently, and its commands use "
+        "the sub-range that holds in that mode. "
         + ("The force–travel curve increases over the whole travel, so every load in the range has its "
            "equilibrium inside the travel." if rng.monotonic else ""),
         f"* At the design height the wheels are held by {rng.force_at_design_n:.1f} N each (same computation)"

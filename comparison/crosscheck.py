@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .core.errors import TravelRangeError
 from .core.model import SuspensionModel
 from .core.model_diff import model_differences
 from .core.result import EquilibriumResult
@@ -31,6 +32,9 @@ class SweepPoint:
     left_n: np.ndarray
     right_n: np.ndarray
     results: dict[str, EquilibriumResult] = field(default_factory=dict)
+    # solver -> why it refused this point (run_sweep(keep_refused=True)): its answer lies outside
+    # the travel, or its loading path reaches heights where the mechanism does not assemble
+    refused: dict[str, str] = field(default_factory=dict)
 
     @property
     def fz_n(self) -> float:
@@ -71,7 +75,8 @@ _RUN_IDS = itertools.count()
 
 def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dict | None = None,
               load_mode: str = "geometric", methods: dict | None = None, progress: bool = False,
-              workers: int = 1, wheel_rates: bool = False, keep_extra: tuple[str, ...] | None = None) -> list[SweepPoint]:
+              workers: int = 1, wheel_rates: bool = False, keep_extra: tuple[str, ...] | None = None,
+              keep_refused: bool = False) -> list[SweepPoint]:
     """Solve every load pair with every solver: each solver's ``sweep`` (the loading-path answer of
     each pair, equal to its ``solve``; continuation along the load ray inside one sweep).
 
@@ -80,6 +85,10 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     pair's answer depends only on that pair).  With ``wheel_rates`` every result's
     ``extra["wheel_rate_n_per_mm"]`` is the solver's own wheel rate at that point (kc.wheel_rate),
     computed where the result was.
+
+    ``keep_refused``: a point a solver refuses (TravelRangeError) does not end the sweep: every
+    other point is still solved, and the refused one carries the solver's message in
+    ``SweepPoint.refused`` (and no result of that solver).
 
     ``keep_extra``: each result comes back as a plain EquilibriumResult whose ``extra`` holds only
     those keys (plus the wheel rate), for a caller that reads no other: the extras a solver defers
@@ -99,7 +108,8 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     if workers == 1:
         for name, i, part in tasks:
             done.append((name, i, _sweep_task(None, _task_model(model, models, name), name, part,
-                                              load_mode, (methods or {}).get(name), wheel_rates, keep_extra)))
+                                              load_mode, (methods or {}).get(name), wheel_rates, keep_extra,
+                                              keep_refused)))
             if bar is not None:
                 bar.update(len(part))
     else:
@@ -111,7 +121,8 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = {pool.submit(_sweep_task, (run_id, name), _task_model(model, models, name), name, part,
-                                   load_mode, (methods or {}).get(name), wheel_rates, keep_extra): (name, i, len(part))
+                                   load_mode, (methods or {}).get(name), wheel_rates, keep_extra,
+                                   keep_refused): (name, i, len(part))
                        for name, i, part in tasks}
             for f in as_completed(futures):
                 name, i, n = futures[f]
@@ -122,8 +133,16 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
         bar.close()
     for name, i, results in done:
         for k, r in enumerate(results):
-            points[i + k].results[name] = r
+            if isinstance(r, str):
+                points[i + k].refused[name] = r
+            else:
+                points[i + k].results[name] = r
     return points
+
+
+def solved_points(points: list[SweepPoint]) -> list[SweepPoint]:
+    """The points of a sweep that no solver refused (what every comparison of solvers reads)."""
+    return [p for p in points if not p.refused]
 
 
 def _tasks(solvers, pairs: list, workers: int) -> list[tuple[str, int, list]]:
@@ -160,9 +179,11 @@ _TASK_SOLVERS_MAX = 8
 
 
 def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, load_mode: str, method: str | None,
-                wheel_rates: bool, keep_extra: tuple[str, ...] | None = None) -> list[EquilibriumResult]:
+                wheel_rates: bool, keep_extra: tuple[str, ...] | None = None,
+                keep_refused: bool = False) -> list[EquilibriumResult | str]:
     """One solver's sweep over ``pairs`` (in a worker process, its solver kept under ``key``; or
-    in-process, ``key`` None: the one task of each solver)."""
+    in-process, ``key`` None: the one task of each solver); with ``keep_refused`` a refused pair's
+    entry is the solver's message instead of a result."""
     solver = None if key is None else _TASK_SOLVERS.get(key)
     if solver is None:
         solver = make_solver(name, model, load_mode=load_mode)
@@ -170,16 +191,30 @@ def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, loa
             if len(_TASK_SOLVERS) >= _TASK_SOLVERS_MAX:
                 _TASK_SOLVERS.clear()
             _TASK_SOLVERS[key] = solver
-    results = solver.sweep(pairs, method=method)
+    results = _sweep_keeping_refused(solver, list(pairs), method) if keep_refused else solver.sweep(pairs, method=method)
     if wheel_rates:
         from .kc import wheel_rate
 
         for r in results:
-            r.extra["wheel_rate_n_per_mm"] = wheel_rate(solver, r)
+            if not isinstance(r, str):
+                r.extra["wheel_rate_n_per_mm"] = wheel_rate(solver, r)
     if keep_extra is not None:
         keep = tuple(keep_extra) + (("wheel_rate_n_per_mm",) if wheel_rates else ())
-        results = [_lean(r, keep) for r in results]
+        results = [r if isinstance(r, str) else _lean(r, keep) for r in results]
     return results
+
+
+def _sweep_keeping_refused(solver, pairs: list, method: str | None) -> list[EquilibriumResult | str]:
+    """``solver.sweep(pairs)``; where the solver refuses a pair, the pairs are halved until each
+    refused one stands alone (its entry: the solver's message), so every pair it can answer is
+    answered (each answer depends only on its pair, not on the sweep it was solved in)."""
+    try:
+        return list(solver.sweep(pairs, method=method))
+    except TravelRangeError as exc:
+        if len(pairs) == 1:
+            return [f"{type(exc).__name__}: {exc}"]
+    mid = len(pairs) // 2
+    return _sweep_keeping_refused(solver, pairs[:mid], method) + _sweep_keeping_refused(solver, pairs[mid:], method)
 
 
 _RESULT_FIELDS = tuple(f.name for f in dataclasses.fields(EquilibriumResult) if f.name != "extra")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -125,11 +126,20 @@ def parse_compare_models(items, solvers: list[str]) -> dict[str, str]:
     return out
 
 
-def model_force_range(model, text: str | None, step_n: float, what: str = "--fz") -> np.ndarray:
+def model_force_range(model, text: str | None, step_n: float, what: str = "--fz",
+                      load_mode: str = "geometric") -> np.ndarray:
     """``text`` parsed as START:STOP:STEP, or, when None, the model's own ``load_range_n``
-    (default 0-5000 N) in steps of ``step_n``."""
+    (default 0-5000 N) in steps of ``step_n`` (the model's range is for the geometric load; in
+    another load mode, the part of it that holds there, said on stderr)."""
     if text is None:
         lo, hi = model.load_range_n
+        if load_mode != "geometric":
+            from comparison.importers.ranges import load_range_for_mode
+
+            lo, hi = load_range_for_mode(model, load_mode)
+            print(f"note: --load-mode {load_mode}: forces {lo:g}-{hi:g} N, the part of the model's load_range_n "
+                  f"{model.load_range_n[0]:g}-{model.load_range_n[1]:g} N (geometric load) that keeps the wheel "
+                  "inside its travel in this mode; give --fz to choose", file=sys.stderr)
         text = f"{lo!r}:{hi!r}:{step_n!r}"
     return parse_range(text, what)
 

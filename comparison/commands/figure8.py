@@ -1,6 +1,8 @@
 """``figure8``: the paper's Figure 8 sweep (equal vertical forces 0-5000 N) through every solver:
-a PNG, a CSV with every point, and a printed summary.  Exits 1 when two solvers disagree; the
-last line says so.  Both files are written atomically; the output places are checked first."""
+a PNG, a CSV with every point, and a printed summary.  Exits 1 when two solvers disagree or a
+solver refuses a point (outside the travel: the other points are still solved, plotted and
+written; the refused ones are counted before the verdict); the last line says so.  Both files
+are written atomically; the output places are checked first."""
 
 from __future__ import annotations
 
@@ -106,23 +108,29 @@ def run(args) -> int:
     from comparison.check import sweep_failures
     from comparison.core import tolerances
     from comparison.core.loader import load_model
-    from comparison.crosscheck import run_sweep, symmetric_loads, wheel_rates
+    from comparison.crosscheck import run_sweep, solved_points, symmetric_loads, wheel_rates
     from comparison.plots import figure8_png
 
-    from .sweep import agreement_line
+    from .sweep import agreement_line, refused_line
 
     solvers = parse_solvers(args.solvers)
     out = check_output_dir(args.out, "--out")
     model = load_model(args.model)
     png_path = check_output_file(out / f"figure8_{model.name}.png", "the plot")
     csv_path = check_output_file(out / f"figure8_{model.name}.csv", "the CSV table")
-    fz = model_force_range(model, args.fz, 50.0)
+    fz = model_force_range(model, args.fz, 50.0, load_mode=args.load_mode)
     geometric = args.load_mode == "geometric"
     workers = args.workers or os.cpu_count() or 1
     if workers > 1:
         _preload_matplotlib()      # while the workers sweep: the plot then starts at once
-    points = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
-                       workers=workers, wheel_rates=geometric, keep_extra=FIGURE8_EXTRA)
+    swept = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
+                      workers=workers, wheel_rates=geometric, keep_extra=FIGURE8_EXTRA, keep_refused=True)
+    refused = refused_line(swept)
+    points = solved_points(swept)      # plotted, tabulated and compared: the points no solver refused
+    if not points:
+        print(refused)
+        print(f"FAILED: every one of the {len(swept)} points was refused; nothing written")
+        return 1
     rates = wheel_rates(points, solvers) if geometric else None   # each solver's own, beside its sweep
     ensure_dir(out)
     with atomic_path(png_path) as tmp:
@@ -133,5 +141,5 @@ def run(args) -> int:
     print(f"wrote {png_path}\nwrote {table}")
     z_tol = tolerances.Z_AGREEMENT_MM if args.tolerance_mm is None else args.tolerance_mm
     failures = sweep_failures(points, solvers, z_tol)
-    print(agreement_line(failures, len(points), solvers, z_tol))
-    return 1 if failures else 0
+    print(agreement_line(failures, len(points), solvers, z_tol, refused))
+    return 1 if failures or refused else 0

@@ -1,7 +1,9 @@
 """``sweep``: a quasi-static load sweep through chosen solvers, machine-readable.
 
-Exits 1 when two solvers disagree (Z_G, element forces, reactions) at any point; the last line
-(or the JSON's ``passed`` and ``failures``) says so."""
+Exits 1 when two solvers disagree (Z_G, element forces, reactions) at any point, or when a solver
+refuses a point (its answer outside the travel); the last line (or the JSON's ``passed``,
+``failures`` and ``refused_points``) says so.  A refused point does not end the sweep: every other
+point is solved and written, the refused one with a ``"refused"`` key saying why."""
 
 from __future__ import annotations
 
@@ -30,57 +32,88 @@ def run(args) -> int:
     from comparison.cli import print_json
     from comparison.core import tolerances
     from comparison.core.loader import load_model
-    from comparison.crosscheck import pair_differences, run_sweep, sweep_loads, wheel_rates
+    from comparison.crosscheck import pair_differences, run_sweep, solved_points, sweep_loads
 
     solvers = parse_solvers(args.solvers)
     model = load_model(args.model)
-    loads = sweep_loads(args.kind, model_force_range(model, args.fz, 100.0), args.base)
+    loads = sweep_loads(args.kind, model_force_range(model, args.fz, 100.0, load_mode=args.load_mode), args.base)
     from comparison import kc
     from comparison.solvers import make_solver
 
     # the K&C columns, each solver from its own tangent stiffness (wheel rates: geometric load only)
     geometric = args.load_mode == "geometric"
-    points = run_sweep(model, loads, solvers, load_mode=args.load_mode, wheel_rates=geometric)
-    rates = wheel_rates(points, solvers) if geometric else {}
+    points = run_sweep(model, loads, solvers, load_mode=args.load_mode, wheel_rates=geometric, keep_refused=True)
     rollers = {s: make_solver(s, model, load_mode=args.load_mode) for s in solvers} if args.kind == "roll" else {}
     rows = []
-    for i, p in enumerate(points):
+    for p in points:
         row = {"fz_n": p.fz_n, "left_n": p.left_n.tolist(), "right_n": p.right_n.tolist()}
         for s in solvers:
+            if s in p.refused:
+                row[s] = {"z_gs_mm": None, "z_gd_mm": None, "converged": False, "refused": p.refused[s]}
+                continue
             r = p.results[s]
             row[s] = {"z_gs_mm": r.z_gs_mm, "z_gd_mm": r.z_gd_mm, "residual_n": r.residual_n,
                       "converged": r.converged, "stable": r.stable, "active_stops": r.active_elements(),
                       **kc.element_columns(r)}
-            if s in rates:
-                row[s]["wheel_rate_n_per_mm"] = float(rates[s][i])
+            if geometric:
+                row[s]["wheel_rate_n_per_mm"] = float(r.extra["wheel_rate_n_per_mm"])
             if s in rollers:
                 row[s].update(kc.roll_figures(rollers[s], r))
+        if p.refused:
+            row["refused"] = "; ".join(f"{s}: {why}" for s, why in p.refused.items())
         rows.append(row)
-    diffs = {k: float(v.max()) for k, v in pair_differences(points, solvers).items()}
+    solved = solved_points(points)     # the solvers are compared where none refused
+    diffs = {k: float(v.max()) for k, v in pair_differences(solved, solvers).items()} if solved else {}
     z_tol = tolerances.Z_AGREEMENT_MM if args.tolerance_mm is None else args.tolerance_mm
-    failures = sweep_failures(points, solvers, z_tol)
+    failures = sweep_failures(solved, solvers, z_tol)
+    refused = len(points) - len(solved)
+    ok = not failures and not refused
     if args.json:
         print_json({"model": model.name, "kind": args.kind, "solvers": solvers, "points": rows, "max_abs_dz_mm": diffs,
-                    "passed": not failures, "tolerance_mm": z_tol, "failures": [f.to_dict() for f in failures]})
-        return 1 if failures else 0
+                    "passed": ok, "tolerance_mm": z_tol, "failures": [f.to_dict() for f in failures],
+                    "refused_points": refused})
+        return 0 if ok else 1
     print(f"{'Fz N':>8s} " + " ".join(f"{s + ' Z_Gs':>16s} {s + ' Z_Gd':>16s}" for s in solvers))
     for row in rows:
-        print(f"{row['fz_n']:8.1f} " + " ".join(f"{row[s]['z_gs_mm']:16.9f} {row[s]['z_gd_mm']:16.9f}" for s in solvers))
+        print(f"{row['fz_n']:8.1f} " + " ".join(_cell(row[s]) for s in solvers))
     for k, v in diffs.items():
         print(f"max |dZ_G| {k}: {v:.3e} mm")
-    print(agreement_line(failures, len(points), solvers, z_tol))
-    return 1 if failures else 0
+    print(agreement_line(failures, len(solved), solvers, z_tol, refused_line(points)))
+    return 0 if ok else 1
 
 
-def agreement_line(failures, n_points: int, solvers, z_tol: float) -> str:
-    """The verdict: the last line of figure8 and sweep."""
+def _cell(entry: dict) -> str:
+    if entry["z_gs_mm"] is None:
+        return f"{'refused':>16s} {'refused':>16s}"
+    return f"{entry['z_gs_mm']:16.9f} {entry['z_gd_mm']:16.9f}"
+
+
+def refused_line(points) -> str:
+    """'' when no solver refused a point; else how many of the points were refused, and the first
+    refusal's message (figure8 and sweep print it before their verdict)."""
+    refused = [p for p in points if p.refused]
+    if not refused:
+        return ""
+    first = refused[0]
+    solver, why = next(iter(first.refused.items()))
+    return (f"REFUSED: {len(refused)} of {len(points)} points (from Fz = {first.fz_n:g} N: {solver}: {why}); "
+            "the other points were solved and are compared")
+
+
+def agreement_line(failures, n_points: int, solvers, z_tol: float, refused: str = "") -> str:
+    """The verdict: the last line of figure8 and sweep (``refused``: :func:`refused_line`, printed
+    first; the verdict then fails whatever the agreement of the solved points)."""
     for f in failures[:20]:
         print(f"  [{f.case}] {f.message}")
     if len(failures) > 20:
         print(f"  ... and {len(failures) - 20} more")
+    if refused:
+        print(refused)
+    verdict, solved = ("FAILED", " solved") if refused else ("PASSED", "")
     if len(solvers) < 2:
-        return f"PASSED: {n_points} points, one solver ({solvers[0]}): nothing to compare"
+        return f"{verdict}: {n_points}{solved} points, one solver ({solvers[0]}): nothing to compare"
     if not failures:
-        return f"PASSED: every pair of {len(solvers)} solvers agrees at all {n_points} points (Z_G within {z_tol:g} mm)"
+        return (f"{verdict}: every pair of {len(solvers)} solvers agrees at all {n_points}{solved} points "
+                f"(Z_G within {z_tol:g} mm)" + ("; points were refused (above)" if refused else ""))
     bad = len({f.case for f in failures})
-    return f"FAILED: solvers disagree at {bad} of {n_points} points ({len(failures)} failures)"
+    return f"FAILED: solvers disagree at {bad} of {n_points}{solved} points ({len(failures)} failures)"

@@ -202,3 +202,28 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
     return Ranges(zd, limits, why, (lo, hi), (f_lo, f_hi), vertical_force_n(solver, zd),
                   (float(load_lo), float(load_hi)), float(max_travel_mm), monotonic, probes, notes,
                   (f_low_state, f_high_state))
+
+
+def load_range_for_mode(model, load_mode: str) -> tuple[float, float]:
+    """The vertical load range per wheel that holds in ``load_mode``: the model's ``load_range_n``
+    (derived for the geometric load, at the contact point K) when geometric; with the load at the
+    carrier point the same forces move the wheel differently (issue 24: three_link_irs left the
+    travel from 4229 of 4699 N), so the range is cut to the forces that hold the wheel, by the
+    analytic solver's carrier-mode virtual-work rates, STATE_MARGIN_MM inside the travel ends.
+    ModelError when no positive range holds."""
+    lo_n, hi_n = model.load_range_n
+    if load_mode == "geometric":
+        return float(lo_n), float(hi_n)
+    from comparison.solvers import make_solver
+
+    solver = make_solver("analytic", model, load_mode=load_mode)
+    lo, hi = model.travel_z_g_mm
+    margin = min(STATE_MARGIN_MM, 0.25 * (hi - lo))
+    bottom, top = vertical_force_n(solver, lo + margin), vertical_force_n(solver, hi - margin)
+    out = (float(max(lo_n, math.ceil(max(0.0, bottom)))), float(min(hi_n, math.floor(top))))
+    if not out[1] > out[0]:
+        raise ModelError(f"model '{model.name}': with the load at the {load_mode} point the vertical force that holds "
+                         f"the wheel {margin:g} mm inside the travel [{lo:g}, {hi:g}] mm is {bottom:.1f} N at the bottom "
+                         f"and {top:.1f} N at the top: no part of load_range_n [{lo_n:g}, {hi_n:g}] N holds in this "
+                         "load mode; give the forces with --fz")
+    return out

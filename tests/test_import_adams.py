@@ -91,7 +91,7 @@ def test_valid_double_wishbone_matches_the_chrono_import_and_solves(tmp_path):
                          spring_free_length_mm=339.0, name="dw_adams")
     assert_same_points(draft, chrono, DW)
     assert [c["arm_points"] for c in draft.model["chains"] if c["name"] == "lower_arm"] == [["spring_lower"]]
-    assert any("property files are not read" in i for i in draft.ignored)
+    assert any("mdi_0001.spr': not found" in i and "its data are not read" in i for i in draft.ignored)
     out = write_import(draft, tmp_path / "dw_adams", mjcf=False)
     model = load_model(out)
     f = 0.5 * sum(model.load_range_n)
@@ -252,3 +252,170 @@ def test_cli_adams(tmp_path):
     model = load_model(out)
     assert {e.type for e in model.elements} == {"spring", "bushing"}
     assert main(["import", "adams", str(p), "--template", "double_wishbone", "--out", str(out)]) == 2   # usage error
+
+
+# -- property files (tests/data/adams: written for the tests, see SOURCE.md there) -----------------
+ADAMS = Path(__file__).resolve().parent / "data" / "adams"
+SPR_FREE_MM, SPR_RATE = 339.0, 369.149          # coil_369.spr: FREE_LENGTH and its first pieces' slope
+DEFAULT_SPRING = "[SPRING]\n PROPERTY_FILE  =  '<acar_shared>/springs.tbl/mdi_0001.spr'\n"
+
+
+def sub_with_blocks(tmp_path: Path, blocks: str, name: str = "susp.sub") -> Path:
+    """The DoubleWishbone .sub with ``blocks`` instead of its [SPRING] block, next to a copy of the
+    property-file database (springs.tbl, bumpstops.tbl, reboundstops.tbl)."""
+    import shutil
+
+    for folder in ADAMS.iterdir():
+        if folder.is_dir() and not (tmp_path / folder.name).exists():
+            shutil.copytree(folder, tmp_path / folder.name)
+    text = sub_text(adams_input("DoubleWishbone.json", DW))
+    assert DEFAULT_SPRING in text
+    return write(tmp_path, text.replace(DEFAULT_SPRING, blocks), name)
+
+
+def spring_block(install: str = "") -> str:
+    return ("[SPRING]\n PROPERTY_FILE  =  'mdids://test_db/springs.tbl/coil_369.spr'\n"
+            + (f" {install}\n" if install else ""))
+
+
+def design_spring_force(draft, tmp_path: Path, folder: str) -> tuple[float, float]:
+    """The spring's (deformation, force) at the design position, by the analytic solver."""
+    model = load_model(write_import(draft, tmp_path / folder, mjcf=False))
+    zd = draft.model["hardpoints"]["wheel_center"][2]
+    r = make_solver("analytic", model).evaluate(zd, zd, [0.0, 0.0, 1.0], [0.0, 0.0, 1.0])
+    e = r.elements["spring_left"]
+    return e.deformation, e.force
+
+
+def _design_length(draft) -> float:
+    hp = draft.model["hardpoints"]
+    return float(np.linalg.norm(np.subtract(hp["spring_upper"], hp["spring_lower"])))
+
+
+def test_spring_property_file_with_installed_length(tmp_path):
+    p = sub_with_blocks(tmp_path, spring_block("INSTALLED_LENGTH  =  300.0"))
+    draft = import_adams(p, template="double_wishbone", wheel_radius_mm=RADIUS_MM)
+    spring = draft.model["elements"][0]
+    assert spring["law"] == "table"
+    assert spring["deflection_mm"] == [-50.0, 0.0, 50.0, 100.0, 150.0]
+    assert spring["force_n"] == [-18457.45, 0.0, 18457.45, 38000.0, 60000.0]
+    # Adams: force = curve(FREE_LENGTH - INSTALLED_LENGTH + dmCalc - length): 39 mm at design
+    assert spring["free_length_mm"] == pytest.approx(SPR_FREE_MM - 300.0 + _design_length(draft), abs=1e-9)
+    assert [d.item for d in draft.defaults if "spring" in d.item] == []
+    d, f = design_spring_force(draft, tmp_path, "installed")
+    assert d == pytest.approx(39.0, abs=1e-9)
+    assert f == pytest.approx(SPR_RATE * 39.0, rel=1e-12)        # on the curve's first piece
+    assert any(s.role == "spring property" and s.path.name == "coil_369.spr" for s in draft.sources)
+
+
+def test_spring_preload_and_hardpoint_installs(tmp_path):
+    draft = import_adams(sub_with_blocks(tmp_path, spring_block("PRELOAD  =  12000.0")), template="double_wishbone",
+                         wheel_radius_mm=RADIUS_MM)
+    d, f = design_spring_force(draft, tmp_path, "preload")
+    assert f == pytest.approx(12000.0, rel=1e-12) and d == pytest.approx(12000.0 / SPR_RATE, rel=1e-12)
+    draft = import_adams(sub_with_blocks(tmp_path, spring_block(), "plain.sub"), template="double_wishbone",
+                         wheel_radius_mm=RADIUS_MM)
+    d, f = design_spring_force(draft, tmp_path, "plain")        # installed at its hardpoints
+    assert d == pytest.approx(SPR_FREE_MM - _design_length(draft), abs=1e-9)
+    # Adams' own form of the value: USER_VALUE with VALUE_TYPE, the same install
+    draft = import_adams(sub_with_blocks(tmp_path, spring_block("USER_VALUE = 300.0\n VALUE_TYPE = 'installed_length'"),
+                                         "user.sub"), template="double_wishbone", wheel_radius_mm=RADIUS_MM)
+    assert draft.model["elements"][0]["free_length_mm"] == pytest.approx(SPR_FREE_MM - 300.0 + _design_length(draft),
+                                                                         abs=1e-9)
+
+
+def test_installed_length_with_a_command_line_spring_and_without_a_free_length(tmp_path):
+    p = sub_with_blocks(tmp_path, spring_block("INSTALLED_LENGTH  =  280.0"))
+    draft = import_adams(p, template="double_wishbone", spring_rate_n_per_mm=30.0, spring_free_length_mm=400.0)
+    spring = draft.model["elements"][0]
+    assert spring["law"] == "linear" and spring["stiffness_n_per_mm"] == 30.0
+    assert spring["free_length_mm"] == pytest.approx(400.0 - 280.0 + _design_length(draft), abs=1e-9)
+    assert any("coil_369.spr" in i and "command line" in i for i in draft.ignored)
+    # no free length anywhere (file not found, none given): the install value is not applied, and says so
+    p = write(tmp_path, sub_text(adams_input("DoubleWishbone.json", DW)).replace(
+        DEFAULT_SPRING, "[SPRING]\n PROPERTY_FILE = 'missing.spr'\n INSTALLED_LENGTH = 280.0\n"), "nofree.sub")
+    draft = import_adams(p, template="double_wishbone")
+    assert any("INSTALLED_LENGTH = 280" in i and "not applied" in i for i in draft.ignored)
+    assert any("'missing.spr': not found" in i for i in draft.ignored)
+    assert "spring free_length_mm" in [d.item for d in draft.defaults]
+
+
+def test_bump_and_rebound_stop_property_files(tmp_path):
+    blocks = (spring_block("INSTALLED_LENGTH = 300.0")
+              + "[BUMPSTOP]\n PROPERTY_FILE = 'mdids://test_db/bumpstops.tbl/urethane_40.bum'\n IMPACT_LENGTH = 250.0\n"
+              + "[REBOUNDSTOP]\n PROPERTY_FILE = 'mdids://test_db/reboundstops.tbl/rebound_20.reb'\n CLEARANCE = 40.0\n")
+    draft = import_adams(sub_with_blocks(tmp_path, blocks), template="double_wishbone", wheel_radius_mm=RADIUS_MM)
+    stops = {e["type"]: e for e in draft.model["elements"] if e["type"] != "spring"}
+    bump, rebound = stops["bump_stop"], stops["rebound_stop"]
+    assert bump["between"] == rebound["between"] == ["spring_upper", "spring_lower"]
+    assert bump["contact_length_mm"] == 250.0
+    assert bump["deformation_mm"] == [0.0, 5.0, 10.0, 20.0, 30.0, 40.0]          # m -> mm
+    assert bump["force_n"] == pytest.approx([0.0, 250.0, 750.0, 2500.0, 6000.0, 14000.0], rel=1e-15)   # kN -> N
+    assert rebound["contact_length_mm"] == pytest.approx(_design_length(draft) + 40.0, abs=1e-9)
+    assert rebound["deformation_mm"] == [0.0, 5.0, 10.0, 20.0]
+    model = load_model(write_import(draft, tmp_path / "stops", mjcf=False))
+    # at the top of the travel the spring is shorter than the impact length: the bump stop pushes,
+    # with the force its curve gives at that penetration (oracle: the file's table)
+    zd, hi = draft.model["hardpoints"]["wheel_center"][2], model.travel_z_g_mm[1]
+    solver = make_solver("analytic", model)
+    for z, touching in ((zd, False), (hi, True)):
+        r = solver.evaluate(z, z, [0.0, 0.0, 1.0], [0.0, 0.0, 1.0])
+        e, s = r.elements["bump_stop_left"], r.elements["spring_left"]
+        penetration = 250.0 - s.length_mm
+        assert (penetration > 0) is touching and e.active is touching
+        if touching:
+            assert e.deformation == pytest.approx(penetration, abs=1e-9)
+            want = float(np.interp(penetration, bump["deformation_mm"], bump["force_n"]))
+            assert e.force == pytest.approx(want, rel=1e-9)
+        else:
+            assert e.force == 0.0
+
+
+def test_property_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "springs.tbl"
+    bad.mkdir()
+    (bad / "bad.spr").write_text((ADAMS / "springs.tbl" / "coil_369.spr").read_text().replace("   100.0", "    10.0"))
+    p = sub_with_blocks(tmp_path, "[SPRING]\n PROPERTY_FILE = 'mdids://x/springs.tbl/bad.spr'\n")
+    with pytest.raises(ModelError, match=r"spring property file 'bad.spr' lines \d+-\d+: \[CURVE\] disp must increase"):
+        import_adams(p, template="double_wishbone")
+    p = sub_with_blocks(tmp_path, spring_block("INSTALLED_LENGTH = 300.0\n PRELOAD = 100.0"), "two.sub")
+    with pytest.raises(ModelError, match=r"\[SPRING\] \(line \d+\) gives INSTALLED_LENGTH, PRELOAD: one install value"):
+        import_adams(p, template="double_wishbone")
+    p = sub_with_blocks(tmp_path, spring_block() + "[BUMPSTOP]\n PROPERTY_FILE = 'bumpstops.tbl/urethane_40.bum'\n",
+                        "noimpact.sub")
+    with pytest.raises(ModelError, match=r"\[BUMPSTOP\] \(line \d+\) has no IMPACT_LENGTH or CLEARANCE"):
+        import_adams(p, template="double_wishbone")
+
+
+def test_spring_on_the_upright(tmp_path):
+    p = sub_with_blocks(tmp_path, spring_block("INSTALLED_LENGTH = 300.0"))
+    arm = import_adams(p, template="double_wishbone", wheel_radius_mm=RADIUS_MM)
+    up = import_adams(p, template="double_wishbone", wheel_radius_mm=RADIUS_MM, spring_on="upright")
+    assert "spring_lower" in up.model["bodies"]["carrier"]
+    assert [c.get("arm_points") for c in up.model["chains"] if c["name"] == "lower_arm"] == [None]
+    assert up.model["hardpoints"] == arm.model["hardpoints"]
+    model = load_model(write_import(up, tmp_path / "up", mjcf=False))
+    solver = make_solver("analytic", model)
+    zd = up.model["hardpoints"]["wheel_center"][2]
+    k0, k1 = solver.kinematics("left", zd), solver.kinematics("left", zd + 30.0)
+    # on the upright, the spring point moves rigidly with the wheel centre and the lower ball joint
+    for q in ("wheel_center", "lca_outer"):
+        if q in k0.points_mm and q in k1.points_mm:
+            assert np.linalg.norm(k1.points_mm["spring_lower"] - k1.points_mm[q]) == pytest.approx(
+                np.linalg.norm(k0.points_mm["spring_lower"] - k0.points_mm[q]), abs=1e-9)
+    with pytest.raises(ModelError, match=r"--spring-on upright: only the double_wishbone template"):
+        import_adams(p, template="macpherson", renames=["spring_lower=spring_lower"], spring_on="upright")
+
+
+def test_cli_adams_property_files_and_spring_on(tmp_path, capsys):
+    from comparison.cli import main
+
+    p = sub_with_blocks(tmp_path, spring_block("INSTALLED_LENGTH = 300.0"))
+    out = tmp_path / "m"
+    assert main(["import", "adams", str(p), "--template", "double_wishbone", "--spring-on", "upright",
+                 "--wheel-radius-mm", str(RADIUS_MM), "--out", str(out), "--no-mjcf"]) == 0
+    readme = (out / "README.md").read_text()
+    assert "INSTALLED_LENGTH = 300 mm" in readme and "coil_369.spr" in readme and "--spring-on upright" in readme
+    assert main(["import", "adams", str(p), "--template", "double_wishbone", "--spring-on", "strut",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "--spring-on" in capsys.readouterr().err

@@ -45,8 +45,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "the default), 'iso' (= x,y,z) or e.g. --axes=-x,-y,z (with '=': the value starts with '-')")
     a.add_argument("--map", action="append", default=[], metavar="TEMPLATE_NAME=FILE_NAME",
                    help="read the template's hardpoint TEMPLATE_NAME from the file's FILE_NAME (repeatable)")
-    a.add_argument("--spring-rate-n-per-mm", type=positive_float, help="coil spring rate (property files are not read)")
+    a.add_argument("--spring-rate-n-per-mm", type=positive_float,
+                   help="coil spring rate (instead of the [SPRING] property file, or where it is not found)")
     a.add_argument("--spring-free-length-mm", type=positive_float, help="coil spring free length")
+    a.add_argument("--spring-on", choices=("lower_arm", "upright"), default="lower_arm",
+                   help="double_wishbone: the body carrying spring_lower (default: the lower arm, as Adams/Car's "
+                        "template; upright: on the carrier, as the reference model)")
     a.add_argument("--bushing-nmm-per-rad", type=finite_float, help="torsional bushing rate of every control arm")
     _common(a)
 
@@ -72,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         draft = import_adams(args.subsystem, template=args.template, axes=args.axes, name=name,
                              renames=args.map, spring_rate_n_per_mm=args.spring_rate_n_per_mm,
                              spring_free_length_mm=args.spring_free_length_mm,
-                             bushing_nmm_per_rad=args.bushing_nmm_per_rad, wheel_radius_mm=args.wheel_radius_mm)
+                             bushing_nmm_per_rad=args.bushing_nmm_per_rad, wheel_radius_mm=args.wheel_radius_mm,
+                             spring_on=args.spring_on)
     out = write_import(draft, args.out, mjcf=not args.no_mjcf, max_travel_mm=args.max_travel_mm)
     print(f"imported {draft.template} from {draft.sources[0].path} -> {out}", file=sys.stderr)
     print(out / "model.toml")

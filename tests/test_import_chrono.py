@@ -244,6 +244,17 @@ def test_tmeasy_tyre_radius_is_read_from_its_design_block():
     assert any('"Design"."Unloaded Radius [m]"' in c for c in geo.conversions)
 
 
+def test_tyre_without_a_radius_names_the_places_looked_at(tmp_path):
+    tyre = tmp_path / "T.json"
+    tyre.write_text(json.dumps({"Type": "Tire", "Template": "Pac02Tire", "Design": {"Width [m]": 0.2}}))
+    with pytest.raises(ModelError, match=r"tire file '.*T.json' \(template Pac02Tire\) has no \"Radius\", \"Unloaded "
+                                         r"Radius\" or \"Design\".\"Unloaded Radius \[m\]\"; pass --wheel-radius-mm"):
+        ChronoGeometry(DATA / "SemiTrailingArm.json", tire=tyre)
+    tyre.write_text(json.dumps({"Type": "Tire", "Template": "TMeasyTire", "Design": {"Unloaded Radius [m]": -0.3}}))
+    with pytest.raises(ModelError, match=r'"Design"."Unloaded Radius \[m\]" -0.3 must be positive'):
+        ChronoGeometry(DATA / "SemiTrailingArm.json", tire=tyre)
+
+
 def test_no_tire_gives_a_marked_default():
     draft = import_chrono(DATA / "MacPhersonStrut.json")
     assert [d.item for d in draft.defaults] == ["wheel radius"]

@@ -107,3 +107,21 @@ def test_sweep_cli_default_range_in_carrier_mode_is_the_one_that_holds(capsys):
     fz = np.array([p["fz_n"] for p in doc["points"]])
     assert fz.max() <= load_range_for_mode(load_model(IRS), "carrier")[1]
     assert "--load-mode carrier" in captured.err and "load_range_n" in captured.err
+
+
+def test_carrier_mode_without_a_holding_range_is_a_model_error(irs, tmp_path, capsys):
+    import dataclasses
+
+    from comparison.cli import main
+    from comparison.core.errors import ModelError
+
+    high = dataclasses.replace(irs, load_range_n=(4500.0, 4699.0))   # all above the carrier-mode top
+    with pytest.raises(ModelError, match=r"with the load at the carrier point .* no part of load_range_n "
+                                         r"\[4500, 4699\] N holds in this load mode; give the forces with --fz"):
+        load_range_for_mode(high, "carrier")
+    raw = (IRS / "model.toml").read_text().replace("load_range_n = [0.0, 4699.0]", "load_range_n = [4500.0, 4699.0]")
+    assert "4500.0" in raw
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "model.toml").write_text(raw)
+    assert main(["sweep", "--model", str(tmp_path / "m"), "--solvers", "analytic", "--load-mode", "carrier"]) == 2
+    assert "give the forces with --fz" in capsys.readouterr().err

@@ -125,3 +125,17 @@ def test_carrier_mode_without_a_holding_range_is_a_model_error(irs, tmp_path, ca
     (tmp_path / "m" / "model.toml").write_text(raw)
     assert main(["sweep", "--model", str(tmp_path / "m"), "--solvers", "analytic", "--load-mode", "carrier"]) == 2
     assert "give the forces with --fz" in capsys.readouterr().err
+
+
+def test_check_in_carrier_mode_uses_the_range_that_holds(capsys):
+    # issue 24: check --load-mode carrier refused three_link_irs's vertical cases from 4229 N
+    from comparison.cli import main
+
+    assert main(["check", "--model", str(IRS), "--solvers", "analytic", "--load-mode", "carrier", "--no-kc",
+                 "--json"]) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    top = load_range_for_mode(load_model(IRS), "carrier")[1]
+    vertical = [c["left_n"][2] for c in doc["cases"] if c["group"] == "vertical"]
+    assert max(vertical) == top and doc["passed"] is True
+    assert "--load-mode carrier: cases over" in captured.err

@@ -66,7 +66,7 @@ def run(args) -> int:
     folders = parse_compare_models(args.compare_model, solvers)
     if args.junit:
         check_output_file(args.junit, "--junit")
-    model = load_model(args.model)
+    model = carrier_mode_model(load_model(args.model), args.load_mode)
     models = {name: load_model(folder) for name, folder in folders.items()}
     rep = run_check(model, solvers, models=models, tolerance_mm=args.tolerance_mm, load_mode=args.load_mode,
                     compare_models=folders, with_kc=not args.no_kc)
@@ -80,3 +80,24 @@ def run(args) -> int:
     else:
         print_report(rep)
     return 0 if rep.passed else 1
+
+
+def carrier_mode_model(model, load_mode: str):
+    """``model`` with, in a load mode other than the geometric one, the part of its load_range_n
+    that keeps the wheel inside the travel in that mode (the cases are built from it; said on
+    stderr), since load_range_n holds for the geometric load only (docs/model-format.md)."""
+    if load_mode == "geometric":
+        return model
+    import dataclasses
+    import sys
+
+    from comparison.importers.ranges import load_range_for_mode
+
+    held = load_range_for_mode(model, load_mode)
+    if held == tuple(model.load_range_n):
+        return model
+    print(f"note: --load-mode {load_mode}: cases over {held[0]:g}-{held[1]:g} N, the part of the model's "
+          f"load_range_n {model.load_range_n[0]:g}-{model.load_range_n[1]:g} N (geometric load) that keeps the wheel "
+          "inside its travel in this mode", file=sys.stderr)
+    return dataclasses.replace(model, load_range_n=held)
+

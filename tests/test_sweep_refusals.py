@@ -127,6 +127,7 @@ def test_carrier_mode_without_a_holding_range_is_a_model_error(irs, tmp_path, ca
     assert "give the forces with --fz" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_check_in_carrier_mode_uses_the_range_that_holds(capsys):
     # issue 24: check --load-mode carrier refused three_link_irs's vertical cases from 4229 N
     from comparison.cli import main

@@ -27,8 +27,9 @@ DEAD_POINT_MARGIN_MM = 2.0  # kept between the travel end and an assembly limit 
 WALK_STEP_MM = 2.0         # step of the branch-continuity walk over the travel found
 GRID_POINTS = 41           # heights at which the force-travel curve is checked for monotonicity
 # The load range's end states (the unloaded wheel, the top load) settle at least this far inside the
-# travel: the check's and a user's cases add lateral and roll loads to them, which move a wheel a
-# few mm (the HMMWV rear's sliding case moved its lightly loaded wheel 3 mm below the unloaded one).
+# travel: the check's and a user's cases add lateral, longitudinal and roll loads to them, which move a
+# wheel a few mm (issue 24: a skidding case put the HMMWV rear's right wheel at 316.906 mm, 3 mm below
+# its unloaded 319.9 mm and below the 317.0 mm end of the travel derived without this margin).
 STATE_MARGIN_MM = 10.0
 EXTENSION_MARGINS = 2       # the lower search bound grows by this many margins at a time ...
 MAX_EXTENSIONS = 5          # ... at most this many times (up to 100 mm beyond --max-travel-mm)
@@ -152,7 +153,7 @@ def _travel(model_dict: dict[str, Any], zd: float, down_bound: float, up_bound: 
 def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAVEL_MM) -> Ranges:
     """Travel: the heights over which the analytic solver assembles the mechanism (:func:`_travel`,
     up to ``max_travel_mm`` each way), searched further down (up to MAX_EXTENSIONS times by
-    STATE_MARGIN_MM) while the unloaded wheel would settle less than STATE_MARGIN_MM above its
+    EXTENSION_MARGINS * STATE_MARGIN_MM) while the unloaded wheel would settle less than STATE_MARGIN_MM above its
     bottom.  Load range: the vertical contact forces that hold the wheels STATE_MARGIN_MM inside
     the two travel ends, lower end clipped at 0, rounded inwards to 1 N: the zero-load state (when
     the range starts at 0) and the top load settle at least that far inside the travel.  ModelError

@@ -472,6 +472,9 @@ def test_van_with_every_carrier_point_at_hub_height_imports(tmp_path):
     hp = draft.model["hardpoints"]
     assert all(hp[p][2] == hp["G"][2] for p in draft.model["bodies"]["carrier"] if p != "K")
     model = load_model(out)
+    from analytic.kinematics import SideKinematics
+
+    assert SideKinematics(model, "left", setup=False).reference_point is None    # the case once refused
     solver = make_solver("analytic", model)
     a, b = np.array(hp["TA_I"]), np.array(hp["TA_O"])
     u = (b - a) / np.linalg.norm(b - a)

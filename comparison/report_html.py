@@ -90,12 +90,15 @@ def check_page(report, model: SuspensionModel, models: dict[str, SuspensionModel
 
 
 def figure8_page(model: SuspensionModel, solvers, summary: dict, failures: list, verdict_line: str,
-                 png: bytes, n_points: int) -> str:
+                 png: bytes, n_points: int, refused_points: int = 0) -> str:
     """The page of a ``figure8`` run: its verdict line, its failures (comparison.check.Failure),
-    its summary dict (rendered generically), the PNG's bytes."""
-    passed = not failures
+    its summary dict (rendered generically), the PNG's bytes; ``refused_points``: how many points a
+    solver refused (the run then fails, as its exit code does)."""
+    passed = not failures and not refused_points
     counts = {"points": n_points, "solvers": len(solvers), "failures": len(failures),
               "failed points": len({f.case for f in failures})}
+    if refused_points:
+        counts["refused points"] = refused_points
     sections = [_failures_section([f.to_dict() for f in failures]),
                 _section("plots", "Plots", _figure(png, f"the Figure 8 sweep, {n_points} points")),
                 _section("summary", "Summary", _value(summary)),

@@ -180,12 +180,12 @@ def test_double_wishbone_with_vehicle_spring_on_the_lower_arm(tmp_path):
     out = write_import(draft, tmp_path / "dw", mjcf=False)
     model, readme = _check_imported(out, src)
     assert "Vehicle_DoubleWishbones.json" in readme and "Suspension Location" in readme
-    # the ranges are the model's: the force at the top of the travel is the load range's end
+    # the ranges are the model's: the top load settles STATE_MARGIN_MM below the top of the travel
     lo, hi = model.travel_z_g_mm
     solver = make_solver("analytic", model)
     top = model.load_range_n[1]
     r = solver.solve([0.0, 0.0, top], [0.0, 0.0, top])
-    assert hi - 1.0 < r.z_gs_mm <= hi
+    assert hi - ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm <= hi - ranges.STATE_MARGIN_MM
 
 
 def test_vehicle_axles_steering_and_bars(tmp_path):
@@ -206,8 +206,53 @@ def test_vehicle_axles_steering_and_bars(tmp_path):
     assert draft.model["hardpoints"]["G"][0] == pytest.approx(1250.0 - 40.0, abs=1e-9)     # the front axle
     doc["Axles"][1]["Antirollbar Input File"] = "generic/antirollbar/AntirollBarRSD.json"
     both.write_text(json.dumps(doc))
-    with pytest.raises(ModelError, match=r"axle 1 has an anti-roll bar"):
+    with pytest.raises(ModelError, match=r"axle 1 has an anti-roll bar.*pass --no-bar"):
         import_chrono(DATA / "DoubleWishbone.json", vehicle=both, axle=1)
+    # without the bar on purpose: the same suspension as without a bar, the omission recorded
+    plain = import_chrono(DATA / "DoubleWishbone.json", vehicle=vehicle, axle=1)
+    draft = import_chrono(DATA / "DoubleWishbone.json", vehicle=both, axle=1, no_bar=True)
+    assert draft.model["hardpoints"] == plain.model["hardpoints"]
+    assert draft.model["elements"] == plain.model["elements"]
+    assert any("AntirollBarRSD.json" in a and "--no-bar" in a for a in draft.approximations)
+    assert not any("--no-bar" in a for a in plain.approximations)
+
+
+def test_cli_no_bar_is_recorded_in_the_readme(tmp_path):
+    from comparison.cli import main
+
+    doc = json.loads((DATA / "Vehicle_DoubleWishbones.json").read_text())
+    doc["Axles"][1]["Antirollbar Input File"] = "generic/antirollbar/AntirollBarRSD.json"
+    vehicle = tmp_path / "V.json"
+    vehicle.write_text(json.dumps(doc))
+    args = ["import", "chrono", str(DATA / "DoubleWishbone.json"), "--vehicle", str(vehicle), "--tire", str(TIRE),
+            "--no-mjcf"]
+    assert main([*args, "--out", str(tmp_path / "refused")]) == 2
+    assert not (tmp_path / "refused").exists()
+    out = tmp_path / "nobar"
+    assert main([*args, "--no-bar", "--out", str(out)]) == 0
+    readme = (out / "README.md").read_text()
+    assert "anti-roll bar" in readme and "--no-bar" in readme
+
+
+def test_tmeasy_tyre_radius_is_read_from_its_design_block():
+    # van_TMeasyTire.json: "Design": {"Unloaded Radius [m]": 0.376} and no top-level radius
+    tyre = json.loads(strip_comments((DATA / "van_TMeasyTire.json").read_text()))
+    assert "Radius" not in tyre and "Unloaded Radius" not in tyre
+    geo = ChronoGeometry(DATA / "SemiTrailingArm.json", tire=DATA / "van_TMeasyTire.json")
+    assert geo.radius_mm == pytest.approx(1000.0 * tyre["Design"]["Unloaded Radius [m]"], rel=1e-15)
+    assert geo.points["G"][2] - geo.points["K"][2] == pytest.approx(376.0, abs=1e-9)
+    assert any('"Design"."Unloaded Radius [m]"' in c for c in geo.conversions)
+
+
+def test_tyre_without_a_radius_names_the_places_looked_at(tmp_path):
+    tyre = tmp_path / "T.json"
+    tyre.write_text(json.dumps({"Type": "Tire", "Template": "Pac02Tire", "Design": {"Width [m]": 0.2}}))
+    with pytest.raises(ModelError, match=r"tire file '.*T.json' \(template Pac02Tire\) has no \"Radius\", \"Unloaded "
+                                         r"Radius\" or \"Design\".\"Unloaded Radius \[m\]\"; pass --wheel-radius-mm"):
+        ChronoGeometry(DATA / "SemiTrailingArm.json", tire=tyre)
+    tyre.write_text(json.dumps({"Type": "Tire", "Template": "TMeasyTire", "Design": {"Unloaded Radius [m]": -0.3}}))
+    with pytest.raises(ModelError, match=r'"Design"."Unloaded Radius \[m\]" -0.3 must be positive'):
+        ChronoGeometry(DATA / "SemiTrailingArm.json", tire=tyre)
 
 
 def test_no_tire_gives_a_marked_default():
@@ -413,3 +458,69 @@ def test_imported_models_agree_across_the_three_solvers(tmp_path, sample):
     for name in ("pinocchio", "mujoco"):
         for (left, _), ra, rb in zip(loads, ref, make_solver(name, model).sweep(loads)):
             assert_results_agree(ra, rb, f"{sample} {name} Fz {left[2]:.0f} N")
+
+
+def _van(tmp_path, mjcf: bool = False):
+    draft = import_chrono(DATA / "van_SemiTrailingArm.json", tire=DATA / "van_TMeasyTire.json", name="van")
+    return draft, write_import(draft, tmp_path / "van", mjcf=mjcf)
+
+
+def test_van_with_every_carrier_point_at_hub_height_imports(tmp_path):
+    # VW T2 rear: the arm's spindle and spring points lie on the spindle axis, every point at hub
+    # height, so no carrier point gives G' and G'' by projection (Figure 4); a valid mechanism all the same
+    draft, out = _van(tmp_path)
+    hp = draft.model["hardpoints"]
+    assert all(hp[p][2] == hp["G"][2] for p in draft.model["bodies"]["carrier"] if p != "K")
+    model = load_model(out)
+    from analytic.kinematics import SideKinematics
+
+    assert SideKinematics(model, "left", setup=False).reference_point is None    # the case once refused
+    solver = make_solver("analytic", model)
+    a, b = np.array(hp["TA_I"]), np.array(hp["TA_O"])
+    u = (b - a) / np.linalg.norm(b - a)
+    design = solver.kinematics("left", hp["G"][2])
+    for z in (model.travel_z_g_mm[0] + 5.0, hp["G"][2] + 80.0):
+        k = solver.kinematics("left", z)
+        assert k.points_mm["G"][2] == pytest.approx(z, abs=1e-9)
+        # a rigid turn about the arm's axis (oracle: the revolute joint itself): every carrier point
+        # keeps its distances to both axis points, and the spindle axis its angle to the arm's axis
+        for p in ("G", "SPRING_A"):             # (K, the wheel circle's lowest point, is not on the carrier)
+            for q in (a, b):
+                assert np.linalg.norm(k.points_mm[p] - q) == pytest.approx(np.linalg.norm(design.points_mm[p] - q),
+                                                                           abs=1e-9)
+        assert k.spindle_axis @ u == pytest.approx(design.spindle_axis @ u, abs=1e-12)
+    # the unloaded wheel and the top load settle inside the travel
+    lo, hi = model.travel_z_g_mm
+    for f in model.load_range_n:
+        r = solver.solve([0.0, 0.0, f], [0.0, 0.0, f])
+        assert lo + ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm < hi - ranges.STATE_MARGIN_MM + 1.0
+
+
+@pytest.mark.slow
+def test_van_check_passes_in_three_solvers(tmp_path):
+    from comparison.cli import main
+
+    _, out = _van(tmp_path, mjcf=True)
+    assert main(["check", "--model", str(out), "--no-kc"]) == 0
+
+
+def test_travel_holds_the_unloaded_and_the_top_states_hmmwv_rear(tmp_path):
+    # HMMWV rear: at design ± 150 mm the unloaded wheel settles 2.9 mm above the bottom of the travel
+    # (on its rebound stop), too close for a light wheel braked or pushed sideways (issue 24: such a
+    # wheel settled at 316.906 mm, below the 317.0 mm end); the lower search is extended
+    draft = import_chrono(DATA / "HMMWV_DoubleWishboneRear.json", tire=DATA / "HMMWV_RigidTire.json", name="hmmwv")
+    zd = draft.model["hardpoints"]["G"][2]
+    out = write_import(draft, tmp_path / "hmmwv", mjcf=False)
+    model = load_model(out)
+    lo, hi = model.travel_z_g_mm
+    assert lo < zd - ranges.MAX_TRAVEL_MM and hi == pytest.approx(zd + ranges.MAX_TRAVEL_MM, abs=0.1)
+    assert model.load_range_n[0] == 0.0
+    solver = make_solver("analytic", model)
+    unloaded = solver.solve([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    assert unloaded.z_gs_mm > lo + ranges.STATE_MARGIN_MM
+    assert unloaded.z_gs_mm < zd - ranges.MAX_TRAVEL_MM + ranges.STATE_MARGIN_MM   # the default travel was too short
+    top = model.load_range_n[1]
+    r = solver.solve([0.0, 0.0, top], [0.0, 0.0, top])
+    assert hi - ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm <= hi - ranges.STATE_MARGIN_MM
+    readme = (out / "README.md").read_text()
+    assert "lower search bound was extended" in readme

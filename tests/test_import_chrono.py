@@ -524,3 +524,23 @@ def test_travel_holds_the_unloaded_and_the_top_states_hmmwv_rear(tmp_path):
     assert hi - ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm <= hi - ranges.STATE_MARGIN_MM
     readme = (out / "README.md").read_text()
     assert "lower search bound was extended" in readme
+
+
+def test_travel_extends_upwards_where_the_unloaded_wheel_hangs_near_the_top(tmp_path):
+    # Chrono's generic semi-trailing arm: its unloaded wheel hangs within STATE_MARGIN_MM of design
+    # + 150 mm, so the top load state had no positive force there (refused as 'no positive load
+    # range'): the upper search is extended as the lower one is, and both states settle inside
+    draft = import_chrono(DATA / "SemiTrailingArm.json", tire=DATA / "RigidTire.json", name="sta")
+    zd = draft.model["hardpoints"]["G"][2]
+    out = write_import(draft, tmp_path / "sta", mjcf=False)
+    model = load_model(out)
+    lo, hi = model.travel_z_g_mm
+    assert hi > zd + ranges.MAX_TRAVEL_MM
+    solver = make_solver("analytic", model)
+    unloaded = solver.solve([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    assert lo + ranges.STATE_MARGIN_MM < unloaded.z_gs_mm < hi - ranges.STATE_MARGIN_MM
+    top = model.load_range_n[1]
+    assert top > 0.0
+    r = solver.solve([0.0, 0.0, top], [0.0, 0.0, top])
+    assert lo + ranges.STATE_MARGIN_MM - 1.0 < r.z_gs_mm <= hi - ranges.STATE_MARGIN_MM
+    assert "upper search bound was extended" in (out / "README.md").read_text()

@@ -31,7 +31,7 @@ GRID_POINTS = 41           # heights at which the force-travel curve is checked 
 # wheel a few mm (issue 24: a skidding case put the HMMWV rear's right wheel at 316.906 mm, 3 mm below
 # its unloaded 319.9 mm and below the 317.0 mm end of the travel derived without this margin).
 STATE_MARGIN_MM = 10.0
-EXTENSION_MARGINS = 2       # the lower search bound grows by this many margins at a time ...
+EXTENSION_MARGINS = 2       # a search bound (lower or upper) grows by this many margins at a time ...
 MAX_EXTENSIONS = 5          # ... at most this many times (up to 100 mm beyond --max-travel-mm)
 
 
@@ -152,7 +152,7 @@ def _travel(model_dict: dict[str, Any], zd: float, down_bound: float, up_bound: 
 
 def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAVEL_MM) -> Ranges:
     """Travel: the heights over which the analytic solver assembles the mechanism (:func:`_travel`,
-    up to ``max_travel_mm`` each way), searched further down (up to MAX_EXTENSIONS times by
+    up to ``max_travel_mm`` each way), searched further down or up (up to MAX_EXTENSIONS times by
     EXTENSION_MARGINS * STATE_MARGIN_MM) while the unloaded wheel would settle less than STATE_MARGIN_MM above its
     bottom.  Load range: the vertical contact forces that hold the wheels STATE_MARGIN_MM inside
     the two travel ends, lower end clipped at 0, rounded inwards to 1 N: the zero-load state (when
@@ -165,9 +165,9 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
     _solver(model_dict, (zd - RESOLUTION_MM, zd + RESOLUTION_MM))   # a genuine model error surfaces here, unmasked
     probes = 1
     notes: list[str] = []
-    down_bound = max_travel_mm
+    down_bound = up_bound = max_travel_mm
     for extension in range(MAX_EXTENSIONS + 1):
-        lo, hi, limits, why, n = _travel(model_dict, zd, down_bound, max_travel_mm)
+        lo, hi, limits, why, n = _travel(model_dict, zd, down_bound, up_bound)
         probes += n
         if not lo + STATE_MARGIN_MM < zd < hi - STATE_MARGIN_MM:
             raise ModelError(f"model '{meta['name']}': the mechanism assembles only over [{limits[0]:.1f}, "
@@ -176,13 +176,19 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
                              "around the load range's states")
         solver = _solver(model_dict, (lo, hi))
         f_low_state = vertical_force_n(solver, lo + STATE_MARGIN_MM)
-        if f_low_state <= 0.0 or why[0] != "search bound" or extension == MAX_EXTENSIONS:
+        # the unloaded wheel settles above the top state when even the top holds no positive load
+        top_short = vertical_force_n(solver, hi - STATE_MARGIN_MM) <= max(0.0, f_low_state)
+        grow_down = f_low_state > 0.0 and why[0] == "search bound"
+        grow_up = top_short and why[1] == "search bound"
+        if not (grow_down or grow_up) or extension == MAX_EXTENSIONS:
             break
-        down_bound += EXTENSION_MARGINS * STATE_MARGIN_MM
-    if down_bound > max_travel_mm:
-        notes.append(f"the travel's lower search bound was extended to design − {down_bound:g} mm (beyond "
-                     f"± {max_travel_mm:g} mm) so that the unloaded wheel settles at least {STATE_MARGIN_MM:g} mm "
-                     "above the bottom of the travel")
+        down_bound += EXTENSION_MARGINS * STATE_MARGIN_MM if grow_down else 0.0
+        up_bound += EXTENSION_MARGINS * STATE_MARGIN_MM if grow_up else 0.0
+    for bound, which, where in ((down_bound, "lower", "design −"), (up_bound, "upper", "design +")):
+        if bound > max_travel_mm:
+            notes.append(f"the travel's {which} search bound was extended to {where} {bound:g} mm (beyond "
+                         f"± {max_travel_mm:g} mm) so that the unloaded wheel and the top load settle at least "
+                         f"{STATE_MARGIN_MM:g} mm inside the travel")
     if f_low_state > 0.0:
         notes.append(f"the unloaded wheel would settle less than {STATE_MARGIN_MM:g} mm above the bottom of the "
                      f"travel ({why[0]}): the load range starts at {f_low_state:.1f} N, not at 0")

@@ -41,3 +41,24 @@ def assert_tabulated_route_is_exact(solver, exact_solver, cases, *, extra_evalua
                            rtol=tol.KC_RATE_AGREEMENT_REL)
         if extra_evaluations is not None:
             assert a.evaluations < b.evaluations + extra_evaluations
+
+
+def mjmodel_differences(a, b) -> list[str]:
+    """Every field in which two compiled ``mujoco.MjModel`` differ, compared exactly: each array
+    (body_pos/quat, jnt_*, site_pos, tendon_* incl. stiffness and lengthspring, wrap_*, eq_*, geom_*,
+    masses and inertias, names), each size, and the option, statistic and visual structs."""
+    def fields(obj):
+        return {n: getattr(obj, n) for n in dir(obj) if not n.startswith("_") and not callable(getattr(obj, n))}
+
+    out = []
+    for what, fa, fb in (("", fields(a), fields(b)), ("opt.", fields(a.opt), fields(b.opt)),
+                         ("stat.", fields(a.stat), fields(b.stat)),
+                         *((f"vis.{n}.", fields(getattr(a.vis, n)), fields(getattr(b.vis, n)))
+                           for n in ("global_", "quality", "headlight", "map", "scale", "rgba"))):
+        for name, va in fa.items():
+            vb = fb[name]
+            if isinstance(va, (np.ndarray, int, float)) and not isinstance(va, bool) or isinstance(va, bool):
+                same = np.array_equal(np.asarray(va), np.asarray(vb), equal_nan=np.asarray(va).dtype.kind == "f")
+                if not same:
+                    out.append(what + name)
+    return out

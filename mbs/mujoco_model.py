@@ -225,7 +225,8 @@ def _chain_axis(c, P: dict) -> np.ndarray:
 @dataclass
 class _Half:
     """What every adder needs: the model, the spec under construction, its default classes, the
-    name maps being filled, the tree's root chain and the bushings' stiffness per chain."""
+    name maps being filled, the tree's root chain, the bushings' stiffness per chain and each side's
+    geometry (``SuspensionModel.side``, built once)."""
 
     model: SuspensionModel
     spec: mujoco.MjSpec
@@ -233,6 +234,7 @@ class _Half:
     b: MjcfBuild
     root: object
     bushing_k: dict[str, float]
+    sides: dict = field(default_factory=dict)
 
 
 def _settings(spec: mujoco.MjSpec, model: SuspensionModel) -> None:
@@ -242,7 +244,9 @@ def _settings(spec: mujoco.MjSpec, model: SuspensionModel) -> None:
                     "Units: mm, N, N*mm, rad, t.  ISO 8855 axes (X forward, Y left, Z up). ")
     spec.compiler.degree = False           # every angle in radians, whatever a default says
     spec.compiler.autolimits = True
-    spec.compiler.savecompiled = False     # to_xml writes the values as given, at full precision
+    # to_xml writes the values as given, at full precision (MuJoCo's default, True, writes them with
+    # 6 significant digits: site_pos, body_pos, tendon lengths would change in the file)
+    spec.compiler.savecompiled = False
     spec.option.gravity = [0.0, 0.0, 0.0]
     spec.option.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -337,7 +341,7 @@ def _link_body(h: _Half, c, P: dict, side: str) -> None:
     """Body of an SS link that carries points: two hinges at its chassis point about the universal
     joint's axes (chassis-fixed, then link-fixed), sites at its carrier point and link points."""
     sfx, what = f"_{side}", f"chain '{c.name}'"
-    axes = h.model.side(side).universal_axes[c.name]
+    axes = h.sides[side].universal_axes[c.name]
     a = P[c.chassis_points[0]]
     jn = f"{c.name}{sfx}"
     cp = P[c.carrier_point] - a
@@ -397,7 +401,7 @@ def _carrier(h: _Half, P: dict, side: str) -> None:
     """The carrier on its root chain: the wheel, a capsule to each hardpoint, a site at each."""
     model, sfx = h.model, f"_{side}"
     body, o = _carrier_root(h, P, side)
-    gc, ax = P[model.wheel_centre], model.side(side).spindle_axis
+    gc, ax = P[model.wheel_centre], h.sides[side].spindle_axis
     body.add_geom(h.cls["wheel"], name=f"wheel{sfx}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                   fromto=[*(gc - o - WHEEL_HALF_WIDTH_MM * ax), *(gc - o + WHEEL_HALF_WIDTH_MM * ax)],
                   size=[model.wheel_radius_mm, 0.0, 0.0], mass=CARRIER_MASS_T)
@@ -448,7 +452,7 @@ def _closed_chains(h: _Half, P: dict, side: str) -> None:
 def _levers(h: _Half, P: dict, side: str) -> None:
     """Each anti-roll-bar lever: a hinge body under the world at its pivot, a site at its end."""
     for lv in h.model.levers:
-        axis, jn = h.model.side(side).lever_axes[lv.name], f"{lv.name}_{side}"
+        axis, jn = h.sides[side].lever_axes[lv.name], f"{lv.name}_{side}"
         what = f"lever '{lv.name}'"
         body = h.spec.worldbody.add_body(name=jn, pos=list(P[lv.pivot]))
         _hinge(h, body, jn, axis, what, (P[lv.pivot], P[lv.end], f"{what} ({side})"), 0.0)
@@ -530,7 +534,7 @@ def _bars(h: _Half) -> None:
         if e.type != "anti_roll_bar":
             continue
         lv = e.params["lever"]
-        u_l, u_r = h.model.side("left").lever_axes[lv], h.model.side("right").lever_axes[lv]
+        u_l, u_r = h.sides["left"].lever_axes[lv], h.sides["right"].lever_axes[lv]
         t = h.spec.add_tendon(name=e.name, stiffness=[float(e.params["torsional_stiffness_nmm_per_rad"]), 0.0, 0.0],
                               springlength=[0.0, 0.0])
         t.wrap_joint(f"{lv}_left", 1.0)
@@ -559,9 +563,9 @@ def build_spec(model: SuspensionModel, root: str | None = None, names: MjcfBuild
     b.root_kind = chain.type if chain is not None else "free"
     spec = mujoco.MjSpec()
     _settings(spec, model)
-    h = _Half(model, spec, _defaults(spec), b, chain, _bushing_stiffness(model))
+    h = _Half(model, spec, _defaults(spec), b, chain, _bushing_stiffness(model), {s: model.side(s) for s in SIDES})
     for side in SIDES:
-        P, sfx = model.side(side).points, f"_{side}"
+        P, sfx = h.sides[side].points, f"_{side}"
         b.carrier_body[side] = f"carrier{sfx}"
         b.centre_site[side] = f"{model.wheel_centre}{sfx}"
         b.contact_site[side] = f"{model.contact_point}{sfx}"
@@ -590,10 +594,9 @@ def build_mjcf(model: SuspensionModel, root: str | None = None) -> MjcfBuild:
     b = _empty_build()
     spec = build_spec(model, root, b)
     try:
-        spec.compile()
+        b.xml = spec.to_xml()           # compiles the spec first: MuJoCo's rejections come from here
     except ValueError as exc:
         raise _rejection(exc, b.owner, model.name) from exc
-    b.xml = spec.to_xml()
     return b
 
 

@@ -33,9 +33,9 @@ from comparison.core.tolerances import (
     closure_mm,
 )
 from comparison.model import load_model, model_from_dict
-from mbs.mujoco_model import MJCF_FILENAME, build_mjcf, tree_root
+from mbs.mujoco_model import MJCF_FILENAME, build_mjcf, build_spec, tree_root
 from mbs.mujoco_solver import MujocoSolver
-from tests.helpers import assert_results_agree
+from tests.helpers import assert_results_agree, mjmodel_differences
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "assets" / "alexandru2022_2sr1ss"
@@ -329,6 +329,61 @@ def test_mjcf_file_is_the_generated_one(folder):
     (``python -m mbs.mujoco_model assets/<model>``)."""
     model = load_model(folder)
     assert (folder / MJCF_FILENAME).read_text() == build_mjcf(model).xml
+
+
+@pytest.mark.parametrize("folder", ASSET_DIRS, ids=[p.name for p in ASSET_DIRS])
+def test_the_spec_compiles_to_the_model_of_the_written_xml(folder):
+    """MjSpec.to_xml loses nothing: the in-memory spec of every asset, on every tree root it
+    accepts, compiles to exactly the MjModel read back from its MJCF text (the folder's
+    half_car.xml for the default root), every array, size and option compared."""
+    model = load_model(folder)
+    roots = [None, "free"] + [c.name for c in model.chains if c.type in ("SR", "strut")]
+    compared = 0
+    for root in roots:
+        try:
+            xml = build_mjcf(model, root).xml if root else (folder / MJCF_FILENAME).read_text()
+        except ModelError:          # a tree this mechanism cannot have (e.g. free with too few links)
+            continue
+        assert mjmodel_differences(build_spec(model, root).compile(), mujoco.MjModel.from_xml_string(xml)) == [], root
+        compared += 1
+    assert compared >= 1
+
+
+def test_model_comparison_sees_each_kind_of_change(model):
+    """mjmodel_differences names the field of a change as small as one rounding step, in the
+    tendons, the sites, the equalities, the joints and the options."""
+    base = build_spec(model).compile()
+    changes = {
+        "tendon_stiffness": lambda s: s.tendon("spring_left").stiffness.__setitem__(0, np.nextafter(
+            s.tendon("spring_left").stiffness[0], np.inf)),
+        "tendon_lengthspring": lambda s: s.tendon("bump_stop_left_1").springlength.__setitem__(0, 155.30000000000004),
+        "site_pos": lambda s: s.site("Q0_right").pos.__setitem__(2, np.nextafter(s.site("Q0_right").pos[2], 0.0)),
+        "eq_data": lambda s: s.equality("toe_link_left").data.__setitem__(0, 1e-300),
+        "jnt_stiffness": lambda s: s.joint("lower_arm_left").stiffness.__setitem__(0, 75000.00000000001),
+        "opt.timestep": lambda s: setattr(s.option, "timestep", 0.0021),
+    }
+    assert mjmodel_differences(base, build_spec(model).compile()) == []
+    for field_name, change in changes.items():
+        spec = build_spec(model)
+        change(spec)
+        assert field_name in mjmodel_differences(base, spec.compile()), field_name
+
+
+def test_the_mjcf_text_is_the_same_in_other_processes():
+    """The generated MJCF does not depend on the process (hash seed, import order): two fresh
+    interpreters with different PYTHONHASHSEED write the same bytes for every asset as this one."""
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    code = ("import hashlib, sys; from comparison.model import load_model; from mbs.mujoco_model import build_mjcf; "
+            "print(' '.join(hashlib.sha256(build_mjcf(load_model(f)).xml.encode()).hexdigest() for f in sys.argv[1:]))")
+    here = " ".join(hashlib.sha256(build_mjcf(load_model(f)).xml.encode()).hexdigest() for f in ASSET_DIRS)
+    for seed in ("1", "2"):
+        out = subprocess.run([sys.executable, "-c", code, *map(str, ASSET_DIRS)], cwd=ROOT, capture_output=True,
+                             text=True, env={**os.environ, "PYTHONHASHSEED": seed}, check=True)
+        assert out.stdout.strip() == here, seed
 
 
 def test_bad_tree_root_names_the_choices(model):

@@ -227,3 +227,60 @@ def test_a_path_over_stops_ends_on_the_closed_form_root_in_few_evaluations():
             if tangent:
                 total += r.evaluations
     assert total <= 110, total
+
+
+# --- The saddle exit of the flow (P1) -------------------------------------------------------
+# A flow started exactly on the stable manifold of a saddle comes to rest on it (Q = 0, K
+# indefinite): the rule leaves it along the unstable eigenvector, downwards (towards lower Z_G),
+# and the flow ends in the lower well.  Each case below is solved by hand; the opposite exit
+# lands in the upper well, a raise ends no flow.
+
+def well(x0: float, y0: float, wheel: int):
+    """One wheel in a double well, the other coupled to it: with x = z[wheel] - x0, y = z[other] - y0,
+    V = S_N (x^2 - 4)^2 / 4 + 2 S_N y^2 + S_N x^2 y, Q = -grad V, K = hess V.  On x = 0 (exactly:
+    Q_x and K_xy carry a factor x) the flow runs to the saddle (x0, y0), K = S_N diag(-4, 4).  Its
+    minima: V_x = 0 gives x^2 = 4 - 2y, V_y = 0 gives y = -x^2 / 4, so x^2 = 8, y = -2 (hessian
+    S_N [[16, 2x], [2x, 4]], det 48 S_N^2 > 0)."""
+    other = 1 - wheel
+
+    def reduced(z: np.ndarray, lam: float) -> ReducedState:
+        x, y = z[wheel] - x0, z[other] - y0
+        q, k = np.zeros(2), np.zeros((2, 2))
+        q[wheel] = -S_N * (x * (x * x - 4.0) + 2.0 * x * y)
+        q[other] = -S_N * (4.0 * y + x * x)
+        k[wheel, wheel] = S_N * (3.0 * x * x - 4.0 + 2.0 * y)
+        k[other, other] = 4.0 * S_N
+        k[wheel, other] = k[other, wheel] = 2.0 * S_N * x
+        return ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=k, closure_mm=0.0)
+
+    return reduced
+
+
+@pytest.mark.parametrize("wheel", [0, 1])
+def test_a_flow_on_the_stable_manifold_of_a_saddle_leaves_it_downwards(wheel):
+    x0, y0 = 100.0, 120.0
+    start = np.empty(2)
+    start[wheel], start[1 - wheel] = x0, y0 + 3.0      # on the manifold x = 0, above the saddle
+    st = lp.zero_load_equilibrium(well(x0, y0, wheel), start, TOL_N)
+    want = np.empty(2)
+    want[wheel], want[1 - wheel] = x0 - 2.0 * math.sqrt(2.0), y0 - 2.0
+    assert st.z_mm == pytest.approx(want, abs=1e-9)
+    assert lp.eigenvalues(st.k_n_per_mm)[0] > 0.0
+
+
+def test_a_flow_from_a_maximum_leaves_it_downwards_wheel_by_wheel():
+    # both arches on their maxima (g(0) = 0, K = -3 S_N I): every exit is downwards, so the flow
+    # ends in both lower wells, z = -sqrt(3), not in an upper one (+sqrt(3))
+    st = lp.zero_load_equilibrium(arch((0.0, 0.0)), np.array([0.0, 0.0]), TOL_N)
+    assert st.z_mm == pytest.approx([-math.sqrt(3), -math.sqrt(3)], abs=1e-12)
+
+
+def test_a_symmetric_flow_leaves_a_heave_saddle_downwards():
+    # the arches coupled by a bar k_c = 2 S_N: at z = (0, 0) Q = 0 with K = S_N [[-1, -2], [-2, -1]]:
+    # heave (1, 1) unstable (-3 S_N), roll (1, -1) stable (+1 S_N), the saddle a symmetric suspension
+    # reaches under its symmetric flow; downwards along heave both wheels end at -sqrt(3)
+    red = arch((0.0, 0.0), coupling=2.0)
+    k = red(np.zeros(2), 0.0).k_n_per_mm
+    assert lp.eigenvalues(k)[0] < 0.0 < lp.eigenvalues(k)[1]
+    st = lp.zero_load_equilibrium(red, np.array([0.0, 0.0]), TOL_N)
+    assert st.z_mm == pytest.approx([-math.sqrt(3), -math.sqrt(3)], abs=1e-12)

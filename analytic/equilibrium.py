@@ -110,6 +110,16 @@ def _cached(key: str, build):
     return value
 
 
+def _refuse_beyond_the_bound(status: int, what: str) -> None:
+    """The rule's ConvergenceError where a path kernel reached MAX_RULE_EVALUATIONS (status BOUND):
+    the reference rule would spend as many again and end the same way."""
+    from .kernels._equilibrium import BOUND
+
+    if status == BOUND:
+        raise ConvergenceError(f"{what}: the loading-path rule did not end within MAX_RULE_EVALUATIONS = "
+                               f"{lp.MAX_RULE_EVALUATIONS} evaluations of the reduced problem (on the tables)")
+
+
 def _force(force, side: str) -> np.ndarray:
     """check_force's answer for the usual inputs (a list, tuple or (3,) array of three finite
     numbers) without its numpy dispatch (~5 us a call); always a new array (a lazily built result
@@ -449,6 +459,7 @@ class AnalyticSolver:
                     from .kernels._equilibrium import OK
 
                     status, z, q, k, _ = kt.flow(np.array([d, d]), RESIDUAL_N)
+                    _refuse_beyond_the_bound(status, "zero load")
                     if status == OK:    # the flow's regular case on the kernel; else the reference's
                         return ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=float(self._fast.max_table_error))
                 try:
@@ -615,6 +626,7 @@ class AnalyticSolver:
         exact_tol = RESIDUAL_N if tol is None else tol
         path_tol = RESIDUAL_N if method == "fast" and tol is None else exact_tol
         status, z, q, k, info = kt.rule(zero_z, fl, fr, path_tol)
+        _refuse_beyond_the_bound(status, "the loading path")
         if status != OK:
             return None
         fast_evals, its, lambda_steps = int(info[0]), int(info[2]), int(info[1])

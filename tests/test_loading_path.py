@@ -284,3 +284,34 @@ def test_a_symmetric_flow_leaves_a_heave_saddle_downwards():
     assert lp.eigenvalues(k)[0] < 0.0 < lp.eigenvalues(k)[1]
     st = lp.zero_load_equilibrium(red, np.array([0.0, 0.0]), TOL_N)
     assert st.z_mm == pytest.approx([-math.sqrt(3), -math.sqrt(3)], abs=1e-12)
+
+
+# --- Every solve ends: MAX_RULE_EVALUATIONS -------------------------------------------------
+
+def wavy(f: float):
+    """Per wheel the elastic force g(z) = z + 2 sin z under lam f: K = 1 + 2 cos z folds wherever
+    cos z = -1/2, once per 2 pi of z, so the path to g = f snaps ~f / (2 pi) times."""
+    def reduced(z: np.ndarray, lam: float) -> ReducedState:
+        return ReducedState(z_mm=z.copy(), q_n=S_N * (lam * f - z - 2.0 * np.sin(z)),
+                            k_n_per_mm=S_N * np.diag(1.0 + 2.0 * np.cos(z)), closure_mm=0.0,
+                            dq_dlam_n=S_N * np.array([f, f]))
+
+    return reduced
+
+
+def test_a_path_that_would_never_end_is_refused_at_the_evaluation_bound():
+    # f = 1e5: ~16000 snaps of some 700 evaluations each (~1e7, hours); the bound ends it
+    red = lp._Counter(wavy(1e5))
+    start = lp.zero_load_equilibrium(wavy(1e5), np.array([0.1, 0.1]), TOL_N)
+    with pytest.raises(lp.ConvergenceError, match=f"MAX_RULE_EVALUATIONS = {lp.MAX_RULE_EVALUATIONS} "):
+        lp.loading_path(red, start, TOL_N)
+    assert red.n == lp.MAX_RULE_EVALUATIONS
+
+
+def test_every_rule_entry_ends_at_the_bound(monkeypatch):
+    # the bound is the counter's, so the flow and a local Newton end there too
+    monkeypatch.setattr(lp, "MAX_RULE_EVALUATIONS", 5)
+    with pytest.raises(lp.ConvergenceError, match="MAX_RULE_EVALUATIONS = 5 "):
+        lp.zero_load_equilibrium(arch((0.0, 0.0)), np.array([-2.0, 1.5]), TOL_N)
+    with pytest.raises(lp.ConvergenceError, match="MAX_RULE_EVALUATIONS = 5 "):
+        lp.local_newton(arch((1.0, 1.0)), np.array([-1.2, -1.2]), TOL_N)

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from comparison.core import errors
+from comparison.core import loading_path as lp
 from comparison.core.result import Status
 from comparison.model import load_model
 from comparison.solvers import SOLVERS, make_solver, solver_class
@@ -67,9 +68,31 @@ def _run(solver_name: str, folder: Path, case: dict, check: dict):
     return solver.solve(loads[last]["left"], loads[last]["right"], **kwargs)
 
 
+@pytest.fixture
+def peak_evaluations(monkeypatch):
+    """The most evaluations any one counter of the loading-path rule made during a test."""
+    peak = [0]
+    counted = lp._Counter.__call__
+
+    def call(self, z, lam):
+        out = counted(self, z, lam)
+        peak[0] = max(peak[0], self.n)
+        return out
+
+    monkeypatch.setattr(lp._Counter, "__call__", call)
+    return peak
+
+
 @pytest.mark.parametrize("solver_name", sorted(SOLVERS))
 @pytest.mark.parametrize(("folder", "case", "check"), _checks())
-def test_regression_check(solver_name, folder, case, check):
+def test_regression_check(solver_name, folder, case, check, peak_evaluations):
+    # every solve ends (converged or refused) well inside the rule's bound: the pack's costliest
+    # takes 2442 evaluations (loading_path.MAX_RULE_EVALUATIONS' derivation): each stays under a quarter of it
+    _check(solver_name, folder, case, check)
+    assert peak_evaluations[0] <= lp.MAX_RULE_EVALUATIONS // 4, (solver_name, peak_evaluations[0])
+
+
+def _check(solver_name, folder, case, check):
     if "method" in check and check["method"] not in solver_class(solver_name).methods:
         pytest.skip(f"solver '{solver_name}' has no method '{check['method']}'")
     expect = check["expect"]

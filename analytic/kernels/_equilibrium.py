@@ -39,6 +39,7 @@ from comparison.core.loading_path import (
     MAX_CORRECTOR_ITERATIONS,
     MAX_FLOW_STEPS,
     MAX_PATH_STEP_MM,
+    MAX_RULE_EVALUATIONS,
     NEWTON_HANDOVER_MM,
     PATH_RESIDUAL_N,
     PATH_STEP_TOL_MM,
@@ -55,8 +56,9 @@ from comparison.core.loading_path import (
 W_HEADER = 6      # nline, nbush, nbar, dK value column, dK derivative column, unused
 LINE_I = 7        # per line: L col, dL col, dL derivative col, knot offset (in wf), knot count, flags, dd/dL sign
 ROT_I = 3         # per bushing / bar: angle col, rate col, rate derivative col
-# statuses of the path kernels
-OK, FALLBACK, OUTSIDE, STALLED = 0, 1, 2, 3
+# statuses of the path kernels; BOUND: MAX_RULE_EVALUATIONS reached (the caller raises the rule's
+# ConvergenceError: the reference would only spend the same again)
+OK, FALLBACK, OUTSIDE, STALLED, BOUND = 0, 1, 2, 3, 4
 # the continuation gives up (the reference takes over) below this load-factor step
 MIN_KERNEL_LAMBDA_STEP = 1e-6
 
@@ -399,6 +401,10 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     qf = np.empty(2)
     zb = np.empty(2)
     while lam < 1.0:
+        if cnt[0] >= MAX_RULE_EVALUATIONS:
+            info[0] = cnt[0]
+            info[1] = steps
+            return BOUND
         if need_slope:
             # the tangent dz/dlam = K^-1 dQ/dlam (loading_path._tangent; dQ/dlam = Q_load, free)
             if not solve2(kc, qld, slope):
@@ -667,6 +673,9 @@ def flow(zs, lam, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
         info[0] = cnt[0]
         return FALLBACK
     for n in range(MAX_FLOW_STEPS):
+        if cnt[0] >= MAX_RULE_EVALUATIONS:
+            info[0] = cnt[0]
+            return BOUND
         pd = min_eig(kc) > 0.0
         if pd:
             if solve2(kc, qc, dz) and math.hypot(dz[0], dz[1]) <= NEWTON_HANDOVER_MM:

@@ -108,6 +108,16 @@ REFUSED_STEP = 0.25
 # chord then stays close to the branch, and the step after starts on the new piece).
 KINK_PAST = 0.05
 KINK_RETRIES = 3                # ... at most this many times from one point (then REFUSED_STEP only)
+# Every solve ends, converged or refused, within this many evaluations of the reduced problem per
+# path (one counter: the zero-load flow, or one continuation with its snaps; each stop's polish has
+# its own).  Measured (tests/test_loading_path.py::test_every_regression_solve_stays_under_the_bound):
+# the regression pack's costliest solve takes 2442 (a refusal: its snap flows ~300 mm at FLOW_STEP_MM
+# towards the end of assembly, 1-2 evaluations a step), its answers <= 1015, a 101-point ray sweep of
+# the reference ~220.  A flow over a whole travel S costs ~2 S / FLOW_STEP_MM (1600 for S = 200 mm),
+# the continuation a few evaluations per accepted step of <= MAX_PATH_STEP_MM.  8x the pack's worst,
+# 20000, leaves room for a flow over 2500 mm of heights, while a path that loops (a snap landing back
+# on its branch before the fold, again and again) ends in seconds instead of never.
+MAX_RULE_EVALUATIONS = 20_000
 
 
 @dataclass
@@ -127,13 +137,19 @@ class PathResult:
 
 
 class _Counter:
-    """Counts the solver's reduced evaluations (what a solve costs)."""
+    """Counts the solver's reduced evaluations (what a solve costs) and ends a solve beyond
+    MAX_RULE_EVALUATIONS of them with a ConvergenceError naming the bound."""
 
     def __init__(self, reduced: Reduced):
         self.reduced = reduced
         self.n = 0
 
     def __call__(self, z: np.ndarray, lam: float) -> ReducedState:
+        if self.n >= MAX_RULE_EVALUATIONS:
+            # raised again at every later call: a caller that catches one cannot go on
+            raise ConvergenceError(f"the loading-path rule did not end within MAX_RULE_EVALUATIONS = "
+                                   f"{MAX_RULE_EVALUATIONS} evaluations of the reduced problem (the next at "
+                                   f"Z_G = {np.round(np.asarray(z, float), 6).tolist()} mm, load factor {float(lam):g})")
         self.n += 1
         return self.reduced(np.asarray(z, dtype=float), float(lam))
 

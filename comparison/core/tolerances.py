@@ -88,7 +88,9 @@ ENERGY_FD_N = 1e-6
 # Largest interpolation error of the tabulated position analysis, checked half-way between
 # the Chebyshev nodes against the exact analysis: positions in mm and reduced speeds (O(1))
 # alike.  Through the stiffest element (~2e3 N/mm) over the softest wheel rate (~17 N/mm),
-# i.e. a factor ~1e2, it moves Z_G by < 1e-8 mm: 100 times inside Z_AGREEMENT_MM.
+# i.e. a factor ~1e2, it moves Z_G by < 1e-8 mm: the ``fast`` method's own bound against the exact
+# finish (tests/test_fast.py), 100 times above Z_AGREEMENT_MM, which the cross-check applies to the
+# exact finishes only (an earlier text said "inside", from when Z_AGREEMENT_MM was looser).
 KINEMATIC_TABLE_TOL = 1e-10
 FAST_VS_EXACT_MM = 1e2 * KINEMATIC_TABLE_TOL
 

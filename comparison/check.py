@@ -16,6 +16,23 @@ loops (``constraint_residual_mm`` <= tolerances.closure_mm at the model's coordi
 found no other equilibrium under that load (``extra["other_equilibria"]`` empty), and every pair
 agrees in Z_G (Z_AGREEMENT_MM or the user's tolerance), in every element force
 (ELEMENT_FORCE_AGREEMENT_N) and in every joint reaction both report (REACTION_AGREEMENT_N).
+
+Pairs of solvers cannot see a fault the three share (a loader's unit, a sign in every solver), so
+each solver is also held to what does not come from the solvers (each failure's ``verdict`` says
+which kind it is):
+
+* ``cross-check``: a pair of solvers (Z_G, element forces, reactions, the stability flag, K&C);
+* ``reference``: each solver against the model's own data: its ``[[reference_equilibria]]``
+  (Table 2 for the reference model, within TABLE2_MM), or, in a folder of the regression pack, the
+  ``[[answer]]`` of its ``case.toml`` to each load (the pack's own ``tol_mm`` default, 1e-6 mm, or
+  its refusal), which then take the place of the model file's reference equilibria (copied there
+  from the unperturbed reference);
+* ``invariant``: what any correct answer of a mirror-symmetric model (no ``[hardpoints_right]``)
+  satisfies: mirrored loads (left <-> right, Y -> -Y) give mirrored answers, a symmetric load a
+  symmetric one with no bar torque (Z_AGREEMENT_MM, and
+  ELEMENT_FORCE_AGREEMENT_N on every element force, the bar's torque changing sign);
+* ``solver``: one solver's own answer (converged, stable, closed, unambiguous, not refused).
+
 A failure names the case, the solvers, the quantity, the value and the tolerance.
 """
 
@@ -25,9 +42,11 @@ import inspect
 import itertools
 import math
 import time
+import tomllib
 import traceback
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -64,6 +83,22 @@ KC_MISSING = "kc not available"
 KC_ERROR = "kc error"
 KC_CASE = "K&C"
 KC_HEAVE_POINTS = 7                  # heave table over the travel (docs/kc.md), ends included
+STABILITY_AGREEMENT = "stability_agreement"
+REFERENCE_Z = "reference_z_g_mm"
+REFERENCE_REFUSAL = "reference_refusal"
+MIRROR = "mirror"
+
+# Verdict kinds (module docstring; JSON ``verdict`` of a failure, ``verdicts`` of the report).
+CROSS_CHECK, REFERENCE, INVARIANT, OWN = "cross-check", "reference", "invariant", "solver"
+VERDICT_KINDS = (CROSS_CHECK, REFERENCE, INVARIANT, OWN)
+_KIND = {Z_G: CROSS_CHECK, ELEMENT_SET: CROSS_CHECK, ELEMENT_FORCE: CROSS_CHECK, REACTION: CROSS_CHECK,
+         KC_HEAVE: CROSS_CHECK, KC_RATES: CROSS_CHECK, STABILITY_AGREEMENT: CROSS_CHECK,
+         REFERENCE_Z: REFERENCE, REFERENCE_REFUSAL: REFERENCE, MIRROR: INVARIANT}
+# A regression-pack folder's expectations (tests/data/regressions/README.md): its default tol_mm,
+# and the error class of each refusal reason.
+PACK_TOL_MM = 1e-6
+PACK_REFUSALS = {"outside travel": "TravelRangeError", "does not assemble at zero load": "ModelError"}
+MIRROR_Y = np.array([1.0, -1.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -74,9 +109,24 @@ class Case:
     group: str                 # vertical | reference | roll | forces | model
     left_n: tuple[float, float, float]
     right_n: tuple[float, float, float]
+    # what the model's own data says the answer is (a ``reference`` verdict): Z_G (mm) within
+    # expect_tol_mm, or a refusal of the error class expect_refusal; expect_source names the data
+    expect_z_mm: tuple[float, float] | None = None
+    expect_refusal: str | None = None
+    expect_tol_mm: float | None = None
+    expect_source: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "group": self.group, "left_n": list(self.left_n), "right_n": list(self.right_n)}
+        out = {"name": self.name, "group": self.group, "left_n": list(self.left_n), "right_n": list(self.right_n)}
+        if self.has_reference:
+            out["reference"] = {"z_mm": None if self.expect_z_mm is None else list(self.expect_z_mm),
+                                "refusal": self.expect_refusal, "tolerance_mm": self.expect_tol_mm,
+                                "source": self.expect_source}
+        return out
+
+    @property
+    def has_reference(self) -> bool:
+        return self.expect_z_mm is not None or self.expect_refusal is not None
 
 
 @dataclass
@@ -89,10 +139,15 @@ class Failure:
     message: str
     item: str | None = None    # the element or reaction at fault, when there is one
 
+    @property
+    def verdict(self) -> str:
+        """Which kind of verdict failed: cross-check, reference, invariant or solver (module docstring)."""
+        return _KIND.get(self.quantity, OWN)
+
     def to_dict(self) -> dict[str, Any]:
         value = self.value if self.value is None or math.isfinite(self.value) else str(self.value)
         return {"case": self.case, "solvers": self.solvers, "quantity": self.quantity, "value": value,
-                "tolerance": self.tolerance, "message": self.message, "item": self.item}
+                "tolerance": self.tolerance, "message": self.message, "item": self.item, "verdict": self.verdict}
 
 
     def line(self) -> str:
@@ -136,6 +191,22 @@ class CheckReport:
     time_s: float = 0.0
     kc: dict[str, Any] = field(default_factory=dict)        # K&C verdicts (issue 14), {} when not run
     kc_failures: list[Failure] = field(default_factory=list)
+    checked: dict[str, int] = field(default_factory=dict)   # verdicts evaluated, per kind (VERDICT_KINDS)
+    references: list[str] = field(default_factory=list)     # the reference data the verdicts read
+
+    def verdicts(self) -> dict[str, dict[str, int]]:
+        """Per kind of verdict (cross-check, reference, invariant, solver): how many were evaluated
+        and how many failed."""
+        failed = {k: sum(f.verdict == k for f in self.failures) for k in VERDICT_KINDS}
+        return {k: {"checked": self.checked.get(k, 0), "failed": failed[k]} for k in VERDICT_KINDS}
+
+    def verdict_line(self) -> str:
+        v = self.verdicts()
+        words = {CROSS_CHECK: "cross-checks (solver pairs)", REFERENCE: "references (the model's own data"
+                 + (": " + ", ".join(self.references) if self.references else "") + ")",
+                 INVARIANT: "invariants (mirrored loads, symmetric loads)", OWN: "own answers"}
+        return "verdicts: " + "; ".join(f"{words[k]} {v[k]['checked']} checked, {v[k]['failed']} failed"
+                                        for k in VERDICT_KINDS)
 
     @property
     def failures(self) -> list[Failure]:
@@ -164,13 +235,17 @@ class CheckReport:
         return {"model": self.model, "passed": self.passed, "failures": [f.to_dict() for f in self.failures],
                 "cases": [c.to_dict() for c in self.cases], "solvers": self.solvers, "tolerances": self.tolerances,
                 "compare_models": self.compare_models, "counts": self.counts(), "time_s": self.time_s,
-                "kc": self.kc}
+                "kc": self.kc, "verdicts": self.verdicts(), "references": self.references}
 
     def junit_xml(self) -> str:
         """JUnit XML: a test case per (case, solver) for each solver's own checks and per
         (case, pair) for the agreement; each failure a <failure> element."""
         root = ET.Element("testsuites", name="comparison check")
         suite = ET.SubElement(root, "testsuite", name=_xml_text(self.model))
+        props = ET.SubElement(suite, "properties")      # which verdicts are cross-checks, which references
+        for kind, n in self.verdicts().items():
+            ET.SubElement(props, "property", name=f"verdicts.{kind}", value=f"{n['checked']} checked, {n['failed']} failed")
+        ET.SubElement(props, "property", name="references", value=_xml_text("; ".join(self.references) or "none"))
         n_tests = n_fail = 0
 
         def testcase(classname: str, name: str, failures: list[Failure], skipped: str | None = None) -> None:
@@ -180,7 +255,7 @@ class CheckReport:
             for f in failures:
                 el = ET.SubElement(tc, "failure", type=_xml_text(f.quantity), message=_xml_text(f.message))
                 el.text = _xml_text(f"case: {f.case}\nsolvers: {', '.join(f.solvers)}\nquantity: {f.quantity}\n"
-                                    f"value: {f.value}\ntolerance: {f.tolerance}\n{f.message}")
+                                    f"verdict: {f.verdict}\nvalue: {f.value}\ntolerance: {f.tolerance}\n{f.message}")
             if failures:
                 n_fail += 1
             elif skipped:
@@ -238,8 +313,11 @@ def check_cases(model: SuspensionModel, vertical_points: int = VERTICAL_POINTS) 
     lo, hi = model.load_range_n
     cases = [Case(f"vertical {f:g} N", "vertical", (0.0, 0.0, f), (0.0, 0.0, f))
              for f in (float(v) for v in np.linspace(lo, hi, vertical_points))]
-    cases += [Case(f"reference: {r.regime}", "reference", _v(r.left_n), _v(r.right_n))
-              for r in model.reference_equilibria]
+    pack = pack_cases(model)
+    cases += pack or [Case(f"reference: {r.regime}", "reference", _v(r.left_n), _v(r.right_n),
+                           expect_z_mm=(float(r.z_gs_mm), float(r.z_gd_mm)), expect_tol_mm=tol.TABLE2_MM,
+                           expect_source="model.toml [[reference_equilibria]]")
+                      for r in model.reference_equilibria]
     if model.check_cases:
         return cases + [Case(c.name, "model", _v(c.left_n), _v(c.right_n)) for c in model.check_cases]
     mid, span, mu = 0.5 * (lo + hi), hi - lo, FRICTION_COEFFICIENT
@@ -258,6 +336,33 @@ def check_cases(model: SuspensionModel, vertical_points: int = VERTICAL_POINTS) 
              (-0.6 * mu * lo_, -0.6 * mu * lo_, lo_)),
     ]
     return cases
+
+
+def pack_cases(model: SuspensionModel) -> list[Case]:
+    """The regression pack's expectations when the model's folder is one of its folders (a
+    ``case.toml`` with ``[[answer]]``: tests/data/regressions/README.md): one reference case per
+    load, its answer's Z_G within PACK_TOL_MM or its refusal.  [] elsewhere."""
+    path = model.folder / "case.toml" if model.folder is not None else None
+    if path is None or not path.is_file():
+        return []
+    try:
+        data = tomllib.loads(path.read_text())
+        loads, answers = data["loads"], data.get("answer", [])
+        out = []
+        for a in answers:
+            load = loads[a["load"]]
+            refusal = a.get("refusal")
+            if refusal is not None and refusal not in PACK_REFUSALS:
+                raise ValueError(f"refusal {refusal!r} is none of {sorted(PACK_REFUSALS)}")
+            out.append(Case(f"regression: {a['load']}", "reference", _v(load["left"]), _v(load["right"]),
+                            expect_z_mm=None if refusal else (float(a["z_mm"][0]), float(a["z_mm"][1])),
+                            expect_refusal=PACK_REFUSALS.get(refusal), expect_tol_mm=PACK_TOL_MM,
+                            expect_source=f"{Path(path).name} [[answer]]"))
+        return out
+    except (KeyError, TypeError, ValueError, IndexError, tomllib.TOMLDecodeError) as exc:
+        raise ModelError(f"{path}: the regression pack's [[answer]] entries cannot be read as references "
+                         f"(each needs 'load' naming a [loads] entry with 'left' and 'right', and 'z_mm' "
+                         f"[Z_Gs, Z_Gd] or a 'refusal'): {type(exc).__name__}: {exc}") from exc
 
 
 def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionModel] | None = None,
@@ -320,6 +425,7 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
                     f" (and {len(rows) - 5} more)" if len(rows) > 5 else "")
     for out in report.cases:
         _judge(out, built, z_tol, closure, inputs)
+    _count_and_judge_invariants(report, z_tol, [n for n in solvers if not given[n].hardpoints_right])
     if with_kc and built and load_mode == "geometric":
         if models:
             report.kc = {"skipped": {}, "note": "not run: --compare-model gives solvers different models and the "
@@ -373,12 +479,112 @@ def _origin(exc: BaseException) -> str:
     return f"at {frames[-1].filename}:{frames[-1].lineno}" if frames else ""
 
 
+def _count_and_judge_invariants(report: CheckReport, z_tol: float, mirror_symmetric: list[str]) -> None:
+    """The mirror invariants over the suite's pairs of mirrored cases for the solvers given a
+    mirror-symmetric model (no [hardpoints_right]), and how many verdicts of each kind the report
+    holds (CheckReport.checked)."""
+    pairs = mirrored_pairs(report.cases)
+    n_pairs = 0
+    for a, b in pairs:
+        for s in mirror_symmetric:
+            if s in a.results and s in b.results:
+                n_pairs += 1
+                a.failures.extend(mirror_failures(a.case.name, b.case.name, s, a.results[s], b.results[s], z_tol))
+    n_solvers = len(report.solvers)
+    report.checked = {
+        CROSS_CHECK: sum(len(list(itertools.combinations(c.results, 2))) for c in report.cases),
+        REFERENCE: sum(len(c.results) + len(c.errors) for c in report.cases if c.case.has_reference),
+        INVARIANT: n_pairs,
+        OWN: n_solvers * len(report.cases),
+    }
+    report.references = sorted({c.case.expect_source for c in report.cases if c.case.has_reference})
+
+
+def mirrored_pairs(outcomes: list[CaseOutcome]) -> list[tuple[CaseOutcome, CaseOutcome]]:
+    """Pairs of cases whose loads are each other's mirror (left <-> right, Y -> -Y); a symmetric
+    case is paired with itself."""
+    out = []
+    for i, a in enumerate(outcomes):
+        la, ra = np.asarray(a.case.left_n, float), np.asarray(a.case.right_n, float)
+        for b in outcomes[i:]:
+            if np.array_equal(MIRROR_Y * la, np.asarray(b.case.right_n, float)) and \
+                    np.array_equal(MIRROR_Y * ra, np.asarray(b.case.left_n, float)):
+                out.append((a, b))
+                break
+    return out
+
+
+def _mirror_key(state) -> tuple[str, float]:
+    """The element of the mirrored answer that mirrors ``state`` and the sign of its force: the
+    other side's, or for an element of both sides (the bar: its twist is left minus right) itself
+    with the opposite sign."""
+    name = state.name
+    for a, b in (("_left", "_right"), ("_right", "_left")):
+        if state.side is not None and name.endswith(a):
+            return name[: -len(a)] + b, 1.0
+    return name, -1.0 if state.type == "anti_roll_bar" else 1.0
+
+
+def mirror_failures(case: str, mirrored: str, s: str, ra: EquilibriumResult, rb: EquilibriumResult,
+                    z_tol: float = tol.Z_AGREEMENT_MM) -> list[Failure]:
+    """One solver's answers to mirrored loads: (Z_Gs, Z_Gd) swapped, every element force mirrored
+    (within the pair tolerances: a solver's answer to the mirrored load is as far from the mirror as
+    two solvers are from each other).  For a symmetric load (mirrored == case) Z_Gs = Z_Gd and the
+    bar carries no torque."""
+    out = []
+    what = "the symmetric load" if mirrored == case else f"the mirrored load '{mirrored}'"
+    dz = max(abs(ra.z_gs_mm - rb.z_gd_mm), abs(ra.z_gd_mm - rb.z_gs_mm))
+    if not dz <= z_tol:
+        out.append(Failure(case, [s], MIRROR, float(dz), z_tol,
+                           f"{s}: {what} gives Z_G ({rb.z_gs_mm:.6f}, {rb.z_gd_mm:.6f}) mm, not the mirror of "
+                           f"({ra.z_gs_mm:.6f}, {ra.z_gd_mm:.6f}) mm (|d| {dz:.3e} mm > {z_tol:g} mm)", item="z_g_mm"))
+    worst, where = 0.0, None
+    for k, st in ra.elements.items():
+        other, sign = _mirror_key(st)
+        if other in rb.elements:
+            d = abs(st.force - sign * rb.elements[other].force)
+            if not d <= worst:
+                worst, where = d, (k, other, sign)
+    if where is not None and not worst <= tol.ELEMENT_FORCE_AGREEMENT_N:
+        k, other, sign = where
+        out.append(Failure(case, [s], MIRROR, float(worst), tol.ELEMENT_FORCE_AGREEMENT_N,
+                           f"{s}: under {what} element '{other}' carries {rb.elements[other].force:.6f}, not the "
+                           f"mirror {sign * ra.elements[k].force:.6f} of '{k}' (|d| {worst:.3e} > "
+                           f"{tol.ELEMENT_FORCE_AGREEMENT_N:g})", item=k))
+    return out
+
+
+def reference_failures(out: CaseOutcome) -> list[Failure]:
+    """Each solver's answer against the case's reference (Case.expect_*): its Z_G, or a refusal."""
+    c, fails = out.case, []
+    for s, r in out.results.items():
+        if c.expect_refusal is not None:
+            fails.append(Failure(c.name, [s], REFERENCE_REFUSAL, None, None,
+                                 f"{s} answers Z_G ({r.z_gs_mm:.6f}, {r.z_gd_mm:.6f}) mm where {c.expect_source} "
+                                 f"expects a refusal ({c.expect_refusal})"))
+        elif c.expect_z_mm is not None:
+            dz = max(abs(r.z_gs_mm - c.expect_z_mm[0]), abs(r.z_gd_mm - c.expect_z_mm[1]))
+            if not dz <= c.expect_tol_mm:
+                fails.append(Failure(c.name, [s], REFERENCE_Z, float(dz), c.expect_tol_mm,
+                                     f"{s} vs {c.expect_source}: |dZ_G| {dz:.3e} mm > {c.expect_tol_mm:g} mm "
+                                     f"(Z_G ({r.z_gs_mm:.6f}, {r.z_gd_mm:.6f}) vs reference ({c.expect_z_mm[0]:.6f}, "
+                                     f"{c.expect_z_mm[1]:.6f}) mm)"))
+    for s, e in out.errors.items():
+        if c.expect_refusal is not None and type(e).__name__ != c.expect_refusal:
+            fails.append(Failure(c.name, [s], REFERENCE_REFUSAL, None, None,
+                                 f"{s} refuses with {type(e).__name__} where {c.expect_source} expects "
+                                 f"{c.expect_refusal}"))
+    return fails
+
+
 def _judge(out: CaseOutcome, built: dict, z_tol: float, closure: dict[str, float] | None = None,
            inputs: dict[tuple[str, str], str] | None = None) -> None:
     name = out.case.name
     fails = out.failures
-    # refusals and crashes
-    refused = {s: e for s, e in out.errors.items() if isinstance(e, SuspensionError)}
+    fails.extend(reference_failures(out))
+    # refusals and crashes (a refusal the case's reference expects is its answer, not a failure)
+    refused = {s: e for s, e in out.errors.items() if isinstance(e, SuspensionError)
+               and type(e).__name__ != out.case.expect_refusal}
     crashed = {s: e for s, e in out.errors.items() if not isinstance(e, SuspensionError)}
     classes = {type(e).__name__ for e in refused.values()}
     if len(built) > 1 and len(refused) == len(built) and len(classes) == 1:
@@ -467,6 +673,11 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
     """Two solvers' answers: Z_G, every common element force, every common joint reaction."""
     out = []
     pair = [a, b]
+    sa, sb = stability(ra), stability(rb)
+    if sa is not None and sb is not None and sa != sb:
+        out.append(Failure(case, pair, STABILITY_AGREEMENT, None, None,
+                           f"{a} vs {b}: stability flags differ ({a} {'stable' if sa else 'unstable'}, "
+                           f"{b} {'stable' if sb else 'unstable'})"))
     dz = np.abs(ra.z - rb.z)
     if not float(dz.max()) <= z_tol:
         out.append(Failure(case, pair, Z_G, float(dz.max()), z_tol,

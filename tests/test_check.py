@@ -4,16 +4,16 @@ Exit 0 on every model in assets/, 1 on a variant with a 1 % stiffer spring for o
 failure names the spring), 2 on a broken model; the JUnit file is valid XML; figure8 and sweep
 exit 1 on a disagreement too.
 
-Tests marked ``needs_stability`` need every solver to report ``result.extra["stable"]`` (issue 13:
-the solver helpers add it); until then they are skipped with the name of the solver that lacks
-it, so that after the merge they run by themselves.
+Every solver reports its stability (issue 13); test_every_solver_reports_its_stability fails
+the day one stops (the verdicts below rely on it), instead of skipping them.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import xml.etree.ElementTree as ET
-from functools import cache
 
 import numpy as np
 import pytest
@@ -29,19 +29,11 @@ ALL = ("analytic", "pinocchio", "mujoco")
 OTHER_MODELS = ("fivelink_rear", "sr3ss_rear", "mcpherson_rear")
 
 
-@cache
-def _lacking_stability() -> tuple[str, ...]:
+def test_every_solver_reports_its_stability(model):
     from comparison.solvers import make_solver
 
-    m = load_model(REFERENCE)
-    return tuple(s for s in ALL if chk.stability(make_solver(s, m).solve((0, 0, 2620), (0, 0, 2620))) is None)
-
-
-def needs_stability(fn):
-    """Runs once every solver reports ``stable`` (the lead checks these after merging)."""
-    missing = _lacking_stability()
-    return pytest.mark.skipif(bool(missing), reason=f"needs stability from every solver; not reported by {missing}")(
-        pytest.mark.needs_stability(fn))
+    for s in ALL:
+        assert chk.stability(make_solver(s, model).solve((0, 0, 2620), (0, 0, 2620))) is True, s
 
 
 @pytest.fixture(scope="module")
@@ -98,13 +90,16 @@ def test_check_passes_with_one_solver(capsys):
     assert out.splitlines()[-1].startswith("PASSED: 25 cases x 1 solvers")
 
 
-@needs_stability
 def test_check_passes_on_the_reference_model(capsys, tmp_path):
     """The 25 load cases through all three solvers (the K&C part: the next test)."""
     junit = tmp_path / "ci" / "check.xml"
     code, out, _ = _cli(capsys, "--model", str(REFERENCE), "--no-kc", "--junit", str(junit))
     assert code == 0, out
     assert out.splitlines()[-1].startswith("PASSED")
+    # Table 2's five regimes in each solver; 20 mirrored pairs of cases (11 vertical, 4 reference,
+    # traction, braking symmetric; two roll and one sliding pair) in each
+    assert ("references (the model's own data: model.toml [[reference_equilibria]]) 15 checked, 0 failed; "
+            "invariants (mirrored loads, symmetric loads) 60 checked, 0 failed") in out
     suite = ET.parse(junit).getroot().find("testsuite")
     assert suite.get("failures") == "0" and int(suite.get("tests")) == 3 + 25 * (3 + 3)
 
@@ -115,7 +110,6 @@ def test_check_with_kc_passes_on_the_reference_model(model):
 
 
 @pytest.mark.slow
-@needs_stability
 def test_check_passes_on_every_other_model(capsys):
     for name in OTHER_MODELS:
         code, out, _ = _cli(capsys, "--model", str(ROOT / "assets" / name), "--no-kc", "--json")
@@ -335,3 +329,91 @@ def test_a_load_with_another_stable_equilibrium_in_the_travel_is_ambiguous():
     assert not rep.passed
     ambiguous = [f for f in rep.failures if "ambiguous" in f.message]
     assert ambiguous and "(128.923, 60.109) mm stable" in ambiguous[0].message, [f.line() for f in rep.failures]
+
+
+# -- what pairs of solvers cannot see: references and invariants --------------------------------
+
+
+def _bar_flipped(model):
+    """The reference with its anti-roll bar's torque sign flipped for every solver (a negative
+    stiffness, which the loader would refuse: here a fault common to the three, as a sign slip in a
+    shared place would be)."""
+    import dataclasses
+
+    els = tuple(dataclasses.replace(e, params={**e.params, "torsional_stiffness_nmm_per_rad":
+                                               -e.params["torsional_stiffness_nmm_per_rad"]})
+                if e.type == "anti_roll_bar" else e for e in model.elements)
+    return dataclasses.replace(model, elements=els)
+
+
+def test_a_fault_common_to_every_solver_fails_the_references(model):
+    """The bar's sign flipped in all three: the pairs agree (the cross-check is blind), the
+    symmetric loads do not twist the bar, but Table 2's skidding case (the bar twisted) is 2.6 mm
+    off the paper in every solver: three reference failures, named as such in JSON and JUnit."""
+    faulty = _bar_flipped(model)
+    cases = [c for c in chk.check_cases(faulty) if c.name == "reference: skidding to the left"]
+    assert cases and cases[0].expect_z_mm == (147.0, 56.2) and cases[0].expect_tol_mm == tol.TABLE2_MM
+    rep = chk.run_check(faulty, ALL, cases=cases, with_kc=False)
+    assert [(f.verdict, f.quantity, f.solvers) for f in rep.failures] == \
+        [(chk.REFERENCE, chk.REFERENCE_Z, [s]) for s in ALL]
+    assert all(f.value > 1.0 for f in rep.failures)
+    d = rep.to_dict()
+    assert d["verdicts"][chk.REFERENCE] == {"checked": 3, "failed": 3}
+    assert d["verdicts"][chk.CROSS_CHECK] == {"checked": 3, "failed": 0}
+    assert d["references"] == ["model.toml [[reference_equilibria]]"]
+    assert {f["verdict"] for f in d["failures"]} == {chk.REFERENCE}
+    suite = ET.fromstring(rep.junit_xml()).find("testsuite")
+    props = {p.get("name"): p.get("value") for p in suite.iter("property")}
+    assert props["verdicts.reference"] == "3 checked, 3 failed" and props["verdicts.cross-check"] == "3 checked, 0 failed"
+    assert all("verdict: reference" in fl.text for fl in suite.iter("failure"))
+    # the same suite on the sound model passes
+    assert chk.run_check(model, ("analytic",), cases=cases, with_kc=False).passed
+
+
+def test_mirrored_loads_must_give_mirrored_answers(analytic):
+    left, right = chk.Case("roll left", "roll", (0.0, 0.0, 3000.0), (0.0, 0.0, 2000.0)), \
+        chk.Case("roll right", "roll", (0.0, 0.0, 2000.0), (0.0, 0.0, 3000.0))
+    sym = chk.Case("heave", "vertical", (0.0, 0.0, 2500.0), (0.0, 0.0, 2500.0))
+    outs = [chk.CaseOutcome(c, results={"analytic": analytic.solve(c.left_n, c.right_n)}) for c in (left, right, sym)]
+    pairs = chk.mirrored_pairs(outs)
+    assert [(a.case.name, b.case.name) for a, b in pairs] == [("roll left", "roll right"), ("heave", "heave")]
+    ra, rb, rs = (o.results["analytic"] for o in outs)
+    assert chk.mirror_failures("roll left", "roll right", "analytic", ra, rb) == []
+    assert chk.mirror_failures("heave", "heave", "analytic", rs, rs) == []
+    # a fault between the tight and a loose tolerance: 1e-9 mm off the mirror, or a bar torque in heave
+    moved = copy.deepcopy(rb)
+    moved.z_gd_mm += 1e-9
+    assert [f.item for f in chk.mirror_failures("roll left", "roll right", "analytic", ra, moved)] == ["z_g_mm"]
+    twisted = copy.deepcopy(rs)
+    twisted.elements["anti_roll_bar"] = dataclasses.replace(rs.elements["anti_roll_bar"], force=1e-6)
+    f, = chk.mirror_failures("heave", "heave", "analytic", rs, twisted)
+    assert f.verdict == chk.INVARIANT and f.item == "anti_roll_bar" and "the symmetric load" in f.message
+
+
+def test_a_stability_flag_that_differs_between_solvers_fails_the_pair(analytic):
+    r = analytic.solve((0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))
+    other = copy.deepcopy(r)
+    other.stable = False
+    got = [f for f in chk.pair_failures("c", "a", r, "b", other) if f.quantity == chk.STABILITY_AGREEMENT]
+    assert len(got) == 1 and got[0].verdict == chk.CROSS_CHECK
+
+
+def test_a_regression_pack_folder_is_checked_against_its_answers():
+    m = load_model(ROOT / "tests" / "data" / "regressions" / "history_848")
+    cases = [c for c in chk.check_cases(m) if c.group == "reference"]
+    # the folder's [[answer]] entries replace the model file's reference equilibria (Table 2's, copied
+    # from the unperturbed reference)
+    assert [c.name for c in cases] == ["regression: stationary", "regression: traction", "regression: skidding"]
+    assert cases[1].expect_z_mm == (146.889214164, 146.889214164) and cases[1].expect_tol_mm == 1e-6
+    assert cases[1].expect_source == "case.toml [[answer]]"
+    refused = chk.pack_cases(load_model(ROOT / "tests" / "data" / "regressions" / "false_refusal_941"))
+    assert [c.expect_refusal for c in refused if c.name == "regression: skidding"] == ["TravelRangeError"]
+
+
+@pytest.mark.slow
+def test_check_on_a_regression_pack_folder_meets_its_answers():
+    m = load_model(ROOT / "tests" / "data" / "regressions" / "false_refusal_941")
+    cases = [c for c in chk.check_cases(m) if c.group == "reference"]
+    rep = chk.run_check(m, ALL, cases=cases, with_kc=False)
+    assert rep.passed, [f.line() for f in rep.failures]
+    assert rep.verdicts()[chk.REFERENCE] == {"checked": 3 * len(cases), "failed": 0}

@@ -2,7 +2,8 @@
 
     python -m comparison check --model path/to/my_model --junit out/check.xml
 
-Exit 0: every case converged, stable, closed, and every pair of solvers agrees within tolerance.
+Exit 0: every case converged, stable, closed, every pair of solvers agrees within tolerance, and
+every solver meets the model's references and the mirror invariants (comparison/check.py).
 Exit 1: failures, each listed (case, solvers, quantity, value, tolerance).  Exit 2: a usage or
 model error.  The suite is described in ``comparison/check.py`` and docs/ci.md.
 """
@@ -47,12 +48,13 @@ def print_report(rep) -> None:
             f"{t} worst {v['pair']} '{v['key']}' {v['value']:.3e} (bound {v['bound']:g})" for t, v in worst.items())
             or "no pair of solvers to compare")
             + "".join(f"; {n} skipped" for n in rep.kc.get("skipped", {})))
+    print(rep.verdict_line())
     if rep.failures:
         print("failures:")
         for f in rep.failures:
             value = "" if f.value is None else f" (value {f.value:.6g}" + (
                 f", tolerance {f.tolerance:g})" if f.tolerance is not None else ")")
-            print(f"  {f.line()}{value}")
+            print(f"  {f.verdict}: {f.line()}{value}")
     print(rep.summary_line())
 
 

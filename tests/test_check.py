@@ -417,3 +417,16 @@ def test_check_on_a_regression_pack_folder_meets_its_answers():
     rep = chk.run_check(m, ALL, cases=cases, with_kc=False)
     assert rep.passed, [f.line() for f in rep.failures]
     assert rep.verdicts()[chk.REFERENCE] == {"checked": 3 * len(cases), "failed": 0}
+
+
+def test_a_malformed_pack_answer_is_a_model_error(tmp_path, capsys):
+    import shutil
+
+    folder = tmp_path / "case"
+    shutil.copytree(ROOT / "tests" / "data" / "regressions" / "history_848", folder)
+    text = (folder / "case.toml").read_text().replace('load = "traction"', 'load = "tracton"')
+    (folder / "case.toml").write_text(text)
+    with pytest.raises(chk.ModelError, match=r"case.toml: the regression pack's \[\[answer\]\] entries cannot be read.*tracton"):
+        chk.check_cases(load_model(folder))
+    code, _, err = _cli(capsys, "--model", str(folder), "--solvers", "analytic", "--no-kc")
+    assert code == 2 and "case.toml" in err

@@ -1,140 +1,149 @@
-"""Fault injection: one input changed for ONE solver must be flagged by the cross-check and named
-by the discrepancy report, on every model in assets/ (the matrix models x faults).
+"""Fault injection into each solver's CODE, one solver at a time, as a real bug would be: its
+spring law read 0.1 % too stiff, or its anti-roll bar's torque sign flipped, patched where that
+solver turns the shared model into its own elements (analytic: ``line_element`` /
+``TorsionElement`` in analytic/equilibrium.py; Pinocchio: ``Forces`` in mbs/pinocchio_elements.py;
+MuJoCo: the MJCF of mbs/mujoco_model.build_mjcf).  The other two solvers are untouched, and
+every solver is handed the same model file.
 
-A fault is a model variant handed to one solver (``models={solver: variant}``); the bar's sign
-flipped is a patch of that solver's own bar twist (it cannot be written as a model input).  Each
-cell asserts: (1) the faulty solver's Z_G differs from the others' by more than
-tolerances.Z_AGREEMENT_MM (the cross-check flags it); (2) the report names the input that differs
-(``input_differences``) or, for the patched sign, the anti-roll bar as the item whose virtual work
-differs most.
+Each cell asserts from the solvers' outputs alone: check's verdict (``_judge``) fails the Z_G
+agreement of exactly the two pairs that contain the faulty solver, and the failure names the
+element whose virtual work differs most between the two solvers at a common position (the
+spring, or the bar).  The default suite runs the reference model (six cells); the slow suite
+every model in assets/ with its spring and, where it has one, its bar.
 """
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 
+from comparison import check as chk
 from comparison.core import tolerances as tol
-from comparison.crosscheck import discrepancy_report
-from comparison.model import load_model, model_from_dict
+from comparison.model import load_model
+from comparison.solvers import make_solver
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 MODELS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file() and (p / "half_car.xml").is_file())
-FAULTY = "mujoco"                       # the solver given the fault; the others keep the model
 SOLVERS = ("analytic", "pinocchio", "mujoco")
+LAW_SCALE = 1.001                    # a 0.1 % stiffer spring: Z_G moves by ~1e-2 mm, 1e8 x Z_AGREEMENT_MM
 
 
-def _raw_variant(model, edit):
-    raw = copy.deepcopy(model.raw)
-    edit(raw)
-    return model_from_dict(raw, folder=model.folder)
+def _spring(model):
+    return next(e for e in model.elements if e.type == "spring")
 
 
-def _element(model, etype):
-    return next((e for e in model.elements if e.type == etype), None)
+def _scaled(e):
+    """The element with its law 0.1 % stiffer (every stiffness or force of its law)."""
+    p = dict(e.params)
+    for key in ("stiffness_n_per_mm", "k_secant_n_per_mm", "force_n"):
+        if key in p:
+            p[key] = [LAW_SCALE * x for x in p[key]] if isinstance(p[key], list) else LAW_SCALE * p[key]
+    return dataclasses.replace(e, params=p)
 
 
-def _loads(model, kind):
+def _bar_flipped(e):
+    return dataclasses.replace(e, params={**e.params, "torsional_stiffness_nmm_per_rad": -e.params["torsional_stiffness_nmm_per_rad"]})
+
+
+def plant(monkeypatch, solver: str, fault: str, model) -> str:
+    """Patch ``fault`` ("law" or "bar sign") into ``solver``'s own code; returns the element the
+    verdict must name."""
+    spring = _spring(model).name
+    if solver == "analytic":
+        import analytic.equilibrium as ae
+
+        if fault == "law":
+            real_line = ae.line_element
+            monkeypatch.setattr(ae, "line_element", lambda e: real_line(_scaled(e) if e.name == spring else e))
+        else:
+            real_torsion = ae.TorsionElement
+            monkeypatch.setattr(ae, "TorsionElement", lambda name, kind, target, k: real_torsion(
+                name, kind, target, -k if kind == "anti_roll_bar" else k))
+    elif solver == "pinocchio":
+        import mbs.pinocchio_elements as pe
+
+        real_init = pe.Forces.__init__
+
+        def init(self, car, load_mode):
+            real_init(self, car, load_mode)
+            if fault == "law":
+                self.lines = [dataclasses.replace(le, element=_scaled(le.element)) if le.element.name == spring else le
+                              for le in self.lines]
+            else:
+                self.bars = [(key, _bar_flipped(e), lv, iv) for key, e, lv, iv in self.bars]
+            self._index()
+
+        monkeypatch.setattr(pe.Forces, "__init__", init)
+    else:
+        import mbs.mujoco_eval as mj_eval
+
+        real_build = mj_eval.build_mjcf
+
+        def build(m, *args, **kwargs):
+            b = real_build(m, *args, **kwargs)
+            if fault == "law":
+                # the spring's tendons (a linear law: one per side) 0.1 % stiffer
+                pattern = rf'(<spatial name="{spring}_(?:left|right)[^"]*" stiffness=")([^"]+)"'
+                xml, n = re.subn(pattern, lambda g: f'{g.group(1)}{LAW_SCALE * float(g.group(2))!r}"', b.xml)
+            else:
+                # the right lever's coefficient in the bar's fixed tendon: the bar couples phi_l + phi_r
+                xml, n = re.subn(r'(<fixed name="[^"]*"[^>]*>\s*<joint joint="[^"]+" coef="1"/>\s*<joint joint="[^"]+" coef=")([^"]+)"',
+                                 lambda g: f'{g.group(1)}{-float(g.group(2))!r}"', b.xml)
+            assert n >= 1, f"no tendon to patch for '{fault}' in the MJCF"
+            b.xml = xml
+            return b
+
+        monkeypatch.setattr(mj_eval, "build_mjcf", build)
+    return spring if fault == "law" else next(e.name for e in model.elements if e.type == "anti_roll_bar")
+
+
+def roll_case(model) -> chk.Case:
     hi = model.load_range_n[1]
-    if kind == "bump":
-        return [0.0, 0.0, 0.95 * hi], [0.0, 0.0, 0.95 * hi]
-    if kind == "rebound":
-        return [0.0, 0.0, 0.05 * hi], [0.0, 0.0, 0.05 * hi]
-    if kind == "roll":
-        return [0.0, 0.3 * hi, 0.7 * hi], [0.0, 0.16 * hi, 0.34 * hi]
-    return [0.0, 0.0, 0.5 * hi], [0.0, 0.0, 0.5 * hi]
+    return chk.Case("roll", "roll", (0.0, 0.3 * hi, 0.7 * hi), (0.0, 0.16 * hi, 0.34 * hi))
 
 
-def fault(model, name):
-    """(variant, loads kind, expected input name) for fault ``name``, or None where the model has
-    no such element."""
-    if name == "hardpoint 0.1 mm":
-        point = model.chains[0].carrier_point
-
-        def edit(raw):
-            raw["hardpoints"][point][0] += 0.1
-        return _raw_variant(model, edit), "mid", f"hardpoint {point} (left)"
-    if name == "spring +0.1 %":
-        e = _element(model, "spring")
-        key = "stiffness_n_per_mm" if "stiffness_n_per_mm" in e.params else "k_secant_n_per_mm"
-        v = e.params[key]
-        new = [x * 1.001 for x in v] if isinstance(v, list) else v * 1.001
-        return model.with_params({e.name: {key: new}}), "mid", f"element {e.name} {key}"
-    if name == "stop breakpoint 0.5 mm":
-        # the stop's first breakpoint, where its force law begins: its contact length
-        e = _element(model, "bump_stop")
-        if e is None:
-            return None
-        return (model.with_params({e.name: {"contact_length_mm": e.params["contact_length_mm"] + 0.5}}), "bump",
-                f"element {e.name} contact_length_mm")
-    if name == "bushing x1.01":
-        e = _element(model, "bushing")
-        if e is None or e.params["torsional_stiffness_nmm_per_rad"] == 0:
-            return None
-        return (model.with_params({e.name: {"torsional_stiffness_nmm_per_rad": 1.01 * e.params["torsional_stiffness_nmm_per_rad"]}}),
-                "bump", f"element {e.name} torsional_stiffness_nmm_per_rad")
-    if name == "bar x1.01":
-        e = _element(model, "anti_roll_bar")
-        if e is None:
-            return None
-        return (model.with_params({e.name: {"torsional_stiffness_nmm_per_rad": 1.01 * e.params["torsional_stiffness_nmm_per_rad"]}}),
-                "roll", f"element {e.name} torsional_stiffness_nmm_per_rad")
-    if name == "right-side point 0.1 mm":
-        point = model.chains[0].carrier_point
-        right = model.side("right").points[point]
-
-        def edit(raw):
-            raw.setdefault("hardpoints_right", {})[point] = [float(right[0]) + 0.1, float(right[1]), float(right[2])]
-        return _raw_variant(model, edit), "roll", f"hardpoint {point} (right)"
-    raise KeyError(name)
+def _judged(model, built, case) -> chk.CaseOutcome:
+    out = chk.CaseOutcome(case, results={n: s.solve(case.left_n, case.right_n) for n, s in built.items()})
+    chk._judge(out, built, tol.Z_AGREEMENT_MM)
+    return out
 
 
-FAULTS = ("hardpoint 0.1 mm", "spring +0.1 %", "stop breakpoint 0.5 mm", "bushing x1.01", "bar x1.01",
-          "right-side point 0.1 mm")
+def assert_flagged_and_named(out: chk.CaseOutcome, faulty: str, item: str) -> None:
+    dz = [f for f in out.failures if f.quantity == chk.Z_G]
+    pairs = [tuple(sorted(p)) for p in (("analytic", "pinocchio"), ("analytic", "mujoco"), ("pinocchio", "mujoco"))]
+    assert sorted(tuple(sorted(f.solvers)) for f in dz) == sorted(p for p in pairs if faulty in p), \
+        [f.line() for f in out.failures]
+    assert all(f.verdict == chk.CROSS_CHECK and f.value > 1e3 * tol.Z_AGREEMENT_MM for f in dz)
+    # named from the outputs: the item whose virtual work differs most at the common position
+    assert all(f"the virtual work of '{item} (" in f.message for f in dz), [f.message for f in dz]
 
 
-@pytest.mark.parametrize("fault_name", FAULTS)
+@pytest.fixture(scope="module")
+def reference_solvers(model):
+    return {n: make_solver(n, model) for n in SOLVERS}
+
+
+@pytest.mark.parametrize("fault", ["law", "bar sign"])
+@pytest.mark.parametrize("faulty", SOLVERS)
+def test_a_fault_in_one_solvers_code_is_flagged_and_named(model, reference_solvers, monkeypatch, faulty, fault):
+    item = plant(monkeypatch, faulty, fault, model)
+    built = dict(reference_solvers)
+    built[faulty] = make_solver(faulty, model)          # built with the fault; the others are sound
+    assert_flagged_and_named(_judged(model, built, roll_case(model)), faulty, item)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", ["law", "bar sign"])
+@pytest.mark.parametrize("faulty", SOLVERS)
 @pytest.mark.parametrize("model_name", MODELS)
-def test_the_cross_check_flags_and_names_each_fault(model_name, fault_name):
+def test_every_model_flags_and_names_a_fault_in_each_solvers_code(monkeypatch, model_name, faulty, fault):
     model = load_model(ASSETS / model_name)
-    made = fault(model, fault_name)
-    if made is None:
-        pytest.skip(f"{model_name} has no element for '{fault_name}'")
-    variant, kind, expected = made
-    left, right = _loads(model, kind)
-    rep = discrepancy_report(model, left, right, SOLVERS, models={FAULTY: variant}, reference="analytic")
-    z = {n: np.array([e["z_gs_mm"], e["z_gd_mm"]]) for n, e in rep["equilibria"].items()}
-    assert np.max(np.abs(z["analytic"] - z["pinocchio"])) <= tol.Z_AGREEMENT_MM
-    assert np.max(np.abs(z[FAULTY] - z["analytic"])) > tol.Z_AGREEMENT_MM, "the cross-check did not flag the fault"
-    named = [d["input"] for d in rep["input_differences"]]
-    assert expected in named, named
-
-
-@pytest.mark.parametrize("model_name", [m for m in MODELS if load_model(ASSETS / m).levers])
-def test_a_flipped_bar_sign_in_one_solver_is_flagged_and_the_bar_named(model_name, monkeypatch):
-    """The bar's sign cannot be written as an input: flip it inside MuJoCo's own MJCF (the right
-    lever's coefficient in the bar's fixed tendon), so that MuJoCo's bar couples phi_l + phi_r."""
-    import mbs.mujoco_eval as mj_eval
-
-    real = mj_eval.build_mjcf
-
-    def flipped(model, *args, **kwargs):
-        build = real(model, *args, **kwargs)
-        xml, n = re.subn(r'(<fixed name="[^"]*"[^>]*>\s*<joint joint="[^"]+" coef="1"/>\s*<joint joint="[^"]+" coef=")([^"]+)"',
-                         lambda m: f'{m.group(1)}{-float(m.group(2))!r}"', build.xml)
-        assert n >= 1, "no anti-roll bar tendon found in the MJCF"
-        build.xml = xml
-        return build
-
-    monkeypatch.setattr(mj_eval, "build_mjcf", flipped)
-    model = load_model(ASSETS / model_name)
-    left, right = _loads(model, "roll")
-    rep = discrepancy_report(model, left, right, SOLVERS, reference="analytic")
-    z = {n: np.array([e["z_gs_mm"], e["z_gd_mm"]]) for n, e in rep["equilibria"].items()}
-    assert np.max(np.abs(z["mujoco"] - z["analytic"])) > tol.Z_AGREEMENT_MM
-    assert rep["input_differences"] == []
-    assert "anti_roll_bar" in rep["largest_virtual_work_difference"]["item"]
+    if fault == "bar sign" and not any(e.type == "anti_roll_bar" for e in model.elements):
+        pytest.skip(f"{model_name} has no anti-roll bar")
+    sound = {n: make_solver(n, model) for n in SOLVERS if n != faulty}
+    item = plant(monkeypatch, faulty, fault, model)
+    built = {n: sound[n] if n in sound else make_solver(n, model) for n in SOLVERS}
+    assert_flagged_and_named(_judged(model, built, roll_case(model)), faulty, item)

@@ -5,7 +5,9 @@ scales every stiffness by U(0.5, 1.5), then is solved under the model's default 
 every solver twice: with one object in the order of the cases, and with a fresh object in the
 reverse order (an answer must not depend on what was solved before).  Each (variant, load) falls
 into one class: all agree | all refuse with the same error class | some refuse | disagree | crash
-(an exception that is not a SuspensionError, or answers that depend on the order).
+(an exception that is not a SuspensionError, or answers that depend on the order).  A case all
+solvers refuse proves nothing about agreement: it is counted apart, and more than MIN_SOLVED_SHARE
+of the cases must be answered by every solver.
 
 Default suite: FUZZ_VARIANTS variants in all (the suite's time budget: one variant costs ~1.3 s,
 18 solves and 6 set-ups); ``-m slow``: FUZZ_VARIANTS_SLOW per model.
@@ -31,6 +33,9 @@ MODELS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file()
 AMPLITUDES_MM = (2.0, 10.0, 30.0)
 FUZZ_VARIANTS = 12
 FUZZ_VARIANTS_SLOW = 1000
+# The share of (variant, load) cases every solver must answer (and agree on): more than half
+# (the default suite's 21 cases: 20 solved, semi_trailing_arm's skidding variant refused by all).
+MIN_SOLVED_SHARE = 0.5
 # answers of one solver in two orders: the same computation from the same start, so only
 # round-off may differ
 HISTORY_MM = 1e-12
@@ -140,6 +145,9 @@ def _assert_tally(tally: Counter, notes: list[str]) -> None:
     assert tally["crash"] == 0, report
     assert tally["disagree"] == 0, report
     assert tally["some refuse"] <= 0.01 * total, report
+    # a load every solver refuses agrees on nothing: counted apart, and most loads must be solved
+    # (otherwise a fuzz whose variants all leave the travel would pass without comparing a number)
+    assert total > 0 and tally["all agree"] >= MIN_SOLVED_SHARE * total, report
 
 
 @pytest.mark.parametrize("model_name", MODELS)

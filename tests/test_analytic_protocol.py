@@ -140,7 +140,7 @@ def test_roll_case_bar_sign_by_hand(analytic):
     assert r.z_gs_mm > r.z_gd_mm
     assert r.z_gd_mm == pytest.approx(65.34, abs=0.01)
     bar = r.elements["anti_roll_bar"]
-    assert abs(bar.force) == pytest.approx(48774.0, abs=5.0)
+    assert bar.force == pytest.approx(+48774.0, abs=5.0)   # > 0: the sign by hand below
     vw = r.extra["virtual_work_n"]
     assert vw["left"]["anti_roll_bar"] < 0 < vw["right"]["anti_roll_bar"]
     # reported: phi_left - phi_right > 0 when the left lever end is higher

@@ -284,10 +284,19 @@ def test_tyre_key_is_checked(parallel):
 
 
 def _solver_or_skip(name, model, method):
+    """The solver, which must implement the protocol's ``method``: a lost capability fails (it
+    used to skip, so that losing ``kinematics`` passed the suite)."""
     s = make_solver(name, model)
-    if not callable(getattr(s, method, None)):
-        pytest.skip(f"solver '{name}' does not implement the protocol's '{method}' yet (issue 14 agreement)")
+    assert callable(getattr(s, method, None)), f"solver '{name}' does not implement the protocol's '{method}'"
     return s
+
+
+def _wheel_rate_by_differences(model, fz: float, df: float = tol.KC_FORCE_FD_STEP_N) -> float:
+    """The wheel rate dFz/dZ_G under equal vertical forces fz from two re-solved equilibria
+    (central differences): the oracle of a reported rate, independent of its tangent stiffness."""
+    a = make_solver("analytic", model)
+    up, down = a.solve((0, 0, fz + df), (0, 0, fz + df)), a.solve((0, 0, fz - df), (0, 0, fz - df))
+    return 2 * df / (up.z_gs_mm - down.z_gs_mm)
 
 
 @pytest.mark.parametrize("name", OTHER_SOLVERS)
@@ -336,7 +345,9 @@ def test_kc_command_json_and_pngs(tmp_path, capsys):
     rates = rep["rates"][0]
     assert rates["fz_n"] == 2620.0 and set(kc.RATE_KEYS) <= set(rates["analytic"])
     assert np.array(rates["analytic"]["compliance_mm_per_kn"]).shape == (6, 6)
-    assert rates["analytic"]["wheel_rate_n_per_mm"] == pytest.approx(17.86, abs=0.01)   # README: ~18 N/mm
+    # README: ~18 N/mm; the oracle: differences of re-solved equilibria
+    assert rates["analytic"]["wheel_rate_n_per_mm"] == pytest.approx(
+        _wheel_rate_by_differences(load_model(REFERENCE), 2620.0), rel=tol.KC_RATE_FD_REL)
     for png in ("kc_heave_alexandru2022_2sr1ss.png", "kc_forces_alexandru2022_2sr1ss.png"):
         assert (tmp_path / png).stat().st_size > 10_000
 
@@ -358,7 +369,7 @@ def test_figure8_png_travel_and_wheel_rate(model, tmp_path):
     assert "Alexandru" not in figure8_title("fivelink_rear") and "paper" not in figure8_title("fivelink_rear")
     points = run_sweep(model, symmetric_loads([1000.0, 2620.0, 4000.0]), ["analytic"], wheel_rates=True)
     rates = wheel_rates(points, ["analytic"])
-    assert rates["analytic"][1] == pytest.approx(17.86, abs=0.01)
+    assert rates["analytic"][1] == pytest.approx(_wheel_rate_by_differences(model, 2620.0), rel=tol.KC_RATE_FD_REL)
     path = figure8_png(points, ["analytic"], tmp_path / "f8.png", model_name=model.name,
                        design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)
     assert path.stat().st_size > 10_000

@@ -201,7 +201,9 @@ def test_bar_in_roll_pushes_the_higher_wheel_down(model, solver):
     left, right = [0.0, 1500.0, 3500.0], [0.0, 800.0, 1700.0]
     r = solver.solve(left, right)
     assert r.z_gs_mm > r.z_gd_mm and r.z_gd_mm == pytest.approx(65.34, abs=0.01)
-    assert abs(r.elements["anti_roll_bar"].force) == pytest.approx(48774.0, rel=1e-4)
+    # the sign by hand: the left lever end higher, phi_left - phi_right > 0, torque k (phi_l - phi_r) > 0
+    assert r.elements["anti_roll_bar"].deformation > 0.0
+    assert r.elements["anti_roll_bar"].force == pytest.approx(+48774.0, rel=1e-4)
     vw = solver.evaluate(r.z_gs_mm, r.z_gd_mm, left, right).extra["virtual_work_n"]
     assert vw["left"]["anti_roll_bar"] < -1.0 and vw["right"]["anti_roll_bar"] > 1.0
 
@@ -411,9 +413,13 @@ def test_unstable_equilibrium_from_z0_is_flagged(edit_model):
     gives the stable answer."""
     model = edit_model(lambda d: d["model"].update(travel_z_g_mm=[20.0, 300.0]))
     s = MujocoSolver(model)
+    # the oracle: the analytic solver's answers (the paper's formulation) to the same two solves
+    analytic = make_solver("analytic", model)
+    unstable = analytic.solve([0, 0, 5000], [0, 0, 5000], z0=(253.0, 253.0))
+    assert unstable.stable is False and 250.0 < unstable.z_gs_mm < 256.0
     r = s.solve([0, 0, 5000], [0, 0, 5000], z0=(253.0, 253.0))
-    assert r.z_gs_mm == pytest.approx(253.36, abs=0.01) and r.residual_n <= RESIDUAL_N
+    assert r.z_gs_mm == pytest.approx(unstable.z_gs_mm, abs=Z_AGREEMENT_MM) and r.residual_n <= RESIDUAL_N
     assert r.status == Status.UNSTABLE and r.stable is False and not r.success
     assert r.stiffness_eigenvalues_n_per_mm[0] < 0
     a = s.solve([0, 0, 5000], [0, 0, 5000])
-    assert a.success and a.z_gs_mm == pytest.approx(147.36, abs=0.01)
+    assert a.success and a.z_gs_mm == pytest.approx(analytic.solve([0, 0, 5000], [0, 0, 5000]).z_gs_mm, abs=Z_AGREEMENT_MM)

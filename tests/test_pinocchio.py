@@ -469,7 +469,7 @@ def test_roll_case_twists_the_bar_against_the_roll(solver, model):
     assert r.success
     assert r.z_gd_mm == pytest.approx(65.34, abs=0.01)
     assert r.z_gs_mm > r.z_gd_mm
-    assert abs(r.elements["anti_roll_bar"].force) == pytest.approx(48774.0, rel=1e-4)
+    assert r.elements["anti_roll_bar"].force == pytest.approx(+48774.0, rel=1e-4)   # > 0: phi_l - phi_r > 0 (below)
     vw = solver.evaluate(r.z_gs_mm, r.z_gd_mm, ROLL_LEFT_N, ROLL_RIGHT_N).extra["virtual_work_n"]
     assert vw["left"]["anti_roll_bar"] < -1.0 and vw["right"]["anti_roll_bar"] > 1.0
     # the reported deformation is > 0 when the left lever end moves up more than the right one

@@ -1,15 +1,16 @@
 """Fault injection into each solver's CODE, one solver at a time, as a real bug would be: its
-spring law read 0.1 % too stiff, or its anti-roll bar's torque sign flipped, patched where that
+spring law read 0.1 % too stiff, its anti-roll bar's torque sign flipped, patched where that
 solver turns the shared model into its own elements (analytic: ``line_element`` /
 ``TorsionElement`` in analytic/equilibrium.py; Pinocchio: ``Forces`` in mbs/pinocchio_elements.py;
-MuJoCo: the MJCF of mbs/mujoco_model.build_mjcf).  The other two solvers are untouched, and
+MuJoCo: the MJCF of mbs/mujoco_model.build_mjcf), or its load applied at the carrier point (its
+own carrier-mode code) instead of the contact point.  The other two solvers are untouched, and
 every solver is handed the same model file.
 
 Each cell asserts from the solvers' outputs alone: check's verdict (``_judge``) fails the Z_G
 agreement of exactly the two pairs that contain the faulty solver, and the failure names the
 element whose virtual work differs most between the two solvers at a common position (the
-spring, or the bar).  The default suite runs the reference model (six cells); the slow suite
-every model in assets/ with its spring and, where it has one, its bar.
+spring, the bar, or the load).  The default suite runs the reference model (nine cells); the slow
+suite every model in assets/ with its spring, its load and, where it has one, its bar.
 """
 
 from __future__ import annotations
@@ -48,10 +49,16 @@ def _bar_flipped(e):
     return dataclasses.replace(e, params={**e.params, "torsional_stiffness_nmm_per_rad": -e.params["torsional_stiffness_nmm_per_rad"]})
 
 
+FAULTS = ("law", "bar sign", "load point")
+
+
 def plant(monkeypatch, solver: str, fault: str, model) -> str:
     """Patch ``fault`` ("law" or "bar sign") into ``solver``'s own code; returns the element the
-    verdict must name."""
+    verdict must name.  "load point" needs no patch: the faulty solver is built to load the carrier
+    point (its own carrier-mode code path) where the others load the contact point."""
     spring = _spring(model).name
+    if fault == "load point":
+        return "load"
     if solver == "analytic":
         import analytic.equilibrium as ae
 
@@ -121,22 +128,26 @@ def assert_flagged_and_named(out: chk.CaseOutcome, faulty: str, item: str) -> No
     assert all(f"the virtual work of '{item} (" in f.message for f in dz), [f.message for f in dz]
 
 
+def _faulty_solver(name: str, fault: str, model):
+    return make_solver(name, model, load_mode="carrier" if fault == "load point" else "geometric")
+
+
 @pytest.fixture(scope="module")
 def reference_solvers(model):
     return {n: make_solver(n, model) for n in SOLVERS}
 
 
-@pytest.mark.parametrize("fault", ["law", "bar sign"])
+@pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("faulty", SOLVERS)
 def test_a_fault_in_one_solvers_code_is_flagged_and_named(model, reference_solvers, monkeypatch, faulty, fault):
     item = plant(monkeypatch, faulty, fault, model)
     built = dict(reference_solvers)
-    built[faulty] = make_solver(faulty, model)          # built with the fault; the others are sound
+    built[faulty] = _faulty_solver(faulty, fault, model)   # built with the fault; the others are sound
     assert_flagged_and_named(_judged(model, built, roll_case(model)), faulty, item)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fault", ["law", "bar sign"])
+@pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("faulty", SOLVERS)
 @pytest.mark.parametrize("model_name", MODELS)
 def test_every_model_flags_and_names_a_fault_in_each_solvers_code(monkeypatch, model_name, faulty, fault):
@@ -145,5 +156,5 @@ def test_every_model_flags_and_names_a_fault_in_each_solvers_code(monkeypatch, m
         pytest.skip(f"{model_name} has no anti-roll bar")
     sound = {n: make_solver(n, model) for n in SOLVERS if n != faulty}
     item = plant(monkeypatch, faulty, fault, model)
-    built = {n: sound[n] if n in sound else make_solver(n, model) for n in SOLVERS}
+    built = {n: sound[n] if n in sound else _faulty_solver(n, fault, model) for n in SOLVERS}
     assert_flagged_and_named(_judged(model, built, roll_case(model)), faulty, item)

@@ -30,7 +30,8 @@ which kind it is):
 * ``invariant``: what any correct answer of a mirror-symmetric model (no ``[hardpoints_right]``)
   satisfies: mirrored loads (left <-> right, Y -> -Y) give mirrored answers, a symmetric load a
   symmetric one with no bar torque (Z_AGREEMENT_MM, and
-  ELEMENT_FORCE_AGREEMENT_N on every element force, the bar's torque changing sign);
+  ELEMENT_FORCE_AGREEMENT_N on every element force, the bar's torque changing sign), and every
+  answer reports its signs by the conventions (a bushing's angle > 0 on a wheel above design);
 * ``solver``: one solver's own answer (converged, stable, closed, unambiguous, not refused).
 
 A failure names the case, the solvers, the quantity, the value and the tolerance.
@@ -87,13 +88,18 @@ STABILITY_AGREEMENT = "stability_agreement"
 REFERENCE_Z = "reference_z_g_mm"
 REFERENCE_REFUSAL = "reference_refusal"
 MIRROR = "mirror"
+REPORTED_SIGN = "reported_sign"
+# A bushing's angle is > 0 when its arm's carrier point is above design (docs/conventions.md), which
+# it is when the wheel is: checked where the wheel is this far (mm) from design (the angle is then
+# ~1e-9 rad, 1e6 above its round-off).
+SIGN_MARGIN_MM = 1e-6
 
 # Verdict kinds (module docstring; JSON ``verdict`` of a failure, ``verdicts`` of the report).
 CROSS_CHECK, REFERENCE, INVARIANT, OWN = "cross-check", "reference", "invariant", "solver"
 VERDICT_KINDS = (CROSS_CHECK, REFERENCE, INVARIANT, OWN)
 _KIND = {Z_G: CROSS_CHECK, ELEMENT_SET: CROSS_CHECK, ELEMENT_FORCE: CROSS_CHECK, REACTION: CROSS_CHECK,
          KC_HEAVE: CROSS_CHECK, KC_RATES: CROSS_CHECK, STABILITY_AGREEMENT: CROSS_CHECK,
-         REFERENCE_Z: REFERENCE, REFERENCE_REFUSAL: REFERENCE, MIRROR: INVARIANT}
+         REFERENCE_Z: REFERENCE, REFERENCE_REFUSAL: REFERENCE, MIRROR: INVARIANT, REPORTED_SIGN: INVARIANT}
 # A regression-pack folder's expectations (tests/data/regressions/README.md): its default tol_mm,
 # and the error class of each refusal reason.
 PACK_TOL_MM = 1e-6
@@ -204,7 +210,7 @@ class CheckReport:
         v = self.verdicts()
         words = {CROSS_CHECK: "cross-checks (solver pairs)", REFERENCE: "references (the model's own data"
                  + (": " + ", ".join(self.references) if self.references else "") + ")",
-                 INVARIANT: "invariants (mirrored loads, symmetric loads)", OWN: "own answers"}
+                 INVARIANT: "invariants (mirrored loads, symmetric loads, reported signs)", OWN: "own answers"}
         return "verdicts: " + "; ".join(f"{words[k]} {v[k]['checked']} checked, {v[k]['failed']} failed"
                                         for k in VERDICT_KINDS)
 
@@ -425,7 +431,8 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
                     f" (and {len(rows) - 5} more)" if len(rows) > 5 else "")
     for out in report.cases:
         _judge(out, built, z_tol, closure, inputs)
-    _count_and_judge_invariants(report, z_tol, [n for n in solvers if not given[n].hardpoints_right])
+    _count_and_judge_invariants(report, z_tol, [n for n in solvers if not given[n].hardpoints_right],
+                                {n: given[n].design_z_g_mm for n in solvers})
     if with_kc and built and load_mode == "geometric":
         if models:
             report.kc = {"skipped": {}, "note": "not run: --compare-model gives solvers different models and the "
@@ -479,12 +486,19 @@ def _origin(exc: BaseException) -> str:
     return f"at {frames[-1].filename}:{frames[-1].lineno}" if frames else ""
 
 
-def _count_and_judge_invariants(report: CheckReport, z_tol: float, mirror_symmetric: list[str]) -> None:
+def _count_and_judge_invariants(report: CheckReport, z_tol: float, mirror_symmetric: list[str],
+                                design_z_mm: dict[str, float]) -> None:
     """The mirror invariants over the suite's pairs of mirrored cases for the solvers given a
-    mirror-symmetric model (no [hardpoints_right]), and how many verdicts of each kind the report
-    holds (CheckReport.checked)."""
+    mirror-symmetric model (no [hardpoints_right]), the reported signs of every answer, and how
+    many verdicts of each kind the report holds (CheckReport.checked)."""
     pairs = mirrored_pairs(report.cases)
     n_pairs = 0
+    for out in report.cases:
+        for s, r in out.results.items():
+            found = sign_failures(out.case.name, s, r, design_z_mm[s])
+            if found is not None:
+                n_pairs += 1
+                out.failures.extend(found)
     for a, b in pairs:
         for s in mirror_symmetric:
             if s in a.results and s in b.results:
@@ -552,6 +566,25 @@ def mirror_failures(case: str, mirrored: str, s: str, ra: EquilibriumResult, rb:
                            f"mirror {sign * ra.elements[k].force:.6f} of '{k}' (|d| {worst:.3e} > "
                            f"{tol.ELEMENT_FORCE_AGREEMENT_N:g})", item=k))
     return out
+
+
+def sign_failures(case: str, s: str, r: EquilibriumResult, design_z_mm: float) -> list[Failure] | None:
+    """The signs a solver reports against the conventions (docs/conventions.md): every bushing's
+    angle > 0 on a wheel above design, < 0 below (its arm's carrier point moves with the wheel).
+    None when nothing was checked (no bushing, or the wheels within SIGN_MARGIN_MM of design)."""
+    out, checked = [], False
+    for k, st in r.elements.items():
+        if st.type != "bushing" or st.side not in ("left", "right"):
+            continue
+        dz = (r.z_gs_mm if st.side == "left" else r.z_gd_mm) - design_z_mm
+        if abs(dz) <= SIGN_MARGIN_MM:
+            continue
+        checked = True
+        if not st.deformation * dz > 0.0:
+            out.append(Failure(case, [s], REPORTED_SIGN, float(st.deformation), 0.0,
+                               f"{s}: bushing '{k}' reports the angle {st.deformation:.6g} rad with the wheel "
+                               f"{dz:+.6f} mm from design (the convention: > 0 above design, < 0 below)", item=k))
+    return out if checked else None
 
 
 def reference_failures(out: CaseOutcome) -> list[Failure]:

@@ -97,9 +97,9 @@ def test_check_passes_on_the_reference_model(capsys, tmp_path):
     assert code == 0, out
     assert out.splitlines()[-1].startswith("PASSED")
     # Table 2's five regimes in each solver; 20 mirrored pairs of cases (11 vertical, 4 reference,
-    # traction, braking symmetric; two roll and one sliding pair) in each
+    # traction, braking symmetric; two roll and one sliding pair) and the 25 answers' signs in each
     assert ("references (the model's own data: model.toml [[reference_equilibria]]) 15 checked, 0 failed; "
-            "invariants (mirrored loads, symmetric loads) 60 checked, 0 failed") in out
+            "invariants (mirrored loads, symmetric loads, reported signs) 135 checked, 0 failed") in out
     suite = ET.parse(junit).getroot().find("testsuite")
     assert suite.get("failures") == "0" and int(suite.get("tests")) == 3 + 25 * (3 + 3)
 
@@ -430,3 +430,40 @@ def test_a_malformed_pack_answer_is_a_model_error(tmp_path, capsys):
         chk.check_cases(load_model(folder))
     code, _, err = _cli(capsys, "--model", str(folder), "--solvers", "analytic", "--no-kc")
     assert code == 2 and "case.toml" in err
+
+
+def test_a_bushing_angle_of_the_wrong_sign_fails_the_reported_signs(analytic, model):
+    r = analytic.solve((0.0, 0.0, 3500.0), (0.0, 0.0, 1500.0))     # left above design, right below
+    assert r.z_gs_mm > model.design_z_g_mm > r.z_gd_mm
+    assert chk.sign_failures("roll", "analytic", r, model.design_z_g_mm) == []
+    wrong = copy.deepcopy(r)
+    k = "bushing_lower_arm_right"
+    wrong.elements[k] = dataclasses.replace(r.elements[k], deformation=-r.elements[k].deformation)
+    f, = chk.sign_failures("roll", "analytic", wrong, model.design_z_g_mm)
+    assert f.item == k and f.verdict == chk.INVARIANT and f.quantity == chk.REPORTED_SIGN
+
+
+@pytest.mark.slow
+def test_the_shared_up_sign_flipped_fails_the_reported_signs(model, monkeypatch):
+    """conventions.up_sign (the sign in which every solver reports an angle) flipped for all three:
+    the pairs agree and no height moves, but every bushing's angle now has the wrong sign."""
+    from collections import OrderedDict
+
+    import analytic.equilibrium as ae
+    import analytic.kinematics as ak
+    import mbs.mujoco_model as mm
+    import mbs.pinocchio_tree as pt
+    from comparison.core import conventions
+
+    def flipped(*args):
+        return -conventions.up_sign(*args)
+
+    for module in (ak, pt, mm):
+        monkeypatch.setattr(module, "up_sign", flipped)
+    monkeypatch.setattr(ae, "_SETUP_CACHE", OrderedDict())      # no kinematics set up before the fault
+    cases = [chk.Case("roll", "roll", (0.0, 0.0, 3500.0), (0.0, 0.0, 1500.0))]
+    rep = chk.run_check(model, ALL, cases=cases, with_kc=False)
+    assert {(f.verdict, f.quantity, tuple(f.solvers)) for f in rep.failures} == \
+        {(chk.INVARIANT, chk.REPORTED_SIGN, (s,)) for s in ALL}, [f.line() for f in rep.failures]
+    monkeypatch.undo()
+    assert chk.run_check(model, ("analytic",), cases=cases, with_kc=False).passed

@@ -439,6 +439,7 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
                                                 "K&C report takes one"}
         else:
             report.kc, report.kc_failures = kc_verdicts(model, built)
+            report.checked[CROSS_CHECK] += len(report.kc.get("verdicts", []))
     report.time_s = time.perf_counter() - t0
     return report
 
@@ -492,23 +493,23 @@ def _count_and_judge_invariants(report: CheckReport, z_tol: float, mirror_symmet
     mirror-symmetric model (no [hardpoints_right]), the reported signs of every answer, and how
     many verdicts of each kind the report holds (CheckReport.checked)."""
     pairs = mirrored_pairs(report.cases)
-    n_pairs = 0
+    n_invariants = 0
     for out in report.cases:
         for s, r in out.results.items():
             found = sign_failures(out.case.name, s, r, design_z_mm[s])
             if found is not None:
-                n_pairs += 1
+                n_invariants += 1
                 out.failures.extend(found)
     for a, b in pairs:
         for s in mirror_symmetric:
             if s in a.results and s in b.results:
-                n_pairs += 1
+                n_invariants += 1
                 a.failures.extend(mirror_failures(a.case.name, b.case.name, s, a.results[s], b.results[s], z_tol))
     n_solvers = len(report.solvers)
     report.checked = {
         CROSS_CHECK: sum(len(list(itertools.combinations(c.results, 2))) for c in report.cases),
         REFERENCE: sum(len(c.results) + len(c.errors) for c in report.cases if c.case.has_reference),
-        INVARIANT: n_pairs,
+        INVARIANT: n_invariants,
         OWN: n_solvers * len(report.cases),
     }
     report.references = sorted({c.case.expect_source for c in report.cases if c.case.has_reference})

@@ -232,3 +232,11 @@ def test_a_fault_between_the_tight_and_the_loose_tolerance_fails_the_verdict(tab
     assert verdicts.pair_failures("case", "a", clean, "b", _perturbed(r)) == []
     failures = verdicts.pair_failures("case", "a", clean, "b", _perturbed(r, **fault))
     assert [f.quantity for f in failures] == [quantity]
+
+
+def test_the_rule_evaluation_bound_is_a_few_times_the_packs_costliest_solve():
+    # loading_path.MAX_RULE_EVALUATIONS: 8x the regression pack's costliest solve (2442 evaluations,
+    # measured by tests/test_regressions.py, which holds every solve under a quarter of the bound)
+    from comparison.core.loading_path import MAX_RULE_EVALUATIONS
+
+    assert within(MAX_RULE_EVALUATIONS, 8 * 2442, 2.0)

@@ -200,10 +200,13 @@ def test_remaining_bounds_follow_their_measured_errors():
     assert within(tol.COMPARE_HARDPOINT_ALPHA_REL, 2.0 / 250.0, 2.0)  # a / L at a = 2 mm, L ~ 250 mm
     assert within(tol.COMPARE_STIFFNESS_ALPHA_PER_REL_CHANGE, 2.0 / 2.0 * 2, 1.5)   # |bias| 2.0 % at r = 2 %, twice
     assert tol.COMPARE_REFINED_ALPHA_REL == tol.COMPARE_HARDPOINT_ALPHA_REL ** 2
-    # kernels: a chain of ~10 operations on coordinates of O(1e3) mm is a few ulp of them
-    assert within(tol.KERNEL_AGREEMENT_MM, 10 * np.spacing(1e3), 30.0)
+    # kernels: two answers each in its own round-off ball about the root differ by at most the
+    # ball's diameter (2x its radius), the reference's measured spread underestimating the radius by
+    # up to 5x: 10; the floor is 2 ulp of coordinates up to 2048 mm, times that factor
+    assert tol.KERNEL_SPREAD_FACTOR == pytest.approx(2 * 5)
+    assert tol.KERNEL_AGREEMENT_MM == pytest.approx(tol.KERNEL_SPREAD_FACTOR * 2 * np.spacing(2047.0))
+    assert tol.KERNEL_AGREEMENT_MM <= tol.Z_AGREEMENT_MM / 10     # a kernel fault the cross-check sees is seen here
     assert 10 * EPS <= tol.KERNEL_RESIDUAL_REL <= 1e4 * EPS
-    assert tol.KERNEL_SPREAD_FACTOR == 1.0                          # "held to the reference's spread"
     assert tol.kernel_agreement_mm(1e-11) == pytest.approx(max(tol.KERNEL_AGREEMENT_MM, tol.KERNEL_SPREAD_FACTOR * 1e-11))
 
 

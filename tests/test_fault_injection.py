@@ -93,7 +93,7 @@ def plant(monkeypatch, solver: str, fault: str, model) -> str:
             b = real_build(m, *args, **kwargs)
             if fault == "law":
                 # the spring's tendons (a linear law: one per side) 0.1 % stiffer
-                pattern = rf'(<spatial name="{spring}_(?:left|right)[^"]*" stiffness=")([^"]+)"'
+                pattern = rf'(<spatial name="{spring}_(?:left|right)[^"]*"[^>]*? stiffness=")([^"]+)"'
                 xml, n = re.subn(pattern, lambda g: f'{g.group(1)}{LAW_SCALE * float(g.group(2))!r}"', b.xml)
             else:
                 # the right lever's coefficient in the bar's fixed tendon: the bar couples phi_l + phi_r

@@ -131,7 +131,7 @@ def test_calibrate_out_unwritable_folder(capsys, tmp_path):
     ro.chmod(0o500)
     try:
         code, _, err = _run(capsys, ["calibrate", "--out", str(ro / "fit")])
-        assert code == 2 and "cannot be written: no write permission" in err
+        assert code == 2 and "cannot be created: making" in err and "(Permission denied)" in err
     finally:
         ro.chmod(0o700)
 
@@ -226,3 +226,36 @@ def test_result_extra_cannot_overwrite_contract_keys():
     r.extra.update(converged=False, z_gs_mm=-1.0, stable=False)
     d = r.to_dict()
     assert d["converged"] is True and d["z_gs_mm"] == 1.0 and d["stable"] is True
+
+
+# issue 24: output places the file system refuses although os.access (as root) says yes
+PROC_OUTPUTS = [
+    (["figure8", "--out", "/proc/f8", "--no-progress"], r"--out '/proc/f8' cannot be created: making '/proc/f8' failed"),
+    (["check", "--junit", "/proc/x.xml"], r"the folder of --junit '/proc' cannot be written: no file can be made in it"),
+    ([*CALIBRATE, "--out", "/proc/fit"], r"--out '/proc/fit' cannot be created"),
+    (["import", "chrono", "tests/data/chrono/SemiTrailingArm.json", "--out", "/proc/imp"],
+     r"--out '/proc/imp' cannot be created"),
+    (["kc", "--out", "/proc/kc"], r"--out '/proc/kc' cannot be created"),
+    (["figure8", "--out", "/proc", "--no-progress"], r"--out '/proc' cannot be written: no file can be made in it"),
+]
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc, a folder that takes no new files")
+@pytest.mark.parametrize("argv, message", PROC_OUTPUTS)
+def test_output_under_proc_is_refused_before_work(capsys, argv, message):
+    import re
+
+    code, out, err = _run(capsys, argv)
+    # the UsageError comes from the check before the work: after it, the write itself would fail
+    # with a traceback (FileNotFoundError), not this message
+    assert code == 2 and err.startswith("error: ") and re.search(message, err), err
+    assert out == ""
+
+
+def test_output_check_leaves_nothing_behind(tmp_path):
+    """The check creates the missing folders and a probe file for real, then removes them."""
+    from comparison.core.io import check_output_dir, check_output_file
+
+    assert check_output_dir(tmp_path / "a" / "b", "--out") == tmp_path / "a" / "b"
+    assert check_output_file(tmp_path / "c" / "x.xml", "--junit") == tmp_path / "c" / "x.xml"
+    assert list(tmp_path.iterdir()) == []

@@ -57,25 +57,50 @@ def write_text_atomic(path: str | Path, text: str, *, newline: str | None = None
 
 
 def check_output_dir(folder: str | Path, what: str) -> Path:
-    """``folder`` can be created (or exists) and written to; a UsageError naming ``what`` otherwise.
-    Creates nothing: call it before the work starts, and ``ensure_dir`` when writing."""
+    """``folder`` can be created (or exists) and a file can be written in it; a UsageError naming
+    ``what`` otherwise.  Call it before the work starts, and ``ensure_dir`` when writing.
+
+    Tried for real, not asked of ``os.access``: as root ``os.access`` says yes to ``/proc`` or a
+    read-only mount, where ``mkdir`` then fails.  The missing folders are created, a temporary file
+    is made in the last one, and both are removed again: the check leaves nothing behind."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"{what} '{folder}' is a file, expected a folder")
     probe = folder
+    missing: list[Path] = []
     while not probe.exists():
         if probe.parent == probe:
             break
+        missing.append(probe)
         probe = probe.parent
     if not probe.is_dir():
         raise UsageError(f"{what} '{folder}' cannot be created: '{probe}' is a file, not a folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(f"{what} '{folder}' cannot be written: no write permission in '{probe}'")
+    created: list[Path] = []
+    try:
+        for sub in reversed(missing):
+            try:
+                sub.mkdir()
+            except OSError as exc:
+                raise UsageError(f"{what} '{folder}' cannot be created: making '{sub}' failed "
+                                 f"({exc.strerror or exc}); choose a writable folder") from None
+            created.append(sub)
+        try:
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=".write-probe.")
+        except OSError as exc:
+            raise UsageError(f"{what} '{folder}' cannot be written: no file can be made in it "
+                             f"({exc.strerror or exc}); choose a writable folder") from None
+        os.close(fd)
+        os.unlink(tmp)
+    finally:
+        for sub in reversed(created):
+            with contextlib.suppress(OSError):
+                sub.rmdir()
     return folder
 
 
 def check_output_file(path: str | Path, what: str) -> Path:
-    """``path`` can be written as a file: not an existing folder, its folder writable."""
+    """``path`` can be written as a file: not an existing folder, a file can be made in its folder
+    (checked as :func:`check_output_dir` does: for real, leaving nothing behind)."""
     path = Path(path)
     if path.is_dir():
         raise UsageError(f"{what} '{path}' is a folder, expected a file name")

@@ -35,8 +35,14 @@ from .validate import (
     MAX_FORCE_N,
     check_carrier_joint_chain,
     check_carrier_joint_count,
+    check_chain_geometry,
     check_element,
+    check_ground,
     check_keys,
+    check_metre_slips,
+    check_point_sides,
+    check_spindle_axis,
+    check_stop_overlap,
     number_pair,
     points_list,
     read_link,
@@ -101,6 +107,8 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     if not isinstance(hp_raw, dict) or not hp_raw:
         raise ModelError("[hardpoints] must be a table of name = [x, y, z]")
     hardpoints = {k: vec3(v, f"hardpoint '{k}'") for k, v in hp_raw.items()}
+    check_metre_slips(hardpoints)
+    check_point_sides(hardpoints)
     hardpoints_right = _hardpoints_right(data, hardpoints)
 
     # bodies
@@ -155,6 +163,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     if len(set(names)) != len(names):
         raise ModelError(f"chain names {names} are not unique")
     check_carrier_joint_count(chains)
+    check_chain_geometry(chains, hardpoints)
     n_constraints = sum(c.n_constraints for c in chains)
     dof = 6 - n_constraints
     if dof != 1:
@@ -205,6 +214,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     if np.linalg.norm(spindle) < 1e-12:
         raise ModelError("[model] 'spindle_axis' is zero, expected a direction")
     spindle = spindle / np.linalg.norm(spindle)
+    check_spindle_axis(spindle)
     travel = number_pair(require(meta, "travel_z_g_mm", "[model]"), "[model] 'travel_z_g_mm'", MAX_COORDINATE_MM, "mm")
     for side, pts, axis in (("left", hardpoints, spindle), ("right", {**_mirror(hardpoints), **hardpoints_right},
                                                             spindle * np.array([1.0, -1.0, 1.0]))):
@@ -222,6 +232,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
             raise ModelError(f"[model] 'travel_z_g_mm' {list(travel)} must contain the design wheel-centre height "
                              f"{pts[wheel_centre][2]}{where}")
 
+    check_ground(hardpoints, wheel_centre, contact_point)
     load_range = _load_range(meta)
     if "tyre_vertical_stiffness_n_per_mm" in meta:      # optional, read by comparison.kc (docs/kc.md)
         read_number(meta, "tyre_vertical_stiffness_n_per_mm", "[model]", positive=True)
@@ -245,6 +256,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     enames = [e.name for e in elements]
     if len(set(enames)) != len(enames):
         raise ModelError(f"element names {enames} are not unique")
+    check_stop_overlap(elements, hardpoints)
     for lv in levers:
         if not any(e.type == "anti_roll_bar" and e.params["lever"] == lv.name for e in elements):
             raise ModelError(f"lever '{lv.name}' has no anti_roll_bar element")

@@ -389,3 +389,156 @@ def read_link(c: dict, ctype: str, what: str, hardpoints: dict, chassis_point: s
         raise ModelError(f"{what}: the link's line {chassis_point}-{carrier_point} lies in the plane of its universal "
                          "joint's two axes at design; the joint does not fix the link's spin there (a dead point)")
     return pts, (tuple(float(x) for x in axes[0]), tuple(float(x) for x in axes[1]))
+
+
+# -- plausibility of the geometry (issue 24): inputs that are well-formed but silently wrong ------
+# A left-side point within this distance (mm) of the body's centre plane Y = 0 is on it (a rack,
+# bar or Watt's-link centre written as 0, or with round-off either side); beyond it on the right,
+# it was mirrored by mistake: its chain would cross the car and the right side's twin would sit
+# on the left.  1 mm, the scale of the loader's other degenerate-geometry checks.
+CENTRE_PLANE_TOLERANCE_MM = 1.0
+# A road wheel's design camber and toe stay within a few degrees: a spindle axis more than this
+# far from +Y (outboard, left side) points inboard or along the wrong axis, and every camber and
+# toe figure derived from it would have the wrong sign or meaning.
+MAX_SPINDLE_TILT_DEG = 45.0
+# One point written in metres among points in mm: all its coordinates are below this (mm) while,
+# times 1000, it lands inside the box of the other points (grown by half its size each way).  A
+# point genuinely this close to the origin lands at the origin again, not inside the box.
+METRE_SLIP_MAX_MM = 5.0
+# Depth (mm) below the design contact point (the ground) within which a hardpoint is on the ground;
+# deeper, the wheel radius |G - K| is too small for the suspension (e.g. given in metres).
+GROUND_TOLERANCE_MM = 1e-6
+
+
+def check_point_sides(hardpoints: dict[str, np.ndarray], describe=lambda p: f"hardpoint '{p}'") -> None:
+    """Every left-side point is on the left of the centre plane (Y > -CENTRE_PLANE_TOLERANCE_MM);
+    a ModelError naming the point, or the whole file when every point is on the right (a
+    right-side file).  ``describe(name)`` says where a point came from (an importer's source key)."""
+    right = [p for p, v in hardpoints.items() if v[1] < -CENTRE_PLANE_TOLERANCE_MM]
+    if not right:
+        return
+    off_plane = [p for p, v in hardpoints.items() if abs(v[1]) > CENTRE_PLANE_TOLERANCE_MM]
+    if len(right) == len(off_plane):
+        raise ModelError(f"every point is on the right of the centre plane (Y < 0, e.g. {describe(right[0])} at "
+                         f"Y = {hardpoints[right[0]][1]:g} mm): these are the right side's points; the left side is "
+                         "expected (ISO 8855: Y points left), its mirror is built for the right: negate every Y "
+                         "(else camber and toe change sign)")
+    p = min(right, key=lambda q: hardpoints[q][1])
+    raise ModelError(f"{describe(p)} lies at Y = {hardpoints[p][1]:g} mm, on the right of the centre plane Y = 0, "
+                     f"while the other points are on the left: a point mirrored by mistake? (left-side points have "
+                     f"Y > 0; a point on the centre plane, such as a rack centre, within "
+                     f"{CENTRE_PLANE_TOLERANCE_MM:g} mm of it)" + _also(right, p, describe))
+
+
+def _also(names: list[str], shown: str, describe) -> str:
+    others = [describe(q) for q in names if q != shown]
+    return f"; also {', '.join(others)}" if others else ""
+
+
+def check_metre_slips(hardpoints: dict[str, np.ndarray], describe=lambda p: f"hardpoint '{p}'") -> None:
+    """No point looks written in metres among points in mm (see METRE_SLIP_MAX_MM)."""
+    for p, v in hardpoints.items():
+        if np.max(np.abs(v)) >= METRE_SLIP_MAX_MM or not np.any(v):
+            continue
+        others = np.array([w for q, w in hardpoints.items() if q != p and np.max(np.abs(w)) >= METRE_SLIP_MAX_MM])
+        if len(others) < 2:
+            continue
+        lo, hi = others.min(axis=0), others.max(axis=0)
+        grow = 0.5 * (hi - lo)
+        if np.all(lo - grow <= 1000.0 * v) and np.all(1000.0 * v <= hi + grow):
+            raise ModelError(f"{describe(p)} {[float(x) for x in v]} is within {METRE_SLIP_MAX_MM:g} mm of the "
+                             f"origin while the other points lie {float(np.min(np.linalg.norm(others, axis=1))):.0f} mm"
+                             f" or more from it: written in metres? ({[float(x) for x in 1000.0 * v]} mm would lie "
+                             "among them); every coordinate is in mm")
+
+
+def check_spindle_axis(axis: np.ndarray, what: str = "[model] 'spindle_axis'") -> None:
+    """The left spindle axis (unit) points outboard, within MAX_SPINDLE_TILT_DEG of +Y."""
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(axis[1])))))
+    if axis[1] <= 0.0:
+        raise ModelError(f"{what} {[float(x) for x in axis]} points inboard (Y component {float(axis[1]):g} <= 0); "
+                         "the left wheel's spindle axis points outboard, +Y (e.g. [0, 1, 0]): an inboard axis flips "
+                         "the signs of camber and toe")
+    if tilt > MAX_SPINDLE_TILT_DEG:
+        raise ModelError(f"{what} {[float(x) for x in axis]} is {tilt:.1f} deg from the outboard axis +Y, more than "
+                         f"{MAX_SPINDLE_TILT_DEG:g} deg; a road wheel's design camber and toe are a few degrees "
+                         "(axes in another order?)")
+
+
+def check_ground(hardpoints: dict[str, np.ndarray], wheel_centre: str, contact_point: str,
+                 describe=lambda p: f"hardpoint '{p}'", radius_from: str = "|G - K|") -> None:
+    """No hardpoint lies below the design contact point (the ground): if one does, the wheel
+    radius is too small for the suspension (a radius in metres or inches)."""
+    ground = float(hardpoints[contact_point][2])
+    low = min(hardpoints, key=lambda p: hardpoints[p][2])
+    depth = ground - float(hardpoints[low][2])
+    if depth > GROUND_TOLERANCE_MM:
+        radius = float(np.linalg.norm(hardpoints[wheel_centre] - hardpoints[contact_point]))
+        below_g = float(hardpoints[wheel_centre][2] - hardpoints[low][2])
+        raise ModelError(f"{describe(low)} lies {depth:.6g} mm below the ground (the design contact point "
+                         f"'{contact_point}'): the wheel radius {radius:.6g} mm ({radius_from}) is smaller than the "
+                         f"{below_g:.6g} mm that point lies below the wheel centre; a radius in metres or inches? "
+                         "(every length is in mm)")
+
+
+def check_stop_overlap(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """No bump stop and rebound stop push at once.  On one line (the same two points) the rebound
+    stop acts above its contact length and the bump stop below its own, so the rebound's must be
+    the longer; stops on different lines must not both be engaged at the design position."""
+    bumps = [e for e in elements if e.type == "bump_stop"]
+    rebounds = [e for e in elements if e.type == "rebound_stop"]
+    for b in bumps:
+        for r in rebounds:
+            cb, cr = float(b.params["contact_length_mm"]), float(r.params["contact_length_mm"])
+            if set(b.params["between"]) == set(r.params["between"]):
+                if cr < cb:
+                    raise ModelError(f"elements '{b.name}' (bump_stop, contact_length_mm {cb:g}) and '{r.name}' "
+                                     f"(rebound_stop, contact_length_mm {cr:g}) overlap on the line "
+                                     f"{'-'.join(b.params['between'])}: between {cr:g} and {cb:g} mm both push at "
+                                     "once; the rebound stop's contact length must exceed the bump stop's")
+                continue
+            lb, lr = (float(np.linalg.norm(hardpoints[e.params["between"][0]] - hardpoints[e.params["between"][1]]))
+                      for e in (b, r))
+            if lb < cb and lr > cr:
+                raise ModelError(f"elements '{b.name}' (bump_stop) and '{r.name}' (rebound_stop) both push at the "
+                                 f"design position (bump line {lb:.6g} mm < its contact length {cb:g}, rebound line "
+                                 f"{lr:.6g} mm > its contact length {cr:g}): overlapping stops")
+
+
+def check_chain_geometry(chains, hardpoints: dict[str, np.ndarray]) -> None:
+    """Guidance joints that make the design position a dead point (the position analysis's Jacobian
+    singular), named before any solver meets them: an SR arm's axis points or an SS link's ends
+    closer than MIN_JOINT_OFFSET_MM, an SR ball joint on its own axis, and ball joints of several
+    chains at one place on the carrier holding it by more than the 3 constraints a point takes."""
+    at: list[tuple[str, str, int]] = []       # (carrier point, chain, constraints acting at it)
+    for c in chains:
+        what = f"chain '{c.name}' ({c.type})"
+        car = hardpoints[c.carrier_point]
+        if c.type == "SR":
+            a, b = (hardpoints[p] for p in c.chassis_points)
+            if np.linalg.norm(b - a) < MIN_JOINT_OFFSET_MM:
+                raise ModelError(f"{what}: its axis points {c.chassis_points[0]} and {c.chassis_points[1]} coincide; "
+                                 "the arm's revolute axis is undefined")
+            u = (b - a) / np.linalg.norm(b - a)
+            if np.linalg.norm((car - a) - ((car - a) @ u) * u) < MIN_JOINT_OFFSET_MM:
+                raise ModelError(f"{what}: its ball joint '{c.carrier_point}' lies on the arm's axis "
+                                 f"{c.chassis_points[0]}-{c.chassis_points[1]}, so the arm does not move it (a dead "
+                                 "point); expected the ball joint off the axis")
+            at.append((c.carrier_point, c.name, 2))
+        elif c.type == "SS":
+            if np.linalg.norm(car - hardpoints[c.chassis_points[0]]) < MIN_JOINT_OFFSET_MM:
+                raise ModelError(f"{what}: its ends {c.chassis_points[0]} and {c.carrier_point} coincide (length 0); "
+                                 "a link needs two distinct ball joints")
+            at.append((c.carrier_point, c.name, 1))
+        elif c.type == "carrier_spherical":
+            at.append((c.chassis_points[0], c.name, 3))
+    for i, (p, cname, n) in enumerate(at):
+        group = [(q, c2, m) for q, c2, m in at
+                 if np.linalg.norm(hardpoints[q] - hardpoints[p]) < MIN_JOINT_OFFSET_MM]
+        if sum(m for _, _, m in group) > 3 and group[0] == at[i]:
+            pts = sorted({q for q, _, _ in group})
+            chains_at = ", ".join(f"'{c2}' ({m})" for _, c2, m in group)
+            raise ModelError(f"ball joints {pts} of chains {chains_at} coincide on the carrier (within "
+                             f"{MIN_JOINT_OFFSET_MM:g} mm): together they impose {sum(m for _, _, m in group)} "
+                             "constraints on one point, which takes at most 3, so the guidance is at a dead point "
+                             "(a singular position analysis); move the ball joints apart")

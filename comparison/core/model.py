@@ -23,6 +23,7 @@ from .validate import (  # noqa: F401 (re-exported)
     LINE_ELEMENT_TYPES,
     REVOLUTE_CHAIN_TYPES,
     check_element,
+    check_stop_overlap,
 )
 
 SIDES = ("left", "right")
@@ -238,6 +239,7 @@ class SuspensionModel:
                 e = replace(e, params=p)
                 check_element(e, self)
             new_elements.append(e)
+        check_stop_overlap(new_elements, self.hardpoints_left)
         return replace(self, elements=tuple(new_elements), name=name or self.name)
 
     def to_toml_dict(self) -> dict[str, Any]:

@@ -532,10 +532,10 @@ def check_chain_geometry(chains, hardpoints: dict[str, np.ndarray]) -> None:
             at.append((c.carrier_point, c.name, 1))
         elif c.type == "carrier_spherical":
             at.append((c.chassis_points[0], c.name, 3))
-    for i, (p, cname, n) in enumerate(at):
+    for p, _, _ in at:
         group = [(q, c2, m) for q, c2, m in at
                  if np.linalg.norm(hardpoints[q] - hardpoints[p]) < MIN_JOINT_OFFSET_MM]
-        if sum(m for _, _, m in group) > 3 and group[0] == at[i]:
+        if sum(m for _, _, m in group) > 3:
             pts = sorted({q for q, _, _ in group})
             chains_at = ", ".join(f"'{c2}' ({m})" for _, c2, m in group)
             raise ModelError(f"ball joints {pts} of chains {chains_at} coincide on the carrier (within "

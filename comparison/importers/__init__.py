@@ -79,11 +79,19 @@ def sha256_of(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def require_file(path: str | Path, role: str, expected: str = "a file") -> Path:
+    """``path`` as a Path to an existing file; a ModelError saying whether it is missing or a folder."""
+    p = Path(path)
+    if p.is_dir():
+        raise ModelError(f"{role} file '{p}' is a folder, expected {expected}")
+    if not p.is_file():
+        raise ModelError(f"{role} file '{p}' does not exist (expected {expected})")
+    return p
+
+
 def source_file(role: str, path: str | Path) -> SourceFile:
     """A :class:`SourceFile` for an existing file (ModelError naming it otherwise)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ModelError(f"{role} file '{p}' does not exist")
+    p = require_file(path, role)
     return SourceFile(role, p, sha256_of(p))
 
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
-from . import Draft, contact_point, shift_to_ground, source_file, spindle_axis_from_angles
+from . import Draft, contact_point, plausibility, require_file, shift_to_ground, source_file, spindle_axis_from_angles
 
 LENGTH_TO_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "meter": 1000.0, "m": 1000.0,
                 "km": 1.0e6, "kilometer": 1.0e6, "inch": 25.4, "in": 25.4, "foot": 304.8, "ft": 304.8}
@@ -206,9 +206,7 @@ def read_subsystem(path: str | Path, axes: str = "adams") -> tuple[list[Block], 
     """Parse a .sub file; returns its blocks, its hardpoints (left side, converted to mm and ISO
     axes) and the units found.  ModelError for a file without [UNITS] or [HARDPOINT], an unknown
     unit, or a left-side point on the right after the axes conversion (and the converse)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ModelError(f"subsystem file '{p}' does not exist")
+    p = require_file(path, "subsystem", "an Adams/Car .sub file")
     where = f"subsystem file '{p.name}'"
     try:
         blocks = parse_teimorbit(p.read_text(errors="strict"), where)
@@ -367,6 +365,10 @@ def import_adams(path: str | Path, *, template: str, axes: str = "adams", name: 
                              "X and Y unchanged")
     points = {k: np.round(v, 9) + 0.0 for k, v in points.items()}
     draft.conversions.append("coordinates rounded to 1e-9 mm")
+    plausibility.check_import(points, what=where, describe=lambda q: f"{q} ({draft.point_sources[q]})",
+                              wheel_centre="wheel_center", contact_point="contact_point", radius_mm=radius,
+                              radius_from="--wheel-radius-mm" if wheel_radius_mm is not None else "the default",
+                              unit=f"'{lu}' ([UNITS] LENGTH)", unit_mm=lf)
 
     a, b = tpl["spring"]
     design_len = float(np.linalg.norm(points[a] - points[b]))

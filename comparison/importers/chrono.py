@@ -39,7 +39,7 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
-from . import Draft, contact_point, shift_to_ground, source_file, spindle_axis_from_angles
+from . import Draft, contact_point, plausibility, require_file, shift_to_ground, source_file, spindle_axis_from_angles
 
 DEFAULT_WHEEL_RADIUS_MM = 300.0
 M_TO_MM = 1000.0
@@ -114,9 +114,7 @@ def _bad_constant(name: str):
 
 def read_json(path: str | Path, role: str) -> dict[str, Any]:
     """A Chrono JSON file (comments allowed) as a dict; ModelError naming the file otherwise."""
-    p = Path(path)
-    if not p.is_file():
-        raise ModelError(f"{role} file '{p}' does not exist")
+    p = require_file(path, role, "a Chrono JSON file")
     try:
         data = json.loads(strip_comments(p.read_text()), object_pairs_hook=_no_duplicates,
                           parse_constant=_bad_constant)
@@ -338,6 +336,11 @@ class ChronoGeometry:
         # m -> mm and the shift leave binary noise of ~1e-13 mm (0.89495045 * 1000 = 894.9504499999999)
         self.points = {p: np.round(v, 9) + 0.0 for p, v in points.items()}
         self.conversions.append("coordinates rounded to 1e-9 mm (removes the binary noise of the m → mm product)")
+        radius_from = ("--wheel-radius-mm" if wheel_radius_mm is not None else f"tire file '{tire}'" if tire
+                       else "the default without --tire")
+        plausibility.check_import(self.points, what=self.what, describe=lambda p: f"{p} ({self.point_sources[p]})",
+                                  wheel_centre="G", contact_point="K", radius_mm=self.radius_mm,
+                                  radius_from=radius_from, unit="m", unit_mm=M_TO_MM)
 
     def _vehicle(self, vehicle, axle, steering_locked) -> np.ndarray:
         if vehicle is None:
@@ -449,6 +452,9 @@ def _spring_curve(b: dict, where: str, preload: float) -> tuple[list[float], lis
     curve = b["Spring Curve Data"]
     if not isinstance(curve, list) or not curve:
         raise ModelError(f"{where} \"Spring Curve Data\" must be a non-empty array of [deformation m, force N] pairs")
+    if len(curve) < 2:
+        raise ModelError(f"{where} \"Spring Curve Data\" has 1 row {curve[0]!r}; a curve needs at least 2 rows "
+                         "[deformation m, force N]: one row is a constant force, no stiffness holds the wheel")
     pts = []
     for i, row in enumerate(curve):
         if not (isinstance(row, list) and len(row) == 2 and all(

@@ -1,0 +1,108 @@
+"""Plausibility of an imported geometry: well-formed files that would import silently wrong.
+
+Shared by every importer (one call each, on the converted points: mm, ISO 8855, left side, Z
+shifted so that the design contact point is at 0).  A ModelError names the file's item and what
+was expected:
+
+* the file's length scale, from the half track (the wheel centre's distance from the centre
+  plane): a Chrono file written in mm, or an Adams file declaring inches with mm values;
+* the wheel radius against the half track (a ``--wheel-radius-mm`` in metres, a tyre file in mm);
+* every left-side point on the left of the centre plane, a right-side file, one point in metres
+  and no point below the ground (the loader's own checks, :mod:`comparison.core.validate`, here
+  naming the source's key or line).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from comparison.core.errors import ModelError
+from comparison.core.validate import check_ground, check_metre_slips, check_point_sides
+
+# The half track (mm) of any road vehicle a suspension template describes: from a 1:10 model car's
+# ~100 mm to a mining truck's ~3500 mm, with margin.  Outside it the file's length unit is wrong.
+HALF_TRACK_MM = (50.0, 5000.0)
+# Half track / wheel radius: 2.3-2.6 for the project's cars and the HMMWV, ~1.1 for a tractor's
+# rear axle, ~4 for a kart.  Outside these bounds the radius is in the wrong unit.
+HALF_TRACK_PER_RADIUS = (0.5, 12.0)
+# Units a length may have been written in by mistake (mm per unit), to name the likely one.
+UNITS_MM = {"mm": 1.0, "cm": 10.0, "inch": 25.4, "foot": 304.8, "m": 1000.0}
+TYPICAL_HALF_TRACK_MM = 800.0
+TYPICAL_HALF_TRACK_PER_RADIUS = 2.5
+# A suspension's points lie within a few hundred mm of its wheel centre (the chassis points farthest,
+# ~1 m): a point this many times the median distance away was written in a smaller unit than the
+# rest of the file (a point in mm in a Chrono file in metres).
+OUTLIER_FACTOR = 20.0
+
+
+def check_import(points_mm: dict[str, np.ndarray], *, what: str, describe: Callable[[str], str], wheel_centre: str,
+                 contact_point: str, radius_mm: float, radius_from: str, unit: str, unit_mm: float) -> None:
+    """Every check of this module on one importer's converted points; ``describe(p)`` names a
+    point's source, ``radius_from`` where the radius came from, ``unit`` / ``unit_mm`` the length
+    unit the file's values were read in."""
+    check_scale(points_mm[wheel_centre], what=what, centre=describe(wheel_centre), unit=unit, unit_mm=unit_mm)
+    check_radius(points_mm[wheel_centre], radius_mm, what=what, radius_from=radius_from)
+    check_outliers(points_mm, wheel_centre, what=what, describe=describe, unit=unit, unit_mm=unit_mm)
+    check_metre_slips(points_mm, describe)
+    check_point_sides(points_mm, describe)
+    check_ground(points_mm, wheel_centre, contact_point, describe, radius_from)
+
+
+def _likely_unit(value_mm: float, target_mm: float) -> str:
+    """The unit in UNITS_MM that brings ``value_mm`` (read as mm) nearest ``target_mm`` (log scale)."""
+    return min(UNITS_MM, key=lambda u: abs(math.log(value_mm * UNITS_MM[u] / target_mm)))
+
+
+def check_scale(centre_mm: np.ndarray, *, what: str, centre: str, unit: str, unit_mm: float) -> None:
+    """The half track |Y of the wheel centre| lies within HALF_TRACK_MM; otherwise the file's
+    values are in another unit than the one they were read in (named, with the likely one)."""
+    half = abs(float(centre_mm[1]))
+    lo, hi = HALF_TRACK_MM
+    if lo <= half <= hi:
+        return
+    raw = half / unit_mm                           # the number written in the file
+    likely = _likely_unit(raw, TYPICAL_HALF_TRACK_MM)
+    raise ModelError(f"{what}: {centre} lies {half / 1000.0:.6g} m from the centre plane (the half track), expected "
+                     f"{lo / 1000.0:g}-{hi / 1000.0:g} m: the file's lengths look written in {likely}, not in {unit} "
+                     f"as read ({raw:.6g} {likely} = {raw * UNITS_MM[likely] / 1000.0:.6g} m); correct the unit or convert the "
+                     "values")
+
+
+def check_radius(centre_mm: np.ndarray, radius_mm: float, *, what: str, radius_from: str) -> None:
+    """The wheel radius is plausible for the half track (HALF_TRACK_PER_RADIUS)."""
+    half = abs(float(centre_mm[1]))
+    ratio = half / radius_mm
+    lo, hi = HALF_TRACK_PER_RADIUS
+    if lo <= ratio <= hi:
+        return
+    likely = _likely_unit(radius_mm, half / TYPICAL_HALF_TRACK_PER_RADIUS)
+    if ratio > hi:
+        hint = f"given in {likely}? ({radius_mm:g} {likely} = {radius_mm * UNITS_MM[likely]:g} mm)"
+    else:
+        hint = (f"{radius_mm / 1000.0:g} m, more than twice the half track: a value in mm read as metres (a tyre file "
+                "written in mm?)")
+    raise ModelError(f"{what}: wheel radius {radius_mm:g} mm ({radius_from}) is implausible for a wheel centre "
+                     f"{half:g} mm from the centre plane (half track / radius = {ratio:.4g}, expected {lo:g}-{hi:g}): "
+                     f"{hint}; the radius is in mm")
+
+
+def check_outliers(points_mm: dict[str, np.ndarray], wheel_centre: str, *, what: str,
+                   describe: Callable[[str], str], unit: str, unit_mm: float) -> None:
+    """No point lies OUTLIER_FACTOR times the median distance from the wheel centre or farther."""
+    g = points_mm[wheel_centre]
+    dist = {p: float(np.linalg.norm(v - g)) for p, v in points_mm.items() if p != wheel_centre}
+    if len(dist) < 3:
+        return
+    far = max(dist, key=dist.get)
+    typical = float(np.median([d for p, d in dist.items() if p != far]))
+    if typical <= 0.0 or dist[far] < OUTLIER_FACTOR * typical:
+        return
+    factor = dist[far] / typical
+    smaller = {u: unit_mm / f for u, f in UNITS_MM.items() if f < unit_mm}
+    likely = min(smaller, key=lambda u: abs(math.log(factor / smaller[u]))) if smaller else None
+    hint = f"written in {likely} while the file is read in {unit}?" if likely else "a typo?"
+    raise ModelError(f"{what}: {describe(far)} lies {dist[far] / 1000.0:.6g} m from the wheel centre, {factor:.0f} "
+                     f"times the other points' median distance ({typical:.0f} mm): {hint}")

@@ -528,6 +528,11 @@ class AnalyticSolver:
         elif method == "newton":
             # the exact finish: Newton on the exact eq. (13) from the path's end
             fin = lp.local_newton(self.reduced_callback(fl, fr, q="exact", k="table"), path.z_mm, exact_tol)
+            if np.max(np.abs(fin.state.q_n)) > exact_tol and not self._inside(fin.z_mm):
+                # an answer outside the travel is refused whatever its last digits (at 1e6 N the
+                # round-off of eq. 13 alone exceeds the absolute RESIDUAL_N): a travel error, as
+                # the engines and the converged case say, not a convergence failure
+                raise self._travel_error(fin.z_mm)
             if np.max(np.abs(fin.state.q_n)) > exact_tol:
                 raise ConvergenceError(f"analytic newton: exact residual {np.max(np.abs(fin.state.q_n)):.3g} N > "
                                        f"{exact_tol:g} N at Z_G = {fin.z_mm.tolist()} mm")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .core.model import SuspensionModel
-from .core.model_diff import model_differences
+from .core.model_diff import check_same_mechanism, model_differences
 from .core.result import EquilibriumResult
 from .solvers import make_solver
 
@@ -263,6 +263,7 @@ def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS,
     3. the element whose virtual work differs most, and the one whose force differs most.
     """
     reference = reference or solvers[0]
+    check_same_mechanism(model, {n: m for n, m in (models or {}).items() if n in solvers})
     built = {n: make_solver(n, (models or {}).get(n, model), load_mode=load_mode) for n in solvers}
     own = {n: s.solve(left, right) for n, s in built.items()}
     z_ref = own[reference].z

@@ -61,6 +61,7 @@ def run(args) -> int:
     from comparison.cli import print_json
     from comparison.core.io import check_output_file, ensure_dir, write_text_atomic
     from comparison.core.loader import load_model
+    from comparison.core.model_diff import check_same_mechanism
 
     solvers = parse_solvers(args.solvers)
     folders = parse_compare_models(args.compare_model, solvers)
@@ -68,6 +69,7 @@ def run(args) -> int:
         check_output_file(args.junit, "--junit")
     model = load_model(args.model)
     models = {name: load_model(folder) for name, folder in folders.items()}
+    check_same_mechanism(model, models)
     rep = run_check(model, solvers, models=models, tolerance_mm=args.tolerance_mm, load_mode=args.load_mode,
                     compare_models=folders, with_kc=not args.no_kc)
     if args.junit:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ModelError
 from .model import SIDES, SuspensionModel
 
 
@@ -67,3 +68,47 @@ def model_differences(a: SuspensionModel, b: SuspensionModel) -> list[dict[str, 
     add("wheel_centre", a.wheel_centre, b.wheel_centre)
     add("contact_point", a.contact_point, b.contact_point)
     return rows
+
+
+def structure_differences(a: SuspensionModel, b: SuspensionModel) -> list[str]:
+    """What makes ``b`` another mechanism than ``a`` (not a variant of it): its guidance chains
+    (names, types, the points they join and carry), a lever both have, the wheel centre or the
+    contact point differ.  Moved points, changed, added or removed elements (a bar with its lever,
+    a spring on a new point) are a variant, a what-if; empty when ``b`` is one."""
+    out: list[str] = []
+
+    def names(label: str, xa, xb) -> None:
+        only_a, only_b = sorted(set(xa) - set(xb)), sorted(set(xb) - set(xa))
+        if only_a or only_b:
+            out.append(f"{label}: only in '{a.name}' {only_a}, only in '{b.name}' {only_b}")
+
+    ca, cb = ({c.name: c for c in m.chains} for m in (a, b))
+    names("chains", ca, cb)
+    for n in sorted(set(ca) & set(cb)):
+        ja = (ca[n].type, ca[n].chassis_points, ca[n].carrier_point, ca[n].arm_points, ca[n].link_points)
+        jb = (cb[n].type, cb[n].chassis_points, cb[n].carrier_point, cb[n].arm_points, cb[n].link_points)
+        if ja != jb:
+            out.append(f"chain '{n}': {ca[n].type} {list(ca[n].chassis_points)} -> '{ca[n].carrier_point}' in "
+                       f"'{a.name}', {cb[n].type} {list(cb[n].chassis_points)} -> '{cb[n].carrier_point}' in '{b.name}'"
+                       + ("" if ja[:3] != jb[:3] else " (the points the arm or link carries differ)"))
+    la, lb = ({lv.name: (lv.pivot, lv.end, lv.link_point) for lv in m.levers} for m in (a, b))
+    out += [f"lever '{n}': pivot, end, link point {la[n]} in '{a.name}', {lb[n]} in '{b.name}'"
+            for n in sorted(set(la) & set(lb)) if la[n] != lb[n]]
+    for label, va, vb in (("wheel_centre", a.wheel_centre, b.wheel_centre),
+                          ("contact_point", a.contact_point, b.contact_point)):
+        if va != vb:
+            out.append(f"[model] {label}: '{va}' in '{a.name}', '{vb}' in '{b.name}'")
+    return out
+
+
+def check_same_mechanism(model: SuspensionModel, variants: dict[str, SuspensionModel]) -> None:
+    """Each of ``variants`` ({solver: model}) is a variant of ``model``; a ModelError naming the
+    solver and what differs otherwise (evaluated at one common position, two mechanisms would only
+    show a meaningless closure error)."""
+    for solver, other in variants.items():
+        diffs = structure_differences(model, other)
+        if diffs:
+            shown = "; ".join(diffs[:4]) + (f"; and {len(diffs) - 4} more" if len(diffs) > 4 else "")
+            raise ModelError(f"the model given to {solver} ('{other.name}') is a different mechanism from "
+                             f"'{model.name}', not a variant of it (a variant moves points or changes elements): "
+                             f"{shown}")

@@ -259,3 +259,190 @@ def test_output_check_leaves_nothing_behind(tmp_path):
     assert check_output_dir(tmp_path / "a" / "b", "--out") == tmp_path / "a" / "b"
     assert check_output_file(tmp_path / "c" / "x.xml", "--junit") == tmp_path / "c" / "x.xml"
     assert list(tmp_path.iterdir()) == []
+
+
+# -- issue 24: models and imports that would be silently wrong, refused naming the item ------------
+def _edited_model(tmp_path, edit) -> str:
+    import tomllib
+
+    import tomli_w
+
+    data = tomllib.loads((REFERENCE / "model.toml").read_text())
+    edit(data)
+    (tmp_path / "model.toml").write_text(tomli_w.dumps(data))
+    return str(tmp_path)
+
+
+def _set_point(name, xyz):
+    return lambda d: d["hardpoints"].__setitem__(name, xyz)
+
+
+def _right_side(d):
+    for k, v in d["hardpoints"].items():
+        d["hardpoints"][k] = [v[0], -v[1], v[2]]
+
+
+def _element(name, **changes):
+    return lambda d: next(e for e in d["elements"] if e["name"] == name).update(changes)
+
+
+MODEL_CASES = [
+    # the lower arm's front pivot mirrored across the centre plane
+    (_set_point("M01a", [-104.9, -326.0, 34.0]), r"hardpoint 'M01a' lies at Y = -326 mm, on the right of the centre "
+                                                  r"plane Y = 0, while the other points are on the left"),
+    (_right_side, r"every point is on the right of the centre plane .*: these are the right side's points; .*negate "
+                  r"every Y"),
+    # one point in metres among points in mm
+    (_set_point("M2", [0.1281, 0.53121, 0.29902]), r"hardpoint 'M2' \[0.1281, 0.53121, 0.29902\] is within 5 mm of "
+                                                   r"the origin .*written in metres\?"),
+    (lambda d: d["model"].__setitem__("spindle_axis", [0.0, -1.0, 0.0]),
+     r"\[model\] 'spindle_axis' \[0.0, -1.0, 0.0\] points inboard .*flips the signs of camber and toe"),
+    (lambda d: d["model"].__setitem__("spindle_axis", [1.0, 0.0, 0.0]),
+     r"\[model\] 'spindle_axis' \[1.0, 0.0, 0.0\] points inboard \(Y component 0 <= 0\)"),
+    (lambda d: d["model"].__setitem__("spindle_axis", [1.0, 0.2, 0.0]),
+     r"\[model\] 'spindle_axis' \[0.98\d+, 0.196\d+, 0.0\] is 78.7 deg from the outboard axis \+Y, more than 45"),
+    # a wheel radius of 0.259 mm (259 mm in metres): the lower ball joint would be under the road
+    (_set_point("K", [0.0, 662.5, 110.741]), r"hardpoint 'M1' lies 83.841 mm below the ground .*the wheel radius "
+                                             r"0.259 mm .*a radius in metres or inches\?"),
+    # the rebound stop's contact length below the bump stop's: both push between 150 and 157.3 mm
+    (_element("rebound_stop", contact_length_mm=150.0),
+     r"elements 'bump_stop' \(bump_stop, contact_length_mm 157.3\) and 'rebound_stop' \(rebound_stop, "
+     r"contact_length_mm 150\) overlap on the line Q0-Q: between 150 and 157.3 mm both push at once"),
+    # stops on different lines, both engaged at design (Q0-Q 186.7 mm < 200, R0-Q 318 mm > 100)
+    (lambda d: (_element("bump_stop", contact_length_mm=200.0)(d),
+                _element("rebound_stop", between=["R0", "Q"], contact_length_mm=100.0)(d)),
+     r"elements 'bump_stop' \(bump_stop\) and 'rebound_stop' \(rebound_stop\) both push at the design position"),
+    # coincident ball joints: the upper arm's ball joint at the lower arm's
+    (_set_point("M3", [-6.4, 600.6, 26.9]), r"ball joints \['M1', 'M3'\] of chains 'lower_arm' \(2\), 'upper_arm' "
+                                            r"\(2\) coincide on the carrier .*4 constraints on one point"),
+    (_set_point("M01b", [-104.9, 326.0, 34.0]), r"chain 'lower_arm' \(SR\): its axis points M01a and M01b coincide"),
+    (_set_point("M1", [0.0, 326.0, 34.0]), r"chain 'lower_arm' \(SR\): its ball joint 'M1' lies on the arm's axis"),
+    (_set_point("M2", [95.3, 296.5, 300.14]), r"chain 'toe_link' \(SS\): its ends M02 and M2 coincide \(length 0\)"),
+]
+
+
+@pytest.mark.parametrize("edit, message", MODEL_CASES)
+def test_silently_wrong_model_is_refused_naming_the_item(capsys, tmp_path, edit, message):
+    import re
+
+    code, out, err = _run(capsys, ["kinematics", "--model", _edited_model(tmp_path, edit)])
+    assert code == 2 and err.startswith("error: ") and re.search(message, err), err
+    assert out == ""
+
+
+def test_points_on_the_centre_plane_and_valid_stops_are_accepted(edit_model):
+    """The controls of the cases above: a chassis point within 1 mm of Y = 0 (a rack centre) is on
+    the centre plane, a small camber is a spindle axis, stops meeting at one length do not overlap."""
+    m = edit_model(_set_point("M02", [95.3, -0.5, 300.14]))
+    assert m.hardpoints_left["M02"][1] == -0.5
+    edit_model(lambda d: d["model"].__setitem__("spindle_axis", [0.05, 0.99875, 0.0]))      # 2.9 deg of toe
+    edit_model(_element("rebound_stop", contact_length_mm=157.3))
+
+
+CHRONO = REFERENCE.parents[1] / "tests" / "data" / "chrono"
+
+
+def _chrono_doc(name: str = "DoubleWishbone.json") -> dict:
+    import json
+
+    from comparison.importers.chrono import strip_comments
+
+    return json.loads(strip_comments((CHRONO / name).read_text()))
+
+
+def _map_locations(doc: dict, f) -> dict:
+    """``doc`` with f applied to every point of the file (each "Location ..." and the spindle's COM)."""
+    for block in doc.values():
+        if isinstance(block, dict):
+            for k, v in block.items():
+                if (k.startswith("Location") or (k == "COM" and block is doc.get("Spindle"))) and isinstance(v, list):
+                    block[k] = f(v)
+    return doc
+
+
+def _one_point(block: str, key: str, f):
+    def edit(doc):
+        doc[block][key] = f(doc[block][key])
+        return doc
+    return edit
+
+
+def _one_row_curve(doc):
+    doc["Spring"].pop("Spring Coefficient", None)
+    doc["Spring"]["Spring Curve Data"] = [[0.0, 0.0]]
+    return doc
+
+
+IMPORT_CASES = [
+    (lambda d: _map_locations(d, lambda v: [v[0], -v[1], v[2]]), [],
+     r"every point is on the right of the centre plane \(Y < 0, e.g. UCA_F \(\"Upper Control Arm\".\"Location "
+     r"Chassis Front\"\) at Y = -539 mm\): these are the right side's points"),
+    (_one_point("Lower Control Arm", "Location Chassis Front", lambda v: [v[0], -v[1], v[2]]), [],
+     r"LCA_F \(\"Lower Control Arm\".\"Location Chassis Front\"\) lies at Y = -479 mm, on the right of the centre "
+     r"plane"),
+    (lambda d: _map_locations(d, lambda v: [1000.0 * x for x in v]), ["--tire", str(CHRONO / "RigidTire.json")],
+     r"G \(\"Spindle\".\"COM\" \(the wheel centre\)\) lies 1100 m from the centre plane \(the half track\), expected "
+     r"0.05-5 m: the file's lengths look written in mm, not in m as read"),
+    (_one_point("Upper Control Arm", "Location Upright", lambda v: [1000.0 * x for x in v]), [],
+     r"UCA_U \(\"Upper Control Arm\".\"Location Upright\"\) lies 847.282 m from the wheel centre, 1552 times the other "
+     r"points' median distance \(546 mm\): written in mm while the file is read in m\?"),
+    (lambda d: d, ["--wheel-radius-mm", "0.467"],
+     r"wheel radius 0.467 mm \(--wheel-radius-mm\) is implausible for a wheel centre 1100 mm from the centre plane "
+     r"\(half track / radius = 2355, expected 0.5-12\): given in m\? \(0.467 m = 467 mm\)"),
+    (_one_row_curve, [], r"\"Spring\" \"Spring Curve Data\" has 1 row \[0.0, 0.0\]; a curve needs at least 2 rows"),
+]
+
+
+@pytest.mark.parametrize("edit, options, message", IMPORT_CASES)
+def test_silently_wrong_chrono_import_is_refused(capsys, tmp_path, edit, options, message):
+    import json
+    import re
+
+    src = tmp_path / "DoubleWishbone.json"
+    src.write_text(json.dumps(edit(_chrono_doc())))
+    code, out, err = _run(capsys, ["import", "chrono", str(src), *options, "--out", str(tmp_path / "m")])
+    assert code == 2 and err.startswith("error: ") and re.search(message, err), err
+    assert out == "" and not (tmp_path / "m").exists()
+
+
+def test_a_folder_given_as_a_source_file(capsys, tmp_path):
+    code, _, err = _run(capsys, ["import", "chrono", str(tmp_path), "--out", str(tmp_path / "m")])
+    assert code == 2 and f"suspension file '{tmp_path}' is a folder, expected a Chrono JSON file" in err
+    code, _, err = _run(capsys, ["import", "chrono", str(CHRONO / "DoubleWishbone.json"), "--tire", str(tmp_path),
+                                 "--out", str(tmp_path / "m")])
+    assert code == 2 and f"tire file '{tmp_path}' is a folder, expected a Chrono JSON file" in err
+    code, _, err = _run(capsys, ["import", "adams", str(tmp_path), "--template", "double_wishbone",
+                                 "--out", str(tmp_path / "m")])
+    assert code == 2 and f"subsystem file '{tmp_path}' is a folder, expected an Adams/Car .sub file" in err
+
+
+def test_adams_file_declaring_inches_with_mm_values(capsys, tmp_path):
+    from tests.test_import_adams import DW, adams_input, sub_text
+
+    src = tmp_path / "dw.sub"
+    src.write_text(sub_text(adams_input("DoubleWishbone.json", DW), length="inch", per_mm=1.0))
+    code, _, err = _run(capsys, ["import", "adams", str(src), "--template", "double_wishbone",
+                                 "--out", str(tmp_path / "m")])
+    assert code == 2, err
+    assert ("wheel_center ([HARDPOINT] 'wheel_center' (left/right, line 30)) lies 27.94 m from the centre plane (the "
+            "half track), expected 0.05-5 m: the file's lengths look written in mm, not in 'inch' ([UNITS] LENGTH)") in err
+    # the control: the same points written in inches import
+    src.write_text(sub_text(adams_input("DoubleWishbone.json", DW), length="inch", per_mm=1 / 25.4))
+    from comparison.importers.adams import import_adams
+
+    assert import_adams(src, template="double_wishbone").model["hardpoints"]["wheel_center"][1] == pytest.approx(1100.0)
+
+
+def test_kc_beyond_the_travel_is_a_travel_error(capsys):
+    code, out, err = _run(capsys, ["kc", "--fz", "1e6", "--solvers", "analytic"])
+    assert code == 1 and out == "", err
+    assert "TravelRangeError: the equilibrium Z_G = (409.1" in err and "lies above the travel range [20.0, 200.0]" in err
+
+
+@pytest.mark.parametrize("command", ["discrepancy", "check"])
+def test_compare_model_of_another_mechanism(capsys, command):
+    code, out, err = _run(capsys, [command, "--compare-model", f"mujoco={REFERENCE.parent / 'mcpherson_rear'}"])
+    assert code == 2 and out == "", err
+    assert ("the model given to mujoco ('mcpherson_rear') is a different mechanism from 'alexandru2022_2sr1ss', not a "
+            "variant of it") in err
+    assert "chains: only in 'alexandru2022_2sr1ss' ['upper_arm'], only in 'mcpherson_rear' ['strut']" in err

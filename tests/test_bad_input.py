@@ -446,3 +446,23 @@ def test_compare_model_of_another_mechanism(capsys, command):
     assert ("the model given to mujoco ('mcpherson_rear') is a different mechanism from 'alexandru2022_2sr1ss', not a "
             "variant of it") in err
     assert "chains: only in 'alexandru2022_2sr1ss' ['upper_arm'], only in 'mcpherson_rear' ['strut']" in err
+
+
+@pytest.mark.parametrize("location, message", [
+    ([-1.25, 0.1, -0.21], r"\"Suspension Location\" \[-1.25, 0.1, -0.21\] m places the suspension 0.1 m off the "
+                          r"vehicle's centre plane: .*expected Y = 0"),
+    ([-1250.0, 0.0, -210.0], r"\"Suspension Location\" \[-1250.0, 0.0, -210.0\] m lies more than 30 m from the "
+                             r"vehicle's reference: written in mm\?"),
+])
+def test_vehicle_placement_off_the_centre_plane_or_in_mm(capsys, tmp_path, location, message):
+    import json
+    import re
+
+    from comparison.importers.chrono import strip_comments
+
+    vehicle = json.loads(strip_comments((CHRONO / "Vehicle_DoubleWishbones.json").read_text()))
+    vehicle["Axles"][1]["Suspension Location"] = location
+    (tmp_path / "v.json").write_text(json.dumps(vehicle))
+    code, _, err = _run(capsys, ["import", "chrono", str(CHRONO / "DoubleWishbone.json"), "--vehicle",
+                                 str(tmp_path / "v.json"), "--out", str(tmp_path / "m")])
+    assert code == 2 and re.search(message, err), err

@@ -84,6 +84,8 @@ def require_file(path: str | Path, role: str, expected: str = "a file") -> Path:
     p = Path(path)
     if p.is_dir():
         raise ModelError(f"{role} file '{p}' is a folder, expected {expected}")
+    if p.exists() and not p.is_file():
+        raise ModelError(f"{role} file '{p}' is not a regular file (a device, pipe or socket), expected {expected}")
     if not p.is_file():
         raise ModelError(f"{role} file '{p}' does not exist (expected {expected})")
     return p

@@ -371,6 +371,7 @@ class ChronoGeometry:
         if used != self.path.name:
             raise ModelError(f"{where} uses the suspension file '{used}', not '{self.path.name}'")
         loc = _vec_m(a, "Suspension Location", where)
+        plausibility.check_location(loc, where)
         if "Antirollbar Input File" in a:
             raise ModelError(f"{where} has an anti-roll bar (\"Antirollbar Input File\": Chrono's RSD bar between "
                              "two arms); its lever and drop-link points are in that file, which the importer does "

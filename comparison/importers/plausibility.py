@@ -106,3 +106,23 @@ def check_outliers(points_mm: dict[str, np.ndarray], wheel_centre: str, *, what:
     hint = f"written in {likely} while the file is read in {unit}?" if likely else "a typo?"
     raise ModelError(f"{what}: {describe(far)} lies {dist[far] / 1000.0:.6g} m from the wheel centre, {factor:.0f} "
                      f"times the other points' median distance ({typical:.0f} mm): {hint}")
+
+
+# A vehicle file's placement of a suspension (m): Chrono builds the right side as the mirror in the
+# suspension's own frame, the model as the mirror about the vehicle's centre plane; the two agree
+# only for a placement on that plane (Y = 0, as in every Chrono vehicle file).  Beyond this
+# distance (m) along X or Z the placement is not on a road vehicle (the longest Chrono truck's rear
+# axle is 7.8 m behind its reference): written in mm.
+MAX_LOCATION_M = 30.0
+
+
+def check_location(location_m: np.ndarray, where: str) -> None:
+    """A vehicle file's "Suspension Location" lies on the centre plane and within MAX_LOCATION_M."""
+    if abs(float(location_m[1])) > 1e-9:
+        raise ModelError(f"{where} \"Suspension Location\" {location_m.tolist()} m places the suspension "
+                         f"{float(location_m[1]):g} m off the vehicle's centre plane: Chrono mirrors the right side in "
+                         "the suspension's frame, the model about the vehicle's centre plane, so the right side would "
+                         "be wrong; expected Y = 0")
+    if np.max(np.abs(location_m)) > MAX_LOCATION_M:
+        raise ModelError(f"{where} \"Suspension Location\" {location_m.tolist()} m lies more than {MAX_LOCATION_M:g} m "
+                         "from the vehicle's reference: written in mm? (Chrono files are in m)")

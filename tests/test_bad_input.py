@@ -312,6 +312,8 @@ MODEL_CASES = [
     (lambda d: (_element("bump_stop", contact_length_mm=200.0)(d),
                 _element("rebound_stop", between=["R0", "Q"], contact_length_mm=100.0)(d)),
      r"elements 'bump_stop' \(bump_stop\) and 'rebound_stop' \(rebound_stop\) both push at the design position"),
+    (_element("spring", free_length_mm=0.34075), r"element 'spring' 'free_length_mm' is 0.34075 mm while its line "
+                                                 r"Q0-Q is 186.724 mm long at design: written in metres\?"),
     # coincident ball joints: the upper arm's ball joint at the lower arm's
     (_set_point("M3", [-6.4, 600.6, 26.9]), r"ball joints \['M1', 'M3'\] of chains 'lower_arm' \(2\), 'upper_arm' "
                                             r"\(2\) coincide on the carrier .*4 constraints on one point"),

@@ -39,6 +39,7 @@ from .validate import (
     check_element,
     check_ground,
     check_keys,
+    check_length_slips,
     check_metre_slips,
     check_point_sides,
     check_spindle_axis,
@@ -258,6 +259,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     enames = [e.name for e in elements]
     if len(set(enames)) != len(enames):
         raise ModelError(f"element names {enames} are not unique")
+    check_length_slips(elements, hardpoints)
     check_stop_overlap(elements, hardpoints)
     for lv in levers:
         if not any(e.type == "anti_roll_bar" and e.params["lever"] == lv.name for e in elements):

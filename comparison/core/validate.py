@@ -542,3 +542,19 @@ def check_chain_geometry(chains, hardpoints: dict[str, np.ndarray]) -> None:
                              f"{MIN_JOINT_OFFSET_MM:g} mm): together they impose {sum(m for _, _, m in group)} "
                              "constraints on one point, which takes at most 3, so the guidance is at a dead point "
                              "(a singular position analysis); move the ball joints apart")
+
+
+def check_length_slips(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """No spring free length or stop contact length looks written in metres: below
+    METRE_SLIP_MAX_MM while, times 1000, within a factor 5 of the element's design length."""
+    for e in elements:
+        key = {"spring": "free_length_mm", "bump_stop": "contact_length_mm",
+               "rebound_stop": "contact_length_mm"}.get(e.type)
+        if key is None:
+            continue
+        value = float(e.params[key])
+        a, b = e.params["between"]
+        design = float(np.linalg.norm(hardpoints[a] - hardpoints[b]))
+        if value < METRE_SLIP_MAX_MM and design / 5.0 <= 1000.0 * value <= 5.0 * design:
+            raise ModelError(f"element '{e.name}' '{key}' is {value:g} mm while its line {a}-{b} is {design:.6g} mm "
+                             f"long at design: written in metres? ({1000.0 * value:g} mm); every length is in mm")

@@ -396,7 +396,7 @@ def read_link(c: dict, ctype: str, what: str, hardpoints: dict, chassis_point: s
 # bar or Watt's-link centre written as 0, or with round-off either side); beyond it on the right,
 # it was mirrored by mistake: its chain would cross the car and the right side's twin would sit
 # on the left.  1 mm, the scale of the loader's other degenerate-geometry checks.
-CENTRE_PLANE_TOLERANCE_MM = 1.0
+CENTRE_PLANE_BAND_MM = 1.0
 # A road wheel's design camber and toe stay within a few degrees: a spindle axis more than this
 # far from +Y (outboard, left side) points inboard or along the wrong axis, and every camber and
 # toe figure derived from it would have the wrong sign or meaning.
@@ -405,19 +405,21 @@ MAX_SPINDLE_TILT_DEG = 45.0
 # times 1000, it lands inside the box of the other points (grown by half its size each way).  A
 # point genuinely this close to the origin lands at the origin again, not inside the box.
 METRE_SLIP_MAX_MM = 5.0
-# Depth (mm) below the design contact point (the ground) within which a hardpoint is on the ground;
-# deeper, the wheel radius |G - K| is too small for the suspension (e.g. given in metres).
-GROUND_TOLERANCE_MM = 1e-6
+# Depth (mm) below the design contact point (the ground) within which a hardpoint is on the ground
+# (the importers round coordinates to 1e-9 mm); deeper, the wheel radius |G - K| is too small for
+# the suspension (e.g. given in metres).  These are plausibility bounds on the input, like the
+# sanity bounds above, not numerical tolerances: no solver result is compared against them.
+GROUND_ROUNDOFF_MM = 1e-6
 
 
 def check_point_sides(hardpoints: dict[str, np.ndarray], describe=lambda p: f"hardpoint '{p}'") -> None:
-    """Every left-side point is on the left of the centre plane (Y > -CENTRE_PLANE_TOLERANCE_MM);
+    """Every left-side point is on the left of the centre plane (Y > -CENTRE_PLANE_BAND_MM);
     a ModelError naming the point, or the whole file when every point is on the right (a
     right-side file).  ``describe(name)`` says where a point came from (an importer's source key)."""
-    right = [p for p, v in hardpoints.items() if v[1] < -CENTRE_PLANE_TOLERANCE_MM]
+    right = [p for p, v in hardpoints.items() if v[1] < -CENTRE_PLANE_BAND_MM]
     if not right:
         return
-    off_plane = [p for p, v in hardpoints.items() if abs(v[1]) > CENTRE_PLANE_TOLERANCE_MM]
+    off_plane = [p for p, v in hardpoints.items() if abs(v[1]) > CENTRE_PLANE_BAND_MM]
     if len(right) == len(off_plane):
         raise ModelError(f"every point is on the right of the centre plane (Y < 0, e.g. {describe(right[0])} at "
                          f"Y = {hardpoints[right[0]][1]:g} mm): these are the right side's points; the left side is "
@@ -427,7 +429,7 @@ def check_point_sides(hardpoints: dict[str, np.ndarray], describe=lambda p: f"ha
     raise ModelError(f"{describe(p)} lies at Y = {hardpoints[p][1]:g} mm, on the right of the centre plane Y = 0, "
                      f"while the other points are on the left: a point mirrored by mistake? (left-side points have "
                      f"Y > 0; a point on the centre plane, such as a rack centre, within "
-                     f"{CENTRE_PLANE_TOLERANCE_MM:g} mm of it)" + _also(right, p, describe))
+                     f"{CENTRE_PLANE_BAND_MM:g} mm of it)" + _also(right, p, describe))
 
 
 def _also(names: list[str], shown: str, describe) -> str:
@@ -472,7 +474,7 @@ def check_ground(hardpoints: dict[str, np.ndarray], wheel_centre: str, contact_p
     ground = float(hardpoints[contact_point][2])
     low = min(hardpoints, key=lambda p: hardpoints[p][2])
     depth = ground - float(hardpoints[low][2])
-    if depth > GROUND_TOLERANCE_MM:
+    if depth > GROUND_ROUNDOFF_MM:
         radius = float(np.linalg.norm(hardpoints[wheel_centre] - hardpoints[contact_point]))
         below_g = float(hardpoints[wheel_centre][2] - hardpoints[low][2])
         raise ModelError(f"{describe(low)} lies {depth:.6g} mm below the ground (the design contact point "

@@ -392,6 +392,10 @@ IMPORT_CASES = [
      r"wheel radius 0.467 mm \(--wheel-radius-mm\) is implausible for a wheel centre 1100 mm from the centre plane "
      r"\(half track / radius = 2355, expected 0.5-12\): given in m\? \(0.467 m = 467 mm\)"),
     (_one_row_curve, [], r"\"Spring\" \"Spring Curve Data\" has 1 row \[0.0, 0.0\]; a curve needs at least 2 rows"),
+    # "Minimum Length" above "Maximum Length": Chrono's bump and rebound stops would push at once
+    (lambda d: (d["Spring"].update({"Minimum Length": 0.4, "Maximum Length": 0.2}), d)[1], [],
+     r"elements 'spring_bump_stop' \(bump_stop, contact_length_mm 400\) and 'spring_rebound_stop' \(rebound_stop, "
+     r"contact_length_mm 200\) overlap on the line SPRING_C-SPRING_A"),
 ]
 
 

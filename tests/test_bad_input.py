@@ -472,3 +472,13 @@ def test_vehicle_placement_off_the_centre_plane_or_in_mm(capsys, tmp_path, locat
     code, _, err = _run(capsys, ["import", "chrono", str(CHRONO / "DoubleWishbone.json"), "--vehicle",
                                  str(tmp_path / "v.json"), "--out", str(tmp_path / "m")])
     assert code == 2 and re.search(message, err), err
+
+
+def test_a_device_or_a_folder_where_a_model_file_belongs(capsys, tmp_path):
+    code, _, err = _run(capsys, ["kinematics", "--model", os.devnull])
+    assert code == 2 and f"model file '{os.devnull}' is not a regular file (a device, pipe or socket)" in err
+    (tmp_path / "model.toml").mkdir()
+    code, _, err = _run(capsys, ["kinematics", "--model", str(tmp_path)])
+    assert code == 2 and f"model file '{tmp_path / 'model.toml'}' is a folder, expected the file model.toml" in err
+    code, _, err = _run(capsys, ["import", "chrono", os.devnull, "--out", str(tmp_path / "m")])
+    assert code == 2 and f"suspension file '{os.devnull}' is not a regular file" in err

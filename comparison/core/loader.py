@@ -74,6 +74,8 @@ def read_toml(path: str | Path, filename: str, kind: str) -> tuple[dict[str, Any
     file = path / filename if path.is_dir() else path
     if not path.exists():
         raise ModelError(f"{kind} file '{path}' does not exist (expected a folder holding {filename}, or the file)")
+    if file.is_dir():
+        raise ModelError(f"{kind} file '{file}' is a folder, expected the file {filename}")
     if file.exists() and not file.is_file():
         raise ModelError(f"{kind} file '{file}' is not a regular file (a device, pipe or socket), expected {filename}")
     if not file.is_file():

@@ -482,3 +482,20 @@ def test_a_device_or_a_folder_where_a_model_file_belongs(capsys, tmp_path):
     assert code == 2 and f"model file '{tmp_path / 'model.toml'}' is a folder, expected the file model.toml" in err
     code, _, err = _run(capsys, ["import", "chrono", os.devnull, "--out", str(tmp_path / "m")])
     assert code == 2 and f"suspension file '{os.devnull}' is not a regular file" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["check", "--junit", ""], "--junit is empty, expected a file name"),
+    (["kc", "--out", ""], "--out is empty, expected a folder"),
+    (["figure8", "--out", "", "--no-progress"], "--out is empty, expected a folder"),
+    ([*CALIBRATE, "--out", ""], "--out is empty, expected a folder"),
+    (["import", "chrono", str(REFERENCE.parents[1] / "tests" / "data" / "chrono" / "DoubleWishbone.json"), "--out", ""],
+     "--out is empty, expected a folder"),
+])
+def test_empty_output_path_is_refused_not_the_working_folder(capsys, tmp_path, monkeypatch, argv, message):
+    """An empty --out or --junit was skipped (check, kc) or taken as the working folder (calibrate
+    wrote model.toml there): refused, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _run(capsys, argv)
+    assert code == 2 and err == f"error: {message}\n" and out == ""
+    assert list(tmp_path.iterdir()) == []

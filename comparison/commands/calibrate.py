@@ -68,10 +68,9 @@ def run(args) -> int:
     lo, hi = args.bounds
     if not (lo <= 1.0 <= hi and lo < hi and math.isfinite(hi)):
         raise UsageError(f"--bounds {lo:g} {hi:g} must satisfy 0 < LO <= 1 <= HI, LO < HI (factors of the start values)")
-    out = Path(args.out)
+    out = check_output_dir(args.out, "--out")      # the raw argument: Path('') would be the working folder
     if out.resolve() == Path(args.model).resolve() or (out / "model.toml").exists():
         raise UsageError(f"--out '{out}' holds a model already; the fit is always written to a new folder")
-    check_output_dir(out, "--out")
     model = load_model(args.model)
     res = calibrate(model, params, start=start, bounds=tuple(args.bounds), name=out.name,
                     resolution_mm=args.resolution)

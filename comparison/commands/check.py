@@ -65,14 +65,14 @@ def run(args) -> int:
 
     solvers = parse_solvers(args.solvers)
     folders = parse_compare_models(args.compare_model, solvers)
-    if args.junit:
+    if args.junit is not None:
         check_output_file(args.junit, "--junit")
     model = load_model(args.model)
     models = {name: load_model(folder) for name, folder in folders.items()}
     check_same_mechanism(model, models)
     rep = run_check(model, solvers, models=models, tolerance_mm=args.tolerance_mm, load_mode=args.load_mode,
                     compare_models=folders, with_kc=not args.no_kc)
-    if args.junit:
+    if args.junit is not None:
         from pathlib import Path
 
         ensure_dir(Path(args.junit).parent)

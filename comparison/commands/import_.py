@@ -53,9 +53,9 @@ def run(args: argparse.Namespace) -> int:
     from comparison.core.io import check_output_dir
     from comparison.importers import write_import
 
+    check_output_dir(args.out, "--out")
     if Path(args.out).exists():        # before the work (write_import re-checks at the end)
         raise UsageError(f"--out '{args.out}' exists; an import is always written to a new folder")
-    check_output_dir(args.out, "--out")
     name = args.name or Path(args.out).name
     if args.format == "chrono":
         from comparison.importers.chrono import import_chrono

@@ -56,14 +56,14 @@ def run(args) -> int:
     lo, hi = model.travel_z_g_mm
     z = parse_values(args.z, "--z") if args.z else np.arange(lo, hi + 1e-9, 10.0)
     fz = parse_values(args.fz, "--fz") if args.fz else np.array([1000.0, 2620.0, 4000.0])
-    if args.out:       # the output places, before the work
+    if args.out is not None:       # the output places, before the work
         out = check_output_dir(args.out, "--out")
         pngs = [check_output_file(out / f"kc_{kind}_{model.name}.png", "the plot") for kind in ("heave", "forces")]
     vehicle = None if args.vehicle.lower() == "none" else load_vehicle(args.vehicle)
     rep = kc.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share)
     for name, why in rep["skipped"].items():
         print(f"note: {name} skipped: {why}", file=sys.stderr)
-    if args.out:
+    if args.out is not None:
         from comparison.plots import kc_forces_png, kc_heave_png
 
         heave_png, forces_png = pngs

@@ -63,6 +63,8 @@ def check_output_dir(folder: str | Path, what: str) -> Path:
     Tried for real, not asked of ``os.access``: as root ``os.access`` says yes to ``/proc`` or a
     read-only mount, where ``mkdir`` then fails.  The missing folders are created, a temporary file
     is made in the last one, and both are removed again: the check leaves nothing behind."""
+    if not str(folder).strip():          # Path('') would be the working folder
+        raise UsageError(f"{what} is empty, expected a folder")
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"{what} '{folder}' is a file, expected a folder")
@@ -101,6 +103,8 @@ def check_output_dir(folder: str | Path, what: str) -> Path:
 def check_output_file(path: str | Path, what: str) -> Path:
     """``path`` can be written as a file: not an existing folder, a file can be made in its folder
     (checked as :func:`check_output_dir` does: for real, leaving nothing behind)."""
+    if not str(path).strip():
+        raise UsageError(f"{what} is empty, expected a file name")
     path = Path(path)
     if path.is_dir():
         raise UsageError(f"{what} '{path}' is a folder, expected a file name")

@@ -499,3 +499,13 @@ def test_empty_output_path_is_refused_not_the_working_folder(capsys, tmp_path, m
     code, out, err = _run(capsys, argv)
     assert code == 2 and err == f"error: {message}\n" and out == ""
     assert list(tmp_path.iterdir()) == []
+
+
+def test_wheel_centre_on_the_centre_plane(capsys, tmp_path):
+    import json
+
+    doc = _chrono_doc()
+    doc["Spindle"]["COM"] = [doc["Spindle"]["COM"][0], 0.0, doc["Spindle"]["COM"][2]]
+    (tmp_path / "s.json").write_text(json.dumps(doc))
+    code, _, err = _run(capsys, ["import", "chrono", str(tmp_path / "s.json"), "--out", str(tmp_path / "m")])
+    assert code == 2 and "G (\"Spindle\".\"COM\" (the wheel centre)) lies on the centre plane (Y = 0)" in err, err

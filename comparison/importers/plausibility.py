@@ -63,6 +63,9 @@ def check_scale(centre_mm: np.ndarray, *, what: str, centre: str, unit: str, uni
     lo, hi = HALF_TRACK_MM
     if lo <= half <= hi:
         return
+    if half == 0.0:
+        raise ModelError(f"{what}: {centre} lies on the centre plane (Y = 0); the left wheel's centre is expected at "
+                         f"the half track, {lo / 1000.0:g}-{hi / 1000.0:g} m to the left")
     raw = half / unit_mm                           # the number written in the file
     likely = _likely_unit(raw, TYPICAL_HALF_TRACK_MM)
     raise ModelError(f"{what}: {centre} lies {half / 1000.0:.6g} m from the centre plane (the half track), expected "

@@ -292,6 +292,10 @@ MODEL_CASES = [
                                                   r"plane Y = 0, while the other points are on the left"),
     (_right_side, r"every point is on the right of the centre plane .*: these are the right side's points; .*negate "
                   r"every Y"),
+    # every point in metres
+    (lambda d: d.__setitem__("hardpoints", {k: [x / 1000.0 for x in v] for k, v in d["hardpoints"].items()}),
+     r"\[model\]: the wheel centre 'G' lies 0.0006625 m from the centre plane \(the half track\), expected 0.05-5 m: "
+     r"the file's lengths look written in m, not in mm as read"),
     # one point in metres among points in mm
     (_set_point("M2", [0.1281, 0.53121, 0.29902]), r"hardpoint 'M2' \[0.1281, 0.53121, 0.29902\] is within 5 mm of "
                                                    r"the origin .*written in metres\?"),

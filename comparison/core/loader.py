@@ -42,6 +42,7 @@ from .validate import (
     check_length_slips,
     check_metre_slips,
     check_point_sides,
+    check_scale,
     check_spindle_axis,
     check_stop_overlap,
     number_pair,
@@ -114,6 +115,9 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     hardpoints = {k: vec3(v, f"hardpoint '{k}'") for k, v in hp_raw.items()}
     check_metre_slips(hardpoints)
     check_point_sides(hardpoints)
+    centre = meta.get("wheel_centre")
+    if isinstance(centre, str) and centre in hardpoints:     # before the joints: a file in metres has none 1 mm apart
+        check_scale(hardpoints[centre], what="[model]", centre=f"the wheel centre '{centre}'")
     hardpoints_right = _hardpoints_right(data, hardpoints)
 
     # bodies

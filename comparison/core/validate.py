@@ -560,3 +560,34 @@ def check_length_slips(elements, hardpoints: dict[str, np.ndarray]) -> None:
         if value < METRE_SLIP_MAX_MM and design / 5.0 <= 1000.0 * value <= 5.0 * design:
             raise ModelError(f"element '{e.name}' '{key}' is {value:g} mm while its line {a}-{b} is {design:.6g} mm "
                              f"long at design: written in metres? ({1000.0 * value:g} mm); every length is in mm")
+
+
+# The half track (mm) of any road vehicle a suspension describes: from a 1:10 model car's ~100 mm to
+# a mining truck's ~3500 mm, with margin.  Outside it the file's lengths are in another unit.
+HALF_TRACK_MM = (50.0, 5000.0)
+# Units a length may have been written in by mistake (mm per unit), to name the likely one.
+UNITS_MM = {"mm": 1.0, "cm": 10.0, "inch": 25.4, "foot": 304.8, "m": 1000.0}
+TYPICAL_HALF_TRACK_MM = 800.0
+
+
+def likely_unit(value_mm: float, target_mm: float) -> str:
+    """The unit in UNITS_MM that brings ``value_mm`` (read as mm) nearest ``target_mm`` (log scale)."""
+    return min(UNITS_MM, key=lambda u: abs(math.log(value_mm * UNITS_MM[u] / target_mm)))
+
+
+def check_scale(centre_mm: np.ndarray, *, what: str, centre: str, unit: str = "mm", unit_mm: float = 1.0) -> None:
+    """The half track |Y of the wheel centre| lies within HALF_TRACK_MM; otherwise the file's
+    values are in another unit than the one they were read in (named, with the likely one)."""
+    half = abs(float(centre_mm[1]))
+    lo, hi = HALF_TRACK_MM
+    if lo <= half <= hi:
+        return
+    if half == 0.0:
+        raise ModelError(f"{what}: {centre} lies on the centre plane (Y = 0); the left wheel's centre is expected at "
+                         f"the half track, {lo / 1000.0:g}-{hi / 1000.0:g} m to the left")
+    raw = half / unit_mm                           # the number written in the file
+    likely = likely_unit(raw, TYPICAL_HALF_TRACK_MM)
+    raise ModelError(f"{what}: {centre} lies {half / 1000.0:.6g} m from the centre plane (the half track), expected "
+                     f"{lo / 1000.0:g}-{hi / 1000.0:g} m: the file's lengths look written in {likely}, not in {unit} "
+                     f"as read ({raw:.6g} {likely} = {raw * UNITS_MM[likely] / 1000.0:.6g} m); correct the unit or "
+                     "convert the values")

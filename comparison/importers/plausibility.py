@@ -20,17 +20,18 @@ from collections.abc import Callable
 import numpy as np
 
 from comparison.core.errors import ModelError
-from comparison.core.validate import check_ground, check_metre_slips, check_point_sides
+from comparison.core.validate import (
+    UNITS_MM,
+    check_ground,
+    check_metre_slips,
+    check_point_sides,
+    check_scale,
+    likely_unit,
+)
 
-# The half track (mm) of any road vehicle a suspension template describes: from a 1:10 model car's
-# ~100 mm to a mining truck's ~3500 mm, with margin.  Outside it the file's length unit is wrong.
-HALF_TRACK_MM = (50.0, 5000.0)
 # Half track / wheel radius: 2.3-2.6 for the project's cars and the HMMWV, ~1.1 for a tractor's
 # rear axle, ~4 for a kart.  Outside these bounds the radius is in the wrong unit.
 HALF_TRACK_PER_RADIUS = (0.5, 12.0)
-# Units a length may have been written in by mistake (mm per unit), to name the likely one.
-UNITS_MM = {"mm": 1.0, "cm": 10.0, "inch": 25.4, "foot": 304.8, "m": 1000.0}
-TYPICAL_HALF_TRACK_MM = 800.0
 TYPICAL_HALF_TRACK_PER_RADIUS = 2.5
 # A suspension's points lie within a few hundred mm of its wheel centre (the chassis points farthest,
 # ~1 m): a point this many times the median distance away was written in a smaller unit than the
@@ -51,29 +52,6 @@ def check_import(points_mm: dict[str, np.ndarray], *, what: str, describe: Calla
     check_ground(points_mm, wheel_centre, contact_point, describe, radius_from)
 
 
-def _likely_unit(value_mm: float, target_mm: float) -> str:
-    """The unit in UNITS_MM that brings ``value_mm`` (read as mm) nearest ``target_mm`` (log scale)."""
-    return min(UNITS_MM, key=lambda u: abs(math.log(value_mm * UNITS_MM[u] / target_mm)))
-
-
-def check_scale(centre_mm: np.ndarray, *, what: str, centre: str, unit: str, unit_mm: float) -> None:
-    """The half track |Y of the wheel centre| lies within HALF_TRACK_MM; otherwise the file's
-    values are in another unit than the one they were read in (named, with the likely one)."""
-    half = abs(float(centre_mm[1]))
-    lo, hi = HALF_TRACK_MM
-    if lo <= half <= hi:
-        return
-    if half == 0.0:
-        raise ModelError(f"{what}: {centre} lies on the centre plane (Y = 0); the left wheel's centre is expected at "
-                         f"the half track, {lo / 1000.0:g}-{hi / 1000.0:g} m to the left")
-    raw = half / unit_mm                           # the number written in the file
-    likely = _likely_unit(raw, TYPICAL_HALF_TRACK_MM)
-    raise ModelError(f"{what}: {centre} lies {half / 1000.0:.6g} m from the centre plane (the half track), expected "
-                     f"{lo / 1000.0:g}-{hi / 1000.0:g} m: the file's lengths look written in {likely}, not in {unit} "
-                     f"as read ({raw:.6g} {likely} = {raw * UNITS_MM[likely] / 1000.0:.6g} m); correct the unit or convert the "
-                     "values")
-
-
 def check_radius(centre_mm: np.ndarray, radius_mm: float, *, what: str, radius_from: str) -> None:
     """The wheel radius is plausible for the half track (HALF_TRACK_PER_RADIUS)."""
     half = abs(float(centre_mm[1]))
@@ -81,7 +59,7 @@ def check_radius(centre_mm: np.ndarray, radius_mm: float, *, what: str, radius_f
     lo, hi = HALF_TRACK_PER_RADIUS
     if lo <= ratio <= hi:
         return
-    likely = _likely_unit(radius_mm, half / TYPICAL_HALF_TRACK_PER_RADIUS)
+    likely = likely_unit(radius_mm, half / TYPICAL_HALF_TRACK_PER_RADIUS)
     if ratio > hi:
         hint = f"given in {likely}? ({radius_mm:g} {likely} = {radius_mm * UNITS_MM[likely]:g} mm)"
     else:

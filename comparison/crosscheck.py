@@ -20,7 +20,7 @@ import numpy as np
 
 from .core.errors import TravelRangeError
 from .core.model import SuspensionModel
-from .core.model_diff import model_differences
+from .core.model_diff import check_same_mechanism, model_differences
 from .core.result import EquilibriumResult
 from .solvers import make_solver
 
@@ -340,6 +340,7 @@ def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS,
     3. the element whose virtual work differs most, and the one whose force differs most.
     """
     reference = reference or solvers[0]
+    check_same_mechanism(model, {n: m for n, m in (models or {}).items() if n in solvers})
     built = {n: make_solver(n, (models or {}).get(n, model), load_mode=load_mode) for n in solvers}
     own = {n: s.solve(left, right) for n, s in built.items()}
     z_ref = own[reference].z

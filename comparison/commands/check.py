@@ -65,18 +65,20 @@ def run(args) -> int:
     from comparison.cli import print_json
     from comparison.core.io import check_output_file, ensure_dir, write_text_atomic
     from comparison.core.loader import load_model
+    from comparison.core.model_diff import check_same_mechanism
 
     solvers = parse_solvers(args.solvers)
     folders = parse_compare_models(args.compare_model, solvers)
-    if args.junit:
+    if args.junit is not None:
         check_output_file(args.junit, "--junit")
     if args.html:
         check_output_file(args.html, "--html")
     model = carrier_mode_model(load_model(args.model), args.load_mode)
     models = {name: load_model(folder) for name, folder in folders.items()}
+    check_same_mechanism(model, models)
     rep = run_check(model, solvers, models=models, tolerance_mm=args.tolerance_mm, load_mode=args.load_mode,
                     compare_models=folders, with_kc=not args.no_kc)
-    if args.junit:
+    if args.junit is not None:
         from pathlib import Path
 
         ensure_dir(Path(args.junit).parent)

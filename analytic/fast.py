@@ -12,9 +12,9 @@ points to round-off level: :class:`SideTable` evaluates the paper's position ana
 (section 4, eq. 19-39) at ``degree + 1`` Chebyshev nodes over the range where the mechanism
 assembles (not only the travel: the loading path may leave the travel), fits the series, and
 *checks* it against the position analysis half-way between every pair of nodes, doubling the
-degree until the largest error is below ``TABLE_TOL``.  The reduced speeds are interpolated
-from the exact eq. (39) values, not differentiated from the positions; only Newton's Jacobian
-uses derivatives of the series (the reduced stiffness, exact for the tabulated functions).
+degree until the largest error is below ``TABLE_TOL`` (comparison/core/chebyshev.adaptive_fit).
+The reduced speeds are interpolated from the exact eq. (39) values, not differentiated from
+the positions; only Newton's Jacobian uses derivatives of the series (the reduced stiffness, exact for the tabulated functions).
 
 What it buys: an evaluation of (F1, F2) and their Jacobian costs one basis evaluation and one
 matrix product per side instead of two Newton-Kantorovich position analyses, and numpy runs it
@@ -24,25 +24,18 @@ analytic/virtual_work.py, the same function as the exact path's.
 
 from __future__ import annotations
 
-import functools
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.polynomial import chebyshev as C
 
+from comparison.core.chebyshev import ChebyshevFit, adaptive_fit
 from comparison.core.errors import ModelError, TravelRangeError
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL as TABLE_TOL  # derivation there
 
-# The first degree tried (then doubled until the check passes).  The columns are analytic in Z_G:
-# their Chebyshev coefficients fall to the round-off of the position analysis (~5e-13) by degree
-# ~24 on the models in assets/ (fivelink_rear: ~32), so 24 passes the check there with a smaller
-# error than 48 (3e-12 against 1.2e-11 on the reference model: a higher degree only interpolates
-# more of that round-off), at half the cost of every evaluation and of the set-up.
-START_DEGREE = 24
-MAX_DEGREE = 384
+# The table's degrees (first tried, doubled up to the last): comparison/core/chebyshev.py.
 EDGE_MARGIN_MM = 1.0
 # The tables reach this many travel widths (at most EXTENSION_MAX_MM) beyond the travel, where the
 # assembly range allows (the loading path rarely goes farther; the exact analysis serves it there).
@@ -66,94 +59,19 @@ def batch_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-@functools.lru_cache(maxsize=8)
-def _nodes(degree: int) -> np.ndarray:
-    """The degree + 1 Chebyshev points of the first kind, increasing (read-only, shared)."""
-    x = np.sort(C.chebpts1(degree + 1))
-    x.flags.writeable = False
-    return x
-
-
-@functools.lru_cache(maxsize=8)
-def _interpolation(degree: int) -> np.ndarray:
-    """The matrix taking values at :func:`_nodes` to Chebyshev coefficients: interpolation at
-    degree + 1 points of the first kind (what chebfit's least squares gives there, by the discrete
-    orthogonality of T_k at those points: c_k = (2 - [k = 0]) / n sum_j T_k(x_j) f_j)."""
-    x = _nodes(degree)
-    n = degree + 1
-    m = np.cos(np.outer(np.arange(n), np.arccos(x))) * (2.0 / n)
-    m[0] *= 0.5
-    m.flags.writeable = False
-    return m
-
-
-class SideTable:
-    """Chebyshev series of one side's columns (analytic/virtual_work.Columns) over [lo, hi]."""
+class SideTable(ChebyshevFit):
+    """Chebyshev series of one side's columns (analytic/virtual_work.Columns) over [lo, hi]: the
+    checked fit of comparison/core/chebyshev.adaptive_fit on the position analysis."""
 
     def __init__(self, kin, cols, contact_point: str, lo: float, hi: float, *, tol: float = TABLE_TOL):
-        self.lo, self.hi = float(lo), float(hi)
-        self.cols = cols
-        self.ncols = cols.ncols
-        self._kin, self._contact = kin, contact_point
-        degree = START_DEGREE
-        while True:
-            coef = self._fit(degree)
-            err = self._check(coef, degree)
-            if err <= tol:
-                break
-            if degree >= MAX_DEGREE:
-                raise ModelError(f"{kin.side} side: the kinematic table over [{lo:.3f}, {hi:.3f}] mm does not reach "
-                                 f"{tol:g} (error {err:.3g}) with degree {degree}")
-            degree *= 2
-        self.degree, self.max_error = degree, err
-        self.coef = coef
-        self.dcoef = C.chebder(coef, m=1, scl=2.0 / (self.hi - self.lo), axis=0)
-        self._k = np.arange(degree + 1)
-        self._kin = None    # the table is self-contained once built
+        def rows(zs: np.ndarray) -> np.ndarray:
+            if hasattr(kin, "rows"):     # the position-analysis kernel (analytic/kernels/side.py)
+                return kin.rows(zs)[0]
+            return np.array([cols.row(kin.solve(float(z), check_travel=False), contact_point) for z in zs])
 
-    def _row(self, z: float) -> np.ndarray:
-        return self.cols.row(self._kin.solve(float(z), check_travel=False), self._contact)
-
-    def _x(self, z):
-        return (2.0 * np.asarray(z, dtype=float) - (self.lo + self.hi)) / (self.hi - self.lo)
-
-    def _z(self, x):
-        return 0.5 * (self.lo + self.hi) + 0.5 * (self.hi - self.lo) * x
-
-    def _rows(self, zs: np.ndarray) -> np.ndarray:
-        if hasattr(self._kin, "rows"):     # the position-analysis kernel (analytic/kernels/side.py)
-            return self._kin.rows(zs)[0]
-        return np.array([self._row(z) for z in zs])
-
-    def _fit(self, degree: int) -> np.ndarray:
-        x = _nodes(degree)
-        values = self._rows(self._z(x))      # continuation along the nodes
-        return _interpolation(degree) @ values
-
-    def _check(self, coef: np.ndarray, degree: int) -> float:
-        x = _nodes(degree)
-        mid = 0.5 * (x[1:] + x[:-1])
-        exact = self._rows(self._z(mid))
-        # the series at the midpoints as one matrix product (chebval's Clenshaw loop is Python)
-        series = np.cos(np.outer(np.arccos(mid), np.arange(degree + 1))) @ coef
-        return float(np.max(np.abs(series - exact)))
-
-    def covers(self, z: float) -> bool:
-        return self.lo <= z <= self.hi
-
-    def _basis(self, z: np.ndarray) -> np.ndarray:
-        """T_k(x) = cos(k arccos x), k = 0..degree, for every z: one matrix product then replaces
-        the Clenshaw recurrence (a Python loop over the degree in numpy's chebval)."""
-        x = np.clip(self._x(z), -1.0, 1.0)
-        return np.cos(np.outer(np.arccos(x), self._k))
-
-    def values(self, z: np.ndarray) -> np.ndarray:
-        """(len(z), ncols) table values."""
-        return self._basis(np.atleast_1d(z)) @ self.coef
-
-    def values_and_derivatives(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        basis = self._basis(np.atleast_1d(z))
-        return basis @ self.coef, basis[:, :-1] @ self.dcoef
+        fit = adaptive_fit(rows, lo, hi, tol, what=f"{kin.side} side: the kinematic table")
+        super().__init__(fit.lo, fit.hi, fit.coef, fit.max_error, fit.column_errors)
+        self.cols = cols     # the table is self-contained once built: no reference to kin kept
 
 
 def extension_ranges(kin, travel: tuple[float, float]) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:

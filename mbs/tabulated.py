@@ -3,10 +3,13 @@
 Each side of the half-car has one degree of freedom, so every kinematic quantity an engine's
 reduced problem needs (element lengths and their rates, joint angles and their rates, the rate
 of the load point) is a smooth function of that side's wheel-centre height Z_G alone; the kinks
-are all in the element laws, which each engine applies afterwards with its own law code.  This
-module only fits and checks such functions (node placement, Chebyshev fit, the error check
-half-way between the nodes, degree doubling); what is tabulated, and the physics built on it, is
-each engine's own (mbs/pinocchio_tabulated.py, mbs/mujoco_tabulated.py).  Numerics, like scipy:
+are all in the element laws, which each engine applies afterwards with its own law code.  The
+fit and its check (node placement, Chebyshev fit, the error check half-way between the nodes,
+degree doubling) are comparison/core/chebyshev.py, the same as the analytic fast path's; this
+module gives them the engines' form (:class:`ChebyshevTable` of a per-z function,
+:class:`ChebyshevSeries` at one z in plain floats), caches tables by geometry, and combines an
+engine's tabulated parts under the load.  What is tabulated, and the physics built on it, is each
+engine's own (mbs/pinocchio_tabulated.py, mbs/mujoco_tabulated.py).  Numerics, like scipy:
 nothing here knows an engine.
 
 Units: the caller's (mm for Z_G; the columns in their own units).
@@ -21,83 +24,41 @@ from collections.abc import Callable
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from comparison.core.errors import ConvergenceError, ModelError
+from comparison.core.chebyshev import MAX_DEGREE, START_DEGREE, ChebyshevFit, adaptive_fit
+from comparison.core.errors import ConvergenceError
 from comparison.core.loading_path import PathResult, Reduced, loading_path, local_newton
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState
 
-START_DEGREE = 48
-MAX_DEGREE = 192
 
-
-class ChebyshevTable:
-    """Chebyshev series of f: [lo, hi] -> R^n (one row per z), fitted at ``degree + 1`` Chebyshev
-    points of the first kind and checked against f half-way between every pair of nodes; the
-    degree doubles until the largest error is <= ``tol`` (in the columns' own units).  ModelError
-    where ``max_degree`` does not reach it.  f is called at increasing z (a continuation: each call may
-    start from the previous one)."""
+class ChebyshevTable(ChebyshevFit):
+    """Chebyshev series of f: [lo, hi] -> R^n (one row per z): comparison/core/chebyshev.adaptive_fit
+    (fitted at Chebyshev points of the first kind, checked half-way between every pair of nodes,
+    the degree doubled until the largest error is <= ``tol`` in the columns' own units; ModelError
+    where ``max_degree`` does not reach it).  f is called at increasing z (a continuation: each
+    call may start from the previous one)."""
 
     def __init__(self, f: Callable[[float], np.ndarray], lo: float, hi: float, tol: float,
                  start_degree: int = START_DEGREE, max_degree: int = MAX_DEGREE):
-        if not hi > lo:
-            raise ValueError(f"table range [{lo}, {hi}] mm is empty")
-        self.lo, self.hi, self.tol = float(lo), float(hi), float(tol)
-        degree = int(start_degree)
-        while True:
-            x = np.sort(C.chebpts1(degree + 1))
-            mid = 0.5 * (x[1:] + x[:-1])
-            nodes = np.array([f(z) for z in self._z(x)])
-            coef = _interpolate(x, nodes)
-            exact = np.array([f(z) for z in self._z(mid)])
-            err_cols = np.max(np.abs(C.chebval(mid, coef).T - exact), axis=0)
-            err = float(np.max(err_cols))
-            if err <= tol:
-                break
-            if degree >= max_degree:
-                raise ModelError(f"the kinematic table over [{lo:.3f}, {hi:.3f}] mm does not reach {tol:g} "
-                                 f"(error {err:.3g} in column {int(np.argmax(err_cols))}) with degree {degree}")
-            degree *= 2
-        self.degree, self.max_error, self.coef = degree, err, coef
-        self.ncols = coef.shape[1]
-        self._k = np.arange(degree + 1, dtype=float)
+        fit = adaptive_fit(lambda zs: np.array([f(z) for z in zs]), lo, hi, tol, start_degree=start_degree,
+                           max_degree=max_degree, what="the kinematic table")
+        super().__init__(fit.lo, fit.hi, fit.coef, fit.max_error, fit.column_errors)
+        self.tol = float(tol)
+        self._k = np.arange(self.degree + 1, dtype=float)
+        # the map onto [-1, 1] as x = a z + b, the form the compiled kernels take
+        # (mbs/tabulated_kernels.py); ChebyshevSeries.both maps as ChebyshevFit.unit
         self._a = 2.0 / (self.hi - self.lo)
         self._b = -(self.lo + self.hi) / (self.hi - self.lo)
-
-    def _z(self, x):
-        return 0.5 * (self.lo + self.hi) + 0.5 * (self.hi - self.lo) * np.asarray(x)
-
-    def covers(self, z: float) -> bool:
-        return self.lo <= z <= self.hi
 
     def series(self, cols) -> ChebyshevSeries:
         """The columns ``cols`` (indices) as one series with its derivative d/dz."""
         return ChebyshevSeries(self, np.ascontiguousarray(self.coef[:, cols]))
 
 
-def _interpolate(x: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Chebyshev coefficients of the interpolant through ``values`` at the n Chebyshev points of
-    the first kind ``x``: by their discrete orthogonality, c_k = (2/n) sum_j f_j T_k(x_j), c_0
-    halved (one matrix product; the same as numpy's chebfit of degree n - 1, without its least
-    squares)."""
-    n = len(x)
-    # x_j = cos(theta_j), theta_j = pi (n - j - 1/2) / n for the increasing points: T_k(x_j) =
-    # cos(k theta_j) from the exact angles (arccos of the rounded x_j would lose digits)
-    theta = np.pi * (n - np.arange(n) - 0.5) / n
-    if not np.allclose(np.cos(theta), x, rtol=0.0, atol=1e-14):
-        raise ValueError("the nodes are not the increasing Chebyshev points of the first kind")
-    basis = np.cos(np.outer(theta, np.arange(n)))   # T_k(x_j)
-    def transform(v):
-        c = (2.0 / n) * (basis.T @ v)
-        c[0] *= 0.5
-        return c
-
-    coef = transform(values)
-    return coef + transform(values - basis @ coef)   # one refinement step: round-off of the sums
-
-
 class ChebyshevSeries:
     """Some columns of a :class:`ChebyshevTable`: values and derivatives d/dz at one z, from one
-    basis evaluation (T_k(x) = cos(k arccos x)) and one matrix product."""
+    basis evaluation (T_k(x) = cos(k arccos x)) and one matrix product, in plain floats (numpy's
+    per-call overhead exceeds the arithmetic at one z)."""
 
     def __init__(self, table: ChebyshevTable, coef: np.ndarray):
         self.table = table
@@ -105,7 +66,8 @@ class ChebyshevSeries:
         dcoef = C.chebder(coef, m=1, scl=table._a, axis=0)
         # [values | derivatives] in one product: the derivative series padded to the degree
         self._both = np.hstack([coef, np.vstack([dcoef, np.zeros((1, self.n))])])
-        self._k, self._a, self._b = table._k, table._a, table._b
+        self._k, self._a, self._b = table._k, table._a, table._b     # _a, _b: the kernels' map
+        self._sum, self._width = table.lo + table.hi, table.hi - table.lo
 
     def at(self, z: float) -> tuple[np.ndarray, np.ndarray]:
         """(values, d values / dz) at z (within the table's range)."""
@@ -114,7 +76,7 @@ class ChebyshevSeries:
 
     def both(self, z: float) -> np.ndarray:
         """[values, d values / dz] at z (within the table's range), one array."""
-        x = min(1.0, max(-1.0, self._a * z + self._b))
+        x = min(1.0, max(-1.0, (2.0 * z - self._sum) / self._width))     # ChebyshevFit.unit
         return np.cos(self._k * math.acos(x)) @ self._both
 
 

@@ -67,6 +67,11 @@ def test_spec_errors_name_the_item(model):
         spec_from_dict({**base, "parameters": [{"hardpoints": ["K"], "distribution": "normal", "sigma": 1.0}]}, model)
     with pytest.raises(ModelError, match="'sigma'"):
         spec_from_dict({**base, "parameters": [{"hardpoints": ["M1"], "axes": "z", "distribution": "normal"}]}, model)
+    normal = {"hardpoints": ["M1"], "axes": "z", "distribution": "normal"}
+    for key, value, expected in (("sigma", 0.0, "expected > 0"), ("sigma", float("nan"), "expected a finite number"),
+                                 ("mean", "1", "expected a finite number"), ("mean", True, "expected a finite number")):
+        with pytest.raises(ModelError, match=rf"\[\[parameters\]\] 0 '{key}' is .*, {expected}"):
+            spec_from_dict({**base, "parameters": [{"sigma": 1.0, **normal, key: value}]}, model)
     with pytest.raises(ModelError, match="factorial design needs levels"):
         spec_from_dict({**base, "study": {"design": "factorial"}}, model)
     with pytest.raises(ModelError, match="no parameter 'stiffness'"):

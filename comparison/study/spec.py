@@ -54,7 +54,7 @@ from typing import Any
 
 from comparison.core.errors import ModelError
 from comparison.core.model import SuspensionModel
-from comparison.core.validate import check_keys
+from comparison.core.validate import check_keys, read_number
 from comparison.core.variants import AXES, hardpoint_parameters, nominal_value, parse_parameter
 
 DESIGNS = ("monte-carlo", "lhs", "sobol", "factorial")
@@ -142,17 +142,6 @@ def _jsonable(x):
     return x
 
 
-def _number(table: dict, key: str, what: str, *, positive: bool = False) -> float:
-    if key not in table:
-        raise ModelError(f"{what} is missing '{key}'")
-    v = table[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ModelError(f"{what} '{key}' = {v!r} is not a finite number")
-    if positive and v <= 0:
-        raise ModelError(f"{what} '{key}' = {v!r} must be > 0")
-    return float(v)
-
-
 def _distribution(t: dict, what: str, name: str, kind: str, nominal: float) -> Parameter:
     offset = kind in ("hp", "load")
     if "levels" in t:
@@ -166,14 +155,14 @@ def _distribution(t: dict, what: str, name: str, kind: str, nominal: float) -> P
     if dist not in ("normal", "uniform"):
         raise ModelError(f"{what}: distribution {dist!r} is not one of {DISTRIBUTIONS} (or give 'levels')")
     if dist == "normal":
-        sigma = _number(t, "sigma", what, positive=True)
-        mean = float(t.get("mean", 0.0))
+        sigma = read_number(t, "sigma", what, positive=True)
+        mean = read_number(t, "mean", what, default=0.0)
         return Parameter(name, kind, nominal, "normal", sigma=sigma, mean=mean)
     if "half_width" in t:
-        hw = _number(t, "half_width", what, positive=True)
+        hw = read_number(t, "half_width", what, positive=True)
         low, high = (-hw, hw) if offset else (nominal - hw, nominal + hw)
     else:
-        low, high = _number(t, "low", what), _number(t, "high", what)
+        low, high = read_number(t, "low", what), read_number(t, "high", what)
         if not low < high:
             raise ModelError(f"{what}: uniform band low {low} must be below high {high}")
     return Parameter(name, kind, nominal, "uniform", low=low, high=high)

@@ -1,5 +1,8 @@
 """Elastic elements of the suspension, as the paper models them (section 3, eq. 42).
 
+Mirrored by: analytic/kernels/_equilibrium.law (every knot law of law_knots, packed by
+analytic/kernels/halfcar.pack_work).
+
 Each law maps a deformation to a force (or torque) and an energy; signs follow
 ``comparison/result.py``.  Stops and, optionally, the coil spring use the three-step
 linearised characteristic of eq. (42):

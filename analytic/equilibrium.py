@@ -1,5 +1,8 @@
 r"""Static equilibrium of the transverse half-car by the principle of virtual work (section 3).
 
+Mirrored by: analytic/kernels/_finish.finish (the exact finish: local_newton on
+reduced_callback(q="exact", k="table")).
+
 Problem
 -------
 Find the wheel-centre heights (Z_Gs, Z_Gd) at which the virtual work of the wheel loads and of
@@ -131,8 +134,9 @@ def _force(force, side: str) -> np.ndarray:
 
 
 def _quick_newton(cb, z: np.ndarray, max_iter: int = 30) -> np.ndarray | None:
-    """Newton with backtracking on |Q| from z at the full load (the scan's many starts: a start
-    that does not converge is dropped quickly); None when it does not reach RESIDUAL_N."""
+    """Newton with backtracking on |Q| (the rule's line search, at most 12 halvings) from z at the
+    full load (the scan's many starts: a start that does not converge is dropped quickly); None
+    when it does not reach RESIDUAL_N."""
     try:
         st = cb(np.asarray(z, float), 1.0)
         for _ in range(max_iter):
@@ -141,15 +145,9 @@ def _quick_newton(cb, z: np.ndarray, max_iter: int = 30) -> np.ndarray | None:
             dz = np.linalg.solve(st.k_n_per_mm, st.q_n)
             if not np.all(np.isfinite(dz)) or np.max(np.abs(dz)) > 50.0:
                 return None
-            merit, t = float(np.linalg.norm(st.q_n)), 1.0
-            for _ in range(12):
-                trial = cb(st.z_mm + t * dz, 1.0)
-                if np.linalg.norm(trial.q_n) < (1 - 1e-4 * t) * merit:
-                    break
-                t *= 0.5
-            else:
+            st = lp.backtrack(cb, st, dz, 1.0, 12)
+            if st is None:
                 return None
-            st = trial
     except (AssemblyError, TravelRangeError, np.linalg.LinAlgError):
         return None
     return None

@@ -1,6 +1,10 @@
 r"""The fast path of the analytic solver: the paper's position analysis tabulated once, then
 Newton on eq. (13) over any number of load cases at once.
 
+Mirrored by: analytic/kernels/_equilibrium.py (SideTable.values_and_derivatives -> columns;
+FastAnalytic.residual_jacobian, solve_batch -> residual_many, batch; packed by
+analytic/kernels/halfcar.KernelTables).
+
 Why it is exact enough
 ----------------------
 Each side of the half-car has one degree of freedom, so every kinematic quantity the virtual
@@ -239,7 +243,9 @@ class FastAnalytic:
             step = np.ones(len(idx))
             z_new, F_new = zi.copy(), Fi.copy()
             todo = np.ones(len(idx), dtype=bool)
-            for _ in range(40):        # backtracking on |F|: the kinks of eq. (42)
+            # backtracking on |F| (the kinks of eq. 42): loading_path.backtrack's rule, written
+            # over arrays of cases (each its own step t, clipped to the tables), so not that function
+            for _ in range(40):
                 k = np.flatnonzero(todo)
                 zt = np.clip(zi[k] + step[k, None] * dz[k], self.lo, self.hi)
                 Ft, _ = self.residual_jacobian(zt, fl[idx[k]], fr[idx[k]], want_jac=False)

@@ -1,5 +1,8 @@
 r"""Position analysis of a wheel guidance mechanism, the paper's way (Alexandru 2022, section 4).
 
+Mirrored by: analytic/kernels/_position.py (SideKinematics.solve, _state, _assembly_range ->
+solve_anchored, state, assembly_march; packed by analytic/kernels/side.KernelSide).
+
 Problem
 -------
 The wheel carrier is located by three characteristic points (Figure 4): the wheel centre G,

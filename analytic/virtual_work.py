@@ -1,6 +1,9 @@
 r"""Eq. (13), written once: the virtual-work residuals (F1, F2) and their Jacobian dF/dZ over
 arrays of positions.
 
+Mirrored by: analytic/kernels/_equilibrium.py (VirtualWork.side, bar, residual_jacobian ->
+side_terms, bar_terms, from_columns and residual_many).
+
 Each side has one degree of freedom, so everything eq. (13) needs from the position analysis is
 one row of *columns* per side and per Z_G (:class:`Columns`): the contact point K and its reduced
 speed, every line element's length L_e and dL_e/dZ_G, every arm's and lever's rotation about its

@@ -1,5 +1,8 @@
 """MuJoCo evaluations of the half-car: constraint rows, generalised forces, element states.
 
+Mirrored by: mbs/mujoco_kernels.py (MujocoEngine.tendon_springs, balance, _load_qfrc_reference ->
+tendon_laws, balance_algebra, geometric_load_qfrc).
+
 Everything physical here is MuJoCo's own: the closures are the rows MuJoCo writes after
 ``mj_fwdPosition`` (``efc_J``, ``efc_pos``: connect / tendon / weld equalities), the element
 forces are its passive forces (tendon springs with dead bands, hinge stiffness, the bar's fixed

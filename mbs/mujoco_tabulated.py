@@ -1,5 +1,7 @@
 """The MuJoCo solver's tabulated route: its own kinematics per side as Chebyshev series of Z_G.
 
+Mirrored by: mbs/mujoco_kernels.py (MujocoTables._parts_reference, qpos_at -> parts, fill_qpos).
+
 Every force element of the MJCF is a MuJoCo passive force on one scalar coordinate: a tendon
 spring on a tendon length (spatial tendons: springs and the stops' dead-band springs; the bar's
 fixed tendon over the two lever hinges) or a joint stiffness on a hinge angle (bushings).  Each side

@@ -1,5 +1,8 @@
 """Element laws and the generalised forces of the Pinocchio half-car (its own evaluation).
 
+Mirrored by: mbs/pinocchio_kernels.py (line_law, Forces.body_wrenches -> _law and line_laws,
+body_wrenches).
+
 The elastic elements (springs, stops: line elements between two hardpoints; bushings and the
 anti-roll bar: torsional elements on revolute joint angles) and the wheel loads become
 generalised forces of the tree of :mod:`mbs.pinocchio_tree` through Pinocchio's joint and frame

@@ -1,5 +1,7 @@
 """The Pinocchio solver's tabulated route: its own kinematics per side as Chebyshev series of Z_G.
 
+Mirrored by: mbs/pinocchio_kernels.tabulated_parts (PinocchioTables._parts_reference).
+
 Each side has one degree of freedom, so everything the reduced problem Q = T^T Q_gen needs is a
 smooth function of that side's Z_G: for every line element its length L and rate dL/dZ_G
 (Pinocchio's frame positions and Jacobians along the free motion T), for every torsional slot of

@@ -1,5 +1,7 @@
 """Numerics of the engines' tabulated routes: Chebyshev series of one-degree-of-freedom kinematics.
 
+Mirrored by: mbs/tabulated_kernels.series_columns (ChebyshevSeries.both).
+
 Each side of the half-car has one degree of freedom, so every kinematic quantity an engine's
 reduced problem needs (element lengths and their rates, joint angles and their rates, the rate
 of the load point) is a smooth function of that side's wheel-centre height Z_G alone; the kinks

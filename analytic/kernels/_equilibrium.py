@@ -31,6 +31,7 @@ from numba import njit
 import comparison.core.loading_path as _rule
 from comparison.core.jit_cache import refresh
 from comparison.core.loading_path import (
+    CORRECTOR_HALVINGS,
     FLOW_STEP_CONVEX_MM,
     FLOW_STEP_MM,
     FOLD_EIGENVALUE_RATIO,  # noqa: F401 (documented: a fold is left to the reference)
@@ -42,6 +43,7 @@ from comparison.core.loading_path import (
     NEWTON_HANDOVER_MM,
     PATH_RESIDUAL_N,
     PATH_STEP_TOL_MM,
+    POLISH_HALVINGS,
     PREDICTOR_SLACK_MM,
     REFUSED_STEP,
     STEP_GROW,
@@ -280,7 +282,7 @@ def _corrector(zp, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, z, q, 
         t = 1.0
         merit = math.hypot(q[0], q[1])
         ok = False
-        for _ in range(8):
+        for _ in range(CORRECTOR_HALVINGS):        # loading_path.backtrack, inline
             zt[0], zt[1] = z[0] + t * dz[0], z[1] + t * dz[1]
             if _state(zt, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qt, kt, cnt):
                 if math.hypot(qt[0], qt[1]) < (1.0 - 1e-4 * t) * merit:
@@ -321,7 +323,7 @@ def polish(z, lam, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, max_iter):
         t = 1.0
         merit = math.hypot(q[0], q[1])
         ok = False
-        for _ in range(1 if conv else 40):
+        for _ in range(1 if conv else POLISH_HALVINGS):   # loading_path.backtrack, inline
             zt[0], zt[1] = z[0] + t * dz[0], z[1] + t * dz[1]
             if _state(zt, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, qt, kt, cnt):
                 if math.hypot(qt[0], qt[1]) < (1.0 - 1e-4 * t) * merit or (conv and math.hypot(qt[0], qt[1]) <= merit):
@@ -540,7 +542,7 @@ def _batch_case(fl, fr, tc, td, tr, wi, wf, tol, lo, hi, z, max_step, max_iter):
         merit = math.hypot(q[0], q[1])
         t = 1.0
         ok = False
-        for _ in range(40):
+        for _ in range(40):        # fast.FastAnalytic.solve_batch's backtracking, per case
             zt[0] = min(hi, max(lo, z[0] + t * dz[0]))
             zt[1] = min(hi, max(lo, z[1] + t * dz[1]))
             # the trial with its Jacobian: an accepted step (the rule) needs no second evaluation

@@ -38,7 +38,7 @@ from . import _position as P
 
 OK, FALLBACK, NO_ASSEMBLY = 0, 1, 2
 MAX_ITERATIONS = 50          # loading_path.local_newton's _newton_polish(max_iter=50)
-MAX_HALVINGS = 40            # its backtracking
+MAX_HALVINGS = _rule.POLISH_HALVINGS    # its backtracking (loading_path.backtrack)
 
 
 @njit(cache=True)

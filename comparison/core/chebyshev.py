@@ -1,5 +1,8 @@
 """Adaptive Chebyshev interpolation of a smooth f: [lo, hi] -> R^n: numerics only, like scipy.
 
+Mirrored by: analytic/kernels/_equilibrium.columns and mbs/tabulated_kernels.series_columns
+(ChebyshevFit's evaluation, by the three-term recurrence).
+
 Both solver families tabulate their one-degree-of-freedom kinematics with it (the analytic
 fast path, analytic/fast.py, and the engines' tabulated routes, mbs/tabulated.py); what they
 tabulate, and every law applied to the columns, is their own.  Nothing here knows a solver.

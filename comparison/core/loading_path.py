@@ -1,5 +1,9 @@
 r"""Which equilibrium is *the* answer to a load case: the loading-path rule.
 
+Mirrored by: analytic/kernels/_equilibrium.py (overdamped_flow, _flow_step, _corrector,
+_newton_polish, the continuation's regular case -> flow, _flow_step, _corrector, polish,
+rule_path) and analytic/kernels/_finish.finish (local_newton).
+
 Problem
 -------
 A perturbed suspension can have several equilibria under one load F, and its load path can fold.
@@ -184,6 +188,27 @@ def _try(reduced: _Counter, z: np.ndarray, lam: float) -> ReducedState | None:
         return None
 
 
+# Backtracking halvings of the Newton step: the polish (and local_newton) takes up to 40 (a stop's
+# kink may need a short step); the corrector 8 (a predictor that needs more is off its branch).
+POLISH_HALVINGS = 40
+CORRECTOR_HALVINGS = 8
+
+
+def backtrack(reduced: Reduced, st: ReducedState, dz: np.ndarray, lam: float, halvings: int) -> ReducedState | None:
+    """The backtracking line search of every Newton on Q here: the state at the first of
+    z + t dz, t = 1, 1/2, ... (``halvings`` trials) where the mechanism assembles and |Q| falls
+    by the Armijo fraction, |Q(trial)| < (1 - 1e-4 t) |Q(z)| (a full step may overshoot a stop's
+    kink of eq. 42); None when no trial does.  Mirrored by analytic/kernels/_equilibrium and
+    analytic/kernels/_finish (inline, compiled)."""
+    t, merit = 1.0, float(_norm(st.q_n))
+    for _ in range(halvings):
+        trial = _try(reduced, st.z_mm + t * dz, lam)
+        if trial is not None and _norm(trial.q_n) < (1 - 1e-4 * t) * merit:
+            return trial
+        t *= 0.5
+    return None
+
+
 def _flow_step(st: ReducedState, cap: float) -> np.ndarray:
     """Linearly implicit Euler step of (P1), dz = (I/h + K)^{-1} Q, with the largest h for which
     |dz| <= cap and 1/h + min eig K > 0."""
@@ -219,18 +244,13 @@ def _newton_polish(reduced: _Counter, st: ReducedState, lam: float, tol_n: float
             dz = _solve(st.k_n_per_mm, st.q_n)
         except np.linalg.LinAlgError as exc:
             raise ConvergenceError(f"singular reduced stiffness at Z_G = {st.z_mm.tolist()} mm") from exc
-        t, merit = 1.0, float(_norm(st.q_n))
-        for _ in range(40):
-            trial = _try(reduced, st.z_mm + t * dz, lam)
-            if trial is not None and _norm(trial.q_n) < (1 - 1e-4 * t) * merit:
-                break
-            t *= 0.5
-        else:
+        trial = backtrack(reduced, st, dz, lam, POLISH_HALVINGS)
+        if trial is None:
             # no decrease along the Newton direction: round-off level reached, or a kink
             if np.max(np.abs(st.q_n)) <= 100 * tol_n:
                 return st, it
             raise ConvergenceError(f"Newton line search failed at Z_G = {st.z_mm.tolist()} mm "
-                                   f"(|Q| = {merit:.3g} N, load factor {lam:g})")
+                                   f"(|Q| = {float(_norm(st.q_n)):.3g} N, load factor {lam:g})")
         st = trial
     if np.max(np.abs(st.q_n)) <= tol_n:
         return st, max_iter
@@ -322,13 +342,8 @@ def _corrector(reduced: _Counter, z: np.ndarray, lam: float, tol_n: float,
             return st
         if not np.all(np.isfinite(dz)) or _norm(dz) > MAX_PATH_STEP_MM:
             return None
-        t, merit = 1.0, float(_norm(st.q_n))
-        for _ in range(8):
-            trial = _try(reduced, st.z_mm + t * dz, lam)
-            if trial is not None and _norm(trial.q_n) < (1 - 1e-4 * t) * merit:
-                break
-            t *= 0.5
-        else:
+        trial = backtrack(reduced, st, dz, lam, CORRECTOR_HALVINGS)
+        if trial is None:
             return None
         st = trial
         if _norm(st.z_mm - z) > MAX_PATH_STEP_MM:

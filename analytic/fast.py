@@ -18,7 +18,8 @@ assembles (not only the travel: the loading path may leave the travel), fits the
 *checks* it against the position analysis half-way between every pair of nodes, doubling the
 degree until the largest error is below ``TABLE_TOL`` (comparison/core/chebyshev.adaptive_fit).
 The reduced speeds are interpolated from the exact eq. (39) values, not differentiated from
-the positions; only Newton's Jacobian uses derivatives of the series (the reduced stiffness, exact for the tabulated functions).
+the positions; only Newton's Jacobian uses derivatives of the series (the reduced stiffness,
+exact for the tabulated functions).
 
 What it buys: an evaluation of (F1, F2) and their Jacobian costs one basis evaluation and one
 matrix product per side instead of two Newton-Kantorovich position analyses, and numpy runs it

@@ -227,3 +227,29 @@ def test_a_path_over_stops_ends_on_the_closed_form_root_in_few_evaluations():
             if tangent:
                 total += r.evaluations
     assert total <= 110, total
+
+
+def test_backtrack_halves_until_the_armijo_decrease():
+    """The line search of every Newton of the rule, on Q = -S_N (z - 1) per wheel (|Q| linear in
+    the distance to 1): from z = 0 a step dz = 3 lands at 3, 1.5, 0.75 for t = 1, 1/2, 1/4, where
+    |Q| = sqrt(2) S_N |3t - 1| against sqrt(2) S_N at the start: the full step raises it, t = 1/2
+    lowers it by half (the trial taken); where 1.5 does not assemble, t = 1/4 is taken; with one
+    trial only, none is (None)."""
+    def line(assembles=lambda z: True):
+        def reduced(z: np.ndarray, lam: float) -> ReducedState:
+            calls.append(float(z[0]))
+            if not assembles(z):
+                raise AssemblyError(f"does not assemble at {z}")
+            return ReducedState(z_mm=z.copy(), q_n=-S_N * (z - 1.0), k_n_per_mm=S_N * np.eye(2), closure_mm=0.0)
+        return reduced
+
+    start = ReducedState(z_mm=np.zeros(2), q_n=np.full(2, S_N), k_n_per_mm=S_N * np.eye(2), closure_mm=0.0)
+    dz = np.full(2, 3.0)
+    calls: list[float] = []
+    got = lp.backtrack(line(), start, dz, 1.0, 8)
+    assert calls == [3.0, 1.5] and got.z_mm.tolist() == [1.5, 1.5]
+    calls.clear()
+    got = lp.backtrack(line(assembles=lambda z: z[0] < 1.2), start, dz, 1.0, 8)
+    assert calls == [3.0, 1.5, 0.75] and got.z_mm.tolist() == [0.75, 0.75]
+    calls.clear()
+    assert lp.backtrack(line(), start, dz, 1.0, 1) is None and calls == [3.0]

@@ -258,9 +258,9 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
             check_keys(e, ("name", "type", *ELEMENT_KEYS[etype]), f"element '{ename}' ({etype})")
         params = {k: v for k, v in e.items() if k not in ("name", "type")}
         el = Element(ename, etype, params)
-        check_element(el, None, hardpoints, chain_map, lever_map)
+        check_element(el, hardpoints, chain_map, lever_map)
         if hardpoints_right and etype in ELEMENT_KEYS and "between" in ELEMENT_KEYS[etype]:
-            check_element(el, None, {**_mirror(hardpoints), **hardpoints_right}, chain_map, lever_map)
+            check_element(el, {**_mirror(hardpoints), **hardpoints_right}, chain_map, lever_map)
         elements.append(el)
     enames = [e.name for e in elements]
     if len(set(enames)) != len(enames):

@@ -12,7 +12,7 @@ import numpy as np
 from .errors import ModelError
 
 if TYPE_CHECKING:
-    from .model import Element, SuspensionModel
+    from .records import Chain, Element, Lever
 
 LINE_ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop")
 ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar")
@@ -244,19 +244,18 @@ def _check_law_keys(p: dict, law: str, laws: dict, what: str, kind: str) -> None
                 raise ModelError(f"{what} '{k}' applies to law '{other}' only; this {kind}'s law is '{law}'")
 
 
-def check_element(e: Element, m: SuspensionModel | None, hardpoints=None, chains=None, levers=None) -> None:
+def check_element(e: Element, hardpoints: dict[str, np.ndarray], chains: dict[str, Chain],
+                  levers: dict[str, Lever], sides: list[dict[str, np.ndarray]] | None = None) -> None:
+    """``e`` against the definition's points, chains and levers (by name); a line element's two
+    points must differ in each of ``sides`` (the point sets of both sides; default the left)."""
     what = f"element '{e.name}'"
     p = e.params
-    hardpoints = hardpoints if hardpoints is not None else m.hardpoints_left
-    chains = chains if chains is not None else {c.name: c for c in m.chains}
-    levers = levers if levers is not None else {lv.name: lv for lv in m.levers}
     if e.type in LINE_ELEMENT_TYPES:
         points_list(require(p, "between", what), f"{what} 'between'", hardpoints, 2)
         if p["between"][0] == p["between"][1]:
             raise ModelError(f"{what} 'between' names the same hardpoint twice")
         a, b = p["between"]
-        sides = [hardpoints] if m is None else [m.side("left").points, m.side("right").points]
-        for pts in sides:
+        for pts in sides if sides is not None else [hardpoints]:
             if float(np.linalg.norm(np.asarray(pts[b]) - np.asarray(pts[a]))) < 1e-6:
                 raise ModelError(f"{what}: its points {a} and {b} coincide at design (length 0 mm); a line element "
                                  "needs two distinct points")

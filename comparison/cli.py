@@ -16,12 +16,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import keyword
 import os
 import sys
 
-from .commands._common import Parser
+from .commands._common import Parser, print_json  # noqa: F401 (print_json: a public name here too)
 from .core.errors import LoadError, ModelError, SuspensionError, UsageError
 
 # command name -> one-line help
@@ -63,11 +62,6 @@ def build_parser() -> argparse.ArgumentParser:
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
     return parser
-
-
-def print_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
 
 
 def _quiet_broken_pipe() -> int:

@@ -8,6 +8,7 @@ naming the option and what was expected.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import re
 import sys
@@ -179,3 +180,9 @@ def parse_values(text: str, what: str) -> np.ndarray:
     if not all(np.isfinite(values)):
         raise UsageError(f"{what} '{text}' holds a value that is not a finite number")
     return np.array(values)
+
+
+def print_json(obj) -> None:
+    """``obj`` as indented JSON on stdout; NaN or infinity is refused (not valid JSON)."""
+    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")

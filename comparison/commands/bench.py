@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from ._common import add_json, add_model
+from ._common import add_json, add_model, print_json
 
 SAME_TOL_N = 1e-3      # the paper's epsilon (eq. 16): the tolerance all analytic methods meet here
 
@@ -269,7 +269,6 @@ def run_benchmarks(model, quick: bool = False, seed: int = 2022, log=print, larg
 def run(args) -> int:
     import sys
 
-    from comparison.cli import print_json
     from comparison.core.loader import load_model
 
     model = load_model(args.model)

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ._common import add_json, add_model, finite_float, positive_float
+from ._common import add_json, add_model, finite_float, positive_float, print_json
 
 DEFAULT_PARAMETERS = [
     "spring.stiffness_n_per_mm",
@@ -60,7 +60,6 @@ def parse_start(items: list[str], params: list[str]) -> dict[str, float]:
 
 def run(args) -> int:
     from comparison.calibration import calibrate
-    from comparison.cli import print_json
     from comparison.core.errors import UsageError
     from comparison.core.io import check_output_dir
     from comparison.core.loader import load_model, write_model_toml

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
-from ._common import add_json, add_model, add_solvers, parse_compare_models, parse_solvers, positive_float
+from ._common import add_json, add_model, add_solvers, parse_compare_models, parse_solvers, positive_float, print_json
 
 
 def add_arguments(p):
@@ -62,7 +62,6 @@ def print_report(rep) -> None:
 
 def run(args) -> int:
     from comparison.check import run_check
-    from comparison.cli import print_json
     from comparison.core.io import check_output_file, ensure_dir, write_text_atomic
     from comparison.core.loader import load_model
     from comparison.core.model_diff import check_same_mechanism

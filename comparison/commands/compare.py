@@ -9,7 +9,7 @@ solvers disagree among themselves beyond tolerances.Z_AGREEMENT_MM; 2 for a usag
 
 from __future__ import annotations
 
-from ._common import add_json, add_model, add_solvers, parse_solvers
+from ._common import add_json, add_model, add_solvers, parse_solvers, print_json
 
 
 def add_arguments(p):
@@ -82,7 +82,6 @@ def print_report(rep: dict, files: list) -> None:
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.compare import compare, compare_png, read_curve, write_rows
     from comparison.core.errors import UsageError
     from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir

@@ -5,7 +5,7 @@ Z_G beyond tolerances.Z_AGREEMENT_MM; the last line (JSON: ``passed``) says so."
 
 from __future__ import annotations
 
-from ._common import add_force, add_json, add_model, add_solvers, parse_compare_models, parse_solvers
+from ._common import add_force, add_json, add_model, add_solvers, parse_compare_models, parse_solvers, print_json
 
 
 def add_arguments(p):
@@ -67,7 +67,6 @@ def print_report(rep: dict) -> None:
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.core.errors import UsageError
     from comparison.core.loader import load_model
     from comparison.crosscheck import discrepancy_report

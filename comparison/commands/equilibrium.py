@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import add_force, add_json, add_model, finite_float, parse_solvers, positive_float
+from ._common import add_force, add_json, add_model, finite_float, parse_solvers, positive_float, print_json
 
 METHODS_HELP = "solver method (analytic: newton, fast, grid, hooke-jeeves; mujoco: newton, settle; pinocchio: newton)"
 
@@ -49,7 +49,6 @@ def print_result(r) -> None:
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.core.errors import UsageError
     from comparison.core.loader import load_model
     from comparison.solvers import make_solver

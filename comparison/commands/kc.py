@@ -7,7 +7,7 @@ import numpy as np
 
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 
-from ._common import add_json, add_model, model_force_range, parse_solvers, parse_values
+from ._common import add_json, add_model, model_force_range, parse_solvers, parse_values, print_json
 
 
 def add_arguments(p):
@@ -30,7 +30,6 @@ def run(args) -> int:
     import sys
 
     from comparison import kc
-    from comparison.cli import print_json
     from comparison.core.loader import load_model
     from comparison.loads.vehicle import load_vehicle
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._common import add_json, add_model, parse_values
+from ._common import add_json, add_model, parse_values, print_json
 
 
 def add_arguments(p):
@@ -53,7 +53,6 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic") -> li
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.core.loader import load_model
 
     model = load_model(args.model)

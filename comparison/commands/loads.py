@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import add_json, add_model, finite_float
+from ._common import add_json, add_model, finite_float, print_json
 
 DEFAULT_VEHICLE = Path(__file__).resolve().parents[2] / "assets" / "sedan_midsize"
 
@@ -74,7 +74,6 @@ OVERRIDES = ("load_state", "motion", "speed_kmh", "lateral_speed_kmh", "kx", "ky
 def run(args: argparse.Namespace) -> int:
     from comparison.loads.vehicle import REGIMES, WHEEL_NAMES, WHEELS, compute_loads, load_vehicle, regime_names, regime_spec
 
-    from ..cli import print_json
 
     vehicle = load_vehicle(args.vehicle)
     if args.list:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import add_json, add_model
+from ._common import add_json, add_model, print_json
 
 SHOWN = ("z_gs_mm", "z_gd_mm", "camber_deg:left", "toe_deg:left", "wheel_rate_n_per_mm:left", "force_n:spring_left")
 
@@ -20,7 +20,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.core.loader import load_model
     from comparison.solvers import make_solver, solver_extension
 

@@ -6,7 +6,7 @@ import math
 import signal
 import sys
 
-from ._common import add_json, add_model
+from ._common import add_json, add_model, print_json
 
 
 def add_arguments(p):
@@ -40,7 +40,6 @@ def _interrupt(signum, frame):
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.core.errors import UsageError
     from comparison.core.io import check_output_dir
     from comparison.core.loader import load_model

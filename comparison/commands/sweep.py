@@ -9,7 +9,16 @@ from __future__ import annotations
 
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
-from ._common import add_json, add_model, add_solvers, finite_float, model_force_range, parse_solvers, positive_float
+from ._common import (
+    add_json,
+    add_model,
+    add_solvers,
+    finite_float,
+    model_force_range,
+    parse_solvers,
+    positive_float,
+    print_json,
+)
 
 
 def add_arguments(p):
@@ -29,7 +38,6 @@ def add_arguments(p):
 
 def run(args) -> int:
     from comparison.check import sweep_failures
-    from comparison.cli import print_json
     from comparison.core import tolerances
     from comparison.core.loader import load_model
     from comparison.crosscheck import pair_differences, run_sweep, solved_points, sweep_loads

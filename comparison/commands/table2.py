@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import add_json
+from ._common import add_json, print_json
 from .equilibrium import add_solver_options
 
 
@@ -37,7 +37,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from comparison.cli import print_json
     from comparison.core.errors import ModelError
     from comparison.core.loader import load_model
 

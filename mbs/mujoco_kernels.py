@@ -255,23 +255,9 @@ def geometric_load_qfrc(xmat: np.ndarray, carriers: np.ndarray, axes: np.ndarray
                        + m0 * jac[i, 3, j] + m1 * jac[i, 4, j] + m2 * jac[i, 5, j])
 
 
-def main() -> int:
-    """Compile these kernels into numba's disk cache (mbs/__pycache__): ``python -m
-    mbs.mujoco_kernels``, run once by .ci/setup, so that no later process compiles them (~3 s of
-    CPU); a process that loads them from the cache pays numba's start-up (~1 s, shared with every
-    other numba kernel it loads)."""
-    from pathlib import Path
-
-    from comparison.model import load_model
-    from mbs.mujoco_solver import MujocoSolver
-
-    model = load_model(Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss")
-    ref = model.reference_equilibria[0]
-    MujocoSolver(model).solve(ref.left_n, ref.right_n)
-    return 0
-
-
 refresh(__name__, [tabulated_kernels])      # columns() is compiled into parts() and fill_qpos()
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+if __name__ == "__main__":    # a script only: the warm-up sits above the solver (mbs/warmup.py)
+    from mbs.warmup import main
+
+    raise SystemExit(main(["mujoco"]))

@@ -20,7 +20,6 @@ Units: mm, N, N/mm.
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 from numba import njit
@@ -264,24 +263,9 @@ def _parts(z0, z1, f00, f01, f02, f10, f11, f12, a, b, both, lay, idx, kt_a, kt_
     return q[0], q[1], kd[0], k01, kd[1], qf[0], qf[1], kf[0], kf[1]
 
 
-def main() -> int:
-    """Compile the kernels into numba's disk cache (``python -m mbs.pinocchio_kernels``): solves
-    one Table 2 case of the reference model on the Pinocchio solver."""
-    from pathlib import Path
-
-    from comparison.core.loader import load_model
-
-    from .pinocchio_solver import PinocchioSolver
-
-    model = load_model(Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss")
-    ref = model.reference_equilibria[0]
-    solver = PinocchioSolver(model)
-    solver.solve(ref.left_n, ref.right_n)
-    line_laws(np.array([100.0] * len(solver.forces.lines)), *solver.forces.laws)
-    return 0
-
-
 refresh(__name__, [tabulated_kernels])      # series_columns() is compiled into _parts()
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":    # a script only: the warm-up sits above the solver (mbs/warmup.py)
+    from mbs.warmup import main
+
+    raise SystemExit(main(["pinocchio"]))

@@ -30,6 +30,7 @@ Load modes (see docs/conventions.md):
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import Any
 
 from .core.checks import LOAD_MODES, check_load_mode  # noqa: F401 (public names)
@@ -53,6 +54,17 @@ def make_solver(name: str, model, *, load_mode: str = "geometric", **options: An
     return solver_class(name)(model, load_mode=load_mode, **options)
 
 
+def solver_for_variant(solver, model):
+    """A solver of the same engine and load mode as ``solver`` for ``model``, a variant of its model
+    with other element parameters (the geometry unchanged): the solver's own ``with_model`` where it
+    offers one (the protocol's optional method: it shares the set-up), else a new one from
+    :func:`make_solver`."""
+    share = getattr(solver, "with_model", None)
+    if share is not None:
+        return share(model)
+    return make_solver(solver.name, model, load_mode=solver.load_mode)
+
+
 # Capabilities beyond the protocol that one solver offers, as "module:function" taking the solver
 # object first.  Commands and services reach them here, never by importing a solver package.
 SOLVER_EXTENSIONS = {
@@ -67,3 +79,27 @@ def solver_extension(name: str, what: str):
         raise ValueError(f"solver '{name}' offers no '{what}'; available: {sorted(SOLVER_EXTENSIONS)}")
     module, fn = SOLVER_EXTENSIONS[(name, what)].split(":")
     return getattr(importlib.import_module(module), fn)
+
+
+# Files a solver generates from a model and keeps in the model folder, as "module:function" taking
+# (model, folder) and returning the path it wrote: MuJoCo's MJCF (half_car.xml, deterministic).
+# A solver that generates none is absent.
+SOLVER_FILES = {
+    "mujoco": "mbs.mujoco_model:write_mjcf",
+}
+
+
+def write_solver_files(name: str, model_folder: str | Path) -> list[Path]:
+    """Write the files solver ``name`` generates from the model in ``model_folder`` into that
+    folder, in this process (what ``python -m mbs.mujoco_model DIR`` does for MuJoCo); the paths
+    written, [] for a solver that generates none.  ValueError for an unknown solver; the model's
+    or the engine's ModelError when the folder's model is refused."""
+    if name not in SOLVERS:
+        raise ValueError(f"solver '{name}' is unknown, expected one of {sorted(SOLVERS)}")
+    if name not in SOLVER_FILES:
+        return []
+    from .core.loader import load_model
+
+    model = load_model(model_folder)
+    module, fn = SOLVER_FILES[name].split(":")
+    return [Path(getattr(importlib.import_module(module), fn)(model, model_folder))]

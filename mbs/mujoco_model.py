@@ -68,6 +68,7 @@ import numpy as np
 
 from comparison.core.conventions import unit, up_sign
 from comparison.core.errors import ModelError
+from comparison.core.io import write_text_atomic
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
 MJCF_FILENAME = "half_car.xml"
@@ -621,9 +622,8 @@ def write_mjcf(model: SuspensionModel, folder: str | Path | None = None) -> Path
     folder = Path(folder) if folder is not None else model.folder
     if folder is None:
         raise ModelError(f"model '{model.name}' has no folder; pass one to write its MJCF")
-    path = Path(folder) / MJCF_FILENAME
-    path.write_text(build_mjcf(model).xml)
-    return path
+    xml = build_mjcf(model).xml                 # built before the file is touched: written whole or not at all
+    return write_text_atomic(Path(folder) / MJCF_FILENAME, xml)
 
 
 if __name__ == "__main__":  # python -m mbs.mujoco_model [model folder]

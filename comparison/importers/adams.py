@@ -40,7 +40,8 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
-from . import Draft, contact_point, plausibility, require_file, shift_to_ground, source_file, spindle_axis_from_angles
+from . import plausibility
+from .draft import Draft, contact_point, require_file, shift_to_ground, source_file, spindle_axis_from_angles
 
 LENGTH_TO_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "meter": 1000.0, "m": 1000.0,
                 "km": 1.0e6, "kilometer": 1.0e6, "inch": 25.4, "in": 25.4, "foot": 304.8, "ft": 304.8}

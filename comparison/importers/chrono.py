@@ -39,7 +39,8 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
-from . import Draft, contact_point, plausibility, require_file, shift_to_ground, source_file, spindle_axis_from_angles
+from . import plausibility
+from .draft import Draft, contact_point, require_file, shift_to_ground, source_file, spindle_axis_from_angles
 
 DEFAULT_WHEEL_RADIUS_MM = 300.0
 M_TO_MM = 1000.0

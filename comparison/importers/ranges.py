@@ -19,7 +19,7 @@ import numpy as np
 from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.core.loader import model_from_dict
 
-from . import model_dict_with_ranges
+from .draft import model_dict_with_ranges
 
 MAX_TRAVEL_MM = 150.0      # searched each way from the design height (a default; --max-travel-mm)
 RESOLUTION_MM = 0.5        # bisection stops when the assembly limit is bracketed this closely

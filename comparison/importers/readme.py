@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import Draft
+from .draft import Draft
 from .ranges import DEAD_POINT_MARGIN_MM, STATE_MARGIN_MM, Ranges
 
 

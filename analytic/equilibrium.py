@@ -234,6 +234,10 @@ class AnalyticSolver:
     def reset(self) -> None:
         """Kept for compatibility: the solver holds no state between solves but model-only caches."""
 
+    def provenance(self) -> dict:
+        """Nothing read or generated besides the model definition."""
+        return {}
+
     # -- the tabulated path ------------------------------------------------------------------
     @property
     def fast(self):

@@ -20,7 +20,7 @@ from comparison.core.model import SuspensionModel
 from comparison.core.tolerances import TABLE2_MM
 from comparison.core.variants import parse_parameter as parse_variant_parameter
 from comparison.core.variants import set_element_parameter
-from comparison.solvers import make_solver
+from comparison.solvers import make_solver, solver_for_variant
 
 
 @dataclass
@@ -114,7 +114,7 @@ def calibrate(model: SuspensionModel, parameters: list[str], *, start: dict[str,
             trial = model.with_params(_updates(model, specs, scaled * x_start))
         except ModelError:
             return np.full(target.shape, 1e3)     # an invalid law (e.g. non-increasing stop forces)
-        solver = base.with_model(trial)
+        solver = solver_for_variant(base, trial)
         out, z = [], None
         for m in meas:
             try:

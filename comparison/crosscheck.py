@@ -528,8 +528,9 @@ def definition_sha256(model: SuspensionModel) -> str:
 def inputs_used(model: SuspensionModel, solver) -> dict:
     """The model folder and file hashes a solver was built from: ``model_toml_sha256`` (the file on
     disk), ``definition_sha256`` (what the solver was given; ``file_matches_definition`` False for a
-    variant made in memory), and for a solver that builds an MJCF the hash of the MJCF it built
-    (MuJoCo generates it from the model; the folder's half_car.xml is hashed alongside)."""
+    variant made in memory), and what the solver says it read or generated besides
+    (``solver.provenance()``, the protocol: MuJoCo's MJCF hashes).  ``solver`` None: the model's
+    part only."""
     from .core.loader import load_model
 
     folder = Path(model.folder) if model.folder else None
@@ -544,9 +545,6 @@ def inputs_used(model: SuspensionModel, solver) -> dict:
         except ValueError:
             matches = False
     out["file_matches_definition"] = matches
-    xml = getattr(getattr(solver, "build", None), "xml", None)     # MuJoCo: the MJCF it was built from
-    if isinstance(xml, str):
-        out["mjcf_sha256"] = hashlib.sha256(xml.encode()).hexdigest()
-        out["mjcf_source"] = "generated from the model (mbs.mujoco_model.build_mjcf)"
-        out["folder_half_car_xml_sha256"] = _sha256_file(folder / "half_car.xml") if folder else None
+    if solver is not None:
+        out.update(solver.provenance())      # what else it read or generated (MuJoCo: its MJCF)
     return out

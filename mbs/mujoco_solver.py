@@ -35,7 +35,9 @@ geometric contact point; ``carrier`` applies F at the carrier site at the design
 
 from __future__ import annotations
 
+import hashlib
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import mujoco
@@ -53,6 +55,7 @@ from comparison.core.tolerances import RESIDUAL_N
 
 from .assembly import free_motions
 from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
+from .mujoco_model import MJCF_FILENAME
 from .mujoco_reactions import Reactions
 from .mujoco_settle import SettleOptions, Settler
 from .mujoco_tabulated import MujocoTables
@@ -97,6 +100,15 @@ class MujocoSolver:
 
     def reset(self) -> None:
         """Nothing to reset: no state survives a call (kept for compatibility)."""
+
+    def provenance(self) -> dict:
+        """The MJCF this solver was built from (generated from the model by mbs.mujoco_model) by its
+        sha256, and the sha256 of the model folder's half_car.xml next to it (None without one)."""
+        half_car = Path(self.model.folder) / MJCF_FILENAME if self.model.folder else None
+        return {"mjcf_sha256": hashlib.sha256(self.build.xml.encode()).hexdigest(),
+                "mjcf_source": "generated from the model (mbs.mujoco_model.build_mjcf)",
+                "folder_half_car_xml_sha256": hashlib.sha256(half_car.read_bytes()).hexdigest()
+                if half_car is not None and half_car.is_file() else None}
 
     # -- the reduced problem ---------------------------------------------------------------------
     @staticmethod

@@ -153,6 +153,10 @@ class PinocchioSolver:
         self._tables: PinocchioTables | Exception | None = None   # the tabulated route (model only)
         self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation
 
+    def provenance(self) -> dict:
+        """Nothing read or generated besides the model definition (the tree is built in memory)."""
+        return {}
+
     def _check_design_jacobian(self) -> None:
         ev = self._constraint_evaluation(self.car.q_design)
         A = np.vstack([ev.J, ev.Jz])

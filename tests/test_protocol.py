@@ -46,6 +46,40 @@ def test_every_solver_implements_the_protocol(solver):
     assert solver.default_method in solver.methods
 
 
+def test_provenance_names_what_else_the_solver_read(solver, model):
+    """JSON-ready; MuJoCo: the hash of the MJCF it generated, which is the folder's half_car.xml
+    (generated from this model, deterministic), hashed from the file; the others read nothing else."""
+    import hashlib
+    import json
+
+    got = solver.provenance()
+    json.dumps(got, allow_nan=False)
+    if solver.name != "mujoco":
+        assert got == {}
+        return
+    file_sha = hashlib.sha256((model.folder / "half_car.xml").read_bytes()).hexdigest()
+    assert got["mjcf_sha256"] == file_sha and got["folder_half_car_xml_sha256"] == file_sha
+    assert "mbs.mujoco_model" in got["mjcf_source"]
+
+
+def test_solver_for_variant_shares_where_offered_and_builds_otherwise(model):
+    """With ``with_model`` (analytic): the variant's answer, equal to a new solver's; without it (a
+    solver object offering only the protocol's name and load mode): a new solver by make_solver."""
+    from types import SimpleNamespace
+
+    from comparison.solvers import solver_for_variant
+
+    variant = model.with_params({"spring": {"stiffness_n_per_mm": 15.0}})
+    base = make_solver("analytic", model)
+    shared = solver_for_variant(base, variant)
+    z_base = base.solve(*STATIONARY).z_gs_mm
+    z_new = make_solver("analytic", variant).solve(*STATIONARY).z_gs_mm
+    assert abs(z_new - z_base) > 1.0                      # the softer spring moves the wheel centre
+    assert shared.solve(*STATIONARY).z_gs_mm == pytest.approx(z_new, abs=tol.Z_AGREEMENT_MM)
+    built = solver_for_variant(SimpleNamespace(name="analytic", load_mode="carrier"), variant)
+    assert type(built) is type(base) and built.load_mode == "carrier" and built.model is variant
+
+
 def test_a_solve_is_a_stable_converged_result_with_its_status(solver):
     r = solver.solve(*STATIONARY)
     assert isinstance(r, EquilibriumResult) and r.solver == solver.name

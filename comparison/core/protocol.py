@@ -22,6 +22,12 @@ Optional, for what needs only the contact points' rates (the wheel rate, compari
 ``kinematics(side, z).rates["K"]`` of each side (tests/test_kc_wheel_rate.py); without it the
 callers use ``kinematics``.
 
+Optional, for what solves many variants of one model (calibration): ``with_model(model)``, a
+solver for ``model``, a variant with other element parameters and the same geometry, that shares
+this solver's set-up (position-analysis tables, kernels); ValueError when the geometry differs.
+Services call it through ``comparison.solvers.solver_for_variant``, which builds a new solver by
+``make_solver`` for a solver without it.
+
 Units: mm, N, N*mm, rad; ISO 8855 axes; z = (Z_Gs, Z_Gd), the wheel-centre heights.
 """
 
@@ -108,4 +114,11 @@ class Solver(Protocol):
 
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The mechanism of ``side`` with its wheel centre held at ``z_g`` (mm)."""
+        ...
+
+    def provenance(self) -> dict:
+        """What the solver read or generated besides the model definition, as JSON-ready digests
+        under units-free keys (MuJoCo: ``mjcf_sha256`` of the MJCF it generated and compiled,
+        ``mjcf_source``, ``folder_half_car_xml_sha256``); {} when nothing.  The cross-check's
+        ``inputs_used`` reports it next to the model's own hashes."""
         ...

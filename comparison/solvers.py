@@ -18,7 +18,12 @@ solver by tests/test_protocol.py:
   :class:`~comparison.core.errors.TravelRangeError` when the answer is outside the travel.
 * ``sweep(loads, *, method=None) -> list[EquilibriumResult]``: one result per ``(left, right)``
   pair, each the answer ``solve`` gives for it (collinear cases may share one loading path).
-* ``evaluate``, ``reduced``, ``kinematics``: see the protocol.
+* ``evaluate``, ``reduced``, ``kinematics``, ``provenance``: see the protocol.
+
+What services need of a solver besides the protocol is here, the solver modules named as strings:
+:func:`solver_for_variant` (the optional ``with_model``, else a new solver), :func:`write_solver_files`
+(the files a solver generates into a model folder: MuJoCo's half_car.xml) and
+:func:`solver_extension` (a capability one solver offers).
 
 Load modes (see docs/conventions.md):
 

@@ -524,3 +524,11 @@ def test_wheel_centre_on_the_centre_plane(capsys, tmp_path):
     (tmp_path / "s.json").write_text(json.dumps(doc))
     code, _, err = _run(capsys, ["import", "chrono", str(tmp_path / "s.json"), "--out", str(tmp_path / "m")])
     assert code == 2 and "G (\"Spindle\".\"COM\" (the wheel centre)) lies on the centre plane (Y = 0)" in err, err
+
+
+def test_kernel_warmup_refuses_an_unknown_engine(capsys):
+    """``python -m mbs.warmup adams`` (docs/errors.md): exit 2 naming the engines, before any work."""
+    from mbs.warmup import main as warmup
+
+    assert warmup(["pinocchio", "adams"]) == 2
+    assert "engine(s) ['adams'] unknown, expected some of ['pinocchio', 'mujoco']" in capsys.readouterr().err

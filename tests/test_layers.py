@@ -51,6 +51,7 @@ class Import:
     line: int
     module: str     # absolute, a project module (or package)
     kind: str       # module, function, typing, dynamic, script, string
+    any_of: bool = False    # an f-string's prefix: the package or any module under it
 
 
 def module_name(path: Path) -> str:
@@ -132,9 +133,9 @@ class _Reader(ast.NodeVisitor):
         self.package, self.known, self.kind, self.out = package, set(known), "module", []
         self.consumed: set[int] = set()      # string nodes already read as a dynamic import's name
 
-    def _add(self, line: int, module: str, kind: str | None = None) -> None:
+    def _add(self, line: int, module: str, kind: str | None = None, any_of: bool = False) -> None:
         if _project(module):
-            self.out.append(Import(line, module, kind or self.kind))
+            self.out.append(Import(line, module, kind or self.kind, any_of))
 
     def _is_module(self, name: str) -> bool:
         return name in self.known or _is_module(name)
@@ -189,7 +190,7 @@ class _Reader(ast.NodeVisitor):
                 # a literal is a module name by construction; a prefix opens a package
                 mod = _named_module(text, True) if prefix else text.split(":")[0]
                 if mod:
-                    self._add(node.lineno, mod, "dynamic")
+                    self._add(node.lineno, mod, "dynamic", any_of=prefix)
         self.generic_visit(node)
 
     def visit_Constant(self, node):
@@ -264,8 +265,7 @@ def import_graph(files: dict[str, Path], kinds=CYCLE_KINDS) -> dict[str, list[tu
         for imp in imports_of(path, module=me, known=files):
             if imp.kind not in kinds:
                 continue
-            targets = [imp.module] if imp.module in files else \
-                [m for m in files if m.startswith(imp.module + ".")] if imp.kind == "dynamic" else []
+            targets = [m for m in files if m == imp.module or (imp.any_of and m.startswith(imp.module + "."))]
             graph[me] += [(t, imp) for t in targets if t != me]
     return graph
 
@@ -329,8 +329,12 @@ def _one_cycle(graph, comp: set[str], start: str) -> list[tuple[str, str, Import
     raise AssertionError(f"no cycle through {start}")
 
 
+KIND_LABEL = {"module": "module-level import", "function": "function-level import",
+              "typing": "TYPE_CHECKING import", "dynamic": "importlib import"}
+
+
 def describe(cycle) -> str:
-    return " -> ".join([cycle[0][0]] + [f"{b} ({imp.kind}-level import, line {imp.line} of {a})"
+    return " -> ".join([cycle[0][0]] + [f"{b} ({KIND_LABEL[imp.kind]}, line {imp.line} of {a})"
                                         for a, b, imp in cycle])
 
 
@@ -453,7 +457,22 @@ def test_a_planted_cycle_closed_by_another_kind_is_named_by_its_kind(tmp_path, c
     assert len(cycles) == 1
     kinds = {(a, imp.kind) for a, _, imp in cycles[0]}
     assert kinds == {("mbs.fake_solver", "module"), ("mbs.fake_kernels", kind)}
-    assert f"{kind}-level import" in describe(cycles[0])
+    assert KIND_LABEL[kind] in describe(cycles[0])
+
+
+def test_a_planted_cli_commands_circle_is_caught(tmp_path):
+    """The circle cli <-> commands as it was: cli imports every command by an f-string's name, a
+    command imports print_json from cli inside its run()."""
+    files = _plant(tmp_path, {
+        "comparison.cli": "import importlib\n\ndef build(name):\n"
+                          "    return importlib.import_module(f'comparison.commands.{name}')\n",
+        "comparison.commands.check": "def run(args):\n    from comparison.cli import print_json\n",
+        "comparison.commands._common": "X = 1\n"})
+    cycles = import_cycles(import_graph(files))
+    assert len(cycles) == 1
+    assert {(a, b, imp.kind) for a, b, imp in cycles[0]} == {
+        ("comparison.cli", "comparison.commands.check", "dynamic"),
+        ("comparison.commands.check", "comparison.cli", "function")}
 
 
 def test_a_main_guard_cannot_close_a_cycle(tmp_path):

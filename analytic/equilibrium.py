@@ -410,7 +410,7 @@ class AnalyticSolver:
 
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The position analysis of section 4 for ``side`` at Z_G = ``z_g`` (eq. 19), with the reduced
-        speeds of eq. (39) as ``rates``; ``extra`` holds the arm and lever angles (rad, "up" > 0).
+        speeds of eq. (39) as ``rates``, the arm and lever angles (rad, "up" > 0) as ``angles_rad``.
         On the kernel where it applies (analytic/kernel_kinematics.py, the same report)."""
         if self.use_kernels:
             from .kernel_kinematics import kernel_kinematics
@@ -426,8 +426,8 @@ class AnalyticSolver:
         return WheelKinematics(
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=st.spindle_axis, spindle_axis_rate=st.spindle_axis_rate, closure_mm=st.closure_mm,
-            extra={"angles_rad": dict(st.angles), "angle_rates_rad_per_mm": dict(st.angle_rates),
-                   "rotations_rad": dict(st.rotations), "rotation_rates_rad_per_mm": dict(st.rotation_rates),
+            angles_rad=dict(st.angles), angle_rates_rad_per_mm=dict(st.angle_rates),
+            extra={"rotations_rad": dict(st.rotations), "rotation_rates_rad_per_mm": dict(st.rotation_rates),
                    "contact_point_design_name": k, "camber_deg": st.camber_deg, "toe_deg": st.toe_deg},
         )
 
@@ -515,7 +515,7 @@ class AnalyticSolver:
               find_all: bool = False) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
         ``find_all`` also lists the other equilibria inside the travel in
-        ``extra["other_equilibria"]`` (:meth:`equilibria`; costs a scan)."""
+        ``other_equilibria`` (:meth:`equilibria`; costs a scan)."""
         t0 = time.perf_counter()                  # time_s covers the whole call
         method = check_method(self, method)
         fl, fr = _force(left, "left"), _force(right, "right")
@@ -573,8 +573,8 @@ class AnalyticSolver:
                     "path_route": getattr(path, "route", "table"),
                     "lambda_steps": int(path.lambda_steps), "flow_steps": int(path.flow_steps)}
         if find_all:
-            r.extra["other_equilibria"] = [e for e in self.equilibria(fl, fr)
-                                           if np.max(np.abs(np.array(e["z_mm"]) - z)) > SAME_EQUILIBRIUM_MM]
+            r.other_equilibria = [e for e in self.equilibria(fl, fr)
+                                  if np.max(np.abs(np.array(e["z_mm"]) - z)) > SAME_EQUILIBRIUM_MM]
         r.time_s = time.perf_counter() - t0
         return r
 
@@ -664,15 +664,18 @@ class AnalyticSolver:
             st = ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=closure)
             r = self._result(z, fl, fr, method, source, converged=True, state=st, iterations=its,
                              evaluations=evaluations, elapsed=0.0, message=message)
-            return {"elements": r.elements, "extra": r.extra | extra_more, "left": r.left, "right": r.right,
-                    "stiffness_eigenvalues_n_per_mm": lp.eigenvalues(k).tolist()}
+            return {"elements": r.elements, "extra": r.extra.solver_items | extra_more, "left": r.left,
+                    "right": r.right, "stiffness_eigenvalues_n_per_mm": lp.eigenvalues(k).tolist(),
+                    "residuals_n": r.residuals_n, "stiffness_n_per_mm": r.stiffness_n_per_mm,
+                    "virtual_work_n": r.virtual_work_n}
 
         r = LazyResult(
             build, solver=self.name, method=method, load_mode=self.load_mode, converged=True,
             status=Status.CONVERGED if stable else Status.UNSTABLE, z_gs_mm=z0_, z_gd_mm=z1_, residual_n=residual,
             constraint_residual_mm=closure, iterations=its, evaluations=evaluations,
             time_s=0.0, loads_n={"left": fl.tolist(), "right": fr.tolist()}, stable=stable, snap_through=[],
-            zero_load_z_mm=list(zero_list), message=message)
+            zero_load_z_mm=list(zero_list), message=message, reactions=None, wheel_rate_n_per_mm=None,
+            other_equilibria=None)    # every non-lazy field given: LazyResult's direct set-up
         r.time_s = time.perf_counter() - t0         # the whole call
         return r
 
@@ -700,7 +703,7 @@ class AnalyticSolver:
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, each item's
-        virtual-work rate in ``extra["virtual_work_n"]``, the residuals.  For discrepancy reports."""
+        virtual-work rate in ``virtual_work_n``, the residuals.  For discrepancy reports."""
         fl, fr = check_force(left, "left"), check_force(right, "right")
         z = np.array([zs, zd], dtype=float)
         st = self._state(z, fl, fr, "exact", "table")
@@ -883,9 +886,7 @@ class AnalyticSolver:
             vw["left"][bar.name], vw["right"][bar.name] = float(q1[0]), float(q2[0])
         F = self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
         k = state.k_n_per_mm
-        extra = {"residuals_n": F.tolist(), "virtual_work_n": vw,
-                 "stiffness_n_per_mm": k.tolist(), "wheel_rates_n_per_mm": [float(k[0, 0]), float(k[1, 1])],
-                 "stable": bool(lp.eigenvalues(k)[0] > 0), "decoupled": self.decoupled(fl, fr)}
+        extra = {"wheel_rates_n_per_mm": [float(k[0, 0]), float(k[1, 1])], "decoupled": self.decoupled(fl, fr)}
         if source == "table" and self._fast is not None:
             extra["kinematic_table"] = {"degree": self._fast.tables["left"].degree,
                                         "max_error": self._fast.max_table_error,
@@ -896,5 +897,6 @@ class AnalyticSolver:
             z_gs_mm=float(z[0]), z_gd_mm=float(z[1]), residual_n=float(np.max(np.abs(F))),
             constraint_residual_mm=float(closure), iterations=int(iterations), evaluations=int(evaluations),
             time_s=elapsed, left=sides["left"], right=sides["right"], elements=elements,
-            loads_n={"left": fl.tolist(), "right": fr.tolist()}, extra=extra, message=message,
+            loads_n={"left": fl.tolist(), "right": fr.tolist()}, residuals_n=F.tolist(),
+            stiffness_n_per_mm=k.tolist(), virtual_work_n=vw, extra=extra, message=message,
         )

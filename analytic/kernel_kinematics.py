@@ -75,9 +75,9 @@ def kernel_kinematics(solver, side: str, z_g: float) -> WheelKinematics:
     return WheelKinematics(
         solver=solver.name, side=side, z_g_mm=z, points_mm=points, rates=rates,
         spindle_axis=axis, spindle_axis_rate=axis_rate, closure_mm=float(closure),
-        extra={"angles_rad": {n: ups[n] * v for n, v in rotations.items()},
-               "angle_rates_rad_per_mm": {n: ups[n] * v for n, v in rotation_rates.items()},
-               "rotations_rad": rotations, "rotation_rates_rad_per_mm": rotation_rates,
+        angles_rad={n: ups[n] * v for n, v in rotations.items()},
+        angle_rates_rad_per_mm={n: ups[n] * v for n, v in rotation_rates.items()},
+        extra={"rotations_rad": rotations, "rotation_rates_rad_per_mm": rotation_rates,
                "contact_point_design_name": model.contact_point,
                "camber_deg": camber_deg(axis), "toe_deg": toe_deg(axis)},
     )

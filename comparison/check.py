@@ -13,7 +13,7 @@ Each solver is built once (a fresh object) and solves every case by ``solve(left
 answer depends only on the load (protocol).  A case passes when every solver converged to a
 stable equilibrium (``result.stable`` True; a solver that does not report it fails), closed its
 loops (``constraint_residual_mm`` <= tolerances.closure_mm at the model's coordinate scale),
-found no other equilibrium under that load (``extra["other_equilibria"]`` empty), and every pair
+found no other equilibrium under that load (``other_equilibria`` empty), and every pair
 agrees in Z_G (Z_AGREEMENT_MM or the user's tolerance), in every element force
 (ELEMENT_FORCE_AGREEMENT_N) and in every joint reaction both report (REACTION_AGREEMENT_N).
 
@@ -661,13 +661,11 @@ def result_failures(case: str, s: str, r: EquilibriumResult, closure_tol_mm: flo
                            f"{s}: stability not reported (result.stable is None)"))
     elif not stable:
         eig = r.stiffness_eigenvalues_n_per_mm
-        if eig is None:
-            eig = r.extra.get("stiffness_eigenvalues_n_per_mm")
         lowest = float(min(eig)) if eig is not None and len(eig) else None
         out.append(Failure(case, [s], UNSTABLE, lowest, 0.0,
                            f"{s}: unstable equilibrium at Z_G ({r.z_gs_mm:.6f}, {r.z_gd_mm:.6f}) mm"
                            + (f", lowest stiffness eigenvalue {lowest:.6g} N/mm" if lowest is not None else "")))
-    others = r.extra.get("other_equilibria")
+    others = r.other_equilibria
     if others is not None and len(others):
         out.append(Failure(case, [s], AMBIGUOUS, float(len(others)), 0.0,
                            f"{s}: ambiguous load: {len(others)} other equilibria inside the travel besides "
@@ -734,7 +732,7 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
                            f"{tol.ELEMENT_FORCE_AGREEMENT_N:g} ({ra.elements[where].force:.6f} vs "
                            f"{rb.elements[where].force:.6f})", item=where))
     worst, where = 0.0, None
-    xa, xb = ra.extra.get("reactions") or {}, rb.extra.get("reactions") or {}
+    xa, xb = ra.reactions or {}, rb.reactions or {}
     for key in sorted(set(xa) & set(xb)):
         for fld in ("force_n", "axial_n"):
             if fld in xa[key] and fld in xb[key]:
@@ -756,7 +754,7 @@ def _suspect(sa, sb, ra: EquilibriumResult, case: Case) -> str:
         eb = sb.evaluate(ra.z_gs_mm, ra.z_gd_mm, case.left_n, case.right_n)
         worst, where = 0.0, None
         for side in ("left", "right"):
-            va, vb = ea.extra["virtual_work_n"][side], eb.extra["virtual_work_n"][side]
+            va, vb = ea.virtual_work_n[side], eb.virtual_work_n[side]
             for item in set(va) & set(vb):
                 d = abs(va[item] - vb[item])
                 if d > worst:

@@ -21,7 +21,7 @@ import numpy as np
 from .core.errors import TravelRangeError
 from .core.model import SuspensionModel
 from .core.model_diff import model_differences
-from .core.result import EquilibriumResult
+from .core.result import EXTRA_FIELDS, EquilibriumResult
 from .solvers import make_solver
 
 ALL_SOLVERS = ("analytic", "pinocchio", "mujoco")
@@ -83,7 +83,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     ``workers`` > 1 runs the solvers' sweeps in that many processes, in chunks of
     ``SWEEP_CHUNK_POINTS`` pairs (the answers do not depend on how the loads are chunked: each
     pair's answer depends only on that pair).  With ``wheel_rates`` every result's
-    ``extra["wheel_rate_n_per_mm"]`` is the solver's own wheel rate at that point (kc.wheel_rate),
+    ``wheel_rate_n_per_mm`` is the solver's own wheel rate at that point (kc.wheel_rate),
     computed where the result was.
 
     ``keep_refused``: a point a solver refuses (TravelRangeError) does not end the sweep: every
@@ -164,7 +164,7 @@ def _tasks(solvers, pairs: list, workers: int) -> list[tuple[str, int, list]]:
 
 def wheel_rates(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:
     """{solver: the wheel rate (N/mm) at every point} of a sweep run with ``wheel_rates=True``."""
-    return {s: np.array([p.results[s].extra["wheel_rate_n_per_mm"] for p in points]) for s in solvers}
+    return {s: np.array([p.results[s].wheel_rate_n_per_mm for p in points]) for s in solvers}
 
 
 def _task_model(model: SuspensionModel, models: dict | None, name: str) -> SuspensionModel:
@@ -197,7 +197,7 @@ def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, loa
 
         for r in results:
             if not isinstance(r, str):
-                r.extra["wheel_rate_n_per_mm"] = wheel_rate(solver, r)
+                r.wheel_rate_n_per_mm = wheel_rate(solver, r)
     if keep_extra is not None:
         keep = tuple(keep_extra) + (("wheel_rate_n_per_mm",) if wheel_rates else ())
         results = [r if isinstance(r, str) else _lean(r, keep) for r in results]
@@ -217,15 +217,18 @@ def _sweep_keeping_refused(solver, pairs: list, method: str | None) -> list[Equi
     return _sweep_keeping_refused(solver, pairs[:mid], method) + _sweep_keeping_refused(solver, pairs[mid:], method)
 
 
-_RESULT_FIELDS = tuple(f.name for f in dataclasses.fields(EquilibriumResult) if f.name != "extra")
+# the fields every lean copy keeps; the typed extras (EXTRA_FIELDS) and ``extra`` only where kept
+_RESULT_FIELDS = tuple(f.name for f in dataclasses.fields(EquilibriumResult)
+                       if f.name != "extra" and f.name not in EXTRA_FIELDS)
 
 
 def _lean(result: EquilibriumResult, keep: tuple[str, ...]) -> EquilibriumResult:
-    """A plain copy of ``result`` with only the ``keep`` keys of its extra (read one by one: a
-    deferred entry not kept is never computed)."""
-    extra = result.extra
-    kept = {k: extra[k] for k in keep if k in extra}
-    return EquilibriumResult(**{f: getattr(result, f) for f in _RESULT_FIELDS}, extra=kept)
+    """A plain copy of ``result`` with only the ``keep`` items of its extras, typed (EXTRA_FIELDS)
+    or solver-specific (read one by one: a deferred item not kept is never computed)."""
+    fields = {k: getattr(result, k) for k in keep if k in EXTRA_FIELDS and result.has_field(k)}
+    items = result.extra.solver_items
+    kept = {k: items[k] for k in keep if k not in EXTRA_FIELDS and k in items}
+    return EquilibriumResult(**{f: getattr(result, f) for f in _RESULT_FIELDS}, **fields, extra=kept)
 
 
 def pair_differences(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:
@@ -347,9 +350,9 @@ def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS,
 
     rows = []
     for side in ("left", "right"):
-        items = set().union(*(set(r.extra["virtual_work_n"][side]) for r in at_ref.values()))
+        items = set().union(*(set(r.virtual_work_n[side]) for r in at_ref.values()))
         for item in sorted(items):
-            vals = {n: r.extra["virtual_work_n"][side].get(item) for n, r in at_ref.items()}
+            vals = {n: r.virtual_work_n[side].get(item) for n, r in at_ref.items()}
             known = [v for v in vals.values() if v is not None]
             rows.append({"side": side, "item": item, "virtual_work_n": vals,
                          "spread_n": (max(known) - min(known)) if len(known) > 1 else 0.0})
@@ -371,7 +374,7 @@ def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS,
         "equilibria": {n: {"z_gs_mm": r.z_gs_mm, "z_gd_mm": r.z_gd_mm, "residual_n": r.residual_n,
                            "constraint_residual_mm": r.constraint_residual_mm, "converged": r.converged}
                        for n, r in own.items()},
-        "at_common_position": {n: {"residual_n": r.extra.get("residuals_n"),
+        "at_common_position": {n: {"residual_n": r.residuals_n,
                                    "constraint_residual_mm": r.constraint_residual_mm} for n, r in at_ref.items()},
         "virtual_work": rows,
         "element_forces": forces,
@@ -463,7 +466,7 @@ def element_split(built: dict, at_ref: dict[str, EquilibriumResult], z_ref, refe
                     continue
                 force[n] = float(st.force)
                 mr[n] = motion_ratio(s.model, kins[n][side], key, st.element, side)
-                vw_own[n] = at_ref[n].extra.get("virtual_work_n", {}).get(side, {}).get(st.element)
+                vw_own[n] = (at_ref[n].virtual_work_n or {}).get(side, {}).get(st.element)
                 if mr[n] is None and vw_own[n] is not None and force[n] != 0.0:
                     mr[n] = -float(vw_own[n]) / force[n]       # no kinematics for it: from the solver's VW term
                 vw[n] = None if mr[n] is None else -force[n] * mr[n]

@@ -89,7 +89,7 @@ FALLBACK_STEP_MM = 1e-4
 
 
 def _q_from_evaluate(solver, zs: float, zd: float, left, right) -> np.ndarray:
-    vw = solver.evaluate(zs, zd, left, right).extra["virtual_work_n"]
+    vw = solver.evaluate(zs, zd, left, right).virtual_work_n
     return np.array([math.fsum(vw["left"].values()), math.fsum(vw["right"].values())])
 
 
@@ -309,8 +309,8 @@ def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=
 
 def result_stiffness(result: EquilibriumResult) -> np.ndarray | None:
     """The reduced tangent stiffness K = -dQ/dz (2x2, N/mm) the solver reported with ``result``
-    (``extra["stiffness_n_per_mm"]``: the K its stability verdict was built from), or None."""
-    k = result.extra.get("stiffness_n_per_mm") if isinstance(result.extra, dict) else None
+    (``stiffness_n_per_mm``: the K its stability verdict was built from), or None."""
+    k = result.stiffness_n_per_mm
     if k is None:
         return None
     k = np.asarray(k, dtype=float)

@@ -18,8 +18,9 @@ applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco_kernels`), a
 finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
 one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
 the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
-(``extra["path_route"]`` says which).  Reactions and multipliers (:class:`comparison.core.lazy.LazyExtra`),
-element and side states (:class:`comparison.core.lazy.LazyResult`) are computed when first read.
+(``extra["path_route"]`` says which).  Reactions (``EquilibriumResult.defer``), multipliers
+(:class:`comparison.core.lazy.LazyExtra`), element and side states (:class:`comparison.core.lazy.LazyResult`)
+are computed when first read.
 
 Methods
 -------
@@ -309,11 +310,11 @@ class MujocoSolver:
         res = self._result(self.d, lambda: self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
                            _max_abs(st.q_n), _max_abs(b.ev.c),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
-                           {"stiffness_n_per_mm": st.k_n_per_mm.tolist(), "residuals_n": st.q_n.tolist(),
-                            "path_route": getattr(path, "route", "exact"),
+                           {"path_route": getattr(path, "route", "exact"),
                             "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations)),
                             "loading_path": {"lambda_steps": path.lambda_steps, "flow_steps": path.flow_steps,
                                              "newton_iterations": path.newton_iterations}})
+        res.stiffness_n_per_mm, res.residuals_n = st.k_n_per_mm.tolist(), st.q_n.tolist()
         res.stable = bool(path.stable)
         res.stiffness_eigenvalues_n_per_mm = [float(v) for v in mu]
         res.snap_through = list(path.snap_through)
@@ -353,7 +354,7 @@ class MujocoSolver:
             constraint_residual_mm=float(closure_mm), iterations=int(iterations), evaluations=int(evaluations),
             time_s=float(dt), loads_n={s: np.asarray(loads[s]).tolist() for s in SIDES})
         res.extra = LazyExtra()
-        res.extra.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs()))
+        res.defer("reactions", lambda: self.reactions(multipliers(), loads, at, springs()))
         res.extra["reactions_note"] = self._reactions_note
         res.extra.defer("multipliers", lambda: dict(zip(self.reactions.row_labels, multipliers().tolist())))
         res.extra.update({"mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)})
@@ -389,7 +390,7 @@ class MujocoSolver:
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, least-squares
         multipliers, and each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in
-        ``extra["virtual_work_n"]``; ``extra["residuals_n"]`` = T^T r = Q."""
+        ``virtual_work_n``; ``residuals_n`` = T^T r = Q."""
         t0 = time.perf_counter()
         loads = self._loads(left, right)
         z = np.array([zs, zd], dtype=float)
@@ -397,8 +398,8 @@ class MujocoSolver:
         vw = self.engine.virtual_work(b, loads)
         res = self._result(self.d, self.engine.multipliers(b), loads, "evaluate", False, Status.EVALUATED,
                            float(np.max(np.abs(b.g))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,
-                           b.iterations + 1, time.perf_counter() - t0,
-                           {"residuals_n": b.g.tolist(), "virtual_work_n": vw})
+                           b.iterations + 1, time.perf_counter() - t0)
+        res.residuals_n, res.virtual_work_n = b.g.tolist(), vw
         res.message = "evaluated at a given position"
         return res
 

@@ -32,13 +32,14 @@ exactly, the answer finished by Newton on Pinocchio's real Q (usually one evalua
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
 stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
 
-Joint reactions come from the multipliers, computed when first read (:class:`comparison.core.lazy.LazyExtra`):
+Joint reactions (``result.reactions``) come from the multipliers, computed when first read
+(``EquilibriumResult.defer``):
 each ball joint's force is ``R1 lam`` of its closure; the forces at the tree joints (chassis
 pivots of arms, links and levers) are Pinocchio's RNEA joint forces at v = a = 0 under every
 external and closure force, so that each body is in equilibrium under its reactions, element
 forces and load (tested).
 
-``result.extra["reactions"]`` keys (N, N*mm, global axes):
+``result.reactions`` keys (N, N*mm, global axes):
 
 * ``{chain}_carrier_{side}``: force the chain's carrier joint applies to the carrier at its
   ``point_mm``; SS chains also ``axial_n`` (link tension > 0).
@@ -481,8 +482,8 @@ class PinocchioSolver:
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
-        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``extra["virtual_work_n"]``;
-        ``extra["residuals_n"]`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
+        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n``;
+        ``residuals_n`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
         t0 = time.perf_counter()
         loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
         z = np.array([float(zs), float(zd)])
@@ -496,7 +497,7 @@ class PinocchioSolver:
                 if side in (None, s):
                     vw[s][item] = float(rates[i])
         mu = eigenvalues(K)
-        result.extra.update({"residuals_n": Q.tolist(), "virtual_work_n": vw, "stiffness_n_per_mm": K.tolist()})
+        result.residuals_n, result.virtual_work_n, result.stiffness_n_per_mm = Q.tolist(), vw, K.tolist()
         result.stiffness_eigenvalues_n_per_mm = mu.tolist()
         result.stable = None
         result.time_s = time.perf_counter() - t0
@@ -540,8 +541,8 @@ class PinocchioSolver:
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=a.copy(), spindle_axis_rate=-skew(a) @ omega,
             closure_mm=float(np.max(np.abs(np.concatenate([ev.c, ev.z - z_g])))),
-            extra={"angles_rad": angles, "angle_rates_rad_per_mm": angle_rates,
-                   "contact_point_design_name": m.contact_point},
+            angles_rad=angles, angle_rates_rad_per_mm=angle_rates,
+            extra={"contact_point_design_name": m.contact_point},
         )
 
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -636,11 +637,11 @@ class PinocchioSolver:
                 done.append(self._reactions(q_at, lam_at, loads_at))
             return done[0]
 
-        result.extra.defer("reactions", lambda: reactions()[0])
+        result.defer("reactions", lambda: reactions()[0])
         result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
         result.extra.defer("tree_joint_residual", lambda: reactions()[1])
-        result.extra.update({"residuals_n": Q.tolist(), "stiffness_n_per_mm": K.tolist(),
-                             "path_route": getattr(path, "route", "exact"),
+        result.residuals_n, result.stiffness_n_per_mm = Q.tolist(), K.tolist()
+        result.extra.update({"path_route": getattr(path, "route", "exact"),
                              "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations))})
         result.time_s = time.perf_counter() - t0
         return result

@@ -141,7 +141,7 @@ def test_roll_case_bar_sign_by_hand(analytic):
     assert r.z_gd_mm == pytest.approx(65.34, abs=0.01)
     bar = r.elements["anti_roll_bar"]
     assert bar.force == pytest.approx(+48774.0, abs=5.0)   # > 0: the sign by hand below
-    vw = r.extra["virtual_work_n"]
+    vw = r.virtual_work_n
     assert vw["left"]["anti_roll_bar"] < 0 < vw["right"]["anti_roll_bar"]
     # reported: phi_left - phi_right > 0 when the left lever end is higher
     assert bar.deformation > 0 and bar.force > 0
@@ -167,9 +167,9 @@ def test_every_equilibrium_in_the_travel_is_listed(folder, load):
     fl, fr = (case["loads"][load][s] for s in ("left", "right"))
     solver = AnalyticSolver(load_model(PACK / folder))
     plain = solver.solve(fl, fr)
-    assert "other_equilibria" not in plain.extra              # cheap by default
+    assert plain.other_equilibria is None                     # cheap by default
     r = solver.solve(fl, fr, find_all=True)
-    found = [{"z_mm": r.z.tolist(), "stable": r.stable, "residual_n": r.residual_n}, *r.extra["other_equilibria"]]
+    found = [{"z_mm": r.z.tolist(), "stable": r.stable, "residual_n": r.residual_n}, *r.other_equilibria]
     assert len(found) == len(expected), found
     for e in expected:
         match = [f for f in found if np.max(np.abs(np.array(f["z_mm"]) - e["z_mm"])) <= 1e-6]

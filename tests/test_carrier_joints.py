@@ -297,7 +297,7 @@ def test_three_solvers_agree_over_a_sweep(make):
     assert max(abs(p.results["analytic"].elements[torsion].force) for p in pts) > 1e3
     # the carrier joint's reaction: Pinocchio's RNEA joint force against MuJoCo's force balance
     for p in pts:
-        rp, rm = p.results["pinocchio"].extra["reactions"], p.results["mujoco"].extra["reactions"]
+        rp, rm = p.results["pinocchio"].reactions, p.results["mujoco"].reactions
         for side in ("left", "right"):
             key = f"trailing_arm_carrier_{side}"
             np.testing.assert_allclose(rp[key]["force_n"], rm[key]["force_n"], rtol=0, atol=tol.REACTION_AGREEMENT_N)
@@ -316,8 +316,8 @@ def test_the_revolute_carrier_angle_is_reported_alike():
     for name in ("analytic", "pinocchio"):
         s = make_solver(name, model)
         k, kp, km = (s.kinematics("left", z) for z in (520.0, 520.0 + h, 520.0 - h))
-        angle, rate = k.extra["angles_rad"]["trailing_arm"], k.extra["angle_rates_rad_per_mm"]["trailing_arm"]
-        fd = (kp.extra["angles_rad"]["trailing_arm"] - km.extra["angles_rad"]["trailing_arm"]) / (2 * h)
+        angle, rate = k.angles_rad["trailing_arm"], k.angle_rates_rad_per_mm["trailing_arm"]
+        fd = (kp.angles_rad["trailing_arm"] - km.angles_rad["trailing_arm"]) / (2 * h)
         assert angle > 0.0 and abs(fd - rate) <= tol.REDUCED_SPEED_FD_REL * abs(rate), name
         if name == "analytic":
             reference = angle

@@ -171,8 +171,8 @@ def test_check_names_the_quantities_it_judges():
     assert kinds(unstable) == [chk.UNSTABLE]
     f = chk.result_failures("c", "s", unstable)[0]
     assert f.value == -46.3 and "lowest stiffness eigenvalue -46.3 N/mm" in f.message
-    assert kinds(result(extra={"other_equilibria": [[150.0, 150.0]]})) == [chk.AMBIGUOUS]
-    assert kinds(result(extra={"other_equilibria": []})) == []
+    assert kinds(result(other_equilibria=[[150.0, 150.0]])) == [chk.AMBIGUOUS]
+    assert kinds(result(other_equilibria=[])) == []
     assert kinds(result(constraint_residual_mm=2 * tol.CLOSURE_MM)) == [chk.CLOSURE]
     # the closure tolerance scales with the model's coordinates (a model in whole-vehicle axes)
     r = result(constraint_residual_mm=2 * tol.CLOSURE_MM)

@@ -157,7 +157,7 @@ def test_parallel_chunked_sweep_equals_the_serial_one(model, monkeypatch):
         assert a.fz_n == b.fz_n
         for s in ("analytic", "mujoco"):
             assert np.max(np.abs(a.z(s) - b.z(s))) <= Z_AGREEMENT_MM, (s, a.fz_n)
-            assert b.results[s].extra["wheel_rate_n_per_mm"] == pytest.approx(
-                a.results[s].extra["wheel_rate_n_per_mm"], rel=KC_RATE_AGREEMENT_REL)
+            assert b.results[s].wheel_rate_n_per_mm == pytest.approx(
+                a.results[s].wheel_rate_n_per_mm, rel=KC_RATE_AGREEMENT_REL)
     with pytest.raises(ValueError, match="workers"):
         run_sweep(model, loads, ("analytic",), workers=0)

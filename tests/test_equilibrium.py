@@ -35,7 +35,7 @@ def test_table2_within_the_papers_resolution(model, analytic):
         assert r.converged and r.residual_n <= RESIDUAL_N
         assert abs(r.z_gs_mm - ref.z_gs_mm) <= TABLE2_MM, ref.regime
         assert abs(r.z_gd_mm - ref.z_gd_mm) <= TABLE2_MM, ref.regime
-        assert r.extra["stable"]
+        assert r.stable
 
 
 def test_stops_and_bar_in_the_skidding_case(model, analytic):
@@ -50,7 +50,7 @@ def test_stops_and_bar_in_the_skidding_case(model, analytic):
 def _grid_resolution_mm(result):
     """The grid stops at F = |F1| + |F2| <= epsilon: its position error is epsilon over the
     softest direction of the reduced stiffness."""
-    k = np.array(result.extra["stiffness_n_per_mm"])
+    k = np.array(result.stiffness_n_per_mm)
     return PAPER_EPSILON_N / np.min(np.linalg.eigvalsh(0.5 * (k + k.T)))
 
 

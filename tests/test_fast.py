@@ -38,13 +38,13 @@ def test_fast_equals_exact_on_table2_and_a_sweep(model, analytic):
         assert np.max(np.abs(a.z - b.z)) <= FAST_VS_EXACT_MM, (left, right)
         for k, e in a.elements.items():
             assert abs(e.force - b.elements[k].force) <= ELEMENT_FORCE_AGREEMENT_N, k
-        assert b.extra["stable"] == a.extra["stable"]
+        assert b.stable == a.stable
     # the reduced stiffness (the table's exact derivative) against central differences of the
     # exact residuals, away from the stops' breakpoints (h = 1e-4 mm: truncation ~1e-6 relative)
     for left, right in cases[:5]:
         b = analytic.solve(left, right, method="fast")
         fd = analytic.stiffness(b.z_gs_mm, b.z_gd_mm, np.asarray(left, float), np.asarray(right, float))
-        assert np.allclose(b.extra["stiffness_n_per_mm"], fd, rtol=1e-5, atol=1e-4)
+        assert np.allclose(b.stiffness_n_per_mm, fd, rtol=1e-5, atol=1e-4)
 
 
 def test_batch_equals_one_by_one(analytic):

@@ -53,9 +53,13 @@ def test_lean_result_is_the_full_one_less_unread_extras(swept):
     # the engines' joint reactions (the verdict compares them) travel; nothing else is read
     assert "reactions" in _lean(swept["pinocchio"][1][0], FIGURE8_EXTRA).extra
     r = swept["mujoco"][1][1]
-    spy = _lean(r, ())
-    spy.extra = _Reads({"reactions": 1, "points_mm": 2, "multipliers": 3})
-    assert _lean(spy, ("reactions", "absent")).extra == {"reactions": 1} and spy.extra.read == ["reactions"]
+    spy, built = _lean(r, ()), []
+    spy.extra = _Reads({"points_mm": 2, "multipliers": 3})
+    spy.defer("reactions", lambda: built.append(1) or 1)
+    items = spy.extra.solver_items
+    assert _lean(spy, ("multipliers", "absent")).extra == {"multipliers": 3} and items.read == ["multipliers"]
+    assert built == []                                     # a deferred field not kept is never computed
+    assert _lean(spy, ("reactions",)).reactions == 1 and built == [1] and items.read == ["multipliers"]
 
 
 def test_csv_element_columns_are_each_points_own(swept, tmp_path):

@@ -185,7 +185,7 @@ def test_quick_force_check_is_check_force():
     s = AnalyticSolver(load_model(ASSETS / "alexandru2022_2sr1ss"))
     left, right = np.array([0.0, 0.0, 2620.0]), np.array([0.0, 0.0, 2620.0])
     r = s.solve(left, right, method="fast")
-    expect = s.solve(left, right, method="fast").extra["residuals_n"]   # built at once
+    expect = s.solve(left, right, method="fast").residuals_n   # built at once
     left[2] = right[2] = 4000.0
-    assert r.extra["residuals_n"] == expect and r.loads_n["left"] == [0.0, 0.0, 2620.0]
+    assert r.residuals_n == expect and r.loads_n["left"] == [0.0, 0.0, 2620.0]
     assert max(abs(v) for v in expect) <= RESIDUAL_N

@@ -55,7 +55,7 @@ def test_wheel_rate_without_a_reported_k_asks_reduced(built):
     s = built["analytic"]
     f = np.array([0.0, 0.0, 2620.0])
     r = s.solve(f, f)
-    r.extra = {k: v for k, v in r.extra.items() if k != "stiffness_n_per_mm"}
+    r.stiffness_n_per_mm = None
     assert result_stiffness(r) is None
     assert wheel_rate(s, r) == pytest.approx(_oracle(s, r), rel=EXACT_K_REL)
 

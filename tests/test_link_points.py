@@ -299,7 +299,7 @@ def test_universal_joint_moment_is_normal_to_both_cross_axes(stopped, solvers):
         pts = r.extra["points_mm"][side]
         rot = _frame(design[a], pts[m], pts[POINT]) @ _frame(design[a], design[m], design[POINT]).T
         u, v = design.universal_axes[LINK]
-        mom = np.array(r.extra["reactions"][f"{LINK}_chassis_{side}"]["moment_nmm"])
+        mom = np.array(r.reactions[f"{LINK}_chassis_{side}"]["moment_nmm"])
         assert np.linalg.norm(mom) > 1e3                    # the spring's side load bends the link
         assert abs(mom @ u) <= tol.BODY_EQUILIBRIUM_NMM and abs(mom @ (rot @ v)) <= tol.BODY_EQUILIBRIUM_NMM
 

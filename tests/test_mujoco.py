@@ -157,7 +157,7 @@ def test_result_stability_fields(solver):
     assert r.status == Status.CONVERGED and r.success and r.stable is True
     mu = r.stiffness_eigenvalues_n_per_mm
     assert len(mu) == 2 and 0 < mu[0] <= mu[1]
-    k = np.array(r.extra["stiffness_n_per_mm"])
+    k = np.array(r.stiffness_n_per_mm)
     assert np.allclose(np.linalg.eigvalsh(0.5 * (k + k.T)), mu, rtol=1e-12, atol=0)
     assert r.zero_load_z_mm is not None and r.snap_through == []
 
@@ -204,7 +204,7 @@ def test_bar_in_roll_pushes_the_higher_wheel_down(model, solver):
     # the sign by hand: the left lever end higher, phi_left - phi_right > 0, torque k (phi_l - phi_r) > 0
     assert r.elements["anti_roll_bar"].deformation > 0.0
     assert r.elements["anti_roll_bar"].force == pytest.approx(+48774.0, rel=1e-4)
-    vw = solver.evaluate(r.z_gs_mm, r.z_gd_mm, left, right).extra["virtual_work_n"]
+    vw = solver.evaluate(r.z_gs_mm, r.z_gd_mm, left, right).virtual_work_n
     assert vw["left"]["anti_roll_bar"] < -1.0 and vw["right"]["anti_roll_bar"] > 1.0
 
 
@@ -232,7 +232,7 @@ def test_reactions_balance_every_arm_and_lever(model, solver):
     reactions and its bushing / bar torque: checks the keys, signs ("force on the
     carrier", tension-positive axial) and magnitudes of the multipliers."""
     r = solver.solve([0, -3840, 4800], [0, -600, 750])   # unequal sides: the bar works
-    rx = r.extra["reactions"]
+    rx = r.reactions
     bar = {e.params["lever"]: e for e in model.elements if e.type == "anti_roll_bar"}
     for side in SIDES:
         geo = model.side(side)
@@ -378,9 +378,9 @@ def test_evaluate_virtual_work_agrees_with_analytic(model, solver, analytic_solv
     a = analytic_solver(model).evaluate(120.0, 100.0, [1820, 0, 2290], [0, -600, 750])
     assert r.z == pytest.approx([120.0, 100.0], abs=CLOSURE_MM)
     for i, side in enumerate(SIDES):
-        vw = r.extra["virtual_work_n"][side]
-        assert sum(vw.values()) == pytest.approx(r.extra["residuals_n"][i], abs=1e-6)
-        for item, v in a.extra["virtual_work_n"][side].items():
+        vw = r.virtual_work_n[side]
+        assert sum(vw.values()) == pytest.approx(r.residuals_n[i], abs=1e-6)
+        for item, v in a.virtual_work_n[side].items():
             assert abs(vw[item] - v) <= 1e-6, (side, item)
 
 

@@ -211,7 +211,7 @@ def test_every_tree_gives_the_same_equilibria(case):
              for f in np.linspace(load_range[0], load_range[1] - 300.0, 3)]
     base = np.array([r.z for r in s.sweep(loads)])
     left, right = loads[1]
-    rx = s.solve(left, right).extra["reactions"]
+    rx = s.solve(left, right).reactions
     roots = [c.name for c in model.chains if c.type in ("SR", "strut")] + ["free"]
     if any(c.type in ("carrier_revolute", "carrier_spherical") for c in model.chains):
         roots = []          # the carrier's own joint to the body is the only tree
@@ -220,7 +220,7 @@ def test_every_tree_gives_the_same_equilibria(case):
         z = np.array([r.z for r in other.sweep(loads)])
         assert np.max(np.abs(z - base)) <= Z_AGREEMENT_MM, root
         # and the same joint reactions (a tree joint's balance = the closure's multiplier)
-        ro = other.solve(left, right).extra["reactions"]
+        ro = other.solve(left, right).reactions
         assert ro.keys() == rx.keys(), root
         for k in rx:
             np.testing.assert_allclose(ro[k]["force_n"], rx[k]["force_n"], rtol=0, atol=REACTION_AGREEMENT_N,
@@ -262,7 +262,7 @@ def test_carrier_equilibrium_under_the_reactions(case):
     s = MujocoSolver(model, load_mode="carrier")
     fz = 0.5 * sum(load_range)
     r = s.solve([500.0, -300.0, fz], [-200.0, 100.0, 0.8 * fz])
-    rx = r.extra["reactions"]
+    rx = r.reactions
     root = tree_root(model)
     for side in SIDES:
         forces = [(np.array(r.extra["load_point_mm"][side]), np.array(r.loads_n[side]))]

@@ -81,7 +81,7 @@ def test_reactions_are_computed_when_read(solver, monkeypatch):
     monkeypatch.setattr(solver.engine, "multipliers", lambda b: calls.append(1) or real(b))
     r = solver.solve([0, 0, 2620], [0, 0, 2620])
     other = solver.solve([0, 0, 1000], [0, 0, 1000])   # overwrites the engine's data
-    assert calls == [] and {"reactions", "multipliers"} <= set(r.extra)
+    assert calls == [] and r.has_field("reactions") and "multipliers" in r.extra
     d = r.to_dict()
     assert calls == [1]
     # the reactions are those of r's configuration, not of the later solve

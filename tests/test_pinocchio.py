@@ -183,7 +183,7 @@ def check_body_equilibrium(model, r, what) -> None:
     """Reactions + element forces + load balance on every body, from the result alone, for
     any mechanism: carrier, SR arms (with their bushings and the drop links and line
     elements on them), SS links, strut rods, levers and drop links."""
-    R = r.extra["reactions"]
+    R = r.reactions
     el = r.elements
     r_wheel = model.wheel_radius_mm
     for s in SIDES:
@@ -285,7 +285,7 @@ def test_reactions_agree_with_mujoco(model, table2):
     compared = 0
     for ref, rp in table2:
         rm = mj.solve(ref.left_n, ref.right_n)
-        a, b = rp.extra["reactions"], rm.extra["reactions"]
+        a, b = rp.reactions, rm.reactions
         for key in set(a) & set(b):
             for field in ("force_n", "axial_n"):
                 if field in a[key] and field in b[key]:
@@ -356,9 +356,9 @@ def test_evaluate_virtual_work_agrees_with_analytic(model, analytic):
     rp = s.evaluate(120.0, 100.0, [500, 0, 2620], [0, -300, 2000])
     ra = analytic.evaluate(120.0, 100.0, [500, 0, 2620], [0, -300, 2000])
     for i, side in enumerate(SIDES):
-        vp, va = rp.extra["virtual_work_n"][side], ra.extra["virtual_work_n"][side]
+        vp, va = rp.virtual_work_n[side], ra.virtual_work_n[side]
         assert set(vp) == set(va)
-        assert sum(vp.values()) == pytest.approx(rp.extra["residuals_n"][i], abs=tol.RESIDUAL_N)
+        assert sum(vp.values()) == pytest.approx(rp.residuals_n[i], abs=tol.RESIDUAL_N)
         for item in vp:
             assert abs(vp[item] - va[item]) <= tol.ELEMENT_FORCE_AGREEMENT_N, (side, item)
 
@@ -431,8 +431,8 @@ def test_kinematics_rates_match_central_differences(model):
             assert np.max(np.abs(rate - fd)) <= tol.REDUCED_SPEED_FD_REL * max(1.0, np.max(np.abs(fd))), (side, p)
         fd = (kp.spindle_axis - km.spindle_axis) / (2 * h)
         assert np.max(np.abs(k0.spindle_axis_rate - fd)) <= tol.REDUCED_SPEED_FD_REL * max(1e-3, np.max(np.abs(fd)))
-        for b, rate in k0.extra["angle_rates_rad_per_mm"].items():
-            fd = (kp.extra["angles_rad"][b] - km.extra["angles_rad"][b]) / (2 * h)
+        for b, rate in k0.angle_rates_rad_per_mm.items():
+            fd = (kp.angles_rad[b] - km.angles_rad[b]) / (2 * h)
             assert abs(rate - fd) <= tol.REDUCED_SPEED_FD_REL * max(1e-3, abs(fd)), (side, b)
         # K is the geometric contact point of eq. (38): radius below G, normal to the spindle axis
         kg = k0.points_mm["K"] - k0.points_mm["G"]
@@ -457,7 +457,7 @@ def test_pure_heave_does_not_twist_the_bar(solver, fz):
     assert abs(r.elements["anti_roll_bar"].force) <= 1e-6  # N*mm: round-off of k (1.4e5) x 1e-11 rad
     for s in SIDES:
         assert abs(solver.evaluate(r.z_gs_mm, r.z_gd_mm, [0, 0, fz], [0, 0, fz])
-                   .extra["virtual_work_n"][s]["anti_roll_bar"]) <= 1e-9
+                   .virtual_work_n[s]["anti_roll_bar"]) <= 1e-9
 
 
 def test_roll_case_twists_the_bar_against_the_roll(solver, model):
@@ -470,7 +470,7 @@ def test_roll_case_twists_the_bar_against_the_roll(solver, model):
     assert r.z_gd_mm == pytest.approx(65.34, abs=0.01)
     assert r.z_gs_mm > r.z_gd_mm
     assert r.elements["anti_roll_bar"].force == pytest.approx(+48774.0, rel=1e-4)   # > 0: phi_l - phi_r > 0 (below)
-    vw = solver.evaluate(r.z_gs_mm, r.z_gd_mm, ROLL_LEFT_N, ROLL_RIGHT_N).extra["virtual_work_n"]
+    vw = solver.evaluate(r.z_gs_mm, r.z_gd_mm, ROLL_LEFT_N, ROLL_RIGHT_N).virtual_work_n
     assert vw["left"]["anti_roll_bar"] < -1.0 and vw["right"]["anti_roll_bar"] > 1.0
     # the reported deformation is > 0 when the left lever end moves up more than the right one
     assert r.elements["anti_roll_bar"].deformation > 0.0

@@ -294,11 +294,11 @@ def test_evaluate_virtual_work_agrees_with_analytic(name):
     rp = solver_for(name).evaluate(z + 9.0, z - 7.0, left, right)
     ra = a.evaluate(z + 9.0, z - 7.0, left, right)
     for i, side in enumerate(SIDES):
-        vp, va = rp.extra["virtual_work_n"][side], ra.extra["virtual_work_n"][side]
+        vp, va = rp.virtual_work_n[side], ra.virtual_work_n[side]
         # the analytic solver reports an "anti_roll_bar" row (0) even for a model without a bar
         for item in set(vp) ^ set(va):
             assert item == "anti_roll_bar" and not m.levers and vp.get(item, va.get(item)) == 0.0, (name, item)
-        assert sum(vp.values()) == pytest.approx(rp.extra["residuals_n"][i], abs=tol.RESIDUAL_N)
+        assert sum(vp.values()) == pytest.approx(rp.residuals_n[i], abs=tol.RESIDUAL_N)
         for item in set(vp) & set(va):
             assert abs(vp[item] - va[item]) <= tol.ELEMENT_FORCE_AGREEMENT_N, (name, side, item)
 
@@ -325,7 +325,7 @@ def test_body_equilibrium_check_sees_a_wrong_reaction(case):
     m, _, _, _, asym = case
     r = copy.deepcopy(asym[0][1])
     key = f"{m.chains[0].name}_carrier_left"
-    r.extra["reactions"][key]["force_n"][1] += 1e-3
+    r.reactions[key]["force_n"][1] += 1e-3
     with pytest.raises(AssertionError):
         check_body_equilibrium(m, r, "tampered")
 
@@ -354,8 +354,8 @@ def test_strut_top_mount_force_is_normal_to_the_damper_axis(name):
     r = s.solve(left, right)
     for c in (c for c in m.chains if c.type == "strut"):
         for side in SIDES:
-            top = r.extra["reactions"][f"{c.name}_chassis_{side}"]
-            on_carrier = r.extra["reactions"][f"{c.name}_carrier_{side}"]
+            top = r.reactions[f"{c.name}_chassis_{side}"]
+            on_carrier = r.reactions[f"{c.name}_carrier_{side}"]
             assert np.allclose(top["force_n"], on_carrier["force_n"], rtol=0.0, atol=tol.BODY_EQUILIBRIUM_N)
             assert np.linalg.norm(top["force_n"]) > 10.0  # a real load path, not a vacuous check
             axis = np.array(on_carrier["axis"])
@@ -375,7 +375,7 @@ def test_reactions_agree_with_mujoco(case):
     mj = make_solver("mujoco", m)
     compared = set()
     for (name, left, right), (_, rp) in zip(asymmetric_loads(m), asym, strict=True):
-        a, b = rp.extra["reactions"], mj.solve(left, right).extra["reactions"]
+        a, b = rp.reactions, mj.solve(left, right).reactions
         for key in set(a) & set(b):
             for field in ("force_n", "axial_n"):
                 if field in a[key] and field in b[key]:

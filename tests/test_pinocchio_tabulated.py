@@ -92,11 +92,11 @@ def test_reactions_are_computed_when_read(solver, monkeypatch):
     real = solver._reactions
     monkeypatch.setattr(solver, "_reactions", lambda *a: calls.append(1) or real(*a))
     r = solver.solve([0, 0, 2620], [0, 0, 2620])
-    assert calls == [] and "reactions" in r.extra and "tree_joint_residual" in r.extra
+    assert calls == [] and r.has_field("reactions") and "tree_joint_residual" in r.extra
     d = json.loads(json.dumps(r.to_dict()))
     assert calls == [1]   # one computation serves both keys
     assert set(d["reactions"]) and d["tree_joint_residual"] <= 1e-6 * 5000.0
-    assert r.extra["reactions"] == d["reactions"]
+    assert r.reactions == d["reactions"]
 
 
 # -- the shared numerics ------------------------------------------------------------

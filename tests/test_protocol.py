@@ -79,7 +79,23 @@ def test_sweep_equals_solve_point_by_point(solver):
 def test_evaluate_is_not_an_equilibrium(solver):
     r = solver.evaluate(100.0, 120.0, *STATIONARY)
     assert r.status == Status.EVALUATED and not r.converged and not r.success
-    assert set(r.extra["virtual_work_n"]) == {"left", "right"}
+    assert set(r.virtual_work_n) == {"left", "right"}
+
+
+def test_the_typed_fields_are_the_solvers_own_q_and_its_parts(solver):
+    """evaluate's ``residuals_n`` is the solver's own Q (its ``reduced``) and each side's
+    virtual-work rows sum to it; a solve carries K; the JSON and ``extra`` still hold them."""
+    e, st = solver.evaluate(100.0, 120.0, *ROLL), solver.reduced(100.0, 120.0, *ROLL)
+    assert np.max(np.abs(np.subtract(e.residuals_n, st.q_n))) <= 1e-9 * max(1.0, np.max(np.abs(st.q_n)))
+    for i, side in enumerate(("left", "right")):
+        assert sum(e.virtual_work_n[side].values()) == pytest.approx(e.residuals_n[i], abs=1e-6)
+    r = solver.solve(*ROLL)
+    assert np.shape(r.stiffness_n_per_mm) == (2, 2) and len(r.residuals_n) == 2
+    assert r.extra["stiffness_n_per_mm"] is r.stiffness_n_per_mm and "stiffness_n_per_mm" not in r.extra.solver_items
+    d = r.to_dict()
+    assert d["stiffness_n_per_mm"] == r.stiffness_n_per_mm and d["residuals_n"] == r.residuals_n
+    k = solver.kinematics("left", 120.0)
+    assert k.angles_rad is None or k.extra["angles_rad"] is k.angles_rad
 
 
 def test_reduced_stiffness_is_minus_the_derivative_of_its_own_q(solver):

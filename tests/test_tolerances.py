@@ -220,7 +220,7 @@ def _perturbed(r, dz_mm: float = 0.0, force_n: float = 0.0, reaction_n: float = 
     out.z_gs_mm = r.z_gs_mm + dz_mm
     name = sorted(r.elements)[0]
     out.elements[name] = dataclasses.replace(r.elements[name], force=r.elements[name].force + force_n)
-    out.extra["reactions"] = {"lower_arm": {"force_n": [1e4 + reaction_n, 0.0, 0.0]}}
+    out.reactions = {"lower_arm": {"force_n": [1e4 + reaction_n, 0.0, 0.0]}}
     return out
 
 

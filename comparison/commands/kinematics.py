@@ -38,7 +38,7 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic") -> li
             "contact_point_mm": k.tolist(),
             "spring_length_mm": None,
             "motion_ratio": None,
-            "angles_deg": {n: math.degrees(v) for n, v in st.extra.get("angles_rad", {}).items()},
+            "angles_deg": {n: math.degrees(v) for n, v in (st.angles_rad or {}).items()},
             "closure_mm": st.closure_mm,
         }
         if spring is not None:

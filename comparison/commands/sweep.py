@@ -56,7 +56,7 @@ def run(args) -> int:
                       "converged": r.converged, "stable": r.stable, "active_stops": r.active_elements(),
                       **kc.element_columns(r)}
             if geometric:
-                row[s]["wheel_rate_n_per_mm"] = float(r.extra["wheel_rate_n_per_mm"])
+                row[s]["wheel_rate_n_per_mm"] = float(r.wheel_rate_n_per_mm)
             if s in rollers:
                 row[s].update(kc.roll_figures(rollers[s], r))
         if p.refused:

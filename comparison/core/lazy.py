@@ -5,7 +5,8 @@ cheap): result types, numerics-free, used by every solver.
   computed on first access of their key, or of the whole dict (``items()``, ``to_dict``, ``json``,
   ``copy``, pickling), so every JSON key stays.
 * :class:`LazyResult`: an :class:`~comparison.core.result.EquilibriumResult` some of whose fields
-  (``lazy``, a subset of LAZY_FIELDS: element states, side states, extra, eigenvalues) come from a
+  (``lazy``, a subset of LAZY_FIELDS: element states, side states, extra, eigenvalues, residuals,
+  stiffness, virtual-work rows) come from a
   builder called on the first read of any of them; every other field is set at once.  Assigning a
   lazy field sets it.  Pickling builds everything first (the builder is not pickled).  The JSON
   keys are unchanged (``to_dict`` reads the same attributes).  A builder must work from its own copy
@@ -18,9 +19,10 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from .result import EquilibriumResult
+from .result import EquilibriumResult, ExtraView
 
-LAZY_FIELDS = ("elements", "extra", "left", "right", "stiffness_eigenvalues_n_per_mm")
+LAZY_FIELDS = ("elements", "extra", "left", "right", "stiffness_eigenvalues_n_per_mm",
+               "residuals_n", "stiffness_n_per_mm", "virtual_work_n")
 _ALL_FIELDS = frozenset(f.name for f in dataclasses.fields(EquilibriumResult))
 
 
@@ -35,6 +37,17 @@ def _lazy_field(name: str) -> property:
         self.__dict__[name] = value
 
     return property(get, put, doc=f"``{name}``, built on first read")
+
+
+def _lazy_extra() -> property:
+    """``extra`` built on first read, read as the result's ExtraView (the builder gives its
+    solver-specific items; the typed fields are the builder's other names)."""
+    get_items, put = _lazy_field("extra").fget, EquilibriumResult.extra.fset
+
+    def get(self):
+        return ExtraView(self, get_items(self))
+
+    return property(get, put, doc="``extra``, built on first read")
 
 
 class _Pending:
@@ -118,10 +131,13 @@ class LazyResult(EquilibriumResult):
     """See the module docstring; ``builder()`` returns a dict with every name of ``lazy``."""
 
     elements = _lazy_field("elements")
-    extra = _lazy_field("extra")
+    extra = _lazy_extra()
     left = _lazy_field("left")
     right = _lazy_field("right")
     stiffness_eigenvalues_n_per_mm = _lazy_field("stiffness_eigenvalues_n_per_mm")
+    residuals_n = _lazy_field("residuals_n")
+    stiffness_n_per_mm = _lazy_field("stiffness_n_per_mm")
+    virtual_work_n = _lazy_field("virtual_work_n")
 
     def __init__(self, builder: Callable[[], dict], *, lazy: tuple[str, ...] = LAZY_FIELDS, **fields):
         unknown = set(lazy) - set(LAZY_FIELDS)
@@ -148,7 +164,9 @@ class LazyResult(EquilibriumResult):
 
     def __getstate__(self):
         self._materialize()
-        return {k: v for k, v in self.__dict__.items() if k != "_builder"}
+        state = super().__getstate__()
+        state.pop("_builder", None)
+        return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)

@@ -33,7 +33,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .result import EquilibriumResult
+from .result import EquilibriumResult, extra_property
 
 Force = Sequence[float]
 
@@ -56,7 +56,22 @@ class WheelKinematics:
     spindle_axis: np.ndarray
     spindle_axis_rate: np.ndarray
     closure_mm: float
+    angles_rad: dict[str, float] | None = None
+    """Each arm's and lever's rotation from design (rad, "up" > 0: ``up_sign``, the reported sign
+    of comparison.core.result): the analytic solver and Pinocchio; None from MuJoCo."""
+    angle_rates_rad_per_mm: dict[str, float] | None = None
+    """d(angles_rad)/dZ_G (rad/mm), where ``angles_rad`` is given."""
+    # solver-specific items (camber, toe, raw rotations, ...), read as a mapping that also holds
+    # KINEMATICS_EXTRA_FIELDS under their old keys (comparison.core.result.ExtraView)
     extra: dict = field(default_factory=dict)
+
+    def has_field(self, name: str) -> bool:
+        return getattr(self, name) is not None
+
+
+# Fields of WheelKinematics that used to be keys of its ``extra``.
+KINEMATICS_EXTRA_FIELDS = ("angles_rad", "angle_rates_rad_per_mm")
+WheelKinematics.extra = extra_property(KINEMATICS_EXTRA_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -99,7 +114,7 @@ class Solver(Protocol):
 
     def evaluate(self, zs: float, zd: float, left: Force, right: Force) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): residuals, element states and each
-        item's virtual-work rate (``extra["virtual_work_n"]``); ``converged`` is False."""
+        item's virtual-work rate (``virtual_work_n``); ``converged`` is False."""
         ...
 
     def reduced(self, zs: float, zd: float, left: Force, right: Force) -> ReducedState:

@@ -100,7 +100,7 @@ def vertical_force_n(solver, z: float) -> float:
     """Vertical contact force per wheel (N, both wheels alike) that balances the elements with the
     wheel centres at ``z``: the solver's virtual-work rates under a unit load, F = -Q_el / Q_load."""
     r = solver.evaluate(z, z, [0.0, 0.0, 1.0], [0.0, 0.0, 1.0])
-    rows = r.extra["virtual_work_n"]["left"]
+    rows = r.virtual_work_n["left"]
     load = float(rows["load"])
     if abs(load) < 1e-12:
         raise ModelError(f"at Z_G = {z} mm a vertical contact force does no work on the wheel travel")

@@ -438,8 +438,10 @@ class MujocoEngine:
         return out
 
     def virtual_work(self, b: Balance, loads) -> dict[str, dict[str, float]]:
-        """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at the evaluated
-        configuration b.q (``self.d`` must hold it)."""
+        """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at the configuration
+        b.q (evaluated here: the answer depends on ``b`` and ``loads`` only, not on what ``self.d``
+        last held)."""
+        self.eval(b.q)
         m, d, t = self.m, self.d, b.T
         ten_f, _ = self.tendon_springs(d)
         mujoco.mju_sparse2dense(self.ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)

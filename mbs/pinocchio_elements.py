@@ -353,7 +353,9 @@ class Forces:
         self._Kt = np.zeros((len(tq), len(tq)))
         for i, j, k in entries:
             self._Kt[i, j] += k
-        self._state = None
+        # what stiffness() reuses of the last body_wrenches: (key of (q, loads), that evaluation);
+        # pure memoisation, stiffness recomputes it for other arguments
+        self._wrenches_at: tuple[bytes, tuple] | None = None
 
     def bar_projections(self, lever: str) -> tuple[float, float]:
         """(u_L.u, u_R.u): each lever axis projected on the bar direction u = the left lever's
@@ -384,10 +386,15 @@ class Forces:
         oMf = self.car.data.oMf
         return np.array([oMf[f].translation for f in self._fids])
 
-    def body_wrenches(self, loads: dict[str, np.ndarray]) -> np.ndarray:
+    @staticmethod
+    def _key(q: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
+        return q.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES)
+
+    def body_wrenches(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
         """World wrenches (force; moment about the global origin) of the line elements and
-        the loads on each moving body (rows in ``car.body_row`` order); car.update(q) first.
-        Keeps what :meth:`stiffness` needs at the same configuration."""
+        the loads on each moving body at q (rows in ``car.body_row`` order).  Keeps what
+        :meth:`stiffness` reuses at the same (q, loads)."""
+        self.car.at(q)
         P = self._positions()
         geometric = self.load_mode != "carrier"
         spindles = {s: self.spindle(s) for s in SIDES} if geometric else {}
@@ -397,7 +404,7 @@ class Forces:
             np.array([spindles[s] for s in SIDES]) if geometric else self._no_spindles,
             geometric, float(self.radius), *self.laws)
         pa, pb = P[self._ia], P[self._ib]
-        self._state = (P, pa, pb, u, L, law, fb, W, spindles, loads)
+        self._wrenches_at = (self._key(q, loads), (P, pa, pb, u, L, law, fb, W, spindles, loads))
         return W[:self._nb]
 
     def joint_torques(self, q: np.ndarray) -> np.ndarray:
@@ -407,25 +414,25 @@ class Forces:
         return Q
 
     def generalised(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
-        """Applied generalised force (element forces + loads, nv) at q; call car.update(q) first.
+        """Applied generalised force (element forces + loads, nv) at q.
 
         Point forces are summed per body as world wrenches and mapped by Pinocchio's joint
         Jacobians (J_p^T f = J_world^T [f; p x f] on the columns that move the body).
         """
-        return self.car.generalised_from_wrenches(self.body_wrenches(loads)) + self.joint_torques(q)
+        return self.car.generalised_from_wrenches(self.body_wrenches(q, loads)) + self.joint_torques(q)
 
     def _skews(self, p: np.ndarray) -> np.ndarray:
         """skew matrices of the rows of p (n x 3 -> n x 3 x 3)."""
         return (p @ self._skew).reshape(-1, 3, 3)
 
-    def stiffness(self, q: np.ndarray, lam: np.ndarray, V: np.ndarray,
+    def stiffness(self, q: np.ndarray, loads: dict[str, np.ndarray], lam: np.ndarray, V: np.ndarray,
                   g_forces: dict[str, np.ndarray] | None = None) -> np.ndarray:
         """K V, K = d(Q + J_c^T lam + sum_s J_Gs^T f_s)/dq at fixed lam and f_s (nv x nv), along
         the m columns of V; ``g_forces`` f_s (N, world) act at the wheel centres G as material
         points of the carriers (the solver's reduced stiffness uses f_s = -Q_s e_z).
 
-        Exact, from Pinocchio's Jacobian time variation: call :meth:`generalised` at q first
-        (this reuses its frame positions, element forces and wrenches).  Everything is a
+        Exact, from Pinocchio's Jacobian time variation (reusing the frame positions, element
+        forces and wrenches of :meth:`generalised` at the same q and loads).  Everything is a
         world wrench w_b on a body, Q = sum_b J_b^T w_b, so along v
         dQ = sum_b (dJ_b^T w_b + J_b^T dw_b), with dw_b from the point velocities J_p v:
 
@@ -439,8 +446,11 @@ class Forces:
         the parent (d col_1 = (V_i - col_2 v_2) x col_1, not V_i x col_1): corrected here.
         """
         car = self.car
+        if self._wrenches_at is None or self._wrenches_at[0] != self._key(q, loads):
+            self.body_wrenches(q, loads)
+        car.at(q)
         model, data = car.model, car.data
-        P, pa, pb, u, L, law, fb, W, spindles, loads = self._state
+        P, pa, pb, u, L, law, fb, W, spindles, loads = self._wrenches_at[1]
         nb, nl, nv, m = self._nb, len(self.lines), car.nv, V.shape[1]
         J = np.array(data.J)
         masks = car.masks
@@ -511,8 +521,9 @@ class Forces:
     def contributions(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> dict[tuple[str | None, str], np.ndarray]:
         """Generalised force of each item separately: (side, element name) for per-side
         elements, (side, "load") for a wheel load, (None, bar name) for an anti-roll bar.
-        Their sum is :meth:`generalised`.  car.update(q) first."""
+        Their sum is :meth:`generalised`."""
         car = self.car
+        car.at(q)
         out: dict[tuple[str | None, str], np.ndarray] = {}
         for le in self.lines:
             W = np.zeros((car.masks.shape[0], 6))

@@ -304,8 +304,7 @@ class PinocchioSolver:
         else:
             q, ev = self._assemble_from(self._start(z), z)
             self._last = (key, q, ev)
-        if self.car.current != q.tobytes():
-            self.car.update(q)  # the callers read car.data at q
+        self.car.at(q)  # the callers read car.data at q
         return q, ev
 
     # -- the reduced problem ----------------------------------------------------------
@@ -316,8 +315,7 @@ class PinocchioSolver:
         key = z.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES)
         if self._last_state is not None and self._last_state[0] == key:
             out = self._last_state[1]
-            if self.car.current != out[0].tobytes():
-                self.car.update(out[0])  # the callers read car.data at q
+            self.car.at(out[0])  # the callers read car.data at q
             return out
         out = self._state_at(z, loads)
         self._last_state = (key, out)
@@ -331,7 +329,7 @@ class PinocchioSolver:
         lam = -y[:nc]
         Q = T.T @ Qg
         # K = -dQ/dz = -T^T d/dq[Q_gen + J^T lam + Jz^T (-Q)] T (module docstring)
-        S = self.forces.stiffness(q, lam, T, {s: np.array([0.0, 0.0, -Q[i]]) for i, s in enumerate(SIDES)})
+        S = self.forces.stiffness(q, loads, lam, T, {s: np.array([0.0, 0.0, -Q[i]]) for i, s in enumerate(SIDES)})
         return q, ev, T, Qg, lam, Q, -(T.T @ S)
 
     @staticmethod
@@ -489,7 +487,6 @@ class PinocchioSolver:
         z = np.array([float(zs), float(zd)])
         q, ev, T, _, _, Q, K = self._state(z, loads)
         result = self._base_result(q, ev, loads, "evaluate", Q, converged=False, status=Status.EVALUATED)
-        self.car.update(q)
         vw: dict[str, dict[str, float]] = {s: {} for s in SIDES}
         for (side, item), Qi in self.forces.contributions(q, loads).items():
             rates = T.T @ Qi
@@ -564,8 +561,7 @@ class PinocchioSolver:
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
         car, forces = self.car, self.forces
-        if car.current != q.tobytes():
-            car.update(q)
+        car.at(q)
         sides, spindles = {}, {}
         for s in SIDES:
             a = spindles[s] = forces.spindle(s)
@@ -588,8 +584,7 @@ class PinocchioSolver:
 
         def element_states() -> dict[str, ElementState]:   # read when asked (the tree at q then)
             if not states:
-                if car.current != q.tobytes():
-                    car.update(q)
+                car.at(q)
                 states.append(self._elements(q))
             return states[0]
 
@@ -597,8 +592,7 @@ class PinocchioSolver:
             result.elements.defer(key, lambda key=key: element_states()[key])
 
         def points() -> dict:   # read when asked (the tree is re-evaluated at q then)
-            if car.current != q.tobytes():
-                car.update(q)
+            car.at(q)
             return {s: {p: car.point(s, p, b).tolist() for (b, p) in car.sides[s].frames
                         if p != self.model.contact_point} for s in SIDES}
 
@@ -611,8 +605,7 @@ class PinocchioSolver:
         z = np.asarray(path.z_mm, dtype=float)
         if self._finished is not None and self._finished[0] == self._key(z, loads):
             q, ev, T, Qg, lam, Q, K = self._finished[1]   # the exact finish's last evaluation, at z
-            if self.car.current != q.tobytes():
-                self.car.update(q)
+            self.car.at(q)
         else:
             q, ev, T, Qg, lam, Q, K = self._state(z, loads)
         mu = eigenvalues(K)
@@ -672,7 +665,7 @@ class PinocchioSolver:
         under all external and closure forces (v = a = 0, no gravity)."""
         car, m = self.car, self.model
         car.update(q)
-        W = self.forces.body_wrenches(loads)
+        W = self.forces.body_wrenches(q, loads)
         out = {}
         f_on2 = {}
         for cl in car.closures:

@@ -266,10 +266,18 @@ class PinocchioHalfCar:
 
     # -- evaluation at a configuration ------------------------------------------------
     def update(self, q: np.ndarray) -> None:
-        """Kinematics, joint Jacobians and frame placements at q (call before the getters)."""
+        """Kinematics, joint Jacobians and frame placements at q, into ``data`` (which the getters
+        below read: Pinocchio's Model/Data split, one Data per solver)."""
         pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
         pin.updateFramePlacements(self.model, self.data)
         self.current = q.tobytes()  # lets callers skip an update at the same q
+
+    def at(self, q: np.ndarray) -> None:
+        """``data`` at q: :meth:`update` unless it already holds q (pure memoisation: what
+        update writes is a function of q alone).  Every function of q that reads ``data``
+        calls it first, so that its answer depends on its arguments only."""
+        if self.current != q.tobytes():
+            self.update(q)
 
     def generalised_from_wrenches(self, wrenches: np.ndarray) -> np.ndarray:
         """Generalised force of world wrenches (force; moment about the global origin), one row

@@ -423,3 +423,14 @@ def test_unstable_equilibrium_from_z0_is_flagged(edit_model):
     assert r.stiffness_eigenvalues_n_per_mm[0] < 0
     a = s.solve([0, 0, 5000], [0, 0, 5000])
     assert a.success and a.z_gs_mm == pytest.approx(analytic.solve([0, 0, 5000], [0, 0, 5000]).z_gs_mm, abs=Z_AGREEMENT_MM)
+
+
+def test_virtual_work_depends_on_the_balance_not_on_the_last_evaluation(solver):
+    """Model apart from its state: the virtual-work rows of a balance are the same bits whatever
+    MuJoCo's data evaluated last (before, they read self.d as left)."""
+    eng = solver.engine
+    loads = {"left": np.array([0.0, 800.0, 2620.0]), "right": np.array([0.0, -300.0, 2000.0])}
+    b = eng.balance(np.array([100.0, 120.0]), loads)
+    want = eng.virtual_work(b, loads)
+    eng.balance(np.array([140.0, 90.0]), loads)   # self.d now elsewhere
+    assert eng.virtual_work(b, loads) == want

@@ -507,3 +507,24 @@ def test_a_translated_model_solves_the_same(edit_model, solver, table2):
         assert abs(rt.z_gd_mm - 300.0 - r.z_gd_mm) <= tol.Z_AGREEMENT_MM, ref.regime
         for k, e in r.elements.items():
             assert abs(rt.elements[k].force - e.force) <= tol.ELEMENT_FORCE_AGREEMENT_N, (ref.regime, k)
+
+
+def test_the_forces_depend_on_their_arguments_not_on_the_last_call(solver):
+    """Model apart from its state: generalised, contributions and stiffness at (q, loads) give the
+    same bits whatever the tree and the force model evaluated last (before, stiffness reused the
+    wrenches of the last generalised call and every one of them read car.data as left)."""
+    car, forces = solver.car, solver.forces
+    q1, q2 = solver.assemble([100.0, 120.0]), solver.assemble([140.0, 90.0])
+    l1 = {"left": np.array([0.0, 800.0, 2620.0]), "right": np.array([0.0, -300.0, 2000.0])}
+    l2 = {"left": np.array([0.0, 0.0, 4000.0]), "right": np.array([0.0, 0.0, 1000.0])}
+    lam = np.linspace(-500.0, 700.0, car.nc)
+    V = np.linspace(-1.0, 1.0, 2 * car.nv).reshape(car.nv, 2)
+    car.update(q1)
+    Q1, K1 = forces.generalised(q1, l1), forces.stiffness(q1, l1, lam, V)
+    parts1 = forces.contributions(q1, l1)
+    forces.generalised(q2, l2)                    # the tree and the wrenches now at q2, l2
+    assert np.array_equal(forces.stiffness(q1, l1, lam, V), K1)
+    forces.generalised(q2, l2)
+    assert np.array_equal(forces.generalised(q1, l1), Q1)
+    car.update(q2)
+    assert all(np.array_equal(v, parts1[k]) for k, v in forces.contributions(q1, l1).items())

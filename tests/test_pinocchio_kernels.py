@@ -155,7 +155,7 @@ def test_compiled_body_wrenches_equal_the_readable_sum(model, load_mode):
     q = solver.assemble([ref.z_gs_mm, ref.z_gd_mm])
     car, forces = solver.car, solver.forces
     car.update(q)
-    W = forces.body_wrenches(loads)
+    W = forces.body_wrenches(q, loads)
     want = np.zeros_like(W)
     for le in forces.lines:
         pa, pb = car.position(le.fid_a), car.position(le.fid_b)

@@ -247,7 +247,7 @@ def test_analytic_stiffness_matches_finite_differences(name, load_mode):
                 + sum(car.jacobian(forces.g_frames[s])[:3].T @ gf[s] for s in SIDES))
 
     g(q)
-    K = forces.stiffness(q, lam, V, gf)
+    K = forces.stiffness(q, loads, lam, V, gf)
     h = 1e-6
     fd = np.column_stack([(g(pin.integrate(car.model, q, h * v)) - g(pin.integrate(car.model, q, -h * v))) / (2 * h)
                           for v in V.T])

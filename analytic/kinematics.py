@@ -263,6 +263,24 @@ class _LeverData:
 
 
 @dataclass
+class _Walk:
+    """The working state of a position analysis (to SideKinematics what Pinocchio's Data is to its
+    Model): the last position s (local coordinates) and its eq. (39) tangent ds (the next step's
+    predictor), each lever's last angle (its branch, :meth:`SideKinematics._lever`) and the chord
+    Jacobian frozen at the last solution (:meth:`SideKinematics._newton`).  One per solve,
+    started from an anchor (model-only); the set-up's march carries one along its steps."""
+
+    s: np.ndarray
+    ds: np.ndarray
+    lever_phi: dict[str, float]
+    frozen_jac: np.ndarray | None = None
+
+    def restore(self, anchor) -> None:
+        """Back at ``anchor`` = (s, ds, lever angles) (copies); the frozen Jacobian is kept."""
+        self.s, self.ds, self.lever_phi = anchor[0].copy(), anchor[1].copy(), dict(anchor[2])
+
+
+@dataclass
 class KinematicState:
     """Position and reduced speeds of one side at Z_G = ``z_g`` (mm, rad; d/dZ_G unitless or rad/mm)."""
 
@@ -284,6 +302,7 @@ class KinematicState:
     # what the physics uses (no sign convention)
     rotations: dict[str, float] = field(default_factory=dict)
     rotation_rates: dict[str, float] = field(default_factory=dict)
+    s_local: np.ndarray | None = None     # s in the analysis' own coordinates (eq. 19 runs in them)
 
     @property
     def camber_deg(self) -> float:
@@ -454,20 +473,19 @@ class SideKinematics:
         if not setup:
             return
 
-        self._last_s = self._s_local.copy()
-        self._last_ds = np.zeros(9)
-        self._frozen_jac = None           # Jacobian (unknown columns) at the last solution
-        self._last_lever_phi = {lv.name: 0.0 for lv in self.levers}
+        # model-only positions a solve starts from (the design's, then the march's): no state
+        # survives a solve, each starts from its own _Walk
         self._anchors: list = []
         self.assembly_range_mm = (-math.inf, math.inf)
+        design_g = float(self.s_design[2])
+        walk = self._walk_near(design_g - float(self.origin[2]))
         try:
-            self.design_state = self.solve(self.s_design[2], check_travel=False)
+            self.design_state = self._solve(design_g - float(self.origin[2]), design_g, None, walk, True)
         except AssemblyError as exc:
             raise ModelError(f"model '{model.name}', {side} side: the mechanism does not assemble at its design "
                              f"position Z_G = {self.s_design[2]:.6g} mm: {exc}") from exc
-        self._anchors = [(self._last_s, self.design_state.ds, dict(self._last_lever_phi))]
-        self.assembly_range_mm = self._assembly_range()
-        self._restore(self._anchors[0])
+        self._anchors = [(walk.s, self.design_state.ds, dict(walk.lever_phi))]
+        self.assembly_range_mm = self._assembly_range(walk)
 
     @staticmethod
     def chain_reach_mm(model: SuspensionModel, pts: dict[str, np.ndarray]) -> tuple[float, float]:
@@ -571,13 +589,14 @@ class SideKinematics:
         ds[2] = 1.0
         return ds
 
-    def _assembly_range(self) -> tuple[float, float]:
+    def _assembly_range(self, walk: _Walk) -> tuple[float, float]:
         """The range of Z_G around design where the mechanism assembles (one branch, reached by
         continuation from design), searched outward to the search bounds (the chains' reach,
         :meth:`chain_reach_mm`).  Each march step starts from the last assembled position; a failed
         step (no assembly, or a jump to another branch) is halved, so the end is bracketed and
         bisected to ASSEMBLY_EDGE_MM from the assembled side.  The positions reached are kept as anchors, so that any later solve
-        starts close to its answer on the design's branch."""
+        starts close to its answer on the design's branch.  ``walk`` (the design solve's) is carried
+        along the steps."""
         oz = float(self.origin[2])
         design = float(self._s_local[2])          # the march runs in local heights (Z_G - origin_z)
         ends = []
@@ -587,31 +606,35 @@ class SideKinematics:
             good, anchor, h = design, self._anchors[0], CONTINUATION_STEP_MM
             while h >= ASSEMBLY_EDGE_MM and good != bound:
                 z = bound if abs(bound - good) <= h else good + sign * h
-                self._restore(anchor)
+                walk.restore(anchor)
                 try:
-                    st = self._solve(float(z), float(z) + oz, None, use_anchors=False, retry=False)
+                    st = self._solve(float(z), float(z) + oz, None, walk, retry=False)
                 except AssemblyError:
                     h *= 0.5          # the march halves its own step: no retry inside solve
                     continue
                 # the step must stay on the branch: past a fold Newton may land on another assembly
                 # branch; the move must match the reduced speeds at both ends (trapezoid rule)
                 step = float(z) - good
-                s = self._last_s
+                s = walk.s
                 miss = float(np.max(np.abs(s - anchor[0] - 0.5 * step * (anchor[1] + st.ds))))
                 speed = max(np.max(np.abs(anchor[1])), np.max(np.abs(st.ds)))
                 if miss > BRANCH_MISS_FRACTION * abs(step) * (1.0 + speed):
                     h *= 0.5
                     continue
-                anchor = (s, st.ds, dict(self._last_lever_phi))
+                anchor = (s, st.ds, dict(walk.lever_phi))
                 if abs(z - self._anchors[-1][0][2]) >= 0.5 * CONTINUATION_STEP_MM or z == bound:
                     self._anchors.append(anchor)
                 good, h = float(z), min(2.0 * h, CONTINUATION_STEP_MM)
             ends.append(good)
         return (min(ends) + oz, max(ends) + oz)
 
-    def _restore(self, anchor) -> None:
-        self._last_s, self._last_ds, phis = anchor[0].copy(), anchor[1].copy(), anchor[2]
-        self._last_lever_phi = dict(phis)
+    def _walk_near(self, z: float) -> _Walk:
+        """A solve's own working state at the local height z: the nearest anchor's (a function of z
+        and the model), the design position before the set-up has anchors."""
+        if not self._anchors:
+            return _Walk(self._s_local.copy(), np.zeros(9), {lv.name: 0.0 for lv in self.levers})
+        anchor = min(self._anchors, key=lambda a: abs(a[0][2] - z))
+        return _Walk(anchor[0].copy(), anchor[1].copy(), dict(anchor[2]))
 
     # -- eq. (19) ------------------------------------------------------------------------
     def _rows(self, s: np.ndarray, p: np.ndarray, a: np.ndarray):
@@ -661,12 +684,12 @@ class SideKinematics:
             jac[self._ball_rows] = (dp[None] + np.einsum("rj,ijk->rik", self._ball_local, da)).reshape(-1, 9)
         return res, jac, pts, (p, a, dp, da)
 
-    def _newton(self, z: float, s0: np.ndarray):
+    def _newton(self, z: float, s0: np.ndarray, walk: _Walk):
         """Newton-Kantorovich on eq. (19) at the local height z (Z_G - origin_z) from s0 (local); returns the solution, the
         iteration count and the full evaluation (residuals, Jacobian, frame) at the solution,
         which also serves the reduced speeds of eq. (39).
 
-        The iterations start with the Jacobian of the previous position frozen (the modified
+        The iterations start with the Jacobian of the walk's previous position frozen (the modified
         Newton-Kantorovich method): along a continuation it is within ~1e-4 of the current one,
         so each chord step gains ~4 digits for the price of a residual alone.  A chord step
         that gains less than CHORD_MIN_GAIN refreshes the Jacobian (full Newton from there).
@@ -678,7 +701,7 @@ class SideKinematics:
         s = s0.copy()
         s[2] = z
         z_g = f"{z + self.origin[2]:.9g}"          # for the messages
-        jac_u = self._frozen_jac
+        jac_u = walk.frozen_jac
         res = None
         previous = best = math.inf
         stalled = 0
@@ -692,7 +715,7 @@ class SideKinematics:
             if closure <= NEWTON_CLOSURE_FRACTION * self.closure_tol_mm or (
                     closure <= self.closure_tol_mm and closure > 0.5 * previous):
                 ev = self._residual_jacobian(s)
-                self._frozen_jac = ev[1][:, _UNKNOWN]
+                walk.frozen_jac = ev[1][:, _UNKNOWN]
                 return s, it - 1, ev
             if closure > CHORD_MIN_GAIN * previous and closure > self.closure_tol_mm:
                 ev = self._residual_jacobian(s)          # the chord stalls: a true Newton step
@@ -720,11 +743,13 @@ class SideKinematics:
                             f"{MAX_NEWTON_ITERATIONS} iterations; the mechanism does not assemble there")
 
     def solve(self, z_g: float, s0: np.ndarray | None = None, *, check_travel: bool = True,
-              use_anchors: bool = True, retry: bool = True) -> KinematicState:
-        """Position analysis and reduced speeds at wheel-centre height ``z_g`` (mm).
+              retry: bool = True) -> KinematicState:
+        """Position analysis and reduced speeds at wheel-centre height ``z_g`` (mm): a function of
+        its arguments and the model alone, to the last bit (no state survives a call).
 
         Starts from ``s0``, else from the set-up's nearest anchor (a model-only position, with its
-        eq. 39 tangent as predictor), else the design position (eq. 26).  ``check_travel`` refuses a Z_G
+        eq. 39 tangent as predictor), else the design position (eq. 26); the levers' branches and
+        the frozen chord Jacobian start from that anchor too.  ``check_travel`` refuses a Z_G
         outside ``travel_z_g_mm`` (TravelRangeError: results, kinematics); without it any Z_G is
         solved where the mechanism assembles, and AssemblyError is raised outside that range.
         """
@@ -739,47 +764,49 @@ class SideKinematics:
             raise AssemblyError(f"{self.side} side: the mechanism does not assemble at Z_G = {z_g:.6g} mm "
                                 f"(it assembles over [{a_lo:.6f}, {a_hi:.6f}] mm)")
         s0 = None if s0 is None else np.asarray(s0, dtype=float) - self._origin9
-        return self._solve(z_g - float(self.origin[2]), z_g, s0, use_anchors, retry)
+        z = z_g - float(self.origin[2])
+        return self._solve(z, z_g, s0, self._walk_near(z), retry)
 
-    def _solve(self, z: float, z_g: float, s0: np.ndarray | None, use_anchors: bool, retry: bool) -> KinematicState:
-        """:meth:`solve` at the local height z = Z_G - origin_z (s0 local), reported at Z_G = z_g."""
-        if s0 is None and use_anchors and self._anchors:
-            # start from the set-up's nearest anchor, never from the previous call: the result is
-            # then a function of z_g and the model alone, to the last bit (protocol)
-            self._restore(min(self._anchors, key=lambda a: abs(a[0][2] - z)))
-            self._frozen_jac = None
+    def _solve(self, z: float, z_g: float, s0: np.ndarray | None, walk: _Walk, retry: bool) -> KinematicState:
+        """:meth:`solve` at the local height z = Z_G - origin_z (s0 local), reported at Z_G = z_g,
+        from (and advancing) ``walk``."""
         if s0 is None:
-            # Continuation from the previous position with its tangent (eq. 39) as predictor.
-            gap = z - self._last_s[2]
-            start = self._last_s + self._last_ds * gap if abs(gap) <= CONTINUATION_STEP_MM else self._last_s
+            # Continuation from the walk's position with its tangent (eq. 39) as predictor.
+            gap = z - walk.s[2]
+            start = walk.s + walk.ds * gap if abs(gap) <= CONTINUATION_STEP_MM else walk.s
         else:
             start = s0
         try:
-            s, iters, ev = self._continue(z, start)
+            s, iters, ev = self._continue(z, start, walk)
         except AssemblyError:
             if s0 is not None or not retry:
                 raise
             # the predictor (a tangent near a dead point is steep) or the step left the branch:
-            # again from the last position itself, in short steps
-            self._frozen_jac = None
-            s, iters, ev = self._continue(z, self._last_s, RETRY_STEP_MM)
-        state = self._state(z_g, s, iters, ev)
-        self._last_s, self._last_ds = s, state.ds
+            # again from the walk's position itself, in short steps
+            walk.frozen_jac = None
+            s, iters, ev = self._continue(z, walk.s, walk, RETRY_STEP_MM)
+        state = self._state(z_g, s, iters, ev, walk.lever_phi)
+        walk.s, walk.ds = s, state.ds
         return state
 
-    def _continue(self, z_g: float, start: np.ndarray, step_mm: float = CONTINUATION_STEP_MM):
+    def _continue(self, z_g: float, start: np.ndarray, walk: _Walk, step_mm: float = CONTINUATION_STEP_MM):
         gap = z_g - start[2]
         n_steps = max(1, int(math.ceil(abs(gap) / step_mm)))
         s, total = start.copy(), 0
         for k in range(1, n_steps + 1):
-            s, it, ev = self._newton(start[2] + gap * k / n_steps, s)
+            s, it, ev = self._newton(start[2] + gap * k / n_steps, s, walk)
             total += it
         return s, total, ev
 
     # -- everything else at a solved position ----------------------------------------------
-    def _state(self, z_g: float, s: np.ndarray, iterations: int, ev=None) -> KinematicState:
+    def _state(self, z_g: float, s: np.ndarray, iterations: int, ev=None,
+               lever_phi: dict[str, float] | None = None) -> KinematicState:
         """Everything at the solved local position s (Z_G = z_g): computed relative to the origin,
-        reported in global coordinates (local + origin, once per point)."""
+        reported in global coordinates (local + origin, once per point).  ``lever_phi``: each
+        lever's previous angle, which picks its branch and is advanced to the new one (a solve's
+        walk); by default the nearest anchor's (a function of the arguments)."""
+        if lever_phi is None:
+            lever_phi = self._walk_near(float(s[2])).lever_phi
         res, jac, cpts, (p, a, dp, da) = ev if ev is not None else self._residual_jacobian(s)
         # eq. (39): A v = B, the derivative of eq. (19) along Z_G
         if jac is None:
@@ -817,7 +844,7 @@ class SideKinematics:
                 for lp, (x, dx) in c.link.points(m, dm).items():
                     points[lp], speeds[lp] = x, dx
         for lv in self.levers:
-            w, dw, phi, dphi = self._lever(lv, points[lv.link_point], speeds[lv.link_point])
+            w, dw, phi, dphi = self._lever(lv, points[lv.link_point], speeds[lv.link_point], lever_phi)
             points[lv.end], speeds[lv.end] = w, dw
             angles[lv.name], rates[lv.name] = lv.up_sign * phi, lv.up_sign * dphi
             rot_a[lv.name], rot_r[lv.name] = phi, dphi
@@ -836,14 +863,15 @@ class SideKinematics:
         s_g[2] = z_g                          # the imposed coordinate, exactly
         moving = {n: x + o for n, x in points.items() if n not in self.chassis_points}
         state = KinematicState(self.side, z_g, s_g, ds, self.chassis_points | moving, speeds, angles, rates, axis,
-                               daxis, k + o, dk, closure, iterations, rot_a, rot_r)
+                               daxis, k + o, dk, closure, iterations, rot_a, rot_r, s)
         for name, val in (("positions", s), ("reduced speeds", ds)):
             if not np.all(np.isfinite(val)):
                 raise AssemblyError(f"{self.side} side: non-finite {name} at Z_G = {z_g} mm")
         return state
 
-    def _lever(self, lv: _LeverData, r: np.ndarray, dr: np.ndarray):
-        """Lever end W on its circle at the drop-link length from R: a cos(phi) + b sin(phi) = c."""
+    def _lever(self, lv: _LeverData, r: np.ndarray, dr: np.ndarray, lever_phi: dict[str, float]):
+        """Lever end W on its circle at the drop-link length from R: a cos(phi) + b sin(phi) = c,
+        the root nearest the previous angle ``lever_phi[lv.name]`` (updated to it)."""
         d = lv.centre - r
         a_ = 2 * lv.radius * (d @ lv.e1)
         b_ = 2 * lv.radius * (d @ lv.e2)
@@ -853,10 +881,10 @@ class SideKinematics:
             raise AssemblyError(f"{self.side} side: drop link '{lv.name}' cannot reach its lever "
                                 f"(needs cos = {c_ / h:.4g})")
         base, off = math.atan2(b_, a_), math.acos(c_ / h)
-        prev = self._last_lever_phi[lv.name]
+        prev = lever_phi[lv.name]
         phi = min((base + off, base - off), key=lambda x: abs(_wrap(x - prev)))
         phi = prev + _wrap(phi - prev)
-        self._last_lever_phi[lv.name] = phi
+        lever_phi[lv.name] = phi
         w = lv.centre + lv.radius * (math.cos(phi) * lv.e1 + math.sin(phi) * lv.e2)
         tangent = _cross(lv.axis, w - lv.centre)
         # d/dZ of |W - R|^2 = l^2:  (W - R).(dphi * tangent - dR) = 0

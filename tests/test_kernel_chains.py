@@ -53,13 +53,13 @@ def _rows_and_spread(solver: AnalyticSolver, side: str, zs) -> tuple[np.ndarray,
         if kin._revolute is not None:           # closed form: nothing to polish
             rows.append(solver.cols.row(st, cp))
             continue
-        s = kin._last_s.copy()
+        s, phis = st.s_local.copy(), dict(st.rotations)     # local coordinates; the levers' branches
         out = []
         for _ in range(1 + SPREAD_STEPS):
             res, jac, _, _ = kin._residual_jacobian(s)
             s = s.copy()
             s[_UNKNOWN] += np.linalg.solve(jac[:, _UNKNOWN], -res)
-            out.append(solver.cols.row(kin._state(float(z), s, 0), cp))
+            out.append(solver.cols.row(kin._state(float(z), s, 0, lever_phi=phis), cp))
         rows.append(out[0])
         spread = max(spread, max(float(np.max(np.abs(o - out[0]))) for o in out[1:]))
     return np.array(rows), spread

@@ -44,11 +44,12 @@ def solvers():
 def _polished_reference_row(solver, side: str, z: float) -> np.ndarray:
     """The reference position analysis at z, one more Newton step of its own eq. (19)."""
     kin = solver.kin.side(side)
-    kin.solve(z, check_travel=False)
-    s = kin._last_s.copy()                 # the analysis' own (local) coordinates
+    st = kin.solve(z, check_travel=False)
+    s = st.s_local.copy()                  # the analysis' own (local) coordinates
     res, jac, _, _ = kin._residual_jacobian(s)
     s[_UNKNOWN] += np.linalg.solve(jac[:, _UNKNOWN], -res)
-    return solver.cols.row(kin._state(z, s, 0), solver.model.contact_point)
+    # the levers' branches from the solve's own angles
+    return solver.cols.row(kin._state(z, s, 0, lever_phi=dict(st.rotations)), solver.model.contact_point)
 
 
 class _Knots:

@@ -150,3 +150,22 @@ def test_cli_error_is_clear():
     r = subprocess.run([sys.executable, "-m", "comparison", "kinematics", "--z", "0:400:5"],
                        capture_output=True, text=True)
     assert r.returncode == 1 and "outside the travel range" in r.stderr
+
+
+def _same_state(a, b) -> bool:
+    return (np.array_equal(a.s, b.s) and np.array_equal(a.ds, b.ds) and a.angles == b.angles
+            and all(np.array_equal(a.points[n], b.points[n]) for n in a.points))
+
+
+def test_a_position_analysis_depends_on_its_arguments_only(model):
+    """Model apart from its state: the same (z, s0) gives the same bits whatever was solved before
+    (before, a start s0 reused the chord Jacobian and the levers' angles of the previous call)."""
+    kin = SideKinematics(model, "left")
+    z = model.design_z_g_mm + 23.0
+    s0 = kin.solve(z + 0.4).s                       # a start near the answer, as a caller gives one
+    fresh, fresh_s0 = kin.solve(z), kin.solve(z, s0=s0)
+    for other in (model.design_z_g_mm - 40.0, model.design_z_g_mm + 60.0):
+        kin.solve(other)
+        assert _same_state(kin.solve(z, s0=s0), fresh_s0)
+        kin.solve(other)
+        assert _same_state(kin.solve(z), fresh)

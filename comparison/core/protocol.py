@@ -66,6 +66,7 @@ class WheelKinematics:
     extra: dict = field(default_factory=dict)
 
     def has_field(self, name: str) -> bool:
+        """Field ``name`` is set (not None): what ExtraView lists."""
         return getattr(self, name) is not None
 
 

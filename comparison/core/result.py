@@ -257,8 +257,7 @@ class ExtraView(MutableMapping):
         self._owner, self.solver_items, self._fields = owner, solver_items, fields
 
     def _has(self, key: str) -> bool:
-        has = getattr(self._owner, "has_field", None)
-        return has(key) if has is not None else getattr(self._owner, key) is not None
+        return self._owner.has_field(key)
 
     def __getitem__(self, key):
         if key in self._fields:

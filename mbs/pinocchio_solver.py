@@ -148,11 +148,12 @@ class PinocchioSolver:
         self._intervals: dict[int, tuple | None] = {}   # Hermite data between nodes j, j + 1
         self._spans: dict[tuple[int, int], tuple | None] = {}   # their columns per side (_side_span)
         self._edge = {1: 0, -1: 0}                      # furthest assembled node upwards, downwards
-        self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly
+        # kept between calls, each pure memoisation (keyed on its arguments) or a function of the model:
+        self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly, by z
         self._zero: ReducedState | None = None   # the zero-load equilibrium (model only)
-        self._last_state: tuple[bytes, tuple] | None = None   # the last _state (a function of z, loads)
+        self._last_state: tuple[bytes, tuple] | None = None   # the last _state, by (z, loads)
         self._tables: PinocchioTables | Exception | None = None   # the tabulated route (model only)
-        self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation
+        self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation, by (z, loads)
 
     def _check_design_jacobian(self) -> None:
         ev = self._constraint_evaluation(self.car.q_design)

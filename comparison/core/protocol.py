@@ -16,6 +16,9 @@ Rules every implementation keeps:
 * Every result carries ``stable`` and ``stiffness_eigenvalues_n_per_mm`` (the reduced tangent
   stiffness K = -dQ/dz, from the solver's own equations); an unconverged result is never returned,
   it is raised as :class:`~comparison.core.errors.ConvergenceError`.
+* What the services read is a typed field of the result, filled by each solver its own way:
+  ``residuals_n`` and ``stiffness_n_per_mm`` (solve), ``residuals_n`` and ``virtual_work_n``
+  (evaluate), ``reactions`` where the solver has joints; ``extra`` holds the solver-specific rest.
 
 Optional, for what needs only the contact points' rates (the wheel rate, comparison/kc.py):
 ``contact_point_rates(zs, zd) -> (dK_left/dZ_Gs, dK_right/dZ_Gd)``, equal to

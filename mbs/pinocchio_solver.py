@@ -32,13 +32,14 @@ exactly, the answer finished by Newton on Pinocchio's real Q (usually one evalua
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
 stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
 
-Joint reactions come from the multipliers, computed when first read (:class:`comparison.core.lazy.LazyExtra`):
+Joint reactions (``result.reactions``) come from the multipliers, computed when first read
+(``EquilibriumResult.defer``):
 each ball joint's force is ``R1 lam`` of its closure; the forces at the tree joints (chassis
 pivots of arms, links and levers) are Pinocchio's RNEA joint forces at v = a = 0 under every
 external and closure force, so that each body is in equilibrium under its reactions, element
 forces and load (tested).
 
-``result.extra["reactions"]`` keys (N, N*mm, global axes):
+``result.reactions`` keys (N, N*mm, global axes):
 
 * ``{chain}_carrier_{side}``: force the chain's carrier joint applies to the carrier at its
   ``point_mm``; SS chains also ``axial_n`` (link tension > 0).
@@ -147,11 +148,12 @@ class PinocchioSolver:
         self._intervals: dict[int, tuple | None] = {}   # Hermite data between nodes j, j + 1
         self._spans: dict[tuple[int, int], tuple | None] = {}   # their columns per side (_side_span)
         self._edge = {1: 0, -1: 0}                      # furthest assembled node upwards, downwards
-        self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly
+        # kept between calls, each pure memoisation (keyed on its arguments) or a function of the model:
+        self._last: tuple[bytes, np.ndarray, ConstraintEvaluation] | None = None  # the last assembly, by z
         self._zero: ReducedState | None = None   # the zero-load equilibrium (model only)
-        self._last_state: tuple[bytes, tuple] | None = None   # the last _state (a function of z, loads)
+        self._last_state: tuple[bytes, tuple] | None = None   # the last _state, by (z, loads)
         self._tables: PinocchioTables | Exception | None = None   # the tabulated route (model only)
-        self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation
+        self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation, by (z, loads)
 
     def provenance(self) -> dict:
         """Nothing read or generated besides the model definition (the tree is built in memory)."""
@@ -307,8 +309,7 @@ class PinocchioSolver:
         else:
             q, ev = self._assemble_from(self._start(z), z)
             self._last = (key, q, ev)
-        if self.car.current != q.tobytes():
-            self.car.update(q)  # the callers read car.data at q
+        self.car.at(q)  # the callers read car.data at q
         return q, ev
 
     # -- the reduced problem ----------------------------------------------------------
@@ -319,8 +320,7 @@ class PinocchioSolver:
         key = z.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES)
         if self._last_state is not None and self._last_state[0] == key:
             out = self._last_state[1]
-            if self.car.current != out[0].tobytes():
-                self.car.update(out[0])  # the callers read car.data at q
+            self.car.at(out[0])  # the callers read car.data at q
             return out
         out = self._state_at(z, loads)
         self._last_state = (key, out)
@@ -334,7 +334,7 @@ class PinocchioSolver:
         lam = -y[:nc]
         Q = T.T @ Qg
         # K = -dQ/dz = -T^T d/dq[Q_gen + J^T lam + Jz^T (-Q)] T (module docstring)
-        S = self.forces.stiffness(q, lam, T, {s: np.array([0.0, 0.0, -Q[i]]) for i, s in enumerate(SIDES)})
+        S = self.forces.stiffness(q, loads, lam, T, {s: np.array([0.0, 0.0, -Q[i]]) for i, s in enumerate(SIDES)})
         return q, ev, T, Qg, lam, Q, -(T.T @ S)
 
     @staticmethod
@@ -485,14 +485,13 @@ class PinocchioSolver:
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
-        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``extra["virtual_work_n"]``;
-        ``extra["residuals_n"]`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
+        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n``;
+        ``residuals_n`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
         t0 = time.perf_counter()
         loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
         z = np.array([float(zs), float(zd)])
         q, ev, T, _, _, Q, K = self._state(z, loads)
         result = self._base_result(q, ev, loads, "evaluate", Q, converged=False, status=Status.EVALUATED)
-        self.car.update(q)
         vw: dict[str, dict[str, float]] = {s: {} for s in SIDES}
         for (side, item), Qi in self.forces.contributions(q, loads).items():
             rates = T.T @ Qi
@@ -500,7 +499,7 @@ class PinocchioSolver:
                 if side in (None, s):
                     vw[s][item] = float(rates[i])
         mu = eigenvalues(K)
-        result.extra.update({"residuals_n": Q.tolist(), "virtual_work_n": vw, "stiffness_n_per_mm": K.tolist()})
+        result.residuals_n, result.virtual_work_n, result.stiffness_n_per_mm = Q.tolist(), vw, K.tolist()
         result.stiffness_eigenvalues_n_per_mm = mu.tolist()
         result.stable = None
         result.time_s = time.perf_counter() - t0
@@ -544,8 +543,8 @@ class PinocchioSolver:
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=a.copy(), spindle_axis_rate=-skew(a) @ omega,
             closure_mm=float(np.max(np.abs(np.concatenate([ev.c, ev.z - z_g])))),
-            extra={"angles_rad": angles, "angle_rates_rad_per_mm": angle_rates,
-                   "contact_point_design_name": m.contact_point},
+            angles_rad=angles, angle_rates_rad_per_mm=angle_rates,
+            extra={"contact_point_design_name": m.contact_point},
         )
 
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -567,8 +566,7 @@ class PinocchioSolver:
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
         car, forces = self.car, self.forces
-        if car.current != q.tobytes():
-            car.update(q)
+        car.at(q)
         sides, spindles = {}, {}
         for s in SIDES:
             a = spindles[s] = forces.spindle(s)
@@ -591,8 +589,7 @@ class PinocchioSolver:
 
         def element_states() -> dict[str, ElementState]:   # read when asked (the tree at q then)
             if not states:
-                if car.current != q.tobytes():
-                    car.update(q)
+                car.at(q)
                 states.append(self._elements(q))
             return states[0]
 
@@ -600,8 +597,7 @@ class PinocchioSolver:
             result.elements.defer(key, lambda key=key: element_states()[key])
 
         def points() -> dict:   # read when asked (the tree is re-evaluated at q then)
-            if car.current != q.tobytes():
-                car.update(q)
+            car.at(q)
             return {s: {p: car.point(s, p, b).tolist() for (b, p) in car.sides[s].frames
                         if p != self.model.contact_point} for s in SIDES}
 
@@ -614,8 +610,7 @@ class PinocchioSolver:
         z = np.asarray(path.z_mm, dtype=float)
         if self._finished is not None and self._finished[0] == self._key(z, loads):
             q, ev, T, Qg, lam, Q, K = self._finished[1]   # the exact finish's last evaluation, at z
-            if self.car.current != q.tobytes():
-                self.car.update(q)
+            self.car.at(q)
         else:
             q, ev, T, Qg, lam, Q, K = self._state(z, loads)
         mu = eigenvalues(K)
@@ -640,11 +635,11 @@ class PinocchioSolver:
                 done.append(self._reactions(q_at, lam_at, loads_at))
             return done[0]
 
-        result.extra.defer("reactions", lambda: reactions()[0])
+        result.defer("reactions", lambda: reactions()[0])
         result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
         result.extra.defer("tree_joint_residual", lambda: reactions()[1])
-        result.extra.update({"residuals_n": Q.tolist(), "stiffness_n_per_mm": K.tolist(),
-                             "path_route": getattr(path, "route", "exact"),
+        result.residuals_n, result.stiffness_n_per_mm = Q.tolist(), K.tolist()
+        result.extra.update({"path_route": getattr(path, "route", "exact"),
                              "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations))})
         result.time_s = time.perf_counter() - t0
         return result
@@ -675,7 +670,7 @@ class PinocchioSolver:
         under all external and closure forces (v = a = 0, no gravity)."""
         car, m = self.car, self.model
         car.update(q)
-        W = self.forces.body_wrenches(loads)
+        W = self.forces.body_wrenches(q, loads)
         out = {}
         f_on2 = {}
         for cl in car.closures:

@@ -16,6 +16,9 @@ Rules every implementation keeps:
 * Every result carries ``stable`` and ``stiffness_eigenvalues_n_per_mm`` (the reduced tangent
   stiffness K = -dQ/dz, from the solver's own equations); an unconverged result is never returned,
   it is raised as :class:`~comparison.core.errors.ConvergenceError`.
+* What the services read is a typed field of the result, filled by each solver its own way:
+  ``residuals_n`` and ``stiffness_n_per_mm`` (solve), ``residuals_n`` and ``virtual_work_n``
+  (evaluate), ``reactions`` where the solver has joints; ``extra`` holds the solver-specific rest.
 
 Optional, for what needs only the contact points' rates (the wheel rate, comparison/kc.py):
 ``contact_point_rates(zs, zd) -> (dK_left/dZ_Gs, dK_right/dZ_Gd)``, equal to
@@ -39,7 +42,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .result import EquilibriumResult
+from .result import EquilibriumResult, extra_property
 
 Force = Sequence[float]
 
@@ -62,7 +65,23 @@ class WheelKinematics:
     spindle_axis: np.ndarray
     spindle_axis_rate: np.ndarray
     closure_mm: float
+    angles_rad: dict[str, float] | None = None
+    """Each arm's and lever's rotation from design (rad, "up" > 0: ``up_sign``, the reported sign
+    of comparison.core.result): the analytic solver and Pinocchio; None from MuJoCo."""
+    angle_rates_rad_per_mm: dict[str, float] | None = None
+    """d(angles_rad)/dZ_G (rad/mm), where ``angles_rad`` is given."""
+    # solver-specific items (camber, toe, raw rotations, ...), read as a mapping that also holds
+    # KINEMATICS_EXTRA_FIELDS under their old keys (comparison.core.result.ExtraView)
     extra: dict = field(default_factory=dict)
+
+    def has_field(self, name: str) -> bool:
+        """Field ``name`` is set (not None): what ExtraView lists."""
+        return getattr(self, name) is not None
+
+
+# Fields of WheelKinematics that used to be keys of its ``extra``.
+KINEMATICS_EXTRA_FIELDS = ("angles_rad", "angle_rates_rad_per_mm")
+WheelKinematics.extra = extra_property(KINEMATICS_EXTRA_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -105,7 +124,7 @@ class Solver(Protocol):
 
     def evaluate(self, zs: float, zd: float, left: Force, right: Force) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): residuals, element states and each
-        item's virtual-work rate (``extra["virtual_work_n"]``); ``converged`` is False."""
+        item's virtual-work rate (``virtual_work_n``); ``converged`` is False."""
         ...
 
     def reduced(self, zs: float, zd: float, left: Force, right: Force) -> ReducedState:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from .element_reader import check_elements, read_element
 from .errors import ModelError
 from .io import atomic_path
 from .model import (
@@ -21,6 +22,7 @@ from .model import (
     CHAIN_CHASSIS_POINTS,
     CHAIN_CONSTRAINTS,
     DEFAULT_LOAD_RANGE_N,
+    AntiRollBar,
     Chain,
     CheckCase,
     Element,
@@ -29,22 +31,18 @@ from .model import (
     SuspensionModel,
 )
 from .validate import (
-    ELEMENT_KEYS,
     LINK_KEYS,
     MAX_COORDINATE_MM,
     MAX_FORCE_N,
     check_carrier_joint_chain,
     check_carrier_joint_count,
     check_chain_geometry,
-    check_element,
     check_ground,
     check_keys,
-    check_length_slips,
     check_metre_slips,
     check_point_sides,
     check_scale,
     check_spindle_axis,
-    check_stop_overlap,
     number_pair,
     points_list,
     read_link,
@@ -108,7 +106,28 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     name = read_str(meta, "name", "[model]")
     description = read_str(meta, "description", "[model]", default="")
     source = read_str(meta, "source", "[model]", default="")
-    # hardpoints
+    hardpoints, hardpoints_right = _hardpoints(data, meta)
+    bodies = _bodies(data, hardpoints)
+    chains = _chains(data, hardpoints, bodies)
+    levers = _levers(data, hardpoints, bodies)
+    _check_owners(hardpoints, bodies, chains, levers)
+    wheel_centre, contact_point, spindle, travel = _wheel(meta, hardpoints, hardpoints_right, bodies)
+    load_range = _load_range(meta)
+    if "tyre_vertical_stiffness_n_per_mm" in meta:      # optional, read by comparison.kc (docs/kc.md)
+        read_number(meta, "tyre_vertical_stiffness_n_per_mm", "[model]", positive=True)
+    elements = _elements(data, hardpoints, hardpoints_right, chains, levers)
+    return SuspensionModel(
+        name=name, folder=folder, description=description, source=source,
+        hardpoints_left=hardpoints, bodies=bodies, chains=chains, levers=levers,
+        elements=elements, wheel_centre=wheel_centre, contact_point=contact_point,
+        spindle_axis_left=spindle, travel_z_g_mm=travel,
+        reference_equilibria=_references(data), load_range_n=load_range, raw=data,
+        hardpoints_right=hardpoints_right, check_cases=_check_cases(data),
+    )
+
+
+def _hardpoints(data: dict, meta: dict) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """[hardpoints] (left side) and [hardpoints_right], with the plausibility of their units and sides."""
     hp_raw = require(data, "hardpoints", "model file")
     if not isinstance(hp_raw, dict) or not hp_raw:
         raise ModelError("[hardpoints] must be a table of name = [x, y, z]")
@@ -118,9 +137,10 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     centre = meta.get("wheel_centre")
     if isinstance(centre, str) and centre in hardpoints:     # before the joints: a file in metres has none 1 mm apart
         check_scale(hardpoints[centre], what="[model]", centre=f"the wheel centre '{centre}'")
-    hardpoints_right = _hardpoints_right(data, hardpoints)
+    return hardpoints, _hardpoints_right(data, hardpoints)
 
-    # bodies
+
+def _bodies(data: dict, hardpoints: dict[str, np.ndarray]) -> dict[str, tuple[str, ...]]:
     bodies_raw = require(data, "bodies", "model file")
     check_keys(bodies_raw, BODY_KEYS, "[bodies]")
     for req in ("chassis", "carrier"):
@@ -130,44 +150,13 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     unknown_bodies = set(bodies) - {"chassis", "carrier"}
     if unknown_bodies:
         raise ModelError(f"[bodies] has unknown body {sorted(unknown_bodies)}; arms and levers list their own points")
+    return bodies
 
-    # chains
-    chains = []
-    for i, c in enumerate(table_array(data, "chains", "model file", required=True)):
-        what = f"chain {i} ('{c.get('name', '?')}')"
-        check_keys(c, CHAIN_KEYS, what)
-        cname = read_str(c, "name", what)
-        ctype = read_str(c, "type", what)
-        if ctype not in CHAIN_CONSTRAINTS:
-            raise ModelError(f"{what} has type '{ctype}', expected one of {sorted(CHAIN_CONSTRAINTS)}")
-        cp = points_list(require(c, "chassis_points", what), f"{what} 'chassis_points'", hardpoints,
-                          CHAIN_CHASSIS_POINTS[ctype])
-        car = points_list(require(c, "carrier_point", what), f"{what} 'carrier_point'", hardpoints, 1)[0]
-        arm = points_list(c.get("arm_points", []), f"{what} 'arm_points'", hardpoints)
-        if ctype in ("SS", "strut") and arm:
-            raise ModelError(f"{what}: an {ctype} chain has no 'arm_points'"
-                             + (" (an SS link carries points as 'link_points', with the axes of its universal "
-                                "joint)" if ctype == "SS" else ""))
-        if ctype in CARRIER_JOINT_TYPES:
-            check_carrier_joint_chain(what, ctype, cp, car, arm, hardpoints)
-        if ctype == "strut" and np.linalg.norm(hardpoints[cp[0]] - hardpoints[car]) < 1.0:
-            raise ModelError(f"{what}: strut points {cp[0]} and {car} coincide; the damper axis is undefined")
-        if "length_mm" in c:
-            length = read_number(c, "length_mm", what, positive=True)
-            if ctype != "SS":
-                raise ModelError(f"{what}: 'length_mm' applies to SS links only")
-            design = float(np.linalg.norm(hardpoints[car] - hardpoints[cp[0]]))
-            if abs(length - design) > 1e-6:
-                kind = "short" if length < design else "long"
-                raise ModelError(f"{what}: length_mm {length} differs from the design distance {cp[0]}-{car} = "
-                                 f"{design:.6f} mm; the link is too {kind} to assemble at the design position")
-        for p in cp:
-            if p not in bodies["chassis"]:
-                raise ModelError(f"{what}: chassis point '{p}' is not listed in [bodies] chassis")
-        if car not in bodies["carrier"]:
-            raise ModelError(f"{what}: carrier point '{car}' is not listed in [bodies] carrier")
-        link, axes = read_link(c, ctype, what, hardpoints, cp[0], car)
-        chains.append(Chain(cname, ctype, cp, car, arm, link, axes))
+
+def _chains(data: dict, hardpoints: dict[str, np.ndarray], bodies: dict) -> tuple[Chain, ...]:
+    """[[chains]], each checked, then together: unique names, one carrier joint, 5 constraints."""
+    chains = tuple(_chain(i, c, hardpoints, bodies)
+                   for i, c in enumerate(table_array(data, "chains", "model file", required=True)))
     names = [c.name for c in chains]
     if len(set(names)) != len(names):
         raise ModelError(f"chain names {names} are not unique")
@@ -180,8 +169,47 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
             f"the guidance chains {[f'{c.name}:{c.type}' for c in chains]} impose {n_constraints} constraints "
             f"on the carrier, leaving {dof} degrees of freedom per wheel, expected 1 (5 constraints)"
         )
+    return chains
 
-    # levers
+
+def _chain(i: int, c: dict, hardpoints: dict[str, np.ndarray], bodies: dict) -> Chain:
+    what = f"chain {i} ('{c.get('name', '?')}')"
+    check_keys(c, CHAIN_KEYS, what)
+    cname = read_str(c, "name", what)
+    ctype = read_str(c, "type", what)
+    if ctype not in CHAIN_CONSTRAINTS:
+        raise ModelError(f"{what} has type '{ctype}', expected one of {sorted(CHAIN_CONSTRAINTS)}")
+    cp = points_list(require(c, "chassis_points", what), f"{what} 'chassis_points'", hardpoints,
+                     CHAIN_CHASSIS_POINTS[ctype])
+    car = points_list(require(c, "carrier_point", what), f"{what} 'carrier_point'", hardpoints, 1)[0]
+    arm = points_list(c.get("arm_points", []), f"{what} 'arm_points'", hardpoints)
+    if ctype in ("SS", "strut") and arm:
+        raise ModelError(f"{what}: an {ctype} chain has no 'arm_points'"
+                         + (" (an SS link carries points as 'link_points', with the axes of its universal "
+                            "joint)" if ctype == "SS" else ""))
+    if ctype in CARRIER_JOINT_TYPES:
+        check_carrier_joint_chain(what, ctype, cp, car, arm, hardpoints)
+    if ctype == "strut" and np.linalg.norm(hardpoints[cp[0]] - hardpoints[car]) < 1.0:
+        raise ModelError(f"{what}: strut points {cp[0]} and {car} coincide; the damper axis is undefined")
+    if "length_mm" in c:
+        length = read_number(c, "length_mm", what, positive=True)
+        if ctype != "SS":
+            raise ModelError(f"{what}: 'length_mm' applies to SS links only")
+        design = float(np.linalg.norm(hardpoints[car] - hardpoints[cp[0]]))
+        if abs(length - design) > 1e-6:
+            kind = "short" if length < design else "long"
+            raise ModelError(f"{what}: length_mm {length} differs from the design distance {cp[0]}-{car} = "
+                             f"{design:.6f} mm; the link is too {kind} to assemble at the design position")
+    for p in cp:
+        if p not in bodies["chassis"]:
+            raise ModelError(f"{what}: chassis point '{p}' is not listed in [bodies] chassis")
+    if car not in bodies["carrier"]:
+        raise ModelError(f"{what}: carrier point '{car}' is not listed in [bodies] carrier")
+    link, axes = read_link(c, ctype, what, hardpoints, cp[0], car)
+    return Chain(cname, ctype, cp, car, arm, link, axes)
+
+
+def _levers(data: dict, hardpoints: dict[str, np.ndarray], bodies: dict) -> tuple[Lever, ...]:
     levers = []
     for i, lv in enumerate(table_array(data, "levers", "model file")):
         what = f"lever {i} ('{lv.get('name', '?')}')"
@@ -196,8 +224,11 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         if pivot not in bodies["chassis"]:
             raise ModelError(f"{what}: pivot '{pivot}' is not listed in [bodies] chassis")
         levers.append(Lever(read_str(lv, "name", what), pivot, axis / n, end, read_str(lv, "link_name", what), lp))
+    return tuple(levers)
 
-    # every hardpoint on exactly one body
+
+def _check_owners(hardpoints: dict, bodies: dict, chains: tuple[Chain, ...], levers: tuple[Lever, ...]) -> None:
+    """Every hardpoint on exactly one body; a drop link ends on the carrier or an SR arm."""
     owners: dict[str, list[str]] = {p: [] for p in hardpoints}
     for b, pts in bodies.items():
         for p in pts:
@@ -214,6 +245,9 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         if lv.link_point not in bodies["carrier"] and not any(lv.link_point in c.arm_points for c in chains):
             raise ModelError(f"lever '{lv.name}' link_point '{lv.link_point}' must be on the carrier or an SR arm")
 
+
+def _wheel(meta: dict, hardpoints: dict, hardpoints_right: dict, bodies: dict):
+    """(wheel centre, contact point, unit spindle axis, travel) of [model], checked on both sides."""
     wheel_centre = points_list(require(meta, "wheel_centre", "[model]"), "[model] 'wheel_centre'", hardpoints, 1)[0]
     contact_point = points_list(require(meta, "contact_point", "[model]"), "[model] 'contact_point'", hardpoints, 1)[0]
     for p in (wheel_centre, contact_point):
@@ -240,37 +274,27 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
         if not travel[0] < pts[wheel_centre][2] < travel[1]:
             raise ModelError(f"[model] 'travel_z_g_mm' {list(travel)} must contain the design wheel-centre height "
                              f"{pts[wheel_centre][2]}{where}")
-
     check_ground(hardpoints, wheel_centre, contact_point)
-    load_range = _load_range(meta)
-    if "tyre_vertical_stiffness_n_per_mm" in meta:      # optional, read by comparison.kc (docs/kc.md)
-        read_number(meta, "tyre_vertical_stiffness_n_per_mm", "[model]", positive=True)
+    return wheel_centre, contact_point, spindle, (float(travel[0]), float(travel[1]))
 
-    # elements
+
+def _elements(data: dict, hardpoints: dict, hardpoints_right: dict, chains: tuple[Chain, ...],
+              levers: tuple[Lever, ...]) -> tuple[Element, ...]:
+    """[[elements]], each read once into its record (comparison.core.element_reader)."""
     chain_map = {c.name: c for c in chains}
     lever_map = {lv.name: lv for lv in levers}
-    elements = []
-    for i, e in enumerate(table_array(data, "elements", "model file", required=True)):
-        what = f"element {i}"
-        ename = read_str(e, "name", what)
-        etype = read_str(e, "type", f"element '{ename}'")
-        if etype in ELEMENT_KEYS:
-            check_keys(e, ("name", "type", *ELEMENT_KEYS[etype]), f"element '{ename}' ({etype})")
-        params = {k: v for k, v in e.items() if k not in ("name", "type")}
-        el = Element(ename, etype, params)
-        check_element(el, hardpoints, chain_map, lever_map)
-        if hardpoints_right and etype in ELEMENT_KEYS and "between" in ELEMENT_KEYS[etype]:
-            check_element(el, {**_mirror(hardpoints), **hardpoints_right}, chain_map, lever_map)
-        elements.append(el)
-    enames = [e.name for e in elements]
-    if len(set(enames)) != len(enames):
-        raise ModelError(f"element names {enames} are not unique")
-    check_length_slips(elements, hardpoints)
-    check_stop_overlap(elements, hardpoints)
+    # a line element's points are checked on the right side too when [hardpoints_right] moves them
+    sides = [hardpoints, {**_mirror(hardpoints), **hardpoints_right}] if hardpoints_right else None
+    elements = tuple(read_element(e, i, hardpoints, chain_map, lever_map, sides)
+                     for i, e in enumerate(table_array(data, "elements", "model file", required=True)))
+    check_elements(elements, hardpoints)
     for lv in levers:
-        if not any(e.type == "anti_roll_bar" and e.params["lever"] == lv.name for e in elements):
+        if not any(isinstance(e, AntiRollBar) and e.lever == lv.name for e in elements):
             raise ModelError(f"lever '{lv.name}' has no anti_roll_bar element")
+    return elements
 
+
+def _references(data: dict) -> tuple[ReferenceEquilibrium, ...]:
     refs = []
     for i, r in enumerate(table_array(data, "reference_equilibria", "model file")):
         what = f"reference_equilibria {i}"
@@ -282,6 +306,10 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
             z_gs_mm=read_number(r, "z_gs_mm", what),
             z_gd_mm=read_number(r, "z_gd_mm", what),
         ))
+    return tuple(refs)
+
+
+def _check_cases(data: dict) -> tuple[CheckCase, ...]:
     check_cases = []
     for i, r in enumerate(table_array(data, "check_cases", "model file")):
         what = f"check_cases {i} ('{r.get('name', '?')}')"
@@ -294,15 +322,7 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     case_names = [c.name for c in check_cases]
     if len(set(case_names)) != len(case_names):
         raise ModelError(f"check_cases names {case_names} are not unique")
-
-    return SuspensionModel(
-        name=name, folder=folder, description=description, source=source,
-        hardpoints_left=hardpoints, bodies=bodies, chains=tuple(chains), levers=tuple(levers),
-        elements=tuple(elements), wheel_centre=wheel_centre, contact_point=contact_point,
-        spindle_axis_left=spindle, travel_z_g_mm=(float(travel[0]), float(travel[1])),
-        reference_equilibria=tuple(refs), load_range_n=load_range, raw=data,
-        hardpoints_right=hardpoints_right, check_cases=tuple(check_cases),
-    )
+    return tuple(check_cases)
 
 
 def _mirror(points: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

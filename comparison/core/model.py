@@ -16,15 +16,30 @@ from typing import Any
 
 import numpy as np
 
+from .element_reader import check_stop_overlap, element_from_params
 from .errors import ModelError
-from .records import CHAIN_CHASSIS_POINTS, CHAIN_CONSTRAINTS, Chain, Element, Lever  # noqa: F401 (re-exported)
+from .records import (  # noqa: F401 (re-exported)
+    CHAIN_CHASSIS_POINTS,
+    CHAIN_CONSTRAINTS,
+    AntiRollBar,
+    BumpStop,
+    Bushing,
+    Chain,
+    Element,
+    Lever,
+    LinearLaw,
+    LineElement,
+    ReboundStop,
+    Spring,
+    StopLaw,
+    TableLaw,
+    TorsionLaw,
+)
 from .validate import (  # noqa: F401 (re-exported)
     CARRIER_JOINT_TYPES,
     ELEMENT_TYPES,
     LINE_ELEMENT_TYPES,
     REVOLUTE_CHAIN_TYPES,
-    check_element,
-    check_stop_overlap,
 )
 
 SIDES = ("left", "right")
@@ -146,7 +161,9 @@ class SuspensionModel:
         raise KeyError(f"hardpoint '{point}' belongs to no body")
 
     def with_params(self, updates: dict[str, dict[str, Any]], name: str | None = None) -> SuspensionModel:
-        """A copy with element parameters changed: ``{"spring": {"stiffness_n_per_mm": 17.3}}``."""
+        """A copy with element parameters changed: ``{"spring": {"stiffness_n_per_mm": 17.3}}``
+        (the file's keys; each changed element read again into its record, checked as the loader
+        checks it)."""
         new_elements = []
         names = {e.name for e in self.elements}
         for key in updates:
@@ -154,15 +171,14 @@ class SuspensionModel:
                 raise ModelError(f"element '{key}' not in model '{self.name}' (has {sorted(names)})")
         for e in self.elements:
             if e.name in updates:
+                p = e.params
                 for k in updates[e.name]:
-                    if k not in e.params:
+                    if k not in p:
                         raise ModelError(f"element '{e.name}' has no parameter '{k}'")
-                p = dict(e.params)
                 p.update(updates[e.name])
-                e = replace(e, params=p)
-                check_element(e, self.hardpoints_left, {c.name: c for c in self.chains},
-                              {lv.name: lv for lv in self.levers},
-                              sides=[self.side("left").points, self.side("right").points])
+                e = element_from_params(e.name, e.type, p, self.hardpoints_left, {c.name: c for c in self.chains},
+                                        {lv.name: lv for lv in self.levers},
+                                        sides=[self.side("left").points, self.side("right").points])
             new_elements.append(e)
         check_stop_overlap(new_elements, self.hardpoints_left)
         return replace(self, elements=tuple(new_elements), name=name or self.name)

@@ -1,4 +1,5 @@
-"""The definition's records: guidance chains, anti-roll-bar levers and elastic elements.
+"""The definition's records: guidance chains, anti-roll-bar levers and elastic elements with
+their typed laws (frozen data, parsed once by the loader; no solver's physics).
 
 The bottom of the definition: :mod:`comparison.core.validate` checks these records and
 :mod:`comparison.core.model` (which re-exports them) assembles them into a ``SuspensionModel``;
@@ -10,7 +11,7 @@ Units: mm, N, N*mm, rad.  Axes: ISO 8855 (X forward, Y left, Z up), left side.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -75,18 +76,183 @@ class Lever:
     link_point: str
 
 
+# -- element laws: the file's parameters of a force law, typed (no evaluation: each solver
+# evaluates a law with its own code, docs/architecture.md) -----------------------------------
+
+
 @dataclass(frozen=True)
+class LinearLaw:
+    """A linear spring: F = k d (``law = "linear"``)."""
+
+    stiffness_n_per_mm: float
+    file_name: ClassVar[str] = "linear"
+
+    def to_params(self, table_key: str) -> dict[str, Any]:
+        return {"law": self.file_name, "stiffness_n_per_mm": self.stiffness_n_per_mm}
+
+
+@dataclass(frozen=True)
+class StopLaw:
+    """Paper eq. (42) (``law = "eq42"``): no force out of contact (d <= 0), then three linear
+    pieces through (d_I, k_I d_I), (d_II, k_II d_II), (d_III, k_III d_III), the last continued.
+    ``k_secant_n_per_mm`` are the paper's secant stiffnesses.  On a spring the same law holds in
+    tension, F(-d) = -F(d) (the record type says which)."""
+
+    d_mm: tuple[float, float, float]
+    k_secant_n_per_mm: tuple[float, float, float]
+    file_name: ClassVar[str] = "eq42"
+
+    def to_params(self, table_key: str) -> dict[str, Any]:
+        return {"law": self.file_name, "d_mm": list(self.d_mm), "k_secant_n_per_mm": list(self.k_secant_n_per_mm)}
+
+
+@dataclass(frozen=True)
+class TableLaw:
+    """A tabulated piecewise-linear force (``law = "table"``): the knots (``deformation_mm``
+    strictly increasing, ``force_n``), the end pieces continued; a stop's table starts at (0, 0).
+    The file names a spring's column ``deflection_mm``, a stop's ``deformation_mm``."""
+
+    deformation_mm: tuple[float, ...]
+    force_n: tuple[float, ...]
+    file_name: ClassVar[str] = "table"
+
+    def to_params(self, table_key: str) -> dict[str, Any]:
+        return {"law": self.file_name, table_key: list(self.deformation_mm), "force_n": list(self.force_n)}
+
+
+@dataclass(frozen=True)
+class TorsionLaw:
+    """A linear torsional spring: torque = k * angle (bushings, anti-roll bars).  A new rotational
+    law (e.g. a 6-component bushing's, issue 22) is a new record beside it."""
+
+    stiffness_nmm_per_rad: float
+
+
+LineLaw = LinearLaw | StopLaw | TableLaw
+
+
+# -- element records: one frozen type per element kind, parsed once by the loader
+# (comparison.core.elements); a new kind (a 6-component bushing, a steering rack's) is a new
+# subclass with its own reader there, and each solver adds a case for it. ----------------------
+
+
+@dataclass(frozen=True, kw_only=True)
 class Element:
-    """An elastic element.  ``params`` keeps the file's keys (with units in the names)."""
+    """An elastic element: the base of the typed records.  ``type`` is the file's element type."""
 
     name: str
-    type: str
-    params: dict[str, Any]
-
-    @property
-    def between(self) -> tuple[str, str]:
-        return tuple(self.params["between"])  # type: ignore[return-value]
+    type: ClassVar[str] = ""
 
     @property
     def per_side(self) -> bool:
-        return self.type != "anti_roll_bar"
+        """One element per side (springs, stops, bushings), or one for the car (the bar)."""
+        return True
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The file's keys of this element (besides name and type), a fresh dict built from the
+        record: for parameter names (``el:<element>:<key>``), ``with_params`` and writing a file."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, kw_only=True)
+class LineElement(Element):
+    """A spring or stop acting along the line between two hardpoints (``between``)."""
+
+    between: tuple[str, str]
+    law: LineLaw
+    table_key: ClassVar[str] = "deformation_mm"   # the file's name of a table's deformation column
+    length_key: ClassVar[str] = "contact_length_mm"
+
+    @property
+    def reference_length_mm(self) -> float:
+        """Free length (spring) or contact length (stops), mm."""
+        raise NotImplementedError
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"between": list(self.between), self.length_key: self.reference_length_mm,
+                **self.law.to_params(self.table_key)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Spring(LineElement):
+    """A coil spring: deflection d = free_length - length (compression > 0); a positive force
+    pushes the ends apart.  Law: linear, eq. (42) in both directions, or a table."""
+
+    free_length_mm: float
+    type: ClassVar[str] = "spring"
+    table_key: ClassVar[str] = "deflection_mm"
+    length_key: ClassVar[str] = "free_length_mm"
+
+    @property
+    def reference_length_mm(self) -> float:
+        return self.free_length_mm
+
+
+@dataclass(frozen=True, kw_only=True)
+class BumpStop(LineElement):
+    """A bump stop: deformation d = contact_length - length, no force for d <= 0, pushes the
+    ends apart.  Law: eq. (42) or a table from (0, 0)."""
+
+    contact_length_mm: float
+    type: ClassVar[str] = "bump_stop"
+
+    @property
+    def reference_length_mm(self) -> float:
+        return self.contact_length_mm
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReboundStop(LineElement):
+    """A rebound stop: deformation d = length - contact_length, no force for d <= 0, pulls the
+    ends together.  Law: eq. (42) or a table from (0, 0)."""
+
+    contact_length_mm: float
+    type: ClassVar[str] = "rebound_stop"
+
+    @property
+    def reference_length_mm(self) -> float:
+        return self.contact_length_mm
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bushing(Element):
+    """The torsional bushing of an SR or carrier_revolute chain, about its chassis axis."""
+
+    chain: str
+    law: TorsionLaw
+    type: ClassVar[str] = "bushing"
+
+    @property
+    def torsional_stiffness_nmm_per_rad(self) -> float:
+        return self.law.stiffness_nmm_per_rad
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"chain": self.chain, "torsional_stiffness_nmm_per_rad": self.law.stiffness_nmm_per_rad}
+
+
+@dataclass(frozen=True, kw_only=True)
+class AntiRollBar(Element):
+    """The anti-roll bar of a lever pair: torque = k * (phi_left - phi_right), one for the car."""
+
+    lever: str
+    law: TorsionLaw
+    type: ClassVar[str] = "anti_roll_bar"
+
+    @property
+    def per_side(self) -> bool:
+        return False
+
+    @property
+    def torsional_stiffness_nmm_per_rad(self) -> float:
+        return self.law.stiffness_nmm_per_rad
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"lever": self.lever, "torsional_stiffness_nmm_per_rad": self.law.stiffness_nmm_per_rad}
+
+
+# element type (the file's ``type``) -> its record
+ELEMENT_RECORDS: dict[str, type[Element]] = {c.type: c for c in (Spring, BumpStop, ReboundStop, Bushing, AntiRollBar)}

@@ -5,14 +5,11 @@ from __future__ import annotations
 
 import difflib
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .errors import ModelError
-
-if TYPE_CHECKING:
-    from .records import Chain, Element, Lever
 
 LINE_ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop")
 ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar")
@@ -30,30 +27,12 @@ MIN_JOINT_OFFSET_MM = 1.0
 MAX_COORDINATE_MM = 1e6
 MAX_FORCE_N = 1e7
 
-# The keys each element type reads (besides name and type); a spring's law adds its own.
-ELEMENT_KEYS = {
-    "spring": ("between", "law", "free_length_mm", "stiffness_n_per_mm", "d_mm", "k_secant_n_per_mm",
-               "deflection_mm", "force_n"),
-    "bump_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm", "force_n"),
-    "rebound_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm",
-                     "force_n"),
-    "bushing": ("chain", "torsional_stiffness_nmm_per_rad"),
-    "anti_roll_bar": ("lever", "torsional_stiffness_nmm_per_rad"),
-}
-# The keys of each law: a spring's (default "linear") and a stop's (default "eq42").  "table" is
-# the tabulated piecewise-linear law (docs/model-format.md, "Tabulated laws").
-SPRING_LAW_KEYS = {"linear": ("stiffness_n_per_mm",), "eq42": ("d_mm", "k_secant_n_per_mm"),
-                   "table": ("deflection_mm", "force_n")}
-STOP_LAW_KEYS = {"eq42": ("d_mm", "k_secant_n_per_mm"), "table": ("deformation_mm", "force_n")}
-# Fewest knots of a table (two: one linear piece).
-MIN_TABLE_KNOTS = 2
-
 
 def check_keys(table: Any, allowed, what: str) -> None:
     """Every key of ``table`` is in ``allowed``; else a ModelError naming the key and the nearest
     valid name (a misspelt key must not fall back to a default silently)."""
     if not isinstance(table, dict):
-        raise ModelError(f"{what} must be a table, got {_kind(table)}")
+        raise ModelError(f"{what} must be a table, got {kind_of(table)}")
     allowed = list(allowed)
     for key in table:
         if key not in allowed:
@@ -62,7 +41,7 @@ def check_keys(table: Any, allowed, what: str) -> None:
             raise ModelError(f"{what} has unknown key '{key}': {hint}")
 
 
-def _kind(value: Any) -> str:
+def kind_of(value: Any) -> str:
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, list):
@@ -78,7 +57,7 @@ def table_array(data: dict, key: str, what: str, *, required: bool = False) -> l
         return []
     value = data[key]
     if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
-        raise ModelError(f"'{key}' must be an array of tables written [[{key}]], got {_kind(value)}"
+        raise ModelError(f"'{key}' must be an array of tables written [[{key}]], got {kind_of(value)}"
                          + (f" (write [[{key}]] once per item, not [{key}])" if isinstance(value, dict) else ""))
     return value
 
@@ -91,7 +70,7 @@ def read_str(table: dict, key: str, what: str, *, default: str | None = None) ->
         raise ModelError(f"{what} is missing '{key}'")
     v = table[key]
     if not isinstance(v, str):
-        raise ModelError(f"{what} '{key}' is {_kind(v)}, expected a string")
+        raise ModelError(f"{what} '{key}' is {kind_of(v)}, expected a string")
     if not v.strip() and default is None:
         raise ModelError(f"{what} '{key}' is empty, expected a name")
     return v
@@ -167,128 +146,6 @@ def points_list(value: Any, what: str, hardpoints: dict, n: int | None = None) -
         if p not in hardpoints:
             raise ModelError(f"{what} names unknown hardpoint '{p}' (known: {', '.join(sorted(hardpoints))})")
     return tuple(value)
-
-
-def check_eq42(d: Any, k: Any, what: str) -> None:
-    """Paper eq. (42): three deformations d_I < d_II < d_III > 0 and three secant
-    stiffnesses giving increasing forces F_i = k_i d_i."""
-    if not (isinstance(d, list) and len(d) == 3 and isinstance(k, list) and len(k) == 3):
-        raise ModelError(f"{what}: eq. (42) needs d_mm and k_secant_n_per_mm as lists of 3 numbers")
-    for v in (*d, *k):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ModelError(f"{what}: eq. (42) value {v!r} is not a finite number")
-    if not (0 < d[0] < d[1] < d[2]):
-        raise ModelError(f"{what}: d_mm {d} must satisfy 0 < d_I < d_II < d_III")
-    if min(k) <= 0:
-        raise ModelError(f"{what}: k_secant_n_per_mm {k} must be > 0")
-    forces = [ki * di for ki, di in zip(k, d)]
-    if not (forces[0] < forces[1] < forces[2]):
-        raise ModelError(f"{what}: forces k_i*d_i {forces} must increase (a stop must stiffen, not give way)")
-
-
-def _finite_list(value: Any, key: str, what: str, limit: float, unit: str) -> list[float]:
-    """``value`` as a list of finite numbers within |v| <= limit (a table column)."""
-    if not isinstance(value, list):
-        raise ModelError(f"{what} '{key}' must be a list of numbers ({unit}), got {_kind(value)}")
-    out = []
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a number ({unit})")
-        if not math.isfinite(v):
-            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a finite number ({unit})")
-        if abs(v) > limit:
-            raise ModelError(f"{what} '{key}' value {i} is {v!r}, beyond the sanity bound |value| <= {limit:g} {unit}")
-        out.append(float(v))
-    return out
-
-
-def check_table(x: Any, f: Any, what: str, x_key: str, *, stop: bool) -> tuple[list[float], list[float]]:
-    """A tabulated piecewise-linear law: knots ``x_key`` (mm, strictly increasing, at least
-    MIN_TABLE_KNOTS) and ``force_n`` (N), as many of each.  A stop's table starts at (0, 0)
-    (no force at first contact), its forces are >= 0 and its last piece does not fall (continued
-    beyond the table, a falling piece would turn the force negative).  Returns the two columns."""
-    xs = _finite_list(x, x_key, what, MAX_COORDINATE_MM, "mm")
-    fs = _finite_list(f, "force_n", what, MAX_FORCE_N, "N")
-    if len(xs) != len(fs):
-        raise ModelError(f"{what}: '{x_key}' has {len(xs)} values but 'force_n' has {len(fs)}; the table needs one "
-                         "force per knot")
-    if len(xs) < MIN_TABLE_KNOTS:
-        raise ModelError(f"{what}: a table needs at least {MIN_TABLE_KNOTS} knots in '{x_key}' and 'force_n', got "
-                         f"{len(xs)}")
-    for i in range(1, len(xs)):
-        if not xs[i] > xs[i - 1]:
-            raise ModelError(f"{what} '{x_key}' must be strictly increasing: value {i} ({xs[i]:g} mm) is not above "
-                             f"value {i - 1} ({xs[i - 1]:g} mm)")
-    if stop:
-        if xs[0] != 0.0 or fs[0] != 0.0:
-            raise ModelError(f"{what}: a stop's table starts at (0, 0), no force at first contact; got '{x_key}'[0] = "
-                             f"{xs[0]:g} mm, 'force_n'[0] = {fs[0]:g} N")
-        for i, v in enumerate(fs):
-            if v < 0.0:
-                raise ModelError(f"{what} 'force_n' value {i} is {v:g} N: a stop only pushes (a rebound stop only "
-                                 "pulls), expected >= 0")
-        slope = (fs[-1] - fs[-2]) / (xs[-1] - xs[-2])
-        if slope < 0.0:
-            raise ModelError(f"{what}: the table's last piece falls ({slope:g} N/mm); the law goes on beyond the table "
-                             "with that slope, so the stop's force would turn negative")
-    return xs, fs
-
-
-def _check_law_keys(p: dict, law: str, laws: dict, what: str, kind: str) -> None:
-    """The law is known, and no key of another law is given (a misspelt law must not hide)."""
-    if law not in laws:
-        raise ModelError(f"{what} law '{law}' is unknown, expected one of {', '.join(repr(k) for k in laws)} ({kind})")
-    for other, keys in laws.items():
-        for k in keys:
-            if other != law and k in p and k not in laws[law]:
-                raise ModelError(f"{what} '{k}' applies to law '{other}' only; this {kind}'s law is '{law}'")
-
-
-def check_element(e: Element, hardpoints: dict[str, np.ndarray], chains: dict[str, Chain],
-                  levers: dict[str, Lever], sides: list[dict[str, np.ndarray]] | None = None) -> None:
-    """``e`` against the definition's points, chains and levers (by name); a line element's two
-    points must differ in each of ``sides`` (the point sets of both sides; default the left)."""
-    what = f"element '{e.name}'"
-    p = e.params
-    if e.type in LINE_ELEMENT_TYPES:
-        points_list(require(p, "between", what), f"{what} 'between'", hardpoints, 2)
-        if p["between"][0] == p["between"][1]:
-            raise ModelError(f"{what} 'between' names the same hardpoint twice")
-        a, b = p["between"]
-        for pts in sides if sides is not None else [hardpoints]:
-            if float(np.linalg.norm(np.asarray(pts[b]) - np.asarray(pts[a]))) < 1e-6:
-                raise ModelError(f"{what}: its points {a} and {b} coincide at design (length 0 mm); a line element "
-                                 "needs two distinct points")
-    if e.type == "spring":
-        law = read_str(p, "law", what, default="linear")
-        _check_law_keys(p, law, SPRING_LAW_KEYS, what, "spring")
-        if law == "linear":
-            read_number(p, "stiffness_n_per_mm", what, positive=True)
-        elif law == "eq42":
-            check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
-        else:
-            check_table(p.get("deflection_mm"), p.get("force_n"), what, "deflection_mm", stop=False)
-        read_number(p, "free_length_mm", what, positive=True)
-    elif e.type in ("bump_stop", "rebound_stop"):
-        read_number(p, "contact_length_mm", what, positive=True)
-        law = read_str(p, "law", what, default="eq42")
-        _check_law_keys(p, law, STOP_LAW_KEYS, what, "stop")
-        if law == "eq42":
-            check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
-        else:
-            check_table(p.get("deformation_mm"), p.get("force_n"), what, "deformation_mm", stop=True)
-    elif e.type == "bushing":
-        ch = require(p, "chain", what)
-        if ch not in chains or chains[ch].type not in REVOLUTE_CHAIN_TYPES:
-            raise ModelError(f"{what} 'chain' is '{ch}', expected the name of an SR or carrier_revolute chain")
-        read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
-    elif e.type == "anti_roll_bar":
-        lv = require(p, "lever", what)
-        if lv not in levers:
-            raise ModelError(f"{what} 'lever' is '{lv}', expected one of {sorted(levers)}")
-        read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
-    else:
-        raise ModelError(f"{what} has unknown type '{e.type}', expected one of {ELEMENT_TYPES}")
 
 
 def check_carrier_joint_chain(what: str, ctype: str, chassis: tuple[str, ...], carrier_point: str,
@@ -482,30 +339,6 @@ def check_ground(hardpoints: dict[str, np.ndarray], wheel_centre: str, contact_p
                          "(every length is in mm)")
 
 
-def check_stop_overlap(elements, hardpoints: dict[str, np.ndarray]) -> None:
-    """No bump stop and rebound stop push at once.  On one line (the same two points) the rebound
-    stop acts above its contact length and the bump stop below its own, so the rebound's must be
-    the longer; stops on different lines must not both be engaged at the design position."""
-    bumps = [e for e in elements if e.type == "bump_stop"]
-    rebounds = [e for e in elements if e.type == "rebound_stop"]
-    for b in bumps:
-        for r in rebounds:
-            cb, cr = float(b.params["contact_length_mm"]), float(r.params["contact_length_mm"])
-            if set(b.params["between"]) == set(r.params["between"]):
-                if cr < cb:
-                    raise ModelError(f"elements '{b.name}' (bump_stop, contact_length_mm {cb:g}) and '{r.name}' "
-                                     f"(rebound_stop, contact_length_mm {cr:g}) overlap on the line "
-                                     f"{'-'.join(b.params['between'])}: between {cr:g} and {cb:g} mm both push at "
-                                     "once; the rebound stop's contact length must exceed the bump stop's")
-                continue
-            lb, lr = (float(np.linalg.norm(hardpoints[e.params["between"][0]] - hardpoints[e.params["between"][1]]))
-                      for e in (b, r))
-            if lb < cb and lr > cr:
-                raise ModelError(f"elements '{b.name}' (bump_stop) and '{r.name}' (rebound_stop) both push at the "
-                                 f"design position (bump line {lb:.6g} mm < its contact length {cb:g}, rebound line "
-                                 f"{lr:.6g} mm > its contact length {cr:g}): overlapping stops")
-
-
 def check_chain_geometry(chains, hardpoints: dict[str, np.ndarray]) -> None:
     """Guidance joints that make the design position a dead point (the position analysis's Jacobian
     singular), named before any solver meets them: an SR arm's axis points or an SS link's ends
@@ -543,22 +376,6 @@ def check_chain_geometry(chains, hardpoints: dict[str, np.ndarray]) -> None:
                              f"{MIN_JOINT_OFFSET_MM:g} mm): together they impose {sum(m for _, _, m in group)} "
                              "constraints on one point, which takes at most 3, so the guidance is at a dead point "
                              "(a singular position analysis); move the ball joints apart")
-
-
-def check_length_slips(elements, hardpoints: dict[str, np.ndarray]) -> None:
-    """No spring free length or stop contact length looks written in metres: below
-    METRE_SLIP_MAX_MM while, times 1000, within a factor 5 of the element's design length."""
-    for e in elements:
-        key = {"spring": "free_length_mm", "bump_stop": "contact_length_mm",
-               "rebound_stop": "contact_length_mm"}.get(e.type)
-        if key is None:
-            continue
-        value = float(e.params[key])
-        a, b = e.params["between"]
-        design = float(np.linalg.norm(hardpoints[a] - hardpoints[b]))
-        if value < METRE_SLIP_MAX_MM and design / 5.0 <= 1000.0 * value <= 5.0 * design:
-            raise ModelError(f"element '{e.name}' '{key}' is {value:g} mm while its line {a}-{b} is {design:.6g} mm "
-                             f"long at design: written in metres? ({1000.0 * value:g} mm); every length is in mm")
 
 
 # The half track (mm) of any road vehicle a suspension describes: from a 1:10 model car's ~100 mm to

@@ -1,0 +1,284 @@
+"""The ``[[elements]]`` reader: each entry of the file turned ONCE into its typed record
+(:mod:`comparison.core.records`), every value checked where it is read, and the checks that span
+elements (stops that overlap, lengths in metres).  A ModelError names the element and what was
+expected.  A new element kind is a record and a reader here (``READERS``).
+
+Format: docs/model-format.md ("Element parameters", "Tabulated laws").  Units: mm, N, N*mm, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .errors import ModelError
+from .records import (
+    ELEMENT_RECORDS,
+    AntiRollBar,
+    BumpStop,
+    Bushing,
+    Chain,
+    Element,
+    Lever,
+    LinearLaw,
+    LineElement,
+    ReboundStop,
+    Spring,
+    StopLaw,
+    TableLaw,
+    TorsionLaw,
+)
+from .validate import (
+    ELEMENT_TYPES,
+    MAX_COORDINATE_MM,
+    MAX_FORCE_N,
+    METRE_SLIP_MAX_MM,
+    REVOLUTE_CHAIN_TYPES,
+    check_keys,
+    kind_of,
+    points_list,
+    read_number,
+    read_str,
+    require,
+)
+
+# The keys each element type reads (besides name and type); a spring's law adds its own.
+ELEMENT_KEYS = {
+    "spring": ("between", "law", "free_length_mm", "stiffness_n_per_mm", "d_mm", "k_secant_n_per_mm",
+               "deflection_mm", "force_n"),
+    "bump_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm", "force_n"),
+    "rebound_stop": ("between", "law", "contact_length_mm", "d_mm", "k_secant_n_per_mm", "deformation_mm",
+                     "force_n"),
+    "bushing": ("chain", "torsional_stiffness_nmm_per_rad"),
+    "anti_roll_bar": ("lever", "torsional_stiffness_nmm_per_rad"),
+}
+# The keys of each law: a spring's (default "linear") and a stop's (default "eq42").  "table" is
+# the tabulated piecewise-linear law (docs/model-format.md, "Tabulated laws").
+SPRING_LAW_KEYS = {"linear": ("stiffness_n_per_mm",), "eq42": ("d_mm", "k_secant_n_per_mm"),
+                   "table": ("deflection_mm", "force_n")}
+STOP_LAW_KEYS = {"eq42": ("d_mm", "k_secant_n_per_mm"), "table": ("deformation_mm", "force_n")}
+# Fewest knots of a table (two: one linear piece).
+MIN_TABLE_KNOTS = 2
+
+
+def check_eq42(d: Any, k: Any, what: str) -> None:
+    """Paper eq. (42): three deformations d_I < d_II < d_III > 0 and three secant
+    stiffnesses giving increasing forces F_i = k_i d_i."""
+    if not (isinstance(d, list) and len(d) == 3 and isinstance(k, list) and len(k) == 3):
+        raise ModelError(f"{what}: eq. (42) needs d_mm and k_secant_n_per_mm as lists of 3 numbers")
+    for v in (*d, *k):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ModelError(f"{what}: eq. (42) value {v!r} is not a finite number")
+    if not (0 < d[0] < d[1] < d[2]):
+        raise ModelError(f"{what}: d_mm {d} must satisfy 0 < d_I < d_II < d_III")
+    if min(k) <= 0:
+        raise ModelError(f"{what}: k_secant_n_per_mm {k} must be > 0")
+    forces = [ki * di for ki, di in zip(k, d)]
+    if not (forces[0] < forces[1] < forces[2]):
+        raise ModelError(f"{what}: forces k_i*d_i {forces} must increase (a stop must stiffen, not give way)")
+
+
+def _finite_list(value: Any, key: str, what: str, limit: float, unit: str) -> list[float]:
+    """``value`` as a list of finite numbers within |v| <= limit (a table column)."""
+    if not isinstance(value, list):
+        raise ModelError(f"{what} '{key}' must be a list of numbers ({unit}), got {kind_of(value)}")
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a number ({unit})")
+        if not math.isfinite(v):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a finite number ({unit})")
+        if abs(v) > limit:
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, beyond the sanity bound |value| <= {limit:g} {unit}")
+        out.append(float(v))
+    return out
+
+
+def check_table(x: Any, f: Any, what: str, x_key: str, *, stop: bool) -> tuple[list[float], list[float]]:
+    """A tabulated piecewise-linear law: knots ``x_key`` (mm, strictly increasing, at least
+    MIN_TABLE_KNOTS) and ``force_n`` (N), as many of each.  A stop's table starts at (0, 0)
+    (no force at first contact), its forces are >= 0 and its last piece does not fall (continued
+    beyond the table, a falling piece would turn the force negative).  Returns the two columns."""
+    xs = _finite_list(x, x_key, what, MAX_COORDINATE_MM, "mm")
+    fs = _finite_list(f, "force_n", what, MAX_FORCE_N, "N")
+    if len(xs) != len(fs):
+        raise ModelError(f"{what}: '{x_key}' has {len(xs)} values but 'force_n' has {len(fs)}; the table needs one "
+                         "force per knot")
+    if len(xs) < MIN_TABLE_KNOTS:
+        raise ModelError(f"{what}: a table needs at least {MIN_TABLE_KNOTS} knots in '{x_key}' and 'force_n', got "
+                         f"{len(xs)}")
+    for i in range(1, len(xs)):
+        if not xs[i] > xs[i - 1]:
+            raise ModelError(f"{what} '{x_key}' must be strictly increasing: value {i} ({xs[i]:g} mm) is not above "
+                             f"value {i - 1} ({xs[i - 1]:g} mm)")
+    if stop:
+        if xs[0] != 0.0 or fs[0] != 0.0:
+            raise ModelError(f"{what}: a stop's table starts at (0, 0), no force at first contact; got '{x_key}'[0] = "
+                             f"{xs[0]:g} mm, 'force_n'[0] = {fs[0]:g} N")
+        for i, v in enumerate(fs):
+            if v < 0.0:
+                raise ModelError(f"{what} 'force_n' value {i} is {v:g} N: a stop only pushes (a rebound stop only "
+                                 "pulls), expected >= 0")
+        slope = (fs[-1] - fs[-2]) / (xs[-1] - xs[-2])
+        if slope < 0.0:
+            raise ModelError(f"{what}: the table's last piece falls ({slope:g} N/mm); the law goes on beyond the table "
+                             "with that slope, so the stop's force would turn negative")
+    return xs, fs
+
+
+def _check_law_keys(p: dict, law: str, laws: dict, what: str, kind: str) -> None:
+    """The law is known, and no key of another law is given (a misspelt law must not hide)."""
+    if law not in laws:
+        raise ModelError(f"{what} law '{law}' is unknown, expected one of {', '.join(repr(k) for k in laws)} ({kind})")
+    for other, keys in laws.items():
+        for k in keys:
+            if other != law and k in p and k not in laws[law]:
+                raise ModelError(f"{what} '{k}' applies to law '{other}' only; this {kind}'s law is '{law}'")
+
+
+def read_element(entry: dict, index: int, hardpoints: dict[str, np.ndarray], chains: dict[str, Chain],
+                 levers: dict[str, Lever], sides: list[dict[str, np.ndarray]] | None = None) -> Element:
+    """Entry ``index`` of ``[[elements]]`` as its record, checked against the definition's points,
+    chains and levers (by name); a line element's two points must differ in each of ``sides``
+    (the point sets of both sides; default the left)."""
+    name = read_str(entry, "name", f"element {index}")
+    etype = read_str(entry, "type", f"element '{name}'")
+    if etype in ELEMENT_KEYS:
+        check_keys(entry, ("name", "type", *ELEMENT_KEYS[etype]), f"element '{name}' ({etype})")
+    params = {k: v for k, v in entry.items() if k not in ("name", "type")}
+    return element_from_params(name, etype, params, hardpoints, chains, levers, sides)
+
+
+def element_from_params(name: str, etype: str, params: dict[str, Any], hardpoints: dict[str, np.ndarray],
+                        chains: dict[str, Chain], levers: dict[str, Lever],
+                        sides: list[dict[str, np.ndarray]] | None = None) -> Element:
+    """The record of element ``name`` of type ``etype`` from its file keys ``params`` (besides
+    name and type): what the loader reads, and what ``SuspensionModel.with_params`` re-reads."""
+    what = f"element '{name}'"
+    reader = READERS.get(etype)
+    if reader is None:
+        raise ModelError(f"{what} has unknown type '{etype}', expected one of {ELEMENT_TYPES}")
+    sides = sides if sides is not None else [hardpoints]
+    between = _between(params, what, hardpoints, sides[0]) if issubclass(ELEMENT_RECORDS[etype], LineElement) else ()
+    element = reader(name, params, what, between, chains, levers)
+    for pts in sides[1:]:
+        if between:
+            _distinct(between, pts, what)
+    return element
+
+
+def _between(p: dict, what: str, hardpoints: dict, pts: dict) -> tuple[str, str]:
+    a, b = points_list(require(p, "between", what), f"{what} 'between'", hardpoints, 2)
+    if a == b:
+        raise ModelError(f"{what} 'between' names the same hardpoint twice")
+    _distinct((a, b), pts, what)
+    return a, b
+
+
+def _distinct(between: tuple[str, str], pts: dict, what: str) -> None:
+    a, b = between
+    if float(np.linalg.norm(np.asarray(pts[b]) - np.asarray(pts[a]))) < 1e-6:
+        raise ModelError(f"{what}: its points {a} and {b} coincide at design (length 0 mm); a line element "
+                         "needs two distinct points")
+
+
+def _eq42(p: dict, what: str) -> StopLaw:
+    check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
+    return StopLaw(tuple(float(v) for v in p["d_mm"]), tuple(float(v) for v in p["k_secant_n_per_mm"]))
+
+
+def _spring(name, p, what, between, chains, levers) -> Spring:
+    law = read_str(p, "law", what, default="linear")
+    _check_law_keys(p, law, SPRING_LAW_KEYS, what, "spring")
+    if law == "linear":
+        rec: LinearLaw | StopLaw | TableLaw = LinearLaw(read_number(p, "stiffness_n_per_mm", what, positive=True))
+    elif law == "eq42":
+        rec = _eq42(p, what)
+    else:
+        d, f = check_table(p.get("deflection_mm"), p.get("force_n"), what, "deflection_mm", stop=False)
+        rec = TableLaw(tuple(d), tuple(f))
+    free = read_number(p, "free_length_mm", what, positive=True)
+    return Spring(name=name, between=between, law=rec, free_length_mm=free)
+
+
+def _stop(cls):
+    def read(name, p, what, between, chains, levers):
+        contact = read_number(p, "contact_length_mm", what, positive=True)
+        law = read_str(p, "law", what, default="eq42")
+        _check_law_keys(p, law, STOP_LAW_KEYS, what, "stop")
+        if law == "eq42":
+            rec: StopLaw | TableLaw = _eq42(p, what)
+        else:
+            d, f = check_table(p.get("deformation_mm"), p.get("force_n"), what, "deformation_mm", stop=True)
+            rec = TableLaw(tuple(d), tuple(f))
+        return cls(name=name, between=between, law=rec, contact_length_mm=contact)
+    return read
+
+
+def _bushing(name, p, what, between, chains, levers) -> Bushing:
+    ch = require(p, "chain", what)
+    if ch not in chains or chains[ch].type not in REVOLUTE_CHAIN_TYPES:
+        raise ModelError(f"{what} 'chain' is '{ch}', expected the name of an SR or carrier_revolute chain")
+    k = read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
+    return Bushing(name=name, chain=ch, law=TorsionLaw(k))
+
+
+def _bar(name, p, what, between, chains, levers) -> AntiRollBar:
+    lv = require(p, "lever", what)
+    if lv not in levers:
+        raise ModelError(f"{what} 'lever' is '{lv}', expected one of {sorted(levers)}")
+    k = read_number(p, "torsional_stiffness_nmm_per_rad", what, nonneg=True)
+    return AntiRollBar(name=name, lever=lv, law=TorsionLaw(k))
+
+
+# element type -> reader(name, params, what, between, chains, levers) -> its record
+READERS = {"spring": _spring, "bump_stop": _stop(BumpStop), "rebound_stop": _stop(ReboundStop),
+           "bushing": _bushing, "anti_roll_bar": _bar}
+
+
+def check_elements(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """The checks that span elements: unique names, lengths in metres, overlapping stops."""
+    names = [e.name for e in elements]
+    if len(set(names)) != len(names):
+        raise ModelError(f"element names {names} are not unique")
+    check_length_slips(elements, hardpoints)
+    check_stop_overlap(elements, hardpoints)
+
+
+def check_stop_overlap(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """No bump stop and rebound stop push at once.  On one line (the same two points) the rebound
+    stop acts above its contact length and the bump stop below its own, so the rebound's must be
+    the longer; stops on different lines must not both be engaged at the design position."""
+    bumps = [e for e in elements if isinstance(e, BumpStop)]
+    rebounds = [e for e in elements if isinstance(e, ReboundStop)]
+    for b in bumps:
+        for r in rebounds:
+            cb, cr = b.contact_length_mm, r.contact_length_mm
+            if set(b.between) == set(r.between):
+                if cr < cb:
+                    raise ModelError(f"elements '{b.name}' (bump_stop, contact_length_mm {cb:g}) and '{r.name}' "
+                                     f"(rebound_stop, contact_length_mm {cr:g}) overlap on the line "
+                                     f"{'-'.join(b.between)}: between {cr:g} and {cb:g} mm both push at "
+                                     "once; the rebound stop's contact length must exceed the bump stop's")
+                continue
+            lb, lr = (float(np.linalg.norm(hardpoints[e.between[0]] - hardpoints[e.between[1]])) for e in (b, r))
+            if lb < cb and lr > cr:
+                raise ModelError(f"elements '{b.name}' (bump_stop) and '{r.name}' (rebound_stop) both push at the "
+                                 f"design position (bump line {lb:.6g} mm < its contact length {cb:g}, rebound line "
+                                 f"{lr:.6g} mm > its contact length {cr:g}): overlapping stops")
+
+
+def check_length_slips(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """No spring free length or stop contact length looks written in metres: below
+    METRE_SLIP_MAX_MM while, times 1000, within a factor 5 of the element's design length."""
+    for e in elements:
+        if not isinstance(e, LineElement):
+            continue
+        key, value = e.length_key, e.reference_length_mm
+        a, b = e.between
+        design = float(np.linalg.norm(hardpoints[a] - hardpoints[b]))
+        if value < METRE_SLIP_MAX_MM and design / 5.0 <= 1000.0 * value <= 5.0 * design:
+            raise ModelError(f"element '{e.name}' '{key}' is {value:g} mm while its line {a}-{b} is {design:.6g} mm "
+                             f"long at design: written in metres? ({1000.0 * value:g} mm); every length is in mm")

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from comparison.core import records as rec
+
 
 @dataclass(frozen=True)
 class StepLaw:
@@ -172,21 +174,19 @@ class TableLaw:
         return self.knots_d_mm.copy()
 
 
-def line_law(params: dict):
-    """The force law of a spring from its model parameters (stops: :func:`line_element`)."""
-    law = params.get("law", "linear")
-    if law == "linear":
-        return LinearLaw(float(params["stiffness_n_per_mm"]))
-    if law == "table":
-        return TableLaw(params["deflection_mm"], params["force_n"])
-    return OddStepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
+def line_law(element: rec.LineElement):
+    """This solver's evaluation of a spring's or stop's law record (the record is data only).
 
-
-def stop_law(params: dict):
-    """The force law of a bump or rebound stop from its model parameters (eq. 42 or a table)."""
-    if params.get("law", "eq42") == "table":
-        return TableLaw(params["deformation_mm"], params["force_n"], zero_below=True)
-    return StepLaw(tuple(params["d_mm"]), tuple(params["k_secant_n_per_mm"]))
+    A spring's eq. (42) law is odd (tension too); a stop's table gives no force for d <= 0."""
+    law = element.law
+    spring = isinstance(element, rec.Spring)
+    if isinstance(law, rec.LinearLaw):
+        return LinearLaw(law.stiffness_n_per_mm)
+    if isinstance(law, rec.TableLaw):
+        return TableLaw(law.deformation_mm, law.force_n, zero_below=not spring)
+    if isinstance(law, rec.StopLaw):
+        return (OddStepLaw if spring else StepLaw)(law.d_mm, law.k_secant_n_per_mm)
+    raise TypeError(f"element '{element.name}': no analytic law for {type(law).__name__}")
 
 
 @dataclass(frozen=True)
@@ -216,15 +216,10 @@ class LineElement:
         return d, self.law.force(d), self.law.energy(d)
 
 
-def line_element(element) -> LineElement:
-    p = element.params
-    if element.type == "spring":
-        ref, direction = float(p["free_length_mm"]), 1.0
-    else:
-        ref = float(p["contact_length_mm"])
-        direction = 1.0 if element.type == "bump_stop" else -1.0
-    law = line_law(p) if element.type == "spring" else stop_law(p)
-    return LineElement(element.name, element.type, tuple(p["between"]), law, ref, direction)
+def line_element(element: rec.LineElement) -> LineElement:
+    direction = -1.0 if isinstance(element, rec.ReboundStop) else 1.0
+    return LineElement(element.name, element.type, element.between, line_law(element), element.reference_length_mm,
+                       direction)
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,8 @@ from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
 from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
+from comparison.core.records import AntiRollBar, Bushing
+from comparison.core.records import LineElement as LineRecord
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
 from comparison.core.tolerances import RESIDUAL_N
 
@@ -84,7 +86,7 @@ _SETUP_CACHE_SIZE = 16
 
 def _geometry_key(model: SuspensionModel) -> str:
     """Everything the position analysis and the tables depend on (not the element laws)."""
-    lines = [(e.name, e.type, tuple(e.params.get("between", ()))) for e in model.elements]
+    lines = [(e.name, e.type, e.between if isinstance(e, LineRecord) else ()) for e in model.elements]
     right = model.side("right").points   # mirrored, or [hardpoints_right] where given
     return repr((sorted((k, tuple(map(float, v))) for k, v in model.hardpoints_left.items()),
                  sorted((k, tuple(map(float, v))) for k, v in right.items()),
@@ -99,7 +101,7 @@ def _kernel_supported(model: SuspensionModel) -> bool:
 
 
 def _model_key(model: SuspensionModel, load_mode: str) -> str:
-    return repr((_geometry_key(model), [(e.name, e.type, repr(e.params)) for e in model.elements], load_mode))
+    return repr((_geometry_key(model), [(e.name, e.type, repr(e)) for e in model.elements], load_mode))
 
 
 def _cached(key: str, build):
@@ -186,11 +188,11 @@ class AnalyticSolver:
         self.use_kernels = bool(kernels) and _kernel_supported(model)
         self._kernel_sides = None
         self.line_elements: list[LineElement] = [line_element(e) for e in model.elements
-                                                 if e.type in ("spring", "bump_stop", "rebound_stop")]
-        self.bushings = [TorsionElement(e.name, e.type, e.params["chain"], float(e.params["torsional_stiffness_nmm_per_rad"]))
-                         for e in model.elements if e.type == "bushing"]
-        self.bars = [TorsionElement(e.name, e.type, e.params["lever"], float(e.params["torsional_stiffness_nmm_per_rad"]))
-                     for e in model.elements if e.type == "anti_roll_bar"]
+                                                 if isinstance(e, LineRecord)]
+        self.bushings = [TorsionElement(e.name, e.type, e.chain, e.torsional_stiffness_nmm_per_rad)
+                         for e in model.elements if isinstance(e, Bushing)]
+        self.bars = [TorsionElement(e.name, e.type, e.lever, e.torsional_stiffness_nmm_per_rad)
+                     for e in model.elements if isinstance(e, AntiRollBar)]
         rotations = [c.name for c in model.chains if c.type in REVOLUTE_CHAIN_TYPES] + [lv.name for lv in model.levers]
         self.cols = Columns(self.line_elements, rotations)
         # the bar's twist is measured about the left lever's axis u: the right lever's rotation

@@ -44,6 +44,7 @@ import numpy as np
 
 from comparison.core.checks import check_force
 from comparison.core.model import SuspensionModel
+from comparison.core.records import StopLaw, TableLaw
 from comparison.core.variants import element_parameters, hardpoint_parameters, nominal_value, parse_parameter, variant
 
 HARDPOINT_STEP_MM = 0.5        # see the error budget above
@@ -125,7 +126,7 @@ def output_vector(solver, z: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> tupl
         unit = "torque_nmm" if e.type in ("bushing", "anti_roll_bar") else "force_n"
         names.append(f"{unit}:{key}")
         vals.append(e.force)
-        if e.type in ("bump_stop", "rebound_stop") or solver.model.element(e.element).params.get("law") == "table":
+        if e.type in ("bump_stop", "rebound_stop") or isinstance(solver.model.element(e.element).law, TableLaw):
             pattern.append((key, e.active, _segment(solver, e)))
     return names, np.array(vals, dtype=float), tuple(pattern)
 
@@ -133,11 +134,9 @@ def output_vector(solver, z: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> tupl
 def _segment(solver, e) -> int:
     """Which linear piece of its law a stop's (or a table spring's) deformation is on (a kink lies
     between pieces): the eq. (42) breakpoints, or a table's knots."""
-    p = solver.model.element(e.element).params
-    if p.get("law") == "table":
-        knots = p["deflection_mm" if e.type == "spring" else "deformation_mm"]
-        return int(np.searchsorted(np.asarray(knots, float), e.deformation))
-    return int(np.searchsorted(np.asarray(p.get("d_mm", []), float), e.deformation))
+    law = solver.model.element(e.element).law
+    knots = law.deformation_mm if isinstance(law, TableLaw) else law.d_mm if isinstance(law, StopLaw) else ()
+    return int(np.searchsorted(np.asarray(knots, float), e.deformation))
 
 
 def _variant_solver(solver, model: SuspensionModel, values: dict[str, float]):

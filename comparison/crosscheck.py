@@ -430,17 +430,17 @@ def motion_ratio(model: SuspensionModel, kin, element_key: str, element, side: s
     e = model.element(element)
     try:
         if e.type in LINE_SIGN:
-            (p1, v1), (p2, v2) = (_point(kin, g, n) for n in e.params["between"])
+            (p1, v1), (p2, v2) = (_point(kin, g, n) for n in e.between)
             u = (p2 - p1) / np.linalg.norm(p2 - p1)
             return LINE_SIGN[e.type] * float(u @ (v2 - v1))
         if e.type == "bushing":
-            c = model.chain(e.params["chain"])
+            c = model.chain(e.chain)
             if len(c.chassis_points) != 2:
                 return None
             a, b = (g.points[n] for n in c.chassis_points)
             return _rotation_rate(kin, g, a, b - a, c.carrier_point)
         if e.type == "anti_roll_bar":
-            lv = next(lv for lv in model.levers if lv.name == e.params["lever"])
+            lv = next(lv for lv in model.levers if lv.name == e.lever)
             rate = _rotation_rate(kin, g, g.points[lv.pivot], g.lever_axes[lv.name], lv.end)
             return rate if side == "left" else -rate       # d = phi_left - phi_right
     except (KeyError, StopIteration, ZeroDivisionError):

@@ -42,7 +42,7 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic") -> li
             "closure_mm": st.closure_mm,
         }
         if spring is not None:
-            a, b = spring.params["between"]
+            a, b = spring.between
             w = st.points_mm[b] - st.points_mm[a]
             length = float(np.linalg.norm(w))
             row["spring_length_mm"] = length

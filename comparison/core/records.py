@@ -189,6 +189,11 @@ class Spring(LineElement):
     def reference_length_mm(self) -> float:
         return self.free_length_mm
 
+    @property
+    def params(self) -> dict[str, Any]:       # the law's keys before the length, as the files write them
+        return {"between": list(self.between), **self.law.to_params(self.table_key),
+                "free_length_mm": self.free_length_mm}
+
 
 @dataclass(frozen=True, kw_only=True)
 class BumpStop(LineElement):

@@ -26,7 +26,9 @@ sys.path.insert(0, str(ROOT))   # this checkout's packages, not an installed cop
 from comparison.model import load_model  # noqa: E402
 
 MODEL = ROOT / "assets" / "alexandru2022_2sr1ss"
-ENGINES = {"mujoco": ("mujoco_solver", "MujocoSolver"), "pinocchio": ("pinocchio_solver", "PinocchioSolver")}
+ENGINES = {"mujoco": ("mujoco_solver", "MujocoSolver"), "pinocchio": ("pinocchio.solver", "PinocchioSolver")}
+# the module's name in revisions before the engine became a package (mbs/pinocchio/)
+FORMER = {"pinocchio.solver": "pinocchio_solver"}
 
 
 def _split(solver, pkg: str, refs, rounds: int = 40) -> dict:
@@ -82,7 +84,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     sys.path.insert(0, args.before)
     module, cls_name = ENGINES[args.engine]
-    old_cls = getattr(importlib.import_module(f"mbs_before.{module}"), cls_name)
+    try:
+        old_mod = importlib.import_module(f"mbs_before.{module}")
+    except ModuleNotFoundError:
+        old_mod = importlib.import_module(f"mbs_before.{FORMER[module]}")
+    old_cls = getattr(old_mod, cls_name)
     new_cls = getattr(importlib.import_module(f"mbs.{module}"), cls_name)
     model = load_model(MODEL)
     refs = model.reference_equilibria

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from comparison.model import load_model
-from mbs.pinocchio_solver import PinocchioSolver
+from mbs.pinocchio.solver import PinocchioSolver
 
 MODEL = Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss"
 STATIONARY_N = [0.0, 0.0, 2620.0]

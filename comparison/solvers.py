@@ -42,7 +42,7 @@ from .core.checks import LOAD_MODES, check_load_mode  # noqa: F401 (public names
 
 SOLVERS = {
     "analytic": "analytic.equilibrium:AnalyticSolver",
-    "pinocchio": "mbs.pinocchio_solver:PinocchioSolver",
+    "pinocchio": "mbs.pinocchio.solver:PinocchioSolver",
     "mujoco": "mbs.mujoco_solver:MujocoSolver",
 }
 

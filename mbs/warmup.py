@@ -7,7 +7,7 @@ reference model through its solver, which calls every kernel entry point.
 
 It sits above both the kernels and the solvers (it imports the solvers, which import their
 kernels): a kernel module that imported its solver for this would close an import circle.
-``python -m mbs.pinocchio_kernels`` and ``python -m mbs.mujoco_kernels`` still work: their
+``python -m mbs.pinocchio.kernels`` and ``python -m mbs.mujoco_kernels`` still work: their
 ``__main__`` blocks call :func:`main` for their engine (run as scripts only, never on import).
 """
 
@@ -25,8 +25,8 @@ ENGINES = ("pinocchio", "mujoco")
 
 
 def warm_pinocchio(model) -> None:
-    from .pinocchio_kernels import line_laws
-    from .pinocchio_solver import PinocchioSolver
+    from .pinocchio.kernels import line_laws
+    from .pinocchio.solver import PinocchioSolver
 
     ref = model.reference_equilibria[0]
     solver = PinocchioSolver(model)

@@ -1,7 +1,7 @@
 """Fault injection into each solver's CODE, one solver at a time, as a real bug would be: its
 spring law read 0.1 % too stiff, its anti-roll bar's torque sign flipped, patched where that
 solver turns the shared model into its own elements (analytic: ``line_element`` /
-``TorsionElement`` in analytic/equilibrium.py; Pinocchio: ``Forces`` in mbs/pinocchio_elements.py;
+``TorsionElement`` in analytic/equilibrium.py; Pinocchio: ``Forces`` in mbs/pinocchio/elements.py;
 MuJoCo: the MJCF of mbs/mujoco_model.build_mjcf), or its load applied at the carrier point (its
 own carrier-mode code) instead of the contact point.  The other two solvers are untouched, and
 every solver is handed the same model file.
@@ -70,7 +70,7 @@ def plant(monkeypatch, solver: str, fault: str, model) -> str:
             monkeypatch.setattr(ae, "TorsionElement", lambda name, kind, target, k: real_torsion(
                 name, kind, target, -k if kind == "anti_roll_bar" else k))
     elif solver == "pinocchio":
-        import mbs.pinocchio_elements as pe
+        import mbs.pinocchio.elements as pe
 
         real_init = pe.Forces.__init__
 

@@ -372,7 +372,7 @@ def test_no_import_cycle_at_all():
     ("from comparison.crosscheck import run_sweep", "comparison/core/model.py"),     # ground floor -> services
     ("from analytic.kinematics import SideKinematics", "comparison/core/result.py"),  # ground floor -> solver
     ("import mbs.mujoco_solver", "analytic/equilibrium.py"),                          # solver -> other solver
-    ("from comparison.commands import figure8", "mbs/pinocchio_solver.py"),           # solver -> commands
+    ("from comparison.commands import figure8", "mbs/pinocchio/solver.py"),           # solver -> commands
     ("from analytic.equilibrium import AnalyticSolver", "comparison/crosscheck.py"),  # services -> solver
     ("from .cli import main", "comparison/plots.py"),                                # services -> commands
 ])

@@ -16,9 +16,9 @@ from comparison.core import tolerances as tol
 from comparison.core.errors import AssemblyError, LoadError, TravelRangeError
 from comparison.core.model import SIDES
 from comparison.core.result import Status
-from mbs.pinocchio_elements import contact_point
-from mbs.pinocchio_solver import PinocchioSolver
-from mbs.pinocchio_tree import PinocchioHalfCar
+from mbs.pinocchio.elements import contact_point
+from mbs.pinocchio.solver import PinocchioSolver
+from mbs.pinocchio.tree import PinocchioHalfCar
 from tests.helpers import assert_results_agree
 
 SWEEP_N = np.arange(0.0, 5001.0, 250.0)

@@ -1,5 +1,5 @@
-"""The Pinocchio solver's compiled laws and tabulated parts (mbs/pinocchio_kernels.py) against
-their readable reference (mbs/pinocchio_elements.line_law, PinocchioTables._parts_reference).
+"""The Pinocchio solver's compiled laws and tabulated parts (mbs/pinocchio/kernels.py) against
+their readable reference (mbs/pinocchio/elements.line_law, PinocchioTables._parts_reference).
 
 Oracles: the readable laws, bit for bit, at every knot, one ulp either side of it, at zero
 deformation and across the whole range (every law kind: linear, eq. 42 stops and springs, stop
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from comparison.core.model import Element
-from mbs.pinocchio_elements import contact_moment, line_law
-from mbs.pinocchio_kernels import line_laws, pack_laws
-from mbs.pinocchio_solver import PinocchioSolver
+from mbs.pinocchio.elements import contact_moment, line_law
+from mbs.pinocchio.kernels import line_laws, pack_laws
+from mbs.pinocchio.solver import PinocchioSolver
 
 RNG_SEED = 20
 

@@ -22,9 +22,9 @@ from comparison.core import tolerances as tol
 from comparison.core.model import SIDES
 from comparison.core.result import Status
 from comparison.model import load_model, model_from_dict
-from mbs.pinocchio_elements import contact_point
-from mbs.pinocchio_solver import PinocchioSolver
-from mbs.pinocchio_tree import PinocchioHalfCar
+from mbs.pinocchio.elements import contact_point
+from mbs.pinocchio.solver import PinocchioSolver
+from mbs.pinocchio.tree import PinocchioHalfCar
 from tests.conftest import REFERENCE, ROOT
 from tests.helpers import assert_results_agree
 from tests.test_pinocchio import check_body_equilibrium

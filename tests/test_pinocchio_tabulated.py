@@ -1,4 +1,4 @@
-"""The Pinocchio solver's tabulated route (mbs/pinocchio_tabulated.py) and the numerics it shares
+"""The Pinocchio solver's tabulated route (mbs/pinocchio/tabulated.py) and the numerics it shares
 with MuJoCo's (mbs/tabulated.py, comparison/core/lazy.py).
 
 Oracles: the engine's own exact evaluation (Q and K at an assembled configuration, no table) and
@@ -18,7 +18,7 @@ from comparison.core import tolerances as tol
 from comparison.core.errors import ModelError
 from comparison.core.lazy import LazyExtra
 from comparison.model import load_model
-from mbs.pinocchio_solver import PinocchioSolver
+from mbs.pinocchio.solver import PinocchioSolver
 from mbs.tabulated import ChebyshevTable, geometry_key
 from tests.conftest import ROOT
 from tests.helpers import assert_results_agree, assert_tabulated_route_is_exact, tabulated_route_cases

@@ -18,8 +18,8 @@ from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, KC_RATE_AGREEM
 from comparison.crosscheck import ALL_SOLVERS, element_force_differences, pair_differences, run_sweep, symmetric_loads
 from comparison.solvers import make_solver
 from mbs.mujoco_model import table_tendons
-from mbs.pinocchio_elements import table as pinocchio_table
-from mbs.pinocchio_elements import table_energy as pinocchio_table_energy
+from mbs.pinocchio.elements import table as pinocchio_table
+from mbs.pinocchio.elements import table_energy as pinocchio_table_energy
 
 # A preloaded spring table (600 N at the free length, softening then stiffening) and a stop table.
 SPRING_D_MM = [-40.0, 0.0, 90.0, 130.0, 170.0, 230.0]

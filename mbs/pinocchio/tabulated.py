@@ -1,16 +1,16 @@
 """The Pinocchio solver's tabulated route: its own kinematics per side as Chebyshev series of Z_G.
 
-Mirrored by: mbs/pinocchio_kernels.tabulated_parts (PinocchioTables._parts_reference).
+Mirrored by: mbs/pinocchio/kernels.tabulated_parts (PinocchioTables._parts_reference).
 
 Each side has one degree of freedom, so everything the reduced problem Q = T^T Q_gen needs is a
 smooth function of that side's Z_G: for every line element its length L and rate dL/dZ_G
 (Pinocchio's frame positions and Jacobians along the free motion T), for every torsional slot of
-:class:`mbs.pinocchio_elements.Forces` its joint angle and rate, and the rate of the load point
+:class:`mbs.pinocchio.elements.Forces` its joint angle and rate, and the rate of the load point
 (``Forces.load_jacobian`` T: the geometric contact point K of eq. 38, or the carrier point).  They
 are tabulated at set-up over the travel (:class:`mbs.tabulated.ChebyshevTable`, checked between
 the nodes to KINEMATIC_TABLE_TOL).  The element laws are applied afterwards with the engine's own
 law code (``line_law``, the torsional stiffness matrix of ``Forces``; compiled in
-mbs/pinocchio_kernels.py, ``_parts_reference`` the readable oracle), so the stops' kinks are exact:
+mbs/pinocchio/kernels.py, ``_parts_reference`` the readable oracle), so the stops' kinks are exact:
 
     Q_s = sum_e f_e(L_e) L_e' + F_s . K_s' - Theta_s'^T Kt theta,
     K   = -dQ/dz  (the same terms differentiated: f_e' L_e'^2 + f_e L_e'', F . K'', Kt).
@@ -28,14 +28,14 @@ from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
-from .assembly import free_motions
-from .pinocchio_elements import line_law
-from .pinocchio_kernels import pack_parts, tabulated_parts
-from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
+from ..assembly import free_motions
+from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
+from .elements import line_law
+from .kernels import pack_parts, tabulated_parts
 
 
 class PinocchioTables(TabulatedReduced):
-    """Checked per-side tables of one :class:`mbs.pinocchio_solver.PinocchioSolver`'s kinematics and
+    """Checked per-side tables of one :class:`mbs.pinocchio.solver.PinocchioSolver`'s kinematics and
     the reduced problem on them.  ModelError where the mechanism does not assemble over a table
     range or no series of moderate degree fits (the solver then keeps its exact route)."""
 
@@ -74,7 +74,7 @@ class PinocchioTables(TabulatedReduced):
         self._pack_kernel()
 
     def _pack_kernel(self) -> None:
-        """The flat arrays of the compiled parts (mbs/pinocchio_kernels.tabulated_parts): both
+        """The flat arrays of the compiled parts (mbs/pinocchio/kernels.tabulated_parts): both
         sides' series side by side, the layout, the law rows, the torsional nonzeros."""
         blocks = [self.series[s]._both for s in SIDES]
         lay, at = [], 0

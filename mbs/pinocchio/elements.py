@@ -1,11 +1,11 @@
 """Element laws and the generalised forces of the Pinocchio half-car (its own evaluation).
 
-Mirrored by: mbs/pinocchio_kernels.py (line_law, Forces.body_wrenches -> _law and line_laws,
+Mirrored by: mbs/pinocchio/kernels.py (line_law, Forces.body_wrenches -> _law and line_laws,
 body_wrenches).
 
 The elastic elements (springs, stops: line elements between two hardpoints; bushings and the
 anti-roll bar: torsional elements on revolute joint angles) and the wheel loads become
-generalised forces of the tree of :mod:`mbs.pinocchio_tree` through Pinocchio's joint and frame
+generalised forces of the tree of :mod:`mbs.pinocchio.tree` through Pinocchio's joint and frame
 Jacobians (``Model`` has no spring elements).  :meth:`Forces.stiffness` is their exact
 derivative along the configuration (Pinocchio's Jacobian time variation), the ingredient of
 the solver's exact reduced stiffness.
@@ -29,9 +29,9 @@ import pinocchio as pin
 
 from comparison.core.model import SIDES
 
-from .pinocchio_kernels import body_wrenches as compiled_wrenches
-from .pinocchio_kernels import pack_laws
-from .pinocchio_tree import CARRIER, PinocchioHalfCar, Z
+from .kernels import body_wrenches as compiled_wrenches
+from .kernels import pack_laws
+from .tree import CARRIER, PinocchioHalfCar, Z
 
 
 def eq42(d: float, d_pts, k_secant) -> tuple[float, float]:
@@ -296,7 +296,7 @@ class Forces:
             S[nb] = 0.0
             return S
 
-        # the line laws as flat arrays for the compiled laws (mbs/pinocchio_kernels.py)
+        # the line laws as flat arrays for the compiled laws (mbs/pinocchio/kernels.py)
         self.laws = pack_laws([le.element for le in self.lines])
         self._ia = np.array([slot(le.fid_a) for le in self.lines], dtype=int)
         self._ib = np.array([slot(le.fid_b) for le in self.lines], dtype=int)

@@ -1,6 +1,6 @@
 """Static equilibrium of the half-car with Pinocchio 4: the reduced problem on the closed loops.
 
-The closed-loop tree (mbs/pinocchio_tree.py) and its generalised forces (mbs/pinocchio_elements.py)
+The closed-loop tree (mbs/pinocchio/tree.py) and its generalised forces (mbs/pinocchio/elements.py)
 give, at a configuration q, the applied generalised force Q_gen(q), the closure residual c(q) and
 its Jacobian J, and the wheel-centre heights z(q) = (Z_Gs, Z_Gd) with Jacobian Jz, all from
 Pinocchio's own kinematics, frame Jacobians and constraint models.  The solver works on the
@@ -26,7 +26,7 @@ reduced problem of comparison.core.loading_path:
 
 ``solve`` is the loading-path rule (zero-load equilibrium cached per model, then continuation),
 or a local Newton from an explicit z0; ``reduced``, ``kinematics``, ``evaluate`` expose the same
-pieces.  It runs on the tabulated route (:mod:`mbs.pinocchio_tabulated`, built once per model):
+pieces.  It runs on the tabulated route (:mod:`mbs.pinocchio.tabulated`, built once per model):
 checked Chebyshev tables of Pinocchio's own per-side kinematics with the element laws applied
 exactly, the answer finished by Newton on Pinocchio's real Q (usually one evaluation), so it is
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
@@ -81,12 +81,12 @@ from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
-from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
-from .pinocchio_elements import Forces, contact_point, contact_position, cross, line_energy, line_force, skew
-from .pinocchio_tabulated import PinocchioTables
-from .pinocchio_tree import CARRIER, PinocchioHalfCar
-from .rays import ray_sweep
-from .tabulated import sweep_route, tabulated_rule
+from ..assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
+from ..rays import ray_sweep
+from ..tabulated import sweep_route, tabulated_rule
+from .elements import Forces, contact_point, contact_position, cross, line_energy, line_force, skew
+from .tabulated import PinocchioTables
+from .tree import CARRIER, PinocchioHalfCar
 
 # A configuration must stay on the design assembly branch: every joint within this angle of
 # its design position (a flipped branch turns an arm or link by ~180 deg).
@@ -365,7 +365,7 @@ class PinocchioSolver:
             return self._reduced_at(np.asarray(z, dtype=float), {s: lam * loads[s] for s in SIDES})
         return reduced
 
-    # -- the tabulated route (mbs/pinocchio_tabulated.py) ----------------------------------
+    # -- the tabulated route (mbs/pinocchio/tabulated.py) ----------------------------------
     def _table_range(self) -> tuple[float, float]:
         """The travel, less where the heave grid stops assembling (TABLE_EDGE_MARGIN_MM inside)."""
         lo, hi = self.travel

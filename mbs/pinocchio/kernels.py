@@ -1,7 +1,7 @@
 """Compiled (numba) element laws of the Pinocchio solver and its tabulated reduced parts.
 
-The readable laws in :mod:`mbs.pinocchio_elements` (``line_law``: springs linear, tabulated or
-eq. 42; stops eq. 42 or tabulated) and the readable parts of :mod:`mbs.pinocchio_tabulated`
+The readable laws in :mod:`mbs.pinocchio.elements` (``line_law``: springs linear, tabulated or
+eq. 42; stops eq. 42 or tabulated) and the readable parts of :mod:`mbs.pinocchio.tabulated`
 (``PinocchioTables._parts_reference``) stay the reference; tests/test_pinocchio_kernels.py holds
 these kernels to them (the laws bit for bit, at and on both sides of every knot).  Nothing here
 knows another solver: the arrays are packed from the Pinocchio solver's own element list and
@@ -26,8 +26,8 @@ from numba import njit
 
 from comparison.core.jit_cache import refresh
 
-from . import tabulated_kernels
-from .tabulated_kernels import series_columns
+from .. import tabulated_kernels
+from ..tabulated_kernels import series_columns
 
 LINEAR, TABLE, ODD_TABLE = 0, 1, 2
 
@@ -44,7 +44,7 @@ def pack_laws(elements) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
         fs.extend(float(v) for v in f)
         return [kind, int(zero_below), start, len(x)]
 
-    def eq42(p: dict) -> tuple[list, list]:   # as mbs.pinocchio_elements.eq42 builds its points
+    def eq42(p: dict) -> tuple[list, list]:   # as mbs.pinocchio.elements.eq42 builds its points
         return [0.0, *p["d_mm"]], [0.0, *(k * di for k, di in zip(p["k_secant_n_per_mm"], p["d_mm"], strict=True))]
 
     for e in elements:

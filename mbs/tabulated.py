@@ -93,7 +93,7 @@ def geometry_key(model: SuspensionModel, *layout) -> str:
     """Everything an engine's per-side kinematics depend on (not the element laws' parameters),
     plus the engine's own column layout ``layout``."""
     right = model.side("right").points   # mirrored, or [hardpoints_right] where given
-    elements = [(e.name, e.type, tuple(e.params.get("between", ())), e.params.get("chain"), e.params.get("lever"))
+    elements = [(e.name, e.type, getattr(e, "between", ()), getattr(e, "chain", None), getattr(e, "lever", None))
                 for e in model.elements]
     return repr((sorted((k, tuple(map(float, v))) for k, v in model.hardpoints_left.items()),
                  sorted((k, tuple(map(float, v))) for k, v in right.items()),

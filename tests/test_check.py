@@ -340,8 +340,9 @@ def _bar_flipped(model):
     shared place would be)."""
     import dataclasses
 
-    els = tuple(dataclasses.replace(e, params={**e.params, "torsional_stiffness_nmm_per_rad":
-                                               -e.params["torsional_stiffness_nmm_per_rad"]})
+    from comparison.core.records import TorsionLaw
+
+    els = tuple(dataclasses.replace(e, law=TorsionLaw(-e.torsional_stiffness_nmm_per_rad))
                 if e.type == "anti_roll_bar" else e for e in model.elements)
     return dataclasses.replace(model, elements=els)
 

@@ -23,6 +23,7 @@ import pytest
 
 from comparison import check as chk
 from comparison.core import tolerances as tol
+from comparison.core.records import TorsionLaw
 from comparison.model import load_model
 from comparison.solvers import make_solver
 
@@ -37,16 +38,18 @@ def _spring(model):
 
 
 def _scaled(e):
-    """The element with its law 0.1 % stiffer (every stiffness or force of its law)."""
-    p = dict(e.params)
-    for key in ("stiffness_n_per_mm", "k_secant_n_per_mm", "force_n"):
-        if key in p:
-            p[key] = [LAW_SCALE * x for x in p[key]] if isinstance(p[key], list) else LAW_SCALE * p[key]
-    return dataclasses.replace(e, params=p)
+    """The element with its law 0.1 % stiffer (every stiffness or force of its law record)."""
+    law = e.law
+    scaled = {}
+    for f in dataclasses.fields(law):
+        if f.name in ("stiffness_n_per_mm", "k_secant_n_per_mm", "force_n"):
+            v = getattr(law, f.name)
+            scaled[f.name] = tuple(LAW_SCALE * x for x in v) if isinstance(v, tuple) else LAW_SCALE * v
+    return dataclasses.replace(e, law=dataclasses.replace(law, **scaled))
 
 
 def _bar_flipped(e):
-    return dataclasses.replace(e, params={**e.params, "torsional_stiffness_nmm_per_rad": -e.params["torsional_stiffness_nmm_per_rad"]})
+    return dataclasses.replace(e, law=TorsionLaw(-e.torsional_stiffness_nmm_per_rad))
 
 
 FAULTS = ("law", "bar sign", "load point")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from comparison.core.model import Element
+from comparison.core.records import BumpStop, LinearLaw, LineElement, ReboundStop, Spring, StopLaw, TableLaw
 from mbs.pinocchio.elements import contact_moment, line_law
 from mbs.pinocchio.kernels import line_laws, pack_laws
 from mbs.pinocchio.solver import PinocchioSolver
@@ -20,40 +20,34 @@ from mbs.pinocchio.solver import PinocchioSolver
 RNG_SEED = 20
 
 # every law the Pinocchio solver knows, with knots that are not round numbers in binary
+_AB = ("A", "B")
 ELEMENTS = [
-    Element("spring_lin", "spring", {"free_length_mm": 340.75, "stiffness_n_per_mm": 17.1}),
-    Element("spring_eq42", "spring", {"free_length_mm": 301.3, "law": "eq42", "d_mm": [12.5, 31.1, 47.9],
-                                      "k_secant_n_per_mm": [20.0, 23.3, 29.7]}),
-    Element("spring_table", "spring", {"free_length_mm": 290.1, "law": "table",
-                                       "deflection_mm": [-40.0, 0.0, 90.0, 130.3, 170.0, 230.7],
-                                       "force_n": [-150.0, 600.0, 1950.0, 2550.0, 3300.0, 4650.0]}),
-    Element("bump", "bump_stop", {"contact_length_mm": 157.3, "d_mm": [2.0, 4.0, 11.0],
-                                  "k_secant_n_per_mm": [81.0, 216.0, 332.0]}),
-    Element("bump_table", "bump_stop", {"contact_length_mm": 160.1, "law": "table",
-                                        "deformation_mm": [0.0, 3.0, 6.1, 12.0, 20.3],
-                                        "force_n": [0.0, 150.0, 600.0, 2600.0, 6000.0]}),
-    Element("rebound", "rebound_stop", {"contact_length_mm": 236.35, "d_mm": [8.0, 14.0, 22.0],
-                                        "k_secant_n_per_mm": [76.0, 350.0, 1000.0]}),
-    Element("rebound_table", "rebound_stop", {"contact_length_mm": 231.7, "law": "table",
-                                              "deformation_mm": [0.0, 2.2, 9.0, 15.5],
-                                              "force_n": [0.0, 80.0, 900.0, 2500.0]}),
+    Spring(name="spring_lin", between=_AB, free_length_mm=340.75, law=LinearLaw(17.1)),
+    Spring(name="spring_eq42", between=_AB, free_length_mm=301.3,
+           law=StopLaw(d_mm=(12.5, 31.1, 47.9), k_secant_n_per_mm=(20.0, 23.3, 29.7))),
+    Spring(name="spring_table", between=_AB, free_length_mm=290.1,
+           law=TableLaw(deformation_mm=(-40.0, 0.0, 90.0, 130.3, 170.0, 230.7),
+                        force_n=(-150.0, 600.0, 1950.0, 2550.0, 3300.0, 4650.0))),
+    BumpStop(name="bump", between=_AB, contact_length_mm=157.3,
+             law=StopLaw(d_mm=(2.0, 4.0, 11.0), k_secant_n_per_mm=(81.0, 216.0, 332.0))),
+    BumpStop(name="bump_table", between=_AB, contact_length_mm=160.1,
+             law=TableLaw(deformation_mm=(0.0, 3.0, 6.1, 12.0, 20.3), force_n=(0.0, 150.0, 600.0, 2600.0, 6000.0))),
+    ReboundStop(name="rebound", between=_AB, contact_length_mm=236.35,
+                law=StopLaw(d_mm=(8.0, 14.0, 22.0), k_secant_n_per_mm=(76.0, 350.0, 1000.0))),
+    ReboundStop(name="rebound_table", between=_AB, contact_length_mm=231.7,
+                law=TableLaw(deformation_mm=(0.0, 2.2, 9.0, 15.5), force_n=(0.0, 80.0, 900.0, 2500.0))),
 ]
 
 
-def _deformation(e: Element, length: float) -> float:
-    p = e.params
-    if e.type == "spring":
-        return p["free_length_mm"] - length
-    if e.type == "bump_stop":
-        return p["contact_length_mm"] - length
-    return length - p["contact_length_mm"]
+def _deformation(e: LineElement, length: float) -> float:
+    if isinstance(e, ReboundStop):
+        return length - e.contact_length_mm
+    return e.reference_length_mm - length
 
 
-def _length_at(e: Element, d: float) -> float:
+def _length_at(e: LineElement, d: float) -> float:
     """A length whose deformation (as the law computes it) is exactly d, or the nearest one."""
-    p = e.params
-    L = p["free_length_mm"] - d if e.type == "spring" else (
-        p["contact_length_mm"] - d if e.type == "bump_stop" else p["contact_length_mm"] + d)
+    L = e.contact_length_mm + d if isinstance(e, ReboundStop) else e.reference_length_mm - d
     near = [L]
     for direction in (np.inf, -np.inf):
         x = L
@@ -63,20 +57,19 @@ def _length_at(e: Element, d: float) -> float:
     return float(min(near, key=lambda x: (abs(_deformation(e, x) - d), abs(x - L))))
 
 
-def _knots(e: Element) -> list[float]:
-    p = e.params
-    if p.get("law", "linear" if e.type == "spring" else "eq42") == "table":
-        ks = list(p["deflection_mm"] if e.type == "spring" else p["deformation_mm"])
-    elif "d_mm" in p:
-        ks = list(p["d_mm"])
+def _knots(e: LineElement) -> list[float]:
+    if isinstance(e.law, TableLaw):
+        ks = list(e.law.deformation_mm)
+    elif isinstance(e.law, StopLaw):
+        ks = list(e.law.d_mm)
     else:
         ks = []
-    if e.type == "spring" and p.get("law") == "eq42":
+    if isinstance(e, Spring) and isinstance(e.law, StopLaw):
         ks += [-k for k in ks]   # odd in d
     return ks + [0.0]
 
 
-def _lengths(e: Element, rng) -> np.ndarray:
+def _lengths(e: LineElement, rng) -> np.ndarray:
     """Lengths at every knot (and d = 0), the nearest ones either side of it, and at random."""
     out = []
     for k in _knots(e):
@@ -115,7 +108,7 @@ def test_kinks_are_where_the_readable_law_has_them():
     """The slope jumps at a knot between the two ulps around it, the same in both (the test
     above compares values; this one checks the knots were really crossed)."""
     e = ELEMENTS[3]   # the bump stop of eq. (42): kinks at 0, d_I, d_II (beyond d_III its last piece goes on)
-    for k in [0.0, *e.params["d_mm"][:-1]]:
+    for k in [0.0, *e.law.d_mm[:-1]]:
         L = _length_at(e, k)
         lo, hi = np.nextafter(L, np.inf), np.nextafter(L, -np.inf)   # d just below / just above k
         s = line_laws(np.array([lo, L, hi]), *pack_laws([e] * 3))[:, 1]

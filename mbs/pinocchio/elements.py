@@ -28,6 +28,8 @@ import numpy as np
 import pinocchio as pin
 
 from comparison.core.model import SIDES
+from comparison.core.records import AntiRollBar, Bushing, LinearLaw, ReboundStop, Spring, StopLaw, TableLaw
+from comparison.core.records import LineElement as LineRecord
 
 from .kernels import body_wrenches as compiled_wrenches
 from .kernels import pack_laws
@@ -75,17 +77,34 @@ def table_energy(d: float, d_pts, f_pts, zero_below: bool) -> float:
     return float(area if d >= 0.0 else -area)
 
 
-def stop_law(p: dict, d: float) -> tuple[float, float]:
-    """Force and slope of a stop's law (eq. 42, or a table) at deformation d."""
-    if p.get("law", "eq42") == "table":
-        return table(d, p["deformation_mm"], p["force_n"], True)
-    return eq42(d, p["d_mm"], p["k_secant_n_per_mm"])
+def law_value(e, d: float) -> tuple[float, float]:
+    """Force and slope df/dd of the law record of line element ``e`` at deformation d: this
+    solver's one reading of a law (the record is data).  A spring's eq. (42) law is odd in d."""
+    law, stop = e.law, not isinstance(e, Spring)
+    if isinstance(law, LinearLaw):
+        k = law.stiffness_n_per_mm
+        return k * d, k
+    if isinstance(law, TableLaw):
+        return table(d, law.deformation_mm, law.force_n, stop)
+    if isinstance(law, StopLaw):
+        if stop:
+            return eq42(d, law.d_mm, law.k_secant_n_per_mm)
+        f, k = eq42(abs(d), law.d_mm, law.k_secant_n_per_mm)
+        return float(np.sign(d)) * f, k
+    raise TypeError(f"element '{e.name}': no Pinocchio law for {type(law).__name__}")
+
+
+def deformation(e, length: float) -> float:
+    """Signed deformation: spring L_free - L, bump stop L_contact - L, rebound stop L - L_contact."""
+    if isinstance(e, ReboundStop):
+        return length - e.contact_length_mm
+    return e.reference_length_mm - length
 
 
 @dataclass
 class LineElement:
     key: str          # result key, e.g. "spring_left"
-    element: object   # comparison.model.Element
+    element: LineRecord   # the model's record
     side: str
     fid_a: int        # frame of between[0]
     fid_b: int        # frame of between[1]
@@ -99,68 +118,34 @@ def line_force(e, length: float) -> tuple[float, float, float]:
     Spring: F = k (L_free - L), compression > 0, pushes b away from a.  Bump stop:
     d = L_contact - L, pushes b away.  Rebound stop: d = L - L_contact, pulls b to a.
     """
-    p = e.params
-    if e.type == "spring":
-        d = p["free_length_mm"] - length
-        law = p.get("law", "linear")
-        if law == "linear":
-            force = p["stiffness_n_per_mm"] * d
-        elif law == "table":
-            force = table(d, p["deflection_mm"], p["force_n"], False)[0]
-        else:  # eq. (42) law, odd in d (same stiffening in tension and compression)
-            force = float(np.sign(d)) * eq42(abs(d), p["d_mm"], p["k_secant_n_per_mm"])[0]
+    d = deformation(e, length)
+    force = law_value(e, d)[0]
+    if isinstance(e, Spring):
         return d, force, force
-    if e.type == "bump_stop":
-        d = p["contact_length_mm"] - length
-        force = stop_law(p, d)[0]
-        return max(d, 0.0), force, force
-    d = length - p["contact_length_mm"]  # rebound stop
-    force = stop_law(p, d)[0]
-    return max(d, 0.0), force, -force
+    return max(d, 0.0), force, (-force if isinstance(e, ReboundStop) else force)
 
 
 def line_law(e, length: float) -> tuple[float, float]:
-    """Force on end b along a->b (as ``line_force(...)[2]``) and its derivative d/dL."""
-    p = e.params
-    if e.type == "spring":
-        d = p["free_length_mm"] - length
-        law = p.get("law", "linear")
-        if law == "linear":
-            k = p["stiffness_n_per_mm"]
-            return k * d, -k
-        if law == "table":
-            f, k = table(d, p["deflection_mm"], p["force_n"], False)
-            return f, -k
-        f, k = eq42(abs(d), p["d_mm"], p["k_secant_n_per_mm"])
-        return float(np.sign(d)) * f, -k
-    if e.type == "bump_stop":
-        f, k = stop_law(p, p["contact_length_mm"] - length)
-        return f, -k
-    f, k = stop_law(p, length - p["contact_length_mm"])  # rebound stop
-    return -f, -k
+    """Force on end b along a->b (as ``line_force(...)[2]``) and its derivative d/dL (dd/dL = -1,
+    +1 for a rebound stop, which pulls)."""
+    f, k = law_value(e, deformation(e, length))
+    return (-f if isinstance(e, ReboundStop) else f), -k
 
 
 def line_energy(e, length: float) -> float:
     """Elastic energy (N*mm) of a line element, by integrating its law (eq. 42 piecewise)."""
-    p = e.params
-    if e.type == "spring" and p.get("law", "linear") == "linear":
-        return 0.5 * p["stiffness_n_per_mm"] * (p["free_length_mm"] - length) ** 2
-    if e.type == "spring" and p["law"] == "table":
-        return table_energy(p["free_length_mm"] - length, p["deflection_mm"], p["force_n"], False)
-    if e.type != "spring" and p.get("law", "eq42") == "table":
-        d = p["contact_length_mm"] - length if e.type == "bump_stop" else length - p["contact_length_mm"]
-        return table_energy(d, p["deformation_mm"], p["force_n"], True)
-    if e.type == "spring":
-        d = abs(p["free_length_mm"] - length)
-    elif e.type == "bump_stop":
-        d = p["contact_length_mm"] - length
-    else:
-        d = length - p["contact_length_mm"]
+    law, d = e.law, deformation(e, length)
+    if isinstance(law, LinearLaw):
+        return 0.5 * law.stiffness_n_per_mm * d ** 2
+    if isinstance(law, TableLaw):
+        return table_energy(d, law.deformation_mm, law.force_n, not isinstance(e, Spring))
+    if isinstance(e, Spring):
+        d = abs(d)
     if d <= 0.0:
         return 0.0
     # the law is piecewise linear: trapezoids between its breakpoints
-    xs = [0.0, *[x for x in p["d_mm"] if x < d], d]
-    fs = [eq42(x, p["d_mm"], p["k_secant_n_per_mm"])[0] for x in xs]
+    xs = [0.0, *[x for x in law.d_mm if x < d], d]
+    fs = [eq42(x, law.d_mm, law.k_secant_n_per_mm)[0] for x in xs]
     return float(sum(0.5 * (fs[i] + fs[i + 1]) * (xs[i + 1] - xs[i]) for i in range(len(xs) - 1)))
 
 
@@ -254,20 +239,20 @@ class Forces:
         self.bushings = []   # (key, element, side, chain, vidx)
         self.bars = []       # (key, element, lever, {side: vidx})
         for e in m.elements:
-            if e.type in ("spring", "bump_stop", "rebound_stop"):
+            if isinstance(e, LineRecord):
                 for side in SIDES:
                     si = car.sides[side]
                     a, b = e.between
                     self.lines.append(LineElement(f"{e.name}_{side}", e, side,
                                                   si.frames[(m.body_of(a), a)], si.frames[(m.body_of(b), b)],
                                                   (side, m.body_of(a)), (side, m.body_of(b))))
-            elif e.type == "bushing":
-                ch = e.params["chain"]
+            elif isinstance(e, Bushing):
+                ch = e.chain
                 for side in SIDES:
                     body = car.sides[side].chain_body[ch]     # the arm, or a revolute carrier
                     self.bushings.append((f"{e.name}_{side}", e, side, body, car.vidx(side, body)))
-            elif e.type == "anti_roll_bar":
-                lv = e.params["lever"]
+            elif isinstance(e, AntiRollBar):
+                lv = e.lever
                 self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
         self.g_frames = {s: car.sides[s].frames[(CARRIER, m.wheel_centre)] for s in SIDES}
         self.spindle_design = {s: m.side(s).spindle_axis for s in SIDES}
@@ -345,9 +330,9 @@ class Forces:
 
         entries = []
         for _, e, side, ch, _ in self.bushings:
-            entries.append((tslot(side, ch), tslot(side, ch), e.params["torsional_stiffness_nmm_per_rad"]))
+            entries.append((tslot(side, ch), tslot(side, ch), e.torsional_stiffness_nmm_per_rad))
         for _, e, lv, _ in self.bars:
-            k = e.params["torsional_stiffness_nmm_per_rad"]
+            k = e.torsional_stiffness_nmm_per_rad
             i, j = tslot("left", lv), tslot("right", lv)
             c_l, c_r = self.bar_projections(lv)
             # V = k tau^2 / 2, tau = c_l theta_L - c_r theta_R: Kt = k [c_l, -c_r]^T [c_l, -c_r]
@@ -544,10 +529,10 @@ class Forces:
             out[(side, "load")] = self.load_jacobian(side).T @ loads[side]
         for _, e, side, ch, iv in self.bushings:
             Q = np.zeros(car.nv)
-            Q[iv] = -e.params["torsional_stiffness_nmm_per_rad"] * car.angle(q, side, ch)
+            Q[iv] = -e.torsional_stiffness_nmm_per_rad * car.angle(q, side, ch)
             out[(side, e.name)] = Q
         for _, e, lv, iv in self.bars:
-            torque = e.params["torsional_stiffness_nmm_per_rad"] * self.bar_twist(q, lv)
+            torque = e.torsional_stiffness_nmm_per_rad * self.bar_twist(q, lv)
             c_l, c_r = self.bar_projections(lv)
             Q = np.zeros(car.nv)
             Q[iv["left"]] = -torque * c_l

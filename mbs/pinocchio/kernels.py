@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from comparison.core.jit_cache import refresh
+from comparison.core.records import BumpStop, LinearLaw, ReboundStop, Spring, StopLaw, TableLaw
 
 from .. import tabulated_kernels
 from ..tabulated_kernels import series_columns
@@ -33,7 +34,7 @@ LINEAR, TABLE, ODD_TABLE = 0, 1, 2
 
 
 def pack_laws(elements) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(li, lf, x, f) of the line elements ``elements`` (comparison.model.Element, in order):
+    """(li, lf, x, f) of the line elements ``elements`` (the model's records, in order):
     li[j] = (kind, zero below d = 0, first knot, number of knots), lf[j] = (a, b, s, k_linear),
     x, f the knots of all tables end to end."""
     li, lf, xs, fs = [], [], [], []
@@ -44,33 +45,32 @@ def pack_laws(elements) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
         fs.extend(float(v) for v in f)
         return [kind, int(zero_below), start, len(x)]
 
-    def eq42(p: dict) -> tuple[list, list]:   # as mbs.pinocchio.elements.eq42 builds its points
-        return [0.0, *p["d_mm"]], [0.0, *(k * di for k, di in zip(p["k_secant_n_per_mm"], p["d_mm"], strict=True))]
+    def eq42(law: StopLaw) -> tuple[list, list]:   # as mbs.pinocchio.elements.eq42 builds its points
+        return [0.0, *law.d_mm], [0.0, *(k * di for k, di in zip(law.k_secant_n_per_mm, law.d_mm, strict=True))]
 
     for e in elements:
-        p = e.params
-        if e.type == "spring":
-            a, b, s = float(p["free_length_mm"]), -1.0, 1.0
-            law = p.get("law", "linear")
-            if law == "linear":
+        law = e.law
+        if isinstance(e, Spring):
+            a, b, s = e.free_length_mm, -1.0, 1.0
+            if isinstance(law, LinearLaw):
                 li.append([LINEAR, 0, 0, 0])
-                lf.append([a, b, s, float(p["stiffness_n_per_mm"])])
+                lf.append([a, b, s, law.stiffness_n_per_mm])
                 continue
-            if law == "table":
-                li.append(knots(TABLE, False, p["deflection_mm"], p["force_n"]))
+            if isinstance(law, TableLaw):
+                li.append(knots(TABLE, False, law.deformation_mm, law.force_n))
             else:
-                li.append(knots(ODD_TABLE, True, *eq42(p)))
+                li.append(knots(ODD_TABLE, True, *eq42(law)))
         else:
-            if e.type == "bump_stop":
-                a, b, s = float(p["contact_length_mm"]), -1.0, 1.0
-            elif e.type == "rebound_stop":
-                a, b, s = -float(p["contact_length_mm"]), 1.0, -1.0
+            if isinstance(e, BumpStop):
+                a, b, s = e.contact_length_mm, -1.0, 1.0
+            elif isinstance(e, ReboundStop):
+                a, b, s = -e.contact_length_mm, 1.0, -1.0
             else:
                 raise ValueError(f"element '{e.name}' of type {e.type!r} is not a line element")
-            if p.get("law", "eq42") == "table":
-                li.append(knots(TABLE, True, p["deformation_mm"], p["force_n"]))
+            if isinstance(law, TableLaw):
+                li.append(knots(TABLE, True, law.deformation_mm, law.force_n))
             else:
-                li.append(knots(TABLE, True, *eq42(p)))
+                li.append(knots(TABLE, True, *eq42(law)))
         lf.append([a, b, s, 0.0])
     return (np.array(li, dtype=np.int64).reshape(-1, 4), np.array(lf, dtype=float).reshape(-1, 4),
             np.array(xs, dtype=float), np.array(fs, dtype=float))

@@ -655,11 +655,11 @@ class PinocchioSolver:
             out[le.key] = ElementState(le.key, le.element.name, le.element.type, le.side, float(d), float(f),
                                        line_energy(le.element, length), bool(active), length)
         for key, e, side, ch, _ in forces.bushings:
-            k = e.params["torsional_stiffness_nmm_per_rad"]
+            k = e.torsional_stiffness_nmm_per_rad
             th = car.sides[side].up[ch] * car.angle(q, side, ch)   # reported "up" > 0 (physics: th^2 only)
             out[key] = ElementState(key, e.name, e.type, side, th, k * th, 0.5 * k * th * th, True)
         for key, e, lv, _ in forces.bars:
-            k = e.params["torsional_stiffness_nmm_per_rad"]
+            k = e.torsional_stiffness_nmm_per_rad
             tw = forces.bar_twist(q, lv)
             rep = car.sides["left"].up[lv] * tw   # reported: > 0 when the left lever end is the higher
             out[key] = ElementState(key, e.name, e.type, None, rep, k * rep, 0.5 * k * tw * tw, True)

@@ -26,7 +26,19 @@ sys.path.insert(0, str(ROOT))   # this checkout's packages, not an installed cop
 from comparison.model import load_model  # noqa: E402
 
 MODEL = ROOT / "assets" / "alexandru2022_2sr1ss"
-ENGINES = {"mujoco": ("mujoco_solver", "MujocoSolver"), "pinocchio": ("pinocchio_solver", "PinocchioSolver")}
+ENGINES = {"mujoco": "MujocoSolver", "pinocchio": "PinocchioSolver"}
+
+
+def _engine_class(pkg: str, engine: str):
+    """The engine's solver class in ``pkg``: its package (``mbs.mujoco.solver``) or, in a revision
+    from before the packages, its flat module (``mbs.mujoco_solver``)."""
+    for name in (f"{pkg}.{engine}.solver", f"{pkg}.{engine}_solver"):
+        try:
+            return getattr(importlib.import_module(name), ENGINES[engine])
+        except ModuleNotFoundError as exc:
+            if exc.name not in (name, name.rpartition(".")[0]):
+                raise
+    raise SystemExit(f"error: no {engine} solver in package {pkg!r} ({pkg}.{engine}.solver or {pkg}.{engine}_solver)")
 
 
 def _split(solver, pkg: str, refs, rounds: int = 40) -> dict:
@@ -81,9 +93,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=400)
     args = ap.parse_args(argv)
     sys.path.insert(0, args.before)
-    module, cls_name = ENGINES[args.engine]
-    old_cls = getattr(importlib.import_module(f"mbs_before.{module}"), cls_name)
-    new_cls = getattr(importlib.import_module(f"mbs.{module}"), cls_name)
+    old_cls, new_cls = _engine_class("mbs_before", args.engine), _engine_class("mbs", args.engine)
     model = load_model(MODEL)
     refs = model.reference_equilibria
     solvers = {"before": old_cls(model), "after": new_cls(model)}

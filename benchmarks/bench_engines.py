@@ -147,7 +147,7 @@ def profile(rounds: int = 20) -> None:
     profiler: its overhead would inflate Python calls): the reduced evaluations the loading path
     asks for (on the tables), the exact finish (the engine's real evaluations), building the
     result, and the rest (the loading-path driver's own numerics: eigenvalues, solves, norms)."""
-    import mbs.mujoco_solver as mjs
+    import mbs.mujoco.solver as mjs
     import mbs.pinocchio_solver as pns
     model = load_model(MODEL)
     for e, mod, result_fn in (("pinocchio", pns, "_equilibrium_result"), ("mujoco", mjs, "_answer")):

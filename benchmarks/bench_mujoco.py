@@ -16,7 +16,7 @@ import numpy as np
 
 from comparison.core.errors import ConvergenceError
 from comparison.model import load_model
-from mbs.mujoco_solver import MujocoSolver
+from mbs.mujoco.solver import MujocoSolver
 
 MODEL = Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss"
 SWEEP = [([0.0, 0.0, f], [0.0, 0.0, f]) for f in np.arange(0.0, 5000.0 + 1e-9, 100.0)]

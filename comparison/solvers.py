@@ -43,7 +43,7 @@ from .core.checks import LOAD_MODES, check_load_mode  # noqa: F401 (public names
 SOLVERS = {
     "analytic": "analytic.equilibrium:AnalyticSolver",
     "pinocchio": "mbs.pinocchio_solver:PinocchioSolver",
-    "mujoco": "mbs.mujoco_solver:MujocoSolver",
+    "mujoco": "mbs.mujoco.solver:MujocoSolver",
 }
 
 
@@ -90,13 +90,13 @@ def solver_extension(name: str, what: str):
 # (model, folder) and returning the path it wrote: MuJoCo's MJCF (half_car.xml, deterministic).
 # A solver that generates none is absent.
 SOLVER_FILES = {
-    "mujoco": "mbs.mujoco_model:write_mjcf",
+    "mujoco": "mbs.mujoco.model:write_mjcf",
 }
 
 
 def write_solver_files(name: str, model_folder: str | Path) -> list[Path]:
     """Write the files solver ``name`` generates from the model in ``model_folder`` into that
-    folder, in this process (what ``python -m mbs.mujoco_model DIR`` does for MuJoCo); the paths
+    folder, in this process (what ``python -m mbs.mujoco.model DIR`` does for MuJoCo); the paths
     written, [] for a solver that generates none.  ValueError for an unknown solver; the model's
     or the engine's ModelError when the folder's model is refused."""
     if name not in SOLVERS:

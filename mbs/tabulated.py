@@ -11,7 +11,7 @@ degree doubling) are comparison/core/chebyshev.py, the same as the analytic fast
 module gives them the engines' form (:class:`ChebyshevTable` of a per-z function,
 :class:`ChebyshevSeries` at one z in plain floats), caches tables by geometry, and combines an
 engine's tabulated parts under the load.  What is tabulated, and the physics built on it, is each
-engine's own (mbs/pinocchio_tabulated.py, mbs/mujoco_tabulated.py).  Numerics, like scipy:
+engine's own (mbs/pinocchio_tabulated.py, mbs/mujoco/tabulated.py).  Numerics, like scipy:
 nothing here knows an engine.
 
 Units: the caller's (mm for Z_G; the columns in their own units).

@@ -1,5 +1,5 @@
 """The compiled evaluation of the engines' Chebyshev tables (mbs/tabulated.py ChebyshevSeries):
-numerics only, shared by both engines' kernels (mbs/mujoco_kernels.py, mbs/pinocchio_kernels.py),
+numerics only, shared by both engines' kernels (mbs/mujoco/kernels.py, mbs/pinocchio_kernels.py),
 each of which applies its own laws to the columns."""
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ reference model through its solver, which calls every kernel entry point.
 
 It sits above both the kernels and the solvers (it imports the solvers, which import their
 kernels): a kernel module that imported its solver for this would close an import circle.
-``python -m mbs.pinocchio_kernels`` and ``python -m mbs.mujoco_kernels`` still work: their
+``python -m mbs.pinocchio_kernels`` and ``python -m mbs.mujoco.kernels`` still work: their
 ``__main__`` blocks call :func:`main` for their engine (run as scripts only, never on import).
 """
 
@@ -35,7 +35,7 @@ def warm_pinocchio(model) -> None:
 
 
 def warm_mujoco(model) -> None:
-    from .mujoco_solver import MujocoSolver
+    from .mujoco.solver import MujocoSolver
 
     ref = model.reference_equilibria[0]
     MujocoSolver(model).solve(ref.left_n, ref.right_n)

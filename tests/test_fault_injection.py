@@ -2,7 +2,7 @@
 spring law read 0.1 % too stiff, its anti-roll bar's torque sign flipped, patched where that
 solver turns the shared model into its own elements (analytic: ``line_element`` /
 ``TorsionElement`` in analytic/equilibrium.py; Pinocchio: ``Forces`` in mbs/pinocchio_elements.py;
-MuJoCo: the MJCF of mbs/mujoco_model.build_mjcf), or its load applied at the carrier point (its
+MuJoCo: the MJCF of mbs/mujoco/model.build_mjcf), or its load applied at the carrier point (its
 own carrier-mode code) instead of the contact point.  The other two solvers are untouched, and
 every solver is handed the same model file.
 
@@ -85,7 +85,7 @@ def plant(monkeypatch, solver: str, fault: str, model) -> str:
 
         monkeypatch.setattr(pe.Forces, "__init__", init)
     else:
-        import mbs.mujoco_eval as mj_eval
+        import mbs.mujoco.eval as mj_eval
 
         real_build = mj_eval.build_mjcf
 

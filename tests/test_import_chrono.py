@@ -401,8 +401,8 @@ def test_cli_import_and_refusal(tmp_path, capsys):
 
 def test_mjcf_written_through_the_registry(tmp_path):
     """In process, through comparison.solvers.write_solver_files: the file `python -m
-    mbs.mujoco_model DIR` writes (the MuJoCo solver's own deterministic MJCF of the folder's model)."""
-    from mbs.mujoco_model import build_mjcf
+    mbs.mujoco.model DIR` writes (the MuJoCo solver's own deterministic MJCF of the folder's model)."""
+    from mbs.mujoco.model import build_mjcf
 
     out = write_import(import_chrono(DATA / "MacPhersonStrut.json", tire=TIRE), tmp_path / "m", mjcf=True)
     assert (out / "half_car.xml").read_text() == build_mjcf(load_model(out)).xml

@@ -12,7 +12,7 @@
 Besides ``import`` statements the reader sees the back doors: ``importlib.import_module(...)`` and
 ``__import__(...)`` of a named module (a literal, or an f-string's literal prefix: a whole
 package), and a string that is a project module's dotted name (``[sys.executable, "-m",
-"mbs.mujoco_model"]``, ``"analytic.equilibrium:AnalyticSolver"``).  The registry
+"mbs.mujoco.model"]``, ``"analytic.equilibrium:AnalyticSolver"``).  The registry
 ``comparison/solvers.py`` names the solver modules as strings on purpose (that is how the services
 reach a solver without importing it), so it alone may name a solver module in a string.
 
@@ -107,7 +107,7 @@ def _named_strings(node: ast.expr) -> list[tuple[str, bool]]:
 
 
 def _named_module(text: str, prefix: bool, known=()) -> str | None:
-    """The project module a string names: a whole dotted name (``mbs.mujoco_model``,
+    """The project module a string names: a whole dotted name (``mbs.mujoco.model``,
     ``analytic.x:Class``), or the package an f-string's literal prefix opens (``comparison.commands.``
     or ``mbs.`` before the first placeholder: any module of it); None for any other text.  A
     whole name must be a module that exists (or one of ``known``), so prose and a solver's
@@ -371,7 +371,7 @@ def test_no_import_cycle_at_all():
 @pytest.mark.parametrize("planted, home", [
     ("from comparison.crosscheck import run_sweep", "comparison/core/model.py"),     # ground floor -> services
     ("from analytic.kinematics import SideKinematics", "comparison/core/result.py"),  # ground floor -> solver
-    ("import mbs.mujoco_solver", "analytic/equilibrium.py"),                          # solver -> other solver
+    ("import mbs.mujoco.solver", "analytic/equilibrium.py"),                          # solver -> other solver
     ("from comparison.commands import figure8", "mbs/pinocchio_solver.py"),           # solver -> commands
     ("from analytic.equilibrium import AnalyticSolver", "comparison/crosscheck.py"),  # services -> solver
     ("from .cli import main", "comparison/plots.py"),                                # services -> commands
@@ -387,10 +387,10 @@ def test_a_planted_upward_import_is_caught(planted, home):
 @pytest.mark.parametrize("planted, kind", [
     ('import importlib\nsolver = importlib.import_module("analytic.equilibrium")\n', "dynamic"),
     ('from importlib import import_module\nm = import_module(f"mbs.{name}")\n', "dynamic"),
-    ('kernels = __import__("mbs.mujoco_kernels")\n', "dynamic"),
+    ('kernels = __import__("mbs.mujoco.kernels")\n', "dynamic"),
     ('import subprocess, sys\n'
      'def regenerate(folder):\n'
-     '    subprocess.run([sys.executable, "-m", "mbs.mujoco_model", str(folder)])\n', "string"),
+     '    subprocess.run([sys.executable, "-m", "mbs.mujoco.model", str(folder)])\n', "string"),
     ('ENTRY = "analytic.equilibrium:AnalyticSolver"\n', "string"),
 ])
 def test_a_planted_back_door_is_caught(tmp_path, planted, kind):
@@ -417,9 +417,9 @@ def test_a_planted_upward_dynamic_import_is_caught_in_the_ground_floor(tmp_path)
 def test_words_and_messages_are_not_module_names(tmp_path):
     """A solver's registry name, a help text naming a command line, a docstring: not imports."""
     path = tmp_path / "service.py"
-    path.write_text('"""Reaches mbs.mujoco_model only through the registry."""\n'
+    path.write_text('"""Reaches mbs.mujoco.model only through the registry."""\n'
                     'SOLVER = "analytic"\n'
-                    'HELP = "run `python -m mbs.mujoco_model DIR` later"\n')
+                    'HELP = "run `python -m mbs.mujoco.model DIR` later"\n')
     assert imports_of(path, module="comparison.crosscheck") == []
 
 

@@ -23,7 +23,7 @@ from comparison.core.errors import ModelError
 from comparison.importers.chrono import ChronoGeometry, import_chrono
 from comparison.model import load_model, model_from_dict
 from comparison.solvers import make_solver
-from mbs.mujoco_model import MJCF_FILENAME, build_mjcf
+from mbs.mujoco.model import MJCF_FILENAME, build_mjcf
 from tests.helpers import assert_results_agree
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -25,8 +25,8 @@ from comparison.core.tolerances import (
     Z_AGREEMENT_MM,
 )
 from comparison.solvers import make_solver
-from mbs.mujoco_model import MJCF_FILENAME, build_mjcf
-from mbs.mujoco_solver import MujocoSolver
+from mbs.mujoco.model import MJCF_FILENAME, build_mjcf
+from mbs.mujoco.solver import MujocoSolver
 from tests.helpers import assert_results_agree
 
 # every point an independent loading-path solve: 250 N steps cover the stops and the free zone
@@ -58,7 +58,7 @@ def _assert_agree(mj, an):
 
 def test_mjcf_file_is_the_generated_one(model):
     """The committed half_car.xml is exactly what the generator writes (regenerate with
-    ``python -m mbs.mujoco_model``)."""
+    ``python -m mbs.mujoco.model``)."""
     assert (model.folder / MJCF_FILENAME).read_text() == build_mjcf(model).xml
 
 

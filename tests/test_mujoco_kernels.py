@@ -1,4 +1,4 @@
-"""The MuJoCo solver's compiled kernel (mbs/mujoco_kernels.py) against its readable per-element
+"""The MuJoCo solver's compiled kernel (mbs/mujoco/kernels.py) against its readable per-element
 implementation (MujocoTables._parts_reference / _combine_reference, which apply the engine's own
 law code, MujocoEngine.tendon_springs, element by element).
 
@@ -19,8 +19,8 @@ import pytest
 
 from comparison.core.loader import model_from_dict
 from comparison.core.model import SIDES
-from mbs import mujoco_kernels as K
-from mbs.mujoco_solver import MujocoSolver
+from mbs.mujoco import kernels as K
+from mbs.mujoco.solver import MujocoSolver
 
 RNG_SEED = 20
 

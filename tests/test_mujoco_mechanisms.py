@@ -33,8 +33,8 @@ from comparison.core.tolerances import (
     closure_mm,
 )
 from comparison.model import load_model, model_from_dict
-from mbs.mujoco_model import MJCF_FILENAME, build_mjcf, build_spec, tree_root
-from mbs.mujoco_solver import MujocoSolver
+from mbs.mujoco.model import MJCF_FILENAME, build_mjcf, build_spec, tree_root
+from mbs.mujoco.solver import MujocoSolver
 from tests.helpers import assert_results_agree, mjmodel_differences
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -326,7 +326,7 @@ def test_settle_on_a_strut_and_a_free_carrier():
 @pytest.mark.parametrize("folder", ASSET_DIRS, ids=[p.name for p in ASSET_DIRS])
 def test_mjcf_file_is_the_generated_one(folder):
     """Every model folder's half_car.xml is what the generator writes
-    (``python -m mbs.mujoco_model assets/<model>``)."""
+    (``python -m mbs.mujoco.model assets/<model>``)."""
     model = load_model(folder)
     assert (folder / MJCF_FILENAME).read_text() == build_mjcf(model).xml
 
@@ -377,7 +377,7 @@ def test_the_mjcf_text_is_the_same_in_other_processes():
     import subprocess
     import sys
 
-    code = ("import hashlib, sys; from comparison.model import load_model; from mbs.mujoco_model import build_mjcf; "
+    code = ("import hashlib, sys; from comparison.model import load_model; from mbs.mujoco.model import build_mjcf; "
             "print(' '.join(hashlib.sha256(build_mjcf(load_model(f)).xml.encode()).hexdigest() for f in sys.argv[1:]))")
     here = " ".join(hashlib.sha256(build_mjcf(load_model(f)).xml.encode()).hexdigest() for f in ASSET_DIRS)
     for seed in ("1", "2"):

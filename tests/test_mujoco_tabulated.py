@@ -1,4 +1,4 @@
-"""The MuJoCo solver's tabulated route (mbs/mujoco_tabulated.py): MuJoCo's own kinematics per side
+"""The MuJoCo solver's tabulated route (mbs/mujoco/tabulated.py): MuJoCo's own kinematics per side
 as checked Chebyshev series, its own passive-force laws on them, the exact finish on its real Q.
 
 Oracles: MuJoCo's exact evaluation (Q = T^T (qfrc_passive + Q_load) at an assembled
@@ -14,7 +14,7 @@ import pytest
 from comparison.core import tolerances as tol
 from comparison.core.errors import ModelError
 from comparison.model import load_model
-from mbs.mujoco_solver import MujocoSolver
+from mbs.mujoco.solver import MujocoSolver
 from tests.conftest import ROOT
 from tests.helpers import assert_results_agree, assert_tabulated_route_is_exact, tabulated_route_cases
 

@@ -59,7 +59,7 @@ def test_provenance_names_what_else_the_solver_read(solver, model):
         return
     file_sha = hashlib.sha256((model.folder / "half_car.xml").read_bytes()).hexdigest()
     assert got["mjcf_sha256"] == file_sha and got["folder_half_car_xml_sha256"] == file_sha
-    assert "mbs.mujoco_model" in got["mjcf_source"]
+    assert "mbs.mujoco.model" in got["mjcf_source"]
 
 
 def test_solver_for_variant_shares_where_offered_and_builds_otherwise(model):

@@ -20,7 +20,7 @@ def add_arguments(p):
     add_solver_options(p)
     add_force(p, "--left", required=True, help="force on the left wheel at its contact point, N, global axes")
     add_force(p, "--right", required=True, help="force on the right wheel, N")
-    # MuJoCo settle mode (--solver mujoco --method settle): defaults in mbs.mujoco_settle.SettleOptions
+    # MuJoCo settle mode (--solver mujoco --method settle): defaults in mbs.mujoco.settle.SettleOptions
     p.add_argument("--settle-timestep", type=positive_float, default=None, metavar="S", help="settle: time step (s)")
     p.add_argument("--settle-solref", type=finite_float, nargs=2, default=None, metavar=("TIMECONST", "DAMPRATIO"),
                    help="settle: constraint solref (MuJoCo's default 0.02 1)")

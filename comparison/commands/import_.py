@@ -20,7 +20,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-travel-mm", type=positive_float, default=None,
                    help="search the assembly range this far each way from the design height (default 150 mm)")
     p.add_argument("--no-mjcf", action="store_true",
-                   help="do not write half_car.xml (run `python -m mbs.mujoco_model DIR` later)")
+                   help="do not write half_car.xml (run `python -m mbs.mujoco.model DIR` later)")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

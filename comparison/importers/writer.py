@@ -47,7 +47,7 @@ def write_import(draft: Draft, out: str | Path, *, mjcf: bool = True, max_travel
     try:
         (tmp / "model.toml").write_text(_toml_text(draft, model))
         load_model(tmp)                         # what the user will load, read back
-        mjcf_status = "not generated (--no-mjcf): run `python -m mbs.mujoco_model DIR` to write half_car.xml"
+        mjcf_status = "not generated (--no-mjcf): run `python -m mbs.mujoco.model DIR` to write half_car.xml"
         if mjcf:
             mjcf_status = _write_mjcf(tmp)
         (tmp / "README.md").write_text(readme.render(draft, model, rng, mjcf_status, folder_name=out.name))
@@ -67,7 +67,7 @@ def _write_mjcf(folder: Path) -> str:
     try:
         write_solver_files("mujoco", folder)
     except SuspensionError as exc:
-        return (f"NOT generated: {type(exc).__name__}: {exc}; run `python -m mbs.mujoco_model DIR` on this "
+        return (f"NOT generated: {type(exc).__name__}: {exc}; run `python -m mbs.mujoco.model DIR` on this "
                 "folder once the cause is fixed")
-    return ("generated from model.toml by the MuJoCo solver's writer (as `python -m mbs.mujoco_model DIR` does; "
+    return ("generated from model.toml by the MuJoCo solver's writer (as `python -m mbs.mujoco.model DIR` does; "
             "deterministic; do not edit by hand)")

@@ -14,7 +14,7 @@ import numpy as np
 
 from comparison.core.model import SIDES
 
-from .mujoco_eval import MujocoEngine
+from .eval import MujocoEngine
 
 REACTIONS_NOTE = {
     "SR": "'{}_carrier_<side>' is the tree's ball joint: no multiplier, its reaction balances the "

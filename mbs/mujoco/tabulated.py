@@ -1,6 +1,6 @@
 """The MuJoCo solver's tabulated route: its own kinematics per side as Chebyshev series of Z_G.
 
-Mirrored by: mbs/mujoco_kernels.py (MujocoTables._parts_reference, qpos_at -> parts, fill_qpos).
+Mirrored by: mbs/mujoco/kernels.py (MujocoTables._parts_reference, qpos_at -> parts, fill_qpos).
 
 Every force element of the MJCF is a MuJoCo passive force on one scalar coordinate: a tendon
 spring on a tendon length (spatial tendons: springs and the stops' dead-band springs; the bar's
@@ -17,10 +17,10 @@ exact:
 
     Q_s = sum_t f_t(L_t) dL_t/dz_s + sum_j -k_j q_j dq_j/dz_s + F_s . dK_s/dz_s,   K = -dQ/dz.
 
-One evaluation is one call of the compiled kernel :func:`mbs.mujoco_kernels.parts` (both sides'
+One evaluation is one call of the compiled kernel :func:`mbs.mujoco.kernels.parts` (both sides'
 columns and every law over flat arrays); :meth:`MujocoTables._parts_reference` is the readable
 element-by-element implementation with the engine's own law code
-(:meth:`mbs.mujoco_eval.MujocoEngine.tendon_springs`), the kernel's reference and oracle
+(:meth:`mbs.mujoco.eval.MujocoEngine.tendon_springs`), the kernel's reference and oracle
 (tests/test_mujoco_kernels.py).
 
 The loading path runs on these; the answer is finished by Newton on MuJoCo's real evaluations
@@ -41,16 +41,16 @@ from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
-from .assembly import free_motions
-from .mujoco_kernels import compact_columns, fill_qpos, pack, pack_coefficients
-from .mujoco_kernels import parts as _kernel_parts
-from .tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
+from ..assembly import free_motions
+from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
+from .kernels import compact_columns, fill_qpos, pack, pack_coefficients
+from .kernels import parts as _kernel_parts
 
 _DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
 
 
 class MujocoTables(TabulatedReduced):
-    """Checked per-side tables of one :class:`mbs.mujoco_eval.MujocoEngine`'s kinematics and the
+    """Checked per-side tables of one :class:`mbs.mujoco.eval.MujocoEngine`'s kinematics and the
     reduced problem on them.  ModelError where a passive force is not of the kinds above, the
     mechanism does not assemble over the range, or no series of moderate degree fits (the solver
     then keeps its exact route)."""
@@ -63,7 +63,7 @@ class MujocoTables(TabulatedReduced):
             side = next(s for s in SIDES if int(m.jnt_qposadr[j]) in set(engine.side_qpos[s].tolist()))
             a = int(m.jnt_dofadr[j])
             side_dofs[side].update(range(a, a + _DOFS[int(m.jnt_type[j])]))
-        # every tendon with a spring (k < 0: a table law's softening piece, mujoco_model.table_tendons)
+        # every tendon with a spring (k < 0: a table law's softening piece, mbs.mujoco.model.table_tendons)
         self.stiff_tendons = [t for t in range(m.ntendon) if m.tendon_stiffness[t] != 0]
         engine.eval(engine.qpos0)
         ten_j = np.zeros((m.ntendon, m.nv))
@@ -137,7 +137,7 @@ class MujocoTables(TabulatedReduced):
         # the tendons with a share on both sides: (row, column of its rate on the left, on the right)
         at = [{row: self.widths[s][0] + r for r, row in enumerate(self._row_list[s])} for s in SIDES]
         self._shared = [(row, at[0][row], at[1][row]) for row in at[0] if row in at[1]]
-        # the compiled kernel's flat arrays (mbs.mujoco_kernels: layout in its docstring)
+        # the compiled kernel's flat arrays (mbs.mujoco.kernels: layout in its docstring)
         self._keep = [compact_columns(*self.widths[s]) for s in SIDES]
         self._c = pack_coefficients([self.series[s]._both for s in SIDES], self._keep)
         self._ti, self._tf = pack(self.widths, self._row_list, self._kj_list, self._shared, k_t, self._lo_t,
@@ -189,7 +189,7 @@ class MujocoTables(TabulatedReduced):
 
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         """The parts at (z0, z1) under ``loads`` (TabulatedReduced): the compiled kernel
-        (mbs.mujoco_kernels.parts, MuJoCo's laws over arrays), one call."""
+        (mbs.mujoco.kernels.parts, MuJoCo's laws over arrays), one call."""
         (f00, f01, f02), (f10, f11, f12) = loads
         return _kernel_parts(z0, z1, f00, f01, f02, f10, f11, f12, self._c, self._ti, self._tf)
 

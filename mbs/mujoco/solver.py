@@ -1,20 +1,20 @@
 """Static equilibrium of the half-car with MuJoCo 4 (solver "mujoco"): the solver protocol.
 
-The MJCF comes from :mod:`mbs.mujoco_model`; every force element is MuJoCo's own passive force
+The MJCF comes from :mod:`mbs.mujoco.model`; every force element is MuJoCo's own passive force
 (tendon springs with dead bands, hinge stiffness, a fixed tendon for the bar) and every closure
-row MuJoCo's (``efc_J``, ``efc_pos`` after ``mj_fwdPosition``): :mod:`mbs.mujoco_eval`.
+row MuJoCo's (``efc_J``, ``efc_pos`` after ``mj_fwdPosition``): :mod:`mbs.mujoco.eval`.
 
 The reduced problem (:meth:`MujocoSolver.reduced`): with the wheel-centre heights z = (Z_Gs, Z_Gd)
 imposed (:func:`mbs.assembly.assemble` on MuJoCo's rows), Q = T^T (qfrc_passive + Q_load), T = dq/dz
-the free motions, and K = -dQ/dz exact (:meth:`mbs.mujoco_eval.MujocoEngine.stiffness`).  Which
+the free motions, and K = -dQ/dz exact (:meth:`mbs.mujoco.eval.MujocoEngine.stiffness`).  Which
 equilibrium answers a load is the loading-path rule of :mod:`comparison.core.loading_path` on that
 Q and K (zero-load equilibrium from the design, cached: it depends on the model only; then
 continuation along lambda*F); with ``z0`` a local Newton from z0.  No state survives a call: the
 assembly starts come from a model-only table of heave positions.
 
-The tabulated route (:mod:`mbs.mujoco_tabulated`, built once per model): the loading path runs on
+The tabulated route (:mod:`mbs.mujoco.tabulated`, built once per model): the loading path runs on
 checked Chebyshev tables of MuJoCo's own per-side kinematics with MuJoCo's passive-force laws
-applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco_kernels`), and the answer is
+applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco.kernels`), and the answer is
 finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
 one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
 the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
@@ -28,7 +28,7 @@ Methods
     The loading-path answer (or local Newton from z0), |Q| <= RESIDUAL_N.
 ``settle``
     MuJoCo's own integrator with soft constraints run from that answer to rest
-    (:mod:`mbs.mujoco_settle`); converged only within the tolerances it reports.
+    (:mod:`mbs.mujoco.settle`); converged only within the tolerances it reports.
 
 Load (paper eq. 38): ``geometric`` applies Q = J_K^T F with K = G - r unit(z - (z.a)a) the
 geometric contact point; ``carrier`` applies F at the carrier site at the design K.
@@ -54,14 +54,14 @@ from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import RESIDUAL_N
 
-from .assembly import free_motions
-from .mujoco_eval import START_TABLE_STEP_MM, MujocoEngine
-from .mujoco_model import MJCF_FILENAME
-from .mujoco_reactions import Reactions
-from .mujoco_settle import SettleOptions, Settler
-from .mujoco_tabulated import MujocoTables
-from .rays import ray_sweep
-from .tabulated import sweep_route, tabulated_rule
+from ..assembly import free_motions
+from ..rays import ray_sweep
+from ..tabulated import sweep_route, tabulated_rule
+from .eval import START_TABLE_STEP_MM, MujocoEngine
+from .model import MJCF_FILENAME
+from .reactions import Reactions
+from .settle import SettleOptions, Settler
+from .tabulated import MujocoTables
 
 
 def _max_abs(v: np.ndarray) -> float:
@@ -82,8 +82,8 @@ class MujocoSolver:
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", tree_root: str | None = None,
                  settle_timestep_s: float | None = None, settle_solref=None, settle_solimp=None,
                  settle_duration_s: float | None = None, settle_damping_ns_per_mm: float | None = None):
-        """``tree_root``: see mbs.mujoco_model.build_mjcf (a test of the MJCF, not a user option).
-        ``settle_*``: the settle mode's defaults for this solver (mbs.mujoco_settle.SettleOptions);
+        """``tree_root``: see mbs.mujoco.model.build_mjcf (a test of the MJCF, not a user option).
+        ``settle_*``: the settle mode's defaults for this solver (mbs.mujoco.settle.SettleOptions);
         ``solve(..., settle={...})`` overrides them per call."""
         self.model = model
         self.load_mode = check_load_mode(load_mode)
@@ -103,11 +103,11 @@ class MujocoSolver:
         """Nothing to reset: no state survives a call (kept for compatibility)."""
 
     def provenance(self) -> dict:
-        """The MJCF this solver was built from (generated from the model by mbs.mujoco_model) by its
+        """The MJCF this solver was built from (generated from the model by mbs.mujoco.model) by its
         sha256, and the sha256 of the model folder's half_car.xml next to it (None without one)."""
         half_car = Path(self.model.folder) / MJCF_FILENAME if self.model.folder else None
         return {"mjcf_sha256": hashlib.sha256(self.build.xml.encode()).hexdigest(),
-                "mjcf_source": "generated from the model (mbs.mujoco_model.build_mjcf)",
+                "mjcf_source": "generated from the model (mbs.mujoco.model.build_mjcf)",
                 "folder_half_car_xml_sha256": hashlib.sha256(half_car.read_bytes()).hexdigest()
                 if half_car is not None and half_car.is_file() else None}
 
@@ -164,7 +164,7 @@ class MujocoSolver:
             return self._combine(z, parts, lam)
         return cb
 
-    # -- the tabulated route (mbs/mujoco_tabulated.py) ---------------------------------------
+    # -- the tabulated route (mbs/mujoco/tabulated.py) ---------------------------------------
     def _table_range(self) -> tuple[float, float]:
         """The travel, less where the start table stops assembling (TABLE_EDGE_MARGIN_MM inside)."""
         eng = self.engine
@@ -252,7 +252,7 @@ class MujocoSolver:
     def solve(self, left, right, *, method: str | None = None, z0=None, settle: dict | None = None) -> EquilibriumResult:
         """The loading-path equilibrium (or the local Newton from ``z0``) under the wheel forces;
         ``method="settle"`` then settles MuJoCo's dynamic model from it (``settle``: options of
-        mbs.mujoco_settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4})."""
+        mbs.mujoco.settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4})."""
         t0 = time.perf_counter()
         method = check_method(self, method)
         loads = self._loads(left, right)

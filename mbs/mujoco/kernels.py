@@ -1,5 +1,5 @@
 r"""Compiled (numba) kernel of the MuJoCo solver's tabulated reduced problem: MuJoCo's own passive
-force laws applied to its own tabulated kinematics (mbs/mujoco_tabulated.py), one call per point.
+force laws applied to its own tabulated kinematics (mbs/mujoco/tabulated.py), one call per point.
 
 This is the MuJoCo solver's code, not a shared law: the laws are those MuJoCo applies in
 ``mj_passive`` (engine_passive.c), read from the compiled MjModel, never from the model file or
@@ -12,7 +12,7 @@ another solver:
 * a hinge or slide stiffness k = ``jnt_stiffness`` about ``qpos_spring``: -k (q - q_spring);
 * the bar's fixed tendon: a tendon spring on sum coef q over both sides' lever hinges.
 
-The readable per-element implementation (:meth:`mbs.mujoco_tabulated.MujocoTables._parts_reference`)
+The readable per-element implementation (:meth:`mbs.mujoco.tabulated.MujocoTables._parts_reference`)
 is the reference, and tests/test_mujoco_kernels.py holds this kernel to it (the laws bit for bit at
 knots and on both sides of every kink; the whole evaluation to round-off).
 
@@ -32,8 +32,8 @@ from numba import njit
 
 from comparison.core.jit_cache import refresh
 
-from . import tabulated_kernels
-from .tabulated_kernels import series_columns as columns
+from .. import tabulated_kernels
+from ..tabulated_kernels import series_columns as columns
 
 HEADER = 6
 

@@ -1,6 +1,6 @@
 """MuJoCo evaluations of the half-car: constraint rows, generalised forces, element states.
 
-Mirrored by: mbs/mujoco_kernels.py (MujocoEngine.tendon_springs, balance, _load_qfrc_reference ->
+Mirrored by: mbs/mujoco/kernels.py (MujocoEngine.tendon_springs, balance, _load_qfrc_reference ->
 tendon_laws, balance_algebra, geometric_load_qfrc).
 
 Everything physical here is MuJoCo's own: the closures are the rows MuJoCo writes after
@@ -33,9 +33,9 @@ from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.result import ElementState, SideState
 from comparison.core.tolerances import CLOSURE_ROUNDOFF_ULPS, FD_STEP_MM, closure_mm
 
-from .assembly import ConstraintEvaluation, assemble, free_motions
-from .mujoco_kernels import balance_algebra, geometric_load_qfrc
-from .mujoco_model import build_mjcf, compile_mjcf
+from ..assembly import ConstraintEvaluation, assemble, free_motions
+from .kernels import balance_algebra, geometric_load_qfrc
+from .model import build_mjcf, compile_mjcf
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
 # the nearest entry moved along its free motion to the target (a first-order predictor, error
@@ -230,7 +230,7 @@ class MujocoEngine:
     def load_qfrc(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
         """Generalised force of the wheel loads at the current kinematics of ``d``: in the geometric
         mode MuJoCo's Jacobians of G and of the carriers' rotation and one compiled call
-        (mbs.mujoco_kernels.geometric_load_qfrc, the expressions of :meth:`_load_qfrc_reference`)."""
+        (mbs.mujoco.kernels.geometric_load_qfrc, the expressions of :meth:`_load_qfrc_reference`)."""
         if self.load_mode == "carrier":
             return self._load_qfrc_reference(loads, d, m)
         m, d = m or self.m, d or self.d

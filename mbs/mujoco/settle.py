@@ -31,8 +31,8 @@ from comparison.core.model import SIDES
 from comparison.core.result import EquilibriumResult, Status
 from comparison.core.tolerances import SETTLE_CLOSURE_MM, SETTLE_RESIDUAL_N, SETTLE_Z_MM
 
-from .mujoco_eval import MujocoEngine
-from .mujoco_model import compile_mjcf
+from .eval import MujocoEngine
+from .model import compile_mjcf
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,9 @@ sys.path.insert(0, str(ROOT))   # this checkout's packages, not an installed cop
 from comparison.model import load_model  # noqa: E402
 
 MODEL = ROOT / "assets" / "alexandru2022_2sr1ss"
-ENGINES = {"mujoco": ("mujoco_solver", "MujocoSolver"), "pinocchio": ("pinocchio.solver", "PinocchioSolver")}
-# the module's name in revisions before the engine became a package (mbs/pinocchio/)
-FORMER = {"pinocchio.solver": "pinocchio_solver"}
+ENGINES = {"mujoco": ("mujoco.solver", "MujocoSolver"), "pinocchio": ("pinocchio.solver", "PinocchioSolver")}
+# the module's name in revisions before the engines became packages (mbs/pinocchio/, mbs/mujoco/)
+FORMER = {"pinocchio.solver": "pinocchio_solver", "mujoco.solver": "mujoco_solver"}
 
 
 def _split(solver, pkg: str, refs, rounds: int = 40) -> dict:

@@ -387,7 +387,7 @@ class MujocoEngine:
                         if e.type == "bushing":
                             src = (int(m.joint(obj).qposadr[0]), b.joint_sign[obj])
                         else:   # reported as phi_l - phi_r, phi > 0 when the left lever end moves up
-                            src = (self.ten[obj], b.joint_sign[f"{e.params['lever']}_left"])
+                            src = (self.ten[obj], b.joint_sign[f"{e.lever}_left"])
                     self._specs.append((key, e, side, src))
         return self._specs
 
@@ -414,18 +414,18 @@ class MujocoEngine:
                 length = tl[src[0]]
                 f, energy = sum(tf[i] for i in src), sum(te[i] for i in src)   # f > 0 pushes apart
                 if e.type == "spring":
-                    defo, force, active = e.params["free_length_mm"] - length, f, True
-                    energy -= self._free_energy(key, src, e.params["free_length_mm"])
+                    defo, force, active = e.free_length_mm - length, f, True
+                    energy -= self._free_energy(key, src, e.free_length_mm)
                 elif e.type == "bump_stop":
-                    defo = max(0.0, e.params["contact_length_mm"] - length)
+                    defo = max(0.0, e.contact_length_mm - length)
                     force, active = f, defo > 0
                 else:
-                    defo = max(0.0, length - e.params["contact_length_mm"])
+                    defo = max(0.0, length - e.contact_length_mm)
                     force, active = 0.0 - f, defo > 0   # 0.0 - : no -0.0 out of contact
                 out[key] = ElementState(key, e.name, e.type, side, float(defo), float(force), float(energy),
                                         bool(active), length)
             else:
-                k = float(e.params["torsional_stiffness_nmm_per_rad"])
+                k = e.torsional_stiffness_nmm_per_rad
                 defo = src[1] * (float(d.qpos[src[0]]) if e.type == "bushing" else tl[src[0]])
                 out[key] = ElementState(key, e.name, e.type, side, defo, k * defo, 0.5 * k * defo * defo, True)
         return out

@@ -70,6 +70,8 @@ from comparison.core.conventions import unit, up_sign
 from comparison.core.errors import ModelError
 from comparison.core.io import write_text_atomic
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
+from comparison.core.records import AntiRollBar, Bushing, LinearLaw, StopLaw, TableLaw
+from comparison.core.records import LineElement as LineRecord
 
 MJCF_FILENAME = "half_car.xml"
 
@@ -170,15 +172,14 @@ def table_tendons(kind: str, ref_mm: float, d_pts, f_pts) -> list[tuple[str, flo
 def line_springs(e) -> list[tuple[str, float, tuple[float, float]]]:
     """The tendon springs (name suffix, stiffness N/mm, springlength band) of a line element
     (spring, bump or rebound stop): one plain spring for a linear law, else eq. (42) or the table."""
-    law = e.params.get("law", "linear" if e.type == "spring" else "eq42")
-    ref = float(e.params["free_length_mm" if e.type == "spring" else "contact_length_mm"])
-    if law == "table":
-        d = e.params["deflection_mm" if e.type == "spring" else "deformation_mm"]
-        return [(f"_t{tag}", k, band) for tag, k, band in table_bands(e.type, ref, d, e.params["force_n"])]
-    if e.type == "spring" and law == "linear":
-        return [("", float(e.params["stiffness_n_per_mm"]), (ref, ref))]
-    return [(f"_{tag}", k, band) for tag, k, band in eq42_bands(e.type, ref, e.params["d_mm"],
-                                                                e.params["k_secant_n_per_mm"])]
+    law, ref = e.law, e.reference_length_mm
+    if isinstance(law, TableLaw):
+        return [(f"_t{tag}", k, band) for tag, k, band in table_bands(e.type, ref, law.deformation_mm, law.force_n)]
+    if isinstance(law, LinearLaw):
+        return [("", law.stiffness_n_per_mm, (ref, ref))]
+    if isinstance(law, StopLaw):
+        return [(f"_{tag}", k, band) for tag, k, band in eq42_bands(e.type, ref, law.d_mm, law.k_secant_n_per_mm)]
+    raise TypeError(f"element '{e.name}': no MuJoCo tendons for {type(law).__name__}")
 
 
 def tree_root(model: SuspensionModel):
@@ -506,7 +507,7 @@ def _line_elements(h: _Half, P: dict, side: str) -> None:
     bushings are the hinges' stiffness, recorded for the solver."""
     sfx = f"_{side}"
     for e in h.model.elements:
-        if e.type not in ("spring", "bump_stop", "rebound_stop"):
+        if not isinstance(e, LineRecord):
             continue
         p0, p1 = e.between
         unit(P[p1] - P[p0], f"element '{e.name}' line {p0}-{p1}")
@@ -519,8 +520,8 @@ def _line_elements(h: _Half, P: dict, side: str) -> None:
             h.b.owner[key + suffix] = f"element '{e.name}'"
         h.b.line_tendons[key] = names
     for e in h.model.elements:
-        if e.type == "bushing":
-            h.b.rotational[f"{e.name}{sfx}"] = (e.name, f"{e.params['chain']}{sfx}")
+        if isinstance(e, Bushing):
+            h.b.rotational[f"{e.name}{sfx}"] = (e.name, f"{e.chain}{sfx}")
 
 
 def _bars(h: _Half) -> None:
@@ -532,11 +533,11 @@ def _bars(h: _Half) -> None:
     -q_l about its mirrored axis u_r = M u, so the twist q_l (1 + u_r . u) vanishes for a bar
     along Y."""
     for e in h.model.elements:
-        if e.type != "anti_roll_bar":
+        if not isinstance(e, AntiRollBar):
             continue
-        lv = e.params["lever"]
+        lv = e.lever
         u_l, u_r = h.sides["left"].lever_axes[lv], h.sides["right"].lever_axes[lv]
-        t = h.spec.add_tendon(name=e.name, stiffness=[float(e.params["torsional_stiffness_nmm_per_rad"]), 0.0, 0.0],
+        t = h.spec.add_tendon(name=e.name, stiffness=[e.torsional_stiffness_nmm_per_rad, 0.0, 0.0],
                               springlength=[0.0, 0.0])
         t.wrap_joint(f"{lv}_left", 1.0)
         t.wrap_joint(f"{lv}_right", -float(u_r @ u_l) + 0.0)
@@ -548,9 +549,8 @@ def _bushing_stiffness(model: SuspensionModel) -> dict[str, float]:
     """Torsional stiffness of each chain's bushings together (N*mm/rad)."""
     out: dict[str, float] = {}
     for e in model.elements:
-        if e.type == "bushing":
-            ch = e.params["chain"]
-            out[ch] = out.get(ch, 0.0) + float(e.params["torsional_stiffness_nmm_per_rad"])
+        if isinstance(e, Bushing):
+            out[e.chain] = out.get(e.chain, 0.0) + e.torsional_stiffness_nmm_per_rad
     return out
 
 

@@ -80,14 +80,14 @@ def table_energy(d: float, d_pts, f_pts, zero_below: bool) -> float:
 def law_value(e, d: float) -> tuple[float, float]:
     """Force and slope df/dd of the law record of line element ``e`` at deformation d: this
     solver's one reading of a law (the record is data).  A spring's eq. (42) law is odd in d."""
-    law, stop = e.law, not isinstance(e, Spring)
+    law = e.law
     if isinstance(law, LinearLaw):
         k = law.stiffness_n_per_mm
         return k * d, k
     if isinstance(law, TableLaw):
-        return table(d, law.deformation_mm, law.force_n, stop)
+        return table(d, law.deformation_mm, law.force_n, not isinstance(e, Spring))
     if isinstance(law, StopLaw):
-        if stop:
+        if not isinstance(e, Spring):
             return eq42(d, law.d_mm, law.k_secant_n_per_mm)
         f, k = eq42(abs(d), law.d_mm, law.k_secant_n_per_mm)
         return float(np.sign(d)) * f, k
@@ -96,9 +96,11 @@ def law_value(e, d: float) -> tuple[float, float]:
 
 def deformation(e, length: float) -> float:
     """Signed deformation: spring L_free - L, bump stop L_contact - L, rebound stop L - L_contact."""
+    if isinstance(e, Spring):
+        return e.free_length_mm - length
     if isinstance(e, ReboundStop):
         return length - e.contact_length_mm
-    return e.reference_length_mm - length
+    return e.contact_length_mm - length
 
 
 @dataclass

@@ -184,36 +184,31 @@ def _distinct(between: tuple[str, str], pts: dict, what: str) -> None:
                          "needs two distinct points")
 
 
-def _eq42(p: dict, what: str) -> StopLaw:
-    check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
-    return StopLaw(tuple(float(v) for v in p["d_mm"]), tuple(float(v) for v in p["k_secant_n_per_mm"]))
+def _line_law(p: dict, what: str, *, spring: bool) -> LinearLaw | StopLaw | TableLaw:
+    """The law record of a spring (default ``linear``) or a stop (default ``eq42``): the law named,
+    no key of another law, its values checked."""
+    laws, table_key = (SPRING_LAW_KEYS, "deflection_mm") if spring else (STOP_LAW_KEYS, "deformation_mm")
+    law = read_str(p, "law", what, default="linear" if spring else "eq42")
+    _check_law_keys(p, law, laws, what, "spring" if spring else "stop")
+    if law == "linear":
+        return LinearLaw(read_number(p, "stiffness_n_per_mm", what, positive=True))
+    if law == "eq42":
+        check_eq42(p.get("d_mm"), p.get("k_secant_n_per_mm"), what)
+        return StopLaw(tuple(float(v) for v in p["d_mm"]), tuple(float(v) for v in p["k_secant_n_per_mm"]))
+    d, f = check_table(p.get(table_key), p.get("force_n"), what, table_key, stop=not spring)
+    return TableLaw(tuple(d), tuple(f))
 
 
 def _spring(name, p, what, between, chains, levers) -> Spring:
-    law = read_str(p, "law", what, default="linear")
-    _check_law_keys(p, law, SPRING_LAW_KEYS, what, "spring")
-    if law == "linear":
-        rec: LinearLaw | StopLaw | TableLaw = LinearLaw(read_number(p, "stiffness_n_per_mm", what, positive=True))
-    elif law == "eq42":
-        rec = _eq42(p, what)
-    else:
-        d, f = check_table(p.get("deflection_mm"), p.get("force_n"), what, "deflection_mm", stop=False)
-        rec = TableLaw(tuple(d), tuple(f))
+    law = _line_law(p, what, spring=True)
     free = read_number(p, "free_length_mm", what, positive=True)
-    return Spring(name=name, between=between, law=rec, free_length_mm=free)
+    return Spring(name=name, between=between, law=law, free_length_mm=free)
 
 
 def _stop(cls):
     def read(name, p, what, between, chains, levers):
-        contact = read_number(p, "contact_length_mm", what, positive=True)
-        law = read_str(p, "law", what, default="eq42")
-        _check_law_keys(p, law, STOP_LAW_KEYS, what, "stop")
-        if law == "eq42":
-            rec: StopLaw | TableLaw = _eq42(p, what)
-        else:
-            d, f = check_table(p.get("deformation_mm"), p.get("force_n"), what, "deformation_mm", stop=True)
-            rec = TableLaw(tuple(d), tuple(f))
-        return cls(name=name, between=between, law=rec, contact_length_mm=contact)
+        contact = read_number(p, "contact_length_mm", what, positive=True)   # before the law, as always
+        return cls(name=name, between=between, law=_line_law(p, what, spring=False), contact_length_mm=contact)
     return read
 
 

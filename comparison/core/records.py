@@ -1,9 +1,11 @@
 """The definition's records: guidance chains, anti-roll-bar levers and elastic elements with
 their typed laws (frozen data, parsed once by the loader; no solver's physics).
 
-The bottom of the definition: :mod:`comparison.core.validate` checks these records and
+The bottom of the definition: :mod:`comparison.core.element_reader` reads each ``[[elements]]``
+entry into its record (with :mod:`comparison.core.validate`'s readers) and
 :mod:`comparison.core.model` (which re-exports them) assembles them into a ``SuspensionModel``;
-this module imports neither, so the two never import each other.
+this module imports none of them, so they never import each other.  A record is data only: each
+solver matches on its type and evaluates its law with its own code.
 
 Units: mm, N, N*mm, rad.  Axes: ISO 8855 (X forward, Y left, Z up), left side.
 """

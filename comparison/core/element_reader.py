@@ -169,6 +169,13 @@ def element_from_params(name: str, etype: str, params: dict[str, Any], hardpoint
     return element
 
 
+def check_element(e: Element, hardpoints: dict[str, np.ndarray], chains: dict[str, Chain], levers: dict[str, Lever],
+                  sides: list[dict[str, np.ndarray]] | None = None) -> None:
+    """The record ``e`` checked against the definition's points, chains and levers as the loader
+    checks an entry (kept for callers of the former dict-based check)."""
+    element_from_params(e.name, e.type, e.params, hardpoints, chains, levers, sides)
+
+
 def _between(p: dict, what: str, hardpoints: dict, pts: dict) -> tuple[str, str]:
     a, b = points_list(require(p, "between", what), f"{what} 'between'", hardpoints, 2)
     if a == b:

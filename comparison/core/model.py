@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .element_reader import check_stop_overlap, element_from_params
+from .element_reader import check_element, check_stop_overlap, element_from_params  # noqa: F401 (re-exported)
 from .errors import ModelError
 from .records import (  # noqa: F401 (re-exported)
     CHAIN_CHASSIS_POINTS,

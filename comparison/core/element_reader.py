@@ -34,9 +34,10 @@ from .validate import (
     ELEMENT_TYPES,
     MAX_COORDINATE_MM,
     MAX_FORCE_N,
-    METRE_SLIP_MAX_MM,
     REVOLUTE_CHAIN_TYPES,
     check_keys,
+    check_length_slips,
+    check_stop_overlap,
     kind_of,
     points_list,
     read_number,
@@ -247,40 +248,3 @@ def check_elements(elements, hardpoints: dict[str, np.ndarray]) -> None:
         raise ModelError(f"element names {names} are not unique")
     check_length_slips(elements, hardpoints)
     check_stop_overlap(elements, hardpoints)
-
-
-def check_stop_overlap(elements, hardpoints: dict[str, np.ndarray]) -> None:
-    """No bump stop and rebound stop push at once.  On one line (the same two points) the rebound
-    stop acts above its contact length and the bump stop below its own, so the rebound's must be
-    the longer; stops on different lines must not both be engaged at the design position."""
-    bumps = [e for e in elements if isinstance(e, BumpStop)]
-    rebounds = [e for e in elements if isinstance(e, ReboundStop)]
-    for b in bumps:
-        for r in rebounds:
-            cb, cr = b.contact_length_mm, r.contact_length_mm
-            if set(b.between) == set(r.between):
-                if cr < cb:
-                    raise ModelError(f"elements '{b.name}' (bump_stop, contact_length_mm {cb:g}) and '{r.name}' "
-                                     f"(rebound_stop, contact_length_mm {cr:g}) overlap on the line "
-                                     f"{'-'.join(b.between)}: between {cr:g} and {cb:g} mm both push at "
-                                     "once; the rebound stop's contact length must exceed the bump stop's")
-                continue
-            lb, lr = (float(np.linalg.norm(hardpoints[e.between[0]] - hardpoints[e.between[1]])) for e in (b, r))
-            if lb < cb and lr > cr:
-                raise ModelError(f"elements '{b.name}' (bump_stop) and '{r.name}' (rebound_stop) both push at the "
-                                 f"design position (bump line {lb:.6g} mm < its contact length {cb:g}, rebound line "
-                                 f"{lr:.6g} mm > its contact length {cr:g}): overlapping stops")
-
-
-def check_length_slips(elements, hardpoints: dict[str, np.ndarray]) -> None:
-    """No spring free length or stop contact length looks written in metres: below
-    METRE_SLIP_MAX_MM while, times 1000, within a factor 5 of the element's design length."""
-    for e in elements:
-        if not isinstance(e, LineElement):
-            continue
-        key, value = e.length_key, e.reference_length_mm
-        a, b = e.between
-        design = float(np.linalg.norm(hardpoints[a] - hardpoints[b]))
-        if value < METRE_SLIP_MAX_MM and design / 5.0 <= 1000.0 * value <= 5.0 * design:
-            raise ModelError(f"element '{e.name}' '{key}' is {value:g} mm while its line {a}-{b} is {design:.6g} mm "
-                             f"long at design: written in metres? ({1000.0 * value:g} mm); every length is in mm")

@@ -339,6 +339,44 @@ def check_ground(hardpoints: dict[str, np.ndarray], wheel_centre: str, contact_p
                          "(every length is in mm)")
 
 
+def check_stop_overlap(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """No bump stop and rebound stop push at once.  On one line (the same two points) the rebound
+    stop acts above its contact length and the bump stop below its own, so the rebound's must be
+    the longer; stops on different lines must not both be engaged at the design position (the
+    element records of comparison.core.records)."""
+    bumps = [e for e in elements if e.type == "bump_stop"]
+    rebounds = [e for e in elements if e.type == "rebound_stop"]
+    for b in bumps:
+        for r in rebounds:
+            cb, cr = b.contact_length_mm, r.contact_length_mm
+            if set(b.between) == set(r.between):
+                if cr < cb:
+                    raise ModelError(f"elements '{b.name}' (bump_stop, contact_length_mm {cb:g}) and '{r.name}' "
+                                     f"(rebound_stop, contact_length_mm {cr:g}) overlap on the line "
+                                     f"{'-'.join(b.between)}: between {cr:g} and {cb:g} mm both push at "
+                                     "once; the rebound stop's contact length must exceed the bump stop's")
+                continue
+            lb, lr = (float(np.linalg.norm(hardpoints[e.between[0]] - hardpoints[e.between[1]])) for e in (b, r))
+            if lb < cb and lr > cr:
+                raise ModelError(f"elements '{b.name}' (bump_stop) and '{r.name}' (rebound_stop) both push at the "
+                                 f"design position (bump line {lb:.6g} mm < its contact length {cb:g}, rebound line "
+                                 f"{lr:.6g} mm > its contact length {cr:g}): overlapping stops")
+
+
+def check_length_slips(elements, hardpoints: dict[str, np.ndarray]) -> None:
+    """No spring free length or stop contact length looks written in metres: below
+    METRE_SLIP_MAX_MM while, times 1000, within a factor 5 of the element's design length."""
+    for e in elements:
+        if e.type not in LINE_ELEMENT_TYPES:     # records of comparison.core.records
+            continue
+        key, value = e.length_key, e.reference_length_mm
+        a, b = e.between
+        design = float(np.linalg.norm(hardpoints[a] - hardpoints[b]))
+        if value < METRE_SLIP_MAX_MM and design / 5.0 <= 1000.0 * value <= 5.0 * design:
+            raise ModelError(f"element '{e.name}' '{key}' is {value:g} mm while its line {a}-{b} is {design:.6g} mm "
+                             f"long at design: written in metres? ({1000.0 * value:g} mm); every length is in mm")
+
+
 def check_chain_geometry(chains, hardpoints: dict[str, np.ndarray]) -> None:
     """Guidance joints that make the design position a dead point (the position analysis's Jacobian
     singular), named before any solver meets them: an SR arm's axis points or an SS link's ends

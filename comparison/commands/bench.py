@@ -119,10 +119,18 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(refs[i % len(refs)].left_n,
                                                                     refs[i % len(refs)].right_n),
     }, reps)
-    n = 10000 // scale
+    figs |= _batch_figures(analytic, 10000 // scale, seed, large)
+    figs["figure8_1n_process_s"] = _figure8_process(model, quick)
+    _judge_and_log(figs, base, quick, log)
+    return {"baselines": base, "figures": figs}
+
+
+def _batch_figures(analytic, n: int, seed: int, large: bool) -> dict:
+    """solve_batch on n random cases (cases per second) and, when large, on a million (time, memory)."""
     rng = np.random.default_rng(seed)
     fl = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
     fr = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
+    figs = {}
     bt = []
     for _ in range(3):
         t0 = time.perf_counter()
@@ -144,7 +152,11 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         figs["batch_1e6"] = {"per_case_us": dt / m * 1e6, "peak_traced_mib": peak / 2**20}
-    figs["figure8_1n_process_s"] = _figure8_process(model, quick)
+    return figs
+
+
+def _judge_and_log(figs: dict, base: dict, quick: bool, log) -> None:
+    """Each figure's ratios to the baselines and its aim, in place; one log line per figure."""
     for k, v in figs.items():
         if k.endswith("_ms"):
             v["speedup_vs_grid"] = base["grid_ms"]["median_ms"] / v["median_ms"]
@@ -169,7 +181,6 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         f"{f8['peak_rss_mib_largest_process']:.0f} MiB  aim <= 10 s at 5001 points")
     log(f"baselines: grid {base['grid_ms']['median_ms']:.1f} ms, scipy root {base['scipy_root_ms']['median_ms']:.2f} ms "
         f"({base['scipy_root_evaluations']} evaluations)")
-    return {"baselines": base, "figures": figs}
 
 
 def _time(fn, repeats: int) -> dict:

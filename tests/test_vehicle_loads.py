@@ -16,16 +16,9 @@ import pytest
 
 from comparison.cli import main
 from comparison.core.errors import ModelError, RegimeError
-from comparison.loads.vehicle import (
-    G_ACC,
-    REGIMES,
-    WHEELS,
-    MassItem,
-    compute_loads,
-    load_vehicle,
-    regime_spec,
-    vehicle_from_dict,
-)
+from comparison.loads.reactions import compute_loads
+from comparison.loads.regimes import REGIMES, regime_spec
+from comparison.loads.vehicle import G_ACC, WHEELS, MassItem, load_vehicle, vehicle_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SEDAN = ROOT / "assets" / "sedan_midsize"

@@ -72,7 +72,9 @@ OVERRIDES = ("load_state", "motion", "speed_kmh", "lateral_speed_kmh", "kx", "ky
 
 
 def run(args: argparse.Namespace) -> int:
-    from comparison.loads.vehicle import REGIMES, WHEEL_NAMES, WHEELS, compute_loads, load_vehicle, regime_names, regime_spec
+    from comparison.loads.reactions import compute_loads
+    from comparison.loads.regimes import REGIMES, regime_names, regime_spec
+    from comparison.loads.vehicle import WHEEL_NAMES, WHEELS, load_vehicle
 
 
     vehicle = load_vehicle(args.vehicle)

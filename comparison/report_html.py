@@ -67,7 +67,7 @@ figcaption, .note { color: #57606a; font-size: 13px; }
 
 
 def check_page(report, model: SuspensionModel, models: dict[str, SuspensionModel] | None = None) -> str:
-    """The page of a :class:`comparison.check.CheckReport` run on ``model`` (``models``: the
+    """The page of a :class:`comparison.check_report.CheckReport` run on ``model`` (``models``: the
     solvers given another model folder, ``--compare-model``)."""
     d = report.to_dict()
     counts = d.get("counts", {})
@@ -91,7 +91,7 @@ def check_page(report, model: SuspensionModel, models: dict[str, SuspensionModel
 
 def figure8_page(model: SuspensionModel, solvers, summary: dict, failures: list, verdict_line: str,
                  png: bytes, n_points: int, refused_points: int = 0) -> str:
-    """The page of a ``figure8`` run: its verdict line, its failures (comparison.check.Failure),
+    """The page of a ``figure8`` run: its verdict line, its failures (comparison.check_report.Failure),
     its summary dict (rendered generically), the PNG's bytes; ``refused_points``: how many points a
     solver refused (the run then fails, as its exit code does)."""
     passed = not failures and not refused_points

@@ -19,6 +19,9 @@ import numpy as np
 import pytest
 
 from comparison import check as chk
+from comparison import check_invariants as chk_invariants
+from comparison import check_report as chk_report
+from comparison import check_verdicts as chk_verdicts
 from comparison.cli import main
 from comparison.core import tolerances as tol
 from comparison.core.result import EquilibriumResult
@@ -33,7 +36,7 @@ def test_every_solver_reports_its_stability(model):
     from comparison.solvers import make_solver
 
     for s in ALL:
-        assert chk.stability(make_solver(s, model).solve((0, 0, 2620), (0, 0, 2620))) is True, s
+        assert chk_report.stability(make_solver(s, model).solve((0, 0, 2620), (0, 0, 2620))) is True, s
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +134,7 @@ def test_check_fails_on_a_one_percent_stiffer_spring(capsys, tmp_path, stiffer_v
     assert d["model"] == "alexandru2022_2sr1ss" and d["compare_models"] == {"mujoco": str(stiffer_variant)}
     for f in d["failures"]:
         assert set(f) >= {"case", "solvers", "quantity", "value", "tolerance", "message"}
-    dz = [f for f in d["failures"] if f["quantity"] == chk.Z_G]
+    dz = [f for f in d["failures"] if f["quantity"] == chk_report.Z_G]
     # every case both solvers answered disagrees in Z_G (a 1 % spring rate moves Z_G by ~0.1-1 mm) ...
     answered = {c["name"] for c in d["cases"] if all("z_gs_mm" in c["results"][s] for s in ("analytic", "mujoco"))}
     assert len(answered) >= 0.8 * len(d["cases"])
@@ -142,7 +145,7 @@ def test_check_fails_on_a_one_percent_stiffer_spring(capsys, tmp_path, stiffer_v
     # virtual work differs most at a common position
     assert all("inputs given differently: element spring stiffness_n_per_mm 17.1 vs 17.27" in f["message"]
                and "the virtual work of 'spring (" in f["message"] for f in dz)
-    assert any(f["quantity"] == chk.ELEMENT_FORCE and f["item"].startswith("spring_") for f in d["failures"])
+    assert any(f["quantity"] == chk_report.ELEMENT_FORCE and f["item"].startswith("spring_") for f in d["failures"])
     # the JUnit file is valid XML, one test case per (case, solver) and per (case, pair)
     root = ET.parse(junit).getroot()
     suite = root.find("testsuite")
@@ -163,39 +166,39 @@ def test_check_names_the_quantities_it_judges():
                     stable=True)
         return EquilibriumResult(**(base | kw))
 
-    assert chk.result_failures("c", "s", result()) == []
-    kinds = lambda r: [f.quantity for f in chk.result_failures("c", "s", r)]  # noqa: E731
-    assert kinds(result(stable=None)) == [chk.NO_STABILITY]
+    assert chk_verdicts.result_failures("c", "s", result()) == []
+    kinds = lambda r: [f.quantity for f in chk_verdicts.result_failures("c", "s", r)]  # noqa: E731
+    assert kinds(result(stable=None)) == [chk_report.NO_STABILITY]
     assert kinds(result(stable=None, extra={"stable": True})) == []          # the older contract's place
     unstable = result(stable=False, status="unstable", stiffness_eigenvalues_n_per_mm=[-46.3, 2284.0])
-    assert kinds(unstable) == [chk.UNSTABLE]
-    f = chk.result_failures("c", "s", unstable)[0]
+    assert kinds(unstable) == [chk_report.UNSTABLE]
+    f = chk_verdicts.result_failures("c", "s", unstable)[0]
     assert f.value == -46.3 and "lowest stiffness eigenvalue -46.3 N/mm" in f.message
-    assert kinds(result(other_equilibria=[[150.0, 150.0]])) == [chk.AMBIGUOUS]
+    assert kinds(result(other_equilibria=[[150.0, 150.0]])) == [chk_report.AMBIGUOUS]
     assert kinds(result(other_equilibria=[])) == []
-    assert kinds(result(constraint_residual_mm=2 * tol.CLOSURE_MM)) == [chk.CLOSURE]
+    assert kinds(result(constraint_residual_mm=2 * tol.CLOSURE_MM)) == [chk_report.CLOSURE]
     # the closure tolerance scales with the model's coordinates (a model in whole-vehicle axes)
     r = result(constraint_residual_mm=2 * tol.CLOSURE_MM)
-    assert chk.result_failures("c", "s", r, tol.closure_mm(3e3)) == []
-    assert kinds(result(constraint_residual_mm=float("nan"))) == [chk.CLOSURE]
-    assert kinds(result(converged=False)) == [chk.NOT_CONVERGED]
+    assert chk_verdicts.result_failures("c", "s", r, tol.closure_mm(3e3)) == []
+    assert kinds(result(constraint_residual_mm=float("nan"))) == [chk_report.CLOSURE]
+    assert kinds(result(converged=False)) == [chk_report.NOT_CONVERGED]
 
 
 def test_refused_by_all_is_its_own_failure(model):
     """A load pulling both wheels 1e5 N down: every solver refuses it as outside the travel."""
-    cases = [chk.Case("pull down", "model", (0.0, 0.0, -1e5), (0.0, 0.0, -1e5)),
-             chk.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
+    cases = [chk_report.Case("pull down", "model", (0.0, 0.0, -1e5), (0.0, 0.0, -1e5)),
+             chk_report.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
     rep = chk.run_check(model, ALL, cases=cases, with_kc=False)
     pull = rep.cases[0].failures
-    assert [f.quantity for f in pull] == [chk.REFUSED_BY_ALL]
+    assert [f.quantity for f in pull] == [chk_report.REFUSED_BY_ALL]
     assert pull[0].solvers == list(ALL) and "TravelRangeError" in pull[0].message
     assert not rep.passed
     # a solver error of one solver only is a failure of that solver
-    fake = chk.CaseOutcome(cases[1], results={"analytic": rep.cases[1].results["analytic"]},
+    fake = chk_report.CaseOutcome(cases[1], results={"analytic": rep.cases[1].results["analytic"]},
                            errors={"mujoco": chk.SuspensionError("line search failed")})
-    chk._judge(fake, {}, tol.Z_AGREEMENT_MM)
-    assert [(f.quantity, f.solvers) for f in fake.failures if f.quantity != chk.NO_STABILITY] == \
-        [(chk.SOLVER_ERROR, ["mujoco"])]
+    chk_verdicts.judge_case(fake, {}, tol.Z_AGREEMENT_MM)
+    assert [(f.quantity, f.solvers) for f in fake.failures if f.quantity != chk_report.NO_STABILITY] == \
+        [(chk_report.SOLVER_ERROR, ["mujoco"])]
 
 
 # -- exit 2 ------------------------------------------------------------------------------------
@@ -218,10 +221,10 @@ def test_sweep_failures_name_the_disagreement(model):
 
     stiffer = model.with_params({"spring": {"stiffness_n_per_mm": 1.01 * 17.1}})
     pts = run_sweep(model, symmetric_loads([1000.0, 2620.0]), ("analytic", "mujoco"), models={"mujoco": stiffer})
-    fails = chk.sweep_failures(pts, ("analytic", "mujoco"))
-    assert {f.case for f in fails if f.quantity == chk.Z_G} == {"Fz 1000 N", "Fz 2620 N"}
+    fails = chk_verdicts.sweep_failures(pts, ("analytic", "mujoco"))
+    assert {f.case for f in fails if f.quantity == chk_report.Z_G} == {"Fz 1000 N", "Fz 2620 N"}
     same = run_sweep(model, symmetric_loads([1000.0, 2620.0]), ("analytic", "mujoco"))
-    assert chk.sweep_failures(same, ("analytic", "mujoco")) == []
+    assert chk_verdicts.sweep_failures(same, ("analytic", "mujoco")) == []
 
 
 @pytest.mark.slow
@@ -244,7 +247,7 @@ def test_sweep_and_figure8_exit_1_on_a_disagreement(capsys, tmp_path):
 
 def test_junit_is_valid_with_awkward_names(model):
     """Case names with XML's special characters and control characters still give valid XML."""
-    cases = [chk.Case('a <b> & "c"\x01', "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
+    cases = [chk_report.Case('a <b> & "c"\x01', "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
     rep = chk.run_check(model, ("analytic", "pinocchio"), cases=cases, with_kc=False)
     root = ET.fromstring(rep.junit_xml())
     names = {tc.get("classname") for tc in root.iter("testcase")}
@@ -256,10 +259,10 @@ def test_hardpoints_right_reaches_every_solver(edit_model):
     """An upper-arm ball joint moved 3 mm forward and 2 mm up on the right side only: under equal
     loads the two wheels settle at different heights, and the three solvers still agree."""
     m = edit_model(lambda d: d.update(hardpoints_right={"M3": [8.6 + 3.0, -570.95, 243.08 + 2.0]}))
-    cases = [chk.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0)),
-             chk.Case("skidding", "model", (0.0, -3840.0, 4800.0), (0.0, -600.0, 750.0))]
+    cases = [chk_report.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0)),
+             chk_report.Case("skidding", "model", (0.0, -3840.0, 4800.0), (0.0, -600.0, 750.0))]
     rep = chk.run_check(m, ALL, cases=cases, with_kc=False)
-    assert [f for f in rep.failures if f.quantity != chk.NO_STABILITY] == []
+    assert [f for f in rep.failures if f.quantity != chk_report.NO_STABILITY] == []
     r = rep.cases[0].results["analytic"]
     assert abs(r.z_gs_mm - r.z_gd_mm) > 0.1            # the asymmetry is felt ...
     for name in ALL:                                    # ... by every solver alike
@@ -301,7 +304,7 @@ def test_kc_verdicts_are_part_of_the_check(model, monkeypatch):
     the K&C bounds is a failure naming the figure (the verdicts themselves: tests/test_kc.py)."""
     from comparison import kc
 
-    cases = [chk.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
+    cases = [chk_report.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
     rep = chk.run_check(model, ("analytic",), cases=cases)
     assert rep.kc["skipped"] == {} and rep.kc["verdicts"] == [] and len(rep.kc["z_g_mm"]) == chk.KC_HEAVE_POINTS
     assert rep.passed
@@ -310,9 +313,9 @@ def test_kc_verdicts_are_part_of_the_check(model, monkeypatch):
                                                     "value": 1e-3, "bound": 1e-6, "ok": False}])
     rep = chk.run_check(model, ("analytic", "mujoco"), cases=cases)
     got = {(f.quantity, tuple(f.solvers)) for f in rep.kc_failures}
-    assert got == {(chk.KC_MISSING, ("mujoco",)), (chk.KC_RATES, ("analytic", "mujoco"))}
-    f = next(f for f in rep.kc_failures if f.quantity == chk.KC_RATES)
-    assert f.case == chk.KC_CASE and f.item == "wheel_rate" and "'wheel_rate' differs by 1.000e-03 (relative) > 1e-06" in f.message
+    assert got == {(chk_report.KC_MISSING, ("mujoco",)), (chk_report.KC_RATES, ("analytic", "mujoco"))}
+    f = next(f for f in rep.kc_failures if f.quantity == chk_report.KC_RATES)
+    assert f.case == chk_report.KC_CASE and f.item == "wheel_rate" and "'wheel_rate' differs by 1.000e-03 (relative) > 1e-06" in f.message
     root = ET.fromstring(rep.junit_xml())
     kc_cases = [tc for tc in root.iter("testcase") if tc.get("classname").endswith(".K&C")]
     assert {tc.get("name") for tc in kc_cases} == {"analytic", "mujoco", "analytic-mujoco"}
@@ -321,7 +324,7 @@ def test_kc_verdicts_are_part_of_the_check(model, monkeypatch):
 def test_a_load_with_another_stable_equilibrium_in_the_travel_is_ambiguous():
     """unstable_branch_239 (regression pack): under the skidding load the loading path ends at
     (65.69, 60.02) mm, and a second stable equilibrium lies at (128.92, 60.11) mm; check says so."""
-    from comparison.check import Case
+    from comparison.check_report import Case
 
     m = load_model(ROOT / "tests" / "data" / "regressions" / "unstable_branch_239")
     case = Case("skidding", "model", (0.0, -3840.0, 4800.0), (0.0, -600.0, 750.0))
@@ -355,13 +358,13 @@ def test_a_fault_common_to_every_solver_fails_the_references(model):
     assert cases and cases[0].expect_z_mm == (147.0, 56.2) and cases[0].expect_tol_mm == tol.TABLE2_MM
     rep = chk.run_check(faulty, ALL, cases=cases, with_kc=False)
     assert [(f.verdict, f.quantity, f.solvers) for f in rep.failures] == \
-        [(chk.REFERENCE, chk.REFERENCE_Z, [s]) for s in ALL]
+        [(chk_report.REFERENCE, chk_report.REFERENCE_Z, [s]) for s in ALL]
     assert all(f.value > 1.0 for f in rep.failures)
     d = rep.to_dict()
-    assert d["verdicts"][chk.REFERENCE] == {"checked": 3, "failed": 3}
-    assert d["verdicts"][chk.CROSS_CHECK] == {"checked": 3, "failed": 0}
+    assert d["verdicts"][chk_report.REFERENCE] == {"checked": 3, "failed": 3}
+    assert d["verdicts"][chk_report.CROSS_CHECK] == {"checked": 3, "failed": 0}
     assert d["references"] == ["model.toml [[reference_equilibria]]"]
-    assert {f["verdict"] for f in d["failures"]} == {chk.REFERENCE}
+    assert {f["verdict"] for f in d["failures"]} == {chk_report.REFERENCE}
     suite = ET.fromstring(rep.junit_xml()).find("testsuite")
     props = {p.get("name"): p.get("value") for p in suite.iter("property")}
     assert props["verdicts.reference"] == "3 checked, 3 failed" and props["verdicts.cross-check"] == "3 checked, 0 failed"
@@ -371,31 +374,31 @@ def test_a_fault_common_to_every_solver_fails_the_references(model):
 
 
 def test_mirrored_loads_must_give_mirrored_answers(analytic):
-    left, right = chk.Case("roll left", "roll", (0.0, 0.0, 3000.0), (0.0, 0.0, 2000.0)), \
-        chk.Case("roll right", "roll", (0.0, 0.0, 2000.0), (0.0, 0.0, 3000.0))
-    sym = chk.Case("heave", "vertical", (0.0, 0.0, 2500.0), (0.0, 0.0, 2500.0))
-    outs = [chk.CaseOutcome(c, results={"analytic": analytic.solve(c.left_n, c.right_n)}) for c in (left, right, sym)]
-    pairs = chk.mirrored_pairs(outs)
+    left, right = chk_report.Case("roll left", "roll", (0.0, 0.0, 3000.0), (0.0, 0.0, 2000.0)), \
+        chk_report.Case("roll right", "roll", (0.0, 0.0, 2000.0), (0.0, 0.0, 3000.0))
+    sym = chk_report.Case("heave", "vertical", (0.0, 0.0, 2500.0), (0.0, 0.0, 2500.0))
+    outs = [chk_report.CaseOutcome(c, results={"analytic": analytic.solve(c.left_n, c.right_n)}) for c in (left, right, sym)]
+    pairs = chk_invariants.mirrored_pairs(outs)
     assert [(a.case.name, b.case.name) for a, b in pairs] == [("roll left", "roll right"), ("heave", "heave")]
     ra, rb, rs = (o.results["analytic"] for o in outs)
-    assert chk.mirror_failures("roll left", "roll right", "analytic", ra, rb) == []
-    assert chk.mirror_failures("heave", "heave", "analytic", rs, rs) == []
+    assert chk_invariants.mirror_failures("roll left", "roll right", "analytic", ra, rb) == []
+    assert chk_invariants.mirror_failures("heave", "heave", "analytic", rs, rs) == []
     # a fault between the tight and a loose tolerance: 1e-9 mm off the mirror, or a bar torque in heave
     moved = copy.deepcopy(rb)
     moved.z_gd_mm += 1e-9
-    assert [f.item for f in chk.mirror_failures("roll left", "roll right", "analytic", ra, moved)] == ["z_g_mm"]
+    assert [f.item for f in chk_invariants.mirror_failures("roll left", "roll right", "analytic", ra, moved)] == ["z_g_mm"]
     twisted = copy.deepcopy(rs)
     twisted.elements["anti_roll_bar"] = dataclasses.replace(rs.elements["anti_roll_bar"], force=1e-6)
-    f, = chk.mirror_failures("heave", "heave", "analytic", rs, twisted)
-    assert f.verdict == chk.INVARIANT and f.item == "anti_roll_bar" and "the symmetric load" in f.message
+    f, = chk_invariants.mirror_failures("heave", "heave", "analytic", rs, twisted)
+    assert f.verdict == chk_report.INVARIANT and f.item == "anti_roll_bar" and "the symmetric load" in f.message
 
 
 def test_a_stability_flag_that_differs_between_solvers_fails_the_pair(analytic):
     r = analytic.solve((0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))
     other = copy.deepcopy(r)
     other.stable = False
-    got = [f for f in chk.pair_failures("c", "a", r, "b", other) if f.quantity == chk.STABILITY_AGREEMENT]
-    assert len(got) == 1 and got[0].verdict == chk.CROSS_CHECK
+    got = [f for f in chk_verdicts.pair_failures("c", "a", r, "b", other) if f.quantity == chk_report.STABILITY_AGREEMENT]
+    assert len(got) == 1 and got[0].verdict == chk_report.CROSS_CHECK
 
 
 def test_a_regression_pack_folder_is_checked_against_its_answers():
@@ -416,7 +419,7 @@ def test_check_on_a_regression_pack_folder_meets_its_answers():
     cases = [c for c in chk.check_cases(m) if c.group == "reference"]
     rep = chk.run_check(m, ALL, cases=cases, with_kc=False)
     assert rep.passed, [f.line() for f in rep.failures]
-    assert rep.verdicts()[chk.REFERENCE] == {"checked": 3 * len(cases), "failed": 0}
+    assert rep.verdicts()[chk_report.REFERENCE] == {"checked": 3 * len(cases), "failed": 0}
 
 
 def test_a_malformed_pack_answer_is_a_model_error(tmp_path, capsys):
@@ -435,12 +438,12 @@ def test_a_malformed_pack_answer_is_a_model_error(tmp_path, capsys):
 def test_a_bushing_angle_of_the_wrong_sign_fails_the_reported_signs(analytic, model):
     r = analytic.solve((0.0, 0.0, 3500.0), (0.0, 0.0, 1500.0))     # left above design, right below
     assert r.z_gs_mm > model.design_z_g_mm > r.z_gd_mm
-    assert chk.sign_failures("roll", "analytic", r, model.design_z_g_mm) == []
+    assert chk_invariants.sign_failures("roll", "analytic", r, model.design_z_g_mm) == []
     wrong = copy.deepcopy(r)
     k = "bushing_lower_arm_right"
     wrong.elements[k] = dataclasses.replace(r.elements[k], deformation=-r.elements[k].deformation)
-    f, = chk.sign_failures("roll", "analytic", wrong, model.design_z_g_mm)
-    assert f.item == k and f.verdict == chk.INVARIANT and f.quantity == chk.REPORTED_SIGN
+    f, = chk_invariants.sign_failures("roll", "analytic", wrong, model.design_z_g_mm)
+    assert f.item == k and f.verdict == chk_report.INVARIANT and f.quantity == chk_report.REPORTED_SIGN
 
 
 @pytest.mark.slow
@@ -461,9 +464,9 @@ def test_the_shared_up_sign_flipped_fails_the_reported_signs(model, monkeypatch)
     for module in (ak, pt, mm):
         monkeypatch.setattr(module, "up_sign", flipped)
     monkeypatch.setattr(ae, "_SETUP_CACHE", OrderedDict())      # no kinematics set up before the fault
-    cases = [chk.Case("roll", "roll", (0.0, 0.0, 3500.0), (0.0, 0.0, 1500.0))]
+    cases = [chk_report.Case("roll", "roll", (0.0, 0.0, 3500.0), (0.0, 0.0, 1500.0))]
     rep = chk.run_check(model, ALL, cases=cases, with_kc=False)
     assert {(f.verdict, f.quantity, tuple(f.solvers)) for f in rep.failures} == \
-        {(chk.INVARIANT, chk.REPORTED_SIGN, (s,)) for s in ALL}, [f.line() for f in rep.failures]
+        {(chk_report.INVARIANT, chk_report.REPORTED_SIGN, (s,)) for s in ALL}, [f.line() for f in rep.failures]
     monkeypatch.undo()
     assert chk.run_check(model, ("analytic",), cases=cases, with_kc=False).passed

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import pytest
 
-from comparison import check as chk
+from comparison import check_report as chk_report
+from comparison import check_verdicts as chk_verdicts
 from comparison.core import tolerances as tol
 from comparison.model import load_model
 from comparison.solvers import make_solver
@@ -107,23 +108,23 @@ def plant(monkeypatch, solver: str, fault: str, model) -> str:
     return spring if fault == "law" else next(e.name for e in model.elements if e.type == "anti_roll_bar")
 
 
-def roll_case(model) -> chk.Case:
+def roll_case(model) -> chk_report.Case:
     hi = model.load_range_n[1]
-    return chk.Case("roll", "roll", (0.0, 0.3 * hi, 0.7 * hi), (0.0, 0.16 * hi, 0.34 * hi))
+    return chk_report.Case("roll", "roll", (0.0, 0.3 * hi, 0.7 * hi), (0.0, 0.16 * hi, 0.34 * hi))
 
 
-def _judged(model, built, case) -> chk.CaseOutcome:
-    out = chk.CaseOutcome(case, results={n: s.solve(case.left_n, case.right_n) for n, s in built.items()})
-    chk._judge(out, built, tol.Z_AGREEMENT_MM)
+def _judged(model, built, case) -> chk_report.CaseOutcome:
+    out = chk_report.CaseOutcome(case, results={n: s.solve(case.left_n, case.right_n) for n, s in built.items()})
+    chk_verdicts.judge_case(out, built, tol.Z_AGREEMENT_MM)
     return out
 
 
-def assert_flagged_and_named(out: chk.CaseOutcome, faulty: str, item: str) -> None:
-    dz = [f for f in out.failures if f.quantity == chk.Z_G]
+def assert_flagged_and_named(out: chk_report.CaseOutcome, faulty: str, item: str) -> None:
+    dz = [f for f in out.failures if f.quantity == chk_report.Z_G]
     pairs = [tuple(sorted(p)) for p in (("analytic", "pinocchio"), ("analytic", "mujoco"), ("pinocchio", "mujoco"))]
     assert sorted(tuple(sorted(f.solvers)) for f in dz) == sorted(p for p in pairs if faulty in p), \
         [f.line() for f in out.failures]
-    assert all(f.verdict == chk.CROSS_CHECK and f.value > 1e3 * tol.Z_AGREEMENT_MM for f in dz)
+    assert all(f.verdict == chk_report.CROSS_CHECK and f.value > 1e3 * tol.Z_AGREEMENT_MM for f in dz)
     # named from the outputs: the item whose virtual work differs most at the common position
     assert all(f"the virtual work of '{item} (" in f.message for f in dz), [f.message for f in dz]
 

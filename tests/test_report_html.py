@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 from comparison import check as chk
+from comparison import check_report as chk_report
 from comparison.cli import main
 from comparison.model import load_model, write_model_toml
 from comparison.report_html import check_page, write_page
@@ -108,7 +109,7 @@ def _few_cases(monkeypatch) -> None:
 
     def cases(model, vertical_points=chk.VERTICAL_POINTS):
         return [c for c in real(model, vertical_points=3) if c.group == "vertical"] + [
-            chk.Case(AWKWARD, "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
+            chk_report.Case(AWKWARD, "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
 
     monkeypatch.setattr(chk, "check_cases", cases)
 

@@ -16,7 +16,7 @@ from comparison.core.tolerances import Z_AGREEMENT_MM
 from ._common import add_model, add_solvers, model_force_range, parse_solvers, positive_float, positive_int
 
 # The extras figure8 reads of a result: the joint reactions (the verdict compares them,
-# comparison.check.pair_failures) and the wheel rate.  Nothing else is computed or sent back.
+# comparison.check_verdicts.pair_failures) and the wheel rate.  Nothing else is computed or sent back.
 FIGURE8_EXTRA = ("reactions",)
 
 
@@ -125,7 +125,7 @@ def _preload_matplotlib() -> None:
 
 
 def run(args) -> int:
-    from comparison.check import sweep_failures
+    from comparison.check_verdicts import sweep_failures
     from comparison.core import tolerances
     from comparison.core.loader import load_model
     from comparison.crosscheck import run_sweep, solved_points, symmetric_loads, wheel_rates

@@ -37,7 +37,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from comparison.check import sweep_failures
+    from comparison.check_verdicts import sweep_failures
     from comparison.core import tolerances
     from comparison.core.loader import load_model
     from comparison.crosscheck import pair_differences, run_sweep, solved_points, sweep_loads

@@ -1,7 +1,8 @@
 """Importers: other tools' suspension files -> a model folder like those in ``assets/``.
 
 * :mod:`comparison.importers.chrono`: Chrono::Vehicle suspension JSON templates;
-* :mod:`comparison.importers.adams`: Adams/Car subsystem files (``.sub``, TeimOrbit text).
+* :mod:`comparison.importers.adams`: Adams/Car subsystem files (``.sub``, TeimOrbit text:
+  :mod:`.teimorbit`), with their spring and stop property files (:mod:`.adams_properties`).
 
 An importer builds a :class:`Draft`: the ``model.toml`` content (units mm, N, N*mm, rad; ISO 8855
 axes; left side) plus the record of every conversion, every value the source did not give

@@ -362,7 +362,7 @@ CHRONO = REFERENCE.parents[1] / "tests" / "data" / "chrono"
 def _chrono_doc(name: str = "DoubleWishbone.json") -> dict:
     import json
 
-    from comparison.importers.chrono import strip_comments
+    from comparison.importers.chrono_json import strip_comments
 
     return json.loads(strip_comments((CHRONO / name).read_text()))
 
@@ -479,7 +479,7 @@ def test_vehicle_placement_off_the_centre_plane_or_in_mm(capsys, tmp_path, locat
     import json
     import re
 
-    from comparison.importers.chrono import strip_comments
+    from comparison.importers.chrono_json import strip_comments
 
     vehicle = json.loads(strip_comments((CHRONO / "Vehicle_DoubleWishbones.json").read_text()))
     vehicle["Axles"][1]["Suspension Location"] = location

@@ -17,8 +17,8 @@ import pytest
 from comparison.core.errors import ModelError
 from comparison.importers import write_import
 from comparison.importers.adams import axes_matrix, import_adams, read_subsystem
+from comparison.importers.chrono_geometry import ChronoGeometry
 from comparison.importers.teimorbit import parse_teimorbit
-from comparison.importers.chrono import ChronoGeometry
 from comparison.model import load_model
 from comparison.solvers import make_solver
 

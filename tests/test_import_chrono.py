@@ -16,7 +16,9 @@ import pytest
 
 from comparison.core.errors import ModelError
 from comparison.importers import ranges, toml_dumps, write_import
-from comparison.importers.chrono import ChronoGeometry, import_chrono, strip_comments
+from comparison.importers.chrono import import_chrono
+from comparison.importers.chrono_geometry import ChronoGeometry
+from comparison.importers.chrono_json import strip_comments
 from comparison.model import load_model
 from comparison.solvers import make_solver
 from tests.helpers import assert_results_agree

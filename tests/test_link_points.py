@@ -20,7 +20,8 @@ from analytic.kinematics import SideKinematics
 from comparison.check import check_cases, run_check
 from comparison.core import tolerances as tol
 from comparison.core.errors import ModelError
-from comparison.importers.chrono import ChronoGeometry, import_chrono
+from comparison.importers.chrono import import_chrono
+from comparison.importers.chrono_geometry import ChronoGeometry
 from comparison.model import load_model, model_from_dict
 from comparison.solvers import make_solver
 from mbs.mujoco_model import MJCF_FILENAME, build_mjcf

@@ -1,6 +1,7 @@
 """Importers: other tools' suspension files -> a model folder like those in ``assets/``.
 
-* :mod:`comparison.importers.chrono`: Chrono::Vehicle suspension JSON templates;
+* :mod:`comparison.importers.chrono`: Chrono::Vehicle suspension JSON templates (read by
+  :mod:`.chrono_json`, their hardpoints converted by :mod:`.chrono_geometry`);
 * :mod:`comparison.importers.adams`: Adams/Car subsystem files (``.sub``, TeimOrbit text:
   :mod:`.teimorbit`), with their spring and stop property files (:mod:`.adams_properties`).
 

@@ -26,11 +26,14 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   ChForceFunctors.cpp``), plus, when both ``"Minimum Length"`` and ``"Maximum Length"`` are
   given, a fixed 11-point stop table (``SpringForce::enable_stops``).  Both tables import as
   the model's tabulated law, without fitting.
+
+The files are read by :mod:`.chrono_json`, the hardpoints converted by :mod:`.chrono_geometry`
+(:class:`~comparison.importers.chrono_geometry.ChronoGeometry`); this module makes the chains and
+elements and the :class:`Draft`.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -39,192 +42,9 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
-from . import plausibility
-from .draft import Draft, contact_point, require_file, shift_to_ground, source_file, spindle_axis_from_angles
-
-DEFAULT_WHEEL_RADIUS_MM = 300.0
-M_TO_MM = 1000.0
-
-# Templates the present chain types cannot express: what each one would need.
-NOT_EXPRESSIBLE = {
-    "SingleWishbone": "a carrier joined to its arm by a revolute joint",
-    "SolidAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
-    "SolidThreeLinkAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
-    "SolidBellcrankThreeLinkAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
-    "LeafspringAxle": "a rigid axle on leaf springs (the model has one carrier per side)",
-    "SAELeafspringAxle": "a rigid axle on leaf springs (the model has one carrier per side)",
-    "ToeBarLeafspringAxle": "a rigid axle on leaf springs (the model has one carrier per side)",
-    "SAEToeBarLeafspringAxle": "a rigid axle on leaf springs (the model has one carrier per side)",
-    "RigidSuspension": "no suspension motion at all (one degree of freedom per wheel is required)",
-    "RigidPinnedAxle": "a rigid axle pinned to the chassis (the model has one carrier per side)",
-    "PushPipeAxle": "a rigid axle joining both wheels (the model has one carrier per side)",
-    "HendricksonPRIMAXX": "a walking-beam axle (the model has one carrier per side)",
-    "GenericWheeledSuspension": "user-defined bodies and joints, not a fixed template",
-}
-
-
-# -- reading ---------------------------------------------------------------------------------
-def strip_comments(text: str) -> str:
-    """``text`` with ``//`` line comments and ``/* */`` block comments removed, outside strings
-    only (a ``//`` inside a JSON string is kept).  Newlines are kept so that json's error
-    positions still point at the right line."""
-    out: list[str] = []
-    i, n = 0, len(text)
-    in_string = False
-    while i < n:
-        c = text[i]
-        if in_string:
-            out.append(c)
-            if c == "\\" and i + 1 < n:
-                out.append(text[i + 1])
-                i += 2
-                continue
-            if c == '"':
-                in_string = False
-            i += 1
-        elif c == '"':
-            in_string = True
-            out.append(c)
-            i += 1
-        elif text.startswith("//", i):
-            j = text.find("\n", i)
-            i = n if j < 0 else j
-        elif text.startswith("/*", i):
-            j = text.find("*/", i + 2)
-            if j < 0:
-                raise ValueError("unterminated /* comment")
-            out.append("\n" * text.count("\n", i, j))
-            i = j + 2
-        else:
-            out.append(c)
-            i += 1
-    return "".join(out)
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    keys = [k for k, _ in pairs]
-    dup = sorted({k for k in keys if keys.count(k) > 1})
-    if dup:
-        raise ValueError(f"duplicate key(s) {dup}")
-    return dict(pairs)
-
-
-def _bad_constant(name: str):
-    raise ValueError(f"'{name}' is not a JSON number")
-
-
-def read_json(path: str | Path, role: str) -> dict[str, Any]:
-    """A Chrono JSON file (comments allowed) as a dict; ModelError naming the file otherwise."""
-    p = require_file(path, role, "a Chrono JSON file")
-    try:
-        data = json.loads(strip_comments(p.read_text()), object_pairs_hook=_no_duplicates,
-                          parse_constant=_bad_constant)
-    except ValueError as exc:
-        raise ModelError(f"{role} file '{p}' is not valid Chrono JSON: {exc}") from exc
-    if not isinstance(data, dict):
-        raise ModelError(f"{role} file '{p}' must hold a JSON object")
-    return data
-
-
-def _get(d: dict, key: str, where: str) -> Any:
-    if not isinstance(d, dict) or key not in d:
-        raise ModelError(f"{where} has no \"{key}\"")
-    return d[key]
-
-
-def _vec_m(d: dict, key: str, where: str) -> np.ndarray:
-    v = _get(d, key, where)
-    if not (isinstance(v, list) and len(v) == 3 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                        and math.isfinite(x) for x in v)):
-        raise ModelError(f"{where} \"{key}\" must be 3 finite numbers (m), got {v!r}")
-    return np.array(v, dtype=float)
-
-
-def _number(d: dict, key: str, where: str) -> float:
-    v = _get(d, key, where)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ModelError(f"{where} \"{key}\" must be a finite number, got {v!r}")
-    return float(v)
-
-
-# -- geometry --------------------------------------------------------------------------------
-# (model point, JSON block, JSON key, body) per template; body: chassis | carrier | arm:<chain>
-_POINTS = {
-    "DoubleWishbone": [
-        ("UCA_F", "Upper Control Arm", "Location Chassis Front", "chassis"),
-        ("UCA_B", "Upper Control Arm", "Location Chassis Back", "chassis"),
-        ("UCA_U", "Upper Control Arm", "Location Upright", "carrier"),
-        ("LCA_F", "Lower Control Arm", "Location Chassis Front", "chassis"),
-        ("LCA_B", "Lower Control Arm", "Location Chassis Back", "chassis"),
-        ("LCA_U", "Lower Control Arm", "Location Upright", "carrier"),
-        ("TIEROD_C", "Tierod", "Location Chassis", "chassis"),
-        ("TIEROD_U", "Tierod", "Location Upright", "carrier"),
-        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
-        ("SPRING_A", "Spring", "Location Arm", "arm:lower_arm"),
-        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
-        ("SHOCK_A", "Shock", "Location Arm", "arm:lower_arm"),
-    ],
-    "DoubleWishboneReduced": [
-        ("UCA_F", "Upper Control Arm", "Location Chassis Front", "chassis"),
-        ("UCA_B", "Upper Control Arm", "Location Chassis Back", "chassis"),
-        ("UCA_U", "Upper Control Arm", "Location Upright", "carrier"),
-        ("LCA_F", "Lower Control Arm", "Location Chassis Front", "chassis"),
-        ("LCA_B", "Lower Control Arm", "Location Chassis Back", "chassis"),
-        ("LCA_U", "Lower Control Arm", "Location Upright", "carrier"),
-        ("TIEROD_C", "Tierod", "Location Chassis", "chassis"),
-        ("TIEROD_U", "Tierod", "Location Upright", "carrier"),
-        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
-        ("SHOCK_U", "Shock", "Location Upright", "carrier"),
-    ],
-    "MacPhersonStrut": [
-        ("LCA_F", "Control Arm", "Location Chassis Front", "chassis"),
-        ("LCA_B", "Control Arm", "Location Chassis Back", "chassis"),
-        ("LCA_U", "Control Arm", "Location Upright", "carrier"),
-        ("TIEROD_C", "Tierod", "Location Chassis", "chassis"),
-        ("TIEROD_U", "Tierod", "Location Upright", "carrier"),
-        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
-        ("SPRING_U", "Spring", "Location Upright", "carrier"),
-        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
-        ("SHOCK_U", "Shock", "Location Upright", "carrier"),
-    ],
-    "MultiLink": [
-        ("UA_F", "Upper Arm", "Location Chassis Front", "chassis"),
-        ("UA_B", "Upper Arm", "Location Chassis Back", "chassis"),
-        ("UA_U", "Upper Arm", "Location Upright", "carrier"),
-        ("LAT_C", "Lateral", "Location Chassis", "chassis"),
-        ("LAT_U", "Lateral", "Location Upright", "carrier"),
-        ("TL_C", "Trailing Link", "Location Chassis", "chassis"),
-        ("TL_U", "Trailing Link", "Location Upright", "carrier"),
-        ("TIEROD_C", "Tierod", "Location Chassis", "chassis"),
-        ("TIEROD_U", "Tierod", "Location Upright", "carrier"),
-        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
-        ("SPRING_L", "Spring", "Location Link", "link:trailing_link"),
-        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
-        ("SHOCK_L", "Shock", "Location Link", "link:trailing_link"),
-    ],
-    # the trailing arm carries the spindle: its points are carrier points
-    "SemiTrailingArm": [
-        ("TA_O", "Trailing Arm", "Location Chassis Outer", "chassis"),
-        ("TA_I", "Trailing Arm", "Location Chassis Inner", "chassis"),
-        ("TA_S", "Trailing Arm", "Location Spindle", "carrier"),
-        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
-        ("SPRING_A", "Spring", "Location Arm", "carrier"),
-        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
-        ("SHOCK_A", "Shock", "Location Arm", "carrier"),
-    ],
-    "ThreeLinkIRS": [
-        ("TA_C", "Trailing Arm", "Location Chassis", "chassis"),
-        ("TA_S", "Trailing Arm", "Location Spindle", "carrier"),
-        ("UL_C", "Upper Link", "Location Chassis", "chassis"),
-        ("UL_A", "Upper Link", "Location Arm", "carrier"),
-        ("LL_C", "Lower Link", "Location Chassis", "chassis"),
-        ("LL_A", "Lower Link", "Location Arm", "carrier"),
-        ("SPRING_C", "Spring", "Location Chassis", "chassis"),
-        ("SPRING_A", "Spring", "Location Arm", "carrier"),
-        ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
-        ("SHOCK_A", "Shock", "Location Arm", "carrier"),
-    ],
-}
+from .chrono_geometry import M_TO_MM, ChronoGeometry
+from .chrono_json import finite_number, required_key, vector_m
+from .draft import Draft
 
 # chains per template: (name, type, chassis points, carrier point, JSON block)
 _CHAINS = {
@@ -267,169 +87,6 @@ _TSDA = {
 _IRS_BUSHINGS = [("Trailing Arm", "Bushing Data Chassis"), ("Upper Link", "Bushing Data Arm"),
                  ("Upper Link", "Bushing Data Chassis"), ("Lower Link", "Bushing Data Arm"),
                  ("Lower Link", "Bushing Data Chassis")]
-
-SUPPORTED = sorted(_POINTS)
-
-
-class ChronoGeometry:
-    """The hardpoints of one Chrono suspension file, converted: mm, vehicle frame when a vehicle
-    file places the suspension, Z shifted so that the design contact point K is at Z = 0."""
-
-    def __init__(self, suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
-                 axle: int | None = None, wheel_radius_mm: float | None = None, steering_locked: bool = False,
-                 no_bar: bool = False):
-        self.path = Path(suspension)
-        self.doc = read_json(self.path, "suspension")
-        self.sources = [source_file("suspension", self.path)]
-        self.conversions: list[str] = []
-        self.defaults: list[tuple[str, str, str]] = []
-        self.approximations: list[str] = []
-        self.notes: list[str] = []
-        if self.doc.get("Type") != "Suspension":
-            raise ModelError(f"suspension file '{self.path}': \"Type\" is {self.doc.get('Type')!r}, "
-                             "expected \"Suspension\"")
-        self.template = str(_get(self.doc, "Template", f"suspension file '{self.path}'"))
-        if self.template in NOT_EXPRESSIBLE:
-            raise ModelError(f"Chrono template '{self.template}' ({self.path.name}) cannot be imported: it needs "
-                             f"{NOT_EXPRESSIBLE[self.template]}")
-        if self.template not in _POINTS:
-            raise ModelError(f"Chrono template '{self.template}' ({self.path.name}) is not known to the importer; "
-                             f"known templates: {SUPPORTED}")
-        self.what = f"Chrono template '{self.template}' ({self.path.name})"
-        self.steered = False
-        offset = self._vehicle(vehicle, axle, steering_locked, no_bar)
-        self.radius_mm = self._radius(tire, wheel_radius_mm)
-
-        points: dict[str, np.ndarray] = {}
-        self.point_sources: dict[str, str] = {}
-        self.bodies: dict[str, str] = {}
-        for name, block, key, body in _POINTS[self.template]:
-            b = self.doc.get(block)
-            if block == "Shock" and isinstance(b, dict) and key not in b:
-                continue                    # checked with the shock's own data below
-            points[name] = _vec_m(_get(self.doc, block, self.what), key, f"{self.what} \"{block}\"")
-            self.point_sources[name] = f'"{block}"."{key}"'
-            self.bodies[name] = body
-        spindle = _get(self.doc, "Spindle", self.what)
-        points["G"] = _vec_m(spindle, "COM", f"{self.what} \"Spindle\"")
-        self.point_sources["G"] = '"Spindle"."COM" (the wheel centre)'
-        self.bodies["G"] = "carrier"
-        camber = _number(self.doc, "Camber Angle (deg)", self.what) if "Camber Angle (deg)" in self.doc else 0.0
-        toe = _number(self.doc, "Toe Angle (deg)", self.what) if "Toe Angle (deg)" in self.doc else 0.0
-        if "Camber Angle (deg)" not in self.doc or "Toe Angle (deg)" not in self.doc:
-            self.notes.append("design camber/toe not in the file: 0, as Chrono takes them")
-        self.spindle_axis = spindle_axis_from_angles(math.radians(camber), math.radians(toe))
-        self.conversions.append(f"spindle axis (left, outboard) from \"Camber Angle (deg)\" = {camber:g} and "
-                                f"\"Toe Angle (deg)\" = {toe:g}, as Chrono orients the spindle: "
-                                f"{np.round(self.spindle_axis, 12).tolist()}")
-
-        for p in points.values():
-            p += offset
-        for p in points:
-            points[p] = points[p] * M_TO_MM
-        self.conversions.insert(0, "lengths m → mm (× 1000); axes already ISO 8855 (X forward, Y left, Z up), "
-                                   "left side as given, right side mirrored Y → −Y (as Chrono does)")
-        points["K"] = contact_point(points["G"], self.spindle_axis, self.radius_mm)
-        self.point_sources["K"] = f"the lowest point of the wheel circle of radius {self.radius_mm:g} mm about G"
-        self.bodies["K"] = "carrier"
-        self.shift_z_mm = shift_to_ground(points, "K")
-        self.conversions.append(f"origin: Z shifted by {self.shift_z_mm:+.6f} mm so that the design contact point K "
-                                "is at Z = 0 (the ground plane); X and Y unchanged")
-        # m -> mm and the shift leave binary noise of ~1e-13 mm (0.89495045 * 1000 = 894.9504499999999)
-        self.points = {p: np.round(v, 9) + 0.0 for p, v in points.items()}
-        self.conversions.append("coordinates rounded to 1e-9 mm (removes the binary noise of the m → mm product)")
-        radius_from = ("--wheel-radius-mm" if wheel_radius_mm is not None else f"tire file '{tire}'" if tire
-                       else "the default without --tire")
-        plausibility.check_import(self.points, what=self.what, describe=lambda p: f"{p} ({self.point_sources[p]})",
-                                  wheel_centre="G", contact_point="K", radius_mm=self.radius_mm,
-                                  radius_from=radius_from, unit="m", unit_mm=M_TO_MM)
-
-    def _vehicle(self, vehicle, axle, steering_locked, no_bar) -> np.ndarray:
-        if vehicle is None:
-            self.notes.append("no vehicle file: the points stay in the suspension's own frame (X as in the file) and "
-                              "the tie rod is taken as fixed to the chassis, as Chrono does on an axle without "
-                              "\"Steering Index\"")
-            return np.zeros(3)
-        vpath = Path(vehicle)
-        vdoc = read_json(vpath, "vehicle")
-        self.sources.append(source_file("vehicle", vpath))
-        axles = _get(vdoc, "Axles", f"vehicle file '{vpath}'")
-        if not isinstance(axles, list):
-            raise ModelError(f"vehicle file '{vpath}': \"Axles\" must be a list")
-        if axle is None:
-            hits = [i for i, a in enumerate(axles)
-                    if isinstance(a, dict) and Path(str(a.get("Suspension Input File", ""))).name == self.path.name]
-            if not hits:
-                raise ModelError(f"vehicle file '{vpath}' has no axle whose \"Suspension Input File\" is "
-                                 f"'{self.path.name}'; pass --axle INDEX")
-            if len(hits) > 1:
-                raise ModelError(f"vehicle file '{vpath}' uses '{self.path.name}' on axles {hits}; pass --axle INDEX")
-            axle = hits[0]
-        if not 0 <= axle < len(axles):
-            raise ModelError(f"vehicle file '{vpath}': axle {axle} does not exist ({len(axles)} axles)")
-        a = axles[axle]
-        where = f"vehicle file '{vpath}' axle {axle}"
-        used = Path(str(a.get("Suspension Input File", ""))).name if isinstance(a, dict) else ""
-        if used != self.path.name:
-            raise ModelError(f"{where} uses the suspension file '{used}', not '{self.path.name}'")
-        loc = _vec_m(a, "Suspension Location", where)
-        plausibility.check_location(loc, where)
-        if "Antirollbar Input File" in a:
-            bar = f"{where} has an anti-roll bar (\"Antirollbar Input File\" '{a['Antirollbar Input File']}')"
-            if not no_bar:
-                raise ModelError(f"{bar}: Chrono's RSD bar between two arms, whose lever and drop-link points are in "
-                                 "that file, which the importer does not read; pass --no-bar to import the "
-                                 "suspension without the bar on purpose (roll cases then differ from the vehicle)")
-            self.approximations.append(f"{bar}, left out on purpose (--no-bar): the model has no bar, so it "
-                                       "matches the vehicle in heave but is softer in roll")
-        if "Steering Index" in a:
-            self.steered = True
-            if not steering_locked:
-                raise ModelError(f"{where} is steered (\"Steering Index\" {a['Steering Index']}): the tie rod's inner "
-                                 "point moves with the steering linkage, which the model format does not have; pass "
-                                 "--steering-locked to hold the steering at its design position (tie rod fixed to "
-                                 "the chassis)")
-            self.approximations.append(f"{where} is steered; the steering is held at its design position: the tie "
-                                       "rod's inner point is fixed to the chassis (--steering-locked)")
-        self.conversions.append(f"suspension frame → vehicle frame: + \"Suspension Location\" {loc.tolist()} m "
-                                f"of {where}")
-        return loc
-
-    def _radius(self, tire, wheel_radius_mm) -> float:
-        if tire is not None and wheel_radius_mm is not None:
-            raise ModelError("give the wheel radius by --tire or by --wheel-radius-mm, not both")
-        if wheel_radius_mm is not None:
-            if not (math.isfinite(wheel_radius_mm) and wheel_radius_mm > 0):
-                raise ModelError(f"--wheel-radius-mm {wheel_radius_mm!r} must be a positive number")
-            self.conversions.append(f"wheel radius {wheel_radius_mm:g} mm from the command line (--wheel-radius-mm)")
-            return float(wheel_radius_mm)
-        if tire is None:
-            self.defaults.append(("wheel radius", f"{DEFAULT_WHEEL_RADIUS_MM:g} mm",
-                                  "no tire file given (--tire); a passenger-car tyre's loaded radius. It sets the "
-                                  "contact point K (the load's point of action) and the Z origin; not the kinematics"))
-            return DEFAULT_WHEEL_RADIUS_MM
-        tpath = Path(tire)
-        tdoc = read_json(tpath, "tire")
-        self.sources.append(source_file("tire", tpath))
-        # rigid, Fiala, Pacejka files keep it at the top level; TMeasy / TMsimple files in "Design"
-        for block, key in ((None, "Radius"), (None, "Unloaded Radius"), ("Design", "Unloaded Radius [m]")):
-            d = tdoc if block is None else tdoc.get(block)
-            if isinstance(d, dict) and key in d:
-                name = key if block is None else f"{block}\".\"{key}"
-                r = _number(d, key, f"tire file '{tpath}'" + ("" if block is None else f" \"{block}\""))
-                if r <= 0:
-                    raise ModelError(f"tire file '{tpath}' \"{name}\" {r} must be positive")
-                self.conversions.append(f"wheel radius {r * M_TO_MM:g} mm: \"{name}\" of tire file '{tpath.name}' "
-                                        f"(template {tdoc.get('Template', '?')})")
-                return r * M_TO_MM
-        raise ModelError(f"tire file '{tpath}' (template {tdoc.get('Template', '?')}) has no \"Radius\", "
-                         "\"Unloaded Radius\" or \"Design\".\"Unloaded Radius [m]\"; pass --wheel-radius-mm instead")
-
-
-def chrono_hardpoints(suspension: str | Path, **options: Any) -> dict[str, np.ndarray]:
-    """The converted hardpoints (mm, Z shifted so that K is at 0) of a Chrono suspension file,
-    whether or not the file can be imported as a model; options as :class:`ChronoGeometry`."""
-    return ChronoGeometry(suspension, **options).points
 
 
 # -- elements --------------------------------------------------------------------------------
@@ -511,7 +168,7 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
     for p in (pc, po):
         if p not in geo.points:
             raise ModelError(f"{where} has a spring law but its end points are missing")
-    free = _number(b, "Free Length", where)
+    free = finite_number(b, "Free Length", where)
     preload = float(b.get("Preload", 0.0))
     if curve:
         if "Spring Coefficient" in b:
@@ -527,7 +184,7 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
         spring = {"name": name, "type": "spring", "between": [pc, po], "law": "table",
                   "free_length_mm": free * M_TO_MM, "deflection_mm": d_mm, "force_n": f_n}
     else:
-        k = _number(b, "Spring Coefficient", where)
+        k = finite_number(b, "Spring Coefficient", where)
         if k <= 0:
             raise ModelError(f"{where} \"Spring Coefficient\" {k} must be positive (N/m)")
         free_mm = (free + preload / k) * M_TO_MM
@@ -548,7 +205,7 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
         draft.ignored.append(f"{where}: only one of \"Minimum Length\"/\"Maximum Length\"; Chrono enables its stops "
                              "only when both are given, so neither acts")
     elif "Minimum Length" in b:
-        lmin, lmax = _number(b, "Minimum Length", where), _number(b, "Maximum Length", where)
+        lmin, lmax = finite_number(b, "Minimum Length", where), finite_number(b, "Maximum Length", where)
         d_mm, f_n = _flat_ends([x * M_TO_MM for x, _ in CHRONO_STOP_TABLE], [f for _, f in CHRONO_STOP_TABLE],
                                low_end=False)
         for kind, length in (("bump_stop", lmin), ("rebound_stop", lmax)):
@@ -575,7 +232,7 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
                          "SR arm's or a revolute carrier's axis")
     bd = b["Bushing Data"]
     for key in ("Stiffness Linear", "Stiffness Rotational"):
-        _number(bd, key, where)
+        finite_number(bd, key, where)
     draft.approximations.append(f"{where}: Chrono replaces the revolute joint by a 6-component bushing "
                                 f"(\"Stiffness Linear\" {bd['Stiffness Linear']:g} N/m, \"Stiffness Rotational\" "
                                 f"{bd['Stiffness Rotational']:g} N·m/rad in the constrained directions); here those "
@@ -584,7 +241,7 @@ def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, 
         draft.notes.append(f"{where} has no \"DOF\" block: the free rotation has no stiffness in Chrono, so no "
                            "bushing element")
         return []
-    kr = _number(bd["DOF"], "Stiffness Rotational", f"{where} \"DOF\"")
+    kr = finite_number(bd["DOF"], "Stiffness Rotational", f"{where} \"DOF\"")
     draft.conversions.append(f"{where} \"DOF\" \"Stiffness Rotational\" {kr:g} N·m/rad → "
                              f"torsional_stiffness_nmm_per_rad = {kr * M_TO_MM:g} (about the arm's revolute axis)")
     if float(bd["DOF"].get("Stiffness Linear", 0.0)) != 0.0:
@@ -629,9 +286,9 @@ def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: 
     axis fixed to the link is "Universal Joint Axis Chassis" and the axis fixed to the chassis is
     "Universal Joint Axis Link" (checked in ChMultiLink.cpp and ChLinkUniversal.cpp)."""
     where = f"{geo.what} \"{block}\""
-    b = _get(geo.doc, block, geo.what)
-    on_chassis = _vec_m(b, "Universal Joint Axis Link", where)
-    on_link = _vec_m(b, "Universal Joint Axis Chassis", where)
+    b = required_key(geo.doc, block, geo.what)
+    on_chassis = vector_m(b, "Universal Joint Axis Link", where)
+    on_link = vector_m(b, "Universal Joint Axis Chassis", where)
     for v, key in ((on_chassis, "Universal Joint Axis Link"), (on_link, "Universal Joint Axis Chassis")):
         if np.linalg.norm(v) < 1e-12:
             raise ModelError(f"{where} \"{key}\" is zero, expected a direction")

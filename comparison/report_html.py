@@ -2,7 +2,7 @@
 
 The verdict first (large, green PASSED / red FAILED with its counts, inside the first screen),
 then every failure with its numbers, the plots, the model's provenance (its README's provenance,
-the model folder and the file hashes each solver read: :func:`comparison.crosscheck.inputs_used`)
+the model folder and the file hashes each solver read: :func:`comparison.provenance.inputs_used`)
 and the rest of the report.  Self-contained so that it opens from a downloaded artifact with no
 network: images are data: URIs, the CSS is inline, there is no script, and the page's own
 Content-Security-Policy forbids loading anything else.  Every string from the report or the
@@ -144,9 +144,9 @@ def check_sweep_png(report, model: SuspensionModel) -> tuple[bytes | None, str]:
 
 def model_provenance(model: SuspensionModel) -> dict[str, Any]:
     """What a reader needs to know where the numbers came from: the model's name, description and
-    source, its folder and file hashes (:func:`comparison.crosscheck.inputs_used`) and its README's
+    source, its folder and file hashes (:func:`comparison.provenance.inputs_used`) and its README's
     sha256."""
-    from .crosscheck import inputs_used
+    from .provenance import inputs_used
 
     out = {"description": model.description, "source": model.source} | inputs_used(model, None)
     readme = Path(model.folder) / "README.md" if model.folder else None

@@ -272,8 +272,9 @@ def test_a_moved_spring_mount_shows_as_a_motion_ratio_difference(model, tmp_path
     import copy
 
     from comparison.core.loader import write_model_toml
-    from comparison.crosscheck import discrepancy_report, inputs_used
+    from comparison.discrepancy import discrepancy_report
     from comparison.model import load_model, model_from_dict
+    from comparison.provenance import inputs_used
 
     raw = copy.deepcopy(model.raw)
     raw["hardpoints"]["Q0"][0] += 0.5

@@ -14,13 +14,13 @@ import pytest
 from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, KC_RATE_AGREEMENT_REL, TABLE2_MM, Z_AGREEMENT_MM
 from comparison.crosscheck import (
     ALL_SOLVERS,
-    discrepancy_report,
     element_force_differences,
     pair_differences,
     run_sweep,
     sweep_loads,
     symmetric_loads,
 )
+from comparison.discrepancy import discrepancy_report
 
 
 @pytest.fixture(scope="module")

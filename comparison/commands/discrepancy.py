@@ -69,7 +69,7 @@ def print_report(rep: dict) -> None:
 def run(args) -> int:
     from comparison.core.errors import UsageError
     from comparison.core.loader import load_model
-    from comparison.crosscheck import discrepancy_report
+    from comparison.discrepancy import discrepancy_report
 
     solvers = parse_solvers(args.solvers)
     if args.reference is not None and args.reference not in solvers:

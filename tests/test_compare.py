@@ -18,17 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.compare import (
-    ExternalCurve,
-    compare,
-    parameter_unit,
-    rank_parameters,
-    read_curve,
-    sensitivity_matrix,
-)
+from comparison.compare import compare
 from comparison.core import tolerances as tol
 from comparison.core.errors import UsageError
 from comparison.core.variants import nominal_value, variant
+from comparison.external_curve import ExternalCurve, read_curve
+from comparison.parameter_ranking import parameter_unit, rank_parameters, sensitivity_matrix
 from comparison.solvers import make_solver
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -82,10 +82,11 @@ def print_report(rep: dict, files: list) -> None:
 
 
 def run(args) -> int:
-    from comparison.compare import compare, compare_png, read_curve, write_rows
+    from comparison.compare import compare, compare_png, write_rows
     from comparison.core.errors import UsageError
     from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
     from comparison.core.loader import load_model
+    from comparison.external_curve import read_curve
 
     solvers = parse_solvers(args.solvers)
     if args.top < 1:

@@ -155,7 +155,7 @@ SETTLE_RESIDUAL_N = 1e-2
 SENSITIVITY_REL = 1e-6
 SENSITIVITY_ROUNDOFF_REL = 1e-12   # round-off of an output evaluated at a given position, relative
 
-# --- External results (comparison/compare.py, issue 15) ------------------------------------------
+# --- External results (comparison/compare.py, parameter_ranking.py, issue 15) -------------------
 
 # The issue's bound: a curve made by moving one hardpoint must be explained by that coordinate to
 # at least 95 % (explained share = 1 - ||dZ - alpha S||^2 / ||dZ||^2).
@@ -174,7 +174,7 @@ COMPARE_HARDPOINT_ALPHA_REL = 1e-2
 # about r relative.  Measured at r = +-2 %: -1.9 % and +2.0 %.  Twice r.
 COMPARE_STIFFNESS_ALPHA_PER_REL_CHANGE = 2.0
 
-# After one Gauss-Newton step on the re-solved variant (comparison.compare.refine_ranking) the
+# After one Gauss-Newton step on the re-solved variant (comparison.parameter_ranking.refine_ranking) the
 # bias of alpha is squared: (1e-2)^2 relative.  Measured (M1 z +2 mm): 1.99999 mm, 5e-6 relative.
 COMPARE_REFINED_ALPHA_REL = COMPARE_HARDPOINT_ALPHA_REL ** 2
 

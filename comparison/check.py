@@ -225,11 +225,11 @@ def kc_verdicts(model: SuspensionModel, built: dict) -> tuple[dict[str, Any], li
     over the travel (KC_HEAVE_POINTS heights) and the rates at mid, low and high load; each pair
     within KC_HEAVE_AGREEMENT (absolute, in each figure's unit) and KC_RATE_AGREEMENT_REL. A
     solver without the protocol's kinematics fails "kc not available"."""
-    from . import kc
+    from . import kc_report
 
     failures, skipped = [], {}
     for name, solver in built.items():
-        why = kc.missing_protocol(solver)
+        why = kc_report.missing_protocol(solver)
         if why:
             skipped[name] = why
             failures.append(Failure(KC_CASE, [name], KC_MISSING, None, None, f"{name}: no K&C figures: {why}"))
@@ -242,11 +242,11 @@ def kc_verdicts(model: SuspensionModel, built: dict) -> tuple[dict[str, Any], li
     flo, fhi = model.load_range_n
     fz = [flo + 0.25 * (fhi - flo), 0.5 * (flo + fhi), flo + 0.75 * (fhi - flo)]
     try:
-        rep = kc.report(model, z, fz, able)
+        rep = kc_report.report(model, z, fz, able)
     except SuspensionError as exc:
         failures.append(Failure(KC_CASE, able, KC_ERROR, None, None, f"K&C figures failed: {type(exc).__name__}: {exc}"))
         return summary, failures
-    summary["verdicts"] = kc.verdicts(rep)
+    summary["verdicts"] = kc_report.verdicts(rep)
     summary["z_g_mm"], summary["fz_n"] = z.tolist(), fz
     for v in summary["verdicts"]:
         if not v["ok"]:

@@ -156,7 +156,7 @@ def figure8_figure(points, solvers, title: str | None = None, *, model_name: str
 
 def kc_heave_png(report: dict, path: Path) -> Path:
     """Camber, toe, half-track change and roll-centre height (left wheel) against the travel
-    from design, one line per solver, from a :func:`comparison.kc.report`."""
+    from design, one line per solver, from a :func:`comparison.kc_report.report`."""
     plt = _pyplot()
     panels = [("camber_deg", "camber [deg] (+ top outward)"), ("toe_deg", "toe [deg] (+ toe-in)"),
               ("half_track_change_mm", "half-track change [mm] (+ outward)"),
@@ -186,7 +186,7 @@ NO_TORQUE_NMM = 1e-6
 
 
 def carries_torque(curves: dict) -> bool:
-    """Whether any element of a :func:`comparison.kc.force_travel` result carries a torque."""
+    """Whether any element of a :func:`comparison.kc_report.force_travel` result carries a torque."""
     return any(unit != "N" and np.max(np.abs(np.asarray(values, float)), initial=0.0) > NO_TORQUE_NMM
                for c in curves.values() for unit, values in c["elements"].values())
 
@@ -232,7 +232,7 @@ def kc_forces_figure(curves: dict, model_name: str):
 
 def kc_forces_png(curves: dict, model_name: str, path: Path) -> Path:
     """Element forces (line elements in N, torques in N*m) and wheel rate against the travel
-    from design, from :func:`comparison.kc.force_travel` ({solver: curves})."""
+    from design, from :func:`comparison.kc_report.force_travel` ({solver: curves})."""
     fig = kc_forces_figure(curves, model_name)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

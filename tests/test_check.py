@@ -302,14 +302,14 @@ def test_kc_verdicts_are_part_of_the_check(model, monkeypatch):
     """check includes the K&C figures (issue 14): the analytic solver's heave table and rates are
     computed; a solver without the protocol's kinematics fails "kc not available"; a pair outside
     the K&C bounds is a failure naming the figure (the verdicts themselves: tests/test_kc.py)."""
-    from comparison import kc
+    from comparison import kc_report
 
     cases = [chk_report.Case("stationary", "model", (0.0, 0.0, 2620.0), (0.0, 0.0, 2620.0))]
     rep = chk.run_check(model, ("analytic",), cases=cases)
     assert rep.kc["skipped"] == {} and rep.kc["verdicts"] == [] and len(rep.kc["z_g_mm"]) == chk.KC_HEAVE_POINTS
     assert rep.passed
-    monkeypatch.setattr(kc, "missing_protocol", lambda s, needs=("kinematics",): None if s.name == "analytic" else "no")
-    monkeypatch.setattr(kc, "verdicts", lambda r: [{"pair": "analytic-mujoco", "table": "rates", "key": "wheel_rate",
+    monkeypatch.setattr(kc_report, "missing_protocol", lambda s, needs=("kinematics",): None if s.name == "analytic" else "no")
+    monkeypatch.setattr(kc_report, "verdicts", lambda r: [{"pair": "analytic-mujoco", "table": "rates", "key": "wheel_rate",
                                                     "value": 1e-3, "bound": 1e-6, "ok": False}])
     rep = chk.run_check(model, ("analytic", "mujoco"), cases=cases)
     got = {(f.quantity, tuple(f.solvers)) for f in rep.kc_failures}

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison import kc
+from comparison import kc, kc_report
 from comparison.core import tolerances as tol
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import ModelError
@@ -360,7 +360,7 @@ def test_design_load_holds_the_design_height(model, analytic):
     """Paper Table 2: 'stationary empty', 2620 N per wheel, holds Z_G = 111 mm (the design
     height) within the paper's resolution; the loading-path solve at the design load found from
     Q's linearity lands on the design height."""
-    f = kc.design_load_n(analytic, model)
+    f = kc_report.design_load_n(analytic, model)
     rate = kc.rates(analytic, model, 2620.0)["wheel_rate_n_per_mm"]
     assert abs(f - 2620.0) <= tol.TABLE2_MM * rate
     assert analytic.solve([0, 0, f], [0, 0, f]).z_gs_mm == pytest.approx(model.design_z_g_mm, abs=1e-6)
@@ -372,17 +372,17 @@ def test_design_load_refused_where_a_vertical_force_does_no_work(model):
             return ReducedState(np.array([zs, zd]), np.array([-5.0, -5.0]), np.eye(2), 0.0)
 
     with pytest.raises(ModelError, match="a vertical contact force does no work at the design height"):
-        kc.design_load_n(Flat(), model)
+        kc_report.design_load_n(Flat(), model)
 
 
 def test_default_loads_straddle_the_design_load(model, analytic):
-    loads, how = kc.default_loads_n(analytic, model)
-    f = kc.design_load_n(analytic, model)
+    loads, how = kc_report.default_loads_n(analytic, model)
+    f = kc_report.design_load_n(analytic, model)
     lo, hi = model.load_range_n
     assert loads == [round((lo + f) / 2), round(f), round((f + hi) / 2)] and "design load" in how
     # a model designed at zero load (Chrono's habit): the quarters of its load range instead
     irs = load_model(ROOT / "assets" / "three_link_irs")
-    loads, how = kc.default_loads_n(make_solver("analytic", irs), irs)
+    loads, how = kc_report.default_loads_n(make_solver("analytic", irs), irs)
     lo, hi = irs.load_range_n
     assert loads == [round(lo + (hi - lo) * q) for q in (0.25, 0.5, 0.75)] and "quarters" in how
 
@@ -444,13 +444,13 @@ def test_roll_figures_along_a_roll_sweep(model, analytic):
 
 def test_verdicts_fail_on_a_changed_model(model):
     """The agreement verdicts can fail: two analytic 'solvers' on models 1 % apart in the spring."""
-    rep = kc.report(model, [111.0], [2620.0], ["analytic"], bar_share=False)
+    rep = kc_report.report(model, [111.0], [2620.0], ["analytic"], bar_share=False)
     k = model.element("spring").params["stiffness_n_per_mm"]
     other = model.with_params({"spring": {"stiffness_n_per_mm": k * 1.01}})
     ra = kc.rates(make_solver("analytic", model), model, 2620.0)
     rb = kc.rates(make_solver("analytic", other), other, 2620.0)
     rep["max_pairwise"] = {"heave_abs": {"a-b": {"camber_deg": 0.0}},
-                           "rates_rel": kc.pairwise_differences({"a": ra, "b": rb}, relative=True)}
-    v = {x["table"]: x for x in kc.verdicts(rep)}
+                           "rates_rel": kc_report.pairwise_differences({"a": ra, "b": rb}, relative=True)}
+    v = {x["table"]: x for x in kc_report.verdicts(rep)}
     assert v["heave"]["ok"] and not v["rates"]["ok"]
     assert v["rates"]["value"] > 1e-3

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison import kc
+from comparison import kc_report
 from comparison.commands.figure8 import print_summary
 from comparison.crosscheck import ZONE_RATE_JUMP, SweepPoint, run_sweep, symmetric_loads, zone_rates
 from comparison.model import load_model
@@ -53,15 +53,15 @@ def test_figure8_legend_shows_only_the_stops_in_contact(model, parallel):
 def test_kc_forces_torque_panel_only_when_a_torque_is_carried_and_title_inside(model, parallel):
     import matplotlib.pyplot as plt
 
-    free = kc.force_travel(parallel, ["analytic"], [500.0, 2000.0, 4000.0])
-    assert not carries_torque(free) and carries_torque(kc.force_travel(model, ["analytic"], [2620.0]))
+    free = kc_report.force_travel(parallel, ["analytic"], [500.0, 2000.0, 4000.0])
+    assert not carries_torque(free) and carries_torque(kc_report.force_travel(model, ["analytic"], [2620.0]))
     # three solvers' names in the title (the curves repeated under them): the longest title
     long = {s: free["analytic"] for s in ("analytic", "pinocchio", "mujoco")}
     fig = kc_forces_figure(long, "a_model_with_a_rather_long_name_rear")
     assert len(fig.axes) == 2 and "no element carries a torque" in fig.axes[0].get_title()
     assert _inside(fig, fig.axes[0].title)
     plt.close(fig)
-    ref = kc.force_travel(model, ["analytic"], [0.0, 2620.0, 5000.0])       # bushings carry torques
+    ref = kc_report.force_travel(model, ["analytic"], [0.0, 2620.0, 5000.0])       # bushings carry torques
     fig = kc_forces_figure(ref, model.name)
     assert len(fig.axes) == 3 and fig.axes[1].get_ylabel() == "torque [N·m]"
     assert set(_legend(fig.axes[1])) == {"bushing_lower_arm_left", "bushing_upper_arm_left", "anti_roll_bar"}

@@ -29,7 +29,7 @@ def add_arguments(p):
 def run(args) -> int:
     import sys
 
-    from comparison import kc
+    from comparison import kc_report
     from comparison.core.loader import load_model
     from comparison.loads.vehicle import load_vehicle
 
@@ -37,21 +37,21 @@ def run(args) -> int:
     model = load_model(args.model)
     lo, hi = model.travel_z_g_mm
     z = parse_values(args.z, "--z") if args.z else np.arange(lo, hi + 1e-9, 10.0)
-    fz = parse_values(args.fz, "--fz") if args.fz else None      # None: the model's own (kc.default_loads_n)
+    fz = parse_values(args.fz, "--fz") if args.fz else None      # None: the model's own (kc_report.default_loads_n)
     if args.out is not None:       # the output places, before the work
         out = check_output_dir(args.out, "--out")
         pngs = [check_output_file(out / f"kc_{kind}_{model.name}.png", "the plot") for kind in ("heave", "forces")]
     given = args.vehicle is not None and args.vehicle.lower() != "none"
     vehicle = load_vehicle(args.vehicle) if given else None
-    notes = [kc.no_vehicle_note(model)] if args.vehicle is None else []
-    rep = kc.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share, notes=notes)
+    notes = [kc_report.no_vehicle_note(model)] if args.vehicle is None else []
+    rep = kc_report.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share, notes=notes)
     for name, why in rep["skipped"].items():
         print(f"note: {name} skipped: {why}", file=sys.stderr)
     if args.out is not None:
         from comparison.plots import kc_forces_png, kc_heave_png
 
         heave_png, forces_png = pngs
-        curves = kc.force_travel(model, rep["solvers"], model_force_range(model, None, 50.0))
+        curves = kc_report.force_travel(model, rep["solvers"], model_force_range(model, None, 50.0))
         ensure_dir(out)
         with atomic_path(heave_png) as tmp:
             kc_heave_png(rep, tmp)

@@ -9,7 +9,8 @@ those rates and that stiffness, never from differencing (the tests do the differ
 Formulas, signs and sources: docs/kc.md.
 
 Units: mm, N, deg (angles of the figures), N*m (roll moment); ISO 8855 axes (X forward, Y
-left, Z up); left wheel unless a key ends in ``_right``.
+left, Z up); left wheel unless a key ends in ``_right``.  The report of ``python -m comparison kc``
+(every solver's tables, their pairwise verdicts, the default loads) is comparison/kc_report.py.
 """
 
 from __future__ import annotations

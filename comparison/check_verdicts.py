@@ -65,7 +65,10 @@ def reference_failures(out: CaseOutcome) -> list[Failure]:
 
 
 def judge_case(out: CaseOutcome, built: dict, z_tol: float, closure: dict[str, float] | None = None,
-           inputs: dict[tuple[str, str], str] | None = None) -> None:
+               inputs: dict[tuple[str, str], str] | None = None) -> None:
+    """Every verdict on one case, appended to ``out.failures``: its reference, the refusals and
+    crashes, each solver's own answer (``closure``: its closure tolerance), every pair (``inputs``:
+    the pair's input differences, named on a Z_G failure with the suspect item)."""
     name = out.case.name
     fails = out.failures
     fails.extend(reference_failures(out))
@@ -213,6 +216,7 @@ def _suspect(sa, sb, ra: EquilibriumResult, case: Case) -> str:
 
 
 def short_text(x: Any) -> str:
+    """``x`` as text of at most 200 characters (an input value in a failure message)."""
     s = str(x.tolist() if isinstance(x, np.ndarray) else x)
     return s if len(s) < 200 else s[:197] + "..."
 

@@ -16,7 +16,8 @@ import sys
 import numpy as np
 import pytest
 
-from comparison import check as verdicts
+from comparison import check_report
+from comparison import check_verdicts as verdicts
 from comparison.core import tolerances as tol
 
 EPS = sys.float_info.epsilon          # 2.2e-16: the relative round-off of one operation
@@ -225,9 +226,9 @@ def _perturbed(r, dz_mm: float = 0.0, force_n: float = 0.0, reaction_n: float = 
 
 
 @pytest.mark.parametrize(("fault", "quantity"), [
-    ({"dz_mm": 1e-9}, verdicts.Z_G),                 # 10x Z_AGREEMENT_MM, 1/100 of it loosened 1000x
-    ({"force_n": 1e-6}, verdicts.ELEMENT_FORCE),     # 10x ELEMENT_FORCE_AGREEMENT_N
-    ({"reaction_n": 1e-2}, verdicts.REACTION),       # 10x REACTION_AGREEMENT_N
+    ({"dz_mm": 1e-9}, check_report.Z_G),                 # 10x Z_AGREEMENT_MM, 1/100 of it loosened 1000x
+    ({"force_n": 1e-6}, check_report.ELEMENT_FORCE),     # 10x ELEMENT_FORCE_AGREEMENT_N
+    ({"reaction_n": 1e-2}, check_report.REACTION),       # 10x REACTION_AGREEMENT_N
 ])
 def test_a_fault_between_the_tight_and_the_loose_tolerance_fails_the_verdict(table2, fault, quantity):
     _, r = table2[0]

@@ -38,13 +38,17 @@ import mujoco
 import numpy as np
 
 from comparison.core.errors import ModelError
+from comparison.core.loading_path import PathResult, eigenvalues
 from comparison.core.model import SIDES
+from comparison.core.protocol import ReducedState
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from ..assembly import free_motions
 from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 from .kernels import compact_columns, fill_qpos, pack, pack_coefficients
 from .kernels import parts as _kernel_parts
+from .path_kernel import OK as _PATH_OK
+from .path_kernel import path as _kernel_path
 
 _DOFS = {0: 6, 1: 3, 2: 1, 3: 1}   # free, ball, slide, hinge
 
@@ -192,6 +196,21 @@ class MujocoTables(TabulatedReduced):
         (mbs.mujoco.kernels.parts, MuJoCo's laws over arrays), one call."""
         (f00, f01, f02), (f10, f11, f12) = loads
         return _kernel_parts(z0, z1, f00, f01, f02, f10, f11, f12, self._c, self._ti, self._tf)
+
+    def path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
+        """The loading path from the zero-load state ``start`` on the tables by the compiled kernel
+        (mbs/mujoco/path_kernel.py): the reference's PathResult (loading_path on :meth:`callback`)
+        in the rule's regular case, None where the kernel leaves the case to the reference."""
+        z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
+        fl = np.concatenate([np.asarray(loads[s], dtype=float) for s in SIDES])
+        if _kernel_path(np.asarray(start.z_mm, dtype=float), np.asarray(start.q_n, dtype=float),
+                        np.ascontiguousarray(start.k_n_per_mm, dtype=float), fl, self._c, self._ti, self._tf,
+                        float(self.lo), float(self.hi), float(tol_n), z, q, k, info) != _PATH_OK:
+            return None
+        mu = eigenvalues(k)
+        return PathResult(z_mm=z, state=ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=k, closure_mm=self.table.max_error),
+                          eigenvalues_n_per_mm=mu, stable=bool(mu[0] > 0), zero_load_z_mm=start.z_mm,
+                          lambda_steps=int(info[1]), newton_iterations=int(info[2]), evaluations=int(info[0]))
 
     def _parts_reference(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         """The parts by the readable per-element implementation: the reference of the kernel

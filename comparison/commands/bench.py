@@ -27,7 +27,22 @@ SAME_TOL_N = 1e-3      # the paper's epsilon (eq. 16): the tolerance all analyti
 
 # The aims of issue 16 (ms unless stated), printed beside each figure.
 AIMS = {"fast_solve_ms": 0.05, "newton_solve_ms": 0.2, "position_analysis_ms": 0.02,
-        "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 1.0, "figure8_1n_process_s": 10.0}
+        "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 1.0, "figure8_1n_process_s": 10.0,
+        "mujoco_asymmetric_ms": 0.5}
+# figures whose aim is on the mean, not the median (issue 26: "mean over the asymmetric cases")
+AIM_ON_MEAN = {"mujoco_asymmetric_ms", "pinocchio_asymmetric_ms"}
+
+
+def asymmetric_cases(model) -> list[tuple[list[float], list[float]]]:
+    """Load cases with lateral and longitudinal forces, each wheel its own, scaled to the model's
+    load range: two with every component on both sides, traction, braking, cornering."""
+    lo, hi = model.load_range_n
+    mid = 0.5 * (lo + hi)
+    return [([0.3 * hi, -0.2 * hi, 0.7 * hi], [0.1 * hi, -0.05 * hi, 0.3 * hi]),
+            ([-0.25 * hi, 0.1 * hi, 0.45 * hi], [-0.25 * hi, 0.1 * hi, 0.55 * hi]),
+            ([0.6 * mid, 0.0, 0.85 * mid], [0.6 * mid, 0.0, 0.85 * mid]),
+            ([-0.7 * mid, 0.0, 1.1 * mid], [-0.7 * mid, 0.0, 1.1 * mid]),
+            ([0.1 * mid, -0.6 * mid, lo + 0.75 * (hi - lo)], [0.1 * mid, -0.15 * mid, lo + 0.35 * (hi - lo)])]
 
 
 def add_arguments(p):
@@ -53,8 +68,8 @@ def _interleaved(fns: dict, repeats: int) -> dict[str, dict]:
             t0 = time.perf_counter()
             fn(i)
             times[k].append(time.perf_counter() - t0)
-    return {k: {"min_ms": float(np.min(v) * 1e3), "median_ms": float(np.median(v) * 1e3), "n": len(v)}
-            for k, v in times.items()}
+    return {k: {"min_ms": float(np.min(v) * 1e3), "median_ms": float(np.median(v) * 1e3),
+                "mean_ms": float(np.mean(v) * 1e3), "n": len(v)} for k, v in times.items()}
 
 
 def _scipy_root(solver, left, right, z0) -> int:
@@ -96,6 +111,7 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
     ref0 = refs[0]
     design = (model.design_z_g_mm, model.design_z_g_mm)
     zs = [r.z_gs_mm for r in refs]
+    asym = asymmetric_cases(model)
     base = _interleaved({
         "grid_ms": lambda i: analytic.solve(ref0.left_n, ref0.right_n, method="grid", tol=SAME_TOL_N),
         "scipy_root_ms": lambda i: _scipy_root(analytic, ref0.left_n, ref0.right_n, design),
@@ -118,6 +134,8 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         "mujoco_table2_ms": lambda i: engines["mujoco"].solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n),
         "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(refs[i % len(refs)].left_n,
                                                                     refs[i % len(refs)].right_n),
+        "mujoco_asymmetric_ms": lambda i: engines["mujoco"].solve(*asym[i % len(asym)]),
+        "pinocchio_asymmetric_ms": lambda i: engines["pinocchio"].solve(*asym[i % len(asym)]),
     }, reps)
     n = 10000 // scale
     rng = np.random.default_rng(seed)
@@ -150,10 +168,12 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
             v["speedup_vs_grid"] = base["grid_ms"]["median_ms"] / v["median_ms"]
             v["speedup_vs_scipy_root"] = base["scipy_root_ms"]["median_ms"] / v["median_ms"]
             v["aim_ms"] = AIMS.get(k)
-            v["aim_met"] = v["median_ms"] <= AIMS[k] if k in AIMS else None
-            aim = (f"aim <= {AIMS[k]} ms ({'met' if v['aim_met'] else 'NOT met'})" if k in AIMS
-                   else "(no aim)".ljust(26))
-            log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f} ms  {aim};  "
+            on = "mean_ms" if k in AIM_ON_MEAN else "median_ms"
+            v["aim_met"] = v[on] <= AIMS[k] if k in AIMS else None
+            aim = (f"aim <= {AIMS[k]} ms{' (mean)' if k in AIM_ON_MEAN else ''} ({'met' if v['aim_met'] else 'NOT met'})"
+                   if k in AIMS else "(no aim)".ljust(26))
+            mean = f" mean {v['mean_ms']:9.4f}" if k in AIM_ON_MEAN else ""
+            log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f}{mean} ms  {aim};  "
                 f"{v['speedup_vs_grid']:8.0f}x the grid, {v['speedup_vs_scipy_root']:6.1f}x scipy root")
     b = figs["batch_cases_per_s"]
     b["aim_met"] = b["median_per_s"] >= AIMS["batch_cases_per_s"]

@@ -142,6 +142,12 @@ class TabulatedReduced:
     def _parts(self, z0: float, z1: float, loads: list[list[float]]) -> tuple[float, ...]:
         raise NotImplementedError
 
+    def path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
+        """The loading path from ``start`` on the tables by an engine's compiled kernel, the same
+        PathResult as :func:`loading_path` on :meth:`callback`; None where there is none (here) or
+        the kernel leaves the case to that reference (mbs/mujoco/tabulated.py has one)."""
+        return None
+
     def covers(self, z: np.ndarray) -> bool:
         return bool(self.lo <= z[0] <= self.hi and self.lo <= z[1] <= self.hi)
 
@@ -192,7 +198,9 @@ def tabulated_rule(exact: Reduced, zero_load: Callable[[], ReducedState], tables
 
     if tables is not None:
         try:
-            out = finish(run(tables.callback(loads, exact)), finish_callback(), tol_n)
+            # the engine's compiled path in the rule's regular case (the same path), else the reference
+            path = tables.path(loads, zero_load(), tol_n) if z0 is None else None
+            out = finish(path or run(tables.callback(loads, exact)), finish_callback(), tol_n)
             out.route = "table"
             return out
         except ConvergenceError:

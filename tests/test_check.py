@@ -451,7 +451,7 @@ def test_the_shared_up_sign_flipped_fails_the_reported_signs(model, monkeypatch)
 
     import analytic.equilibrium as ae
     import analytic.kinematics as ak
-    import mbs.mujoco.model as mm
+    import mbs.mujoco.bodies as mm
     import mbs.pinocchio_tree as pt
     from comparison.core import conventions
 

@@ -33,7 +33,8 @@ from comparison.core.tolerances import (
     closure_mm,
 )
 from comparison.model import load_model, model_from_dict
-from mbs.mujoco.model import MJCF_FILENAME, build_mjcf, build_spec, tree_root
+from mbs.mujoco.bodies import tree_root
+from mbs.mujoco.model import MJCF_FILENAME, build_mjcf, build_spec
 from mbs.mujoco.solver import MujocoSolver
 from tests.helpers import assert_results_agree, mjmodel_differences
 

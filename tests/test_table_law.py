@@ -17,7 +17,7 @@ from comparison.core.errors import ModelError
 from comparison.core.tolerances import ELEMENT_FORCE_AGREEMENT_N, KC_RATE_AGREEMENT_REL, Z_AGREEMENT_MM
 from comparison.crosscheck import ALL_SOLVERS, element_force_differences, pair_differences, run_sweep, symmetric_loads
 from comparison.solvers import make_solver
-from mbs.mujoco.model import table_tendons
+from mbs.mujoco.laws import table_tendons
 from mbs.pinocchio_elements import table as pinocchio_table
 from mbs.pinocchio_elements import table_energy as pinocchio_table_energy
 

@@ -56,7 +56,7 @@ from comparison.core.tolerances import RESIDUAL_N
 
 from ..assembly import free_motions
 from ..rays import ray_sweep
-from ..tabulated import finish, sweep_route, tabulated_rule
+from ..tabulated import sweep_route, tabulated_rule
 from .eval import START_TABLE_STEP_MM, MujocoEngine
 from .model import MJCF_FILENAME
 from .reactions import Reactions
@@ -222,16 +222,6 @@ class MujocoSolver:
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
         tables = self.tables()
-        if z0 is None and tables is not None:
-            # the regular case compiled (mbs/mujoco/path_kernel.py: the same path), else the reference
-            path = tables.path(loads, self.zero_load_state(), RESIDUAL_N)
-            if path is not None:
-                try:
-                    out = finish(path, self._finish_callback(loads, tables), RESIDUAL_N)
-                    out.route = "table"
-                    return out
-                except ConvergenceError:
-                    pass
         return tabulated_rule(self._callback(loads), self.zero_load_state, tables,
                               lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N)
 

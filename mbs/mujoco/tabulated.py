@@ -61,18 +61,32 @@ class MujocoTables(TabulatedReduced):
 
     def __init__(self, engine, lo: float, hi: float):
         self.engine = engine
-        m = engine.m
-        side_dofs = {s: set() for s in SIDES}
+        side_dofs = self._side_dofs()
+        engine.eval(engine.qpos0)
+        self._ten_j = np.zeros((engine.m.ntendon, engine.m.nv))
+        mujoco.mju_sparse2dense(self._ten_j, engine.d.ten_J, engine.m.ten_J_rownnz, engine.m.ten_J_rowadr,
+                                engine.m.ten_J_colind)
+        self._find_tendon_parts(side_dofs)
+        self._find_stiff_joints(side_dofs)
+        self._tabulate(lo, hi)
+        self._pack_laws()
+
+    def _side_dofs(self) -> dict[str, set[int]]:
+        """Each side's dof addresses (its joints' qpos addresses say which side a joint is on)."""
+        m = self.engine.m
+        side_dofs: dict[str, set[int]] = {s: set() for s in SIDES}
         for j in range(m.njnt):
-            side = next(s for s in SIDES if int(m.jnt_qposadr[j]) in set(engine.side_qpos[s].tolist()))
+            side = next(s for s in SIDES if int(m.jnt_qposadr[j]) in set(self.engine.side_qpos[s].tolist()))
             a = int(m.jnt_dofadr[j])
             side_dofs[side].update(range(a, a + _DOFS[int(m.jnt_type[j])]))
-        # every tendon with a spring (k < 0: a table law's softening piece, mbs.mujoco.model.table_tendons)
+        return side_dofs
+
+    def _find_tendon_parts(self, side_dofs: dict[str, set[int]]) -> None:
+        """Every tendon with a spring (k < 0: a table law's softening piece, mbs.mujoco.laws.table_tendons),
+        split by side: ``tendon_parts[side]`` = (row in stiff_tendons, tendon id, fixed-tendon wraps on
+        this side or None = the whole length); ModelError for a spatial tendon on both sides."""
+        m = self.engine.m
         self.stiff_tendons = [t for t in range(m.ntendon) if m.tendon_stiffness[t] != 0]
-        engine.eval(engine.qpos0)
-        ten_j = np.zeros((m.ntendon, m.nv))
-        mujoco.mju_sparse2dense(ten_j, engine.d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
-        # per side: (row in stiff_tendons, tendon id, fixed-tendon wraps on this side or None = whole length)
         self.tendon_parts: dict[str, list[tuple[int, int, list | None]]] = {s: [] for s in SIDES}
         for r, t in enumerate(self.stiff_tendons):
             adr, num = int(m.tendon_adr[t]), int(m.tendon_num[t])
@@ -87,11 +101,15 @@ class MujocoTables(TabulatedReduced):
                     if wraps:
                         self.tendon_parts[s].append((r, t, wraps))
             else:
-                touched = [s for s in SIDES if np.any(ten_j[t, sorted(side_dofs[s])] != 0.0)]
+                touched = [s for s in SIDES if np.any(self._ten_j[t, sorted(side_dofs[s])] != 0.0)]
                 if len(touched) != 1:
                     raise ModelError(f"tendon '{m.tendon(t).name}' spans both sides or none: no per-side table")
                 self.tendon_parts[touched[0]].append((r, t, None))
-        # joint stiffness: hinges and slides only (a ball's isotropic stiffness is not one coordinate)
+
+    def _find_stiff_joints(self, side_dofs: dict[str, set[int]]) -> None:
+        """Joint stiffness per side: hinges and slides only (a ball's isotropic stiffness is not one
+        coordinate): (qpos address, dof address, k, qpos_spring)."""
+        m = self.engine.m
         self.stiff_joints: dict[str, list[tuple[int, int, float, float]]] = {s: [] for s in SIDES}
         for j in range(m.njnt):
             if m.jnt_stiffness[j] != 0:
@@ -101,7 +119,13 @@ class MujocoTables(TabulatedReduced):
                 qa = int(m.jnt_qposadr[j])
                 self.stiff_joints[side].append((qa, int(m.jnt_dofadr[j]), float(m.jnt_stiffness[j]),
                                                 float(m.qpos_spring[qa])))
-        self._ten_j = ten_j
+
+    def _tabulate(self, lo: float, hi: float) -> None:
+        """The checked table over [lo, hi] (shared by geometry: mbs/tabulated.cached_table): per side
+        the columns of :meth:`_row`, then each side's qpos entries (the exact finish's assembly
+        starts from them: mj_fwdPosition normalises the interpolated quaternions; one Gauss-Newton
+        step closes to round-off)."""
+        engine, m = self.engine, self.engine.m
         cols, at = {}, 0
         self.widths = {}
         for s in SIDES:
@@ -110,8 +134,6 @@ class MujocoTables(TabulatedReduced):
             n = 2 * (nt + nj) + 3
             cols[s] = list(range(at, at + n))
             at += n
-        # then each side's qpos entries: the exact finish's assembly starts from them (mj_fwdPosition
-        # normalises the interpolated quaternions; one Gauss-Newton step closes to round-off)
         qcols = {}
         for s in SIDES:
             qcols[s] = list(range(at, at + len(engine.side_qpos[s])))
@@ -124,6 +146,11 @@ class MujocoTables(TabulatedReduced):
         self._qcoef = {s: np.ascontiguousarray(self.table.coef[:, qcols[s]]) for s in SIDES}
         self._qidx = {s: np.asarray(engine.side_qpos[s], dtype=np.int64) for s in SIDES}
         self.lo, self.hi = self.table.lo, self.table.hi
+
+    def _pack_laws(self) -> None:
+        """The laws' parameters from the compiled model, as lists for the reference and as the
+        compiled kernel's flat arrays (mbs.mujoco.kernels: layout in its docstring)."""
+        m = self.engine.m
         self.n = len(self.stiff_tendons)
         self._rows = {s: np.array([p[0] for p in self.tendon_parts[s]], dtype=int) for s in SIDES}
         self._kj = {s: np.array([j[2] for j in self.stiff_joints[s]]) for s in SIDES}
@@ -141,7 +168,6 @@ class MujocoTables(TabulatedReduced):
         # the tendons with a share on both sides: (row, column of its rate on the left, on the right)
         at = [{row: self.widths[s][0] + r for r, row in enumerate(self._row_list[s])} for s in SIDES]
         self._shared = [(row, at[0][row], at[1][row]) for row in at[0] if row in at[1]]
-        # the compiled kernel's flat arrays (mbs.mujoco.kernels: layout in its docstring)
         self._keep = [compact_columns(*self.widths[s]) for s in SIDES]
         self._c = pack_coefficients([self.series[s]._both for s in SIDES], self._keep)
         self._ti, self._tf = pack(self.widths, self._row_list, self._kj_list, self._shared, k_t, self._lo_t,

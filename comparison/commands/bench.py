@@ -29,7 +29,8 @@ SAME_TOL_N = 1e-3      # the paper's epsilon (eq. 16): the tolerance all analyti
 AIMS = {"fast_solve_ms": 0.05, "newton_solve_ms": 0.2, "position_analysis_ms": 0.02,
         "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 1.0, "figure8_1n_process_s": 10.0,
         "mujoco_asymmetric_ms": 0.5}
-# figures whose aim is on the mean, not the median (issue 26: "mean over the asymmetric cases")
+# figures whose aim is on the mean over their load cases (each case's median), not the median
+# (issue 26: "median over Table 2 and mean over the asymmetric cases")
 AIM_ON_MEAN = {"mujoco_asymmetric_ms", "pinocchio_asymmetric_ms"}
 
 
@@ -59,17 +60,22 @@ def _stats(times: list[float]) -> dict:
             "p90_ms": float(np.percentile(t, 90) * 1e3), "n": len(t)}
 
 
-def _interleaved(fns: dict, repeats: int) -> dict[str, dict]:
-    """Min and median (ms) of each function, the functions run in turn (a noisy neighbour then slows
-    all of them alike); ``fn(i)`` gets the repeat index."""
+def _interleaved(fns: dict, repeats: int, cases: dict[str, int] | None = None) -> dict[str, dict]:
+    """Min, median and mean (ms) of each function, the functions run in turn (a noisy neighbour then
+    slows all of them alike); ``fn(i)`` gets the repeat index.  ``cases`` {name: n}: that function
+    cycles through n load cases (case i % n), and ``case_mean_ms`` is the mean over them of each
+    case's median (the mean over the cases, robust to a neighbour's preemptions)."""
     times: dict[str, list[float]] = {k: [] for k in fns}
     for i in range(repeats):
         for k, fn in fns.items():
             t0 = time.perf_counter()
             fn(i)
             times[k].append(time.perf_counter() - t0)
-    return {k: {"min_ms": float(np.min(v) * 1e3), "median_ms": float(np.median(v) * 1e3),
-                "mean_ms": float(np.mean(v) * 1e3), "n": len(v)} for k, v in times.items()}
+    out = {k: {"min_ms": float(np.min(v) * 1e3), "median_ms": float(np.median(v) * 1e3),
+               "mean_ms": float(np.mean(v) * 1e3), "n": len(v)} for k, v in times.items()}
+    for k, n in (cases or {}).items():
+        out[k]["case_mean_ms"] = float(np.mean([np.median(times[k][c::n]) for c in range(n)]) * 1e3)
+    return out
 
 
 def _scipy_root(solver, left, right, z0) -> int:
@@ -136,7 +142,7 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
                                                                     refs[i % len(refs)].right_n),
         "mujoco_asymmetric_ms": lambda i: engines["mujoco"].solve(*asym[i % len(asym)]),
         "pinocchio_asymmetric_ms": lambda i: engines["pinocchio"].solve(*asym[i % len(asym)]),
-    }, reps)
+    }, reps, {"mujoco_asymmetric_ms": len(asym), "pinocchio_asymmetric_ms": len(asym)})
     n = 10000 // scale
     rng = np.random.default_rng(seed)
     fl = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])
@@ -168,11 +174,11 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
             v["speedup_vs_grid"] = base["grid_ms"]["median_ms"] / v["median_ms"]
             v["speedup_vs_scipy_root"] = base["scipy_root_ms"]["median_ms"] / v["median_ms"]
             v["aim_ms"] = AIMS.get(k)
-            on = "mean_ms" if k in AIM_ON_MEAN else "median_ms"
+            on = "case_mean_ms" if k in AIM_ON_MEAN else "median_ms"
             v["aim_met"] = v[on] <= AIMS[k] if k in AIMS else None
             aim = (f"aim <= {AIMS[k]} ms{' (mean)' if k in AIM_ON_MEAN else ''} ({'met' if v['aim_met'] else 'NOT met'})"
                    if k in AIMS else "(no aim)".ljust(26))
-            mean = f" mean {v['mean_ms']:9.4f}" if k in AIM_ON_MEAN else ""
+            mean = f" mean of cases {v['case_mean_ms']:9.4f}" if k in AIM_ON_MEAN else ""
             log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f}{mean} ms  {aim};  "
                 f"{v['speedup_vs_grid']:8.0f}x the grid, {v['speedup_vs_scipy_root']:6.1f}x scipy root")
     b = figs["batch_cases_per_s"]

@@ -80,6 +80,13 @@ def solve2(k, q, dz):
 
 
 @njit(cache=True)
+def copy2(a, out):
+    """out = a for 2x2 K (element by element: numba's slice assignment compiles its broadcasting
+    machinery into every caller, seconds of compilation each)."""
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = a[0, 0], a[0, 1], a[1, 0], a[1, 1]
+
+
+@njit(cache=True)
 def state(z, lam, fl, c, ti, tf, lo, hi, q, k, ql, cnt, flag):
     """One counted evaluation at z under lam (MujocoTables.callback: Q = Q_e + lam Q_F, K likewise,
     dQ/dlam = Q_F); False, with flag[0] = 1, outside the tables (the reference evaluates MuJoCo)."""
@@ -137,7 +144,7 @@ def corrector(zp, lam, fl, c, ti, tf, lo, hi, z, q, k, ql, first, cnt, flag):
                          zt, qt, kt, qlt, cnt, flag):
             return False
         z[0], z[1], q[0], q[1], ql[0], ql[1] = zt[0], zt[1], qt[0], qt[1], qlt[0], qlt[1]
-        k[:, :] = kt
+        copy2(kt, k)
         if math.hypot(z[0] - zp[0], z[1] - zp[1]) > MAX_PATH_STEP_MM:
             return False
     return False
@@ -213,7 +220,7 @@ def polish(z, q, k, ql, tol, fl, c, ti, tf, lo, hi, cnt, flag):
                          zt, qt, kt, qlt, cnt, flag):
             return (not flag[0]) and max(abs(q[0]), abs(q[1])) <= 100 * tol, it
         z[0], z[1], q[0], q[1], ql[0], ql[1] = zt[0], zt[1], qt[0], qt[1], qlt[0], qlt[1]
-        k[:, :] = kt
+        copy2(kt, k)
     return max(abs(q[0]), abs(q[1])) <= tol, POLISH_ITERATIONS
 
 
@@ -238,7 +245,7 @@ def _continue(zs, qs, ks, fl, c, ti, tf, lo, hi, zc, qc, kc, info, cnt, flag):
     """loading_path._continuation from the start to lam = 1 without a snap: OK with the point at
     lam = 1 in (zc, qc, kc), else FALLBACK."""
     zc[0], zc[1], qc[0], qc[1] = zs[0], zs[1], qs[0], qs[1]
-    kc[:, :] = ks
+    copy2(ks, kc)
     # _tangent of the start (not this path's own state): dQ/dlam = (Q(z; 1) - Q_start) / (1 - 0)
     ql, qone = np.empty(2), np.empty(2)
     kone = np.empty((2, 2))
@@ -284,7 +291,7 @@ def _continue(zs, qs, ks, fl, c, ti, tf, lo, hi, zc, qc, kc, info, cnt, flag):
             if steady:
                 last_slope[0], last_slope[1], last_h = slope[0], slope[1], h
             zc[0], zc[1], qc[0], qc[1], ql[0], ql[1] = zn[0], zn[1], qn[0], qn[1], qln[0], qln[1]
-            kc[:, :] = kn
+            copy2(kn, kc)
             lam, steps, need_slope, kink_tries = target, steps + 1, True, 0
             info[1] = steps
             if error <= STEP_GROW_FAST_BELOW * step:
@@ -302,7 +309,7 @@ def _continue(zs, qs, ks, fl, c, ti, tf, lo, hi, zc, qc, kc, info, cnt, flag):
                 past = kink_step(zc, slope, h, zn, qn, kn, qln)
             else:
                 kf[0, 0], kf[0, 1], kf[1, 0], kf[1, 1] = first[2], first[3], first[4], first[5]
-                past = kink_step(zc, slope, h, pred, first[0:2].copy(), kf, first[6:8].copy())
+                past = kink_step(zc, slope, h, pred, np.array([first[0], first[1]]), kf, np.array([first[6], first[7]]))
         if past > MIN_LAMBDA_STEP:
             dl, kink_tries = past, kink_tries + 1
         else:

@@ -1,8 +1,8 @@
 """Compile the engines' kernels into numba's disk cache: ``python -m mbs.warmup [pinocchio] [mujoco]``.
 
 ``.ci/setup`` runs it once after installing, so that no later process compiles them (Pinocchio
-~5 s, MuJoCo ~3 s of CPU; a process that loads them from the cache pays numba's start-up, ~1 s,
-shared with every other numba kernel it loads).  Each engine solves one Table 2 case of the
+~5 s, MuJoCo ~11 s of CPU with its compiled loading path; a process that loads them from the
+cache pays numba's start-up, ~1 s, shared with every other numba kernel it loads).  Each engine solves one Table 2 case of the
 reference model through its solver, which calls every kernel entry point.
 
 It sits above both the kernels and the solvers (it imports the solvers, which import their

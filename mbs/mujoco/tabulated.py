@@ -229,9 +229,10 @@ class MujocoTables(TabulatedReduced):
         in the rule's regular case, None where the kernel leaves the case to the reference."""
         z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
         fl = np.concatenate([np.asarray(loads[s], dtype=float) for s in SIDES])
-        if _kernel_path(np.asarray(start.z_mm, dtype=float), np.asarray(start.q_n, dtype=float),
-                        np.ascontiguousarray(start.k_n_per_mm, dtype=float), fl, self._c, self._ti, self._tf,
-                        float(self.lo), float(self.hi), float(tol_n), z, q, k, info) != _PATH_OK:
+        # C-contiguous float64 throughout: the one signature the warm-up compiled
+        zs, qs, ks = (np.ascontiguousarray(a, dtype=float) for a in (start.z_mm, start.q_n, start.k_n_per_mm))
+        if _kernel_path(zs, qs, ks, fl, self._c, self._ti, self._tf, float(self.lo), float(self.hi), float(tol_n),
+                        z, q, k, info) != _PATH_OK:
             return None
         mu = eigenvalues(k)
         return PathResult(z_mm=z, state=ReducedState(z_mm=z.copy(), q_n=q, k_n_per_mm=k, closure_mm=self.table.max_error),

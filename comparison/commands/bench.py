@@ -110,6 +110,18 @@ def _figure8_process(model, quick: bool) -> dict:
     return {"points": 5000 // step + 1, "wall_s": dt, "peak_rss_mib_largest_process": peak_mib}
 
 
+def _engine_figures(model, engines, reps: int) -> dict:
+    """Both engines on the Table 2 cases and on the asymmetric cases, interleaved among themselves."""
+    refs = [(r.left_n, r.right_n) for r in model.reference_equilibria]
+    asym = asymmetric_cases(model)
+    return _interleaved({
+        "mujoco_table2_ms": lambda i: engines["mujoco"].solve(*refs[i % len(refs)]),
+        "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(*refs[i % len(refs)]),
+        "mujoco_asymmetric_ms": lambda i: engines["mujoco"].solve(*asym[i % len(asym)]),
+        "pinocchio_asymmetric_ms": lambda i: engines["pinocchio"].solve(*asym[i % len(asym)]),
+    }, reps, {"mujoco_asymmetric_ms": len(asym), "pinocchio_asymmetric_ms": len(asym)})
+
+
 def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: bool, log=print) -> dict:
     """The figures of issue 16's table, each with min/median and its ratios to the baselines."""
     scale = 10 if quick else 1
@@ -117,7 +129,6 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
     ref0 = refs[0]
     design = (model.design_z_g_mm, model.design_z_g_mm)
     zs = [r.z_gs_mm for r in refs]
-    asym = asymmetric_cases(model)
     base = _interleaved({
         "grid_ms": lambda i: analytic.solve(ref0.left_n, ref0.right_n, method="grid", tol=SAME_TOL_N),
         "scipy_root_ms": lambda i: _scipy_root(analytic, ref0.left_n, ref0.right_n, design),
@@ -136,13 +147,7 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         "position_analysis_ms": lambda i: analytic.analysis_side("left").solve(zs[i % len(zs)]),
         "kinematics_report_ms": lambda i: analytic.kinematics("left", zs[i % len(zs)]),
     }, reps)
-    figs |= _interleaved({
-        "mujoco_table2_ms": lambda i: engines["mujoco"].solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n),
-        "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(refs[i % len(refs)].left_n,
-                                                                    refs[i % len(refs)].right_n),
-        "mujoco_asymmetric_ms": lambda i: engines["mujoco"].solve(*asym[i % len(asym)]),
-        "pinocchio_asymmetric_ms": lambda i: engines["pinocchio"].solve(*asym[i % len(asym)]),
-    }, reps, {"mujoco_asymmetric_ms": len(asym), "pinocchio_asymmetric_ms": len(asym)})
+    figs |= _engine_figures(model, engines, reps)
     n = 10000 // scale
     rng = np.random.default_rng(seed)
     fl = np.column_stack([rng.uniform(-2500, 1500, n), rng.uniform(-2500, 2500, n), rng.uniform(500, 5000, n)])

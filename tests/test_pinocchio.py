@@ -384,9 +384,9 @@ def test_assembly_does_not_depend_on_the_start(model):
     s = PinocchioSolver(model)
     z = np.array([160.0, 40.0])
     q = s.assemble(z)
-    q2, _, _ = assemble(s.car.q_design, z, s._constraint_evaluation, s._retract, s.tol_mm)
+    q2, _, _ = assemble(s.car.q_design, z, s.assembler.constraint_evaluation, s.assembler.retract, s.tol_mm)
     assert np.max(np.abs(pin.difference(s.car.model, q, q2))) <= 1e-9
-    assert s._on_branch(q)
+    assert s.assembler.on_branch(q)
 
 
 def _central_k(s, z, left, right, h):

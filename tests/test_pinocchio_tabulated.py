@@ -34,7 +34,7 @@ def solver(model):
 @pytest.fixture(scope="module")
 def exact_solver(model):
     s = PinocchioSolver(model)
-    s._tables = ModelError("tables switched off: the exact route")
+    s.problem._tables = ModelError("tables switched off: the exact route")
     return s
 
 
@@ -143,7 +143,7 @@ def test_tables_are_shared_by_one_geometry_only(model, solver, edit_model):
     s = PinocchioSolver(stiffer)
     assert s.tables().table is solver.tables().table
     exact = PinocchioSolver(stiffer)
-    exact._tables = ModelError("tables switched off: the exact route")
+    exact.problem._tables = ModelError("tables switched off: the exact route")
     assert_results_agree(s.solve([0, 0, 2620], [0, 0, 2620]), exact.solve([0, 0, 2620], [0, 0, 2620]), "stiffer")
 
     def move(d):

@@ -35,16 +35,16 @@ from .kernels import pack_parts, tabulated_parts
 
 
 class PinocchioTables(TabulatedReduced):
-    """Checked per-side tables of one :class:`mbs.pinocchio.solver.PinocchioSolver`'s kinematics and
+    """Checked per-side tables of one Pinocchio half-car's kinematics (its
+    :class:`mbs.pinocchio.assembler.Assembler` and :class:`mbs.pinocchio.elements.Forces`) and
     the reduced problem on them.  ModelError where the mechanism does not assemble over a table
     range or no series of moderate degree fits (the solver then keeps its exact route)."""
 
-    def __init__(self, solver, lo: float, hi: float):
-        self.solver = solver
-        forces = solver.forces
+    def __init__(self, assembler, forces, lo: float, hi: float):
+        self.assembler, self.forces = assembler, forces
         self.lines = {s: [i for i, le in enumerate(forces.lines) if le.side == s] for s in SIDES}
         self.elements = [le.element for le in forces.lines]
-        vcols = {s: set(solver._cols[s][1].tolist()) for s in SIDES}
+        vcols = {s: set(assembler.cols[s][1].tolist()) for s in SIDES}
         tv = forces._tv.tolist()
         self.slots = {s: [i for i, v in enumerate(tv) if v in vcols[s]] for s in SIDES}
         if sorted(self.slots["left"] + self.slots["right"]) != list(range(len(tv))):
@@ -58,7 +58,7 @@ class PinocchioTables(TabulatedReduced):
             cols[s] = list(range(at, at + n))
             at += n
         self.widths = widths
-        key = geometry_key(solver.model, "pinocchio", forces.load_mode, float(lo), float(hi),
+        key = geometry_key(assembler.model, "pinocchio", forces.load_mode, float(lo), float(hi),
                            [(le.key, le.element.type, le.fid_a, le.fid_b) for le in forces.lines],
                            forces._tq.tolist(), forces._tv.tolist())
         self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
@@ -84,16 +84,15 @@ class PinocchioTables(TabulatedReduced):
             at += blk.shape[1]
         idx = [k for s in SIDES for k in self.lines[s]] + [k for s in SIDES for k in self.slots[s]]
         sr = self.series["left"]
-        forces = self.solver.forces
+        forces = self.forces
         self._both = np.ascontiguousarray(np.hstack(blocks))
         self._iv, self._fv = pack_parts(sr._a, sr._b, lay, idx, self._kt_nz, self._slot_side, forces.laws)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):
         per side [L, L', theta, theta', K'] from Pinocchio's frames, Jacobians and free motions."""
-        solver = self.solver
-        car, forces = solver.car, solver.forces
-        q, ev = solver._assembled(np.full(2, float(z)))
+        car, forces = self.assembler.car, self.forces
+        q, ev = self.assembler.assembled(np.full(2, float(z)))
         T = free_motions(ev)
         out = []
         for i, s in enumerate(SIDES):

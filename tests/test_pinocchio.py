@@ -16,7 +16,7 @@ from comparison.core import tolerances as tol
 from comparison.core.errors import AssemblyError, LoadError, TravelRangeError
 from comparison.core.model import SIDES
 from comparison.core.result import Status
-from mbs.pinocchio.elements import contact_point
+from mbs.pinocchio.contact import contact_point
 from mbs.pinocchio.solver import PinocchioSolver
 from mbs.pinocchio.tree import PinocchioHalfCar
 from tests.helpers import assert_results_agree

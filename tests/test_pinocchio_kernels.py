@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from comparison.core.model import Element
-from mbs.pinocchio.elements import contact_moment, line_law
+from mbs.pinocchio.contact import contact_moment
+from mbs.pinocchio.elements import line_law
 from mbs.pinocchio.kernels import line_laws, pack_laws
 from mbs.pinocchio.solver import PinocchioSolver
 

@@ -22,7 +22,7 @@ from comparison.core import tolerances as tol
 from comparison.core.model import SIDES
 from comparison.core.result import Status
 from comparison.model import load_model, model_from_dict
-from mbs.pinocchio.elements import contact_point
+from mbs.pinocchio.contact import contact_point
 from mbs.pinocchio.solver import PinocchioSolver
 from mbs.pinocchio.tree import PinocchioHalfCar
 from tests.conftest import REFERENCE, ROOT

@@ -8,7 +8,8 @@ anti-roll bar: torsional elements on revolute joint angles) and the wheel loads 
 generalised forces of the tree of :mod:`mbs.pinocchio.tree` through Pinocchio's joint and frame
 Jacobians (``Model`` has no spring elements).  :meth:`Forces.stiffness` is their exact
 derivative along the configuration (Pinocchio's Jacobian time variation), the ingredient of
-the solver's exact reduced stiffness.
+the solver's exact reduced stiffness.  The geometric contact point K (eq. 38) and its moment are
+mbs/pinocchio/contact.py.
 
 The anti-roll bar's twist is read from the lever bodies themselves: the rotation of each lever
 about ONE global direction, the left lever's axis u, tau = theta_L (u_L.u) - theta_R (u_R.u)
@@ -21,7 +22,6 @@ Units: mm, N, N*mm, rad.  The solvers share data, never physics.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,9 +29,10 @@ import pinocchio as pin
 
 from comparison.core.model import SIDES
 
+from .contact import contact_moment_rate, contact_point, cross, skew, vcross
 from .kernels import body_wrenches as compiled_wrenches
 from .kernels import pack_laws
-from .tree import CARRIER, PinocchioHalfCar, Z
+from .tree import CARRIER, PinocchioHalfCar
 
 
 def eq42(d: float, d_pts, k_secant) -> tuple[float, float]:
@@ -164,84 +165,6 @@ def line_energy(e, length: float) -> float:
     return float(sum(0.5 * (fs[i] + fs[i + 1]) * (xs[i + 1] - xs[i]) for i in range(len(xs) - 1)))
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """3-vector cross product (np.cross costs ~15 us per call, this ~1 us)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (..., 3) arrays (broadcast), without np.cross's overhead."""
-    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-I3 = np.eye(3)
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def contact_position(g: np.ndarray, a: np.ndarray, r: float) -> np.ndarray:
-    """K of :func:`contact_point` alone (the same arithmetic, without dK/dtheta)."""
-    v = Z - float(a[2]) * a
-    return g - r * (v / float(np.sqrt(v @ v)))
-
-
-def contact_point(g: np.ndarray, a: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
-    """Geometric contact point K = G - r unit(z - (z.a) a) (eq. 38) and dK/dtheta (3x3).
-
-    dK/dtheta maps a small carrier rotation (world axes) to the motion of K relative to G:
-    da = theta x a = -[a]x theta, dv = -(z.da) a - (z.a) da, dn = (I - n n^T) dv / |v|.
-    """
-    az = float(a[2])
-    v = Z - az * a
-    nv = float(np.sqrt(v @ v))
-    n = v / nv
-    M = az * I3
-    M[:, 2] += a  # a z^T + (z.a) I
-    dn_dth = (I3 - np.outer(n, n)) @ M @ skew(a) / nv
-    return g - r * n, -r * dn_dth
-
-
-def contact_moment(a: np.ndarray, f: np.ndarray, r: float) -> np.ndarray:
-    """The geometric load's extra moment dK/dtheta^T f of :func:`contact_point`, in closed form
-    for a unit spindle axis a (then n.a = 0, |v|^2 = 1 - a_z^2):
-    m = r/|v| [((a.f) - a_z f_z)/|v|^2 (a x z) + a_z (a x f)]."""
-    c = float(a[2])
-    n2 = 1.0 - c * c
-    beta = (float(a @ f) - c * f[2]) / n2
-    return (r / np.sqrt(n2)) * (beta * np.array([a[1], -a[0], 0.0]) + c * cross(a, f))
-
-
-def contact_moment_rate(a: np.ndarray, da: np.ndarray, f: np.ndarray, r: float) -> np.ndarray:
-    """d/dt of :func:`contact_moment` when the unit axis a moves at da (3, or 3 x m for m
-    motions; f fixed), by the product rule on its closed form (written out per component: this
-    runs twice per reduced evaluation)."""
-    shape = da.shape
-    cols = da.reshape(3, -1).T.tolist()
-    a0, a1, c = a.tolist()
-    f0, f1, f2 = f.tolist()
-    n2 = 1.0 - c * c
-    g = 1.0 / math.sqrt(n2)
-    beta = (a0 * f0 + a1 * f1) / n2            # (a.f - c f_z) / |v|^2
-    A0, A1 = a1, -a0                            # A = a x z (A_z = 0)
-    B0, B1, B2 = a1 * f2 - c * f1, c * f0 - a0 * f2, a0 * f1 - a1 * f0   # B = a x f
-    P0, P1, P2 = beta * A0 + c * B0, beta * A1 + c * B1, c * B2
-    out = []
-    for d0, d1, d2 in cols:   # plain floats: 3-vectors cost more in numpy calls than in arithmetic
-        dbeta = (f0 * d0 + f1 * d1 + 2.0 * beta * c * d2) / n2
-        dg = (g * c / n2) * d2
-        # dB = da x f
-        out.append((r * (P0 * dg + g * (A0 * dbeta + beta * d1 + B0 * d2 + c * (d1 * f2 - d2 * f1))),
-                    r * (P1 * dg + g * (A1 * dbeta - beta * d0 + B1 * d2 + c * (d2 * f0 - d0 * f2))),
-                    r * (P2 * dg + g * (B2 * d2 + c * (d0 * f1 - d1 * f0)))))
-    return np.array(out).T.reshape(shape)
-
-
 class Forces:
     """Generalised forces of the elements and the wheel loads on a :class:`PinocchioHalfCar`."""
 
@@ -276,7 +199,7 @@ class Forces:
     def _index(self) -> None:
         """Index arrays for the vectorised evaluation: the frames read once per update, the
         body row of each line end and closure side (row nb = the chassis, never mapped), and
-        the torsional elements as one constant stiffness matrix on the joint angles."""
+        the torsional elements (:meth:`_index_torsion`)."""
         car = self.car
         nb = car.masks.shape[0]
         self._nb = nb
@@ -332,7 +255,15 @@ class Forces:
         uc = car.universal_cols
         self._u1 = np.array([c[0] for c in uc], dtype=int)
         self._u2 = np.array([c[1] for c in uc], dtype=int)
-        # torsional elements: Q[tv] = -Kt q[tq] (revolute angles are q entries, 0 in design)
+        self._index_torsion()
+        # what stiffness() reuses of the last body_wrenches: (key of (q, loads), that evaluation);
+        # pure memoisation, stiffness recomputes it for other arguments
+        self._wrenches_at: tuple[bytes, tuple] | None = None
+
+    def _index_torsion(self) -> None:
+        """The torsional elements as one constant stiffness matrix on the joint angles:
+        Q[tv] = -Kt q[tq] (revolute angles are q entries, 0 in design)."""
+        car = self.car
         slots: dict[tuple[str, str], int] = {}
         tq, tv = [], []
 
@@ -356,9 +287,6 @@ class Forces:
         self._Kt = np.zeros((len(tq), len(tq)))
         for i, j, k in entries:
             self._Kt[i, j] += k
-        # what stiffness() reuses of the last body_wrenches: (key of (q, loads), that evaluation);
-        # pure memoisation, stiffness recomputes it for other arguments
-        self._wrenches_at: tuple[bytes, tuple] | None = None
 
     def bar_projections(self, lever: str) -> tuple[float, float]:
         """(u_L.u, u_R.u): each lever axis projected on the bar direction u = the left lever's
@@ -454,9 +382,29 @@ class Forces:
         car.at(q)
         model, data = car.model, car.data
         P, pa, pb, u, L, law, fb, W, spindles, loads = self._wrenches_at[1]
-        nb, nl, nv, m = self._nb, len(self.lines), car.nv, V.shape[1]
+        nb, nv, m = self._nb, car.nv, V.shape[1]
         J = np.array(data.J)
         masks = car.masks
+        g_forces = {s: np.asarray(f, dtype=float) for s, f in (g_forces or {}).items()}
+        Wt, p2, mu, pg = self._held_wrenches(W, lam, g_forces)
+        Y = Wt[:nb].T @ masks  # the dJ^T w term along v is (dJ * Y).sum(0)
+        dW = self._wrench_rates(J, V, P, p2, mu, (u, L, law, fb), g_forces, pg, loads, spindles)
+        Zw = (masks.T @ dW[:nb].reshape(nb, -1)).reshape(nv, 6, m)
+        out = np.einsum("iv,vim->vm", J, Zw)
+        for k in range(m):
+            pin.computeJointJacobiansTimeVariation(model, data, q, V[:, k])
+            out[:, k] += (data.dJ * Y).sum(axis=0)
+        if self._u1.size:
+            m1, m2 = J[:, self._u1].T, J[:, self._u2].T
+            x = np.hstack([vcross(m2[:, 3:], m1[:, :3]) + vcross(m2[:, :3], m1[:, 3:]), vcross(m2[:, 3:], m1[:, 3:])])
+            out[self._u1] -= (x * Y[:, self._u1].T).sum(axis=1)[:, None] * V[self._u2]
+        out[self._tv] -= self._Kt @ V[self._tv]
+        return out
+
+    def _held_wrenches(self, W: np.ndarray, lam: np.ndarray, g_forces: dict[str, np.ndarray]) -> tuple:
+        """(Wt, p2, mu, pg): the bodies' world wrenches W plus the closure forces mu = R1 lam at
+        the closure points p2 and the forces ``g_forces`` at the wheel centres pg (the tree at q)."""
+        data = self.car.data
         oMf, oMi = data.oMf, data.oMi
         # (reshaped: a revolute carrier with no levers closes no loop at all)
         p2 = np.array([oMf[f].translation for f in self._cl_fids]).reshape(-1, 3)
@@ -465,15 +413,21 @@ class Forces:
         Wt = W.copy()
         Wt[:, :3] += self._Sc @ mu
         Wt[:, 3:] += self._Sc @ vcross(p2, mu)
-        g_forces = {s: np.asarray(f, dtype=float) for s, f in (g_forces or {}).items()}
         pg = {s: oMf[self.g_frames[s]].translation.copy() for s in g_forces}
         for s, f in g_forces.items():
             Wt[self._rc[s], :3] += f
             Wt[self._rc[s], 3:] += cross(pg[s], f)
-        Y = Wt[:nb].T @ masks  # the dJ^T w term along v is (dJ * Y).sum(0)
+        return Wt, p2, mu, pg
+
+    def _wrench_rates(self, J, V, P, p2, mu, lines, g_forces, pg, loads, spindles) -> np.ndarray:
+        """dW: the rate of each body's world wrench along each column of V (rows nb + 1, the
+        last the chassis), from the point velocities J_p v: the line elements (``lines`` = their
+        unit vectors, lengths, laws and forces), the closure forces, the forces at G, the loads."""
+        u, L, law, fb = lines
+        nb, nl, m = self._nb, len(self.lines), V.shape[1]
         # each body's world twist (linear at the origin; angular) along each direction
         Tw = np.zeros((nb + 1, 6, m))
-        Tw[:nb] = (J[None] * masks[:, None]) @ V
+        Tw[:nb] = (J[None] * self.car.masks[:, None]) @ V
         Kp = self._skews(np.vstack([P, p2])[self._pv_slot])
         Tr = Tw[self._pv_row]
         vel = Tr[:, :3] - Kp @ Tr[:, 3:]  # v_O + w x p
@@ -509,17 +463,7 @@ class Forces:
             if self.load_mode != "carrier":
                 a = spindles[side]
                 dW[rc, 3:] += contact_moment_rate(a, -skew(a) @ Tw[rc, 3:], f, self.radius)
-        Zw = (masks.T @ dW[:nb].reshape(nb, -1)).reshape(nv, 6, m)
-        out = np.einsum("iv,vim->vm", J, Zw)
-        for k in range(m):
-            pin.computeJointJacobiansTimeVariation(model, data, q, V[:, k])
-            out[:, k] += (data.dJ * Y).sum(axis=0)
-        if self._u1.size:
-            m1, m2 = J[:, self._u1].T, J[:, self._u2].T
-            x = np.hstack([vcross(m2[:, 3:], m1[:, :3]) + vcross(m2[:, :3], m1[:, 3:]), vcross(m2[:, 3:], m1[:, 3:])])
-            out[self._u1] -= (x * Y[:, self._u1].T).sum(axis=1)[:, None] * V[self._u2]
-        out[self._tv] -= self._Kt @ V[self._tv]
-        return out
+        return dW
 
     def contributions(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> dict[tuple[str | None, str], np.ndarray]:
         """Generalised force of each item separately: (side, element name) for per-side

@@ -37,7 +37,8 @@ import pinocchio as pin
 
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
-from .elements import Forces, cross
+from .contact import cross
+from .elements import Forces
 from .tree import CARRIER, PinocchioHalfCar
 
 

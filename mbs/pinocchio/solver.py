@@ -58,7 +58,8 @@ from ..assembly import free_motions
 from ..rays import ray_sweep
 from ..tabulated import sweep_route
 from .assembler import Assembler
-from .elements import Forces, contact_point, contact_position, line_energy, line_force, skew
+from .contact import contact_point, contact_position, skew
+from .elements import Forces, line_energy, line_force
 from .reactions import Reactions
 from .reduced import ReducedProblem
 from .tabulated import PinocchioTables

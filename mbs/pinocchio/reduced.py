@@ -17,13 +17,13 @@ from __future__ import annotations
 import numpy as np
 
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError
-from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium
+from comparison.core.loading_path import PathResult, loading_path, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES
 from comparison.core.protocol import ReducedState
 from comparison.core.tolerances import RESIDUAL_N
 
 from ..assembly import ConstraintEvaluation, free_motions
-from ..tabulated import tabulated_rule
+from ..tabulated import finish, tabulated_rule
 from .assembler import Assembler
 from .elements import Forces
 from .tabulated import PinocchioTables
@@ -136,6 +136,15 @@ class ReducedProblem:
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
         tables = self.tables()
+        if z0 is None and tables is not None:    # the regular case compiled, else the reference
+            path = tables.compiled_path(loads, self.zero_load(), RESIDUAL_N)
+            if path is not None:
+                try:
+                    out = finish(path, self.finish_callback(loads, tables), RESIDUAL_N)
+                    out.route = "table"
+                    return out
+                except ConvergenceError:   # as tabulated_rule: the exact route then
+                    return loading_path(self.callback(loads), self.zero_load(), RESIDUAL_N)
         return tabulated_rule(self.callback(loads), self.zero_load, tables,
                               lambda: self.finish_callback(loads, tables), loads, z0, RESIDUAL_N)
 

@@ -25,13 +25,16 @@ from __future__ import annotations
 import numpy as np
 
 from comparison.core.errors import ModelError
+from comparison.core.loading_path import PathResult, eigenvalues
 from comparison.core.model import SIDES
+from comparison.core.protocol import ReducedState
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from ..assembly import free_motions
 from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 from .elements import line_law
 from .kernels import pack_parts, tabulated_parts
+from .path_kernels import OK, rule_path
 
 
 class PinocchioTables(TabulatedReduced):
@@ -87,6 +90,24 @@ class PinocchioTables(TabulatedReduced):
         forces = self.forces
         self._both = np.ascontiguousarray(np.hstack(blocks))
         self._iv, self._fv = pack_parts(sr._a, sr._b, lay, idx, self._kt_nz, self._slot_side, forces.laws)
+
+    def compiled_path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
+        """``loading_path(self.callback(loads, exact), start, tol_n)`` in its regular case, compiled
+        (mbs/pinocchio/path_kernels.rule_path: the same steps, evaluations and answer); None
+        where the case is not regular (a fold, a point off the tables, ...): the caller then runs
+        the reference."""
+        z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
+        f = np.array([*loads["left"], *loads["right"]], dtype=float)
+        status = rule_path(f, self._both, self._iv, self._fv, np.array([self.lo, self.hi]),
+                           np.array(start.z_mm, dtype=float), np.array(start.q_n, dtype=float),
+                           np.array(start.k_n_per_mm, dtype=float), float(tol_n), z, q, k, info)
+        if status != OK:
+            return None
+        n, steps, its = (int(v) for v in info)
+        state = ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=self.table.max_error)
+        mu = eigenvalues(k)
+        return PathResult(z_mm=z, state=state, eigenvalues_n_per_mm=mu, stable=bool(mu[0] > 0),
+                          zero_load_z_mm=start.z_mm, lambda_steps=steps, newton_iterations=its, evaluations=n)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):

@@ -50,8 +50,68 @@ from . import kernels
 from .kernels import tabulated_parts
 
 OK, FALLBACK = 0, 1
+_T27 = 134217729.0      # 2**27 + 1, Veltkamp's splitting constant (CPython's vector_norm)
 # the polish's Newton iterations (loading_path._newton_polish's default max_iter)
 POLISH_ITERATIONS = 30
+
+
+@njit(cache=True)
+def _hypot(a, b):
+    """math.hypot(a, b) to the last bit: CPython's own algorithm (Modules/mathmodule.c
+    vector_norm of 3.11: scaled Dekker-split squares summed with their rounding errors, one
+    differential correction), not the C library's hypot that numba calls, which differs in the
+    last bit for ~0.6 % of arguments and would move the path's steps (tests/test_pinocchio_path_kernel.py
+    holds it to math.hypot)."""
+    x0, x1 = abs(a), abs(b)
+    if math.isinf(x0) or math.isinf(x1):
+        return math.inf
+    if math.isnan(x0) or math.isnan(x1):
+        return math.nan
+    mx = x0 if x0 > x1 else x1
+    if mx == 0.0:
+        return 0.0
+    _, e = math.frexp(mx)
+    if e < -1023:                   # ldexp(1, -e) would overflow: CPython divides by the max instead
+        csum, frac1 = 1.0, 0.0
+        for x in (x0 / mx, x1 / mx):
+            x = x * x
+            old = csum
+            csum += x
+            frac1 += (old - csum) + x
+        return mx * math.sqrt(csum - 1.0 + frac1)
+    scale = math.ldexp(1.0, -e)
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    for x in (x0 * scale, x1 * scale):
+        t = x * _T27
+        hi = t - (t - x)
+        lo = x - hi
+        sq = hi * hi
+        old = csum
+        csum += sq
+        frac1 += (old - csum) + sq
+        sq = 2.0 * hi * lo
+        old = csum
+        csum += sq
+        frac2 += (old - csum) + sq
+        frac3 += lo * lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+    t = h * _T27
+    hi = t - (t - h)
+    lo = h - hi
+    sq = -hi * hi
+    old = csum
+    csum += sq
+    frac1 += (old - csum) + sq
+    sq = -2.0 * hi * lo
+    old = csum
+    csum += sq
+    frac2 += (old - csum) + sq
+    sq = -lo * lo
+    old = csum
+    csum += sq
+    frac3 += (old - csum) + sq
+    x = csum - 1.0 + (frac1 + frac2 + frac3)
+    return (h + x / (2.0 * h)) / scale
 
 
 @njit(cache=True)
@@ -78,7 +138,7 @@ def _min_eig(k):
     """loading_path.eigenvalues(k)[0] for a 2x2 (the same arithmetic)."""
     a, d, b = k[0, 0], k[1, 1], 0.5 * (k[0, 1] + k[1, 0])
     m = 0.5 * (a + d)
-    return m - math.hypot(0.5 * (a - d), b)
+    return m - _hypot(0.5 * (a - d), b)
 
 
 @njit(cache=True)
@@ -109,17 +169,17 @@ def _corrector(zp, lam, loads, both, iv, fv, rng, z, q, k, qld, first, cnt):
             return _min_eig(k) > 0.0
         if not _solve2(k, q, dz):
             return False
-        n = math.hypot(dz[0], dz[1])
+        n = _hypot(dz[0], dz[1])
         if n <= PATH_STEP_TOL_MM and _min_eig(k) > 0.0:
             return True
         if not (math.isfinite(dz[0]) and math.isfinite(dz[1])) or n > MAX_PATH_STEP_MM:
             return False
-        t, merit, ok = 1.0, math.hypot(q[0], q[1]), False
+        t, merit, ok = 1.0, _hypot(q[0], q[1]), False
         for _ in range(CORRECTOR_HALVINGS):         # loading_path.backtrack
             zt[0], zt[1] = z[0] + t * dz[0], z[1] + t * dz[1]
             if not _eval(zt[0], zt[1], lam, loads, both, iv, fv, rng, qt, kt, qlt, cnt):
                 return False
-            if math.hypot(qt[0], qt[1]) < (1 - 1e-4 * t) * merit:
+            if _hypot(qt[0], qt[1]) < (1 - 1e-4 * t) * merit:
                 ok = True
                 break
             t *= 0.5
@@ -127,7 +187,7 @@ def _corrector(zp, lam, loads, both, iv, fv, rng, z, q, k, qld, first, cnt):
             return False
         z[0], z[1], q[0], q[1], qld[0], qld[1] = zt[0], zt[1], qt[0], qt[1], qlt[0], qlt[1]
         k[:, :] = kt
-        if math.hypot(z[0] - zp[0], z[1] - zp[1]) > MAX_PATH_STEP_MM:
+        if _hypot(z[0] - zp[0], z[1] - zp[1]) > MAX_PATH_STEP_MM:
             return False
     return False
 
@@ -135,12 +195,12 @@ def _corrector(zp, lam, loads, both, iv, fv, rng, z, q, k, qld, first, cnt):
 @njit(cache=True)
 def _same_branch(zc, kc, lam, zn, kn, qldn, target, pred, slope, loads, both, iv, fv, rng, cnt):
     """loading_path._same_branch (with _mid_start) of the corrector's landing zn from zc."""
-    step = math.hypot(pred[0] - zc[0], pred[1] - zc[1])
+    step = _hypot(pred[0] - zc[0], pred[1] - zc[1])
     soft_b, soft_a = _min_eig(kc), _min_eig(kn)
     steady = 0.5 * soft_b <= soft_a <= 2.0 * soft_b
-    if steady and math.hypot(zn[0] - pred[0], zn[1] - pred[1]) <= max(PREDICTOR_SLACK_MM, 0.5 * step):
+    if steady and _hypot(zn[0] - pred[0], zn[1] - pred[1]) <= max(PREDICTOR_SLACK_MM, 0.5 * step):
         return True
-    chord = math.hypot(zn[0] - zc[0], zn[1] - zc[1])
+    chord = _hypot(zn[0] - zc[0], zn[1] - zc[1])
     mid0, mid1 = 0.5 * (zc[0] + zn[0]), 0.5 * (zc[1] + zn[1])
     start, tn = np.array([mid0, mid1]), np.empty(2)
     if _solve2(kn, qldn, tn):
@@ -155,7 +215,7 @@ def _same_branch(zc, kc, lam, zn, kn, qldn, target, pred, slope, loads, both, iv
     zm, qm, km, qlm, mfirst = np.empty(2), np.empty(2), np.empty((2, 2)), np.empty(2), np.zeros(9)
     if not _corrector(start, 0.5 * (lam + target), loads, both, iv, fv, rng, zm, qm, km, qlm, mfirst, cnt):
         return False
-    return math.hypot(zm[0] - mid0, zm[1] - mid1) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
+    return _hypot(zm[0] - mid0, zm[1] - mid1) <= max(PREDICTOR_SLACK_MM, 0.25 * chord)
 
 
 @njit(cache=True)
@@ -189,12 +249,12 @@ def _polish(z, loads, both, iv, fv, rng, tol, q, k, qld, cnt):
             return it
         if not _solve2(k, q, dz):
             return -1
-        t, merit, ok = 1.0, math.hypot(q[0], q[1]), False
+        t, merit, ok = 1.0, _hypot(q[0], q[1]), False
         for _ in range(POLISH_HALVINGS):            # loading_path.backtrack
             zt[0], zt[1] = z[0] + t * dz[0], z[1] + t * dz[1]
             if not _eval(zt[0], zt[1], 1.0, loads, both, iv, fv, rng, qt, kt, qlt, cnt):
                 return -1
-            if math.hypot(qt[0], qt[1]) < (1 - 1e-4 * t) * merit:
+            if _hypot(qt[0], qt[1]) < (1 - 1e-4 * t) * merit:
                 ok = True
                 break
             t *= 0.5
@@ -244,7 +304,7 @@ def rule_path(loads, both, iv, fv, rng, zs, qs, ks, tol, z, q, k, info):
                 curv[0], curv[1] = (slope[0] - last_slope[0]) / last_h, (slope[1] - last_slope[1]) / last_h
             need_slope = False
         dl = min(dl, 1.0 - lam)
-        ns = math.hypot(slope[0], slope[1])
+        ns = _hypot(slope[0], slope[1])
         if ns * dl > MAX_PATH_STEP_MM:
             dl = max(MIN_LAMBDA_STEP, MAX_PATH_STEP_MM / ns)
         target = min(1.0, lam + dl)
@@ -260,8 +320,8 @@ def rule_path(loads, both, iv, fv, rng, zs, qs, ks, tol, z, q, k, info):
         if cnt[1]:
             return FALLBACK
         if accepted:
-            step = math.hypot(pred[0] - zc[0], pred[1] - zc[1])
-            error = math.hypot(zn[0] - pred[0], zn[1] - pred[1])
+            step = _hypot(pred[0] - zc[0], pred[1] - zc[1])
+            error = _hypot(zn[0] - pred[0], zn[1] - pred[1])
             soft_b, soft_a = _min_eig(kc), _min_eig(kn)
             steady = 0.5 * soft_b <= soft_a <= 2.0 * soft_b
             have_last = steady

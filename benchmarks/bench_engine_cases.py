@@ -65,11 +65,12 @@ def main(argv=None) -> int:
             s.solve(left, right)
     wall = {k: {"table2": [], "asym": [[] for _ in ASYMMETRIC]} for k in solvers}
     cpu = {k: {"table2": [], "asym": [[] for _ in ASYMMETRIC]} for k in solvers}
-    base = []
+    base, base_cpu = [], []
     for i in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         _scipy_root(analytic, ref0.left_n, ref0.right_n, design)
         base.append(time.perf_counter() - t0)
+        base_cpu.append(time.process_time() - c0)
         for k, s in solvers.items():
             for key, j, (left, right) in (("table2", None, refs[i % len(refs)]),
                                           *(("asym", a, c) for a, c in enumerate(ASYMMETRIC))):
@@ -78,15 +79,16 @@ def main(argv=None) -> int:
                 dt, dc = time.perf_counter() - t0, time.process_time() - c0
                 (wall[k][key] if j is None else wall[k][key][j]).append(dt)
                 (cpu[k][key] if j is None else cpu[k][key][j]).append(dc)
-    root = float(np.median(base)) * 1e3
-    print(f"scipy root baseline (analytic eq. 13, hybr): median {root:.3f} ms")
+    root, root_cpu = float(np.median(base)) * 1e3, float(np.median(base_cpu)) * 1e3
+    print(f"scipy root baseline (analytic eq. 13, hybr): median {root:.3f} ms (CPU {root_cpu:.3f})")
     for k in solvers:
         t2, c2 = np.median(wall[k]["table2"]) * 1e3, np.median(cpu[k]["table2"]) * 1e3
         # the mean over the asymmetric cases of each case's median (one slow outlier is noise)
         am = float(np.mean([np.median(v) for v in wall[k]["asym"]])) * 1e3
         ac = float(np.mean([np.median(v) for v in cpu[k]["asym"]])) * 1e3
         print(f"{args.engine} {k:6s} Table 2 median {t2:.3f} ms (CPU {c2:.3f}, min {np.min(wall[k]['table2']) * 1e3:.3f}), "
-              f"{root / t2:.2f}x scipy root; asymmetric mean {am:.3f} ms (CPU {ac:.3f}), {root / am:.2f}x scipy root")
+              f"{root / t2:.2f}x scipy root (CPU {root_cpu / c2:.2f}x); asymmetric mean {am:.3f} ms (CPU {ac:.3f}), "
+              f"{root / am:.2f}x scipy root (CPU {root_cpu / ac:.2f}x)")
     return 0
 
 

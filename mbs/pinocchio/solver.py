@@ -30,7 +30,9 @@ pieces.  It runs on the tabulated route (:mod:`mbs.pinocchio.tabulated`, built o
 checked Chebyshev tables of Pinocchio's own per-side kinematics with the element laws applied
 exactly, the answer finished by Newton on Pinocchio's real Q (usually one evaluation), so it is
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
-stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).
+stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).  The path
+on the tables runs compiled in its regular case (mbs/pinocchio/path_kernels.py: step for step the
+reference's, the same answer to the bit), the reference wherever the kernel declines.
 
 The solver is split along its seams: mbs/pinocchio/assembler.py (assembly at imposed z and its
 heave grid), mbs/pinocchio/reduced.py (Q, K and the rule on them), mbs/pinocchio/reactions.py

@@ -18,17 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.compare import (
-    ExternalCurve,
-    compare,
-    parameter_unit,
-    rank_parameters,
-    read_curve,
-    sensitivity_matrix,
-)
+from comparison.compare import compare
 from comparison.core import tolerances as tol
 from comparison.core.errors import UsageError
 from comparison.core.variants import nominal_value, variant
+from comparison.external_curve import ExternalCurve, read_curve
+from comparison.parameter_ranking import parameter_unit, rank_parameters, sensitivity_matrix
 from comparison.solvers import make_solver
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -272,8 +267,9 @@ def test_a_moved_spring_mount_shows_as_a_motion_ratio_difference(model, tmp_path
     import copy
 
     from comparison.core.loader import write_model_toml
-    from comparison.crosscheck import discrepancy_report, inputs_used
+    from comparison.discrepancy import discrepancy_report
     from comparison.model import load_model, model_from_dict
+    from comparison.provenance import inputs_used
 
     raw = copy.deepcopy(model.raw)
     raw["hardpoints"]["Q0"][0] += 0.5

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from comparison.core import loading_path as lp
+from comparison.core import path_params
 from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.core.protocol import ReducedState
 
@@ -310,7 +311,8 @@ def test_a_path_that_would_never_end_is_refused_at_the_evaluation_bound():
 
 def test_every_rule_entry_ends_at_the_bound(monkeypatch):
     # the bound is the counter's, so the flow and a local Newton end there too
-    monkeypatch.setattr(lp, "MAX_RULE_EVALUATIONS", 5)
+    # the counter reads the bound from the rule's parameters module at each call
+    monkeypatch.setattr(path_params, "MAX_RULE_EVALUATIONS", 5)
     with pytest.raises(lp.ConvergenceError, match="MAX_RULE_EVALUATIONS = 5 "):
         lp.zero_load_equilibrium(arch((0.0, 0.0)), np.array([-2.0, 1.5]), TOL_N)
     with pytest.raises(lp.ConvergenceError, match="MAX_RULE_EVALUATIONS = 5 "):

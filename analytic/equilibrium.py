@@ -491,16 +491,20 @@ class AnalyticSolver:
         stops' kinks can be sensitive to the last digits) it runs once more on exact residuals
         and stiffness; a refusal (TravelRangeError) is final."""
         errors_seen = []
+        # no bar: Q_s depends on Z_Gs alone, Q_d on Z_Gd alone (eq. 13), so a path that leaves the
+        # travel may be refused there (comparison/core/path_refusal.py)
+        no_bar = not self.bars or all(b.k == 0.0 for b in self.bars)
+        travel = lp.SeparableTravel(float(self.travel[0]), float(self.travel[1])) if no_bar else None
         for q, k in (("table", "table"), ("exact", "exact")):
             cb = self.reduced_callback(fl, fr, q=q, k=k)
             try:
                 if z0 is not None:
                     return lp.local_newton(cb, np.asarray(z0, float), tol)
-                path = lp.loading_path(cb, self.zero_load_state(), tol)
+                path = lp.loading_path(cb, self.zero_load_state(), tol, separable_travel=travel)
                 path.route = q
                 return path
             except (TravelRangeError, ConvergenceError) as exc:
-                errors_seen.append((exc, cb.last_z))
+                errors_seen.append((exc, getattr(exc, "exit_z_mm", cb.last_z)))
                 if z0 is not None or isinstance(exc, TravelRangeError):
                     break           # a refusal is the rule's (the path reached the end of assembly)
         exc, last = errors_seen[0]

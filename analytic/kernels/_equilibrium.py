@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit
 
 import comparison.core.loading_path as _rule
+import comparison.core.path_params as _params
 from comparison.core.jit_cache import refresh
 from comparison.core.loading_path import (
     CORRECTOR_HALVINGS,
@@ -702,4 +703,4 @@ def flow(zs, lam, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
 
 
 # the rule's constants above are frozen into the compiled code (comparison/core/jit_cache.py)
-refresh(__name__, [_rule])
+refresh(__name__, [_rule, _params])      # the rule's constants live in path_params

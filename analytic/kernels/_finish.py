@@ -31,6 +31,7 @@ from numba import njit
 
 import analytic.kinematics as _kinematics
 import comparison.core.loading_path as _rule
+import comparison.core.path_params as _params
 from comparison.core.jit_cache import refresh
 
 from . import _equilibrium as E
@@ -136,7 +137,7 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
 
 # these kernels compile the position analysis and eq. (13), with the constants those freeze, into
 # themselves (comparison/core/jit_cache.py)
-refresh(__name__, [P, E, _kinematics, _rule])
+refresh(__name__, [P, E, _kinematics, _rule, _params])
 
 
 class ExactFinish:

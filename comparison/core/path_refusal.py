@@ -73,12 +73,14 @@ class ExitCheck:
             now, full = out * proof[0], out * proof[1]
             if now > PATH_RESIDUAL_N and full > PATH_RESIDUAL_N:
                 where = "above" if out > 0 else "below"
-                raise TravelRangeError(
+                err = TravelRangeError(
                     f"no answer inside the travel: the loading path leaves the travel [{lo}, {hi}] mm at load factor "
                     f"{lam:.6f} (Z_G = ({st.z_mm[0]:.3f}, {st.z_mm[1]:.3f}) mm) and cannot come back: at the "
                     f"{_WHEELS[i]} Z_G = {face} mm the reduced force {proof[0]:.6g} N (under this load) and "
                     f"{proof[1]:.6g} N (under the full load) push the wheel {where} the travel, whatever the other "
                     f"wheel's height (the wheels are not coupled)")
+                err.exit_z_mm = st.z_mm.copy()      # the path's point outside the travel
+                raise err
 
 
 def _face_forces(counter: _Counter, z: np.ndarray, i: int, face: float, lam: float) -> tuple[float, float] | None:

@@ -1,16 +1,25 @@
-"""Compile the analytic kernels into numba's on-disk cache: ``python -m analytic.kernels [MODEL_DIR]``.
+"""Compile the analytic kernels into numba's on-disk cache: ``python -m analytic.kernels [--stage S] [MODEL_DIR]``.
 
 ``.ci/setup`` runs it once after installing, so that no later process (a test worker, a study
-worker, a command) pays the compilation (~30 s of CPU on a 2-core machine); later processes load
-the cached machine code in well under a second.  It solves one model (default: the reference
-model in ``assets/``) through every kernel entry point: set-up, zero-load flow, the loading path,
-the exact finish (analytic/kernels/_finish.py, through ``solve()``), a batch, and one position
-analysis.
+worker, a command) pays the compilation; later processes load the cached machine code in well
+under a second.  Stages, so that the two cores compile at once (``.ci/setup`` runs the first two
+in parallel processes, then ``all``):
+
+* ``position``: the position analysis (analytic/kernels/_position.py): the tables' assembly march
+  and rows, a position analysis;
+* ``rule``: eq. (13) and the loading-path rule on the tables (analytic/kernels/_equilibrium.py),
+  on tables built by the readable position analysis (the kernels' argument types are the same:
+  nothing of ``position`` is compiled here);
+* ``all`` (default): one model solved through every entry point the commands use: set-up,
+  zero-load flow, the loading path, the exact finish (analytic/kernels/_finish.py, through
+  ``solve()``), one position analysis; what the stages above cached is loaded, the rest compiled.
+  The batch Newton (``solve_batch``, studies only) compiles on its first call, not here
+  (``--batch`` compiles it too).
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
 from pathlib import Path
 
@@ -21,22 +30,58 @@ from comparison.core.loader import load_model
 from ..equilibrium import AnalyticSolver
 
 REFERENCE = Path(__file__).resolve().parents[2] / "assets" / "alexandru2022_2sr1ss"
+STAGES = ("position", "rule", "all")
 
 
-def main(argv: list[str]) -> int:
-    folder = Path(argv[0]) if argv else REFERENCE
-    t0 = time.perf_counter()
-    model = load_model(folder)
+def _position(model) -> None:
+    solver = AnalyticSolver(model)
+    solver.fast                                  # the tables: assembly march, rows (position kernels)
+    solver.kinematics("left", model.design_z_g_mm)
+
+
+def _rule(model) -> None:
+    from .halfcar import KernelTables
+
+    solver = AnalyticSolver(model, kernels=False)      # tables by the readable position analysis
+    kt = KernelTables(solver.fast.tables, solver.vw)
+    f = np.array([0.0, 0.0, 2620.0])
+    _, zero, _, _, _ = kt.flow(np.array([model.design_z_g_mm] * 2), 1e-9)
+    _, z, _, _, _ = kt.rule(zero, f, f, 1e-9)
+    kt.polish(z, f, f, 1e-9)
+    kt.evaluation(z, f, f)
+    kt.residual_jacobian(z, f, f)
+
+
+def _all(model, batch: bool) -> None:
     solver = AnalyticSolver(model)
     f = np.array([0.0, 0.0, 2620.0])
     solver.solve(f, f, method="fast")
     solver.solve(f, f)
     solver.solve(np.array([0.0, -3840.0, 4800.0]), np.array([0.0, -600.0, 750.0]))
     solver.kinematics("left", model.design_z_g_mm)
-    solver.solve_batch(np.tile(f, (8, 1)), np.tile(f, (8, 1)))
-    print(f"analytic kernels compiled and cached ({model.name}): {time.perf_counter() - t0:.1f} s")
+    if batch:
+        solver.solve_batch(np.tile(f, (8, 1)), np.tile(f, (8, 1)))
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="python -m analytic.kernels", description=__doc__.splitlines()[0])
+    p.add_argument("model", nargs="?", default=str(REFERENCE), help="model folder (default: the reference)")
+    p.add_argument("--stage", choices=STAGES, default="all")
+    p.add_argument("--batch", action="store_true", help="also the batch Newton of solve_batch")
+    a = p.parse_args(argv)
+    t0 = time.perf_counter()
+    model = load_model(Path(a.model))
+    if a.stage == "position":
+        _position(model)
+    elif a.stage == "rule":
+        _rule(model)
+    else:
+        _all(model, a.batch)
+    print(f"analytic kernels ({a.stage}) compiled and cached ({model.name}): {time.perf_counter() - t0:.1f} s")
     return 0
 
 
 if __name__ == "__main__":
+    import sys
+
     raise SystemExit(main(sys.argv[1:]))

@@ -7,9 +7,9 @@ in parallel processes, then ``all``):
 
 * ``position``: the position analysis (analytic/kernels/_position.py): the tables' assembly march
   and rows, a position analysis;
-* ``rule``: eq. (13) and the loading-path rule on the tables (analytic/kernels/_equilibrium.py),
-  on tables built by the readable position analysis (the kernels' argument types are the same:
-  nothing of ``position`` is compiled here);
+* ``rule``: the zero-load flow and the loading-path rule on the tables (eq. 13 inside them;
+  analytic/kernels/_equilibrium.py), on tables built by the readable position analysis (the
+  kernels' argument types are the same: nothing of ``position`` is compiled here);
 * ``all`` (default): one model solved through every entry point the commands use: set-up,
   zero-load flow, the loading path, the exact finish (analytic/kernels/_finish.py, through
   ``solve()``), one position analysis; what the stages above cached is loaded, the rest compiled.
@@ -35,7 +35,7 @@ STAGES = ("position", "rule", "all")
 
 def _position(model) -> None:
     solver = AnalyticSolver(model)
-    solver.fast                                  # the tables: assembly march, rows (position kernels)
+    assert solver.fast is not None               # the tables: assembly march, rows (position kernels)
     solver.kinematics("left", model.design_z_g_mm)
 
 
@@ -46,10 +46,7 @@ def _rule(model) -> None:
     kt = KernelTables(solver.fast.tables, solver.vw)
     f = np.array([0.0, 0.0, 2620.0])
     _, zero, _, _, _ = kt.flow(np.array([model.design_z_g_mm] * 2), 1e-9)
-    _, z, _, _, _ = kt.rule(zero, f, f, 1e-9)
-    kt.polish(z, f, f, 1e-9)
-    kt.evaluation(z, f, f)
-    kt.residual_jacobian(z, f, f)
+    kt.rule(zero, f, f, 1e-9)
 
 
 def _all(model, batch: bool) -> None:

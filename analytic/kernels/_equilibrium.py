@@ -66,6 +66,14 @@ OK, FALLBACK, OUTSIDE, STALLED, BOUND = 0, 1, 2, 3, 4
 MIN_KERNEL_LAMBDA_STEP = 1e-6
 
 
+
+@njit(cache=True)
+def _put22(dst, src):
+    """dst[:, :] = src for the 2x2 K by explicit elements: an array-to-array slice assignment
+    compiles numba's shape check with its error message (string formatting) for a fixed shape."""
+    dst[0, 0], dst[0, 1], dst[1, 0], dst[1, 1] = src[0, 0], src[0, 1], src[1, 0], src[1, 1]
+
+
 @njit(cache=True)
 def law(wf, off, n, flags, d):
     """(force, slope) of a knot law at deformation d (analytic/elements.law_knots)."""
@@ -296,7 +304,7 @@ def _corrector(zp, lam, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, z, q, 
             return False
         z[0], z[1] = zt[0], zt[1]
         q[0], q[1] = qt[0], qt[1]
-        k[:, :] = kt
+        _put22(k, kt)
         qld[0], qld[1] = ev[2], ev[3]
         if math.hypot(z[0] - zp[0], z[1] - zp[1]) > MAX_PATH_STEP_MM:
             return False
@@ -338,13 +346,13 @@ def polish(z, lam, fl, fr, tc, td, tr, wi, wf, tol, q, k, cnt, max_iter):
             if ok:
                 z[0], z[1] = zt[0], zt[1]
                 q[0], q[1] = qt[0], qt[1]
-                k[:, :] = kt
+                _put22(k, kt)
             return OK, it + 1
         if not ok:
             return FALLBACK, it
         z[0], z[1] = zt[0], zt[1]
         q[0], q[1] = qt[0], qt[1]
-        k[:, :] = kt
+        _put22(k, kt)
     return FALLBACK, max_iter
 
 
@@ -464,7 +472,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
                 last_h = h
             zc[0], zc[1] = zn[0], zn[1]
             qc[0], qc[1] = qn[0], qn[1]
-            kc[:, :] = kn
+            _put22(kc, kn)
             qld[0], qld[1] = qldn[0], qldn[1]
             lam = target
             steps += 1
@@ -483,7 +491,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             seen = (converged or first[8] == 1.0) and kink_tries < KINK_RETRIES
             if converged:
                 qf[0], qf[1] = qn[0], qn[1]
-                kf[:, :] = kn
+                _put22(kf, kn)
                 zb[0], zb[1] = zn[0], zn[1]
                 tl0, tl1 = qldn[0], qldn[1]
             elif seen:
@@ -697,7 +705,7 @@ def flow(zs, lam, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             return FALLBACK                      # outside the tables: near the end of assembly?
         zc[0], zc[1] = zt[0], zt[1]
         qc[0], qc[1] = qt[0], qt[1]
-        kc[:, :] = kt
+        _put22(kc, kt)
     info[0] = cnt[0]
     return FALLBACK
 

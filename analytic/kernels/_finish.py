@@ -126,7 +126,7 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
             return FALLBACK, math.nan
         z[0], z[1] = zt[0], zt[1]
         q[0], q[1] = qt[0], qt[1]
-        k[:, :] = kt
+        E._put22(k, kt)
         c2[0], c2[1] = c2t[0], c2t[1]
     info[1] = cnt[0]
     if max(abs(q[0]), abs(q[1])) <= tol:

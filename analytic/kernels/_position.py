@@ -943,6 +943,21 @@ def rows_at(zs, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, ncols, out, closure):
     return OK, -1
 
 
+
+# Copies by explicit loops: an array-to-array slice assignment compiles numba's shape check with its
+# error message (string formatting, ~15 % of this package's compile time), for shapes fixed here.
+@njit(cache=True)
+def _put(dst, src):
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@njit(cache=True)
+def _put_row(dst, r, src):
+    for i in range(src.shape[0]):
+        dst[r, i] = src[i]
+
+
 @njit(cache=True)
 def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm, p3, ps, pi, anc_s, anc_ds, anc_phi):
     """SideKinematics._assembly_range: march from design towards each search bound, halving a
@@ -956,9 +971,9 @@ def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm,
     a_ds = np.empty(9)
     a_phi = np.empty(phi.shape[0])
     n = 1
-    anc_s[0, :] = design_s
-    anc_ds[0, :] = design_ds
-    anc_phi[0, :] = design_phi
+    _put_row(anc_s, 0, design_s)
+    _put_row(anc_ds, 0, design_ds)
+    _put_row(anc_phi, 0, design_phi)
     design = design_s[2]
     ends = np.empty(2)
     cap = anc_s.shape[0]
@@ -966,9 +981,9 @@ def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm,
         bound = lo_bound if e == 0 else hi_bound
         sign = 1.0 if bound > design else -1.0
         good = design
-        a_s[:] = design_s
-        a_ds[:] = design_ds
-        a_phi[:] = design_phi
+        _put(a_s, design_s)
+        _put(a_ds, design_ds)
+        _put(a_phi, design_phi)
         h = CONTINUATION_STEP_MM
         while h >= edge_mm and good != bound:
             z = bound if abs(bound - good) <= h else good + sign * h
@@ -988,13 +1003,13 @@ def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm,
             if miss > BRANCH_MISS_FRACTION * abs(step) * (1.0 + speed):
                 h *= 0.5
                 continue
-            a_s[:] = s
-            a_ds[:] = ds
-            a_phi[:] = phi
+            _put(a_s, s)
+            _put(a_ds, ds)
+            _put(a_phi, phi)
             if (abs(z - anc_s[n - 1, 2]) >= 0.5 * CONTINUATION_STEP_MM or z == bound) and n < cap:
-                anc_s[n, :] = s
-                anc_ds[n, :] = ds
-                anc_phi[n, :] = phi
+                _put_row(anc_s, n, s)
+                _put_row(anc_ds, n, ds)
+                _put_row(anc_phi, n, phi)
                 n += 1
             good = z
             h = min(2.0 * h, CONTINUATION_STEP_MM)

@@ -16,7 +16,9 @@ import pytest
 
 from comparison.core.errors import ModelError
 from comparison.importers import ranges, toml_dumps, write_import
-from comparison.importers.chrono import ChronoGeometry, import_chrono, strip_comments
+from comparison.importers.chrono import import_chrono
+from comparison.importers.chrono_geometry import ChronoGeometry
+from comparison.importers.chrono_json import strip_comments
 from comparison.model import load_model
 from comparison.solvers import make_solver
 from tests.helpers import assert_results_agree
@@ -401,8 +403,8 @@ def test_cli_import_and_refusal(tmp_path, capsys):
 
 def test_mjcf_written_through_the_registry(tmp_path):
     """In process, through comparison.solvers.write_solver_files: the file `python -m
-    mbs.mujoco_model DIR` writes (the MuJoCo solver's own deterministic MJCF of the folder's model)."""
-    from mbs.mujoco_model import build_mjcf
+    mbs.mujoco.model DIR` writes (the MuJoCo solver's own deterministic MJCF of the folder's model)."""
+    from mbs.mujoco.model import build_mjcf
 
     out = write_import(import_chrono(DATA / "MacPhersonStrut.json", tire=TIRE), tmp_path / "m", mjcf=True)
     assert (out / "half_car.xml").read_text() == build_mjcf(load_model(out)).xml

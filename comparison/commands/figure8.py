@@ -54,14 +54,19 @@ def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None) -> P
                    + [f"wheel_rate_n_per_mm_{s}" for s in solvers if s in wheel_rates]
                    + [f"{c}_{s}" for s in solvers for c in columns[s]])
         rated = [s for s in solvers if s in wheel_rates]
+        # each column's element and field (element_columns' order: per element its deformation, then
+        # its force), so that a row reads the states directly: element_columns would format every key
+        # again at every point and solver (~40 % of the table's time)
+        fields = {s: [(k, f) for k in points[0].results[s].elements for f in ("deformation", "force")]
+                  for s in solvers}
         for i, p in enumerate(points):
-            values = {s: element_columns(p.results[s]) for s in solvers}     # once per point and solver
+            values = {s: [float(getattr(p.results[s].elements[k], f)) for k, f in fields[s]] for s in solvers}
             w.writerow([p.fz_n] + [repr(p.results[s].z_gs_mm) for s in solvers] + [repr(float(d[i])) for d in diffs.values()]
                        + [repr(p.results[s].residual_n) for s in solvers]
                        + [repr(p.results[s].constraint_residual_mm) for s in solvers]
                        + [" ".join(p.results[solvers[0]].active_elements())]
                        + [repr(float(wheel_rates[s][i])) for s in rated]
-                       + [repr(values[s][c]) for s in solvers for c in columns[s]])
+                       + [repr(v) for s in solvers for v in values[s]])
     return path
 
 

@@ -25,26 +25,29 @@ from __future__ import annotations
 import numpy as np
 
 from comparison.core.errors import ModelError
+from comparison.core.loading_path import PathResult, eigenvalues
 from comparison.core.model import SIDES
+from comparison.core.protocol import ReducedState
 from comparison.core.tolerances import KINEMATIC_TABLE_TOL
 
 from ..assembly import free_motions
 from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 from .elements import line_law
 from .kernels import pack_parts, tabulated_parts
+from .path_kernels import OK, rule_path
 
 
 class PinocchioTables(TabulatedReduced):
-    """Checked per-side tables of one :class:`mbs.pinocchio.solver.PinocchioSolver`'s kinematics and
+    """Checked per-side tables of one Pinocchio half-car's kinematics (its
+    :class:`mbs.pinocchio.assembler.Assembler` and :class:`mbs.pinocchio.elements.Forces`) and
     the reduced problem on them.  ModelError where the mechanism does not assemble over a table
     range or no series of moderate degree fits (the solver then keeps its exact route)."""
 
-    def __init__(self, solver, lo: float, hi: float):
-        self.solver = solver
-        forces = solver.forces
+    def __init__(self, assembler, forces, lo: float, hi: float):
+        self.assembler, self.forces = assembler, forces
         self.lines = {s: [i for i, le in enumerate(forces.lines) if le.side == s] for s in SIDES}
         self.elements = [le.element for le in forces.lines]
-        vcols = {s: set(solver._cols[s][1].tolist()) for s in SIDES}
+        vcols = {s: set(assembler.cols[s][1].tolist()) for s in SIDES}
         tv = forces._tv.tolist()
         self.slots = {s: [i for i, v in enumerate(tv) if v in vcols[s]] for s in SIDES}
         if sorted(self.slots["left"] + self.slots["right"]) != list(range(len(tv))):
@@ -58,7 +61,7 @@ class PinocchioTables(TabulatedReduced):
             cols[s] = list(range(at, at + n))
             at += n
         self.widths = widths
-        key = geometry_key(solver.model, "pinocchio", forces.load_mode, float(lo), float(hi),
+        key = geometry_key(assembler.model, "pinocchio", forces.load_mode, float(lo), float(hi),
                            [(le.key, le.element.type, le.fid_a, le.fid_b) for le in forces.lines],
                            forces._tq.tolist(), forces._tv.tolist())
         self.table = cached_table(key, lambda: ChebyshevTable(self._row, lo, hi, KINEMATIC_TABLE_TOL))
@@ -84,16 +87,33 @@ class PinocchioTables(TabulatedReduced):
             at += blk.shape[1]
         idx = [k for s in SIDES for k in self.lines[s]] + [k for s in SIDES for k in self.slots[s]]
         sr = self.series["left"]
-        forces = self.solver.forces
+        forces = self.forces
         self._both = np.ascontiguousarray(np.hstack(blocks))
         self._iv, self._fv = pack_parts(sr._a, sr._b, lay, idx, self._kt_nz, self._slot_side, forces.laws)
+
+    def compiled_path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
+        """``loading_path(self.callback(loads, exact), start, tol_n)`` in its regular case, compiled
+        (mbs/pinocchio/path_kernels.rule_path: the same steps, evaluations and answer); None
+        where the case is not regular (a fold, a point off the tables, ...): the caller then runs
+        the reference."""
+        z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
+        f = np.array([*loads["left"], *loads["right"]], dtype=float)
+        status = rule_path(f, self._both, self._iv, self._fv, np.array([self.lo, self.hi]),
+                           np.array(start.z_mm, dtype=float), np.array(start.q_n, dtype=float),
+                           np.array(start.k_n_per_mm, dtype=float), float(tol_n), z, q, k, info)
+        if status != OK:
+            return None
+        n, steps, its = (int(v) for v in info)
+        state = ReducedState(z_mm=z, q_n=q, k_n_per_mm=k, closure_mm=self.table.max_error)
+        mu = eigenvalues(k)
+        return PathResult(z_mm=z, state=state, eigenvalues_n_per_mm=mu, stable=bool(mu[0] > 0),
+                          zero_load_z_mm=start.z_mm, lambda_steps=steps, newton_iterations=its, evaluations=n)
 
     def _row(self, z: float) -> np.ndarray:
         """Both sides' columns at heave Z_G = z (each side depends on its own Z_G only):
         per side [L, L', theta, theta', K'] from Pinocchio's frames, Jacobians and free motions."""
-        solver = self.solver
-        car, forces = solver.car, solver.forces
-        q, ev = solver._assembled(np.full(2, float(z)))
+        car, forces = self.assembler.car, self.forces
+        q, ev = self.assembler.assembled(np.full(2, float(z)))
         T = free_motions(ev)
         out = []
         for i, s in enumerate(SIDES):

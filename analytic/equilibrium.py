@@ -262,6 +262,14 @@ class AnalyticSolver:
         """Many load cases at once by the fast path: (n, 3) force arrays -> fast.BatchResult."""
         return self.fast.solve_batch(left, right, z0=z0, tol=tol)
 
+    def variant_batch(self, parameters: list[str], cases):
+        """Many variants of this model at once (analytic/batch.py: moved hardpoints, element
+        parameters and load offsets as arrays, on this solver's set-up): a VariantBatch, or None
+        where the model has none."""
+        from .batch import VariantBatch
+
+        return VariantBatch.of(self, parameters, cases)
+
     def with_model(self, model: SuspensionModel) -> AnalyticSolver:
         """A solver for ``model`` (same geometry, other element parameters) sharing this set-up."""
         if _geometry_key(model) != _geometry_key(self.model):

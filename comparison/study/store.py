@@ -90,18 +90,28 @@ class Store:
         write_atomic(table, path)
         return path
 
-    def consolidate(self, schema: pa.Schema) -> pa.Table:
-        """Every chunk in one table sorted by sample index, written to results.parquet."""
-        tables = [pq.read_table(p, schema=schema) for p in self.chunk_files()]
-        table = pa.concat_tables(tables) if tables else schema.empty_table()
-        table = table.sort_by("sample")
-        samples = table.column("sample").to_numpy()
-        if len(np.unique(samples)) != len(samples):
-            # a task rerun after a worker died may have been written twice: keep one copy
-            _, first = np.unique(samples, return_index=True)
-            table = table.take(pa.array(first))
-        write_atomic(table, self.results_path)
-        return table
+    def consolidate(self, schema: pa.Schema) -> Path:
+        """Every chunk into results.parquet sorted by sample index, one chunk in memory at a time
+        (row groups of the chunks' rows, streamed through a ParquetWriter to a temporary file, then
+        renamed: the file is whole or absent).  Chunks are contiguous runs named by their first and
+        last sample, so sorting the files by their first sample sorts the rows; a sample already
+        written (a task rerun after a worker died, a resume with another chunk size) is kept once."""
+        files = sorted(self.chunk_files(), key=lambda p: int(CHUNK_RE.match(p.name).group(1)))
+        tmp = self.results_path.with_name(f".{self.results_path.name}.{os.getpid()}.tmp")
+        last = -1
+        with pq.ParquetWriter(tmp, schema) as writer:
+            for p in files:
+                table = pq.read_table(p, schema=schema).sort_by("sample")
+                samples = table.column("sample").to_numpy()
+                keep = np.flatnonzero(samples > last)
+                if len(keep) == 0:
+                    continue
+                if len(keep) < len(samples):
+                    table = table.take(pa.array(keep))
+                writer.write_table(table)
+                last = int(table.column("sample")[-1].as_py())
+        os.replace(tmp, self.results_path)
+        return self.results_path
 
     def write_json(self, name: str, obj: dict) -> None:
         write_text_atomic(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False), self.out / name)

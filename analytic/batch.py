@@ -44,13 +44,31 @@ MIN_LENGTH_MM = 1.0        # SideKinematics' degeneracy checks (coinciding point
 OK = B.OK
 
 
+# Written out component by component: elementwise arithmetic gives every sample the same bits
+# whatever the other samples of its run (a reduction's order may depend on the array's size).
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _norm(w: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(w, w))
+
+
 def _unit(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = np.sqrt(np.einsum("...i,...i->...", w, w))
+    n = _norm(w)
     return w / n[..., None], n
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def _local(ax, ay, az, x):
+    """A^T x for the frame columns ax, ay, az (n, 3) and vectors x (n, k, 3) or (n, 3)."""
+    if x.ndim == 3:
+        ax, ay, az = ax[:, None], ay[:, None], az[:, None]
+    return np.stack([_dot(ax, x), _dot(ay, x), _dot(az, x)], axis=-1)
 
 
 def packable(model: SuspensionModel) -> bool:
@@ -103,7 +121,7 @@ class SidePacker:
         def frame_points(m):
             g1 = (_dot(m, self.axis))[:, None] * self.axis             # g = 0 in local coordinates
             g2 = g1 + (_dot(m - g1, self.vert))[:, None] * self.vert
-            return g1, g2, (np.linalg.norm(g1, axis=1) > MIN_LENGTH_MM) & (np.linalg.norm(g2 - g1, axis=1) > MIN_LENGTH_MM)
+            return g1, g2, (_norm(g1) > MIN_LENGTH_MM) & (_norm(g2 - g1) > MIN_LENGTH_MM)
 
         for e in self.earlier:                     # a candidate before the nominal's must stay unusable
             ok &= ~frame_points(loc[:, e])[2]
@@ -115,18 +133,18 @@ class SidePacker:
         p = g1 + _dot(g2 - g1, e)[:, None] * e
         ay, _ = _unit(g - p)
         az, _ = _unit(g2 - p)
-        a = np.stack([np.cross(ay, az), ay, az], axis=2)            # columns X_P, Y_P, Z_P
+        ax = _cross(ay, az)                                          # A = (X_P, Y_P, Z_P)
         p3[:, o[0]:o[0] + len(self.chassis)] = loc[:, self.chassis]
-        p3[:, o[1]:o[1] + len(self.carrier)] = np.einsum("nji,nkj->nki", a, loc[:, self.carrier] - p[:, None])
+        p3[:, o[1]:o[1] + len(self.carrier)] = _local(ax, ay, az, loc[:, self.carrier] - p[:, None])
         nd = len(self.dist_q)
         w = loc[:, self.dist_m] - loc[:, self.dist_q]
-        l2 = np.einsum("nki,nki->nk", w, w)
+        l2 = _dot(w, w)
         ok &= np.all(l2 >= MIN_LENGTH_MM ** 2, axis=1)
         p3[:, o[2]:o[2] + nd] = loc[:, self.dist_q]
         for j, (ia, ib, im) in enumerate(self.sr):
             u, un = _unit(loc[:, ib] - loc[:, ia])
             r = (loc[:, im] - loc[:, ia]) - _dot(loc[:, im] - loc[:, ia], u)[:, None] * u
-            ok &= (un >= MIN_LENGTH_MM) & (np.linalg.norm(r, axis=1) >= MIN_LENGTH_MM)
+            ok &= (un >= MIN_LENGTH_MM) & (_norm(r) >= MIN_LENGTH_MM)
             p3[:, o[5] + j], p3[:, o[6] + j], p3[:, o[7] + j] = loc[:, ia], u, r
         p3[:, o[8]:o[8] + len(self.arm)] = loc[:, self.arm]
         for j, (ip, ie, il, u) in enumerate(self.levers):
@@ -134,10 +152,10 @@ class SidePacker:
             e1, rad = _unit(loc[:, ie] - centre)
             ok &= rad >= MIN_LENGTH_MM
             p3[:, o[9] + j], p3[:, o[10] + j], p3[:, o[12] + j] = centre, e1, u
-            p3[:, o[11] + j] = np.cross(u, e1)
+            p3[:, o[11] + j] = _cross(np.broadcast_to(u, e1.shape), e1)
             ps[:, o[22] + j] = rad
-            ps[:, o[23] + j] = np.linalg.norm(loc[:, ie] - loc[:, il], axis=1)
-        p3[:, o[13]] = np.einsum("nji,j->ni", a, self.axis)
+            ps[:, o[23] + j] = _norm(loc[:, ie] - loc[:, il])
+        p3[:, o[13]] = _local(ax, ay, az, np.broadcast_to(self.axis, ax.shape))
         tri2 = np.stack([_dot(g2 - g1, g2 - g1), _dot(g2, g2), _dot(g1, g1)], axis=1)
         p3[:, o[14]] = tri2
         p3[:, o[15]], p3[:, o[15] + 1], p3[:, o[15] + 2] = g, g1, g2

@@ -11,8 +11,9 @@ set up once; a sample brings only arrays:
   analytic/kinematics.SideKinematics(setup=False) and kernels/side.KernelSide compute, on numpy
   arrays over all the samples at once), then every load case by the exact finish from the
   nominal equilibrium (analytic/kernels/_batch.solve_geometry);
-* element parameters only: the element data (halfcar.pack_work) per distinct set of values, then
-  Newton on the nominal tables (kernels/_batch.solve_elements);
+* element parameters: the element data (halfcar.pack_work's wf) with each sample's values,
+  element by element (analytic/batch_elements.py); with the geometry unchanged, Newton on the
+  nominal tables (kernels/_batch.solve_elements);
 * load offsets: added to the load cases.
 
 The answers are the per-sample route's to the kernel tolerances: the exact eq. (13) of the same
@@ -29,11 +30,11 @@ import dataclasses
 
 import numpy as np
 
-from comparison.core.errors import SuspensionError
 from comparison.core.model import MIRROR, SuspensionModel
 from comparison.core.tolerances import CLOSURE_REL, COORDINATE_SCALE_FLOOR_MM, RESIDUAL_N
-from comparison.core.variants import hardpoint_side, parse_parameter, set_element_parameter
+from comparison.core.variants import hardpoint_side, parse_parameter
 
+from .batch_elements import ElementPacker
 from .kernels import _batch as B
 from .kernels import _position as P
 from .kinematics import SideKinematics
@@ -207,7 +208,7 @@ class VariantBatch:
         self.travel = np.array(self.model.travel_z_g_mm, float)
         self.element_keys = ([f"{e.name}_{s}" for s in SIDES for e in solver.line_elements]
                              + [f"{b.name}_{s}" for s in SIDES for b in solver.bushings] + [b.name for b in solver.bars])
-        self._wf: dict[tuple, np.ndarray] = {}
+        self.elements = ElementPacker(solver, self.el, self.kt.wi_full, self.kt.wf)
 
     @classmethod
     def of(cls, solver, parameters: list[str], cases) -> VariantBatch | None:
@@ -245,34 +246,10 @@ class VariantBatch:
         return out
 
     def element_data(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """((n, nw) element data, (n,) ok): halfcar.pack_work's wf (the same floats in every packing)
-        of each sample, one packing per distinct set of element values, each validated by
-        with_params like a model read from disk (ok False where that refuses: the per-sample route
-        then names the error)."""
-        from .kernels.halfcar import pack_work
-
-        base = self.kt.wf
-        n = len(values)
+        """((n, nw) element data, (n,) ok) of the samples (analytic/batch_elements.py)."""
         if not self.el:
-            return np.repeat(base[None], n, axis=0), np.ones(n, bool)
-        cols = [j for j, _ in self.el]
-        out, ok = np.repeat(base[None], n, axis=0), np.ones(n, bool)
-        for i, row in enumerate(values[:, cols]):
-            key = tuple(row.tolist())
-            if key not in self._wf:
-                updates: dict = {}
-                try:
-                    for (_, k), v in zip(self.el, row):
-                        set_element_parameter(self.model, updates, k, float(v))
-                    other = self.solver.with_model(self.model.with_params(updates))
-                    self._wf[key] = pack_work(other.vw)[1]
-                except SuspensionError:
-                    self._wf[key] = None
-            if self._wf[key] is None:
-                ok[i] = False
-            else:
-                out[i] = self._wf[key]
-        return out, ok
+            return np.repeat(self.kt.wf[None], len(values), axis=0), np.ones(len(values), bool)
+        return self.elements.pack(values)
 
     def loads(self, offsets: np.ndarray) -> np.ndarray:
         """(n, cases, 2, 3): the load cases plus each sample's load offsets (n, 2, 3)."""

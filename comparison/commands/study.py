@@ -43,7 +43,7 @@ def run(args) -> int:
     from comparison.core.errors import UsageError
     from comparison.core.io import check_output_dir
     from comparison.core.loader import load_model
-    from comparison.study.report import report
+    from comparison.study.report import ParquetColumns, report
     from comparison.study.runner import run_study
     from comparison.study.spec import load_spec
     from comparison.study.store import Store
@@ -74,7 +74,7 @@ def run(args) -> int:
         if args.json:
             print_json(_clean({"study": spec.name, "out": str(args.out), "stopped": True, "timing": run_.to_dict()}))
         return 130
-    rep = report(run_.table, args.out)
+    rep = report(ParquetColumns(run_.results), args.out)
     timing = run_.to_dict()
     if args.json:
         print_json(_clean({"study": spec.name, "out": str(args.out), "timing": timing, "errors": rep["errors"],

@@ -14,14 +14,43 @@ up to R^2 and each is that parameter's share of the output's variance.
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
 QUANTILES = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
 SUMMARY_FIELDS = ("output", "n", "failures", "not_computed", "mean", "std",
                   *(f"q{round(100 * q):02d}" for q in QUANTILES), "min", "max")
+
+
+class ParquetColumns:
+    """results.parquet read a column (or a batch of rows) at a time: what the report needs of a
+    pa.Table (``column``, ``column_names``, ``num_rows``) without holding the file in memory (a
+    10^7-sample study is ~9 GB of rows, one column 80 MB)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._file = pq.ParquetFile(self.path)
+        self.column_names = self._file.schema_arrow.names
+        self.num_rows = self._file.metadata.num_rows
+
+    def column(self, name: str) -> pa.ChunkedArray:
+        return pq.read_table(self.path, columns=[name]).column(name)
+
+    def batches(self, columns: list[str], size: int = 1 << 16):
+        """pa.RecordBatch of ``columns``, ``size`` rows at a time."""
+        yield from self._file.iter_batches(batch_size=size, columns=columns)
+
+
+def _batches(table, columns: list[str]):
+    if isinstance(table, ParquetColumns):
+        yield from table.batches(columns)
+    else:
+        yield table.select(columns)
 
 
 def output_names(table: pa.Table) -> list[str]:
@@ -35,7 +64,7 @@ def parameter_names(table: pa.Table) -> list[str]:
 
 
 def _ok(table: pa.Table) -> np.ndarray:
-    return np.array([e is None for e in table.column("error_class").to_pylist()], dtype=bool)
+    return np.asarray(pc.is_null(table.column("error_class")).to_numpy(zero_copy_only=False), dtype=bool)
 
 
 def _values(table: pa.Table, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -82,26 +111,49 @@ def write_summary(rows: list[dict], path: Path) -> None:
             w.writerow({k: (f"{r[k]:.12g}" if isinstance(r.get(k), float) else r.get(k, "")) for k in SUMMARY_FIELDS})
 
 
+def _sums(table, names: list[str], output: str, mean=None):
+    """Over the successful rows with ``output`` present: (count, sums of x and y) or, given the means,
+    the centred cross products (Sxx, Sxy, Syy); one batch of rows in memory at a time."""
+    acc = None
+    for b in _batches(table, names + [output, "error_class"]):
+        y = b.column(output)
+        use = np.asarray(pc.and_(pc.is_null(b.column("error_class")), pc.is_valid(y)).to_numpy(zero_copy_only=False),
+                         dtype=bool)
+        x = np.column_stack([b.column(p).to_numpy(zero_copy_only=False)[use] for p in names]).reshape(-1, len(names))
+        yv = y.to_numpy(zero_copy_only=False).astype(float)[use]
+        if mean is None:
+            part = (len(yv), x.sum(axis=0), yv.sum())
+        else:
+            xc, yc = x - mean[0], yv - mean[1]
+            part = (xc.T @ xc, xc.T @ yc, float(yc @ yc))
+        acc = part if acc is None else tuple(a + p for a, p in zip(acc, part))
+    return acc
+
+
 def src(table: pa.Table, output: str) -> tuple[dict[str, float], float, int]:
     """Standardised regression coefficients of ``output`` on every varied parameter, the fit's R^2,
-    and the number of samples used."""
-    ok = _ok(table)
-    y, present = _values(table, output)
-    use = ok & present
-    names = [p for p in parameter_names(table) if np.std(table.column(p).to_numpy()[use]) > 0]
-    if use.sum() < len(names) + 2:
-        return {}, float("nan"), int(use.sum())
-    X = np.column_stack([table.column(p).to_numpy()[use] for p in names])
-    yv = y[use]
-    sx, sy = X.std(axis=0), yv.std()
+    and the number of samples used.  The least-squares fit on the standardised parameters is
+    solved by its normal equations C b = r (C the parameters' correlation matrix, r their
+    correlations with the output; R^2 = b . r), accumulated over batches of rows in two passes
+    (means, then centred cross products), so that no sample matrix is ever held whole."""
+    names = parameter_names(table)
+    n, sx1, sy1 = _sums(table, names, output)
+    if n < len(names) + 2:
+        return {}, float("nan"), int(n)
+    sxx, sxy, syy = _sums(table, names, output, (sx1 / n, sy1 / n))
+    sd = np.sqrt(np.diag(sxx) / n)
+    keep = sd > 0
+    names = [p for p, k in zip(names, keep) if k]
+    if n < len(names) + 2:
+        return {}, float("nan"), int(n)
+    sy = math.sqrt(syy / n)
     if sy == 0:
-        return dict.fromkeys(names, 0.0), float("nan"), int(use.sum())
-    Z = (X - X.mean(axis=0)) / sx
-    A = np.column_stack([np.ones(len(yv)), Z])
-    coef, *_ = np.linalg.lstsq(A, (yv - yv.mean()) / sy, rcond=None)
-    fitted = A @ coef
-    r2 = 1.0 - np.sum(((yv - yv.mean()) / sy - fitted) ** 2) / np.sum(((yv - yv.mean()) / sy) ** 2)
-    return {n[2:]: float(c) for n, c in zip(names, coef[1:])}, float(r2), int(use.sum())
+        return dict.fromkeys((p[2:] for p in names), 0.0), float("nan"), int(n)
+    sd = sd[keep]
+    c = sxx[np.ix_(keep, keep)] / (n * np.outer(sd, sd))
+    r = sxy[keep] / (n * sd * sy)
+    coef = np.linalg.solve(c, r)
+    return {p[2:]: float(v) for p, v in zip(names, coef)}, float(coef @ r), int(n)
 
 
 def write_src(table: pa.Table, outputs: list[str], path: Path) -> dict[str, tuple[dict, float, int]]:
@@ -180,18 +232,22 @@ def panel_title(names: list[str]) -> str:
 
 def distinct_panels(table: pa.Table, outputs: list[str], mask: np.ndarray) -> list[list[str]]:
     """Outputs grouped by equal values sample by sample (z_gs = z_gd in a symmetric study): one
-    histogram per distinct quantity, titled with every name it stands for."""
-    groups: list[tuple[np.ndarray, list[str]]] = []
-    for name in outputs:
+    histogram per distinct quantity, titled with every name it stands for.  A group keeps only its
+    first output's name; its values are read again for each comparison (one column at a time)."""
+    def values(name):
         v, present = _values(table, name)
-        v = np.where(mask & present, v, np.nan)
-        for values, names in groups:
-            if np.array_equal(values, v, equal_nan=True):
+        return np.where(mask & present, v, np.nan)
+
+    groups: list[list[str]] = []
+    for name in outputs:
+        v = values(name)
+        for names in groups:
+            if np.array_equal(values(names[0]), v, equal_nan=True):
                 names.append(name)
                 break
         else:
-            groups.append((v, [name]))
-    return [names for _, names in groups]
+            groups.append([name])
+    return groups
 
 
 def plot_histograms(table: pa.Table, outputs: list[str], path: Path) -> list[list[str]]:
@@ -227,8 +283,9 @@ def plot_histograms(table: pa.Table, outputs: list[str], path: Path) -> list[lis
     return panels
 
 
-def report(table: pa.Table, out: str | Path) -> dict:
-    """summary.csv, src.csv, histograms.png and tornado.png in ``out``; returns the JSON view."""
+def report(table: pa.Table | ParquetColumns, out: str | Path) -> dict:
+    """summary.csv, src.csv, histograms.png and tornado.png in ``out``; returns the JSON view.
+    ``table``: the rows, or :class:`ParquetColumns` of results.parquet (bounded memory)."""
     out = Path(out)
     rows = summary(table)
     write_summary(rows, out / "summary.csv")
@@ -243,9 +300,7 @@ def report(table: pa.Table, out: str | Path) -> dict:
         coefs, r2, _ = res[ranked[0]]
         plot_tornado(coefs, r2, ranked[0], out / "tornado.png")
         tornado = ranked[0]
-    errors: dict[str, int] = {}
-    for e in table.column("error_class").to_pylist():
-        if e is not None:
-            errors[e] = errors.get(e, 0) + 1
+    counts = pc.value_counts(table.column("error_class")).to_pylist()
+    errors = {c["values"]: int(c["counts"]) for c in counts if c["values"] is not None}
     return {"summary": rows, "errors": errors, "tornado_output": tornado,
             "src": {o: {"r2": r2, "n": n, "coefficients": c} for o, (c, r2, n) in res.items()}}

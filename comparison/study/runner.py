@@ -28,7 +28,7 @@ import pyarrow.parquet as pq
 from comparison.core.model import SuspensionModel
 
 from .columns import OUTPUTS, XC_COLUMNS, element_keys, output_columns, schema  # noqa: F401 (public names)
-from .design import cross_checked, design_table
+from .design import DesignRows, cross_checked
 from .spec import StudySpec
 from .store import Store
 from .worker import (  # noqa: F401 (public names)
@@ -137,16 +137,16 @@ def open_client(scheduler: str | None, workers: int | None):
 
 
 def _plan(model, spec, store, resume, chunk_samples):
-    """(design, cross-check flags, samples done, chunks to run, chunk size, calibration s/sample)."""
+    """(design rows, cross-check flags, samples done, chunks to run, chunk size, calibration s/sample)."""
     store.open({"fingerprint": spec.fingerprint(model), "spec": spec.to_dict(), "model": model.name}, resume)
-    design = design_table(spec)
+    design = DesignRows(spec)
     n = len(design)
     xc_all = cross_checked(np.arange(n), spec.cross_check_fraction)
     done = store.done()
     missing = np.setdiff1d(np.arange(n, dtype=np.int64), done)
     t_sample = math.nan
     if chunk_samples is None and len(missing):
-        t_sample = calibrate(model, spec, design)
+        t_sample = calibrate(model, spec, design.rows(0, min(n, CALIBRATION_SAMPLES)))
         chunk_samples = int(min(MAX_CHUNK, max(1, round(spec.chunk_seconds / max(t_sample, 1e-6)))))
     chunk_samples = int(chunk_samples or 1)
     return design, xc_all, done, chunks_of(missing, chunk_samples), chunk_samples, t_sample
@@ -210,7 +210,8 @@ def run_study(model: SuspensionModel, spec: StudySpec, out, *, scheduler: str | 
             # model and spec travel inside each task (a few kB): a task can run on any worker,
             # including one started after another died
             def submit(c):
-                return client.submit(run_chunk, key, model, spec, c, design[c], xc_all[c], pure=False)
+                rows = design.rows(int(c[0]), int(c[-1]) + 1)         # c is a contiguous run
+                return client.submit(run_chunk, key, model, spec, c, rows, xc_all[c], pure=False)
 
             with tqdm(total=sum(len(c) for c in chunks), unit="sample", file=sys.stderr, disable=not progress,
                       desc=spec.name, smoothing=0.1) as bar:

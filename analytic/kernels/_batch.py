@@ -101,7 +101,6 @@ def solve_geometry(z_start, loads, tc, td, tr, wi, wf, anc_s, anc_ds, anc_phi, n
     z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
     info = np.zeros(2, dtype=np.int64)
     rows = np.empty((2, ncols))
-    zbuf, closure = np.empty(1), np.empty(1)
     for i in range(n):
         for side in range(2):
             for a in range(n_anc[side]):
@@ -109,20 +108,13 @@ def solve_geometry(z_start, loads, tc, td, tr, wi, wf, anc_s, anc_ds, anc_phi, n
                     a_s[side, a, j] = anc_s[side, a, j] + shift[i, side, j % 3]
         for c in range(nc):
             st, _ = F.finish(z_start[c], loads[i, c, 0], loads[i, c, 1], tc, td, tr, wi, wf[i], ar, a_s, anc_ds,
-                             anc_phi, n_anc, p3[i], ps[i], pi, ncols, tol, z, q, k, info)
+                             anc_phi, n_anc, p3[i], ps[i], pi, ncols, tol, z, q, k, info, rows)
             if st != F.OK:
                 status[i, c] = FALLBACK
                 continue
             status[i, c] = _accept(z, k, travel[0], travel[1])
             out_z[i, c, 0], out_z[i, c, 1] = z[0], z[1]
-            ok = F._exact_row(0, z[0], ar, a_s, anc_ds, anc_phi, n_anc, p3[i], ps[i], pi, ncols, zbuf, rows[0:1],
-                              closure)
-            ok = ok and F._exact_row(1, z[1], ar, a_s, anc_ds, anc_phi, n_anc, p3[i], ps[i], pi, ncols, zbuf,
-                                     rows[1:2], closure)
-            if not ok:
-                status[i, c] = FALLBACK
-                continue
-            element_forces(rows[0], rows[1], wi, wf[i], up, out_f[i, c])
+            element_forces(rows[0], rows[1], wi, wf[i], up, out_f[i, c])     # the answer's exact columns
 
 
 @njit(cache=True)

@@ -80,10 +80,11 @@ def exact_state(z, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_anc
 
 @njit(cache=True)
 def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_anc, p3, ps, pi, ncols, tol,
-           z, q, k, info):
+           z, q, k, info, rows_out):
     """The exact finish from z_start (see the module docstring): z, Q, K of the answer in place,
-    info = (Newton iterations, evaluations: one per side analysed, as the solver counts them).
-    Returns (status, the larger closure (mm) of the answer's two analyses; NaN unless OK)."""
+    info = (Newton iterations, evaluations: one per side analysed, as the solver counts them),
+    rows_out (2, ncols) both sides' exact columns at the answer.  Returns (status, the larger
+    closure (mm) of the answer's two analyses; NaN unless OK)."""
     w = tc.shape[2]
     rows = np.empty((2, ncols))
     rows_t = np.empty((2, ncols))
@@ -102,6 +103,7 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
     for it in range(MAX_ITERATIONS):
         if max(abs(q[0]), abs(q[1])) <= tol:
             info[0], info[1] = it, cnt[0]
+            rows_out[:, :] = rows
             return OK, max(c2[0], c2[1])
         if not E.solve2(k, q, dz):
             info[1] = cnt[0]
@@ -127,9 +129,11 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
         q[0], q[1] = qt[0], qt[1]
         k[:, :] = kt
         c2[0], c2[1] = c2t[0], c2t[1]
+        rows[:, :] = rows_t
     info[1] = cnt[0]
     if max(abs(q[0]), abs(q[1])) <= tol:
         info[0] = MAX_ITERATIONS
+        rows_out[:, :] = rows
         return OK, max(c2[0], c2[1])
     return FALLBACK, math.nan
 
@@ -180,5 +184,6 @@ class ExactFinish:
         z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
         info = np.zeros(2, dtype=np.int64)
         st, closure = finish(z_start, fl, fr, t.tc, t.td, t.tr, t.wi_mixed, t.wf, self.ar, self.anc_s, self.anc_ds,
-                             self.anc_phi, self.n_anc, self.p3, self.ps, self.pi, self.ncols, float(tol), z, q, k, info)
+                             self.anc_phi, self.n_anc, self.p3, self.ps, self.pi, self.ncols, float(tol), z, q, k, info,
+                             np.empty((2, self.ncols)))
         return st, z, q, k, int(info[0]), int(info[1]), closure

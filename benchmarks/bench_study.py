@@ -23,6 +23,7 @@ position, as ``python -m comparison bench``): a machine that is busy slows both 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import resource
 import subprocess
 import sys
@@ -123,7 +124,7 @@ def per_sample(model, spec, base, n_batch: int) -> None:
 def end_to_end(model, samples: int, base: float) -> None:
     for fraction in (0.0, 0.01):
         spec = load_spec(SPEC, model, samples=samples)
-        spec = type(spec)(**{**spec.__dict__, "cross_check_fraction": fraction})
+        spec = dataclasses.replace(spec, cross_check_fraction=fraction)
         for workers in (None, 2):
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()

@@ -137,19 +137,22 @@ def open_client(scheduler: str | None, workers: int | None):
 
 
 def _plan(model, spec, store, resume, chunk_samples):
-    """(design rows, cross-check flags, samples done, chunks to run, chunk size, calibration s/sample)."""
+    """(design rows, samples done, chunks to run, chunk size, calibration s/sample).  At 10^7 samples
+    the index arrays are 80 MB each: a mask of the samples done, no set operations on them."""
     store.open({"fingerprint": spec.fingerprint(model), "spec": spec.to_dict(), "model": model.name}, resume)
     design = DesignRows(spec)
     n = len(design)
-    xc_all = cross_checked(np.arange(n), spec.cross_check_fraction)
     done = store.done()
-    missing = np.setdiff1d(np.arange(n, dtype=np.int64), done)
+    todo = np.ones(n, bool)
+    todo[done[done < n]] = False
+    missing = np.flatnonzero(todo).astype(np.int64)
+    del todo
     t_sample = math.nan
     if chunk_samples is None and len(missing):
         t_sample = calibrate(model, spec, design.rows(0, min(n, CALIBRATION_SAMPLES)))
         chunk_samples = int(min(MAX_CHUNK, max(1, round(spec.chunk_seconds / max(t_sample, 1e-6)))))
     chunk_samples = int(chunk_samples or 1)
-    return design, xc_all, done, chunks_of(missing, chunk_samples), chunk_samples, t_sample
+    return design, done, chunks_of(missing, chunk_samples), chunk_samples, t_sample
 
 
 def _drive(client, submit, chunks, store, bar, stop_after) -> tuple[dict, bool]:
@@ -194,7 +197,7 @@ def run_study(model: SuspensionModel, spec: StudySpec, out, *, scheduler: str | 
     from tqdm import tqdm
 
     store = Store(out)
-    design, xc_all, done, chunks, chunk_samples, t_sample = _plan(model, spec, store, resume, chunk_samples)
+    design, done, chunks, chunk_samples, t_sample = _plan(model, spec, store, resume, chunk_samples)
     key = spec.fingerprint(model)
     tot = {"computed": 0, "compute_s": 0.0, "cpu_s": 0.0, "chunks": 0, "threads": 0}
     stopped, wall, setup_s = False, 0.0, 0.0
@@ -211,7 +214,8 @@ def run_study(model: SuspensionModel, spec: StudySpec, out, *, scheduler: str | 
             # including one started after another died
             def submit(c):
                 rows = design.rows(int(c[0]), int(c[-1]) + 1)         # c is a contiguous run
-                return client.submit(run_chunk, key, model, spec, c, rows, xc_all[c], pure=False)
+                xc = cross_checked(c, spec.cross_check_fraction)
+                return client.submit(run_chunk, key, model, spec, c, rows, xc, pure=False)
 
             with tqdm(total=sum(len(c) for c in chunks), unit="sample", file=sys.stderr, disable=not progress,
                       desc=spec.name, smoothing=0.1) as bar:

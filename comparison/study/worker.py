@@ -235,10 +235,14 @@ def solve_rows(ctx: _Context, values: np.ndarray, xc: np.ndarray):
     errors: list = [None] * n
     messages: list = [None] * n
     batch = ctx.batch()
-    settled = np.zeros(n, bool)
+    settled, ans = np.zeros(n, bool), None
     if batch is not None:
         geo = [j for j, p in enumerate(ctx.spec.parameters) if p.kind != "load"]
-        ans = batch.solve(values[:, geo], _load_offsets(ctx.spec, values))
+        try:
+            ans = batch.solve(values[:, geo], _load_offsets(ctx.spec, values))
+        except SuspensionError:     # nothing settled: every sample takes the per-sample route, which names it
+            ans = None
+    if ans is not None:
         settled = ans.ok
         for j, (c, zi, ei) in enumerate(_batch_columns(ctx, batch)):
             out[settled, j] = ans.z[settled, c, zi] if zi >= 0 else ans.forces[settled, c, ei]

@@ -111,23 +111,63 @@ def write_summary(rows: list[dict], path: Path) -> None:
             w.writerow({k: (f"{r[k]:.12g}" if isinstance(r.get(k), float) else r.get(k, "")) for k in SUMMARY_FIELDS})
 
 
-def _sums(table, names: list[str], output: str, mean=None):
-    """Over the successful rows with ``output`` present: (count, sums of x and y) or, given the means,
-    the centred cross products (Sxx, Sxy, Syy); one batch of rows in memory at a time."""
-    acc = None
-    for b in _batches(table, names + [output, "error_class"]):
-        y = b.column(output)
-        use = np.asarray(pc.and_(pc.is_null(b.column("error_class")), pc.is_valid(y)).to_numpy(zero_copy_only=False),
-                         dtype=bool)
-        x = np.column_stack([b.column(p).to_numpy(zero_copy_only=False)[use] for p in names]).reshape(-1, len(names))
-        yv = y.to_numpy(zero_copy_only=False).astype(float)[use]
-        if mean is None:
-            part = (len(yv), x.sum(axis=0), yv.sum())
-        else:
-            xc, yc = x - mean[0], yv - mean[1]
-            part = (xc.T @ xc, xc.T @ yc, float(yc @ yc))
-        acc = part if acc is None else tuple(a + p for a, p in zip(acc, part))
+def _sums(table, names: list[str], outputs: list[str], means=None) -> dict:
+    """Per output, over the successful rows where it is present: (count, sums of x, sum of y), or,
+    given each output's means, the centred cross products (Sxx, Sxy, Syy).  One batch of rows in
+    memory at a time, every output in the same pass; outputs that share their rows and their
+    means (the usual case: every sample succeeded) share one Sxx per batch."""
+    acc: dict = {}
+    for b in _batches(table, names + outputs + ["error_class"]):
+        ok = np.asarray(pc.is_null(b.column("error_class")).to_numpy(zero_copy_only=False), dtype=bool)
+        x_all = np.column_stack([b.column(p).to_numpy(zero_copy_only=False) for p in names]).reshape(-1, len(names))
+        shared: list = []          # (use, mean x, centred x, its Sxx) already computed in this batch
+        for o in outputs:
+            y = b.column(o)
+            use = ok & np.asarray(pc.is_valid(y).to_numpy(zero_copy_only=False), dtype=bool)
+            yv = y.to_numpy(zero_copy_only=False).astype(float)[use]
+            if means is None:
+                part = (int(use.sum()), x_all[use].sum(axis=0), float(yv.sum()))
+            else:
+                mx, my = means[o]
+                hit = next((h for h in shared if np.array_equal(h[1], mx) and np.array_equal(h[0], use)), None)
+                if hit is None:
+                    xc = x_all[use] - mx
+                    hit = (use, mx, xc, xc.T @ xc)
+                    shared.append(hit)
+                yc = yv - my
+                part = (hit[3], hit[2].T @ yc, float(yc @ yc))
+            acc[o] = part if o not in acc else tuple(u + v for u, v in zip(acc[o], part))
     return acc
+
+
+def src_many(table, outputs: list[str]) -> dict[str, tuple[dict[str, float], float, int]]:
+    """:func:`src` of each of ``outputs``, all in the same two passes over the rows."""
+    names = parameter_names(table)
+    first = _sums(table, names, outputs)
+    means = {o: (sx / n, sy / n) for o, (n, sx, sy) in first.items() if n}
+    second = _sums(table, names, [o for o in outputs if o in means], means) if means else {}
+    out = {}
+    for o in outputs:
+        n = first[o][0]
+        if n < len(names) + 2:
+            out[o] = ({}, float("nan"), int(n))
+            continue
+        sxx, sxy, syy = second[o]
+        sd = np.sqrt(np.diag(sxx) / n)
+        keep = sd > 0
+        kept = [p for p, k in zip(names, keep) if k]
+        sy = math.sqrt(syy / n)
+        if n < len(kept) + 2:
+            out[o] = ({}, float("nan"), int(n))
+        elif sy == 0:
+            out[o] = (dict.fromkeys((p[2:] for p in kept), 0.0), float("nan"), int(n))
+        else:
+            sd = sd[keep]
+            c = sxx[np.ix_(keep, keep)] / (n * np.outer(sd, sd))
+            r = sxy[keep] / (n * sd * sy)
+            coef = np.linalg.solve(c, r)
+            out[o] = ({p[2:]: float(v) for p, v in zip(kept, coef)}, float(coef @ r), int(n))
+    return out
 
 
 def src(table: pa.Table, output: str) -> tuple[dict[str, float], float, int]:
@@ -136,29 +176,12 @@ def src(table: pa.Table, output: str) -> tuple[dict[str, float], float, int]:
     solved by its normal equations C b = r (C the parameters' correlation matrix, r their
     correlations with the output; R^2 = b . r), accumulated over batches of rows in two passes
     (means, then centred cross products), so that no sample matrix is ever held whole."""
-    names = parameter_names(table)
-    n, sx1, sy1 = _sums(table, names, output)
-    if n < len(names) + 2:
-        return {}, float("nan"), int(n)
-    sxx, sxy, syy = _sums(table, names, output, (sx1 / n, sy1 / n))
-    sd = np.sqrt(np.diag(sxx) / n)
-    keep = sd > 0
-    names = [p for p, k in zip(names, keep) if k]
-    if n < len(names) + 2:
-        return {}, float("nan"), int(n)
-    sy = math.sqrt(syy / n)
-    if sy == 0:
-        return dict.fromkeys((p[2:] for p in names), 0.0), float("nan"), int(n)
-    sd = sd[keep]
-    c = sxx[np.ix_(keep, keep)] / (n * np.outer(sd, sd))
-    r = sxy[keep] / (n * sd * sy)
-    coef = np.linalg.solve(c, r)
-    return {p[2:]: float(v) for p, v in zip(names, coef)}, float(coef @ r), int(n)
+    return src_many(table, [output])[output]
 
 
 def write_src(table: pa.Table, outputs: list[str], path: Path) -> dict[str, tuple[dict, float, int]]:
     """SRC of each of ``outputs`` on every parameter, one row per (output, parameter), to CSV."""
-    res = {o: src(table, o) for o in outputs}
+    res = src_many(table, outputs)
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["output", "parameter", "src", "r2", "n"])

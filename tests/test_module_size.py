@@ -23,8 +23,6 @@ PENDING = frozenset({
     "analytic/kernels/_equilibrium.py",
     "analytic/kernels/_position.py",
     "analytic/kinematics.py",
-    "mbs/mujoco/model.py",
-    "mbs/mujoco/tabulated.py",
     "mbs/pinocchio/elements.py",
     "mbs/pinocchio/solver.py",
     "comparison/core/loader.py",

@@ -28,7 +28,6 @@ PENDING = frozenset({
     "comparison/core/loader.py",
     "comparison/core/loading_path.py",
     "comparison/core/validate.py",
-    "comparison/study/runner.py",
 })
 
 

@@ -23,9 +23,10 @@ import copy
 import re
 from typing import Any
 
+from .element_reader import element_from_params
 from .errors import ModelError
 from .loader import model_from_dict
-from .model import SuspensionModel
+from .model import Element, SuspensionModel
 
 AXES = {"x": 0, "y": 1, "z": 2}
 NON_NUMERIC_PARAMS = ("between", "chain", "lever", "law")
@@ -146,6 +147,15 @@ def set_element_parameter(model: SuspensionModel, updates: dict[str, dict[str, A
         lst = list(params.get(param, model.element(element).params[param]))
         lst[index] = float(value)
         params[param] = lst
+
+
+def variant_element(model: SuspensionModel, element: str, updates: dict[str, Any], checks: tuple) -> Element:
+    """Element ``element`` of ``model`` with its file keys ``updates`` changed (as
+    :meth:`SuspensionModel.with_params` takes them), read again into its record and checked as the
+    loader checks it, without copying the model.  ``checks``: (left hardpoints, chains by name,
+    levers by name, [left points, right points]), built once by the caller."""
+    e = model.element(element)
+    return element_from_params(e.name, e.type, {**e.params, **updates}, *checks[:3], sides=checks[3])
 
 
 def _moved_hardpoints(model: SuspensionModel, hp: dict[str, dict[str, dict[int, float]]]) -> dict[str, Any]:

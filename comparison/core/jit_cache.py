@@ -17,17 +17,18 @@ from pathlib import Path
 from types import ModuleType
 
 
-def refresh(module_name: str, dependencies: list[ModuleType]) -> None:
+def refresh(module_name: str, dependencies: list[ModuleType | Path]) -> None:
     """Flush the disk cache of every compiled function defined in ``module_name`` when the source
     of ``dependencies`` (the modules whose constants or compiled functions it uses, transitively)
-    has changed since the cache was written.  Call it at the end of the kernel module."""
+    has changed since the cache was written; a dependency given as a file path is read without being
+    imported.  Call it at the end of the kernel module."""
     module = sys.modules[module_name]
     own = [f for f in vars(module).values()
            if hasattr(f, "_cache") and getattr(getattr(f, "py_func", None), "__module__", None) == module_name]
     if not own:
         return
     try:
-        digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in dependencies)).hexdigest()
+        digest = hashlib.sha256(b"".join(Path(getattr(m, "__file__", m)).read_bytes() for m in dependencies)).hexdigest()
         # named after the file (the cache's own key), so ``python -m`` (module ``__main__``) shares it
         stamp = Path(own[0]._cache.cache_path) / f"{Path(module.__file__).stem}.dependencies"
         if stamp.exists() and stamp.read_text() == digest:

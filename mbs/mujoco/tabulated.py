@@ -225,13 +225,13 @@ class MujocoTables(TabulatedReduced):
 
     def path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
         """The loading path from the zero-load state ``start`` on the tables by the compiled kernel
-        (mbs/mujoco/path_kernel.py): the reference's PathResult (loading_path on :meth:`callback`)
+        (mbs/path_kernel.py on MuJoCo's parts): the reference's PathResult (loading_path on :meth:`callback`)
         in the rule's regular case, None where the kernel leaves the case to the reference."""
         z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
         fl = np.concatenate([np.asarray(loads[s], dtype=float) for s in SIDES])
         # C-contiguous float64 throughout: the one signature the warm-up compiled
         zs, qs, ks = (np.ascontiguousarray(a, dtype=float) for a in (start.z_mm, start.q_n, start.k_n_per_mm))
-        if _kernel_path(zs, qs, ks, fl, self._c, self._ti, self._tf, float(self.lo), float(self.hi), float(tol_n),
+        if _kernel_path(zs, qs, ks, fl, (self._c, self._ti, self._tf), float(self.lo), float(self.hi), float(tol_n),
                         z, q, k, info) != _PATH_OK:
             return None
         mu = eigenvalues(k)

@@ -34,7 +34,7 @@ from ..assembly import free_motions
 from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 from .elements import line_law
 from .kernels import pack_parts, tabulated_parts
-from .path_kernels import OK, rule_path
+from .path_kernels import OK, path
 
 
 class PinocchioTables(TabulatedReduced):
@@ -93,14 +93,14 @@ class PinocchioTables(TabulatedReduced):
 
     def compiled_path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
         """``loading_path(self.callback(loads, exact), start, tol_n)`` in its regular case, compiled
-        (mbs/pinocchio/path_kernels.rule_path: the same steps, evaluations and answer); None
+        (mbs/path_kernel.path on Pinocchio's parts: the same steps, evaluations and answer); None
         where the case is not regular (a fold, a point off the tables, ...): the caller then runs
         the reference."""
         z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
         f = np.array([*loads["left"], *loads["right"]], dtype=float)
-        status = rule_path(f, self._both, self._iv, self._fv, np.array([self.lo, self.hi]),
-                           np.array(start.z_mm, dtype=float), np.array(start.q_n, dtype=float),
-                           np.array(start.k_n_per_mm, dtype=float), float(tol_n), z, q, k, info)
+        status = path(np.array(start.z_mm, dtype=float), np.array(start.q_n, dtype=float),
+                      np.array(start.k_n_per_mm, dtype=float), f, (self._both, self._iv, self._fv),
+                      float(self.lo), float(self.hi), float(tol_n), z, q, k, info)
         if status != OK:
             return None
         n, steps, its = (int(v) for v in info)

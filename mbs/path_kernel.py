@@ -60,7 +60,6 @@ from comparison.core.loading_path import (
     STEP_SHRINK_ABOVE,
 )
 
-
 from . import tabulated_kernels
 
 _T27 = 134217729.0      # 2**27 + 1, Veltkamp's splitting constant (CPython's vector_norm)

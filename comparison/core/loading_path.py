@@ -2,8 +2,8 @@ r"""Which equilibrium is *the* answer to a load case: the loading-path rule.
 
 Mirrored by: analytic/kernels/_equilibrium.py (overdamped_flow, _flow_step, _corrector,
 _newton_polish, the continuation's regular case -> flow, _flow_step, _corrector, polish,
-rule_path), analytic/kernels/_finish.finish (local_newton) and mbs/mujoco/path_kernel.py (the
-continuation's regular case and its stop's _newton_polish on the MuJoCo tables -> path).
+rule_path), analytic/kernels/_finish.finish (local_newton) and mbs/path_kernel.py (the
+continuation's regular case and its stop's _newton_polish on either engine's tables -> path).
 
 Problem
 -------

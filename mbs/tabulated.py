@@ -28,7 +28,7 @@ from numpy.polynomial import chebyshev as C
 
 from comparison.core.chebyshev import MAX_DEGREE, START_DEGREE, ChebyshevFit, adaptive_fit
 from comparison.core.errors import ConvergenceError
-from comparison.core.loading_path import PathResult, Reduced, loading_path, local_newton
+from comparison.core.loading_path import PathResult, Reduced, SeparableTravel, loading_path, local_newton
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState
 
@@ -148,6 +148,17 @@ class TabulatedReduced:
         the kernel leaves the case to that reference (mbs/mujoco/tabulated.py has one)."""
         return None
 
+    def separable(self) -> bool:
+        """Whether no element couples the wheels (Q_s a function of Z_Gs alone, Q_d of Z_Gd), read
+        from the engine's own element set (the same on its tables and on its exact route); False
+        here, claiming nothing."""
+        return False
+
+    def separable_travel(self, travel) -> SeparableTravel | None:
+        """The travel-exit certificate of the rule (comparison/core/path_refusal.py) for this
+        engine's reduced problem: only where it is :meth:`separable`."""
+        return SeparableTravel(float(travel[0]), float(travel[1])) if self.separable() else None
+
     def covers(self, z: np.ndarray) -> bool:
         return bool(self.lo <= z[0] <= self.hi and self.lo <= z[1] <= self.hi)
 
@@ -187,13 +198,16 @@ class TabulatedReduced:
 
 
 def tabulated_rule(exact: Reduced, zero_load: Callable[[], ReducedState], tables: TabulatedReduced | None,
-                   finish_callback: Callable[[], Reduced], loads: dict[str, np.ndarray], z0, tol_n: float) -> PathResult:
+                   finish_callback: Callable[[], Reduced], loads: dict[str, np.ndarray], z0, tol_n: float,
+                   separable_travel: SeparableTravel | None = None) -> PathResult:
     """An engine's answer of the rule (loading path, or local Newton from z0): on its tables with the
     exact finish; on the exact route ``exact`` where there are no tables or the tabulated path
-    stalls (its decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
+    stalls (its decisions at folds and kinks may hinge on the last digits).  A refusal is final;
+    ``separable_travel`` (:meth:`TabulatedReduced.separable_travel`) lets the path refuse a load
+    where it leaves the travel for good."""
     def run(reduced: Reduced) -> PathResult:
         if z0 is None:
-            return loading_path(reduced, zero_load(), tol_n)
+            return loading_path(reduced, zero_load(), tol_n, separable_travel=separable_travel)
         return local_newton(reduced, np.asarray(z0, dtype=float), tol_n)
 
     if tables is not None:

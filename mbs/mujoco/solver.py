@@ -222,8 +222,9 @@ class MujocoSolver:
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
         tables = self.tables()
+        travel = tables.separable_travel(self.model.travel_z_g_mm) if tables is not None else None
         return tabulated_rule(self._callback(loads), self.zero_load_state, tables,
-                              lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N)
+                              lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N, travel)
 
     def zero_load_state(self) -> ReducedState:
         """The stable zero-load equilibrium from the design (cached: a function of the model);

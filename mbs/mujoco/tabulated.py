@@ -71,6 +71,11 @@ class MujocoTables(TabulatedReduced):
         self._tabulate(lo, hi)
         self._pack_laws()
 
+    def separable(self) -> bool:
+        """No sprung tendon with a share on both sides (the bar's fixed tendon couples them) and
+        every hinge stiffness on one side's joint: Q_i depends on Z_G of wheel i alone."""
+        return not self._shared
+
     def _side_dofs(self) -> dict[str, set[int]]:
         """Each side's dof addresses (its joints' qpos addresses say which side a joint is on)."""
         m = self.engine.m

@@ -136,6 +136,7 @@ class ReducedProblem:
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
         tables = self.tables()
+        travel = tables.separable_travel(self.travel) if tables is not None else None
         if z0 is None and tables is not None:    # the regular case compiled, else the reference
             path = tables.compiled_path(loads, self.zero_load(), RESIDUAL_N)
             if path is not None:
@@ -144,9 +145,9 @@ class ReducedProblem:
                     out.route = "table"
                     return out
                 except ConvergenceError:   # as tabulated_rule: the exact route then
-                    return loading_path(self.callback(loads), self.zero_load(), RESIDUAL_N)
+                    return loading_path(self.callback(loads), self.zero_load(), RESIDUAL_N, separable_travel=travel)
         return tabulated_rule(self.callback(loads), self.zero_load, tables,
-                              lambda: self.finish_callback(loads, tables), loads, z0, RESIDUAL_N)
+                              lambda: self.finish_callback(loads, tables), loads, z0, RESIDUAL_N, travel)
 
     def zero_load(self) -> ReducedState:
         """The zero-load equilibrium of the loading-path rule (cached: it depends on the model only);

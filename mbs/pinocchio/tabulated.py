@@ -91,6 +91,11 @@ class PinocchioTables(TabulatedReduced):
         self._both = np.ascontiguousarray(np.hstack(blocks))
         self._iv, self._fv = pack_parts(sr._a, sr._b, lay, idx, self._kt_nz, self._slot_side, forces.laws)
 
+    def separable(self) -> bool:
+        """No torsional stiffness between the two sides' slots (an anti-roll bar's Kt couples them)
+        and every line element on one side: Q_i depends on Z_G of wheel i alone."""
+        return all(self._slot_side[a] == self._slot_side[b] or kab == 0.0 for a, b, kab in self._kt_nz)
+
     def compiled_path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
         """``loading_path(self.callback(loads, exact), start, tol_n)`` in its regular case, compiled
         (mbs/path_kernel.path on Pinocchio's parts: the same steps, evaluations and answer); None

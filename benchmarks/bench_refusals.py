@@ -8,8 +8,10 @@ interleaved; min / median wall time (ms), the verdict, and the ratio to one
 
     .venv/bin/python benchmarks/bench_refusals.py [--repeats N] [--engines]
 
-``--engines`` also times Pinocchio and MuJoCo on the same loads (their own walk: they take no
-certificate yet).  Prints numbers; never a test.
+``--engines`` also times Pinocchio and MuJoCo on the same loads, after and before alike (each
+engine's certificate evaluates its own Q at the travel's faces), one solver object per engine and
+model warmed by one solve (its tables, zero-load state and kernels: the set-up, not the refusal).
+Prints numbers; never a test.
 """
 
 from __future__ import annotations
@@ -34,7 +36,10 @@ CASES = [("semi_trailing_arm", 5e3), ("semi_trailing_arm", 1e6), ("semi_trailing
 
 
 def _solve(name: str, model, fz: float) -> tuple[float, str]:
-    s = make_solver(name, model)
+    return _solve_with(make_solver(name, model), fz)
+
+
+def _solve_with(s, fz: float) -> tuple[float, str]:
     f = np.array([0.0, 0.0, fz])
     t0 = time.perf_counter()
     try:
@@ -79,9 +84,18 @@ def main() -> None:
         print(f"{model_name:22s} {fz:8.0e} N  analytic  {row}", flush=True)
         if a.engines:
             for name in ("pinocchio", "mujoco"):
-                _solve(name, model, 1000.0)
-                dt, verdict = _solve(name, model, fz)
-                print(f"{'':22s} {'':10s}  {name:9s} {dt * 1e3:8.1f} ms ({verdict})", flush=True)
+                solver = make_solver(name, model)
+                _solve_with(solver, 1000.0)
+                times, verdicts = {"after": [], "before": []}, {}
+                for _ in range(a.repeats):
+                    for key, n in (("after", checks), ("before", 0)):
+                        path_refusal.MAX_EXIT_CHECKS = n
+                        dt, verdicts[key] = _solve_with(solver, fz)
+                        times[key].append(dt)
+                path_refusal.MAX_EXIT_CHECKS = checks
+                row = "  ".join(f"{k} {min(v) * 1e3:8.1f} / {statistics.median(v) * 1e3:8.1f} ms ({verdicts[k]}, "
+                                f"{statistics.median(v) * 1e3 / root_ms:6.1f}x root)" for k, v in times.items())
+                print(f"{'':22s} {'':10s}  {name:9s} {row}", flush=True)
 
 
 if __name__ == "__main__":

@@ -145,3 +145,37 @@ def test_the_certificate_gives_the_full_walks_verdict(model_name, monkeypatch):
     quick = verdicts()
     monkeypatch.setattr(path_refusal, "MAX_EXIT_CHECKS", 0)
     assert quick == verdicts()
+
+
+@pytest.mark.parametrize("name", ["pinocchio", "mujoco"])
+def test_the_engines_take_the_certificate_where_their_wheels_are_uncoupled(name):
+    """Each engine claims separability from its own element set: on semi_trailing_arm (no bar)
+    its tabulated Q_s does not move with Z_Gd nor Q_d with Z_Gs, and K_01 = 0 (the oracle: the
+    engine's own parts); on the reference model (anti-roll bar) it claims nothing.  Far beyond
+    the travel the certificate refuses (issue 26 item 5)."""
+    semi = load_model(ASSETS / "semi_trailing_arm")
+    s = make_solver(name, semi)
+    tables = s.tables()
+    assert tables.separable() and tables.separable_travel(semi.travel_z_g_mm) is not None
+    loads = {"left": np.array([100.0, -50.0, 900.0]), "right": np.array([0.0, 0.0, 1500.0])}
+    a, b = tables.lo + 0.3 * (tables.hi - tables.lo), tables.lo + 0.7 * (tables.hi - tables.lo)
+    p, q = tables.parts(np.array([a, a]), loads), tables.parts(np.array([a, b]), loads)
+    assert p[3] == q[3] == 0.0 and p[0] == q[0] and p[2] == q[2]
+    assert not make_solver(name, load_model(ASSETS / "alexandru2022_2sr1ss")).tables().separable()
+    f = np.array([0.0, 0.0, 1e6])
+    with pytest.raises(TravelRangeError, match="cannot come back"):
+        s.solve(f, f)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["pinocchio", "mujoco"])
+def test_an_engines_refusal_is_its_full_walks_verdict(name, monkeypatch):
+    """The engines' certificate refuses what their full walk refuses (seconds each without it)."""
+    semi = load_model(ASSETS / "semi_trailing_arm")
+    f = np.array([0.0, 0.0, 1e6])
+    with pytest.raises(TravelRangeError, match="cannot come back"):
+        make_solver(name, semi).solve(f, f)
+    monkeypatch.setattr(path_refusal, "MAX_EXIT_CHECKS", 0)        # the rule without the certificate
+    with pytest.raises(TravelRangeError) as walk:
+        make_solver(name, semi).solve(f, f)
+    assert "cannot come back" not in str(walk.value)

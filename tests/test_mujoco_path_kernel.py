@@ -1,4 +1,4 @@
-"""The MuJoCo solver's compiled loading path (mbs/mujoco/path_kernel.py) against its reference,
+"""The MuJoCo solver's compiled loading path (mbs/path_kernel.py on mbs/mujoco/path_kernel.py) against its reference,
 comparison/core/loading_path.loading_path on the same tables (MujocoTables.callback): in the
 rule's regular case the same path (the same z bit for bit, the same evaluations, load steps and
 polish iterations); elsewhere it hands the case back (None) and the solver's answer is the

@@ -1,4 +1,4 @@
-"""The Pinocchio solver's compiled loading path (mbs/pinocchio/path_kernels.py) against its
+"""The Pinocchio solver's compiled loading path (mbs/path_kernel.py on mbs/pinocchio/path_kernels.py) against its
 reference, comparison/core/loading_path.loading_path run on the same tables' callback.
 
 Oracle: the reference implementation itself, step for step: the same answer bit for bit, the

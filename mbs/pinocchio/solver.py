@@ -31,7 +31,7 @@ checked Chebyshev tables of Pinocchio's own per-side kinematics with the element
 exactly, the answer finished by Newton on Pinocchio's real Q (usually one evaluation), so it is
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
 stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).  The path
-on the tables runs compiled in its regular case (mbs/pinocchio/path_kernels.py: step for step the
+on the tables runs compiled in its regular case (mbs/path_kernel.py on mbs/pinocchio/path_kernels.py: step for step the
 reference's, the same answer to the bit), the reference wherever the kernel declines.
 
 The solver is split along its seams: mbs/pinocchio/assembler.py (assembly at imposed z and its

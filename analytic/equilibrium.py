@@ -59,10 +59,12 @@ from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, 
 from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
+from comparison.core.steering import check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N
 
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics
+from .steering import rack_force_n
 from .virtual_work import EXACT_RATE_FD_STEP_MM, Columns, VirtualWork
 
 PAPER_EPSILON_N = 1e-3          # the paper's admissible error, eq. (16)
@@ -171,19 +173,22 @@ class AnalyticSolver:
     default_method = "newton"
 
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric",
-                 kinematics: HalfCarKinematics | None = None, kernels: bool | None = None):
+                 kinematics: HalfCarKinematics | None = None, kernels: bool | None = None, rack_mm: float = 0.0):
         """``kernels``: run the hot paths on the compiled kernels (analytic/kernels; default: yes
         unless the environment sets ANALYTIC_KERNELS=0, and only for models whose chain types the
-        kernel knows); False: the readable reference implementation throughout."""
+        kernel knows); False: the readable reference implementation throughout.  ``rack_mm``: the
+        steering rack held at this travel (analytic/steering.py; the reference implementation)."""
         self.model = model
         self.load_mode = check_load_mode(load_mode)
+        self.rack_mm = check_rack(model, rack_mm)
+        self._racks: dict[float, AnalyticSolver] = {self.rack_mm: self}   # twins at other rack travels
         # The position analysis depends on the geometry only: a solver for the same geometry with
         # other element parameters (calibration, studies) may share it.
-        self._geometry_key = _geometry_key(model)
+        self._geometry_key = _geometry_key(model) + (f"|rack={self.rack_mm!r}" if self.rack_mm else "")
         self._kin = kinematics            # the reference position analysis, built on first use
         if kernels is None:
             kernels = os.environ.get("ANALYTIC_KERNELS", "1") != "0"
-        self.use_kernels = bool(kernels) and _kernel_supported(model)
+        self.use_kernels = bool(kernels) and _kernel_supported(model) and not self.rack_mm
         self._kernel_sides = None
         self.line_elements: list[LineElement] = [line_element(e) for e in model.elements
                                                  if e.type in ("spring", "bump_stop", "rebound_stop")]
@@ -209,7 +214,7 @@ class AnalyticSolver:
     def kin(self) -> HalfCarKinematics:
         """The reference position analysis (analytic/kinematics.py), built on first use."""
         if self._kin is None:
-            self._kin = _cached("kin:" + self._geometry_key, lambda: HalfCarKinematics(self.model))
+            self._kin = _cached("kin:" + self._geometry_key, lambda: HalfCarKinematics(self.model, self.rack_mm))
         return self._kin
 
     @property
@@ -274,6 +279,21 @@ class AnalyticSolver:
 
             other._fast = FastAnalytic(other, tables=self._fast.tables)   # geometry only: shared
         return other
+
+    # -- the steering rack (analytic/steering.py) ----------------------------------------------
+    def at_rack(self, rack_mm: float) -> AnalyticSolver:
+        """This solver's twin with the rack held at ``rack_mm`` (built once, shared by the twins)."""
+        s = check_rack(self.model, rack_mm)
+        if s not in self._racks:
+            twin = AnalyticSolver(self.model, load_mode=self.load_mode, rack_mm=s)
+            twin._racks = self._racks
+            self._racks[s] = twin
+        return self._racks[s]
+
+    def rack_force_n(self, result: EquilibriumResult) -> float:
+        """The force (N, along the rack's +axis) that holds the rack: virtual work along the rack."""
+        return rack_force_n(self, result.z, np.array(result.loads_n["left"], float),
+                            np.array(result.loads_n["right"], float), self.rack_mm)
 
     # -- columns of eq. (13) (analytic/virtual_work.py) ---------------------------------------
     def _exact_columns(self, side: str, z: float, want_jac: bool):
@@ -370,12 +390,14 @@ class AnalyticSolver:
         return reduced
 
     # -- the protocol -------------------------------------------------------------------------
+    @rack_input
     def residuals(self, zs: float, zd: float, left_force, right_force) -> np.ndarray:
         """(F1, F2) of eq. (13) in N at (Z_Gs, Z_Gd) in mm, from the exact position analysis."""
         fl, fr = check_force(left_force, "left"), check_force(right_force, "right")
         vl, _, vr, _, _ = self._columns(np.array([zs, zd], float), "exact", "none")
         return self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
 
+    @rack_input
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Exact Q = (F1, F2) of eq. (13) and K = -dF/dz by differentiating the exact residuals
         (the element laws exactly, the reduced speeds by central differences), at any (Z_Gs, Z_Gd)
@@ -391,6 +413,7 @@ class AnalyticSolver:
         wheel rates; symmetric for a conservative system."""
         return self.reduced(zs, zd, fl, fr).k_n_per_mm
 
+    @rack_input
     def potential(self, zs: float, zd: float, left_force, right_force) -> float:
         """Total potential energy (N*mm): elastic energy minus the work potential of the loads.
         Its gradient is -(F1, F2) (the virtual work of eq. 10 is -dPotential)."""
@@ -410,6 +433,7 @@ class AnalyticSolver:
             energy += 0.5 * bar.k * twist * twist
         return float(energy)
 
+    @rack_input
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The position analysis of section 4 for ``side`` at Z_G = ``z_g`` (eq. 19), with the reduced
         speeds of eq. (39) as ``rates``, the arm and lever angles (rad, "up" > 0) as ``angles_rad``.
@@ -433,6 +457,7 @@ class AnalyticSolver:
                    "contact_point_design_name": k, "camber_deg": st.camber_deg, "toe_deg": st.toe_deg},
         )
 
+    @rack_input
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
         """dK/dZ_G (eq. 38 along eq. 39) of the left contact point at Z_Gs = zs and the right one
         at Z_Gd = zd: :meth:`kinematics`' ``rates["K"]``, without the rest of the report."""
@@ -468,7 +493,7 @@ class AnalyticSolver:
                     return lp.zero_load_equilibrium(cb, np.array([d, d]), RESIDUAL_N)
                 except ModelError as exc:
                     return exc                 # the refusal is a property of the model too
-            found = _cached(("zero:" if self.use_kernels else "zero-reference:") + _model_key(self.model, self.load_mode),
+            found = _cached(("zero:" if self.use_kernels else "zero-reference:") + _model_key(self.model, self.load_mode) + self._geometry_key,
                             build)
             if isinstance(found, ModelError):
                 raise ModelError(str(found))
@@ -513,6 +538,7 @@ class AnalyticSolver:
                                f"(last position Z_G = ({last[0]:.3f}, {last[1]:.3f}) mm)") from exc
 
     # -- the solve --------------------------------------------------------------------------
+    @rack_input
     def solve(self, left, right, *, method: str | None = None, z0=None, tol: float | None = None,
               find_all: bool = False) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
@@ -704,10 +730,12 @@ class AnalyticSolver:
         st = fin.state
         return fin.z_mm, st.q_n, st.k_n_per_mm, fin.newton_iterations, float(st.closure_mm)
 
+    @rack_input
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         """One result per load pair, each equal to ``solve`` of that pair."""
         return [self.solve(left, right, method=method) for left, right in loads]
 
+    @rack_input
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, each item's
         virtual-work rate in ``virtual_work_n``, the residuals.  For discrepancy reports."""

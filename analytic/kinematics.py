@@ -52,6 +52,8 @@ from comparison.core.errors import AssemblyError, ModelError, TravelRangeError
 from comparison.core.model import CARRIER_JOINT_TYPES, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.tolerances import closure_mm
 
+from .steering import move_rack
+
 _I3 = np.eye(3)
 _Z = np.array([0.0, 0.0, 1.0])
 # Derivatives of G, G', G'' with respect to s = (G, G', G'') (3 x 9 selectors).
@@ -321,9 +323,10 @@ class KinematicState:
 class SideKinematics:
     """The guidance mechanism of one side (left as given, right mirrored)."""
 
-    def __init__(self, model: SuspensionModel, side: str, *, setup: bool = True):
+    def __init__(self, model: SuspensionModel, side: str, *, setup: bool = True, rack_mm: float = 0.0):
         """``setup=False`` builds the geometry only (no design solve, no assembly range): what
-        analytic/kernels packs for its own position analysis."""
+        analytic/kernels packs for its own position analysis.  ``rack_mm``: the steering rack's
+        travel (analytic/steering.py moves the tie rods' inner points of eq. 19)."""
         self.model = model
         self.side = side
         geo = model.side(side)
@@ -473,13 +476,18 @@ class SideKinematics:
         self.up_signs = {c.name: c.up_sign for c in self.chains if c.type in REVOLUTE_CHAIN_TYPES}
         self.up_signs |= {lv.name: lv.up_sign for lv in self.levers}
         self.lever_axes = {lv.name: lv.axis for lv in self.levers}
+        self._start_local = self._s_local       # where the set-up's design solve starts
         if not setup:
+            if rack_mm:
+                move_rack(self, rack_mm)
             return
 
         # model-only positions a solve starts from (the design's, then the march's): no state
         # survives a solve, each starts from its own _Walk
         self._anchors: list = []
         self.assembly_range_mm = (-math.inf, math.inf)
+        if rack_mm:
+            move_rack(self, rack_mm)
         design_g = float(self.s_design[2])
         walk = self._walk_near(design_g - float(self.origin[2]))
         try:
@@ -635,7 +643,7 @@ class SideKinematics:
         """A solve's own working state at the local height z: the nearest anchor's (a function of z
         and the model), the design position before the set-up has anchors."""
         if not self._anchors:
-            return _Walk(self._s_local.copy(), np.zeros(9), {lv.name: 0.0 for lv in self.levers})
+            return _Walk(self._start_local.copy(), np.zeros(9), {lv.name: 0.0 for lv in self.levers})
         anchor = min(self._anchors, key=lambda a: abs(a[0][2] - z))
         return _Walk(anchor[0].copy(), anchor[1].copy(), dict(anchor[2]))
 
@@ -908,10 +916,10 @@ def _wrap(x: float) -> float:
 class HalfCarKinematics:
     """Both sides; right = left mirrored."""
 
-    def __init__(self, model: SuspensionModel):
+    def __init__(self, model: SuspensionModel, rack_mm: float = 0.0):
         self.model = model
-        self.left = SideKinematics(model, "left")
-        self.right = SideKinematics(model, "right")
+        self.left = SideKinematics(model, "left", rack_mm=rack_mm)
+        self.right = SideKinematics(model, "right", rack_mm=rack_mm)
 
     def side(self, name: str) -> SideKinematics:
         return self.left if name == "left" else self.right

@@ -16,6 +16,7 @@ import tomli_w
 
 from .errors import ModelError
 from .io import atomic_path
+from .steering import parse_steering
 from .model import (
     CARRIER_JOINT_TYPES,
     CHAIN_CHASSIS_POINTS,
@@ -58,7 +59,7 @@ from .validate import (
 # The format's every table and key (docs/model-format.md); anything else is refused with the
 # nearest valid name.
 TOP_KEYS = ("model", "hardpoints", "hardpoints_right", "bodies", "chains", "levers", "elements",
-            "reference_equilibria", "check_cases")
+            "reference_equilibria", "check_cases", "steering")
 MODEL_KEYS = ("name", "description", "source", "wheel_centre", "contact_point", "spindle_axis", "travel_z_g_mm",
               "load_range_n", "tyre_vertical_stiffness_n_per_mm")
 BODY_KEYS = ("chassis", "carrier")
@@ -295,13 +296,14 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     if len(set(case_names)) != len(case_names):
         raise ModelError(f"check_cases names {case_names} are not unique")
 
+    steering = parse_steering(data, hardpoints, bodies, chains, elements, levers)
     return SuspensionModel(
         name=name, folder=folder, description=description, source=source,
         hardpoints_left=hardpoints, bodies=bodies, chains=tuple(chains), levers=tuple(levers),
         elements=tuple(elements), wheel_centre=wheel_centre, contact_point=contact_point,
         spindle_axis_left=spindle, travel_z_g_mm=(float(travel[0]), float(travel[1])),
         reference_equilibria=tuple(refs), load_range_n=load_range, raw=data,
-        hardpoints_right=hardpoints_right, check_cases=tuple(check_cases),
+        hardpoints_right=hardpoints_right, check_cases=tuple(check_cases), steering=steering,
     )
 
 

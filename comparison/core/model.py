@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ModelError
-from .records import CHAIN_CHASSIS_POINTS, CHAIN_CONSTRAINTS, Chain, Element, Lever  # noqa: F401 (re-exported)
+from .records import CHAIN_CHASSIS_POINTS, CHAIN_CONSTRAINTS, Chain, Element, Lever, Steering  # noqa: F401 (re-exported)
 from .validate import (  # noqa: F401 (re-exported)
     CARRIER_JOINT_TYPES,
     ELEMENT_TYPES,
@@ -88,6 +88,7 @@ class SuspensionModel:
     # the mirror of the left point of the same name
     hardpoints_right: dict[str, np.ndarray] = field(default_factory=dict)
     check_cases: tuple[CheckCase, ...] = ()                     # [[check_cases]]
+    steering: Steering | None = None                             # [steering]: the rack (steered axles)
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # -- derived data --------------------------------------------------------

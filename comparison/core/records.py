@@ -90,3 +90,31 @@ class Element:
     @property
     def per_side(self) -> bool:
         return self.type != "anti_roll_bar"
+
+
+@dataclass(frozen=True)
+class Steering:
+    """A steering rack (``[steering]``, docs/model-format.md): a body-fixed line along which the
+    rack slides, carrying the inner points of the tie rods of both sides (one rack: right and
+    left move together).
+
+    ``axis``: the rack's direction (global, unit, Y component > 0: rack travel ``s`` > 0 moves
+    the rack towards +Y, whichever way that turns the wheels); ``position_mm``: a point on the
+    rack axis at s = 0 (its centre); ``travel_mm``: the range of s (mm, contains 0);
+    ``tie_rod_points``: left-side chassis points of SS chains (the tie rods' inner points), the
+    right side's twins carried too; ``tie_rod_chains``: those chains, in the same order;
+    ``pinion_mm_per_deg``: rack travel per degree of steering-wheel angle, or None.
+
+    At rack travel s every tie-rod inner point, of either side, is its design position plus
+    ``s * axis`` (the same global vector on both sides: the rack is not mirrored)."""
+
+    axis: tuple[float, float, float]
+    position_mm: tuple[float, float, float]
+    travel_mm: tuple[float, float]
+    tie_rod_points: tuple[str, ...]
+    tie_rod_chains: tuple[str, ...]
+    pinion_mm_per_deg: float | None = None
+
+    def shift_mm(self, rack_mm: float) -> np.ndarray:
+        """The global displacement (mm) of every tie-rod inner point at rack travel ``rack_mm``."""
+        return float(rack_mm) * np.array(self.axis, dtype=float)

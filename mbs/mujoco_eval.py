@@ -36,6 +36,7 @@ from comparison.core.tolerances import CLOSURE_ROUNDOFF_ULPS, FD_STEP_MM, closur
 from .assembly import ConstraintEvaluation, assemble, free_motions
 from .mujoco_kernels import balance_algebra, geometric_load_qfrc
 from .mujoco_model import build_mjcf, compile_mjcf
+from .mujoco_rack import racked_design
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
 # the nearest entry moved along its free motion to the target (a first-order predictor, error
@@ -68,7 +69,8 @@ class Balance:
 class MujocoEngine:
     """The compiled MJCF of one model and every MuJoCo evaluation the solver needs."""
 
-    def __init__(self, model: SuspensionModel, load_mode: str, tree_root: str | None = None):
+    def __init__(self, model: SuspensionModel, load_mode: str, tree_root: str | None = None, rack_mm: float = 0.0):
+        """``rack_mm``: the steering rack held at this travel (mbs/mujoco_rack.py)."""
         self.model = model
         self.load_mode = load_mode
         self.build = build_mjcf(model, tree_root)
@@ -112,6 +114,8 @@ class MujocoEngine:
         self.scale_mm = float(np.max(np.abs(self.d.site_xpos)))
         self.closure_tol_mm = closure_mm(self.scale_mm)
         self.roundoff_mm = ROUNDOFF_ULPS * float(np.spacing(self.scale_mm))
+        if rack_mm:     # the start table's design entry: assembled with the rack held at s
+            self.qpos0 = racked_design(self, rack_mm, assemble)
         ev0 = self.constraints(self.qpos0)
         self._table: dict[int, tuple] = {0: (self.qpos0.copy(), free_motions(ev0))}
         self._edge: dict[int, int | None] = {1: None, -1: None}   # first k that does not assemble

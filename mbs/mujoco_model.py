@@ -71,6 +71,8 @@ from comparison.core.errors import ModelError
 from comparison.core.io import write_text_atomic
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
+from .mujoco_rack import add_rack, rack_name
+
 MJCF_FILENAME = "half_car.xml"
 
 # Masses (t) and radii (mm) of the visual/inertial geometry: plausible, not identified.
@@ -471,6 +473,8 @@ def _site_bodies(model: SuspensionModel, side: str) -> dict[str, str]:
         out.update({p: f"{c.name}{sfx}" for p in (*(c.arm_points if c.type == "SR" else ()), *c.link_points)})
     for lv in model.levers:
         out[lv.end] = f"{lv.name}{sfx}"
+    if model.steering is not None:
+        out.update({p: rack_name(side) for p in model.steering.tie_rod_points})
     return out
 
 
@@ -570,8 +574,12 @@ def build_spec(model: SuspensionModel, root: str | None = None, names: MjcfBuild
         b.carrier_body[side] = f"carrier{sfx}"
         b.centre_site[side] = f"{model.wheel_centre}{sfx}"
         b.contact_site[side] = f"{model.contact_point}{sfx}"
+        racked = model.steering.tie_rod_points if model.steering is not None else ()
         for p in model.bodies["chassis"]:
-            spec.worldbody.add_site(h.cls["chassis"], name=f"{p}{sfx}", pos=list(P[p]))
+            if p not in racked:     # the tie rods' inner points ride on the rack (mbs/mujoco_rack.py)
+                spec.worldbody.add_site(h.cls["chassis"], name=f"{p}{sfx}", pos=list(P[p]))
+        if racked:
+            add_rack(h, P, side, _equality)
         _carrier(h, P, side)
         _closed_chains(h, P, side)
         _levers(h, P, side)

@@ -57,7 +57,7 @@ class Reactions:
                 self.carrier_lines.append((side, [eng.ten[t] for t in tendons], f"{p0}_{side}", f"{p1}_{side}",
                                            1.0 if ends[1] == "carrier" else -1.0))
         pairs = [(f"{meta['ends'][0]}_{meta['side']}", f"{meta['ends'][1]}_{meta['side']}")
-                 for _, _, meta in self.eq_rows if meta["kind"] not in ("connect", "weld")]
+                 for _, _, meta in self.eq_rows if meta["kind"] not in ("connect", "weld", "rack")]
         pairs += [(s0, s1) for _, _, s0, s1, _ in self.carrier_lines]
         self.pairs = pairs
         self.i0 = np.array([eng.site[a] for a, _ in pairs], dtype=int)
@@ -89,7 +89,9 @@ class Reactions:
 
         for name, rows, meta in self.eq_rows:
             side = meta["side"]
-            if meta["kind"] in ("connect", "weld"):
+            if meta["kind"] == "rack":   # the rack's holding equality (mbs/mujoco_rack.py): on no carrier
+                out[name] = {"force_along_axis_n": lam_l[rows[0]]}
+            elif meta["kind"] in ("connect", "weld"):
                 # body1/site1 on the carrier: the first three multipliers are the force on it
                 # (a weld's last three are its torque rows, reported as they come)
                 f = [lam_l[i] for i in rows[:3]]

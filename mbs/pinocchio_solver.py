@@ -79,10 +79,12 @@ from comparison.core.loading_path import PathResult, eigenvalues, local_newton, 
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
+from comparison.core.steering import check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from .assembly import ConstraintEvaluation, assemble, free_motions, solve_min_norm
 from .pinocchio_elements import Forces, contact_point, contact_position, cross, line_energy, line_force, skew
+from .pinocchio_rack import rack_force_n, racked_design
 from .pinocchio_tabulated import PinocchioTables
 from .pinocchio_tree import CARRIER, PinocchioHalfCar
 from .rays import ray_sweep
@@ -111,9 +113,12 @@ class PinocchioSolver:
     methods = ("newton",)
     default_method = "newton"
 
-    def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric"):
+    def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", rack_mm: float = 0.0):
+        """``rack_mm``: the steering rack held at this travel (mbs/pinocchio_rack.py)."""
         self.model = model
         self.load_mode = check_load_mode(load_mode)
+        self.rack_mm = check_rack(model, rack_mm)
+        self._racks: dict[float, PinocchioSolver] = {self.rack_mm: self}   # twins at other rack travels
         self.car = PinocchioHalfCar(model)
         self.forces = Forces(self.car, self.load_mode)
         self.travel = model.travel_z_g_mm
@@ -143,6 +148,8 @@ class PinocchioSolver:
         self._check_design_jacobian()
         # the heave grid: node k at Z_G = z_design + k HEAVE_STEP_MM on both sides, (q, T) or
         # None where the mechanism does not assemble; node k is built from node k -/+ 1 only
+        if self.rack_mm:
+            car.q_design = racked_design(self, self.rack_mm)   # the heave grid starts there
         ev = self._constraint_evaluation(car.q_design)
         self._nodes: dict[int, tuple[np.ndarray, np.ndarray] | None] = {0: (car.q_design.copy(), free_motions(ev))}
         self._intervals: dict[int, tuple | None] = {}   # Hermite data between nodes j, j + 1
@@ -154,6 +161,19 @@ class PinocchioSolver:
         self._last_state: tuple[bytes, tuple] | None = None   # the last _state, by (z, loads)
         self._tables: PinocchioTables | Exception | None = None   # the tabulated route (model only)
         self._finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation, by (z, loads)
+
+    def at_rack(self, rack_mm: float) -> PinocchioSolver:
+        """This solver's twin with the rack held at ``rack_mm`` (built once, shared by the twins)."""
+        s = check_rack(self.model, rack_mm)
+        if s not in self._racks:
+            twin = PinocchioSolver(self.model, load_mode=self.load_mode, rack_mm=s)
+            twin._racks = self._racks
+            self._racks[s] = twin
+        return self._racks[s]
+
+    def rack_force_n(self, result: EquilibriumResult) -> float:
+        """The force (N, along the rack's +axis) that holds the rack, from the tie rods' reactions."""
+        return rack_force_n(self.model, result.reactions)
 
     def provenance(self) -> dict:
         """Nothing read or generated besides the model definition (the tree is built in memory)."""
@@ -420,6 +440,7 @@ class PinocchioSolver:
         return tabulated_rule(self._callback(loads), self.zero_load, tables,
                               lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N)
 
+    @rack_input
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Q (N, conjugate to Z_Gs, Z_Gd) and K = -dQ/dz (N/mm, exact) at the given heights,
         whether or not they are an equilibrium; AssemblyError where the loops do not close."""
@@ -444,6 +465,7 @@ class PinocchioSolver:
         return self._zero
 
     # -- solving ----------------------------------------------------------------------
+    @rack_input
     def solve(self, left, right, *, method: str | None = None, z0: Sequence[float] | None = None) -> EquilibriumResult:
         """The loading-path equilibrium under the wheel forces (N, global, at the contact points),
         or with ``z0`` the local Newton from there (stable or not, reported in the result)."""
@@ -462,6 +484,7 @@ class PinocchioSolver:
                                        f"the travel {list(self.travel)} mm (loads left {loads['left'].tolist()} N, "
                                        f"right {loads['right'].tolist()} N)")
 
+    @rack_input
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         """One result per load pair, each the ``solve`` of that pair: the cases on one ray c F
         share that ray's one loading path (comparison.core.loading_path.paths_on_rays: the path to
@@ -483,6 +506,7 @@ class PinocchioSolver:
         return ray_sweep(cases, make_reduced, self.zero_load,
                          lambda case: self.solve(case["left"], case["right"], method=method), answer, finish_case)
 
+    @rack_input
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
         virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n``;
@@ -509,6 +533,7 @@ class PinocchioSolver:
     def reset(self) -> None:
         """No-op: no state survives a solve (kept for compatibility)."""
 
+    @rack_input
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The mechanism of ``side`` assembled with Z_G = ``z_g`` (both sides at z_g: they are
         independent), points and their rates d/dZ_G from the free motion T and the frame Jacobians."""
@@ -547,6 +572,7 @@ class PinocchioSolver:
             extra={"contact_point_design_name": m.contact_point},
         )
 
+    @rack_input
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
         """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd): the
         ``rates["K"]`` of :meth:`kinematics` for both wheels from one assembly (the sides are

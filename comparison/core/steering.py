@@ -156,9 +156,11 @@ def rack_input(fn):
         if s != self.rack_mm:
             return getattr(self.at_rack(s), fn.__name__)(*args, **kwargs)
         out = fn(self, *args, **kwargs)
-        if self.model.steering is not None and hasattr(out, "extra") and hasattr(out, "z_gs_mm"):
-            out.extra["rack_mm"] = s
-            out.extra["rack_force_n"] = self.rack_force_n(out)
+        if self.model.steering is not None:
+            for r in out if isinstance(out, list) else [out]:
+                if hasattr(r, "extra") and hasattr(r, "z_gs_mm") and "rack_force_n" not in r.extra:
+                    r.extra["rack_mm"] = s
+                    r.extra["rack_force_n"] = self.rack_force_n(r)
         return out
 
     return wrapper

@@ -293,7 +293,7 @@ class AnalyticSolver:
     def rack_force_n(self, result: EquilibriumResult) -> float:
         """The force (N, along the rack's +axis) that holds the rack: virtual work along the rack."""
         return rack_force_n(self, result.z, np.array(result.loads_n["left"], float),
-                            np.array(result.loads_n["right"], float), self.rack_mm)
+                            np.array(result.loads_n["right"], float))
 
     # -- columns of eq. (13) (analytic/virtual_work.py) ---------------------------------------
     def _exact_columns(self, side: str, z: float, want_jac: bool):
@@ -493,8 +493,8 @@ class AnalyticSolver:
                     return lp.zero_load_equilibrium(cb, np.array([d, d]), RESIDUAL_N)
                 except ModelError as exc:
                     return exc                 # the refusal is a property of the model too
-            found = _cached(("zero:" if self.use_kernels else "zero-reference:") + _model_key(self.model, self.load_mode) + self._geometry_key,
-                            build)
+            key = _model_key(self.model, self.load_mode) + self._geometry_key   # the rack's travel too
+            found = _cached(("zero:" if self.use_kernels else "zero-reference:") + key, build)
             if isinstance(found, ModelError):
                 raise ModelError(str(found))
             self._zero_load = found

@@ -76,32 +76,41 @@ def move_rack(sk, rack_mm: float) -> None:
     sk._start_local = s
 
 
-def rack_force_n(solver, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, rack_mm: float) -> float:
-    """The force (N) along the rack's +axis that holds the rack at ``rack_mm`` with the wheel centres
-    at ``z`` under the loads: -Q_s of eq. (13) along the rack (module docstring).  ``solver``: any
-    AnalyticSolver of the model (its racked twins at s +- h, s +- 2h are built as needed)."""
+def _state_shifted(sk, z_g: float, delta: float):
+    """``sk``'s position analysis at Z_G = z_g with its rack moved by ``delta`` more (mm): the rows
+    of eq. (19) shifted for this one solve (restored after), from the set-up's anchors."""
+    shift = sk.model.steering.shift_mm(delta)
+    rows = _tie_rows(sk)
+    kept = sk._dist_chassis
+    try:
+        sk._dist_chassis = kept.copy()
+        sk._dist_chassis[rows] += shift
+        z = z_g - float(sk.origin[2])
+        return sk._solve(z, z_g, None, sk._walk_near(z), True)
+    finally:
+        sk._dist_chassis = kept
+
+
+def rack_force_n(solver, z: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> float:
+    """The force (N) along the rack's +axis that holds ``solver``'s rack (at its own travel) with the
+    wheel centres at ``z`` under the loads: -Q_s of eq. (13) along the rack (module docstring)."""
     h = RACK_FD_STEP_MM
-    cols = solver.cols
-    rows = {}
-    for k in (-2, -1, 1, 2):
-        twin = solver.at_rack(rack_mm + k * h)
-        rows[k] = [cols.row(twin.kin.side(side).solve(float(zi), check_travel=False), solver.model.contact_point)
-                   for side, zi in zip(("left", "right"), z)]
-    centre = solver.at_rack(rack_mm)
-    mid = [cols.row(centre.kin.side(side).solve(float(zi), check_travel=False), solver.model.contact_point)
-           for side, zi in zip(("left", "right"), z)]
+    cols, k_name = solver.cols, solver.model.contact_point
     ix = cols.index
     out = []
-    for i in range(2):
-        d = (rows[-2][i] - 8.0 * rows[-1][i] + 8.0 * rows[1][i] - rows[2][i]) / (12.0 * h)
-        v = mid[i].copy()
+    for side, zi in zip(("left", "right"), z):
+        sk = solver.kin.side(side)
+        mid = cols.row(sk.solve(float(zi), check_travel=False), k_name)
+        r = {k: cols.row(_state_shifted(sk, float(zi), k * h), k_name) for k in (-2, -1, 1, 2)}
+        d = (r[-2] - 8.0 * r[-1] + 8.0 * r[1] - r[2]) / (12.0 * h)
+        v = mid.copy()
         for name in ("dK", "dKc"):
             src = name[1:]
             v[ix[name]:ix[name] + 3] = d[ix[src]:ix[src] + 3]
         for e in cols.lines:
             v[ix[f"dL:{e.name}"]] = d[ix[f"L:{e.name}"]]
-        for r in cols.rotations:
-            v[ix[f"da:{r}"]] = d[ix[f"a:{r}"]]
+        for rot in cols.rotations:
+            v[ix[f"da:{rot}"]] = d[ix[f"a:{rot}"]]
         out.append(v[None])
     q = solver.vw.residual_jacobian(out[0], None, out[1], None, fl, fr)[0][0]
     return -float(q[0] + q[1])

@@ -41,8 +41,8 @@ def _axis(value: Any) -> np.ndarray:
         raise ModelError("[steering] 'axis' is zero, expected the rack's direction (e.g. [0, 1, 0])")
     a = a / n
     if a[1] < MIN_AXIS_Y:
-        raise ModelError(f"[steering] 'axis' {np.round(a, 4).tolist()} points {math.degrees(math.acos(min(1.0, max(-1.0, a[1])))):.1f} "
-                         f"deg away from +Y; expected the rack's direction towards the car's left (Y component "
+        off = math.degrees(math.acos(min(1.0, max(-1.0, float(a[1])))))
+        raise ModelError(f"[steering] 'axis' {np.round(a, 4).tolist()} points {off:.1f} deg away from +Y; expected the rack's direction towards the car's left (Y component "
                          f">= {MIN_AXIS_Y:.3f} after normalising: rack travel s is along +Y)")
     return a
 

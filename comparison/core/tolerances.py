@@ -55,6 +55,14 @@ ELEMENT_FORCE_AGREEMENT_N = 1e-7
 # are lever-arm amplified element forces (lever ratios up to ~10), so 1e-3 N.
 REACTION_AGREEMENT_N = 1e-3
 
+# Rack force (N) between any two solvers (the force along the rack that holds a steered axle).
+# The engines read it off their own reactions (exact at the equilibrium: they agree to ~2e-11 N);
+# the analytic solver by virtual work along the rack, a five-point difference over s of its
+# position analysis (analytic/steering.py): each of the four solves closes eq. (19) to ~1e-12 mm,
+# divided by 12 h = 0.6 mm and weighted by forces of O(5e3) N and coefficients up to 8: ~1e-8 N
+# (measured 0.4-4e-9 N on tests/data/steered_2sr1ss for h = 0.02-0.4 mm).  10x that.
+RACK_FORCE_AGREEMENT_N = 1e-7
+
 # Equilibrium of each body under reactions, element forces and load (Pinocchio check):
 # sums of O(1e4) N terms at ~1e-14 relative round-off -> 1e-10 N; 1e-6 N leaves room for
 # the multipliers' own accuracy (KKT residual RESIDUAL_N-scaled).

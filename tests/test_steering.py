@@ -1,0 +1,152 @@
+"""The steering rack (issue 23): the ``[steering]`` table, ``rack_mm`` on every solve and
+kinematics call, and the three solvers' answers and rack forces at a rack travel.
+
+Oracles other than the cross-check: the tie-rod point at design + s * axis with its link's length
+kept (geometry), the mirror (no rack force under mirror-equal loads at s = 0, and s -> -s with the
+loads mirrored swaps the sides and flips the force), and the rack force against the derivative of
+the analytic potential energy along the rack (virtual work, eq. 10, by differences of energies
+rather than of the rate columns the solver uses).
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from comparison.core import tolerances as tol
+from comparison.core.errors import ModelError, UsageError
+from comparison.model import load_model, model_from_dict
+from comparison.solvers import SOLVERS, make_solver
+
+HERE = Path(__file__).resolve().parent
+STEERED = HERE / "data" / "steered_2sr1ss"
+REFERENCE = HERE.parent / "assets" / "alexandru2022_2sr1ss"
+LOADS = ([0.0, 0.0, 2620.0], [0.0, 0.0, 2620.0])
+CORNER = ([0.0, 1500.0, 3500.0], [0.0, 800.0, 1700.0])
+RACK_MM = -12.0
+
+
+@pytest.fixture(scope="module")
+def raw():
+    return tomllib.loads((STEERED / "model.toml").read_text())
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(STEERED)
+
+
+@pytest.fixture(scope="module")
+def solvers(model):
+    return {name: make_solver(name, model) for name in sorted(SOLVERS)}
+
+
+@pytest.fixture(scope="module")
+def answers(solvers):
+    return {name: s.solve(*CORNER, rack_mm=RACK_MM) for name, s in solvers.items()}
+
+
+def test_the_steering_table_is_a_typed_record(model):
+    st = model.steering
+    assert st.axis == (0.0, 1.0, 0.0) and st.travel_mm == (-30.0, 30.0)
+    assert st.tie_rod_points == ("M02",) and st.tie_rod_chains == ("toe_link",)
+    assert st.pinion_mm_per_deg == 0.15
+    assert np.array_equal(st.shift_mm(2.0), [0.0, 2.0, 0.0])
+    assert load_model(REFERENCE).steering is None
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda s: s.update(axis=[1.0, 0.2, 0.0]), "away from +Y"),
+    (lambda s: s.update(axis=[0.0, 0.0, 0.0]), "'axis' is zero"),
+    (lambda s: s.update(travel_mm=[5.0, 30.0]), "min < 0 < max"),
+    (lambda s: s.update(tie_rod_points=["M01a"]), "expected exactly one SS chain"),
+    (lambda s: s.update(tie_rod_points=["Q0"]), "expected exactly one SS chain"),
+    (lambda s: s.update(tie_rod_points=["NOPE"]), "'NOPE' is not in [hardpoints]"),
+    (lambda s: s.update(tie_rod_points=["M2"]), "not a [bodies] chassis point"),
+    (lambda s: s.update(pinion_mm_per_deg=-1.0), "'pinion_mm_per_deg' is -1.0"),
+    (lambda s: s.update(type="recirculating_ball"), "'type' is 'recirculating_ball'"),
+    (lambda s: s.update(rack_length=3.0), "unknown keys ['rack_length']"),
+    (lambda s: s.pop("travel_mm"), "missing 'travel_mm'"),
+])
+def test_a_bad_steering_table_is_refused_naming_the_key(raw, edit, words):
+    data = copy.deepcopy(raw)
+    edit(data["steering"])
+    with pytest.raises(ModelError) as exc:
+        model_from_dict(data)
+    assert words in str(exc.value) and "[steering]" in str(exc.value)
+
+
+def test_rack_travel_is_checked(model, solvers):
+    a = solvers["analytic"]
+    with pytest.raises(UsageError, match=r"outside the travel \[-30, 30\] mm"):
+        a.solve(*LOADS, rack_mm=31.0)
+    with pytest.raises(UsageError, match="not finite"):
+        a.kinematics("left", 111.0, rack_mm=float("nan"))
+    plain = make_solver("analytic", load_model(REFERENCE))
+    with pytest.raises(UsageError, match=r"has no \[steering\] rack"):
+        plain.solve(*LOADS, rack_mm=1.0)
+    assert plain.solve(*LOADS, rack_mm=0.0).z_gs_mm == plain.solve(*LOADS).z_gs_mm
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_the_tie_rod_rides_on_the_rack_with_its_length_kept(solvers, name):
+    s = solvers[name]
+    design = s.kinematics("left", 111.0)
+    moved = s.kinematics("left", 111.0, rack_mm=RACK_MM)
+    for k in (design, moved):
+        assert k.closure_mm < 1e-9
+    inner = np.array([95.3, 296.5 + RACK_MM, 300.14])
+    length = np.linalg.norm(design.points_mm["M2"] - design.points_mm["M02"]) if "M02" in design.points_mm else None
+    if "M02" in moved.points_mm:
+        assert np.allclose(moved.points_mm["M02"], inner, atol=1e-12)
+        assert abs(np.linalg.norm(moved.points_mm["M2"] - inner) - length) < 1e-9
+    d0 = np.linalg.norm(design.points_mm["M2"] - np.array([95.3, 296.5, 300.14]))
+    assert abs(np.linalg.norm(moved.points_mm["M2"] - inner) - d0) < 1e-9
+    assert np.linalg.norm(moved.points_mm["M2"] - design.points_mm["M2"]) > 1.0   # the carrier steered
+
+
+def test_at_rack_zero_a_steered_model_answers_as_the_unsteered_one(solvers):
+    plain = make_solver("analytic", load_model(REFERENCE)).solve(*CORNER)
+    r = solvers["analytic"].solve(*CORNER)
+    assert (r.z_gs_mm, r.z_gd_mm) == (plain.z_gs_mm, plain.z_gd_mm)
+    assert r.extra["rack_mm"] == 0.0 and "rack_force_n" not in plain.extra
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_no_rack_force_under_mirror_loads_at_the_centre(solvers, name):
+    r = solvers[name].solve(*LOADS)
+    assert abs(r.extra["rack_force_n"]) < tol.RACK_FORCE_AGREEMENT_N
+
+
+def test_three_solvers_agree_at_a_rack_travel(answers):
+    ref = answers["analytic"]
+    assert ref.converged and ref.extra["rack_mm"] == RACK_MM
+    assert abs(ref.extra["rack_force_n"]) > 1.0
+    for name, r in answers.items():
+        assert r.converged and r.stable, name
+        assert abs(r.z_gs_mm - ref.z_gs_mm) < tol.Z_AGREEMENT_MM, name
+        assert abs(r.z_gd_mm - ref.z_gd_mm) < tol.Z_AGREEMENT_MM, name
+        assert abs(r.extra["rack_force_n"] - ref.extra["rack_force_n"]) < tol.RACK_FORCE_AGREEMENT_N, name
+
+
+def test_the_mirror_swaps_the_sides_and_flips_the_rack_force(solvers, answers):
+    mirror = np.array([1.0, -1.0, 1.0])
+    left, right = CORNER
+    r = solvers["pinocchio"].solve(right * mirror, left * mirror, rack_mm=-RACK_MM)
+    ref = answers["pinocchio"]
+    assert abs(r.z_gs_mm - ref.z_gd_mm) < tol.Z_AGREEMENT_MM and abs(r.z_gd_mm - ref.z_gs_mm) < tol.Z_AGREEMENT_MM
+    assert abs(r.extra["rack_force_n"] + ref.extra["rack_force_n"]) < tol.RACK_FORCE_AGREEMENT_N
+
+
+def test_the_rack_force_is_the_energy_gradient_along_the_rack(solvers, answers):
+    # Pi(z, s) = elastic energy - F.K; holding the rack takes dPi/ds at fixed z.  Five-point
+    # difference of the analytic energies at Pinocchio's answer: round-off ~ 18 ulp(1e6 N mm) / 12 h
+    # = 3e-9 N (measured 1e-9 N for a rack force of -555 N), inside the agreement tolerance
+    a, r, h = solvers["analytic"], answers["pinocchio"], 0.1
+    pot = [a.potential(r.z_gs_mm, r.z_gd_mm, *CORNER, rack_mm=RACK_MM + k * h) for k in (-2, -1, 1, 2)]
+    slope = (pot[0] - 8.0 * pot[1] + 8.0 * pot[2] - pot[3]) / (12.0 * h)
+    assert abs(slope - r.extra["rack_force_n"]) < tol.RACK_FORCE_AGREEMENT_N

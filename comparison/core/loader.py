@@ -16,7 +16,6 @@ import tomli_w
 
 from .errors import ModelError
 from .io import atomic_path
-from .steering import parse_steering
 from .model import (
     CARRIER_JOINT_TYPES,
     CHAIN_CHASSIS_POINTS,
@@ -29,6 +28,7 @@ from .model import (
     ReferenceEquilibrium,
     SuspensionModel,
 )
+from .steering import parse_steering
 from .validate import (
     ELEMENT_KEYS,
     LINK_KEYS,

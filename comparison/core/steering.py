@@ -42,7 +42,8 @@ def _axis(value: Any) -> np.ndarray:
     a = a / n
     if a[1] < MIN_AXIS_Y:
         off = math.degrees(math.acos(min(1.0, max(-1.0, float(a[1])))))
-        raise ModelError(f"[steering] 'axis' {np.round(a, 4).tolist()} points {off:.1f} deg away from +Y; expected the rack's direction towards the car's left (Y component "
+        raise ModelError(f"[steering] 'axis' {np.round(a, 4).tolist()} points {off:.1f} deg away from +Y; "
+                         "expected the rack's direction towards the car's left (Y component "
                          f">= {MIN_AXIS_Y:.3f} after normalising: rack travel s is along +Y)")
     return a
 

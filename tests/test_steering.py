@@ -150,3 +150,69 @@ def test_the_rack_force_is_the_energy_gradient_along_the_rack(solvers, answers):
     pot = [a.potential(r.z_gs_mm, r.z_gd_mm, *CORNER, rack_mm=RACK_MM + k * h) for k in (-2, -1, 1, 2)]
     slope = (pot[0] - 8.0 * pot[1] + 8.0 * pot[2] - pot[3]) / (12.0 * h)
     assert abs(slope - r.extra["rack_force_n"]) < tol.RACK_FORCE_AGREEMENT_N
+
+
+# --- steering geometry (comparison/steering.py, docs/kc.md "Steering") ------------------------
+
+def test_steering_figures_at_design_are_the_closed_forms_of_table_1(solvers, model):
+    from comparison.steering import wheel_steering
+
+    # the axis through the ball joints M1 (lower arm) and M3 (upper arm) of Table 1, left wheel
+    m1, m3 = np.array([-6.4, 600.6, 26.9]), np.array([8.6, 570.95, 243.08])
+    g, k = np.array([0.0, 662.5, 111.0]), np.array([0.0, 662.5, -148.0])
+    u = m3 - m1
+    kpi, caster = np.degrees(np.arctan2(-u[1], u[2])), np.degrees(np.arctan2(-u[0], u[2]))
+    p_ground = m1 + (k[2] - m1[2]) / u[2] * u
+    p_centre = m1 + (g[2] - m1[2]) / u[2] * u
+    expected = {"steer_deg": 0.0, "kpi_deg": kpi, "caster_deg": caster, "scrub_mm": k[1] - p_ground[1],
+                "trail_mm": p_ground[0] - k[0], "spindle_offset_mm": g[1] - p_centre[1]}
+    assert abs(kpi - 7.8096) < 1e-4 and abs(caster + 3.9692) < 1e-4
+    for name, s in solvers.items():
+        for side in ("left", "right"):
+            got = wheel_steering(model, s.kinematics(side, 111.0), side)
+            for key, v in expected.items():
+                assert abs(got[key] - v) < 1e-9, (name, side, key)
+
+
+def test_steering_figures_agree_across_solvers_and_mirror_at_a_rack_travel(solvers, model):
+    from comparison.steering import STEERING_KEYS, wheel_steering
+
+    figs = {n: {side: wheel_steering(model, s.kinematics(side, 111.0, rack_mm=RACK_MM), side)
+                for side in ("left", "right")} for n, s in solvers.items()}
+    ref = figs["analytic"]
+    assert ref["left"]["steer_deg"] < -1.0 and ref["right"]["steer_deg"] < -1.0    # rack to -Y: a right turn
+    for n, f in figs.items():
+        for side in ("left", "right"):
+            for key in STEERING_KEYS:
+                assert abs(f[side][key] - ref[side][key]) < tol.KC_HEAVE_AGREEMENT, (n, side, key)
+    # the mirror: the right wheel at -s is the left wheel at s with the steer angle's sign flipped
+    p = solvers["pinocchio"]
+    mirrored = wheel_steering(model, p.kinematics("right", 111.0, rack_mm=-RACK_MM), "right")
+    for key in STEERING_KEYS:
+        want = -ref["left"][key] if key == "steer_deg" else ref["left"][key]
+        assert abs(mirrored[key] - want) < 1e-9, key
+
+
+def test_steer_ratio_is_the_slope_of_the_steer_angle(solvers, model):
+    from comparison.steering import steer_deg, steer_ratio_deg_per_mm
+
+    p = solvers["pinocchio"]
+    ratio = steer_ratio_deg_per_mm(p, "left", 111.0, RACK_MM)
+    # a five-point difference with a 100x larger step: truncation h^4/30 |d^5| ~ 1e-9 deg/mm
+    h = 1.0
+    d = [steer_deg(p.kinematics("left", 111.0, rack_mm=RACK_MM + k * h).spindle_axis, "left") for k in (-2, -1, 1, 2)]
+    five = (d[0] - 8 * d[1] + 8 * d[2] - d[3]) / (12 * h)
+    assert abs(ratio - five) < 1e-6 * abs(five)
+
+
+def test_ideal_ackermann_and_percent():
+    from comparison.steering import ackermann_pct, ideal_inner_deg
+
+    # cot(20 deg) - 1325/2700 = 2.256800; atan(1/2.256800) = 23.898 deg (by hand)
+    ideal = ideal_inner_deg(20.0, 1325.0, 2700.0)
+    assert abs(1.0 / np.tan(np.radians(20.0)) - 1.0 / np.tan(np.radians(ideal)) - 1325.0 / 2700.0) < 1e-12
+    assert abs(ideal - 23.898) < 1e-3
+    assert abs(ackermann_pct(ideal, 20.0, 1325.0, 2700.0) - 100.0) < 1e-9        # left turn, left inner
+    assert abs(ackermann_pct(-20.0, -ideal, 1325.0, 2700.0) - 100.0) < 1e-9      # right turn, right inner
+    assert abs(ackermann_pct(20.0, 20.0, 1325.0, 2700.0)) < 1e-12                # parallel steer: 0 %
+    assert ackermann_pct(0.0, 0.0, 1325.0, 2700.0) is None

@@ -186,3 +186,20 @@ def print_json(obj) -> None:
     """``obj`` as indented JSON on stdout; NaN or infinity is refused (not valid JSON)."""
     json.dump(obj, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
+
+
+def add_rack(p: argparse.ArgumentParser, sweep: bool = False) -> None:
+    """``--rack-mm``: the steering rack's travel (mm along +Y; a model with a [steering] rack)."""
+    what = "a value S, a list or START:STOP:STEP" if sweep else "S"
+    p.add_argument("--rack-mm", default=None, metavar="S", help=f"steering rack travel, mm along +Y ({what}; "
+                   "default 0; a model with a [steering] rack)")
+
+
+def parse_rack(text: str | None, sweep: bool = False) -> list[float]:
+    """The rack travels of ``--rack-mm`` ([0.0] without it); one value unless ``sweep``."""
+    if text is None:
+        return [0.0]
+    values = [float(v) for v in parse_values(text, "--rack-mm")]
+    if not sweep and len(values) != 1:
+        raise UsageError(f"--rack-mm takes one value here, got {len(values)}")
+    return values

@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
-from ._common import add_force, add_json, add_model, finite_float, parse_solvers, positive_float, print_json
+from ._common import (
+    add_force,
+    add_json,
+    add_model,
+    add_rack,
+    finite_float,
+    parse_rack,
+    parse_solvers,
+    positive_float,
+    print_json,
+)
 
 METHODS_HELP = "solver method (analytic: newton, fast, grid, hooke-jeeves; mujoco: newton, settle; pinocchio: newton)"
 
@@ -30,11 +40,14 @@ def add_arguments(p):
                    help="settle: longest simulated time (s)")
     p.add_argument("--settle-damping", type=finite_float, default=None, metavar="NS_PER_MM",
                    help="settle: damper on each spring (N*s/mm)")
+    add_rack(p)
     add_json(p)
 
 
 def print_result(r) -> None:
     print(f"{r.solver} / {r.method} ({r.load_mode} load): {r.status}")
+    if "rack_force_n" in r.extra:
+        print(f"  rack at {r.extra['rack_mm']:.4f} mm, held by {r.extra['rack_force_n']:.4f} N along +Y")
     print(f"  Z_Gs = {r.z_gs_mm:.6f} mm   Z_Gd = {r.z_gd_mm:.6f} mm   residual {r.residual_n:.2e} N   "
           f"{r.iterations} iterations, {r.evaluations} evaluations, {r.time_s * 1e3:.1f} ms")
     for side in ("left", "right"):
@@ -65,7 +78,7 @@ def run(args) -> int:
         raise UsageError(f"--settle-damping {args.settle_damping:g} must be >= 0 (N*s/mm)")
     model = load_model(args.model)
     solver = make_solver(args.solver, model, load_mode=args.load_mode, **settle)
-    r = solver.solve(args.left, args.right, method=args.method)
+    r = solver.solve(args.left, args.right, method=args.method, rack_mm=parse_rack(args.rack_mm)[0])
     if args.json:
         print_json(r.to_dict())
     else:

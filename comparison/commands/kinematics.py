@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._common import add_json, add_model, parse_values, print_json
+from ._common import add_json, add_model, add_rack, parse_rack, parse_values, print_json
 
 
 def add_arguments(p):
@@ -14,11 +14,17 @@ def add_arguments(p):
     p.add_argument("--z", default=None, help="wheel-centre heights (mm): a list 50,70,111 or START:STOP:STEP "
                    "(default: the model's travel, 5 mm)")
     p.add_argument("--side", choices=("left", "right"), default="left")
+    add_rack(p, sweep=True)
+    p.add_argument("--plot", default=None, metavar="PNG", help="with a rack: both steer angles against rack travel "
+                   "(and the ideal Ackermann curve with --wheelbase-mm), KPI, caster, scrub and trail against travel")
+    p.add_argument("--wheelbase-mm", type=float, default=None, help="wheelbase of the Ackermann figures (mm)")
     add_json(p)
 
 
-def kinematic_points(model, z_values, side="left", solver_name="analytic") -> list[dict]:
-    """One row per Z_G: camber, toe, half-track change, spring length, motion ratio, angles."""
+def kinematic_points(model, z_values, side="left", solver_name="analytic", rack_values=(0.0,)) -> list[dict]:
+    """One row per (rack travel, Z_G): camber, toe, half-track change, spring length, motion ratio,
+    angles, and the steering figures (comparison/steering.py; None where the model has no
+    steering axis)."""
     from comparison.core.conventions import camber_deg, toe_deg
     from comparison.solvers import make_solver
 
@@ -26,8 +32,8 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic") -> li
     design = solver.kinematics(side, model.design_z_g_mm)
     spring = next((e for e in model.elements if e.type == "spring"), None)
     rows = []
-    for z in z_values:
-        st = solver.kinematics(side, float(z))
+    for rack, z in ((float(s), float(z)) for s in rack_values for z in z_values):
+        st = solver.kinematics(side, z, rack_mm=rack)
         k, g = st.points_mm["K"], st.points_mm["G"]
         row = {
             "z_g_mm": float(z),
@@ -40,7 +46,9 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic") -> li
             "motion_ratio": None,
             "angles_deg": {n: math.degrees(v) for n, v in (st.angles_rad or {}).items()},
             "closure_mm": st.closure_mm,
+            "rack_mm": rack,
         }
+        row.update(_steering(model, st, side))
         if spring is not None:
             a, b = spring.params["between"]
             w = st.points_mm[b] - st.points_mm[a]
@@ -52,21 +60,39 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic") -> li
     return rows
 
 
+def _steering(model, st, side: str) -> dict:
+    """The steering keys of one row (issue 23 item 5): None where the chains give no steering axis."""
+    from comparison.core.errors import ModelError
+    from comparison.steering import STEERING_KEYS, steer_deg, wheel_steering
+
+    try:
+        return wheel_steering(model, st, side)
+    except ModelError:
+        return {k: None for k in STEERING_KEYS} | {"steer_deg": steer_deg(st.spindle_axis, side)}
+
+
 def run(args) -> int:
     from comparison.core.loader import load_model
 
     model = load_model(args.model)
     lo, hi = model.travel_z_g_mm
     z = parse_values(args.z, "--z") if args.z else np.arange(lo, hi + 1e-9, 5.0)
-    rows = kinematic_points(model, z, args.side)
+    racks = parse_rack(args.rack_mm, sweep=True)
+    rows = kinematic_points(model, z, args.side, rack_values=racks)
+    if args.plot:
+        from comparison.solvers import make_solver
+        from comparison.steering_plot import steering_plot
+
+        steering_plot(make_solver("analytic", model), model, racks, z, args.plot, wheelbase_mm=args.wheelbase_mm)
     if args.json:
         print_json({"model": model.name, "side": args.side, "points": rows})
         return 0
     print(f"model {model.name}, {args.side} side (camber + top outward, toe + toe-in, ISO 8855)")
-    cols = ["z_g_mm", "camber_deg", "toe_deg", "half_track_change_mm", "wheel_centre_x_change_mm",
-            "spring_length_mm", "motion_ratio"]
-    print("  ".join(f"{c:>14s}" for c in ["Z_G mm", "camber deg", "toe deg", "d half-track mm", "d X_G mm",
+    cols = ["rack_mm", "z_g_mm", "camber_deg", "toe_deg", "steer_deg", "kpi_deg", "caster_deg", "scrub_mm",
+            "trail_mm", "half_track_change_mm", "wheel_centre_x_change_mm", "spring_length_mm", "motion_ratio"]
+    print("  ".join(f"{c:>14s}" for c in ["rack mm", "Z_G mm", "camber deg", "toe deg", "steer deg", "KPI deg",
+                                           "caster deg", "scrub mm", "trail mm", "d half-track mm", "d X_G mm",
                                            "spring L mm", "dL/dZ_G mm/mm"]))
     for r in rows:
-        print("  ".join(f"{r[c]:14.4f}" for c in cols))
+        print("  ".join(f"{r[c]:14.4f}" if r[c] is not None else f"{'-':>14s}" for c in cols))
     return 0

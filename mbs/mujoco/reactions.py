@@ -14,7 +14,7 @@ import numpy as np
 
 from comparison.core.model import SIDES
 
-from .mujoco_eval import MujocoEngine
+from .eval import MujocoEngine
 
 REACTIONS_NOTE = {
     "SR": "'{}_carrier_<side>' is the tree's ball joint: no multiplier, its reaction balances the "
@@ -89,7 +89,7 @@ class Reactions:
 
         for name, rows, meta in self.eq_rows:
             side = meta["side"]
-            if meta["kind"] == "rack":   # the rack's holding equality (mbs/mujoco_rack.py): on no carrier
+            if meta["kind"] == "rack":   # the rack's holding equality (mbs/mujoco/rack.py): on no carrier
                 out[name] = {"force_along_axis_n": lam_l[rows[0]]}
             elif meta["kind"] in ("connect", "weld"):
                 # body1/site1 on the carrier: the first three multipliers are the force on it

@@ -31,7 +31,7 @@ def rack_name(side: str) -> str:
 
 def add_rack(h, P: dict, side: str, equality) -> None:
     """The rack body of ``side`` (slide joint, tie-rod sites, the holding equality) into the spec
-    of ``h`` (mbs.mujoco_model._Half); ``equality``: mbs.mujoco_model._equality."""
+    of ``h`` (mbs.mujoco.model._Half); ``equality``: mbs.mujoco.model._equality."""
     st = h.model.steering
     name, axis = rack_name(side), np.array(st.axis, dtype=float)
     o = np.array(st.position_mm, dtype=float)
@@ -48,7 +48,7 @@ def add_rack(h, P: dict, side: str, equality) -> None:
 
 
 def hold(eng, rack_mm: float) -> None:
-    """Hold both half racks of ``eng`` (mbs.mujoco_eval.MujocoEngine) at ``rack_mm``."""
+    """Hold both half racks of ``eng`` (mbs.mujoco.eval.MujocoEngine) at ``rack_mm``."""
     for s in SIDES:
         eng.m.eq_data[mujoco.mj_name2id(eng.m, mujoco.mjtObj.mjOBJ_EQUALITY, rack_name(s)), 0] = float(rack_mm)
 

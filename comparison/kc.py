@@ -149,17 +149,25 @@ def wheel_figures(kin: WheelKinematics, design: WheelKinematics) -> dict[str, fl
 
 
 def heave(solver, model: SuspensionModel, z_values: Sequence[float], *, vehicle=None,
-          axle: str = "rear") -> list[dict[str, Any]]:
+          axle: str = "rear", rack_mm: float = 0.0) -> list[dict[str, Any]]:
     """One row per Z_G (both wheels at the same height): the heave table of issue 14 for the
     left wheel, the right wheel's figures with ``_right``; with a ``vehicle``
-    (:class:`comparison.loads.vehicle.Vehicle`) also anti-squat and anti-lift in %."""
+    (:class:`comparison.loads.vehicle.Vehicle`) also anti-squat and anti-lift in %.  A model with
+    a steering rack: at rack travel ``rack_mm`` (bump steer there), with the steering keys
+    (comparison/steering.heave_keys)."""
+    from .steering import heave_keys
+
     design_z = model.design_z_g_mm
     design = {s: solver.kinematics(s, design_z) for s in ("left", "right")}
     rows = []
     for z in z_values:
         row: dict[str, Any] = {"z_g_mm": float(z), "travel_mm": float(z) - design_z}
+        kins = {s: solver.kinematics(s, float(z), rack_mm=rack_mm) for s in ("left", "right")}
+        if model.steering is not None:
+            wheelbase = float(vehicle.wheelbase_mm) if vehicle is not None else None
+            row.update(heave_keys(solver, model, float(z), rack_mm, kins, wheelbase))
         for side in ("left", "right"):
-            fig = wheel_figures(solver.kinematics(side, float(z)), design[side])
+            fig = wheel_figures(kins[side], design[side])
             suffix = "" if side == "left" else "_right"
             for key, v in fig.items():
                 if not key.startswith("_"):
@@ -397,7 +405,7 @@ def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: boo
 
 def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequence[float] | None,
            solvers: Sequence[str] = ("analytic", "pinocchio", "mujoco"), *, vehicle=None,
-           bar_share: bool = True, notes: Sequence[str] = ()) -> dict[str, Any]:
+           bar_share: bool = True, notes: Sequence[str] = (), rack_mm: float = 0.0) -> dict[str, Any]:
     """``{"heave": [...], "rates": [...]}`` of issue 14: each solver's figures under
     ``"solvers"`` (heave) or its own name (rates); the heave keys also at the row's top level
     from the first solver (the analytic one by default); the largest pairwise differences.
@@ -421,7 +429,7 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
         fz_values, how = default_loads_n(built[solvers[0]], model)
         defaults["fz_n"] = {"values": list(fz_values), "source": how}
         notes.append(f"loads {', '.join(f'{f:g}' for f in fz_values)} N: {how} ({solvers[0]})")
-    per_z = {name: heave(s, model, z_values, vehicle=vehicle) for name, s in built.items()}
+    per_z = {name: heave(s, model, z_values, vehicle=vehicle, rack_mm=rack_mm) for name, s in built.items()}
     heave_rows = []
     for i in range(len(z_values)):
         row = dict(per_z[solvers[0]][i])

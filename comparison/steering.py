@@ -166,3 +166,22 @@ def steering_rows(solver, model, z_g: float, rack_values, *, side: str = "left",
                                                  track_mm(model), wheelbase_mm)
         rows.append(row)
     return rows
+
+
+def heave_keys(solver, model, z_g: float, rack_mm: float, kins: dict, wheelbase_mm: float | None = None) -> dict:
+    """The steering keys of a K&C heave row (issue 23 item 5) of a model with a rack: rack_mm, each
+    wheel's figures (the right's with ``_right``), the left wheel's steer ratio and, with a
+    wheelbase, percent Ackermann (None at rack 0: no turn).  ``kins``: the row's kinematics by side."""
+    row = {"rack_mm": float(rack_mm)}
+    for w in ("left", "right"):
+        fig = wheel_steering(model, kins[w], w)
+        row.update({(k if w == "left" else k + "_right"): v for k, v in fig.items()})
+    row["steer_ratio_deg_per_mm"] = steer_ratio_deg_per_mm(solver, "left", z_g, rack_mm)
+    pinion = model.steering.pinion_mm_per_deg
+    row["steer_ratio_deg_per_deg"] = row["steer_ratio_deg_per_mm"] * pinion if pinion is not None else None
+    row["ackermann_pct"] = None
+    if wheelbase_mm is not None and rack_mm != 0.0:
+        zero = {w: steer_deg(solver.kinematics(w, z_g).spindle_axis, w) for w in ("left", "right")}
+        row["ackermann_pct"] = ackermann_pct(row["steer_deg"] - zero["left"], row["steer_deg_right"] - zero["right"],
+                                             track_mm(model), wheelbase_mm)
+    return row

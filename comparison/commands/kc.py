@@ -7,7 +7,7 @@ import numpy as np
 
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 
-from ._common import add_json, add_model, model_force_range, parse_solvers, parse_values, print_json
+from ._common import add_json, add_model, add_rack, model_force_range, parse_rack, parse_solvers, parse_values, print_json
 
 
 def add_arguments(p):
@@ -23,6 +23,7 @@ def add_arguments(p):
                    "the figures are left out with a note; 'none': off)")
     p.add_argument("--no-bar-share", action="store_true", help="skip the anti-roll bar's share of the roll stiffness")
     p.add_argument("--out", default=None, help="write the PNGs into this folder")
+    add_rack(p)
     add_json(p)
 
 
@@ -44,7 +45,8 @@ def run(args) -> int:
     given = args.vehicle is not None and args.vehicle.lower() != "none"
     vehicle = load_vehicle(args.vehicle) if given else None
     notes = [kc.no_vehicle_note(model)] if args.vehicle is None else []
-    rep = kc.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share, notes=notes)
+    rep = kc.report(model, z, fz, solvers, vehicle=vehicle, bar_share=not args.no_bar_share, notes=notes,
+                    rack_mm=parse_rack(args.rack_mm)[0])
     for name, why in rep["skipped"].items():
         print(f"note: {name} skipped: {why}", file=sys.stderr)
     if args.out is not None:
@@ -72,6 +74,9 @@ HEAVE_COLUMNS = [("z_g_mm", "Z_G mm", ".1f"), ("travel_mm", "travel", ".1f"), ("
                  ("roll_centre_z_mm", "RC Z mm", ".2f"), ("roll_centre_height_mm", "RC h mm", ".2f"),
                  ("anti_squat_tan", "AS tan", ".5f"), ("anti_lift_tan", "AL tan", ".5f"),
                  ("anti_squat_pct", "AS %", ".3f"), ("anti_lift_pct", "AL %", ".3f")]
+STEERING_COLUMNS = [("rack_mm", "rack mm", ".2f"), ("steer_deg", "steer°", ".4f"), ("kpi_deg", "KPI°", ".4f"),
+                    ("caster_deg", "caster°", ".4f"), ("scrub_mm", "scrub mm", ".3f"), ("trail_mm", "trail mm", ".3f"),
+                    ("steer_ratio_deg_per_mm", "steer°/mm", ".5f"), ("ackermann_pct", "Acker %", ".2f")]
 RATE_COLUMNS = [("z_gs_mm", "Z_G mm", ".3f"), ("wheel_rate_n_per_mm", "wheel N/mm", ".3f"),
                 ("single_wheel_rate_n_per_mm", "single N/mm", ".3f"),
                 ("roll_stiffness_nm_per_deg", "roll Nm/°", ".2f"), ("bar_roll_stiffness_share", "bar share", ".4f"),
@@ -89,9 +94,10 @@ def print_tables(rep: dict) -> None:
     for note in rep.get("notes", ()):
         print(f"note: {note}")
     print(f"model {rep['model']}: heave, left wheel ({ref}; camber + top outward, toe + toe-in, ISO 8855)")
-    print("  ".join(f"{h:>10s}" for _, h, _ in HEAVE_COLUMNS))
+    cols = HEAVE_COLUMNS + (STEERING_COLUMNS if rep["heave"] and "rack_mm" in rep["heave"][0] else [])
+    print("  ".join(f"{h:>10s}" for _, h, _ in cols))
     for r in rep["heave"]:
-        print("  ".join(f"{_fmt(r.get(k), f):>10s}" for k, _, f in HEAVE_COLUMNS))
+        print("  ".join(f"{_fmt(r.get(k), f):>10s}" for k, _, f in cols))
     print(f"\nrates at the symmetric equilibrium, left wheel ({ref}):")
     print(f"{'Fz N':>8s}  " + "  ".join(f"{h:>11s}" for _, h, _ in RATE_COLUMNS))
     for r in rep["rates"]:

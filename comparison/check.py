@@ -78,6 +78,7 @@ Z_G = "z_g_mm"
 ELEMENT_SET = "elements"
 ELEMENT_FORCE = "element_force"
 REACTION = "reaction_n"
+RACK_FORCE = "rack_force_n"
 KC_HEAVE = "kc_heave"
 KC_RATES = "kc_rates"
 KC_MISSING = "kc not available"
@@ -121,9 +122,12 @@ class Case:
     expect_refusal: str | None = None
     expect_tol_mm: float | None = None
     expect_source: str | None = None
+    rack_mm: float = 0.0       # the steering rack's travel (a model with [steering]; group "rack")
 
     def to_dict(self) -> dict[str, Any]:
         out = {"name": self.name, "group": self.group, "left_n": list(self.left_n), "right_n": list(self.right_n)}
+        if self.rack_mm:
+            out["rack_mm"] = self.rack_mm
         if self.has_reference:
             out["reference"] = {"z_mm": None if self.expect_z_mm is None else list(self.expect_z_mm),
                                 "refusal": self.expect_refusal, "tolerance_mm": self.expect_tol_mm,
@@ -314,8 +318,36 @@ def _v(x) -> tuple[float, float, float]:
     return tuple(float(c) for c in x)  # type: ignore[return-value]
 
 
-def check_cases(model: SuspensionModel, vertical_points: int = VERTICAL_POINTS) -> list[Case]:
-    """The model's cross-check suite (module docstring)."""
+def rack_cases(model: SuspensionModel, rack_mm: float | None = None) -> list[Case]:
+    """A model with a steering rack: the design load and a roll case at rack travels +-s (s: the
+    given one, else half the shorter end of the rack's travel), in mirror pairs (loads mirrored
+    and s -> -s).  None without a rack."""
+    if model.steering is None:
+        return []
+    s = abs(float(rack_mm)) if rack_mm is not None else 0.5 * min(-model.steering.travel_mm[0], model.steering.travel_mm[1])
+    if s == 0.0:
+        return []
+    lo, hi = model.load_range_n
+    mid, d = 0.5 * (lo + hi), 0.25 * (hi - lo)
+    out = []
+    for sign in (1.0, -1.0):
+        out.append(Case(f"rack {sign * s:+g} mm, vertical {mid:g} N", "rack", (0.0, 0.0, mid), (0.0, 0.0, mid),
+                        rack_mm=sign * s))
+    mu = FRICTION_COEFFICIENT
+    out.append(Case(f"rack {s:+g} mm, turning left", "rack", (0.0, mu * (mid + d), mid + d), (0.0, mu * (mid - d), mid - d),
+                    rack_mm=s))
+    out.append(Case(f"rack {-s:+g} mm, turning right", "rack", (0.0, -mu * (mid - d), mid - d),
+                    (0.0, -mu * (mid + d), mid + d), rack_mm=-s))
+    return out
+
+
+def check_cases(model: SuspensionModel, vertical_points: int = VERTICAL_POINTS, rack_mm: float | None = None) -> list[Case]:
+    """The model's cross-check suite (module docstring); a model with a steering rack also the
+    rack cases (:func:`rack_cases`)."""
+    return _load_cases(model, vertical_points) + rack_cases(model, rack_mm)
+
+
+def _load_cases(model: SuspensionModel, vertical_points: int) -> list[Case]:
     lo, hi = model.load_range_n
     cases = [Case(f"vertical {f:g} N", "vertical", (0.0, 0.0, f), (0.0, 0.0, f))
              for f in (float(v) for v in np.linspace(lo, hi, vertical_points))]
@@ -373,7 +405,8 @@ def pack_cases(model: SuspensionModel) -> list[Case]:
 
 def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionModel] | None = None,
               tolerance_mm: float | None = None, load_mode: str = "geometric", cases: list[Case] | None = None,
-              compare_models: dict[str, str] | None = None, with_kc: bool = True) -> CheckReport:
+              compare_models: dict[str, str] | None = None, with_kc: bool = True,
+              rack_mm: float | None = None) -> CheckReport:
     """Run the suite through ``solvers`` (each given ``models[name]`` if present, else ``model``)
     and judge it; with ``with_kc`` also the K&C figures (:func:`kc_verdicts`).  A ModelError is
     raised only when every solver refuses the model (the model is at fault); one solver refusing
@@ -381,7 +414,7 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
     t0 = time.perf_counter()
     solvers = list(solvers)
     z_tol = tol.Z_AGREEMENT_MM if tolerance_mm is None else float(tolerance_mm)
-    cases = check_cases(model) if cases is None else cases
+    cases = check_cases(model, rack_mm=rack_mm) if cases is None else cases
     report = CheckReport(model=model.name, solvers=solvers, cases=[CaseOutcome(c) for c in cases],
                          tolerances={"z_g_mm": z_tol, "closure_mm": tol.CLOSURE_MM,
                                      "element_force_n": tol.ELEMENT_FORCE_AGREEMENT_N,
@@ -406,7 +439,8 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
         for out in report.cases:
             c = out.case
             try:
-                out.results[name] = solver.solve(c.left_n, c.right_n, **extra)
+                rack = {"rack_mm": c.rack_mm} if c.rack_mm else {}
+                out.results[name] = solver.solve(c.left_n, c.right_n, **extra, **rack)
             except SuspensionError as exc:
                 out.errors[name] = exc
             except Exception as exc:  # noqa: BLE001 - a crash fails the check loudly, with its origin
@@ -523,7 +557,8 @@ def mirrored_pairs(outcomes: list[CaseOutcome]) -> list[tuple[CaseOutcome, CaseO
         la, ra = np.asarray(a.case.left_n, float), np.asarray(a.case.right_n, float)
         for b in outcomes[i:]:
             if np.array_equal(MIRROR_Y * la, np.asarray(b.case.right_n, float)) and \
-                    np.array_equal(MIRROR_Y * ra, np.asarray(b.case.left_n, float)):
+                    np.array_equal(MIRROR_Y * ra, np.asarray(b.case.left_n, float)) and \
+                    a.case.rack_mm == -b.case.rack_mm:
                 out.append((a, b))
                 break
     return out
@@ -739,6 +774,11 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
                 d = float(np.max(np.abs(np.subtract(xa[key][fld], xb[key][fld]))))
                 if not d <= worst:
                     worst, where = d, f"{key}.{fld}"
+    fa, fb = ra.extra.get("rack_force_n"), rb.extra.get("rack_force_n")
+    if fa is not None and fb is not None and not abs(fa - fb) <= tol.RACK_FORCE_AGREEMENT_N:
+        out.append(Failure(case, pair, RACK_FORCE, abs(fa - fb), tol.RACK_FORCE_AGREEMENT_N,
+                           f"{a} vs {b}: rack force differs by {abs(fa - fb):.3e} N > {tol.RACK_FORCE_AGREEMENT_N:g} N "
+                           f"({fa:.6f} vs {fb:.6f})", item="rack"))
     if where is not None and not worst <= tol.REACTION_AGREEMENT_N:
         out.append(Failure(case, pair, REACTION, worst, tol.REACTION_AGREEMENT_N,
                            f"{a} vs {b}: reaction '{where}' differs by {worst:.3e} N > {tol.REACTION_AGREEMENT_N:g} N",

@@ -12,7 +12,16 @@ from __future__ import annotations
 
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
-from ._common import add_json, add_model, add_solvers, parse_compare_models, parse_solvers, positive_float, print_json
+from ._common import (
+    add_json,
+    add_model,
+    add_solvers,
+    finite_float,
+    parse_compare_models,
+    parse_solvers,
+    positive_float,
+    print_json,
+)
 
 
 def add_arguments(p):
@@ -28,6 +37,8 @@ def add_arguments(p):
     p.add_argument("--junit", default=None, metavar="FILE", help="also write a JUnit XML report to FILE")
     p.add_argument("--html", default=None, metavar="FILE",
                    help="also write a self-contained HTML page (verdict, failures, plot, provenance) to FILE")
+    p.add_argument("--rack-mm", type=finite_float, default=None, metavar="S",
+                   help="a model with a [steering] rack: its rack cases at +-S mm (default: half the rack's travel)")
     add_json(p)
 
 
@@ -76,7 +87,7 @@ def run(args) -> int:
     models = {name: load_model(folder) for name, folder in folders.items()}
     check_same_mechanism(model, models)
     rep = run_check(model, solvers, models=models, tolerance_mm=args.tolerance_mm, load_mode=args.load_mode,
-                    compare_models=folders, with_kc=not args.no_kc)
+                    compare_models=folders, with_kc=not args.no_kc, rack_mm=args.rack_mm)
     if args.junit is not None:
         from pathlib import Path
 

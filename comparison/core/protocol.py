@@ -31,6 +31,13 @@ this solver's set-up (position-analysis tables, kernels); ValueError when the ge
 Services call it through ``comparison.solvers.solver_for_variant``, which builds a new solver by
 ``make_solver`` for a solver without it.
 
+The steering rack (a model with ``[steering]``, comparison/core/steering.py): ``solve``, ``sweep``,
+``evaluate``, ``reduced``, ``kinematics`` and ``contact_point_rates`` take ``rack_mm`` (mm along the
+rack's axis towards +Y; None, the default, is the solver's own: 0 for one from make_solver), each
+solver holding the rack its own way (``at_rack(s)``: its twin at s); a result of a model with a rack
+carries ``extra["rack_mm"]`` and ``extra["rack_force_n"]`` (N along the rack's +axis that holds it,
+``rack_force_n(result)``, from the solver's own reaction).
+
 Units: mm, N, N*mm, rad; ISO 8855 axes; z = (Z_Gs, Z_Gd), the wheel-centre heights.
 """
 
@@ -113,7 +120,7 @@ class Solver(Protocol):
     load_mode: str
 
     def solve(self, left: Force, right: Force, *, method: str | None = None,
-              z0: Sequence[float] | None = None) -> EquilibriumResult:
+              z0: Sequence[float] | None = None, rack_mm: float | None = None) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, global axes, at the
         contact points)."""
         ...
@@ -131,7 +138,7 @@ class Solver(Protocol):
         """Q and K = -dQ/dz at a given position under the given loads."""
         ...
 
-    def kinematics(self, side: str, z_g: float) -> WheelKinematics:
+    def kinematics(self, side: str, z_g: float, *, rack_mm: float | None = None) -> WheelKinematics:
         """The mechanism of ``side`` with its wheel centre held at ``z_g`` (mm)."""
         ...
 

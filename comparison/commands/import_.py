@@ -34,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                   "\"Unloaded Radius [m]\")")
     c.add_argument("--steering-locked", action="store_true",
                    help="on a steered axle, hold the steering at design (tie rod fixed to the chassis)")
+    c.add_argument("--steering", default=None, metavar="FILE",
+                   help="on a steered axle: the steering JSON (RackPinion) of the vehicle's \"Steering Subsystems\" "
+                        "(default: its \"Input File\" name next to the vehicle file)")
     c.add_argument("--no-bar", action="store_true",
                    help="import an axle that has an anti-roll bar without the bar (on purpose; noted in the README)")
     _common(c)
@@ -69,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
         draft = import_chrono(args.suspension, vehicle=args.vehicle, tire=args.tire, name=name, axle=args.axle,
                               wheel_radius_mm=args.wheel_radius_mm, steering_locked=args.steering_locked,
-                              no_bar=args.no_bar)
+                              no_bar=args.no_bar, steering=args.steering)
     else:
         from comparison.importers.adams import import_adams
 

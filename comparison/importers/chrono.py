@@ -40,6 +40,7 @@ import numpy as np
 from comparison.core.errors import ModelError
 
 from . import plausibility
+from .chrono_steering import ChronoRack, read_rack, steering_table
 from .draft import Draft, contact_point, require_file, shift_to_ground, source_file, spindle_axis_from_angles
 
 DEFAULT_WHEEL_RADIUS_MM = 300.0
@@ -277,7 +278,7 @@ class ChronoGeometry:
 
     def __init__(self, suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                  axle: int | None = None, wheel_radius_mm: float | None = None, steering_locked: bool = False,
-                 no_bar: bool = False):
+                 no_bar: bool = False, steering: str | Path | None = None):
         self.path = Path(suspension)
         self.doc = read_json(self.path, "suspension")
         self.sources = [source_file("suspension", self.path)]
@@ -297,6 +298,8 @@ class ChronoGeometry:
                              f"known templates: {SUPPORTED}")
         self.what = f"Chrono template '{self.template}' ({self.path.name})"
         self.steered = False
+        self.rack: ChronoRack | None = None      # the steering rack of a steered axle (chrono_steering.py)
+        self._steering_file = steering
         offset = self._vehicle(vehicle, axle, steering_locked, no_bar)
         self.radius_mm = self._radius(tire, wheel_radius_mm)
 
@@ -385,11 +388,10 @@ class ChronoGeometry:
         if "Steering Index" in a:
             self.steered = True
             if not steering_locked:
-                raise ModelError(f"{where} is steered (\"Steering Index\" {a['Steering Index']}): the tie rod's inner "
-                                 "point moves with the steering linkage, which the model format does not have; pass "
-                                 "--steering-locked to hold the steering at its design position (tie rod fixed to "
-                                 "the chassis)")
-            self.approximations.append(f"{where} is steered; the steering is held at its design position: the tie "
+                self.rack = read_rack(vdoc, vpath, a["Steering Index"], self._steering_file, read_json, where,
+                                      self.sources)
+            else:
+                self.approximations.append(f"{where} is steered; the steering is held at its design position: the tie "
                                        "rod's inner point is fixed to the chassis (--steering-locked)")
         self.conversions.append(f"suspension frame → vehicle frame: + \"Suspension Location\" {loc.tolist()} m "
                                 f"of {where}")
@@ -650,11 +652,11 @@ def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: 
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
-                  steering_locked: bool = False, no_bar: bool = False) -> Draft:
+                  steering_locked: bool = False, no_bar: bool = False, steering: str | Path | None = None) -> Draft:
     """A :class:`~comparison.importers.Draft` of the model for a Chrono suspension file, or
     ModelError naming the template and what the model format is missing."""
     geo = ChronoGeometry(suspension, vehicle=vehicle, tire=tire, axle=axle, wheel_radius_mm=wheel_radius_mm,
-                         steering_locked=steering_locked, no_bar=no_bar)
+                         steering_locked=steering_locked, no_bar=no_bar, steering=steering)
     t = geo.template
     draft = Draft(format="Chrono::Vehicle suspension JSON", template=t, sources=geo.sources, model={},
                   point_sources=dict(geo.point_sources), conversions=list(geo.conversions),
@@ -721,4 +723,10 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
         "chains": chains,
         "elements": elements,
     }
+    if geo.rack is not None:
+        tie_rods = [c["chassis_points"][0] for c in chains if c["name"] == "tierod"]
+        if not tie_rods:
+            raise ModelError(f"{geo.what} is steered but has no tie rod chain to put on the rack")
+        draft.model["steering"], lines = steering_table(geo.rack, geo.shift_z_mm, tie_rods)
+        draft.conversions += lines
     return draft

@@ -164,7 +164,7 @@ def heave(solver, model: SuspensionModel, z_values: Sequence[float], *, vehicle=
         row: dict[str, Any] = {"z_g_mm": float(z), "travel_mm": float(z) - design_z}
         kins = {s: solver.kinematics(s, float(z), rack_mm=rack_mm) for s in ("left", "right")}
         if model.steering is not None:
-            wheelbase = float(vehicle.wheelbase_mm) if vehicle is not None else None
+            wheelbase = float(vehicle.wheelbase_mm) if vehicle is not None else model.steering.wheelbase_mm
             row.update(heave_keys(solver, model, float(z), rack_mm, kins, wheelbase))
         for side in ("left", "right"):
             fig = wheel_figures(kins[side], design[side])

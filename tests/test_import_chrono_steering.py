@@ -30,6 +30,7 @@ def test_a_rack_pinion_axle_imports_with_its_rack():
     assert st["travel_mm"] == pytest.approx([-300.0 * math.radians(15.5), 300.0 * math.radians(15.5)], abs=1e-8)
     assert st["pinion_mm_per_deg"] == pytest.approx(300.0 * math.pi / 180.0, abs=1e-11)
     assert st["tie_rod_points"] == ["TIEROD_C"]
+    assert st["wheelbase_mm"] == 2776.0                     # the vehicle file's "Wheelbase" (Ackermann)
     assert any("RackPinion" in c for c in draft.conversions)
     assert any(s.role == "steering" for s in draft.sources)
     asset = load_model(DATA.parents[2] / "assets" / "audi_front_double_wishbone")   # its points and rack: this import

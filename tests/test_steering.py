@@ -68,6 +68,7 @@ def test_the_steering_table_is_a_typed_record(model):
     (lambda s: s.update(tie_rod_points=["NOPE"]), "'NOPE' is not in [hardpoints]"),
     (lambda s: s.update(tie_rod_points=["M2"]), "not a [bodies] chassis point"),
     (lambda s: s.update(pinion_mm_per_deg=-1.0), "'pinion_mm_per_deg' is -1.0"),
+    (lambda s: s.update(wheelbase_mm=True), "'wheelbase_mm' is True"),
     (lambda s: s.update(type="recirculating_ball"), "'type' is 'recirculating_ball'"),
     (lambda s: s.update(rack_length=3.0), "unknown keys ['rack_length']"),
     (lambda s: s.pop("travel_mm"), "missing 'travel_mm'"),

@@ -17,7 +17,8 @@ def add_arguments(p):
     add_rack(p, sweep=True)
     p.add_argument("--plot", default=None, metavar="PNG", help="with a rack: both steer angles against rack travel "
                    "(and the ideal Ackermann curve with --wheelbase-mm), KPI, caster, scrub and trail against travel")
-    p.add_argument("--wheelbase-mm", type=float, default=None, help="wheelbase of the Ackermann figures (mm)")
+    p.add_argument("--wheelbase-mm", type=float, default=None,
+                   help="wheelbase of the Ackermann curve (mm; default: the model's [steering] wheelbase_mm)")
     add_json(p)
 
 
@@ -83,7 +84,9 @@ def run(args) -> int:
         from comparison.solvers import make_solver
         from comparison.steering_plot import steering_plot
 
-        steering_plot(make_solver("analytic", model), model, racks, z, args.plot, wheelbase_mm=args.wheelbase_mm)
+        wheelbase = args.wheelbase_mm if args.wheelbase_mm is not None else (
+            model.steering.wheelbase_mm if model.steering is not None else None)
+        steering_plot(make_solver("analytic", model), model, racks, z, args.plot, wheelbase_mm=wheelbase)
     if args.json:
         print_json({"model": model.name, "side": args.side, "points": rows})
         return 0

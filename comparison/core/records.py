@@ -103,7 +103,8 @@ class Steering:
     rack axis at s = 0 (its centre); ``travel_mm``: the range of s (mm, contains 0);
     ``tie_rod_points``: left-side chassis points of SS chains (the tie rods' inner points), the
     right side's twins carried too; ``tie_rod_chains``: those chains, in the same order;
-    ``pinion_mm_per_deg``: rack travel per degree of steering-wheel angle, or None.
+    ``pinion_mm_per_deg``: rack travel per degree of steering-wheel angle, or None;
+    ``wheelbase_mm``: the vehicle's wheelbase (the Ackermann figure), or None.
 
     At rack travel s every tie-rod inner point, of either side, is its design position plus
     ``s * axis`` (the same global vector on both sides: the rack is not mirrored)."""
@@ -114,6 +115,7 @@ class Steering:
     tie_rod_points: tuple[str, ...]
     tie_rod_chains: tuple[str, ...]
     pinion_mm_per_deg: float | None = None
+    wheelbase_mm: float | None = None
 
     def shift_mm(self, rack_mm: float) -> np.ndarray:
         """The global displacement (mm) of every tie-rod inner point at rack travel ``rack_mm``."""

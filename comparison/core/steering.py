@@ -18,7 +18,7 @@ import numpy as np
 from .errors import ModelError, UsageError
 from .records import Steering
 
-STEERING_KEYS = ("type", "axis", "position_mm", "travel_mm", "tie_rod_points", "pinion_mm_per_deg")
+STEERING_KEYS = ("type", "axis", "position_mm", "travel_mm", "tie_rod_points", "pinion_mm_per_deg", "wheelbase_mm")
 STEERING_TYPES = ("rack",)
 # the rack's direction may lean off the body's Y axis by at most this much (s is "along +Y")
 MIN_AXIS_Y = math.cos(math.radians(45.0))
@@ -109,10 +109,16 @@ def parse_steering(data: dict, hardpoints: dict, bodies: dict, chains, elements,
             raise ModelError(f"[steering] 'pinion_mm_per_deg' is {pinion!r}, expected a positive number (mm of rack "
                              "travel per degree of steering-wheel angle)")
         pinion = float(pinion)
+    wheelbase = raw.get("wheelbase_mm")
+    if wheelbase is not None:
+        if isinstance(wheelbase, bool) or not isinstance(wheelbase, (int, float)) or not (math.isfinite(wheelbase)
+                                                                                          and wheelbase > 0):
+            raise ModelError(f"[steering] 'wheelbase_mm' is {wheelbase!r}, expected a positive number (mm)")
+        wheelbase = float(wheelbase)
     points, names = _tie_rods(raw["tie_rod_points"], hardpoints, bodies, chains, elements, levers)
     return Steering(axis=tuple(_axis(raw["axis"]).tolist()), position_mm=tuple(_vec(raw["position_mm"], "position_mm").tolist()),
                     travel_mm=_travel(raw["travel_mm"]), tie_rod_points=points, tie_rod_chains=names,
-                    pinion_mm_per_deg=pinion)
+                    pinion_mm_per_deg=pinion, wheelbase_mm=wheelbase)
 
 
 def check_rack(model, rack_mm) -> float:

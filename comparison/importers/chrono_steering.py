@@ -38,6 +38,7 @@ class ChronoRack:
     pinion_mm_per_deg: float
     template: str
     file: Path
+    wheelbase_m: float | None = None
 
 
 def _rotate_y(q: list[float]) -> np.ndarray:
@@ -81,8 +82,11 @@ def read_rack(vdoc: dict, vpath: Path, index, steering: str | Path | None, read_
     loc = np.array([float(v) for v in sub["Location"]], dtype=float)
     q = sub.get("Orientation", [1.0, 0.0, 0.0, 0.0])
     axis = _rotate_y(q)
+    wb = vdoc.get("Wheelbase")
+    wheelbase = float(wb) if isinstance(wb, (int, float)) and not isinstance(wb, bool) and wb > 0 else None
     return ChronoRack(axis=axis, location_m=loc, travel_mm=radius_m * math.radians(max_deg) * M_TO_MM,
-                      pinion_mm_per_deg=radius_m * math.pi / 180.0 * M_TO_MM, template=template, file=path)
+                      pinion_mm_per_deg=radius_m * math.pi / 180.0 * M_TO_MM, template=template, file=path,
+                      wheelbase_m=wheelbase)
 
 
 def steering_table(rack: ChronoRack, shift_z_mm: float, tie_rod_points: list[str]) -> tuple[dict, list[str]]:
@@ -99,6 +103,9 @@ def steering_table(rack: ChronoRack, shift_z_mm: float, tie_rod_points: list[str
              f"pinion ratio = \"Radius\" x pi/180 = {table['pinion_mm_per_deg']:g} mm per degree (Chrono turns the "
              "pinion by the steering-wheel angle: no column ratio); the tie rods' \"Location Chassis\" points "
              f"{list(tie_rod_points)} ride on the rack (Chrono attaches them to the steering link)"]
+    if rack.wheelbase_m is not None:
+        table["wheelbase_mm"] = float(np.round(rack.wheelbase_m * M_TO_MM, 9))
+        lines.append(f"wheelbase_mm = the vehicle file's \"Wheelbase\" {rack.wheelbase_m:g} m (for percent Ackermann)")
     if abs(float(rack.axis[1])) < 0.999999:
         lines.append(f"the rack axis leans off Y: {table['axis']}")
     return table, lines

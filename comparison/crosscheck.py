@@ -76,7 +76,7 @@ _RUN_IDS = itertools.count()
 def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dict | None = None,
               load_mode: str = "geometric", methods: dict | None = None, progress: bool = False,
               workers: int = 1, wheel_rates: bool = False, keep_extra: tuple[str, ...] | None = None,
-              keep_refused: bool = False) -> list[SweepPoint]:
+              keep_refused: bool = False, rack_mm: float = 0.0) -> list[SweepPoint]:
     """Solve every load pair with every solver: each solver's ``sweep`` (the loading-path answer of
     each pair, equal to its ``solve``; continuation along the load ray inside one sweep).
 
@@ -89,6 +89,9 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
     ``keep_refused``: a point a solver refuses (TravelRangeError) does not end the sweep: every
     other point is still solved, and the refused one carries the solver's message in
     ``SweepPoint.refused`` (and no result of that solver).
+
+    ``rack_mm``: a model with a steering rack, every point with the rack held there (each
+    solver's own twin at that travel, ``solver.at_rack``).
 
     ``keep_extra``: each result comes back as a plain EquilibriumResult whose ``extra`` holds only
     those keys (plus the wheel rate), for a caller that reads no other: the extras a solver defers
@@ -109,7 +112,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
         for name, i, part in tasks:
             done.append((name, i, _sweep_task(None, _task_model(model, models, name), name, part,
                                               load_mode, (methods or {}).get(name), wheel_rates, keep_extra,
-                                              keep_refused)))
+                                              keep_refused, rack_mm)))
             if bar is not None:
                 bar.update(len(part))
     else:
@@ -122,7 +125,7 @@ def run_sweep(model: SuspensionModel, loads, solvers=ALL_SOLVERS, *, models: dic
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = {pool.submit(_sweep_task, (run_id, name), _task_model(model, models, name), name, part,
                                    load_mode, (methods or {}).get(name), wheel_rates, keep_extra,
-                                   keep_refused): (name, i, len(part))
+                                   keep_refused, rack_mm): (name, i, len(part))
                        for name, i, part in tasks}
             for f in as_completed(futures):
                 name, i, n = futures[f]
@@ -180,13 +183,15 @@ _TASK_SOLVERS_MAX = 8
 
 def _sweep_task(key: tuple | None, model: SuspensionModel, name: str, pairs, load_mode: str, method: str | None,
                 wheel_rates: bool, keep_extra: tuple[str, ...] | None = None,
-                keep_refused: bool = False) -> list[EquilibriumResult | str]:
+                keep_refused: bool = False, rack_mm: float = 0.0) -> list[EquilibriumResult | str]:
     """One solver's sweep over ``pairs`` (in a worker process, its solver kept under ``key``; or
     in-process, ``key`` None: the one task of each solver); with ``keep_refused`` a refused pair's
     entry is the solver's message instead of a result."""
     solver = None if key is None else _TASK_SOLVERS.get(key)
     if solver is None:
         solver = make_solver(name, model, load_mode=load_mode)
+        if rack_mm:
+            solver = solver.at_rack(rack_mm)     # its own twin with the rack held there
         if key is not None:
             if len(_TASK_SOLVERS) >= _TASK_SOLVERS_MAX:
                 _TASK_SOLVERS.clear()
@@ -332,7 +337,7 @@ def zone_rates(points: list[SweepPoint], solver: str = "analytic", rates=None,
 
 
 def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS, *, models: dict | None = None,
-                       load_mode: str = "geometric", reference: str | None = None) -> dict:
+                       load_mode: str = "geometric", reference: str | None = None, rack_mm: float = 0.0) -> dict:
     """Why do the solvers disagree at this load case?
 
     0. the inputs a solver was given differently (``models``), against the reference solver's model;
@@ -345,6 +350,8 @@ def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS,
     reference = reference or solvers[0]
     check_same_mechanism(model, {n: m for n, m in (models or {}).items() if n in solvers})
     built = {n: make_solver(n, (models or {}).get(n, model), load_mode=load_mode) for n in solvers}
+    if rack_mm:     # every solver's own twin with the rack held there
+        built = {n: s.at_rack(rack_mm) for n, s in built.items()}
     own = {n: s.solve(left, right) for n, s in built.items()}
     z_ref = own[reference].z
     at_ref = {n: s.evaluate(z_ref[0], z_ref[1], left, right) for n, s in built.items()}

@@ -5,11 +5,22 @@ Z_G beyond tolerances.Z_AGREEMENT_MM; the last line (JSON: ``passed``) says so."
 
 from __future__ import annotations
 
-from ._common import add_force, add_json, add_model, add_solvers, parse_compare_models, parse_solvers, print_json
+from ._common import (
+    add_force,
+    add_json,
+    add_model,
+    add_rack,
+    add_solvers,
+    parse_compare_models,
+    parse_rack,
+    parse_solvers,
+    print_json,
+)
 
 
 def add_arguments(p):
     add_model(p)
+    add_rack(p)
     add_force(p, "--left", default=(0.0, 0.0, 2620.0), help="force on the left wheel, N (default 0 0 2620)")
     add_force(p, "--right", default=(0.0, 0.0, 2620.0), help="force on the right wheel, N (default 0 0 2620)")
     add_solvers(p)
@@ -78,7 +89,7 @@ def run(args) -> int:
     model = load_model(args.model)
     models = {name: load_model(folder) for name, folder in folders.items()}
     rep = discrepancy_report(model, args.left, args.right, solvers, models=models, load_mode=args.load_mode,
-                             reference=args.reference)
+                             reference=args.reference, rack_mm=parse_rack(args.rack_mm)[0])
     import itertools
 
     from comparison.core.tolerances import Z_AGREEMENT_MM

@@ -13,7 +13,7 @@ from pathlib import Path
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
-from ._common import add_model, add_solvers, model_force_range, parse_solvers, positive_float, positive_int
+from ._common import add_model, add_rack, add_solvers, model_force_range, parse_rack, parse_solvers, positive_float, positive_int
 
 # The extras figure8 reads of a result: the joint reactions (the verdict compares them,
 # comparison.check.pair_failures) and the wheel rate.  Nothing else is computed or sent back.
@@ -22,6 +22,7 @@ FIGURE8_EXTRA = ("reactions",)
 
 def add_arguments(p):
     add_model(p)
+    add_rack(p)
     p.add_argument("--fz", default=None, help="vertical force per wheel START:STOP:STEP in N "
                    "(default: the model's load_range_n, 0-5000 N if it has none, in 50 N steps)")
     add_solvers(p)
@@ -145,7 +146,8 @@ def run(args) -> int:
     if workers > 1:
         _preload_matplotlib()      # while the workers sweep: the plot then starts at once
     swept = run_sweep(model, symmetric_loads(fz), solvers, load_mode=args.load_mode, progress=not args.no_progress,
-                      workers=workers, wheel_rates=geometric, keep_extra=FIGURE8_EXTRA, keep_refused=True)
+                      workers=workers, wheel_rates=geometric, keep_extra=FIGURE8_EXTRA, keep_refused=True,
+                      rack_mm=parse_rack(args.rack_mm)[0])
     refused = refused_line(swept)
     points = solved_points(swept)      # plotted, tabulated and compared: the points no solver refused
     if not points:

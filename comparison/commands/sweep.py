@@ -12,9 +12,11 @@ from comparison.core.tolerances import Z_AGREEMENT_MM
 from ._common import (
     add_json,
     add_model,
+    add_rack,
     add_solvers,
     finite_float,
     model_force_range,
+    parse_rack,
     parse_solvers,
     positive_float,
     print_json,
@@ -23,6 +25,7 @@ from ._common import (
 
 def add_arguments(p):
     add_model(p)
+    add_rack(p)
     p.add_argument("--fz", default=None, help="force START:STOP:STEP in N "
                    "(default: the model's load_range_n, 0-5000 N if it has none, in 100 N steps)")
     add_solvers(p)
@@ -50,7 +53,8 @@ def run(args) -> int:
 
     # the K&C columns, each solver from its own tangent stiffness (wheel rates: geometric load only)
     geometric = args.load_mode == "geometric"
-    points = run_sweep(model, loads, solvers, load_mode=args.load_mode, wheel_rates=geometric, keep_refused=True)
+    points = run_sweep(model, loads, solvers, load_mode=args.load_mode, wheel_rates=geometric, keep_refused=True,
+                       rack_mm=parse_rack(args.rack_mm)[0])
     rollers = {s: make_solver(s, model, load_mode=args.load_mode) for s in solvers} if args.kind == "roll" else {}
     rows = []
     for p in points:

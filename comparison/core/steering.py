@@ -152,8 +152,8 @@ def rack_input(fn):
     """Give a solver method the ``rack_mm`` keyword of the protocol (reporting, not physics: which
     solver object answers).  ``rack_mm=None`` (the default) is the solver's own rack travel
     (``solver.rack_mm``: 0 for one from make_solver); another value is answered by the solver's own
-    twin at that travel (``solver.at_rack(s)``, built its own way).  An EquilibriumResult of a model
-    with a rack carries ``extra["rack_mm"]`` and ``extra["rack_force_n"]`` (N along the rack's +axis
+    twin at that travel (``solver.at_rack(s)``, built its own way).  A converged EquilibriumResult of a
+    model with a rack carries ``extra["rack_mm"]`` and ``extra["rack_force_n"]`` (N along the rack's +axis
     that holds it: ``solver.rack_force_n(result)``, from the solver's own reaction)."""
     import functools
 
@@ -165,7 +165,8 @@ def rack_input(fn):
         out = fn(self, *args, **kwargs)
         if self.model.steering is not None:
             for r in out if isinstance(out, list) else [out]:
-                if hasattr(r, "extra") and hasattr(r, "z_gs_mm") and "rack_force_n" not in r.extra:
+                # an equilibrium's (not an evaluation's: no reactions at a given position)
+                if getattr(r, "converged", False) and hasattr(r, "z_gs_mm") and "rack_force_n" not in r.extra:
                     r.extra["rack_mm"] = s
                     r.extra["rack_force_n"] = self.rack_force_n(r)
         return out

@@ -414,7 +414,8 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
     t0 = time.perf_counter()
     solvers = list(solvers)
     z_tol = tol.Z_AGREEMENT_MM if tolerance_mm is None else float(tolerance_mm)
-    cases = check_cases(model, rack_mm=rack_mm) if cases is None else cases
+    if cases is None:
+        cases = check_cases(model) if rack_mm is None else check_cases(model, rack_mm=rack_mm)
     report = CheckReport(model=model.name, solvers=solvers, cases=[CaseOutcome(c) for c in cases],
                          tolerances={"z_g_mm": z_tol, "closure_mm": tol.CLOSURE_MM,
                                      "element_force_n": tol.ELEMENT_FORCE_AGREEMENT_N,

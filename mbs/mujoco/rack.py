@@ -43,8 +43,9 @@ def add_rack(h, P: dict, side: str, equality) -> None:
     h.b.owner[f"{name}_geom"] = "the steering rack ([steering])"
     for p in st.tie_rod_points:
         body.add_site(name=f"{p}_{side}", pos=list(P[p] - o))
+    # no objtype: a joint equality names joints whatever it says (and MJCF text does not keep it)
     equality(h, name, mujoco.mjtEq.mjEQ_JOINT, name, "", "the steering rack ([steering])",
-             {"kind": "rack", "side": side}, mujoco.mjtObj.mjOBJ_JOINT)
+             {"kind": "rack", "side": side})
 
 
 def hold(eng, rack_mm: float) -> None:

@@ -46,6 +46,7 @@ class Reactions:
             k = id_list[:r].count(i)
             self.row_labels.append(f"{n}[{'xyz'[k]}]" if id_list.count(i) == 3 else n)
         self.ss_chains = {c.name for c in model.chains if c.type == "SS"}
+        self.rack_axis = list(model.steering.axis) if model.steering is not None else None
         # passive line elements between the carrier and another body: (side, tendons, sites, +1
         # if end 1 is on the carrier)
         self.carrier_lines = []
@@ -90,7 +91,8 @@ class Reactions:
         for name, rows, meta in self.eq_rows:
             side = meta["side"]
             if meta["kind"] == "rack":   # the rack's holding equality (mbs/mujoco/rack.py): on no carrier
-                out[name] = {"force_along_axis_n": lam_l[rows[0]]}
+                lam_i = lam_l[rows[0]]    # along the slide: the force that holds the half rack
+                out[name] = {"force_n": [lam_i * c for c in self.rack_axis], "force_along_axis_n": lam_i}
             elif meta["kind"] in ("connect", "weld"):
                 # body1/site1 on the carrier: the first three multipliers are the force on it
                 # (a weld's last three are its torque rows, reported as they come)

@@ -172,3 +172,30 @@ def rack_input(fn):
         return out
 
     return wrapper
+
+
+class RackTwins:
+    """``at_rack(s)`` for a solver class: its twin with the rack held at s, built once by the class
+    itself (``type(self)(model, load_mode=..., rack_mm=s, **self._twin_options)``, so each solver
+    holds the rack its own way) and shared by all the twins.  The class sets ``rack_mm`` (checked)
+    and may set ``_twin_options`` (its other constructor options)."""
+
+    _twin_options: dict = {}
+
+    def at_rack(self, rack_mm: float):
+        s = check_rack(self.model, rack_mm)
+        racks = self.__dict__.setdefault("_racks", {self.rack_mm: self})
+        if s not in racks:
+            twin = type(self)(self.model, load_mode=self.load_mode, rack_mm=s, **self._twin_options)
+            twin._racks = racks
+            racks[s] = twin
+        return racks[s]
+
+
+def rack_methods(*names: str):
+    """Class decorator: :func:`rack_input` on each of the methods ``names``."""
+    def decorate(cls):
+        for name in names:
+            setattr(cls, name, rack_input(getattr(cls, name)))
+        return cls
+    return decorate

@@ -72,3 +72,8 @@ def racked_design(eng, rack_mm: float, assemble) -> np.ndarray:
 def rack_force_n(multipliers: dict) -> float:
     """The force (N, along the rack's +axis) that holds the rack: both halves' equality multipliers."""
     return float(sum(multipliers[rack_name(s)] for s in SIDES))
+
+
+def solver_rack_force_n(solver, result) -> float:
+    """MujocoSolver.rack_force_n: the force (N) along the rack's +axis that holds the rack."""
+    return rack_force_n(result.extra["multipliers"])

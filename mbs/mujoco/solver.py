@@ -52,7 +52,7 @@ from comparison.core.loading_path import PathResult, local_newton, zero_load_equ
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import EquilibriumResult, Status
-from comparison.core.steering import check_rack, rack_input
+from comparison.core.steering import RackTwins, check_rack, rack_methods
 from comparison.core.tolerances import RESIDUAL_N
 
 from ..assembly import free_motions
@@ -60,7 +60,7 @@ from ..rays import ray_sweep
 from ..tabulated import sweep_route, tabulated_rule
 from .eval import START_TABLE_STEP_MM, MujocoEngine
 from .model import MJCF_FILENAME
-from .rack import rack_force_n
+from .rack import solver_rack_force_n
 from .reactions import Reactions
 from .settle import SettleOptions, Settler
 from .tabulated import MujocoTables
@@ -76,7 +76,8 @@ def _max_abs(v: np.ndarray) -> float:
 TABLE_EDGE_MARGIN_MM = 2.0
 
 
-class MujocoSolver:
+@rack_methods("reduced", "solve", "sweep", "evaluate", "kinematics", "contact_point_rates")
+class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewhere
     name = "mujoco"
     methods = ("newton", "settle")
     default_method = "newton"
@@ -91,10 +92,7 @@ class MujocoSolver:
         self.model = model
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
-        self._racks: dict[float, MujocoSolver] = {self.rack_mm: self}   # twins at other rack travels
-        self._options = dict(tree_root=tree_root, settle_timestep_s=settle_timestep_s, settle_solref=settle_solref,
-                             settle_solimp=settle_solimp, settle_duration_s=settle_duration_s,
-                             settle_damping_ns_per_mm=settle_damping_ns_per_mm)
+        self._twin_options = {k: v for k, v in locals().items() if k == "tree_root" or k.startswith("settle_")}
         self.engine = MujocoEngine(model, self.load_mode, tree_root, self.rack_mm)
         self.build, self.m, self.d = self.engine.build, self.engine.m, self.engine.d
         self.reactions = Reactions(self.engine)
@@ -107,18 +105,7 @@ class MujocoSolver:
         self._tables: MujocoTables | Exception | None = None   # the tabulated route (model only)
         self._finished: tuple[bytes, object] | None = None     # the exact finish's last Balance
 
-    def at_rack(self, rack_mm: float) -> MujocoSolver:
-        """This solver's twin with the rack held at ``rack_mm`` (built once, shared by the twins)."""
-        s = check_rack(self.model, rack_mm)
-        if s not in self._racks:
-            twin = MujocoSolver(self.model, load_mode=self.load_mode, rack_mm=s, **self._options)
-            twin._racks = self._racks
-            self._racks[s] = twin
-        return self._racks[s]
-
-    def rack_force_n(self, result: EquilibriumResult) -> float:
-        """The force (N, along the rack's +axis) that holds the rack: its equalities' multipliers."""
-        return rack_force_n(result.extra["multipliers"])
+    rack_force_n = solver_rack_force_n     # the force (N) that holds the rack: its equalities' multipliers
 
     def reset(self) -> None:
         """Nothing to reset: no state survives a call (kept for compatibility)."""
@@ -159,7 +146,6 @@ class MujocoSolver:
         return ReducedState(z_mm=np.array(z, dtype=float), q_n=qe + lam * qf, k_n_per_mm=ke + lam * kf,
                             closure_mm=closure)
 
-    @rack_input
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Q (N) and K = -dQ/dz (N/mm) at Z_G = (zs, zd) under the loads; AssemblyError where the
         mechanism does not assemble (no travel check: the loading path may leave the travel)."""
@@ -271,7 +257,6 @@ class MujocoSolver:
         return self._zero_load
 
     # -- solve -----------------------------------------------------------------------------------
-    @rack_input
     def solve(self, left, right, *, method: str | None = None, z0=None, settle: dict | None = None) -> EquilibriumResult:
         """The loading-path equilibrium (or the local Newton from ``z0``) under the wheel forces;
         ``method="settle"`` then settles MuJoCo's dynamic model from it (``settle``: options of
@@ -399,7 +384,6 @@ class MujocoSolver:
             res.extra.update(extra)
         return res
 
-    @rack_input
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         """One result per load pair, each the ``solve`` of that pair: the cases on one ray c F
         share that ray's one loading path (comparison.core.loading_path.paths_on_rays: the path to
@@ -423,7 +407,6 @@ class MujocoSolver:
         return ray_sweep(cases, make_reduced, self.zero_load_state,
                          lambda case: self.solve(case["left"], case["right"], method=method), answer, finish_case)
 
-    @rack_input
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, least-squares
         multipliers, and each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in
@@ -441,7 +424,6 @@ class MujocoSolver:
         return res
 
     # -- kinematics ------------------------------------------------------------------------------
-    @rack_input
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The mechanism of ``side`` with Z_G = z_g imposed (both wheels at z_g: the two sides are
         separate mechanisms): every moving hardpoint (MuJoCo sites), "G", "K" (eq. 38), and their
@@ -487,7 +469,6 @@ class MujocoSolver:
                                extra={"camber_deg": camber, "toe_deg": toe})
 
 
-    @rack_input
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
         """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd): the
         ``rates["K"]`` of :meth:`kinematics` (the same Jacobians and free motions) for both wheels

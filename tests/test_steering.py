@@ -217,3 +217,35 @@ def test_ideal_ackermann_and_percent():
     assert abs(ackermann_pct(-20.0, -ideal, 1325.0, 2700.0) - 100.0) < 1e-9      # right turn, right inner
     assert abs(ackermann_pct(20.0, 20.0, 1325.0, 2700.0)) < 1e-12                # parallel steer: 0 %
     assert ackermann_pct(0.0, 0.0, 1325.0, 2700.0) is None
+
+
+# --- the commands (issue 23 items 5, 6) ------------------------------------------------------
+
+def test_kinematics_json_sweeps_the_rack_with_the_steering_keys(capsys):
+    import json
+
+    from comparison.cli import main
+
+    assert main(["kinematics", "--model", str(STEERED), "--z", "111", "--rack-mm", "0,5", "--json"]) == 0
+    points = json.loads(capsys.readouterr().out)["points"]
+    assert [p["rack_mm"] for p in points] == [0.0, 5.0]
+    for key in ("steer_deg", "kpi_deg", "caster_deg", "scrub_mm", "trail_mm", "spindle_offset_mm", "camber_deg"):
+        assert all(isinstance(p[key], float) for p in points), key
+    assert points[1]["steer_deg"] > 1.0 > abs(points[0]["steer_deg"])       # rack to +Y: a left turn
+
+
+def test_equilibrium_json_carries_the_rack_force_and_bad_rack_travels_exit_2(capsys):
+    import json
+
+    from comparison.cli import main
+
+    argv = ["equilibrium", "--model", str(STEERED), "--solver", "pinocchio", "--left", "0", "0", "2620",
+            "--right", "0", "0", "2620"]
+    assert main(argv + ["--rack-mm", "5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)         # the solver's extras are top-level keys
+    assert out["rack_mm"] == 5.0 and out["rack_force_n"] < -1.0
+    assert main(argv + ["--rack-mm", "99"]) == 2
+    assert "outside the travel [-30, 30] mm" in capsys.readouterr().err
+    plain = ["equilibrium", "--model", str(REFERENCE), "--left", "0", "0", "2620", "--right", "0", "0", "2620"]
+    assert main(plain + ["--rack-mm", "1"]) == 2
+    assert "has no [steering] rack" in capsys.readouterr().err

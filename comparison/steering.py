@@ -9,8 +9,10 @@ Definitions (ISO 8855 / SAE J670 words):
   outboard spindle axis on the left wheel, its opposite on the right);
 * steering axis: for a double wishbone (two SR chains) the line through the two ball joints (the
   chains' carrier points); for a McPherson (a strut and an SR chain) the line through the strut's
-  top mount and the SR chain's ball joint; oriented upwards.  Other chain sets have no such line:
-  refused (their instantaneous screw axis is not built yet);
+  top mount and the SR chain's ball joint; oriented upwards.  Other chain sets (5SS, multi-link)
+  with a rack: the instantaneous screw axis of the carrier under rack motion at the Z_G held
+  (:func:`screw_axis`: the carrier points' rates over s by a central difference of the solver's
+  own kinematics, the rigid-body fit v_i = v_G + w x (p_i - G)); without a rack, none (refused);
 * kingpin inclination (KPI) and caster: the axis' front-view (Y-Z) and side-view (X-Z) angles to
   the vertical in the vehicle frame, KPI + top inboard, caster + top rearward;
 * scrub radius and mechanical trail: from the contact point K to the point P where the axis meets
@@ -99,9 +101,41 @@ def axis_figures(lower, upper, g, k, spindle_axis, side: str) -> dict[str, float
             "spindle_offset_mm": float(q @ inboard)}
 
 
-def wheel_steering(model, kin, side: str) -> dict[str, float]:
-    """Steer angle and the steering axis' figures of one wheel from one solver's kinematics."""
-    lower, upper = axis_points(model, side, kin.points_mm)
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def screw_axis(solver, model, side: str, z_g: float, rack_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) points of the carrier's instantaneous screw axis under rack motion at Z_G
+    held: w from the least-squares rigid-body fit of the carrier points' rates over s (central
+    difference, STEER_RATIO_FD_STEP_MM, one-sided at the travel's ends), the axis through the point
+    G + w x v_G / |w|^2 along w, oriented upwards."""
+    h = STEER_RATIO_FD_STEP_MM
+    lo, hi = model.steering.travel_mm
+    a, b = max(lo, rack_mm - h), min(hi, rack_mm + h)
+    ka, kb = (solver.kinematics(side, z_g, rack_mm=s).points_mm for s in (a, b))
+    # carrier-fixed points only: "K" / the contact point's name is the geometric contact point (eq. 38)
+    names = [p for p in model.bodies["carrier"] if p in ka and p in kb and p not in ("K", model.contact_point)]
+    g = 0.5 * (ka["G"] + kb["G"])
+    vg = (kb["G"] - ka["G"]) / (b - a)
+    rows = [(-_skew(0.5 * (ka[p] + kb[p]) - g), (kb[p] - ka[p]) / (b - a) - vg) for p in names if p != "G"]
+    w = np.linalg.lstsq(np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows]), rcond=None)[0]
+    if not float(w @ w) > 0.0:
+        raise ModelError(f"model '{model.name}': the carrier does not turn under rack motion ({side} wheel)")
+    point = g + np.cross(w, vg) / float(w @ w)
+    u = w / np.linalg.norm(w) * (1.0 if w[2] > 0 else -1.0)
+    return point, point + 100.0 * u
+
+
+def wheel_steering(model, kin, side: str, solver=None, rack_mm: float = 0.0) -> dict[str, float]:
+    """Steer angle and the steering axis' figures of one wheel from one solver's kinematics (a
+    chain set without a ball-joint axis: the screw axis under rack motion, given the solver)."""
+    try:
+        lower, upper = axis_points(model, side, kin.points_mm)
+    except ModelError:
+        if solver is None or model.steering is None:
+            raise
+        lower, upper = screw_axis(solver, model, side, kin.z_g_mm, rack_mm)
     out = {"steer_deg": steer_deg(kin.spindle_axis, side)}
     out.update(axis_figures(lower, upper, kin.points_mm["G"], kin.points_mm["K"], kin.spindle_axis, side))
     return out
@@ -154,7 +188,7 @@ def steering_rows(solver, model, z_g: float, rack_values, *, side: str = "left",
     for s in rack_values:
         row = {"rack_mm": float(s), "z_g_mm": float(z_g)}
         for w in ("left", "right"):
-            fig = wheel_steering(model, solver.kinematics(w, z_g, rack_mm=float(s)), w)
+            fig = wheel_steering(model, solver.kinematics(w, z_g, rack_mm=float(s)), w, solver, float(s))
             row.update({(k if w == "left" else k + "_right"): v for k, v in fig.items()})
         if ratio:
             r = steer_ratio_deg_per_mm(solver, side, z_g, float(s))
@@ -174,7 +208,7 @@ def heave_keys(solver, model, z_g: float, rack_mm: float, kins: dict, wheelbase_
     wheelbase, percent Ackermann (None at rack 0: no turn).  ``kins``: the row's kinematics by side."""
     row = {"rack_mm": float(rack_mm)}
     for w in ("left", "right"):
-        fig = wheel_steering(model, kins[w], w)
+        fig = wheel_steering(model, kins[w], w, solver, rack_mm)
         row.update({(k if w == "left" else k + "_right"): v for k, v in fig.items()})
     row["steer_ratio_deg_per_mm"] = steer_ratio_deg_per_mm(solver, "left", z_g, rack_mm)
     pinion = model.steering.pinion_mm_per_deg

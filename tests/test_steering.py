@@ -249,3 +249,31 @@ def test_equilibrium_json_carries_the_rack_force_and_bad_rack_travels_exit_2(cap
     plain = ["equilibrium", "--model", str(REFERENCE), "--left", "0", "0", "2620", "--right", "0", "0", "2620"]
     assert main(plain + ["--rack-mm", "1"]) == 2
     assert "has no [steering] rack" in capsys.readouterr().err
+
+
+def test_a_five_link_axle_steers_about_its_screw_axis():
+    from comparison.steering import STEERING_KEYS, screw_axis, wheel_steering
+
+    data = tomllib.loads((REFERENCE.parent / "fivelink_rear" / "model.toml").read_text())
+    data.pop("reference_equilibria", None)
+    data["steering"] = {"axis": [0.0, 1.0, 0.0], "position_mm": [0.0, 0.0, 300.0], "travel_mm": [-10.0, 10.0],
+                        "tie_rod_points": ["T0"]}
+    model = model_from_dict(data)
+    z = model.design_z_g_mm
+    engines = {n: make_solver(n, model) for n in ("pinocchio", "mujoco")}
+    figs = {n: wheel_steering(model, s.kinematics("left", z, rack_mm=5.0), "left", s, 5.0) for n, s in engines.items()}
+    for key in STEERING_KEYS:      # a central difference over s in each engine: ~1e-12 mm / 2h noise
+        assert abs(figs["pinocchio"][key] - figs["mujoco"][key]) < 1e-6, key
+    # the axis is the rigid-body motion's: every carrier point's rate over s is w x (p - axis point) + along-axis
+    p = engines["pinocchio"]
+    lower, upper = screw_axis(p, model, "left", z, 5.0)
+    u = (upper - lower) / np.linalg.norm(upper - lower)
+    h = 1e-2
+    ka, kb = (p.kinematics("left", z, rack_mm=5.0 + d).points_mm for d in (-h, h))
+    rates = {n: (kb[n] - ka[n]) / (2 * h) for n in model.bodies["carrier"] if n in ka and n != model.contact_point}
+    for n, v in rates.items():
+        r = 0.5 * (ka[n] + kb[n]) - lower
+        perp = v - (v @ u) * u
+        along = np.cross(u, r)
+        # the rate normal to the axis is a rotation about it: parallel to u x r
+        assert np.linalg.norm(np.cross(perp, along)) <= 1e-5 * max(1.0, np.linalg.norm(perp) * np.linalg.norm(along)), n

@@ -49,7 +49,7 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic", rack_
             "closure_mm": st.closure_mm,
             "rack_mm": rack,
         }
-        row.update(_steering(model, st, side))
+        row.update(_steering(model, st, side, solver, rack))
         if spring is not None:
             a, b = spring.params["between"]
             w = st.points_mm[b] - st.points_mm[a]
@@ -61,13 +61,13 @@ def kinematic_points(model, z_values, side="left", solver_name="analytic", rack_
     return rows
 
 
-def _steering(model, st, side: str) -> dict:
+def _steering(model, st, side: str, solver, rack: float) -> dict:
     """The steering keys of one row (issue 23 item 5): None where the chains give no steering axis."""
     from comparison.core.errors import ModelError
     from comparison.steering import STEERING_KEYS, steer_deg, wheel_steering
 
     try:
-        return wheel_steering(model, st, side)
+        return wheel_steering(model, st, side, solver, rack)
     except ModelError:
         return {k: None for k in STEERING_KEYS} | {"steer_deg": steer_deg(st.spindle_axis, side)}
 

@@ -148,6 +148,19 @@ def racked_points(model, side: str, rack_mm: float) -> dict[str, np.ndarray]:
     return {p: pts[p] + shift for p in model.steering.tie_rod_points}
 
 
+def _defer_rack_force(solver, result, s: float) -> None:
+    """``extra["rack_mm"]`` now and ``extra["rack_force_n"]`` computed when first read (a reaction
+    or a virtual work the caller may never need: the solve does not pay for it)."""
+    from .lazy import LazyExtra
+
+    store = result.__dict__.get("extra")
+    if not isinstance(store, LazyExtra):
+        store = LazyExtra(store or {})
+        result.__dict__["extra"] = store
+    dict.__setitem__(store, "rack_mm", s)
+    store.defer("rack_force_n", lambda: solver.rack_force_n(result))
+
+
 def rack_input(fn):
     """Give a solver method the ``rack_mm`` keyword of the protocol (reporting, not physics: which
     solver object answers).  ``rack_mm=None`` (the default) is the solver's own rack travel
@@ -167,8 +180,7 @@ def rack_input(fn):
             for r in out if isinstance(out, list) else [out]:
                 # an equilibrium's (not an evaluation's: no reactions at a given position)
                 if getattr(r, "converged", False) and hasattr(r, "z_gs_mm") and "rack_force_n" not in r.extra:
-                    r.extra["rack_mm"] = s
-                    r.extra["rack_force_n"] = self.rack_force_n(r)
+                    _defer_rack_force(self, r, s)
         return out
 
     return wrapper

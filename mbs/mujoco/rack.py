@@ -31,7 +31,7 @@ def rack_name(side: str) -> str:
 
 def add_rack(h, P: dict, side: str, equality) -> None:
     """The rack body of ``side`` (slide joint, tie-rod sites, the holding equality) into the spec
-    of ``h`` (mbs.mujoco.model._Half); ``equality``: mbs.mujoco.model._equality."""
+    of ``h`` (mbs.mujoco.bodies.Half); ``equality``: mbs.mujoco.bodies.equality."""
     st = h.model.steering
     name, axis = rack_name(side), np.array(st.axis, dtype=float)
     o = np.array(st.position_mm, dtype=float)

@@ -62,7 +62,7 @@ def racked_design(solver, rack_mm: float) -> np.ndarray:
     for k in range(1, n + 1):
         hold_rack(car, base, rack_mm * k / n)
         try:
-            q, _ = solver._assemble_from(q, z)
+            q, _ = solver.assembler.assemble_from(q, z)
         except AssemblyError as exc:
             raise ModelError(f"model '{solver.model.name}' (Pinocchio): the mechanism does not assemble at rack "
                              f"travel {rack_mm * k / n:.6g} mm at its design Z_G: {exc}") from exc

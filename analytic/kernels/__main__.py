@@ -13,8 +13,8 @@ in parallel processes, then ``all``):
 * ``all`` (default): one model solved through every entry point the commands use: set-up,
   zero-load flow, the loading path, the exact finish (analytic/kernels/_finish.py, through
   ``solve()``), one position analysis; what the stages above cached is loaded, the rest compiled.
-  The batch Newton (``solve_batch``, studies only) compiles on its first call, not here
-  (``--batch`` compiles it too).
+  The batch Newton (``solve_batch``) and the studies' batch of model variants
+  (analytic/kernels/_batch.py) compile on their first call, not here (``--batch`` compiles them too).
 """
 
 from __future__ import annotations
@@ -49,6 +49,23 @@ def _rule(model) -> None:
     kt.rule(zero, f, f, 1e-9)
 
 
+def _first_number(element) -> str | None:
+    return next((k for k, v in element.params.items() if isinstance(v, (int, float)) and not isinstance(v, bool)), None)
+
+
+def _variant_batches(solver, model, f) -> None:
+    """The studies' batch of model variants: a hardpoint and an element variant."""
+    from comparison.core.variants import nominal_value
+
+    names = [f"hp:{model.wheel_centre}:z_mm"]
+    if model.elements and _first_number(model.elements[0]):
+        names.append(f"el:{model.elements[0].name}:{_first_number(model.elements[0])}")
+    for name in names:
+        batch = solver.variant_batch([name], [(f, f)])
+        if batch is not None:
+            batch.solve(np.array([[nominal_value(model, name)]]))
+
+
 def _all(model, batch: bool) -> None:
     solver = AnalyticSolver(model)
     f = np.array([0.0, 0.0, 2620.0])
@@ -58,13 +75,14 @@ def _all(model, batch: bool) -> None:
     solver.kinematics("left", model.design_z_g_mm)
     if batch:
         solver.solve_batch(np.tile(f, (8, 1)), np.tile(f, (8, 1)))
+        _variant_batches(solver, model, f)
 
 
 def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="python -m analytic.kernels", description=__doc__.splitlines()[0])
     p.add_argument("model", nargs="?", default=str(REFERENCE), help="model folder (default: the reference)")
     p.add_argument("--stage", choices=STAGES, default="all")
-    p.add_argument("--batch", action="store_true", help="also the batch Newton of solve_batch")
+    p.add_argument("--batch", action="store_true", help="also the batch Newton of solve_batch and the studies' variant batch")
     a = p.parse_args(argv)
     t0 = time.perf_counter()
     model = load_model(Path(a.model))

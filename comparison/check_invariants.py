@@ -60,7 +60,8 @@ def mirrored_pairs(outcomes: list[CaseOutcome]) -> list[tuple[CaseOutcome, CaseO
         la, ra = np.asarray(a.case.left_n, float), np.asarray(a.case.right_n, float)
         for b in outcomes[i:]:
             if np.array_equal(MIRROR_Y * la, np.asarray(b.case.right_n, float)) and \
-                    np.array_equal(MIRROR_Y * ra, np.asarray(b.case.left_n, float)):
+                    np.array_equal(MIRROR_Y * ra, np.asarray(b.case.left_n, float)) and \
+                    a.case.rack_mm == -b.case.rack_mm:     # the mirror of rack travel s is -s
                 out.append((a, b))
                 break
     return out

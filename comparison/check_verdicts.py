@@ -22,6 +22,7 @@ from .check_report import (
     ELEMENT_SET,
     NO_STABILITY,
     NOT_CONVERGED,
+    RACK_FORCE,
     REACTION,
     REFERENCE_REFUSAL,
     REFERENCE_Z,
@@ -188,6 +189,11 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
                 d = float(np.max(np.abs(np.subtract(xa[key][fld], xb[key][fld]))))
                 if not d <= worst:
                     worst, where = d, f"{key}.{fld}"
+    fa, fb = ra.extra.get("rack_force_n"), rb.extra.get("rack_force_n")
+    if fa is not None and fb is not None and not abs(fa - fb) <= tol.RACK_FORCE_AGREEMENT_N:
+        out.append(Failure(case, pair, RACK_FORCE, abs(fa - fb), tol.RACK_FORCE_AGREEMENT_N,
+                           f"{a} vs {b}: rack force differs by {abs(fa - fb):.3e} N > {tol.RACK_FORCE_AGREEMENT_N:g} N "
+                           f"({fa:.6f} vs {fb:.6f})", item="rack"))
     if where is not None and not worst <= tol.REACTION_AGREEMENT_N:
         out.append(Failure(case, pair, REACTION, worst, tol.REACTION_AGREEMENT_N,
                            f"{a} vs {b}: reaction '{where}' differs by {worst:.3e} N > {tol.REACTION_AGREEMENT_N:g} N",

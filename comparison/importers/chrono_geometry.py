@@ -19,6 +19,7 @@ from comparison.core.errors import ModelError
 
 from . import plausibility
 from .chrono_json import finite_number, read_json, required_key, vector_m
+from .chrono_steering import ChronoRack, read_rack
 from .draft import contact_point, shift_to_ground, source_file, spindle_axis_from_angles
 
 DEFAULT_WHEEL_RADIUS_MM = 300.0
@@ -129,7 +130,7 @@ class ChronoGeometry:
 
     def __init__(self, suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                  axle: int | None = None, wheel_radius_mm: float | None = None, steering_locked: bool = False,
-                 no_bar: bool = False):
+                 no_bar: bool = False, steering: str | Path | None = None):
         self.path = Path(suspension)
         self.doc = read_json(self.path, "suspension")
         self.sources = [source_file("suspension", self.path)]
@@ -149,6 +150,8 @@ class ChronoGeometry:
                              f"known templates: {SUPPORTED}")
         self.what = f"Chrono template '{self.template}' ({self.path.name})"
         self.steered = False
+        self.rack: ChronoRack | None = None      # the steering rack of a steered axle (chrono_steering.py)
+        self._steering_file = steering
         offset = self._vehicle(vehicle, axle, steering_locked, no_bar)
         self.radius_mm = self._radius(tire, wheel_radius_mm)
 
@@ -237,12 +240,11 @@ class ChronoGeometry:
         if "Steering Index" in a:
             self.steered = True
             if not steering_locked:
-                raise ModelError(f"{where} is steered (\"Steering Index\" {a['Steering Index']}): the tie rod's inner "
-                                 "point moves with the steering linkage, which the model format does not have; pass "
-                                 "--steering-locked to hold the steering at its design position (tie rod fixed to "
-                                 "the chassis)")
-            self.approximations.append(f"{where} is steered; the steering is held at its design position: the tie "
-                                       "rod's inner point is fixed to the chassis (--steering-locked)")
+                self.rack = read_rack(vdoc, vpath, a["Steering Index"], self._steering_file, read_json, where,
+                                      self.sources)
+            else:
+                self.approximations.append(f"{where} is steered; the steering is held at its design position: the "
+                                           "tie rod's inner point is fixed to the chassis (--steering-locked)")
         self.conversions.append(f"suspension frame → vehicle frame: + \"Suspension Location\" {loc.tolist()} m "
                                 f"of {where}")
         return loc

@@ -74,6 +74,7 @@ from comparison.core.model import SIDES, SuspensionModel
 
 from .bodies import LINK_RADIUS_MM, Half, closed_chains, equality, levers, place_carrier, resolve_root
 from .laws import line_springs
+from .rack import add_rack, rack_name
 
 MJCF_FILENAME = "half_car.xml"
 
@@ -147,6 +148,8 @@ def _site_bodies(model: SuspensionModel, side: str) -> dict[str, str]:
         out.update({p: f"{c.name}{sfx}" for p in (*(c.arm_points if c.type == "SR" else ()), *c.link_points)})
     for lv in model.levers:
         out[lv.end] = f"{lv.name}{sfx}"
+    if model.steering is not None:
+        out.update({p: rack_name(side) for p in model.steering.tie_rod_points})
     return out
 
 
@@ -246,8 +249,12 @@ def build_spec(model: SuspensionModel, root: str | None = None, names: MjcfBuild
         b.carrier_body[side] = f"carrier{sfx}"
         b.centre_site[side] = f"{model.wheel_centre}{sfx}"
         b.contact_site[side] = f"{model.contact_point}{sfx}"
+        racked = model.steering.tie_rod_points if model.steering is not None else ()
         for p in model.bodies["chassis"]:
-            spec.worldbody.add_site(h.cls["chassis"], name=f"{p}{sfx}", pos=list(P[p]))
+            if p not in racked:     # the tie rods' inner points ride on the rack (mbs/mujoco/rack.py)
+                spec.worldbody.add_site(h.cls["chassis"], name=f"{p}{sfx}", pos=list(P[p]))
+        if racked:
+            add_rack(h, P, side, equality)
         place_carrier(h, P, side)
         closed_chains(h, P, side)
         levers(h, P, side)

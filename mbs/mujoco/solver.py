@@ -52,6 +52,7 @@ from comparison.core.loading_path import PathResult, local_newton, zero_load_equ
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import EquilibriumResult, Status
+from comparison.core.steering import RackTwins, check_rack, rack_methods
 from comparison.core.tolerances import RESIDUAL_N
 
 from ..assembly import free_motions
@@ -59,6 +60,7 @@ from ..rays import ray_sweep
 from ..tabulated import sweep_route, tabulated_rule
 from .eval import START_TABLE_STEP_MM, MujocoEngine
 from .model import MJCF_FILENAME
+from .rack import solver_rack_force_n
 from .reactions import Reactions
 from .settle import SettleOptions, Settler
 from .tabulated import MujocoTables
@@ -74,20 +76,24 @@ def _max_abs(v: np.ndarray) -> float:
 TABLE_EDGE_MARGIN_MM = 2.0
 
 
-class MujocoSolver:
+@rack_methods("reduced", "solve", "sweep", "evaluate", "kinematics", "contact_point_rates")
+class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewhere
     name = "mujoco"
     methods = ("newton", "settle")
     default_method = "newton"
 
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", tree_root: str | None = None,
                  settle_timestep_s: float | None = None, settle_solref=None, settle_solimp=None,
-                 settle_duration_s: float | None = None, settle_damping_ns_per_mm: float | None = None):
+                 settle_duration_s: float | None = None, settle_damping_ns_per_mm: float | None = None,
+                 rack_mm: float = 0.0):
         """``tree_root``: see mbs.mujoco.model.build_mjcf (a test of the MJCF, not a user option).
         ``settle_*``: the settle mode's defaults for this solver (mbs.mujoco.settle.SettleOptions);
         ``solve(..., settle={...})`` overrides them per call."""
         self.model = model
         self.load_mode = check_load_mode(load_mode)
-        self.engine = MujocoEngine(model, self.load_mode, tree_root)
+        self.rack_mm = check_rack(model, rack_mm)
+        self._twin_options = {k: v for k, v in locals().items() if k == "tree_root" or k.startswith("settle_")}
+        self.engine = MujocoEngine(model, self.load_mode, tree_root, self.rack_mm)
         self.build, self.m, self.d = self.engine.build, self.engine.m, self.engine.d
         self.reactions = Reactions(self.engine)
         self._reactions_note = self.reactions.note   # fixed by the MJCF (formatted once)
@@ -98,6 +104,8 @@ class MujocoSolver:
         self._zero_load: ReducedState | ModelError | None = None
         self._tables: MujocoTables | Exception | None = None   # the tabulated route (model only)
         self._finished: tuple[bytes, object] | None = None     # the exact finish's last Balance
+
+    rack_force_n = solver_rack_force_n     # the force (N) that holds the rack: its equalities' multipliers
 
     def reset(self) -> None:
         """Nothing to reset: no state survives a call (kept for compatibility)."""

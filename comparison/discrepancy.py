@@ -21,7 +21,7 @@ from .solvers import make_solver
 
 
 def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS, *, models: dict | None = None,
-                       load_mode: str = "geometric", reference: str | None = None) -> dict:
+                       load_mode: str = "geometric", reference: str | None = None, rack_mm: float = 0.0) -> dict:
     """Why do the solvers disagree at this load case?
 
     0. the inputs a solver was given differently (``models``), against the reference solver's model;
@@ -34,6 +34,8 @@ def discrepancy_report(model: SuspensionModel, left, right, solvers=ALL_SOLVERS,
     reference = reference or solvers[0]
     check_same_mechanism(model, {n: m for n, m in (models or {}).items() if n in solvers})
     built = {n: make_solver(n, (models or {}).get(n, model), load_mode=load_mode) for n in solvers}
+    if rack_mm:     # every solver's own twin with the rack held there
+        built = {n: s.at_rack(rack_mm) for n, s in built.items()}
     own = {n: s.solve(left, right) for n, s in built.items()}
     z_ref = own[reference].z
     at_ref = {n: s.evaluate(z_ref[0], z_ref[1], left, right) for n, s in built.items()}

@@ -57,7 +57,7 @@ def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: boo
 
 def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequence[float] | None,
            solvers: Sequence[str] = ("analytic", "pinocchio", "mujoco"), *, vehicle=None,
-           bar_share: bool = True, notes: Sequence[str] = ()) -> dict[str, Any]:
+           bar_share: bool = True, notes: Sequence[str] = (), rack_mm: float = 0.0) -> dict[str, Any]:
     """``{"heave": [...], "rates": [...]}`` of issue 14: each solver's figures under
     ``"solvers"`` (heave) or its own name (rates); the heave keys also at the row's top level
     from the first solver (the analytic one by default); the largest pairwise differences.
@@ -81,7 +81,7 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
         fz_values, how = default_loads_n(built[solvers[0]], model)
         defaults["fz_n"] = {"values": list(fz_values), "source": how}
         notes.append(f"loads {', '.join(f'{f:g}' for f in fz_values)} N: {how} ({solvers[0]})")
-    per_z = {name: heave(s, model, z_values, vehicle=vehicle) for name, s in built.items()}
+    per_z = {name: heave(s, model, z_values, vehicle=vehicle, rack_mm=rack_mm) for name, s in built.items()}
     heave_rows = []
     for i in range(len(z_values)):
         row = dict(per_z[solvers[0]][i])

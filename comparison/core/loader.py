@@ -30,6 +30,7 @@ from .model import (
     ReferenceEquilibrium,
     SuspensionModel,
 )
+from .steering import parse_steering
 from .validate import (
     LINK_KEYS,
     MAX_COORDINATE_MM,
@@ -56,7 +57,7 @@ from .validate import (
 # The format's every table and key (docs/model-format.md); anything else is refused with the
 # nearest valid name.
 TOP_KEYS = ("model", "hardpoints", "hardpoints_right", "bodies", "chains", "levers", "elements",
-            "reference_equilibria", "check_cases")
+            "reference_equilibria", "check_cases", "steering")
 MODEL_KEYS = ("name", "description", "source", "wheel_centre", "contact_point", "spindle_axis", "travel_z_g_mm",
               "load_range_n", "tyre_vertical_stiffness_n_per_mm")
 BODY_KEYS = ("chassis", "carrier")
@@ -116,13 +117,14 @@ def model_from_dict(data: dict[str, Any], folder: Path | None = None) -> Suspens
     if "tyre_vertical_stiffness_n_per_mm" in meta:      # optional, read by comparison.kc (docs/kc.md)
         read_number(meta, "tyre_vertical_stiffness_n_per_mm", "[model]", positive=True)
     elements = _elements(data, hardpoints, hardpoints_right, chains, levers)
+    steering = parse_steering(data, hardpoints, bodies, chains, elements, levers)
     return SuspensionModel(
         name=name, folder=folder, description=description, source=source,
         hardpoints_left=hardpoints, bodies=bodies, chains=chains, levers=levers,
         elements=elements, wheel_centre=wheel_centre, contact_point=contact_point,
         spindle_axis_left=spindle, travel_z_g_mm=travel,
         reference_equilibria=_references(data), load_range_n=load_range, raw=data,
-        hardpoints_right=hardpoints_right, check_cases=_check_cases(data),
+        hardpoints_right=hardpoints_right, check_cases=_check_cases(data), steering=steering,
     )
 
 

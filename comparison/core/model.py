@@ -31,6 +31,7 @@ from .records import (  # noqa: F401 (re-exported)
     LineElement,
     ReboundStop,
     Spring,
+    Steering,
     StopLaw,
     TableLaw,
     TorsionLaw,
@@ -103,6 +104,7 @@ class SuspensionModel:
     # the mirror of the left point of the same name
     hardpoints_right: dict[str, np.ndarray] = field(default_factory=dict)
     check_cases: tuple[CheckCase, ...] = ()                     # [[check_cases]]
+    steering: Steering | None = None                             # [steering]: the rack (steered axles)
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # -- derived data --------------------------------------------------------

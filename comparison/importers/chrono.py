@@ -44,6 +44,7 @@ from comparison.core.errors import ModelError
 
 from .chrono_geometry import M_TO_MM, ChronoGeometry
 from .chrono_json import finite_number, required_key, vector_m
+from .chrono_steering import steering_table
 from .draft import Draft
 
 # chains per template: (name, type, chassis points, carrier point, JSON block)
@@ -307,11 +308,11 @@ def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: 
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
-                  steering_locked: bool = False, no_bar: bool = False) -> Draft:
+                  steering_locked: bool = False, no_bar: bool = False, steering: str | Path | None = None) -> Draft:
     """A :class:`~comparison.importers.Draft` of the model for a Chrono suspension file, or
     ModelError naming the template and what the model format is missing."""
     geo = ChronoGeometry(suspension, vehicle=vehicle, tire=tire, axle=axle, wheel_radius_mm=wheel_radius_mm,
-                         steering_locked=steering_locked, no_bar=no_bar)
+                         steering_locked=steering_locked, no_bar=no_bar, steering=steering)
     t = geo.template
     draft = Draft(format="Chrono::Vehicle suspension JSON", template=t, sources=geo.sources, model={},
                   point_sources=dict(geo.point_sources), conversions=list(geo.conversions),
@@ -378,4 +379,10 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
         "chains": chains,
         "elements": elements,
     }
+    if geo.rack is not None:
+        tie_rods = [c["chassis_points"][0] for c in chains if c["name"] == "tierod"]
+        if not tie_rods:
+            raise ModelError(f"{geo.what} is steered but has no tie rod chain to put on the rack")
+        draft.model["steering"], lines = steering_table(geo.rack, geo.shift_z_mm, tie_rods)
+        draft.conversions += lines
     return draft

@@ -31,7 +31,7 @@ checked Chebyshev tables of Pinocchio's own per-side kinematics with the element
 exactly, the answer finished by Newton on Pinocchio's real Q (usually one evaluation), so it is
 Pinocchio's own equilibrium to RESIDUAL_N; where the tables cannot be built, or the path on them
 stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says which).  The path
-on the tables runs compiled in its regular case (mbs/pinocchio/path_kernels.py: step for step the
+on the tables runs compiled in its regular case (mbs/path_kernel.py on mbs/pinocchio/path_kernels.py: step for step the
 reference's, the same answer to the bit), the reference wherever the kernel declines.
 
 The solver is split along its seams: mbs/pinocchio/assembler.py (assembly at imposed z and its
@@ -54,6 +54,7 @@ from comparison.core.loading_path import PathResult, eigenvalues
 from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
+from comparison.core.steering import RackTwins, check_rack, rack_methods
 from comparison.core.tolerances import RESIDUAL_N, closure_mm
 
 from ..assembly import free_motions
@@ -62,22 +63,26 @@ from ..tabulated import sweep_route
 from .assembler import Assembler
 from .contact import contact_point, contact_position, skew
 from .elements import Forces, line_energy, line_force
+from .rack import rack_force_n, racked_design
 from .reactions import Reactions
 from .reduced import ReducedProblem
 from .tabulated import PinocchioTables
 from .tree import PinocchioHalfCar
 
 
-class PinocchioSolver:
+@rack_methods("reduced", "solve", "sweep", "evaluate", "kinematics", "contact_point_rates")
+class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsewhere (mbs/pinocchio/rack.py)
     """The Pinocchio closed-loop solver (see the module docstring)."""
 
     name = "pinocchio"
     methods = ("newton",)
     default_method = "newton"
 
-    def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric"):
+    def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", rack_mm: float = 0.0):
+        """``rack_mm``: the steering rack held at this travel (mbs/pinocchio/rack.py)."""
         self.model = model
         self.load_mode = check_load_mode(load_mode)
+        self.rack_mm = check_rack(model, rack_mm)
         self.car = PinocchioHalfCar(model)
         self.forces = Forces(self.car, self.load_mode)
         self.travel = model.travel_z_g_mm
@@ -89,9 +94,16 @@ class PinocchioSolver:
         self._element_keys = ([le.key for le in forces.lines] + [b[0] for b in forces.bushings]
                               + [b[0] for b in forces.bars])
         self.assembler = Assembler(model, self.car, forces.g_frames, self.tol_mm)
+        if self.rack_mm:   # the rack held at s: the heave grid starts from the design Z_G there
+            self.car.q_design = racked_design(self, self.rack_mm)
+            self.assembler = Assembler(model, self.car, forces.g_frames, self.tol_mm)
         # the reduced problem keeps what is kept between calls (memoisation, or the model's)
         self.problem = ReducedProblem(self.assembler, forces, self.travel)
         self._reactions = Reactions(model, self.car, forces)
+
+    def rack_force_n(self, result: EquilibriumResult) -> float:
+        """The force (N, along the rack's +axis) that holds the rack, from the tie rods' reactions."""
+        return rack_force_n(self.model, result.reactions)
 
     def provenance(self) -> dict:
         """Nothing read or generated besides the model definition (the tree is built in memory)."""

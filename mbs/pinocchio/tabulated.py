@@ -34,7 +34,7 @@ from ..assembly import free_motions
 from ..tabulated import ChebyshevTable, TabulatedReduced, cached_table, geometry_key
 from .elements import line_law
 from .kernels import pack_parts, tabulated_parts
-from .path_kernels import OK, rule_path
+from .path_kernels import OK, path
 
 
 class PinocchioTables(TabulatedReduced):
@@ -91,16 +91,21 @@ class PinocchioTables(TabulatedReduced):
         self._both = np.ascontiguousarray(np.hstack(blocks))
         self._iv, self._fv = pack_parts(sr._a, sr._b, lay, idx, self._kt_nz, self._slot_side, forces.laws)
 
+    def separable(self) -> bool:
+        """No torsional stiffness between the two sides' slots (an anti-roll bar's Kt couples them)
+        and every line element on one side: Q_i depends on Z_G of wheel i alone."""
+        return all(self._slot_side[a] == self._slot_side[b] or kab == 0.0 for a, b, kab in self._kt_nz)
+
     def compiled_path(self, loads: dict[str, np.ndarray], start: ReducedState, tol_n: float) -> PathResult | None:
         """``loading_path(self.callback(loads, exact), start, tol_n)`` in its regular case, compiled
-        (mbs/pinocchio/path_kernels.rule_path: the same steps, evaluations and answer); None
+        (mbs/path_kernel.path on Pinocchio's parts: the same steps, evaluations and answer); None
         where the case is not regular (a fold, a point off the tables, ...): the caller then runs
         the reference."""
         z, q, k, info = np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64)
         f = np.array([*loads["left"], *loads["right"]], dtype=float)
-        status = rule_path(f, self._both, self._iv, self._fv, np.array([self.lo, self.hi]),
-                           np.array(start.z_mm, dtype=float), np.array(start.q_n, dtype=float),
-                           np.array(start.k_n_per_mm, dtype=float), float(tol_n), z, q, k, info)
+        status = path(np.array(start.z_mm, dtype=float), np.array(start.q_n, dtype=float),
+                      np.array(start.k_n_per_mm, dtype=float), f, (self._both, self._iv, self._fv),
+                      float(self.lo), float(self.hi), float(tol_n), z, q, k, info)
         if status != OK:
             return None
         n, steps, its = (int(v) for v in info)

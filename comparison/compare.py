@@ -23,7 +23,7 @@ loads solved here, the difference point by point, and the single parameters that
    alpha_p being the parameter change (in the parameter's unit) that explains the difference to
    first order.
 
-Why not ``analytic.sensitivity`` (SOLVER_EXTENSIONS["analytic", "sensitivity"]): it re-solves the
+Why not ``comparison.sensitivity`` (the `sensitivity` command): it re-solves the
 equilibrium and rebuilds every variant at each load and differentiates every output (camber, toe,
 wheel rates, forces) with a fourth-order stencil, ~35 s per load on the reference model; here only
 Z_G is needed, at every load of the curve, so each variant solver is built once and evaluated at

@@ -72,8 +72,10 @@ def solver_for_variant(solver, model):
 
 # Capabilities beyond the protocol that one solver offers, as "module:function" taking the solver
 # object first.  Commands and services reach them here, never by importing a solver package.
+# ("analytic", "sensitivity") is kept for its callers: the service comparison/sensitivity.py (it
+# uses only the protocol, so it moved out of the solver), which the sensitivity command imports.
 SOLVER_EXTENSIONS = {
-    ("analytic", "sensitivity"): "analytic.sensitivity:sensitivity",
+    ("analytic", "sensitivity"): "comparison.sensitivity:sensitivity",
 }
 
 

@@ -1,4 +1,4 @@
-"""Local sensitivities by implicit differentiation (analytic/sensitivity.py) against two oracles:
+"""Local sensitivities by implicit differentiation (comparison/sensitivity.py) against two oracles:
 central differences of RE-SOLVED analytic equilibria (every output), and of re-solved Pinocchio and
 MuJoCo equilibria (the multibody engines' own physics) on a sample of parameters."""
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analytic.sensitivity import default_parameters, output_vector, parameter_step, sensitivity
+from comparison.sensitivity import default_parameters, output_vector, parameter_step, sensitivity
 from comparison.cli import main
 from comparison.core.loader import load_model
 from comparison.core.tolerances import (

@@ -1,4 +1,5 @@
-"""``sensitivity``: local derivatives at one equilibrium by implicit differentiation (analytic solver)."""
+"""``sensitivity``: local derivatives at one equilibrium by implicit differentiation (comparison/sensitivity.py,
+through the analytic solver)."""
 
 from __future__ import annotations
 
@@ -21,11 +22,12 @@ def add_arguments(p):
 
 def run(args) -> int:
     from comparison.core.loader import load_model
-    from comparison.solvers import make_solver, solver_extension
+    from comparison.sensitivity import sensitivity
+    from comparison.solvers import make_solver
 
     model = load_model(args.model)
     solver = make_solver("analytic", model)
-    sens = solver_extension("analytic", "sensitivity")(solver, args.left, args.right, parameters=args.params)
+    sens = sensitivity(solver, args.left, args.right, parameters=args.params)
     if args.json:
         print_json(sens.to_dict())
         return 0

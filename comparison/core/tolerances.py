@@ -144,7 +144,7 @@ SETTLE_CLOSURE_MM = 1e-6
 # is 6e-3 N, so 1e-2 N.
 SETTLE_RESIDUAL_N = 1e-2
 
-# --- Local sensitivities (analytic/sensitivity.py) ---------------------------------------------
+# --- Local sensitivities (comparison/sensitivity.py) ---------------------------------------------
 
 # Implicit derivatives dy/dp against fourth-order central differences of re-solved equilibria, both
 # with h = 0.5 mm (hardpoints) or 1e-3 relative (element parameters).  Each side's truncation is

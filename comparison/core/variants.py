@@ -1,6 +1,6 @@
 """Model variants: a copy of a model with hardpoints moved and element parameters changed.
 
-Used by the studies (``comparison/study``) and the local sensitivities (``analytic/sensitivity.py``);
+Used by the studies (``comparison/study``) and the local sensitivities (``comparison/sensitivity.py``);
 both need the same answer to "what is parameter p, and what model has p + dp?".
 
 Parameters are named by strings (also the column names of a study's Parquet file):

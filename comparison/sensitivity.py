@@ -33,7 +33,9 @@ kink of eq. (42) (a stop touching or a breakpoint crossed between its points) is
 time; at the kink itself the derivative is one-sided and ``near_kink`` says so.
 
 This module reaches the solver only through ``solve``, ``evaluate``, ``residuals`` (or ``reduced``)
-and its construction from a model: see :func:`generalised_forces` and :func:`reduced_stiffness`.
+and its construction from a model: see :func:`generalised_forces` and
+:func:`reduced_stiffness`.  It is a service (floor 2, beside the cross-check), not part of a
+solver: any solver with those methods can be differentiated; the command uses the analytic one.
 """
 
 from __future__ import annotations
@@ -141,8 +143,9 @@ def _segment(solver, e) -> int:
 
 
 def _variant_solver(solver, model: SuspensionModel, values: dict[str, float]):
-    """A solver of the same class for the variant model; one that shares the geometry when only
-    element parameters change and the solver offers it (``with_model``)."""
+    """A solver of the same class for the variant model (the protocol's constructor); one that
+    shares the geometry when only element parameters change and the solver offers it
+    (``with_model``).  Not through the registry: it names this module as an extension."""
     m = variant(model, values)
     geometry_same = all(parse_parameter(p)[0] == "el" for p in values)
     share = getattr(solver, "with_model", None)

@@ -449,7 +449,7 @@ def test_the_shared_up_sign_flipped_fails_the_reported_signs(model, monkeypatch)
     the pairs agree and no height moves, but every bushing's angle now has the wrong sign."""
     from collections import OrderedDict
 
-    import analytic.equilibrium as ae
+    import analytic._cache as ae
     import analytic.kinematics as ak
     import mbs.mujoco_model as mm
     import mbs.pinocchio_tree as pt

@@ -30,10 +30,10 @@ def _layout(solver, ks) -> tuple[list[str], list[str]]:
     if cached is None:
         from comparison.core.model import REVOLUTE_CHAIN_TYPES
 
-        from .kinematics import SideKinematics
+        from .mechanism import SideMechanism
 
         names = sorted(ks.point_index, key=ks.point_index.__getitem__)
-        geo = SideKinematics(solver.model, ks.side, setup=False)     # the chains as KernelSide packs them
+        geo = SideMechanism(solver.model, ks.side)     # the chains as KernelSide packs them
         rotations = [c.name for c in geo.chains if c.type in REVOLUTE_CHAIN_TYPES] + [lv.name for lv in geo.levers]
         cached = (names, rotations)
         ks._protocol_layout = cached

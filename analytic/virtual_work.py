@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .elements import LineElement, TorsionElement, law_arrays, line_deformation_arrays
-from .kinematics import KinematicState
+from .speeds import KinematicState
 
 VECTORS = ("G", "K", "dK", "Kc", "dKc", "axis")
 # derivatives of the reduced speeds of the exact position analysis, by central differences with

@@ -450,7 +450,7 @@ def test_the_shared_up_sign_flipped_fails_the_reported_signs(model, monkeypatch)
     from collections import OrderedDict
 
     import analytic._cache as ae
-    import analytic.kinematics as ak
+    import analytic.mechanism as ak
     import mbs.mujoco_model as mm
     import mbs.pinocchio_tree as pt
     from comparison.core import conventions

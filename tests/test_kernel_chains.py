@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 from analytic.equilibrium import AnalyticSolver
+from analytic.frames import _UNKNOWN
 from analytic.kernels.side import supported
-from analytic.kinematics import _UNKNOWN, SideKinematics
+from analytic.kinematics import SideKinematics
 from comparison.core.tolerances import kernel_agreement_mm
 from comparison.model import load_model, model_from_dict
 from tests.test_kernels import _check_batch, _check_residuals, _check_solves, _random_loads

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from analytic.equilibrium import AnalyticSolver
+from analytic.frames import _UNKNOWN
 from analytic.kernels.side import supported
-from analytic.kinematics import _UNKNOWN
 from comparison.core.errors import TravelRangeError
 from comparison.core.tolerances import KERNEL_AGREEMENT_MM
 from comparison.model import load_model

@@ -20,8 +20,8 @@ import pytest
 from analytic.elements import LinearLaw, OddStepLaw, StepLaw, TableLaw, law_knots
 from analytic.equilibrium import AnalyticSolver
 from analytic.fast import FastAnalytic
+from analytic.frames import _UNKNOWN
 from analytic.kernels import _equilibrium as E
-from analytic.kinematics import _UNKNOWN
 from comparison.core.errors import ConvergenceError
 from comparison.core.loading_path import MAX_CORRECTOR_ITERATIONS
 from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N

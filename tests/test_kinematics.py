@@ -120,7 +120,7 @@ def test_travel_beyond_assembly_sets_up_and_the_edge_is_located(edit_model):
     """One set-up rule: a travel reaching beyond where the mechanism assembles is set up; the
     analysis knows where assembly ends (bisection from design outward, ASSEMBLY_EDGE_MM) and
     raises AssemblyError beyond it, TravelRangeError outside the travel only when asked."""
-    from analytic.kinematics import ASSEMBLY_EDGE_MM
+    from analytic.walk import ASSEMBLY_EDGE_MM
 
     kin = SideKinematics(edit_model(lambda d: d["model"].update(travel_z_g_mm=[20.0, 700.0])), "left")
     lo, hi = kin.assembly_range_mm

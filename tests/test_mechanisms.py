@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from analytic.equilibrium import AnalyticSolver
-from analytic.kinematics import SideKinematics, carrier_frame
+from analytic.frames import carrier_frame
+from analytic.kinematics import SideKinematics
 from comparison.commands._common import model_force_range
 from comparison.core.errors import ModelError
 from comparison.core.model import DEFAULT_LOAD_RANGE_N

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.sensitivity import default_parameters, output_vector, parameter_step, sensitivity
 from comparison.cli import main
 from comparison.core.loader import load_model
 from comparison.core.tolerances import (
@@ -20,6 +19,7 @@ from comparison.core.tolerances import (
     Z_AGREEMENT_MM,
 )
 from comparison.core.variants import nominal_value, variant
+from comparison.sensitivity import default_parameters, output_vector, parameter_step, sensitivity
 from comparison.solvers import make_solver
 
 MODEL_DIR = Path(__file__).resolve().parents[1] / "assets" / "alexandru2022_2sr1ss"

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-import analytic.kinematics as _kinematics
+import analytic.walk as _walk
 import comparison.core.loading_path as _rule
 from comparison.core.jit_cache import refresh
 
@@ -136,7 +136,7 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
 
 # these kernels compile the position analysis and eq. (13), with the constants those freeze, into
 # themselves (comparison/core/jit_cache.py)
-refresh(__name__, [P, E, _kinematics, _rule])
+refresh(__name__, [P, E, _walk, _rule])
 
 
 class ExactFinish:

@@ -33,9 +33,9 @@ from comparison.core.jit_cache import refresh
 
 OK, NO_ASSEMBLY, SINGULAR, LEVER, NONFINITE, LINK_DEAD, REVOLUTE_REACH = 0, 1, 2, 3, 4, 5, 6
 
-# the constants of analytic/kinematics.py, imported there: the kernel follows the same rules
-import analytic.kinematics as _kinematics  # noqa: E402
-from analytic.kinematics import (  # noqa: E402
+# the constants of the position walk (analytic/walk.py), imported there: the kernel follows the same rules
+import analytic.walk as _walk  # noqa: E402
+from analytic.walk import (  # noqa: E402
     BRANCH_MISS_FRACTION,
     CONTINUATION_STEP_MM,
     MAX_NEWTON_ITERATIONS,
@@ -1003,4 +1003,4 @@ def assembly_march(design_s, design_ds, design_phi, lo_bound, hi_bound, edge_mm,
 
 
 # the constants above are frozen into the compiled code (comparison/core/jit_cache.py)
-refresh(__name__, [_kinematics])
+refresh(__name__, [_walk])

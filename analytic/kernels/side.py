@@ -1,7 +1,7 @@
 """One side's position analysis on the numba kernel (analytic/kernels/_position.py).
 
-:class:`KernelSide` packs the geometry that analytic/kinematics.SideKinematics builds (its
-``setup=False`` form: eq. 20's local coordinates, the rows of eq. 19, the levers) into three flat
+:class:`KernelSide` packs the geometry that analytic/mechanism.SideMechanism builds (the
+model-only data: eq. 20's local coordinates, the rows of eq. 19, the levers) into three flat
 arrays, then runs the set-up (design position, assembly range and anchors) and every later
 position analysis in the kernel.  It answers what the solver's hot paths need: the columns of
 analytic/virtual_work.Columns at any Z_G (one or many), as a function of Z_G and the model alone
@@ -24,11 +24,8 @@ import numpy as np
 from comparison.core.errors import AssemblyError, ModelError
 from comparison.core.model import REVOLUTE_CHAIN_TYPES, Chain, Lever, SuspensionModel
 
-from ..kinematics import (
-    ASSEMBLY_EDGE_MM,
-    CONTINUATION_STEP_MM,
-    SideKinematics,
-)
+from ..mechanism import SideMechanism
+from ..walk import ASSEMBLY_EDGE_MM, CONTINUATION_STEP_MM
 from . import _position as K
 
 _CHAIN_FIELDS = {"name", "type", "chassis_points", "carrier_point", "arm_points", "link_points", "universal_axes"}
@@ -75,7 +72,7 @@ class KernelSide:
     def __init__(self, model: SuspensionModel, side: str, line_points: list[tuple[str, str]], rotations: list[str]):
         if not supported(model):
             raise ModelError(f"model '{model.name}': the position-analysis kernel does not know its chain types")
-        geo = SideKinematics(model, side, setup=False)
+        geo = SideMechanism(model, side)
         self.side, self.model = side, model
         self.travel = model.travel_z_g_mm
         self.closure_tol_mm = geo.closure_tol_mm
@@ -142,7 +139,7 @@ class KernelSide:
     def _buffers(self):
         return K.work_buffers(self.pi)
 
-    def _setup(self, geo: SideKinematics) -> None:
+    def _setup(self, geo: SideMechanism) -> None:
         s, ds, pts, spd, phi, rot, rr, kin6 = self._buffers()
         zero_phi = np.zeros(max(self.n_levers, 1))
         st, _, _ = K.solve_from(float(self._s_local[2]), self._s_local.copy(), zero_phi, self.p3, self.ps, self.pi,
@@ -151,7 +148,7 @@ class KernelSide:
             raise ModelError(f"model '{self.model.name}', {self.side} side: the mechanism does not assemble at its "
                              f"design position Z_G = {self.s_design[2]:.6g} mm: "
                              f"{status_error(self.side, float(self.s_design[2]), st)}")
-        self.search_bounds_mm = geo.search_bounds_mm      # the chains' reach (SideKinematics.chain_reach_mm)
+        self.search_bounds_mm = geo.search_bounds_mm      # the chains' reach (SideMechanism.chain_reach_mm)
         # an anchor is kept every >= half a continuation step, and at each end: this many at most
         b_lo, b_hi = self.search_bounds_mm
         cap = int(math.ceil((b_hi - b_lo) / (0.5 * CONTINUATION_STEP_MM))) + 4

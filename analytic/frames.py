@@ -1,6 +1,7 @@
 r"""The carrier frame of eq. (21)-(25) and the small vector helpers of the position analysis.
 
-Mirrored by: analytic/kernels/_position.py (carrier_frame -> frame, _rotation -> _rotate, _wrap -> _wrap).
+Mirrored by: analytic/kernels/_frames.py (carrier_frame -> frame, _unit_and_jac -> _unit_jac,
+_rotation -> _rotate, _wrap -> _wrap).
 
 s = (G, G', G'') (9 coordinates) locates the carrier (Figure 4); :func:`carrier_frame` gives the
 origin P and direction cosines A that place every carrier point by eq. (20), with their

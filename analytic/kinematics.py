@@ -1,7 +1,8 @@
 r"""Position analysis of a wheel guidance mechanism, the paper's way (Alexandru 2022, section 4).
 
-Mirrored by: analytic/kernels/_position.py (SideKinematics.solve, _state, _assembly_range ->
-solve_anchored, state, assembly_march; packed by analytic/kernels/side.KernelSide).
+Mirrored by: analytic/kernels/_position.py (SideKinematics.solve -> solve_global, rows_at; packed
+by analytic/kernels/side.KernelSide), and per seam below: analytic/kernels/_frames.py, _layout.py,
+_walk.py, _speeds.py.
 
 :class:`SideKinematics` is assembled from one module per role, each with its own mirror line:
 analytic/frames.py (the carrier frame, eq. 21-25), analytic/mechanism.py (the side's data: chains,

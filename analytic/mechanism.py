@@ -1,7 +1,7 @@
 r"""The guidance mechanism of one side as data (model-only): the paper's section 4 set-up.
 
-Mirrored by: analytic/kernels/side.py (KernelSide packs this data; the kernel's block layout:
-analytic/kernels/_position.layout).
+Mirrored by: analytic/kernels/side.py (KernelSide packs this data) and analytic/kernels/_layout.py
+(the packed blocks: layout).
 
 :class:`SideMechanism` builds, from the model, what every position analysis reads: the local
 origin, the characteristic points G, G', G'' at design (Figure 4), eq. (20)'s local coordinates

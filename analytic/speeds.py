@@ -1,7 +1,8 @@
 r"""Everything at a solved position of one side: the reduced speeds of eq. (39) and every point.
 
-Mirrored by: analytic/kernels/_position.py (_state -> state, _lever -> the levers' part of
-state, _LinkData.points -> _link_points, the columns -> columns_row).
+Mirrored by: analytic/kernels/_speeds.py (_state -> state, _revolute_speeds and eq. 39 ->
+_reduced_speeds, _lever -> _levers, mechanism._LinkData.points -> _link_points, K of eq. 38 ->
+_contact_point, virtual_work.Columns.row -> columns_row).
 
 At a solution s of eq. (19) (analytic/walk.py) the reduced speeds ds/dZ_G solve the linear system
 of eq. (39) (the derivative of eq. 19 along Z_G); every other point follows by the chain rule:

@@ -1,6 +1,6 @@
 r"""The position walk of one side: eq. (19) solved by Newton-Kantorovich along Z_G (section 4).
 
-Mirrored by: analytic/kernels/_position.py (_newton -> newton, _revolute_position -> revolute,
+Mirrored by: analytic/kernels/_walk.py (_newton -> newton, _revolute_position -> revolute,
 _continue -> _continue, _solve -> solve_from, _walk_near -> solve_anchored, _assembly_range ->
 assembly_march, _rows / _residual_jacobian -> rows).
 

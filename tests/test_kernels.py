@@ -22,6 +22,7 @@ from analytic.equilibrium import AnalyticSolver
 from analytic.fast import FastAnalytic
 from analytic.frames import _UNKNOWN
 from analytic.kernels import _equilibrium as E
+from analytic.kernels import _path
 from comparison.core.errors import ConvergenceError
 from comparison.core.loading_path import MAX_CORRECTOR_ITERATIONS
 from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N
@@ -317,13 +318,13 @@ def test_the_path_kernels_end_at_the_rule_evaluation_bound(monkeypatch, analytic
     kt = analytic._fast_or_none().kernel
     zero = analytic.zero_load_state().z_mm
     load = np.array([0.0, 0.0, 2620.0])
-    monkeypatch.setattr(E, "MAX_RULE_EVALUATIONS", 3)
+    monkeypatch.setattr(_path, "MAX_RULE_EVALUATIONS", 3)
     out = (np.empty(2), np.empty(2), np.empty((2, 2)), np.zeros(3, dtype=np.int64))
-    assert E.rule_path.py_func(zero, load, load, kt.tc, kt.td, kt.tr, kt.wi, kt.wf, RESIDUAL_N, *out) == E.BOUND
+    assert _path.rule_path.py_func(zero, load, load, kt.tc, kt.td, kt.tr, kt.wi, kt.wf, RESIDUAL_N, *out) == E.BOUND
     # checked once per load step: a step's corrector and branch test may pass it by a few
     assert 3 <= out[3][0] <= 3 + 4 * MAX_CORRECTOR_ITERATIONS, out[3][0]
     design = np.full(2, analytic.model.design_z_g_mm)
-    assert E.flow.py_func(design, 0.0, np.zeros(3), np.zeros(3), kt.tc, kt.td, kt.tr, kt.wi, kt.wf,
+    assert _path.flow.py_func(design, 0.0, np.zeros(3), np.zeros(3), kt.tc, kt.td, kt.tr, kt.wi, kt.wf,
                           RESIDUAL_N, *out) == E.BOUND
     monkeypatch.setattr(kt, "rule", lambda *args: (E.BOUND, None, None, None, np.zeros(3, dtype=np.int64)))
     with pytest.raises(ConvergenceError, match="MAX_RULE_EVALUATIONS = 20000 "):

@@ -29,11 +29,12 @@ import math
 import numpy as np
 from numba import njit
 
-import analytic.walk as _walk
+import analytic.walk as _constants
 import comparison.core.loading_path as _rule
 from comparison.core.jit_cache import refresh
 
 from . import _equilibrium as E
+from . import _frames, _layout, _speeds, _walk
 from . import _position as P
 
 OK, FALLBACK, NO_ASSEMBLY = 0, 1, 2
@@ -136,7 +137,7 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
 
 # these kernels compile the position analysis and eq. (13), with the constants those freeze, into
 # themselves (comparison/core/jit_cache.py)
-refresh(__name__, [P, E, _walk, _rule])
+refresh(__name__, [P, _walk, _speeds, _frames, _layout, E, _constants, _rule])
 
 
 class ExactFinish:

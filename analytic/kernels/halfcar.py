@@ -18,6 +18,7 @@ import numpy as np
 
 from ..elements import law_knots
 from . import _equilibrium as E
+from . import _path
 from .side import KernelSide, supported  # noqa: F401 (re-exported)
 
 
@@ -163,7 +164,7 @@ class KernelTables:
         """The loading-path rule's regular case (_equilibrium.rule_path): (status, z, Q, K, info)."""
         z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
         info = np.zeros(3, dtype=np.int64)
-        st = E.rule_path(z_start, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), z, q, k, info)
+        st = _path.rule_path(z_start, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), z, q, k, info)
         return st, z, q, k, info
 
     def flow(self, z_start: np.ndarray, tol: float):
@@ -171,7 +172,7 @@ class KernelTables:
         z, q, k = np.empty(2), np.empty(2), np.empty((2, 2))
         info = np.zeros(3, dtype=np.int64)
         zero = np.zeros(3)
-        st = E.flow(np.asarray(z_start, float), 0.0, zero, zero, self.tc, self.td, self.tr, self.wi, self.wf,
+        st = _path.flow(np.asarray(z_start, float), 0.0, zero, zero, self.tc, self.td, self.tr, self.wi, self.wf,
                     float(tol), z, q, k, info)
         return st, z, q, k, info
 
@@ -180,5 +181,5 @@ class KernelTables:
         z = np.array(z, float)
         q, k = np.empty(2), np.empty((2, 2))
         cnt = np.zeros(1, dtype=np.int64)
-        st, its = E.polish(z, 1.0, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), q, k, cnt, 50)
+        st, its = _path.polish(z, 1.0, fl, fr, self.tc, self.td, self.tr, self.wi, self.wf, float(tol), q, k, cnt, 50)
         return st, z, q, k, its, int(cnt[0])

@@ -1,4 +1,4 @@
-"""One side's position analysis on the numba kernel (analytic/kernels/_position.py).
+"""One side's position analysis on the numba kernels (analytic/kernels/_position.py and the modules it names).
 
 :class:`KernelSide` packs the geometry that analytic/mechanism.SideMechanism builds (the
 model-only data: eq. 20's local coordinates, the rows of eq. 19, the levers) into three flat
@@ -26,15 +26,17 @@ from comparison.core.model import REVOLUTE_CHAIN_TYPES, Chain, Lever, Suspension
 
 from ..mechanism import SideMechanism
 from ..walk import ASSEMBLY_EDGE_MM, CONTINUATION_STEP_MM
+from . import _layout as L
 from . import _position as K
+from . import _walk as W
 
 _CHAIN_FIELDS = {"name", "type", "chassis_points", "carrier_point", "arm_points", "link_points", "universal_axes"}
 _LEVER_FIELDS = {"name", "pivot", "axis", "end", "link_name", "link_point"}
 KNOWN_CHAINS = ("SR", "SS", "strut", "carrier_revolute", "carrier_spherical")
-_MESSAGES = {K.NO_ASSEMBLY: "the mechanism does not assemble", K.SINGULAR: "eq. (19) Jacobian is singular (dead point)",
-             K.LEVER: "a drop link cannot reach its lever", K.NONFINITE: "non-finite positions or reduced speeds",
-             K.LINK_DEAD: "a link reaches the dead point of its universal joint",
-             K.REVOLUTE_REACH: "the revolute carrier cannot reach that height"}
+_MESSAGES = {L.NO_ASSEMBLY: "the mechanism does not assemble", L.SINGULAR: "eq. (19) Jacobian is singular (dead point)",
+             L.LEVER: "a drop link cannot reach its lever", L.NONFINITE: "non-finite positions or reduced speeds",
+             L.LINK_DEAD: "a link reaches the dead point of its universal joint",
+             L.REVOLUTE_REACH: "the revolute carrier cannot reach that height"}
 
 
 def supported(model: SuspensionModel) -> bool:
@@ -121,7 +123,7 @@ class KernelSide:
                              [c.link.gamma for c in links], [c.link.sigma for c in links]])
         header = [len(chassis), len(carrier), nd, ns, len(sr), len(arm), len(geo.levers), len(lines), len(rot_spec), cp,
                   len(geo._ball_local), int(rev is not None), len(links), len(lpts)]
-        assert len(header) == K.HEADER
+        assert len(header) == L.HEADER
         pi = np.concatenate([header, geo._dist_index, geo._strut_index, [c.carrier_index for c in sr],
                              [a[1] for a in arm], lever_links, [ln[0] for ln in lines], [ln[1] for ln in lines],
                              [r[0] for r in rot_spec], [r[1] for r in rot_spec],
@@ -137,14 +139,14 @@ class KernelSide:
         self._setup(geo)
 
     def _buffers(self):
-        return K.work_buffers(self.pi)
+        return W.work_buffers(self.pi)
 
     def _setup(self, geo: SideMechanism) -> None:
         s, ds, pts, spd, phi, rot, rr, kin6 = self._buffers()
         zero_phi = np.zeros(max(self.n_levers, 1))
-        st, _, _ = K.solve_from(float(self._s_local[2]), self._s_local.copy(), zero_phi, self.p3, self.ps, self.pi,
+        st, _, _ = W.solve_from(float(self._s_local[2]), self._s_local.copy(), zero_phi, self.p3, self.ps, self.pi,
                                 s, ds, pts, spd, phi, rot, rr, kin6, np.full(9, np.nan))
-        if st != K.OK:
+        if st != L.OK:
             raise ModelError(f"model '{self.model.name}', {self.side} side: the mechanism does not assemble at its "
                              f"design position Z_G = {self.s_design[2]:.6g} mm: "
                              f"{status_error(self.side, float(self.s_design[2]), st)}")
@@ -155,7 +157,7 @@ class KernelSide:
         anc_s, anc_ds = np.empty((cap, 9)), np.empty((cap, 9))
         anc_phi = np.empty((cap, max(self.n_levers, 1)))
         # the march in local heights, as SideKinematics._assembly_range
-        a_lo, a_hi, n = K.assembly_march(s.copy(), ds.copy(), phi.copy(), b_lo - self._oz, b_hi - self._oz,
+        a_lo, a_hi, n = W.assembly_march(s.copy(), ds.copy(), phi.copy(), b_lo - self._oz, b_hi - self._oz,
                                          ASSEMBLY_EDGE_MM, self.p3, self.ps, self.pi, anc_s, anc_ds, anc_phi)
         self.assembly_range_mm = (float(a_lo) + self._oz, float(a_hi) + self._oz)
         self.anchors = (anc_s[:n].copy(), anc_ds[:n].copy(), anc_phi[:n].copy(), int(n))
@@ -175,7 +177,7 @@ class KernelSide:
         closure = np.empty(len(zs))
         a_s, a_ds, a_phi, n = self.anchors
         st, j = K.rows_at(zs, a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi, self.ncols, out, closure)
-        if st != K.OK:
+        if st != L.OK:
             raise status_error(self.side, float(zs[j]), st)
         return out, closure
 
@@ -187,7 +189,7 @@ class KernelSide:
         closure = np.empty(1)
         a_s, a_ds, a_phi, n = self.anchors
         st, _ = K.rows_at(np.array([z]), a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi, self.ncols, out, closure)
-        if st != K.OK:
+        if st != L.OK:
             raise status_error(self.side, z, st)
         return out[0]
 
@@ -200,6 +202,6 @@ class KernelSide:
         a_s, a_ds, a_phi, n = self.anchors
         st, c, s, ds, pts, spd, rot, rr, kin6 = K.solve_global(z, a_s, a_ds, a_phi, n, self.p3, self.ps, self.pi,
                                                                self._chassis_global)
-        if st != K.OK:
+        if st != L.OK:
             raise status_error(self.side, z, st)
         return s, ds, pts, spd, rot[:self.n_rot], rr[:self.n_rot], kin6, c

@@ -1,6 +1,6 @@
 r"""Which equilibrium is *the* answer to a load case: the loading-path rule.
 
-Mirrored by: analytic/kernels/_equilibrium.py (overdamped_flow, _flow_step, _corrector,
+Mirrored by: analytic/kernels/_path.py (overdamped_flow, _flow_step, _corrector,
 _newton_polish, the continuation's regular case -> flow, _flow_step, _corrector, polish,
 rule_path) and analytic/kernels/_finish.finish (local_newton).
 
@@ -214,7 +214,7 @@ def backtrack(reduced: Reduced, st: ReducedState, dz: np.ndarray, lam: float, ha
     """The backtracking line search of every Newton on Q here: the state at the first of
     z + t dz, t = 1, 1/2, ... (``halvings`` trials) where the mechanism assembles and |Q| falls
     by the Armijo fraction, |Q(trial)| < (1 - 1e-4 t) |Q(z)| (a full step may overshoot a stop's
-    kink of eq. 42); None when no trial does.  Mirrored by analytic/kernels/_equilibrium and
+    kink of eq. 42); None when no trial does.  Mirrored by analytic/kernels/_path and
     analytic/kernels/_finish (inline, compiled)."""
     t, merit = 1.0, float(_norm(st.q_n))
     for _ in range(halvings):

@@ -68,8 +68,7 @@ from ._cache import cached, geometry_key, model_key
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics
 from .results import result
-from .searches import PAPER_EPSILON_N, SAME_EQUILIBRIUM_MM, SCAN_STEP_MM  # noqa: F401 (public names)
-from .sources import force as _force  # noqa: F401 (tests check it against check_force)
+from .searches import PAPER_EPSILON_N, SAME_EQUILIBRIUM_MM, SCAN_STEP_MM
 from .virtual_work import Columns, VirtualWork
 
 
@@ -350,7 +349,7 @@ class AnalyticSolver:
         ``other_equilibria`` (:meth:`equilibria`; costs a scan)."""
         t0 = time.perf_counter()                  # time_s covers the whole call
         method = check_method(self, method)
-        fl, fr = _force(left, "left"), _force(right, "right")
+        fl, fr = sources.force(left, "left"), sources.force(right, "right")
         z0 = check_z0(z0)
         if tol is not None and not (math.isfinite(tol) and tol > 0):
             raise ValueError(f"tol {tol!r} must be a positive number (N)")
@@ -417,10 +416,6 @@ class AnalyticSolver:
         message = f"{method}: F = |F1| + |F2| = {value:.3g} N <= {eps:g} N, started from " + \
                   ("the loading-path answer" if z0 is None else "z0")
         return z, st, its, "exact", message
-
-    def _kernel_constants(self):
-        """The kernel route's per-solver constants (analytic/routing.kernel_constants)."""
-        return routing.kernel_constants(self)
 
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         """One result per load pair, each equal to ``solve`` of that pair."""

@@ -19,6 +19,7 @@ from analytic.equilibrium import AnalyticSolver
 from analytic.kernels import _equilibrium as E
 from analytic.kernels._finish import FALLBACK, OK
 from analytic.kernels.halfcar import needed_columns
+from analytic.routing import kernel_constants
 from comparison.core import loading_path as lp
 from comparison.core.errors import ConvergenceError
 from comparison.core.tolerances import KERNEL_AGREEMENT_MM, KERNEL_RESIDUAL_REL, RESIDUAL_N
@@ -48,7 +49,7 @@ def test_finish_kernel_is_the_python_finish(solvers, name):
     same iterations, the same number of exact evaluations, the same answer to <= KERNEL_AGREEMENT_MM, Q and
     K to round-off, both accepted on exact residuals <= RESIDUAL_N."""
     s = solvers[name]
-    consts = s._kernel_constants()
+    consts = kernel_constants(s)
     kt, finish, zero = consts[0], consts[1], consts[2]
     assert finish is not None
     fl, fr = _loads(6, 21)
@@ -78,7 +79,7 @@ def test_finish_kernel_falls_back_where_python_would_not_converge(solvers):
     positive one is not certain to be missed) and a start where the mechanism does not assemble:
     FALLBACK (the solver then takes the Python route), never OK."""
     s = solvers["alexandru2022_2sr1ss"]
-    kt, finish, zero = s._kernel_constants()[:3]
+    kt, finish, zero = kernel_constants(s)[:3]
     f = np.array([0.0, 0.0, 2620.0])
     st, z, _, _, _ = kt.rule(zero, f, f, RESIDUAL_N)
     assert st == E.OK
@@ -94,7 +95,7 @@ def test_newton_solves_by_the_finish_kernel_equal_the_python_finish(solvers):
     evaluations, status, stability and element forces."""
     s = solvers["alexandru2022_2sr1ss"]
     python = AnalyticSolver(s.model)
-    python._kernel_constants()
+    kernel_constants(python)
     python._kernel_route = python._kernel_route[:1] + (None,) + python._kernel_route[2:]   # no finish kernel
     m = s.model
     cases = [(r.left_n, r.right_n) for r in m.reference_equilibria] + list(zip(*_loads(3, 5)))
@@ -159,12 +160,12 @@ def test_one_pass_of_mirror_equal_sides_is_bitwise_both_tables(solvers, name):
 
 
 def test_quick_force_check_is_check_force():
-    """The solve's quick argument check (analytic/equilibrium._force) gives check_force's answer
+    """The solve's quick argument check (analytic/sources.force) gives check_force's answer
     (always a new float array: the lazy result reads the loads later) and check_force's refusal,
     word for word, on every kind of input."""
     import re
 
-    from analytic.equilibrium import _force
+    from analytic.sources import force as _force
     from comparison.core.checks import check_force
     from comparison.core.errors import LoadError
 

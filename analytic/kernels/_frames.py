@@ -2,6 +2,8 @@ r"""numba kernels of the carrier frame (eq. 21-25) and the small numerics of the
 
 Mirrors: analytic/frames.py (carrier_frame -> frame, _unit_and_jac -> _unit_jac, _rotation ->
 _rotate, _wrap -> _wrap); lu_solve stands for numpy's LU solve of the reference (eq. 30, eq. 39).
+Helpers compiled with ``inline="always"`` are parts of their caller split out for reading: numba
+inlines them (no call and no array reference counting on the hot path; the same operations).
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ def frame(s, p, a, dp, da, want_jac, v3, m33, m39):
         _frame_derivatives(s, e, dew, t, ay, az, dayw, dazw, dp, da, m39)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _frame_derivatives(s, e, dew, t, ay, az, dayw, dazw, dp, da, m39):
     """dP/ds and dA/ds of :func:`frame` from its intermediate results (e = unit(G - G'), its
     derivative dew, t = (G'' - G').e, the unit columns Y_P, Z_P and their derivatives dayw, dazw)."""

@@ -3,6 +3,8 @@ r"""The packed layout of one side's mechanism for the position-analysis kernels.
 Mirrors: analytic/mechanism.py (SideMechanism: the side's data, packed by analytic/kernels/side.py
 into ``p3``, ``ps``, ``pi``; see analytic/kernels/_position.py for the arrays).  Also the status
 codes every position kernel returns and the selector of the unknowns of eq. (19).
+Helpers compiled with ``inline="always"`` are parts of their caller split out for reading: numba
+inlines them (no call and no array reference counting on the hot path; the same operations).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ def layout(pi):
     return o
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _vector_blocks(pi, o):
     """The blocks of p3 (3-vectors)."""
     nch, nc, nd, ns, nsr, na, nl = pi[0], pi[1], pi[2], pi[3], pi[4], pi[5], pi[6]
@@ -86,7 +88,7 @@ def _vector_blocks(pi, o):
     k += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _scalar_blocks(pi, o):
     """The blocks of ps (scalars) and of pi after its header (indices)."""
     nd, ns, nsr, na, nl, nline, nrot = pi[2], pi[3], pi[4], pi[5], pi[6], pi[7], pi[8]

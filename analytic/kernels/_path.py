@@ -5,6 +5,8 @@ backtrack -> _corrector, _newton_polish -> polish, _continuation -> rule_path wi
 _step, its step policy _next_step and _kink_step -> _kink_past), with the same constants, on
 eq. (13) of analytic/kernels/_equilibrium.py (arrays as described there).  Statuses: those of
 _equilibrium (OK, FALLBACK, OUTSIDE, STALLED, BOUND).
+Helpers compiled with ``inline="always"`` are parts of their caller split out for reading: numba
+inlines them (no call and no array reference counting on the hot path; the same operations).
 """
 
 from __future__ import annotations
@@ -234,7 +236,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
     return _polish_end(zc, steps, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, cnt, info)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _predict(dl, lam, zc, slope, curv, have_curv, pred):
     """The load step dl (bounded by the rest of the path and by MAX_PATH_STEP_MM along the
     tangent), its target lam and length h, and the prediction (the tangent, plus the curvature
@@ -251,7 +253,7 @@ def _predict(dl, lam, zc, slope, curv, have_curv, pred):
     return dl, target, h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _polish_end(zc, steps, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, cnt, info):
     """The path's end at lam = 1: Newton to ``tol`` and one round-off step (polish); OK on a
     positive-definite K, else FALLBACK."""
@@ -265,7 +267,7 @@ def _polish_end(zc, steps, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, cnt, info):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _step(zc, kc, slope, pred, lam, target, h, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn,
           cnt, first, mid, zm, qm, km, qlm, mfirst, tn):
     """One load step of the continuation (loading_path._continuation): the corrector from the
@@ -305,7 +307,7 @@ def _step(zc, kc, slope, pred, lam, target, h, fl, fr, tc, td, tr, wi, wf, ev, v
     return converged, accepted, steady, step
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _next_step(dl, error, step, steady):
     """The load-step policy after an accepted step (loading_path._continuation): grown where the
     prediction was good, shrunk where it was poor on a steady branch."""
@@ -318,7 +320,7 @@ def _next_step(dl, error, step, steady):
     return dl
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _kink_past(converged, first, kink_tries, qn, kn, zn, qldn, pred, slope, zc, h, qf, kf, zb, tn):
     """loading_path._kink_step: the load step just past the kink where the tangent lines before
     and after meet, if inside (0, h); -1 where there is none (qf, kf, zb, tn scratch)."""

@@ -4,6 +4,8 @@ Mirrors: analytic/speeds.py (ReducedSpeeds._state -> state, split as the referen
 -> _reduced_speeds, the carrier and arm points, the SS links' points (analytic/mechanism._LinkData
 -> _link_points), the levers (ReducedSpeeds._lever -> _levers), K of eq. 38 -> _contact_point), and
 analytic/virtual_work.Columns.row -> columns_row.  Arrays as in analytic/kernels/_position.py.
+Helpers compiled with ``inline="always"`` are parts of their caller split out for reading: numba
+inlines them (no call and no array reference counting on the hot path; the same operations).
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def state(s, p3, ps, pi, o, jac, cpts, p, a, dp, da, phi_prev, ds, pts, spd, phi
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reduced_speeds(s, p3, pi, o, jac, ds):
     """ds = d s / dZ_G by eq. (39) (ReducedSpeeds._state; the revolute carrier: ReducedSpeeds._revolute_speeds);
     SINGULAR at a dead point."""
@@ -88,7 +90,7 @@ def _reduced_speeds(s, p3, pi, o, jac, ds):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _carrier_points(p3, pi, o, cpts, dp, da, ds, pts, spd, dpz, daz):
     """The chassis and carrier points of the point table and their reduced speeds (eq. 20, 28 along
     ds), with dP/dZ_G and dA/dZ_G in dpz, daz."""
@@ -109,7 +111,7 @@ def _carrier_points(p3, pi, o, cpts, dp, da, ds, pts, spd, dpz, daz):
             spd[nch + r, i] = dpz[i] + daz[i, 0] * loc[0] + daz[i, 1] * loc[1] + daz[i, 2] * loc[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _arm_points(p3, pi, o, pts, spd, rot, rot_rate):
     """The SR arms' rotations (right-hand about their own axes) and rates, and the points on the arms."""
     nch, nc, nsr, na = pi[0], pi[1], pi[4], pi[5]
@@ -167,7 +169,7 @@ def _arm_points(p3, pi, o, pts, spd, rot, rot_rate):
         spd[ip, 2] = rate * (u[0] * d1 - u[1] * d0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _levers(p3, ps, pi, o, pts, spd, phi_prev, phi_out, rot, rot_rate):
     """Every lever end W and its rate, the lever angles (phi_out; ReducedSpeeds._lever); LEVER where a
     drop link cannot reach its lever."""
@@ -217,7 +219,7 @@ def _levers(p3, ps, pi, o, pts, spd, phi_prev, phi_out, rot, rot_rate):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _contact_point(s, ds, a, daz, p3, ps, o, kin6):
     """kin6 = (spindle axis, its rate, K, dK) with the contact point K of eq. (38)."""
     # spindle axis and the contact point K (eq. 38)
@@ -313,7 +315,7 @@ def _link_points(p3, ps, pi, o, pts, spd, first):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _link_frame_rate(dm, u, gamma, rho, c, sn, e, dew, p1, dp1q, p2_0, p2_1, p2_2, y, dyw, de, dq, dp1, dv, dy, w, dal):
     """dA_L/dZ_G of one link's frame (into dal) for its carrier point's rate dm, by the chain rule
     through e, p_1, rho, v and Y_L (_LinkData.frame's derivative part); de, dq, dp1, dv, dy, w scratch."""

@@ -2,7 +2,7 @@
 
 The verdict first (large, green PASSED / red FAILED with its counts, inside the first screen),
 then every failure with its numbers, the plots, the model's provenance (its README's provenance,
-the model folder and the file hashes each solver read: :func:`comparison.crosscheck.inputs_used`)
+the model folder and the file hashes each solver read: :func:`comparison.provenance.inputs_used`)
 and the rest of the report.  Self-contained so that it opens from a downloaded artifact with no
 network: images are data: URIs, the CSS is inline, there is no script, and the page's own
 Content-Security-Policy forbids loading anything else.  Every string from the report or the
@@ -67,7 +67,7 @@ figcaption, .note { color: #57606a; font-size: 13px; }
 
 
 def check_page(report, model: SuspensionModel, models: dict[str, SuspensionModel] | None = None) -> str:
-    """The page of a :class:`comparison.check.CheckReport` run on ``model`` (``models``: the
+    """The page of a :class:`comparison.check_report.CheckReport` run on ``model`` (``models``: the
     solvers given another model folder, ``--compare-model``)."""
     d = report.to_dict()
     counts = d.get("counts", {})
@@ -91,7 +91,7 @@ def check_page(report, model: SuspensionModel, models: dict[str, SuspensionModel
 
 def figure8_page(model: SuspensionModel, solvers, summary: dict, failures: list, verdict_line: str,
                  png: bytes, n_points: int, refused_points: int = 0) -> str:
-    """The page of a ``figure8`` run: its verdict line, its failures (comparison.check.Failure),
+    """The page of a ``figure8`` run: its verdict line, its failures (comparison.check_report.Failure),
     its summary dict (rendered generically), the PNG's bytes; ``refused_points``: how many points a
     solver refused (the run then fails, as its exit code does)."""
     passed = not failures and not refused_points
@@ -144,9 +144,9 @@ def check_sweep_png(report, model: SuspensionModel) -> tuple[bytes | None, str]:
 
 def model_provenance(model: SuspensionModel) -> dict[str, Any]:
     """What a reader needs to know where the numbers came from: the model's name, description and
-    source, its folder and file hashes (:func:`comparison.crosscheck.inputs_used`) and its README's
+    source, its folder and file hashes (:func:`comparison.provenance.inputs_used`) and its README's
     sha256."""
-    from .crosscheck import inputs_used
+    from .provenance import inputs_used
 
     out = {"description": model.description, "source": model.source} | inputs_used(model, None)
     readme = Path(model.folder) / "README.md" if model.folder else None

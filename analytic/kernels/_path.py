@@ -180,9 +180,9 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
         info[0] = cnt[0]
         return FALLBACK
     lam, dl, steps = 0.0, 1.0, 0
-    v2 = np.empty((14, 2))      # scratch 2-vectors (rows), each written before it is read
-    slope, curv, last_slope, pred, zn, qn, qldn = v2[0], v2[1], v2[2], v2[3], v2[4], v2[5], v2[6]
-    mid, zm, qm, qlm, tn, qf, zb = v2[7], v2[8], v2[9], v2[10], v2[11], v2[12], v2[13]
+    slope, curv, last_slope, pred = np.empty(2), np.empty(2), np.empty(2), np.empty(2)
+    zn, qn, qldn, tn, qf, zb = np.empty(2), np.empty(2), np.empty(2), np.empty(2), np.empty(2), np.empty(2)
+    middle = (np.empty(2), np.empty(2), np.empty(2), np.empty(2))     # _step's middle point: mid, zm, qm, qlm
     kn, km, kf = np.empty((2, 2)), np.empty((2, 2)), np.empty((2, 2))
     # have_last: the last step stayed on one smooth piece (its tangents give the curvature)
     last_h, have_last, have_curv, need_slope = 0.0, False, False, True
@@ -203,8 +203,7 @@ def rule_path(zs, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, info):
             need_slope = False
         dl, target, h = _predict(dl, lam, zc, slope, curv, have_curv, pred)
         converged, accepted, steady, step = _step(zc, kc, slope, pred, lam, target, h, fl, fr, tc, td, tr, wi, wf, ev,
-                                                  vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt, first, mid, zm, qm, km,
-                                                  qlm, mfirst, tn)
+                                                  vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt, first, middle, km, mfirst, tn)
         if accepted:
             error = math.hypot(zn[0] - pred[0], zn[1] - pred[1])
             have_last = steady
@@ -269,11 +268,14 @@ def _polish_end(zc, steps, fl, fr, tc, td, tr, wi, wf, tol, z, q, k, cnt, info):
 
 @njit(cache=True, inline="always")
 def _step(zc, kc, slope, pred, lam, target, h, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn,
-          cnt, first, mid, zm, qm, km, qlm, mfirst, tn):
+          cnt, first, middle, km, mfirst, tn):
     """One load step of the continuation (loading_path._continuation): the corrector from the
     prediction, accepted on a steady softest stiffness near the prediction, else only when the
     branch passes near the chord's middle (loading_path._mid_start).  (converged, accepted,
-    steady, |prediction - z|); the corrector's state in zn, qn, kn, qldn."""
+    steady, |prediction - z|); the corrector's state in zn, qn, kn, qldn.  At most 30 arguments
+    (CPython passes more as *args, which numba does not inline): the middle point's scratch come
+    as one tuple."""
+    mid, zm, qm, qlm = middle
     accepted = False
     steady = False
     converged = _corrector(pred, target, fl, fr, tc, td, tr, wi, wf, ev, vl, dvl, vr, dvr, zn, qn, kn, qldn, cnt,

@@ -38,6 +38,13 @@ OK, FALLBACK, OUTSIDE, STALLED, BOUND = 0, 1, 2, 3, 4
 
 
 @njit(cache=True)
+def _put22(dst, src):
+    """dst[:, :] = src for the 2x2 K by explicit elements: an array-to-array slice assignment
+    compiles numba's shape check with its error message (string formatting) for a fixed shape."""
+    dst[0, 0], dst[0, 1], dst[1, 0], dst[1, 1] = src[0, 0], src[0, 1], src[1, 0], src[1, 1]
+
+
+@njit(cache=True)
 def law(wf, off, n, flags, d):
     """(force, slope) of a knot law at deformation d (analytic/elements.law_knots)."""
     if (flags & 1) and d <= 0.0:

@@ -27,7 +27,23 @@ SAME_TOL_N = 1e-3      # the paper's epsilon (eq. 16): the tolerance all analyti
 
 # The aims of issue 16 (ms unless stated), printed beside each figure.
 AIMS = {"fast_solve_ms": 0.05, "newton_solve_ms": 0.2, "position_analysis_ms": 0.02,
-        "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 1.0, "figure8_1n_process_s": 10.0}
+        "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 1.0, "figure8_1n_process_s": 10.0,
+        "mujoco_asymmetric_ms": 0.5}
+# figures whose aim is on the mean over their load cases (each case's median), not the median
+# (issue 26: "median over Table 2 and mean over the asymmetric cases")
+AIM_ON_MEAN = {"mujoco_asymmetric_ms", "pinocchio_asymmetric_ms"}
+
+
+def asymmetric_cases(model) -> list[tuple[list[float], list[float]]]:
+    """Load cases with lateral and longitudinal forces, each wheel its own, scaled to the model's
+    load range: two with every component on both sides, traction, braking, cornering."""
+    lo, hi = model.load_range_n
+    mid = 0.5 * (lo + hi)
+    return [([0.3 * hi, -0.2 * hi, 0.7 * hi], [0.1 * hi, -0.05 * hi, 0.3 * hi]),
+            ([-0.25 * hi, 0.1 * hi, 0.45 * hi], [-0.25 * hi, 0.1 * hi, 0.55 * hi]),
+            ([0.6 * mid, 0.0, 0.85 * mid], [0.6 * mid, 0.0, 0.85 * mid]),
+            ([-0.7 * mid, 0.0, 1.1 * mid], [-0.7 * mid, 0.0, 1.1 * mid]),
+            ([0.1 * mid, -0.6 * mid, lo + 0.75 * (hi - lo)], [0.1 * mid, -0.15 * mid, lo + 0.35 * (hi - lo)])]
 
 
 def add_arguments(p):
@@ -44,17 +60,22 @@ def _stats(times: list[float]) -> dict:
             "p90_ms": float(np.percentile(t, 90) * 1e3), "n": len(t)}
 
 
-def _interleaved(fns: dict, repeats: int) -> dict[str, dict]:
-    """Min and median (ms) of each function, the functions run in turn (a noisy neighbour then slows
-    all of them alike); ``fn(i)`` gets the repeat index."""
+def _interleaved(fns: dict, repeats: int, cases: dict[str, int] | None = None) -> dict[str, dict]:
+    """Min, median and mean (ms) of each function, the functions run in turn (a noisy neighbour then
+    slows all of them alike); ``fn(i)`` gets the repeat index.  ``cases`` {name: n}: that function
+    cycles through n load cases (case i % n), and ``case_mean_ms`` is the mean over them of each
+    case's median (the mean over the cases, robust to a neighbour's preemptions)."""
     times: dict[str, list[float]] = {k: [] for k in fns}
     for i in range(repeats):
         for k, fn in fns.items():
             t0 = time.perf_counter()
             fn(i)
             times[k].append(time.perf_counter() - t0)
-    return {k: {"min_ms": float(np.min(v) * 1e3), "median_ms": float(np.median(v) * 1e3), "n": len(v)}
-            for k, v in times.items()}
+    out = {k: {"min_ms": float(np.min(v) * 1e3), "median_ms": float(np.median(v) * 1e3),
+               "mean_ms": float(np.mean(v) * 1e3), "n": len(v)} for k, v in times.items()}
+    for k, n in (cases or {}).items():
+        out[k]["case_mean_ms"] = float(np.mean([np.median(times[k][c::n]) for c in range(n)]) * 1e3)
+    return out
 
 
 def _scipy_root(solver, left, right, z0) -> int:
@@ -89,6 +110,18 @@ def _figure8_process(model, quick: bool) -> dict:
     return {"points": 5000 // step + 1, "wall_s": dt, "peak_rss_mib_largest_process": peak_mib}
 
 
+def _engine_figures(model, engines, reps: int) -> dict:
+    """Both engines on the Table 2 cases and on the asymmetric cases, interleaved among themselves."""
+    refs = [(r.left_n, r.right_n) for r in model.reference_equilibria]
+    asym = asymmetric_cases(model)
+    return _interleaved({
+        "mujoco_table2_ms": lambda i: engines["mujoco"].solve(*refs[i % len(refs)]),
+        "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(*refs[i % len(refs)]),
+        "mujoco_asymmetric_ms": lambda i: engines["mujoco"].solve(*asym[i % len(asym)]),
+        "pinocchio_asymmetric_ms": lambda i: engines["pinocchio"].solve(*asym[i % len(asym)]),
+    }, reps, {"mujoco_asymmetric_ms": len(asym), "pinocchio_asymmetric_ms": len(asym)})
+
+
 def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: bool, log=print) -> dict:
     """The figures of issue 16's table, each with min/median and its ratios to the baselines."""
     scale = 10 if quick else 1
@@ -114,11 +147,7 @@ def issue16_figures(model, analytic, engines, quick: bool, seed: int, large: boo
         "position_analysis_ms": lambda i: analytic.analysis_side("left").solve(zs[i % len(zs)]),
         "kinematics_report_ms": lambda i: analytic.kinematics("left", zs[i % len(zs)]),
     }, reps)
-    figs |= _interleaved({
-        "mujoco_table2_ms": lambda i: engines["mujoco"].solve(refs[i % len(refs)].left_n, refs[i % len(refs)].right_n),
-        "pinocchio_table2_ms": lambda i: engines["pinocchio"].solve(refs[i % len(refs)].left_n,
-                                                                    refs[i % len(refs)].right_n),
-    }, reps)
+    figs |= _engine_figures(model, engines, reps)
     figs |= _batch_figures(analytic, 10000 // scale, seed, large)
     figs["figure8_1n_process_s"] = _figure8_process(model, quick)
     _judge_and_log(figs, base, quick, log)
@@ -162,10 +191,12 @@ def _judge_and_log(figs: dict, base: dict, quick: bool, log) -> None:
             v["speedup_vs_grid"] = base["grid_ms"]["median_ms"] / v["median_ms"]
             v["speedup_vs_scipy_root"] = base["scipy_root_ms"]["median_ms"] / v["median_ms"]
             v["aim_ms"] = AIMS.get(k)
-            v["aim_met"] = v["median_ms"] <= AIMS[k] if k in AIMS else None
-            aim = (f"aim <= {AIMS[k]} ms ({'met' if v['aim_met'] else 'NOT met'})" if k in AIMS
-                   else "(no aim)".ljust(26))
-            log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f} ms  {aim};  "
+            on = "case_mean_ms" if k in AIM_ON_MEAN else "median_ms"
+            v["aim_met"] = v[on] <= AIMS[k] if k in AIMS else None
+            aim = (f"aim <= {AIMS[k]} ms{' (mean)' if k in AIM_ON_MEAN else ''} ({'met' if v['aim_met'] else 'NOT met'})"
+                   if k in AIMS else "(no aim)".ljust(26))
+            mean = f" mean of cases {v['case_mean_ms']:9.4f}" if k in AIM_ON_MEAN else ""
+            log(f"{k:24s} min {v['min_ms']:9.4f} median {v['median_ms']:9.4f}{mean} ms  {aim};  "
                 f"{v['speedup_vs_grid']:8.0f}x the grid, {v['speedup_vs_scipy_root']:6.1f}x scipy root")
     b = figs["batch_cases_per_s"]
     b["aim_met"] = b["median_per_s"] >= AIMS["batch_cases_per_s"]

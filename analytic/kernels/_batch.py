@@ -13,7 +13,7 @@ the element data ``wf`` (analytic/kernels/halfcar.pack_work layout).
   case costs a few exact position analyses of the variant; its tables would cost ~1 ms.
 * :func:`solve_elements`: a sample that changes element parameters (and loads) only: the geometry
   is the nominal one, so its tables are exact to KINEMATIC_TABLE_TOL and Newton on them
-  (``_equilibrium.polish``) from the nominal equilibrium is the ``fast`` method's answer.
+  (``_path.polish``) from the nominal equilibrium is the ``fast`` method's answer.
 
 Which equilibrium: the nominal model's loading-path answer of each case, continued to the
 variant by Newton (the variants of a tolerance study lie ~1 mm from nominal).  Anything the
@@ -34,12 +34,14 @@ import math
 import numpy as np
 from numba import njit
 
-import analytic.kinematics as _kinematics
+import analytic.walk as _constants
 import comparison.core.loading_path as _rule
+import comparison.core.path_params as _params
 from comparison.core.jit_cache import refresh
 
 from . import _equilibrium as E
 from . import _finish as F
+from . import _frames, _layout, _path, _speeds, _walk
 from . import _position as P
 
 OK, FALLBACK, OUTSIDE_TRAVEL, UNSTABLE = 0, 1, 2, 3
@@ -130,7 +132,7 @@ def solve_elements(z_start, loads, tc, td, tr, wi, wf, tol, travel, up, out_z, o
     for i in range(n):
         for c in range(nc):
             z[0], z[1] = z_start[c, 0], z_start[c, 1]
-            st, _ = E.polish(z, 1.0, loads[i, c, 0], loads[i, c, 1], tc, td, tr, wi, wf[i], tol, q, k, cnt, 50)
+            st, _ = _path.polish(z, 1.0, loads[i, c, 0], loads[i, c, 1], tc, td, tr, wi, wf[i], tol, q, k, cnt, 50)
             if st != E.OK or not max(abs(q[0]), abs(q[1])) <= tol:
                 status[i, c] = FALLBACK
                 continue
@@ -142,4 +144,4 @@ def solve_elements(z_start, loads, tc, td, tr, wi, wf, tol, travel, up, out_z, o
 
 
 # the finish, eq. (13) and the position analysis are compiled into these kernels (comparison/core/jit_cache.py)
-refresh(__name__, [F, E, P, _kinematics, _rule])
+refresh(__name__, [F, E, _path, P, _walk, _speeds, _frames, _layout, _constants, _rule, _params])

@@ -20,7 +20,6 @@ MAX_FUNCTION_LINES = 80
 # being split in issue 25: each entry goes as its split lands (the coordinator empties this)
 PENDING = frozenset({
     "comparison/core/loader.py",
-    "comparison/core/loading_path.py",
     "comparison/core/validate.py",
 })
 

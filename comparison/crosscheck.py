@@ -227,9 +227,10 @@ def _lean(result: EquilibriumResult, keep: tuple[str, ...]) -> EquilibriumResult
     return EquilibriumResult(**{f: getattr(result, f) for f in _RESULT_FIELDS}, **fields, extra=kept)
 
 
-def pair_differences(points: list[SweepPoint], solvers) -> dict[str, np.ndarray]:
-    """|dZ_G| (max over both wheels) per pair of solvers, per point."""
-    z = {s: heights(points, s) for s in solvers}
+def pair_differences(points: list[SweepPoint], solvers, columns: dict | None = None) -> dict[str, np.ndarray]:
+    """|dZ_G| (max over both wheels) per pair of solvers, per point (``columns``:
+    comparison.sweep_columns of the points, whose heights are read instead)."""
+    z = {s: columns[s].z_mm if columns else heights(points, s) for s in solvers}
     return {f"{a}-{b}": np.max(np.abs(z[a] - z[b]), axis=1) for a, b in itertools.combinations(solvers, 2)}
 
 
@@ -238,10 +239,16 @@ def heights(points: list[SweepPoint], solver: str) -> np.ndarray:
     return np.array([(p.results[solver].z_gs_mm, p.results[solver].z_gd_mm) for p in points], dtype=float).reshape(-1, 2)
 
 
-def element_force_differences(points: list[SweepPoint], solvers) -> dict[str, tuple[float, str]]:
-    """Largest |dF| over the sweep per pair, and the element where it occurs."""
+def element_force_differences(points: list[SweepPoint], solvers, columns: dict | None = None) -> dict[str, tuple[float, str]]:
+    """Largest |dF| over the sweep per pair, and the element where it occurs (the first point,
+    then the first element, where it does).  ``columns`` (comparison.sweep_columns of the points):
+    the same read from the arrays where both solvers have the same elements at every point."""
     out = {}
     for a, b in itertools.combinations(solvers, 2):
+        ca, cb = (columns[a], columns[b]) if columns else (None, None)
+        if ca is not None and ca.elements == cb.elements and ca.uniform.all() and cb.uniform.all():
+            out[f"{a}-{b}"] = _largest_force_difference(ca, cb)
+            continue
         worst, where = 0.0, ""
         for p in points:
             ea, eb = p.results[a].elements, p.results[b].elements
@@ -254,10 +261,31 @@ def element_force_differences(points: list[SweepPoint], solvers) -> dict[str, tu
     return out
 
 
-def stop_engagement(points: list[SweepPoint], solver: str = "analytic") -> dict[str, dict]:
+def _largest_force_difference(ca, cb) -> tuple[float, str]:
+    """The per-point scan's answer on arrays: the first largest |dF| in point-then-element order
+    (a NaN never counts: the scan's ``d > worst`` is False for it); (0.0, "") when none is > 0."""
+    d = np.abs(ca.force - cb.force)
+    if d.size == 0:
+        return 0.0, ""
+    d = np.where(np.isnan(d), -np.inf, d)
+    at = int(np.argmax(d))
+    worst = float(d.flat[at])
+    return (worst, ca.elements[at % d.shape[1]]) if worst > 0.0 else (0.0, "")
+
+
+def stop_engagement(points: list[SweepPoint], solver: str = "analytic", columns: dict | None = None) -> dict[str, dict]:
     """For each stop of either wheel (its element key, ``bump_stop_left``, ``rebound_stop_right``),
     the force range where it is in contact along the sweep."""
     out: dict[str, dict] = {}
+    c = columns[solver] if columns else None
+    if c is not None and c.uniform.all():
+        f = np.array([p.fz_n for p in points], float)
+        for j, (k, t) in enumerate(zip(c.elements, c.types)):
+            if t in ("bump_stop", "rebound_stop"):
+                on = f[c.active[:, j]]
+                out[k] = {"in_contact": bool(on.size), "from_n": float(on.min()) if on.size else None,
+                          "to_n": float(on.max()) if on.size else None}
+        return out
     names = [k for k, e in points[0].results[solver].elements.items() if e.type in ("bump_stop", "rebound_stop")]
     for k in names:
         active = [p.fz_n for p in points if p.results[solver].elements[k].active]
@@ -285,12 +313,6 @@ def _local_rates(f: np.ndarray, z: np.ndarray) -> np.ndarray:
     return np.concatenate([seg[:1], seg])
 
 
-def _spreads(rates: np.ndarray, jump: float) -> bool:
-    """Whether ``rates`` (the finite ones) spread by more than ``jump`` of their largest magnitude."""
-    r = rates[np.isfinite(rates)]
-    return len(r) > 1 and float(np.ptp(r)) > jump * float(np.max(np.abs(r)))
-
-
 def zone_rates(points: list[SweepPoint], solver: str = "analytic", rates=None,
                jump: float = ZONE_RATE_JUMP) -> list[dict]:
     """Wheel rate (dF/dZ_G, N/mm, least squares over the zone's points) in each zone of constant
@@ -304,11 +326,25 @@ def zone_rates(points: list[SweepPoint], solver: str = "analytic", rates=None,
     z = np.array([p.results[solver].z_gs_mm for p in points], float)
     k = np.asarray(rates, float) if rates is not None else _local_rates(f, z)
     zones: list[dict] = []
+    lo = hi = big = 0.0      # the current zone's finite rates: min, max, max |rate| (as _spreads reads them)
+    count = 0
     for i, p in enumerate(points):
         key = tuple(sorted(p.results[solver].active_elements()))
-        if not zones or zones[-1]["stops"] != key or _spreads(k[zones[-1]["i"] + [i]], jump):
+        ki = float(k[i])
+        finite = math.isfinite(ki)
+        if zones and zones[-1]["stops"] == key and finite and count:
+            # _spreads(the zone's rates + this one), from the running extremes: no copy per point
+            n_lo, n_hi, n_big = min(lo, ki), max(hi, ki), max(big, abs(ki))
+            split = (n_hi - n_lo) > jump * n_big
+        else:
+            split = not zones or zones[-1]["stops"] != key
+        if split:
             zones.append({"stops": key, "i": []})
+            count = 0
         zones[-1]["i"].append(i)
+        if finite:
+            lo, hi, big = (ki, ki, abs(ki)) if not count else (min(lo, ki), max(hi, ki), max(big, abs(ki)))
+            count += 1
     out = []
     for zn in zones:
         i = np.array(zn["i"])

@@ -10,6 +10,8 @@ import csv
 import os
 from pathlib import Path
 
+import numpy as np
+
 from comparison.core.io import atomic_path, check_output_dir, check_output_file, ensure_dir
 from comparison.core.tolerances import Z_AGREEMENT_MM
 
@@ -37,43 +39,52 @@ def add_arguments(p):
                    help="also write a self-contained HTML page (verdict, failures, plot, provenance) to FILE")
 
 
-def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None) -> Path:
+def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None, columns: dict | None = None) -> Path:
     """Every point: force, Z_G per solver, pairwise differences, residuals, closure, active stops,
-    then per solver its wheel rate and each element's deformation and force (units in the names)."""
+    then per solver its wheel rate and each element's deformation and force (units in the names).
+    Written column by column (``columns``: comparison.sweep_columns of the points, built if not
+    given): each value is ``repr`` of the same float as a row of the points would give."""
     from comparison.crosscheck import pair_differences
     from comparison.kc import element_columns
+    from comparison.sweep_columns import STOP_TYPES, sweep_columns
 
-    diffs = pair_differences(points, solvers)
+    cols = columns or sweep_columns(points, solvers)
+    diffs = pair_differences(points, solvers, cols)
     wheel_rates = wheel_rates or {}
-    columns = {s: list(element_columns(points[0].results[s])) for s in solvers}
+    names = {s: list(element_columns(points[0].results[s])) for s in solvers}
+    rated = [s for s in solvers if s in wheel_rates]
+    text = [[str(p.fz_n) for p in points]]
+
+    def reprs(values) -> list[str]:
+        return list(map(repr, np.asarray(values, float).tolist()))
+
+    text += [reprs(cols[s].z_mm[:, 0]) for s in solvers] + [reprs(d) for d in diffs.values()]
+    text += [reprs(cols[s].residual_n) for s in solvers] + [reprs(cols[s].constraint_mm) for s in solvers]
+    first = cols[solvers[0]]
+    stops = [j for j, t in enumerate(first.types) if t in STOP_TYPES]
+    text.append([" ".join(first.elements[j] for j, on in zip(stops, row) if on) for row in first.active[:, stops].tolist()]
+                if stops else [""] * len(points))
+    text += [reprs(wheel_rates[s]) for s in rated]
+    for s in solvers:
+        # element_columns' order: per element its deformation, then its force
+        both = np.stack([cols[s].deformation, cols[s].force], axis=2).reshape(len(points), -1)
+        text += [reprs(both[:, j]) for j in range(both.shape[1])]
     ensure_dir(path.parent)
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["fz_n"] + [f"z_g_mm_{s}" for s in solvers] + [f"dz_mm_{k}" for k in diffs]
                    + [f"residual_n_{s}" for s in solvers] + [f"constraint_mm_{s}" for s in solvers] + ["active_stops"]
-                   + [f"wheel_rate_n_per_mm_{s}" for s in solvers if s in wheel_rates]
-                   + [f"{c}_{s}" for s in solvers for c in columns[s]])
-        rated = [s for s in solvers if s in wheel_rates]
-        # each column's element and field (element_columns' order: per element its deformation, then
-        # its force), so that a row reads the states directly: element_columns would format every key
-        # again at every point and solver (~40 % of the table's time)
-        fields = {s: [(k, f) for k in points[0].results[s].elements for f in ("deformation", "force")]
-                  for s in solvers}
-        for i, p in enumerate(points):
-            values = {s: [float(getattr(p.results[s].elements[k], f)) for k, f in fields[s]] for s in solvers}
-            w.writerow([p.fz_n] + [repr(p.results[s].z_gs_mm) for s in solvers] + [repr(float(d[i])) for d in diffs.values()]
-                       + [repr(p.results[s].residual_n) for s in solvers]
-                       + [repr(p.results[s].constraint_residual_mm) for s in solvers]
-                       + [" ".join(p.results[solvers[0]].active_elements())]
-                       + [repr(float(wheel_rates[s][i])) for s in rated]
-                       + [repr(v) for s in solvers for v in values[s]])
+                   + [f"wheel_rate_n_per_mm_{s}" for s in rated]
+                   + [f"{c}_{s}" for s in solvers for c in names[s]])
+        w.writerows(zip(*text))
     return path
 
 
-def summary(points, solvers, rates: dict | None = None) -> dict:
+def summary(points, solvers, rates: dict | None = None, columns: dict | None = None) -> dict:
     """max |dZ_G| and element-force differences per pair; where each stop of either wheel is in
     contact; the wheel rate by zone (split where the rate jumps, crosscheck.zone_rates, from the
-    reference solver's own rates when ``rates`` has them)."""
+    reference solver's own rates when ``rates`` has them); ``columns``: comparison.sweep_columns
+    of the points, read instead of the results where it can be."""
     from comparison.crosscheck import (
         ZONE_RATE_JUMP,
         element_force_differences,
@@ -83,12 +94,12 @@ def summary(points, solvers, rates: dict | None = None) -> dict:
     )
 
     ref = "analytic" if "analytic" in solvers else solvers[0]
-    diffs = pair_differences(points, solvers)
-    forces = element_force_differences(points, solvers)
+    diffs = pair_differences(points, solvers, columns)
+    forces = element_force_differences(points, solvers, columns)
     return {
         "max_abs_dz_mm": {k: float(v.max()) for k, v in diffs.items()},
         "max_abs_element_force_difference": {k: {"value": v[0], "element": v[1]} for k, v in forces.items()},
-        "stops": stop_engagement(points, ref),
+        "stops": stop_engagement(points, ref, columns),
         "zones": zone_rates(points, ref, (rates or {}).get(ref)),
         "zone_rate_jump": ZONE_RATE_JUMP,
     }
@@ -130,11 +141,11 @@ def _preload_matplotlib() -> None:
 
 
 def run(args) -> int:
-    from comparison.check_verdicts import sweep_failures
     from comparison.core import tolerances
     from comparison.core.loader import load_model
     from comparison.crosscheck import run_sweep, solved_points, symmetric_loads, wheel_rates
     from comparison.plots import figure8_png
+    from comparison.sweep_columns import sweep_columns, sweep_failures
 
     from .sweep import agreement_line, refused_line
 
@@ -158,15 +169,16 @@ def run(args) -> int:
         print(f"FAILED: every one of the {len(swept)} points was refused; nothing written")
         return 1
     rates = wheel_rates(points, solvers) if geometric else None   # each solver's own, beside its sweep
+    columns = sweep_columns(points, solvers)     # read once: the table, summary and verdict use arrays
     ensure_dir(out)
     with atomic_path(png_path) as tmp:
         figure8_png(points, solvers, tmp, model_name=model.name, design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)
-    table = write_csv(points, solvers, csv_path, rates)
-    s = summary(points, solvers, rates)
+    table = write_csv(points, solvers, csv_path, rates, columns)
+    s = summary(points, solvers, rates, columns)
     print_summary(s)
     print(f"wrote {png_path}\nwrote {table}")
     z_tol = tolerances.Z_AGREEMENT_MM if args.tolerance_mm is None else args.tolerance_mm
-    failures = sweep_failures(points, solvers, z_tol)
+    failures = sweep_failures(points, solvers, z_tol, columns)
     verdict = agreement_line(failures, len(points), solvers, z_tol, refused)
     if html_path:
         from comparison.report_html import figure8_page, write_page

@@ -121,3 +121,125 @@ def test_parallel_tasks_cover_every_pair_once_solvers_interleaved():
             assert sum(n == "analytic" for n, _, _ in tasks) == 1
         else:
             assert len(tasks) == 3
+
+
+def _points(swept) -> list:
+    points = [SweepPoint(np.array([0.0, 0.0, f]), np.array([0.0, 0.0, f])) for f in FZ]
+    for name, (_, results) in swept.items():
+        for p, r in zip(points, results):
+            p.results[name] = r
+    return points
+
+
+def _row_by_row_csv(points, solvers, rates, path) -> bytes:
+    """The table's definition, one point at a time (each point's own element_columns)."""
+    diffs = {f"{a}-{b}": [float(np.max(np.abs(p.z(a) - p.z(b)))) for p in points]
+             for i, a in enumerate(solvers) for b in solvers[i + 1:]}
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["fz_n"] + [f"z_g_mm_{s}" for s in solvers] + [f"dz_mm_{k}" for k in diffs]
+                   + [f"residual_n_{s}" for s in solvers] + [f"constraint_mm_{s}" for s in solvers]
+                   + ["active_stops"] + [f"wheel_rate_n_per_mm_{s}" for s in solvers]
+                   + [f"{c}_{s}" for s in solvers for c in element_columns(points[0].results[s])])
+        for i, p in enumerate(points):
+            r = p.results
+            w.writerow([p.fz_n] + [repr(r[s].z_gs_mm) for s in solvers] + [repr(d[i]) for d in diffs.values()]
+                       + [repr(r[s].residual_n) for s in solvers] + [repr(r[s].constraint_residual_mm) for s in solvers]
+                       + [" ".join(r[solvers[0]].active_elements())] + [repr(float(rates[s][i])) for s in solvers]
+                       + [repr(v) for s in solvers for v in element_columns(r[s]).values()])
+    return path.read_bytes()
+
+
+def test_csv_by_columns_is_the_row_by_row_table_byte_for_byte(swept, tmp_path):
+    points, solvers = _points(swept), list(swept)
+    rates = {s: np.linspace(10.0, 20.0, len(FZ)) / (i + 3) for i, s in enumerate(solvers)}
+    got = write_csv(points, solvers, tmp_path / "f8.csv", rates).read_bytes()
+    assert got == _row_by_row_csv(points, solvers, rates, tmp_path / "want.csv")
+
+
+def _planted(swept) -> list:
+    """The sweep with one failure of each kind planted in MuJoCo's results (copies); the NaN
+    force at the last point is not reported by the per-point definition either (a later element's
+    finite difference replaces it as the worst), so the arrays must hand that point to it."""
+    import copy
+
+    points = _points(swept)
+    for p in points:
+        p.results["mujoco"] = copy.deepcopy(p.results["mujoco"])
+    r0, r1, r2, r3 = (points[i].results["mujoco"] for i in range(4))
+    r0.z_gs_mm += 3e-9                                       # Z_G beyond 1e-10 mm
+    spring = next(k for k, e in r1.elements.items() if e.type == "spring")
+    r1.elements[spring].force += 0.5                         # an element force
+    key = next(k for k, v in r2.reactions.items() if "force_n" in v)
+    r2.reactions[key]["force_n"] = np.asarray(r2.reactions[key]["force_n"], float) + 1.0
+    r3.stable = not r3.stable                                # stability
+    r3.elements[spring].force = float("nan")                 # a NaN never clears
+    return points
+
+
+def test_verdict_on_arrays_reports_the_per_point_failures(swept):
+    from comparison import check_verdicts, sweep_columns
+
+    solvers = list(swept)
+    clean = _points(swept)
+    assert sweep_columns.sweep_failures(clean, solvers) == check_verdicts.sweep_failures(clean, solvers) == []
+    points = _planted(swept)
+    want = check_verdicts.sweep_failures(points, solvers)
+    got = sweep_columns.sweep_failures(points, solvers)
+    assert repr(got) == repr(want)
+    assert {f.quantity for f in got} == {"z_g_mm", "element_force", "reaction_n", "stability_agreement"}
+    assert {f.case for f in got} == {f"Fz {f:g} N" for f in FZ}
+    tight = sweep_columns.sweep_failures(clean, solvers, z_tol=1e-300)     # the tolerance given is used
+    assert repr(tight) == repr(check_verdicts.sweep_failures(clean, solvers, 1e-300))
+
+
+def test_summary_on_arrays_is_the_per_point_summary(swept):
+    from comparison.commands.figure8 import summary
+    from comparison.sweep_columns import sweep_columns
+
+    solvers = list(swept)
+    for points in (_points(swept), _planted(swept)):
+        rates = {s: np.array([10.0, 20.0, 21.0, 400.0]) for s in solvers}
+        assert repr(summary(points, solvers, rates, sweep_columns(points, solvers))) == \
+            repr(summary(points, solvers, rates))
+
+
+def _zones_by_definition(stops, k, jump):
+    """crosscheck.zone_rates' split rule as defined: the zone's rates so far plus this point's."""
+    zones = []
+    for i, key in enumerate(stops):
+        r = np.asarray([k[j] for j in (zones[-1][1] if zones else [])] + [k[i]])
+        r = r[np.isfinite(r)]
+        spread = len(r) > 1 and float(np.ptp(r)) > jump * float(np.max(np.abs(r)))
+        if not zones or zones[-1][0] != key or spread:
+            zones.append((key, []))
+        zones[-1][1].append(i)
+    return [z[1] for z in zones]
+
+
+def test_zone_split_from_running_extremes_is_the_definitions():
+    from comparison.crosscheck import zone_rates
+
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        n = 60
+        k = np.cumsum(rng.normal(0.0, 0.6, n)) + 20.0
+        k[rng.random(n) < 0.1] = np.nan
+        stops = [("bump",) if i > 40 - trial else () for i in range(n)]
+        want = _zones_by_definition(stops, k, 0.10)
+        pts = [_FakePoint(float(i), float(i) * 0.05 + 0.01 * i * i, s) for i, s in enumerate(stops)]
+        got = zone_rates(pts, "x", k)
+        assert [z["points"] for z in got] == [len(z) for z in want]
+
+
+class _FakeResult:
+    def __init__(self, z, stops):
+        self.z_gs_mm, self._stops = z, list(stops)
+
+    def active_elements(self):
+        return self._stops
+
+
+class _FakePoint:
+    def __init__(self, f, z, stops):
+        self.fz_n, self.results = f, {"x": _FakeResult(z, stops)}

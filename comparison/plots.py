@@ -72,14 +72,15 @@ def _markevery(n: int) -> int:
 
 
 def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_name: str | None = None,
-                design_z_g_mm: float | None = None, wheel_rates: dict | None = None) -> Path:
+                design_z_g_mm: float | None = None, wheel_rates: dict | None = None, columns: dict | None = None) -> Path:
     """Z_G against the vertical force per wheel for every solver (stop zones shaded) and the
     pairwise |dZ_G|.  With ``design_z_g_mm`` the upper panel shows the travel from design
     (Z_G - design) with the design height marked; with ``wheel_rates`` ({solver: array, N/mm},
     e.g. :func:`comparison.crosscheck.wheel_rates` of a sweep run with ``wheel_rates=True``) a
-    wheel-rate panel is added; without a ``title``, :func:`figure8_title` of ``model_name``."""
+    wheel-rate panel is added; without a ``title``, :func:`figure8_title` of ``model_name``;
+    ``columns`` (comparison.sweep_columns of the points): read instead of the results."""
     fig = figure8_figure(points, solvers, title, model_name=model_name, design_z_g_mm=design_z_g_mm,
-                         wheel_rates=wheel_rates)
+                         wheel_rates=wheel_rates, columns=columns)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     _pyplot().close(fig)
@@ -87,7 +88,7 @@ def figure8_png(points, solvers, path: Path, title: str | None = None, *, model_
 
 
 def figure8_figure(points, solvers, title: str | None = None, *, model_name: str | None = None,
-                   design_z_g_mm: float | None = None, wheel_rates: dict | None = None):
+                   design_z_g_mm: float | None = None, wheel_rates: dict | None = None, columns: dict | None = None):
     """The figure of :func:`figure8_png` (not saved).  A stop's legend entry only where its zone
     is shaded (a stop of that type in contact somewhere in the sweep)."""
     plt = _pyplot()
@@ -103,8 +104,7 @@ def figure8_figure(points, solvers, title: str | None = None, *, model_name: str
     # shade where each stop of the left wheel is in contact (analytic solver, else the first)
     ref = "analytic" if "analytic" in solvers else solvers[0]
     for kind, colour in ZONE_COLOURS.items():
-        act = np.array([any(e.active for e in p.results[ref].elements.values() if e.type == kind and e.side == "left")
-                        for p in points])   # by type: a model may have no stops, or name them otherwise
+        act = _left_contact(points, ref, kind, columns)
         for start, stop in _runs(act):
             lo = f[start] - (f[start] - f[start - 1]) / 2 if start > 0 else f[start]
             hi = f[stop] + (f[stop + 1] - f[stop]) / 2 if stop + 1 < len(f) else f[stop]
@@ -113,7 +113,8 @@ def figure8_figure(points, solvers, title: str | None = None, *, model_name: str
             ax.plot([], [], color=colour, alpha=0.3, lw=8, label=f"{kind.replace('_', ' ')} in contact")
     every = _markevery(len(f))
     for s in solvers:
-        ax.plot(f, [p.results[s].z_gs_mm - offset for p in points], label=f"{s}", markevery=every, **STYLES.get(s, {}))
+        z = columns[s].z_mm[:, 0] if columns else np.array([p.results[s].z_gs_mm for p in points])
+        ax.plot(f, z - offset, label=f"{s}", markevery=every, **STYLES.get(s, {}))
     if design_z_g_mm is None:
         ax.set_ylabel("wheel-centre height $Z_G$ [mm]")
     else:
@@ -136,7 +137,7 @@ def figure8_figure(points, solvers, title: str | None = None, *, model_name: str
     floor = 1e-16
     from .crosscheck import pair_differences
 
-    for (a, b), d in zip(itertools.combinations(solvers, 2), pair_differences(points, solvers).values()):
+    for (a, b), d in zip(itertools.combinations(solvers, 2), pair_differences(points, solvers, columns).values()):
         axd.semilogy(f, np.maximum(d, floor), label=f"|{a} − {b}|", lw=1.2)
     axd.set_yscale("log")
     _plain_log_labels(axd)
@@ -152,6 +153,17 @@ def figure8_figure(points, solvers, title: str | None = None, *, model_name: str
         axd.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     return fig
+
+
+def _left_contact(points, ref: str, kind: str, columns: dict | None) -> np.ndarray:
+    """Per point, whether a stop of type ``kind`` of the left wheel is in contact (by type: a model
+    may have no stops, or name them otherwise)."""
+    c = columns[ref] if columns else None
+    if c is not None and c.uniform.all():
+        mine = [j for j, (t, side) in enumerate(zip(c.types, c.sides)) if t == kind and side == "left"]
+        return c.active[:, mine].any(axis=1) if mine else np.zeros(len(points), bool)
+    return np.array([any(e.active for e in p.results[ref].elements.values() if e.type == kind and e.side == "left")
+                     for p in points], bool)
 
 
 def kc_heave_png(report: dict, path: Path) -> Path:

@@ -243,3 +243,15 @@ class _FakeResult:
 class _FakePoint:
     def __init__(self, f, z, stops):
         self.fz_n, self.results = f, {"x": _FakeResult(z, stops)}
+
+
+def test_plot_from_columns_is_the_plot_from_results(swept, tmp_path):
+    from comparison.plots import figure8_png
+    from comparison.sweep_columns import sweep_columns
+
+    points, solvers = _points(swept), list(swept)
+    rates = {s: np.array([10.0, 20.0, 21.0, 400.0]) for s in solvers}
+    kw = dict(model_name="m", design_z_g_mm=100.0, wheel_rates=rates)
+    a = figure8_png(points, solvers, tmp_path / "a.png", **kw)
+    b = figure8_png(points, solvers, tmp_path / "b.png", columns=sweep_columns(points, solvers), **kw)
+    assert a.read_bytes() == b.read_bytes()

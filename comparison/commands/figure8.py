@@ -172,7 +172,8 @@ def run(args) -> int:
     columns = sweep_columns(points, solvers)     # read once: the table, summary and verdict use arrays
     ensure_dir(out)
     with atomic_path(png_path) as tmp:
-        figure8_png(points, solvers, tmp, model_name=model.name, design_z_g_mm=model.design_z_g_mm, wheel_rates=rates)
+        figure8_png(points, solvers, tmp, model_name=model.name, design_z_g_mm=model.design_z_g_mm, wheel_rates=rates,
+                    columns=columns)
     table = write_csv(points, solvers, csv_path, rates, columns)
     s = summary(points, solvers, rates, columns)
     print_summary(s)

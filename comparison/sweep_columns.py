@@ -69,24 +69,34 @@ def solver_columns(points, solver: str) -> SolverColumns:
         reactions=reactions, uniform=uniform)
 
 
+def _fields(x: dict) -> tuple:
+    """The reactions' layout that the columns rely on: keys in order, and which of force_n and
+    axial_n each has."""
+    return tuple(x), tuple([("force_n" in d) + 2 * ("axial_n" in d) for d in x.values()])
+
+
 def _reaction_columns(rs, uniform: np.ndarray) -> dict[str, np.ndarray]:
     """"key.field" -> the joint reaction's array at every point (force_n and axial_n, as the
-    verdict compares them); a point whose reactions have other keys or shapes is marked not uniform."""
+    verdict compares them); a point whose reactions have another layout or shape is marked not
+    uniform (no array speaks for it: the verdict reads its results)."""
     first = rs[0].reactions or {}
-    spec = [(k, f, np.shape(first[k][f])) for k in first for f in ("force_n", "axial_n") if f in first[k]]
-    names = {k: {f for kk, f, _ in spec if kk == k} for k in first}
-    cols = {f"{k}.{f}": np.zeros((len(rs),) + shape) for k, f, shape in spec}
-    for i, r in enumerate(rs):
-        x = r.reactions or {}
-        if x.keys() != first.keys() or any({f for f in ("force_n", "axial_n") if f in x[k]} != names[k] for k in x):
-            uniform[i] = False
-            continue
-        for k, f, shape in spec:
-            v = np.asarray(x[k][f], float)
-            if v.shape != shape:
-                uniform[i] = False
-                break
-            cols[f"{k}.{f}"][i] = v
+    spec = [(k, f) for k in first for f in ("force_n", "axial_n") if f in first[k]]
+    layout = _fields(first)
+    xs = [r.reactions or {} for r in rs]
+    uniform &= np.array([_fields(x) == layout for x in xs], bool)
+    idx = np.flatnonzero(uniform)
+    cols = {}
+    for k, f in spec:
+        try:
+            v = np.array([xs[i][k][f] for i in idx.tolist()], float)
+        except ValueError:        # ragged: shapes differ between points
+            v = None
+        if v is None or v.shape[1:] != np.shape(first[k][f]):
+            uniform[:] = False
+            return {}
+        col = np.zeros((len(rs),) + v.shape[1:])
+        col[idx] = v
+        cols[f"{k}.{f}"] = col
     return cols
 
 

@@ -255,3 +255,17 @@ def test_plot_from_columns_is_the_plot_from_results(swept, tmp_path):
     a = figure8_png(points, solvers, tmp_path / "a.png", **kw)
     b = figure8_png(points, solvers, tmp_path / "b.png", columns=sweep_columns(points, solvers), **kw)
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_csv_quotes_a_name_as_csv_does(swept, tmp_path):
+    """A stop whose name csv must quote (a comma in it): the table still is the row-by-row one."""
+    import copy
+
+    points, solvers = _points(swept), list(swept)
+    for p in points:
+        r = p.results[solvers[0]] = copy.deepcopy(p.results[solvers[0]])
+        r.elements = {k.replace("rebound_stop", 'rebound,"stop'): e for k, e in r.elements.items()}
+    assert any("," in " ".join(p.results[solvers[0]].active_elements()) for p in points)
+    rates = {s: np.ones(len(FZ)) for s in solvers}
+    got = write_csv(points, solvers, tmp_path / "f8.csv", rates).read_bytes()
+    assert got == _row_by_row_csv(points, solvers, rates, tmp_path / "want.csv")

@@ -61,6 +61,7 @@ def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None, colu
     text += [reprs(cols[s].z_mm[:, 0]) for s in solvers] + [reprs(d) for d in diffs.values()]
     text += [reprs(cols[s].residual_n) for s in solvers] + [reprs(cols[s].constraint_mm) for s in solvers]
     first = cols[solvers[0]]
+    stops_column = len(text)          # the one column of names (every other is numbers)
     stops = [j for j, t in enumerate(first.types) if t in STOP_TYPES]
     text.append([" ".join(first.elements[j] for j, on in zip(stops, row) if on) for row in first.active[:, stops].tolist()]
                 if stops else [""] * len(points))
@@ -76,8 +77,15 @@ def write_csv(points, solvers, path: Path, wheel_rates: dict | None = None, colu
                    + [f"residual_n_{s}" for s in solvers] + [f"constraint_mm_{s}" for s in solvers] + ["active_stops"]
                    + [f"wheel_rate_n_per_mm_{s}" for s in rated]
                    + [f"{c}_{s}" for s in solvers for c in names[s]])
-        w.writerows(zip(*text))
+        if any(set(v) & _CSV_SPECIAL for v in text[stops_column]):
+            w.writerows(zip(*text))
+        else:       # no field csv would quote (a float's repr never is): the same bytes, joined
+            fh.write("".join([",".join(row) + "\r\n" for row in zip(*text)]))
     return path
+
+
+# the characters for which csv's default dialect quotes a field
+_CSV_SPECIAL = frozenset(',"\r\n')
 
 
 def summary(points, solvers, rates: dict | None = None, columns: dict | None = None) -> dict:

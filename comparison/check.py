@@ -90,8 +90,33 @@ def _v(x) -> tuple[float, float, float]:
     return tuple(float(c) for c in x)  # type: ignore[return-value]
 
 
-def check_cases(model: SuspensionModel, vertical_points: int = VERTICAL_POINTS) -> list[Case]:
-    """The model's cross-check suite (module docstring)."""
+def rack_cases(model: SuspensionModel, rack_mm: float | None = None) -> list[Case]:
+    """A model with a steering rack: the design load and a cornering case at rack travels +-s (s:
+    the given one, else half the shorter end of the rack's travel), in mirror pairs (loads
+    mirrored and s -> -s).  None without a rack."""
+    if model.steering is None:
+        return []
+    lo_s, hi_s = model.steering.travel_mm
+    s = abs(float(rack_mm)) if rack_mm is not None else 0.5 * min(-lo_s, hi_s)
+    if s == 0.0:
+        return []
+    lo, hi = model.load_range_n
+    mid, d, mu = 0.5 * (lo + hi), 0.25 * (hi - lo), FRICTION_COEFFICIENT
+    return [Case(f"rack {s:+g} mm, vertical {mid:g} N", "rack", (0.0, 0.0, mid), (0.0, 0.0, mid), rack_mm=s),
+            Case(f"rack {-s:+g} mm, vertical {mid:g} N", "rack", (0.0, 0.0, mid), (0.0, 0.0, mid), rack_mm=-s),
+            Case(f"rack {s:+g} mm, turning left", "rack", (0.0, mu * (mid + d), mid + d), (0.0, mu * (mid - d), mid - d),
+                 rack_mm=s),
+            Case(f"rack {-s:+g} mm, turning right", "rack", (0.0, -mu * (mid - d), mid - d),
+                 (0.0, -mu * (mid + d), mid + d), rack_mm=-s)]
+
+
+def check_cases(model: SuspensionModel, vertical_points: int = VERTICAL_POINTS, rack_mm: float | None = None) -> list[Case]:
+    """The model's cross-check suite (module docstring); a model with a steering rack also the
+    rack cases (:func:`rack_cases`)."""
+    return _load_cases(model, vertical_points) + rack_cases(model, rack_mm)
+
+
+def _load_cases(model: SuspensionModel, vertical_points: int) -> list[Case]:
     lo, hi = model.load_range_n
     cases = [Case(f"vertical {f:g} N", "vertical", (0.0, 0.0, f), (0.0, 0.0, f))
              for f in (float(v) for v in np.linspace(lo, hi, vertical_points))]
@@ -149,7 +174,8 @@ def pack_cases(model: SuspensionModel) -> list[Case]:
 
 def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionModel] | None = None,
               tolerance_mm: float | None = None, load_mode: str = "geometric", cases: list[Case] | None = None,
-              compare_models: dict[str, str] | None = None, with_kc: bool = True) -> CheckReport:
+              compare_models: dict[str, str] | None = None, with_kc: bool = True,
+              rack_mm: float | None = None) -> CheckReport:
     """Run the suite through ``solvers`` (each given ``models[name]`` if present, else ``model``)
     and judge it; with ``with_kc`` also the K&C figures (:func:`kc_verdicts`).  A ModelError is
     raised only when every solver refuses the model (the model is at fault); one solver refusing
@@ -157,7 +183,8 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
     t0 = time.perf_counter()
     solvers = list(solvers)
     z_tol = tol.Z_AGREEMENT_MM if tolerance_mm is None else float(tolerance_mm)
-    cases = check_cases(model) if cases is None else cases
+    if cases is None:
+        cases = check_cases(model) if rack_mm is None else check_cases(model, rack_mm=rack_mm)
     report = CheckReport(model=model.name, solvers=solvers, cases=[CaseOutcome(c) for c in cases],
                          tolerances={"z_g_mm": z_tol, "closure_mm": tol.CLOSURE_MM,
                                      "element_force_n": tol.ELEMENT_FORCE_AGREEMENT_N,
@@ -182,7 +209,8 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
         for out in report.cases:
             c = out.case
             try:
-                out.results[name] = solver.solve(c.left_n, c.right_n, **extra)
+                rack = {"rack_mm": c.rack_mm} if c.rack_mm else {}
+                out.results[name] = solver.solve(c.left_n, c.right_n, **extra, **rack)
             except SuspensionError as exc:
                 out.errors[name] = exc
             except Exception as exc:  # noqa: BLE001 - a crash fails the check loudly, with its origin

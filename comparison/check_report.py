@@ -31,6 +31,7 @@ Z_G = "z_g_mm"
 ELEMENT_SET = "elements"
 ELEMENT_FORCE = "element_force"
 REACTION = "reaction_n"
+RACK_FORCE = "rack_force_n"
 KC_HEAVE = "kc_heave"
 KC_RATES = "kc_rates"
 KC_MISSING = "kc not available"
@@ -46,6 +47,7 @@ REPORTED_SIGN = "reported_sign"
 CROSS_CHECK, REFERENCE, INVARIANT, OWN = "cross-check", "reference", "invariant", "solver"
 VERDICT_KINDS = (CROSS_CHECK, REFERENCE, INVARIANT, OWN)
 _KIND = {Z_G: CROSS_CHECK, ELEMENT_SET: CROSS_CHECK, ELEMENT_FORCE: CROSS_CHECK, REACTION: CROSS_CHECK,
+         RACK_FORCE: CROSS_CHECK,
          KC_HEAVE: CROSS_CHECK, KC_RATES: CROSS_CHECK, STABILITY_AGREEMENT: CROSS_CHECK,
          REFERENCE_Z: REFERENCE, REFERENCE_REFUSAL: REFERENCE, MIRROR: INVARIANT, REPORTED_SIGN: INVARIANT}
 
@@ -64,9 +66,12 @@ class Case:
     expect_refusal: str | None = None
     expect_tol_mm: float | None = None
     expect_source: str | None = None
+    rack_mm: float = 0.0       # the steering rack's travel (a model with [steering]; group "rack")
 
     def to_dict(self) -> dict[str, Any]:
         out = {"name": self.name, "group": self.group, "left_n": list(self.left_n), "right_n": list(self.right_n)}
+        if self.rack_mm:
+            out["rack_mm"] = self.rack_mm
         if self.has_reference:
             out["reference"] = {"z_mm": None if self.expect_z_mm is None else list(self.expect_z_mm),
                                 "refusal": self.expect_refusal, "tolerance_mm": self.expect_tol_mm,

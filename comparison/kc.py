@@ -148,17 +148,25 @@ def wheel_figures(kin: WheelKinematics, design: WheelKinematics) -> dict[str, fl
 
 
 def heave(solver, model: SuspensionModel, z_values: Sequence[float], *, vehicle=None,
-          axle: str = "rear") -> list[dict[str, Any]]:
+          axle: str = "rear", rack_mm: float = 0.0) -> list[dict[str, Any]]:
     """One row per Z_G (both wheels at the same height): the heave table of issue 14 for the
     left wheel, the right wheel's figures with ``_right``; with a ``vehicle``
-    (:class:`comparison.loads.vehicle.Vehicle`) also anti-squat and anti-lift in %."""
+    (:class:`comparison.loads.vehicle.Vehicle`) also anti-squat and anti-lift in %.  A model with
+    a steering rack: at rack travel ``rack_mm`` (bump steer there), with the steering keys
+    (comparison/steering.heave_keys)."""
+    from .steering import heave_keys
+
     design_z = model.design_z_g_mm
     design = {s: solver.kinematics(s, design_z) for s in ("left", "right")}
     rows = []
     for z in z_values:
         row: dict[str, Any] = {"z_g_mm": float(z), "travel_mm": float(z) - design_z}
+        kins = {s: solver.kinematics(s, float(z), rack_mm=rack_mm) for s in ("left", "right")}
+        if model.steering is not None:
+            wheelbase = float(vehicle.wheelbase_mm) if vehicle is not None else model.steering.wheelbase_mm
+            row.update(heave_keys(solver, model, float(z), rack_mm, kins, wheelbase))
         for side in ("left", "right"):
-            fig = wheel_figures(solver.kinematics(side, float(z)), design[side])
+            fig = wheel_figures(kins[side], design[side])
             suffix = "" if side == "left" else "_right"
             for key, v in fig.items():
                 if not key.startswith("_"):

@@ -10,6 +10,7 @@ every element force (ELEMENT_FORCE_AGREEMENT_N) and in every joint reaction both
 from __future__ import annotations
 
 import itertools
+import math
 from typing import Any
 
 import numpy as np
@@ -150,6 +151,14 @@ def model_scale_mm(model: SuspensionModel) -> float:
     return float(max(np.max(np.abs(p)) for side in ("left", "right") for p in model.side(side).points.values()))
 
 
+def _worse(d: float, worst: float) -> bool:
+    """d is a worse difference than worst: larger, or NaN (a NaN is the worst and stays so: a later
+    finite difference must not hide it)."""
+    if math.isnan(worst):
+        return False
+    return math.isnan(d) or d > worst
+
+
 def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: EquilibriumResult,
                   z_tol: float = tol.Z_AGREEMENT_MM) -> list[Failure]:
     """Two solvers' answers: Z_G, every common element force, every common joint reaction."""
@@ -173,7 +182,7 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
     worst, where = 0.0, None
     for k in sorted(ka & kb):
         d = abs(ra.elements[k].force - rb.elements[k].force)
-        if not d <= worst:
+        if _worse(d, worst):
             worst, where = d, k
     if where is not None and not worst <= tol.ELEMENT_FORCE_AGREEMENT_N:
         unit = "N*mm" if ra.elements[where].type in ("bushing", "anti_roll_bar") else "N"
@@ -187,7 +196,7 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
         for fld in ("force_n", "axial_n"):
             if fld in xa[key] and fld in xb[key]:
                 d = float(np.max(np.abs(np.subtract(xa[key][fld], xb[key][fld]))))
-                if not d <= worst:
+                if _worse(d, worst):
                     worst, where = d, f"{key}.{fld}"
     fa, fb = ra.extra.get("rack_force_n"), rb.extra.get("rack_force_n")
     if fa is not None and fb is not None and not abs(fa - fb) <= tol.RACK_FORCE_AGREEMENT_N:

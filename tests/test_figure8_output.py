@@ -6,6 +6,7 @@ the plot's log-axis labels (matplotlib's own labels, typeset without mathtext)."
 from __future__ import annotations
 
 import csv
+import math
 
 import numpy as np
 import pytest
@@ -159,8 +160,8 @@ def test_csv_by_columns_is_the_row_by_row_table_byte_for_byte(swept, tmp_path):
 
 def _planted(swept) -> list:
     """The sweep with one failure of each kind planted in MuJoCo's results (copies); the NaN
-    force at the last point is not reported by the per-point definition either (a later element's
-    finite difference replaces it as the worst), so the arrays must hand that point to it."""
+    force at the last point never clears: the arrays hand that point to the per-point definition,
+    which reports it (a later element's finite difference must not hide it)."""
     import copy
 
     points = _points(swept)
@@ -269,3 +270,19 @@ def test_csv_quotes_a_name_as_csv_does(swept, tmp_path):
     rates = {s: np.ones(len(FZ)) for s in solvers}
     got = write_csv(points, solvers, tmp_path / "f8.csv", rates).read_bytes()
     assert got == _row_by_row_csv(points, solvers, rates, tmp_path / "want.csv")
+
+
+def test_a_nan_element_force_is_reported_whatever_follows_it(swept):
+    """pair_failures: a NaN difference is the worst, and a later element's finite, small
+    difference does not replace it (it used to: `not d <= worst` let the next one through)."""
+    import copy
+
+    from comparison.check_verdicts import pair_failures
+
+    p = _points(swept)[0]
+    a, b = copy.deepcopy(p.results["mujoco"]), copy.deepcopy(p.results["pinocchio"])
+    names = sorted(set(a.elements) & set(b.elements))
+    assert len(names) >= 2, "the fixture's model has at least two common elements"
+    a.elements[names[0]].force = float("nan")          # the first one compared, then finite ones
+    got = [f for f in pair_failures("nan", "mujoco", a, "pinocchio", b) if f.quantity == "element_force"]
+    assert len(got) == 1 and got[0].item == names[0] and math.isnan(got[0].value)

@@ -5,10 +5,10 @@ worker, a command) pays the compilation; later processes load the cached machine
 under a second.  Stages, so that the two cores compile at once (``.ci/setup`` runs the first two
 in parallel processes, then ``all``):
 
-* ``position``: the position analysis (analytic/kernels/_position.py): the tables' assembly march
+* ``position``: the position analysis (analytic/kernels/_position.py and its seams): the tables' assembly march
   and rows, a position analysis;
 * ``rule``: the zero-load flow and the loading-path rule on the tables (eq. 13 inside them;
-  analytic/kernels/_equilibrium.py), on tables built by the readable position analysis (the
+  analytic/kernels/_path.py, _equilibrium.py), on tables built by the readable position analysis (the
   kernels' argument types are the same: nothing of ``position`` is compiled here);
 * ``all`` (default): one model solved through every entry point the commands use: set-up,
   zero-load flow, the loading path, the exact finish (analytic/kernels/_finish.py, through

@@ -29,12 +29,13 @@ import math
 import numpy as np
 from numba import njit
 
-import analytic.kinematics as _kinematics
+import analytic.walk as _constants
 import comparison.core.loading_path as _rule
 import comparison.core.path_params as _params
 from comparison.core.jit_cache import refresh
 
 from . import _equilibrium as E
+from . import _frames, _layout, _speeds, _walk
 from . import _position as P
 
 OK, FALLBACK, NO_ASSEMBLY = 0, 1, 2
@@ -141,7 +142,7 @@ def finish(z_start, fl, fr, tc, td, tr, wi, wf, ar, anc_s, anc_ds, anc_phi, n_an
 
 # these kernels compile the position analysis and eq. (13), with the constants those freeze, into
 # themselves (comparison/core/jit_cache.py)
-refresh(__name__, [P, E, _kinematics, _rule, _params])
+refresh(__name__, [P, _walk, _speeds, _frames, _layout, E, _constants, _rule, _params])
 
 
 class ExactFinish:

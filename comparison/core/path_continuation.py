@@ -1,6 +1,6 @@
 """The continuation (P2) of the loading-path rule (comparison/core/loading_path.py): from the
 zero-load equilibrium along lam F, snapping through at folds, stopping at given load factors.
-The compiled mirror analytic/kernels/_equilibrium.rule_path follows this loop step for step."""
+The compiled mirror analytic/kernels/_path.rule_path follows this loop step for step."""
 
 from __future__ import annotations
 

@@ -108,7 +108,7 @@ def backtrack(reduced: Reduced, st: ReducedState, dz: np.ndarray, lam: float, ha
     """The backtracking line search of every Newton on Q here: the state at the first of
     z + t dz, t = 1, 1/2, ... (``halvings`` trials) where the mechanism assembles and |Q| falls
     by the Armijo fraction, |Q(trial)| < (1 - 1e-4 t) |Q(z)| (a full step may overshoot a stop's
-    kink of eq. 42); None when no trial does.  Mirrored by analytic/kernels/_equilibrium and
+    kink of eq. 42); None when no trial does.  Mirrored by analytic/kernels/_path and
     analytic/kernels/_finish (inline, compiled)."""
     t, merit = 1.0, float(_norm(st.q_n))
     for _ in range(halvings):

@@ -1,6 +1,6 @@
 """The loading-path rule's parameters (comparison/core/loading_path.py): step lengths, test thresholds
 and bounds, each with why it has its value.  Units mm, N, N/mm.  The compiled mirror
-(analytic/kernels/_equilibrium.py) reads the same names."""
+(analytic/kernels/_path.py) reads the same names."""
 
 from __future__ import annotations
 

@@ -17,11 +17,8 @@ PACKAGES = ("analytic", "mbs", "comparison")
 MAX_MODULE_LINES = 500
 MAX_FUNCTION_LINES = 80
 
-# being split in issue 25: each entry goes as its split lands (the coordinator empties this)
-PENDING = frozenset({
-    "comparison/core/loader.py",
-    "comparison/core/validate.py",
-})
+# modules allowed past the limits while their split is under way (issue 25: every split has landed)
+PENDING: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,11 @@ SAME_TOL_N = 1e-3      # the paper's epsilon (eq. 16): the tolerance all analyti
 
 
 # The aims of issue 16 (ms unless stated), printed beside each figure.
+# issue 16's aims, with issue 26's where it tightened them (Pinocchio 0.8 ms, figure8 6 s, and the
+# asymmetric cases of both engines on their mean)
 AIMS = {"fast_solve_ms": 0.05, "newton_solve_ms": 0.2, "position_analysis_ms": 0.02,
-        "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 1.0, "figure8_1n_process_s": 10.0,
-        "mujoco_asymmetric_ms": 0.5}
+        "batch_cases_per_s": 100e3, "mujoco_table2_ms": 0.5, "pinocchio_table2_ms": 0.8, "figure8_1n_process_s": 6.0,
+        "mujoco_asymmetric_ms": 0.5, "pinocchio_asymmetric_ms": 0.8}
 # figures whose aim is on the mean over their load cases (each case's median), not the median
 # (issue 26: "median over Table 2 and mean over the asymmetric cases")
 AIM_ON_MEAN = {"mujoco_asymmetric_ms", "pinocchio_asymmetric_ms"}
@@ -209,7 +211,7 @@ def _judge_and_log(figs: dict, base: dict, quick: bool, log) -> None:
     f8 = figs["figure8_1n_process_s"]
     f8["aim_met"] = f8["wall_s"] <= AIMS["figure8_1n_process_s"] if not quick else None
     log(f"{'figure8 whole process':24s} {f8['points']} points: {f8['wall_s']:.1f} s, peak "
-        f"{f8['peak_rss_mib_largest_process']:.0f} MiB  aim <= 10 s at 5001 points")
+        f"{f8['peak_rss_mib_largest_process']:.0f} MiB  aim <= {AIMS['figure8_1n_process_s']:g} s at 5001 points")
     log(f"baselines: grid {base['grid_ms']['median_ms']:.1f} ms, scipy root {base['scipy_root_ms']['median_ms']:.2f} ms "
         f"({base['scipy_root_evaluations']} evaluations)")
 

@@ -279,7 +279,7 @@ def kc_verdicts(model: SuspensionModel, built: dict) -> tuple[dict[str, Any], li
     for v in summary["verdicts"]:
         if not v["ok"]:
             quantity = KC_HEAVE if v["table"] == "heave" else KC_RATES
-            how = "" if v["table"] == "heave" else " (relative)"
+            how = " (relative)" if v["table"] == "rates" else ""
             failures.append(Failure(KC_CASE, v["pair"].split("-"), quantity, float(v["value"]), float(v["bound"]),
                                     f"{v['pair'].replace('-', ' vs ')}: K&C {v['table']} figure '{v['key']}' differs by "
                                     f"{v['value']:.3e}{how} > {v['bound']:g}", item=v["key"]))

@@ -297,11 +297,18 @@ def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd
 def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=None) -> dict[str, Any]:
     """The rates at the symmetric equilibrium under (0, 0, fz) on both wheels (the solver's own
     equilibrium), plus the ride rate (with the model's optional tyre stiffness) and the bar's
-    share of the roll stiffness (when ``solver_factory(model) -> solver`` is given)."""
+    share of the roll stiffness (when ``solver_factory(model) -> solver`` is given).  A model with
+    a rack: also ``rack_mm`` and ``rack_force_n`` at the rack travel the solver holds
+    (``solver.at_rack(s)`` for another travel than 0)."""
     f = np.array([0.0, 0.0, float(fz)])
     res = solver.solve(f, f, z0=z0)
     out = rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
     out["converged"] = bool(res.converged)
+    if model.steering is not None:
+        # the force along the rack that holds this load case (N, + along the rack's axis): the
+        # solver's own reaction or virtual work, at the rack travel ``solver`` holds (issue 23)
+        out["rack_mm"] = float(res.extra["rack_mm"])
+        out["rack_force_n"] = float(res.extra["rack_force_n"])
     kt = tyre_stiffness_n_per_mm(model)
     if kt is not None:
         kw = out["wheel_rate_n_per_mm"]

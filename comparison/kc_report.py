@@ -89,10 +89,14 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
         heave_rows.append(row)
     no_bar: dict[str, Any] = {}      # each solver's copy without the bar, built once
 
+    def held(s):
+        # the load cases at the rack travel given: the solver's own twin holding the rack there
+        return s.at_rack(rack_mm) if model.steering is not None else s
+
     def factory_for(name):
         def factory(m):
             if name not in no_bar:
-                no_bar[name] = make_solver(name, m)
+                no_bar[name] = held(make_solver(name, m))
             return no_bar[name]
         return factory if bar_share else None
 
@@ -100,14 +104,21 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     for fz in fz_values:
         row: dict[str, Any] = {"fz_n": float(fz)}
         for name, s in built.items():
-            row[name] = rates(s, model, fz, solver_factory=factory_for(name))
+            row[name] = rates(held(s), model, fz, solver_factory=factory_for(name))
         rate_rows.append(row)
     heave_diff = [pairwise_differences(r["solvers"], relative=False) for r in heave_rows]
     rate_diff = [pairwise_differences({n: r[n] for n in solvers}, relative=True) for r in rate_rows]
+    pairwise = {"heave_abs": _max_over(heave_diff), "rates_rel": _max_over(rate_diff)}
+    if model.steering is not None:
+        pairwise["rack_force_abs"] = _max_over([rack_force_differences(r, solvers) for r in rate_rows])
     return {"model": model.name, "solvers": list(solvers), "skipped": skipped, "design_z_g_mm": model.design_z_g_mm,
-            "heave": heave_rows, "rates": rate_rows,
-            "max_pairwise": {"heave_abs": _max_over(heave_diff), "rates_rel": _max_over(rate_diff)},
-            "notes": notes, "defaults": defaults}
+            "heave": heave_rows, "rates": rate_rows, "max_pairwise": pairwise, "notes": notes, "defaults": defaults}
+
+
+def rack_force_differences(row: dict[str, Any], solvers: Sequence[str]) -> dict[str, dict[str, float]]:
+    """|rack_force_n| differences (N, absolute) of one load-case row between each pair of solvers."""
+    return {f"{a}-{b}": {"rack_force_n": abs(float(row[a]["rack_force_n"]) - float(row[b]["rack_force_n"]))}
+            for a, b in itertools.combinations(solvers, 2)}
 
 
 def _max_over(diffs: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, float]]:
@@ -214,13 +225,15 @@ def missing_protocol(solver, needs: Sequence[str] = ("kinematics",)) -> str | No
 def verdicts(rep: dict[str, Any]) -> list[dict[str, Any]]:
     """The report's pairwise agreement against the issue's bounds, one entry per solver pair and
     table: ``{"pair", "table": "heave"|"rates", "key", "value", "bound", "ok"}`` with the worst
-    key of each (heave: absolute, KC_HEAVE_AGREEMENT; rates: relative, KC_RATE_AGREEMENT_REL).
-    For the ``check`` command."""
-    from .core.tolerances import KC_HEAVE_AGREEMENT, KC_RATE_AGREEMENT_REL
+    key of each (heave: absolute, KC_HEAVE_AGREEMENT; rates: relative, KC_RATE_AGREEMENT_REL; a
+    model with a rack also "rack_force": absolute N, RACK_FORCE_AGREEMENT_N).  For the ``check``
+    command."""
+    from .core.tolerances import KC_HEAVE_AGREEMENT, KC_RATE_AGREEMENT_REL, RACK_FORCE_AGREEMENT_N
 
     out = []
-    for table, name, bound in (("heave", "heave_abs", KC_HEAVE_AGREEMENT), ("rates", "rates_rel", KC_RATE_AGREEMENT_REL)):
-        for pair, keys in rep["max_pairwise"][name].items():
+    for table, name, bound in (("heave", "heave_abs", KC_HEAVE_AGREEMENT), ("rates", "rates_rel", KC_RATE_AGREEMENT_REL),
+                               ("rack_force", "rack_force_abs", RACK_FORCE_AGREEMENT_N)):
+        for pair, keys in rep["max_pairwise"].get(name, {}).items():
             key, value = max(keys.items(), key=lambda kv: kv[1], default=("-", 0.0))
             out.append({"pair": pair, "table": table, "key": key, "value": value, "bound": bound,
                         "ok": bool(value <= bound)})

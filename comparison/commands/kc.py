@@ -81,7 +81,7 @@ RATE_COLUMNS = [("z_gs_mm", "Z_G mm", ".3f"), ("wheel_rate_n_per_mm", "wheel N/m
                 ("single_wheel_rate_n_per_mm", "single N/mm", ".3f"),
                 ("roll_stiffness_nm_per_deg", "roll Nm/°", ".2f"), ("bar_roll_stiffness_share", "bar share", ".4f"),
                 ("ride_rate_n_per_mm", "ride N/mm", ".3f"), ("roll_camber_deg_per_deg", "roll cam", ".4f"),
-                ("roll_steer_deg_per_deg", "roll steer", ".4f")]
+                ("roll_steer_deg_per_deg", "roll steer", ".4f"), ("rack_force_n", "rack N", ".3f")]
 
 
 def _fmt(v, spec) -> str:

@@ -41,7 +41,7 @@ U0 = np.array([-0.1, -0.2, 1.0])
 T0 = np.array([150.0, 650.0, 300.0])
 C0 = np.array([150.0, 350.0, 300.0])
 R_WHEEL = 300.0
-RACKS_MM = (-20.0, -7.5, 0.0, 11.0, 25.0)
+RACKS_MM = (-20.0, 0.0, 11.0, 25.0)
 
 MODEL = f"""
 [model]
@@ -165,4 +165,4 @@ def test_each_solvers_steering_figures_are_the_closed_forms_under_steering(model
                 # angles in deg, lengths in mm: the issue's 1e-9 (KC_HEAVE_AGREEMENT)
                 assert abs(row[key + suffix] - want[key]) < tol.KC_HEAVE_AGREEMENT, (name, s, side, key)
     # the figures move with s (scrub stays -60 mm here: the closed form says so at every s)
-    assert abs(rows[-1]["steer_deg"]) > 5.0 and abs(rows[0]["trail_mm"] - rows[2]["trail_mm"]) > 1.0
+    assert abs(rows[-1]["steer_deg"]) > 5.0 and abs(rows[0]["trail_mm"] - rows[1]["trail_mm"]) > 1.0

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from comparison import kc_report
 from comparison.cli import main
 from comparison.core import tolerances as tol

@@ -62,7 +62,7 @@ from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.records import AntiRollBar, Bushing
 from comparison.core.result import EquilibriumResult, Status
-from comparison.core.steering import check_rack, rack_input
+from comparison.core.steering import RackTwins, check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N
 
 from . import routing, searches, sources
@@ -81,7 +81,7 @@ def _kernel_supported(model: SuspensionModel) -> bool:
     return supported(model)
 
 
-class AnalyticSolver:
+class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewhere (analytic/steering.py)
     """The paper's method (Alexandru 2022, sections 3-5)."""
 
     name = "analytic"
@@ -97,7 +97,6 @@ class AnalyticSolver:
         self.model = model
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
-        self._racks: dict[float, AnalyticSolver] = {self.rack_mm: self}   # twins at other rack travels
         # The position analysis depends on the geometry only: a solver for the same geometry with
         # other element parameters (calibration, studies) may share it.
         self._geometry_key = geometry_key(model) + (f"|rack={self.rack_mm!r}" if self.rack_mm else "")
@@ -191,16 +190,7 @@ class AnalyticSolver:
 
         return VariantBatch.of(self, parameters, cases)
 
-    # -- the steering rack (analytic/steering.py) ----------------------------------------------
-    def at_rack(self, rack_mm: float) -> AnalyticSolver:
-        """This solver's twin with the rack held at ``rack_mm`` (built once, shared by the twins)."""
-        s = check_rack(self.model, rack_mm)
-        if s not in self._racks:
-            twin = AnalyticSolver(self.model, load_mode=self.load_mode, rack_mm=s)
-            twin._racks = self._racks
-            self._racks[s] = twin
-        return self._racks[s]
-
+    # -- the steering rack (analytic/steering.py; at_rack from RackTwins) ------------------------
     def rack_force_n(self, result: EquilibriumResult) -> float:
         """The force (N, along the rack's +axis) that holds the rack: virtual work along the rack."""
         return rack_force_n(self, result.z, np.array(result.loads_n["left"], float),

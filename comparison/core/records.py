@@ -198,12 +198,10 @@ class Spring(LineElement):
 
 
 @dataclass(frozen=True, kw_only=True)
-class BumpStop(LineElement):
-    """A bump stop: deformation d = contact_length - length, no force for d <= 0, pushes the
-    ends apart.  Law: eq. (42) or a table from (0, 0)."""
+class _Stop(LineElement):
+    """What the two stops share: a contact length, their reference length."""
 
     contact_length_mm: float
-    type: ClassVar[str] = "bump_stop"
 
     @property
     def reference_length_mm(self) -> float:
@@ -211,16 +209,19 @@ class BumpStop(LineElement):
 
 
 @dataclass(frozen=True, kw_only=True)
-class ReboundStop(LineElement):
+class BumpStop(_Stop):
+    """A bump stop: deformation d = contact_length - length, no force for d <= 0, pushes the
+    ends apart.  Law: eq. (42) or a table from (0, 0)."""
+
+    type: ClassVar[str] = "bump_stop"
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReboundStop(_Stop):
     """A rebound stop: deformation d = length - contact_length, no force for d <= 0, pulls the
     ends together.  Law: eq. (42) or a table from (0, 0)."""
 
-    contact_length_mm: float
     type: ClassVar[str] = "rebound_stop"
-
-    @property
-    def reference_length_mm(self) -> float:
-        return self.contact_length_mm
 
 
 @dataclass(frozen=True, kw_only=True)

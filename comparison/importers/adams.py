@@ -28,7 +28,7 @@ from comparison.core.errors import ModelError
 from . import plausibility
 from .adams_properties import PROPERTY_BLOCKS, spring_element, stop_elements
 from .draft import Draft, contact_point, require_file, shift_to_ground, source_file, spindle_axis_from_angles
-from .teimorbit import ANGLE_TO_RAD, FORCE_TO_N, LENGTH_TO_MM, Block, parse_teimorbit, read_unit
+from .teimorbit import ANGLE_TO_RAD, FORCE_TO_N, LENGTH_TO_MM, Block, read_teimorbit_file, read_unit
 
 AXES = {"adams": "-x,-y,z", "iso": "x,y,z"}
 
@@ -104,16 +104,10 @@ def read_subsystem(path: str | Path, axes: str = "adams") -> tuple[list[Block], 
     unit, or a left-side point on the right after the axes conversion (and the converse)."""
     p = require_file(path, "subsystem", "an Adams/Car .sub file")
     where = f"subsystem file '{p.name}'"
-    try:
-        blocks = parse_teimorbit(p.read_text(errors="strict"), where)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{where} is not valid TeimOrbit text: {exc}") from exc
-    units = [b for b in blocks if b.name == "UNITS"]
-    if not units:
-        raise ModelError(f"{where} has no [UNITS] block: its length unit is unknown")
-    lu, lf = read_unit(units[0], "LENGTH", LENGTH_TO_MM, where)
-    fu, ff = read_unit(units[0], "FORCE", FORCE_TO_N, where) if "FORCE" in units[0].attributes else ("", 1.0)
-    au, af = read_unit(units[0], "ANGLE", ANGLE_TO_RAD, where) if "ANGLE" in units[0].attributes else ("", 0.0)
+    blocks, units = read_teimorbit_file(p, where, "its length unit is unknown")
+    lu, lf = read_unit(units, "LENGTH", LENGTH_TO_MM, where)
+    fu, ff = read_unit(units, "FORCE", FORCE_TO_N, where) if "FORCE" in units.attributes else ("", 1.0)
+    au, af = read_unit(units, "ANGLE", ANGLE_TO_RAD, where) if "ANGLE" in units.attributes else ("", 0.0)
     found = {"length": (lu, lf), "force": (fu, ff), "angle": (au, af)}
     hp_blocks = [b for b in blocks if b.name == "HARDPOINT"]
     if not hp_blocks:

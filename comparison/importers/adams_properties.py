@@ -28,7 +28,7 @@ import numpy as np
 from comparison.core.errors import ModelError
 
 from .draft import Draft, source_file
-from .teimorbit import FORCE_TO_N, LENGTH_TO_MM, Block, parse_teimorbit, read_unit
+from .teimorbit import FORCE_TO_N, LENGTH_TO_MM, Block, read_teimorbit_file, read_unit
 
 DEFAULT_SPRING_RATE_N_PER_MM = 30.0
 DEFAULT_FREE_LENGTH_FACTOR = 1.2
@@ -58,15 +58,9 @@ def _property_curve(path: Path, kind: str) -> tuple[list[Block], float, float, l
     """A property file's blocks, its length and force factors to mm and N, and its ``[CURVE]
     {disp force}`` table in mm and N (ModelError naming the file otherwise)."""
     where = f"{kind} property file '{path.name}'"
-    try:
-        blocks = parse_teimorbit(path.read_text(errors="strict"), where)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{where} is not valid TeimOrbit text: {exc}") from exc
-    units = [b for b in blocks if b.name == "UNITS"]
-    if not units:
-        raise ModelError(f"{where} has no [UNITS] block: its length and force units are unknown")
-    _, lf = read_unit(units[0], "LENGTH", LENGTH_TO_MM, where)
-    _, ff = read_unit(units[0], "FORCE", FORCE_TO_N, where)
+    blocks, units = read_teimorbit_file(path, where, "its length and force units are unknown")
+    _, lf = read_unit(units, "LENGTH", LENGTH_TO_MM, where)
+    _, ff = read_unit(units, "FORCE", FORCE_TO_N, where)
     tables = [t for b in blocks if b.name == "CURVE" for t in b.tables]
     if not tables:
         raise ModelError(f"{where} has no [CURVE] table {{disp force}}")

@@ -110,6 +110,19 @@ def parse_teimorbit(text: str, where: str = "file") -> list[Block]:
     return blocks
 
 
+def read_teimorbit_file(path, where: str, unknown: str) -> tuple[list[Block], Block]:
+    """A TeimOrbit file's blocks and its [UNITS] block; ModelError naming ``where`` for text that
+    does not parse or a file without [UNITS] (``unknown``: what that leaves unknown)."""
+    try:
+        blocks = parse_teimorbit(path.read_text(errors="strict"), where)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{where} is not valid TeimOrbit text: {exc}") from exc
+    units = [b for b in blocks if b.name == "UNITS"]
+    if not units:
+        raise ModelError(f"{where} has no [UNITS] block: {unknown}")
+    return blocks, units[0]
+
+
 def read_unit(units: Block, key: str, table: dict[str, float], where: str) -> tuple[str, float]:
     """The [UNITS] block's ``key`` unit as written and its factor from ``table`` (ModelError naming
     the file when absent or unknown)."""

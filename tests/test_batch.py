@@ -18,7 +18,6 @@ import pytest
 
 from analytic.batch import OK, VariantBatch
 from analytic.equilibrium import AnalyticSolver
-from comparison.core.loader import load_model
 from comparison.core.tolerances import (
     ELEMENT_FORCE_AGREEMENT_N,
     FAST_VS_EXACT_MM,
@@ -33,11 +32,6 @@ from comparison.study.spec import load_spec, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_DIR = ROOT / "assets" / "alexandru2022_2sr1ss"
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_model(MODEL_DIR)
 
 
 @pytest.fixture(scope="module")

@@ -51,13 +51,18 @@ def result(solver, z, fl, fr, method, source, *, converged, state: ReducedState,
     """Every element, side and virtual-work row at z, from the columns of ``source``
     ("exact": the position analysis; "table": the checked tables where they cover z)."""
     z = np.asarray(z, float)
-    vl, _, vr, _, closure = columns(solver, z, "table" if source == "table" else "exact", "none")
     elements: dict[str, ElementState] = {}
+    F = None
+    if solver.compliant:      # the rows at u*(z) and the bushings (analytic/condensation.py)
+        vl, vr, closure, F, elements, bushing_work = solver.compliant_car.report(z, fl, fr)
+    else:
+        vl, _, vr, _, closure = columns(solver, z, "table" if source == "table" else "exact", "none")
+        bushing_work = {"left": {}, "right": {}}
     vw = {}
     sides = {}
     for side, v, f in (("left", vl, fl), ("right", vr, fr)):
         terms = solver.vw.side(v, None, f, contributions=True)
-        vw[side] = {k: float(x[0]) for k, x in terms.contributions.items()}
+        vw[side] = {k: float(x[0]) for k, x in terms.contributions.items()} | bushing_work[side]
         _side_elements(solver, side, v, elements)
         sides[side] = _side_state(solver, float(z[0 if side == "left" else 1]), v)
     for bar in solver.bars:
@@ -67,7 +72,8 @@ def result(solver, z, fl, fr, method, source, *, converged, state: ReducedState,
         _, torque, en = bar.evaluate(phi)
         elements[bar.name] = ElementState(bar.name, bar.name, bar.type, None, phi, torque, en, True)
         vw["left"][bar.name], vw["right"][bar.name] = float(q1[0]), float(q2[0])
-    F = solver.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
+    if F is None:
+        F = solver.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
     k = state.k_n_per_mm
     extra = {"wheel_rates_n_per_mm": [float(k[0, 0]), float(k[1, 1])], "decoupled": solver.decoupled(fl, fr)}
     fast = solver._fast

@@ -1,0 +1,188 @@
+r"""The compliant half-car: eq. (13) over (Z_G, u), the inner solve Q_u = 0 at each Z_G and the
+condensed Q(z), K(z) (docs/analytic-compliance.md, eq. C11-C14).
+
+Coordinates x = (Z_Gs, u_left, Z_Gd, u_right) (each side's block: its Z_G, then 5 per compliant
+chain).  Q(x) is the sides' virtual work (analytic/compliant_walk.CompliantSide.evaluate) plus the
+anti-roll bar's, which couples the sides (eq. 13's bar term along every coordinate).  At a given z:
+
+* Q_u(z, u) = 0 is solved by Newton from u = 0 (eq. C12), its chord Jacobian eq. C5's design
+  stiffness; where the chord does not contract, Newton on the finite-difference tangent;
+* the tangent K = -dQ/dx by central differences of the exact Q (eq. C13: steps below), then the
+  condensed K = K_zz - K_zu K_uu^-1 K_uz and dQ/dlam = Q_load,z - K_zu K_uu^-1 Q_load,u (eq. C14);
+  the state is unstable if an eigenvalue of K_uu has a real part <= 0.
+
+An answer depends only on its arguments; the last few are memoised (keyed on them).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from comparison.core.errors import ConvergenceError
+from comparison.core.protocol import ReducedState
+from comparison.core.result import ElementState
+
+from .compliance import COORDINATES_PER_CHAIN as NU
+from .compliant_walk import CompliantSide
+
+# Central-difference steps of the tangent (eq. C13): Z_G and t in mm, phi in rad.  Truncation
+# h^2/6 Q''' (Q''' ~ K / L^2 of the arms, L ~ 300 mm: ~1e-12 relative), round-off: the position
+# analysis' closure (~1e-12 mm) times the bushing stiffness over 2h (~1e-8 relative of K_uu).
+TANGENT_STEP_Z_MM = 1e-3
+TANGENT_STEP_T_MM = 1e-4
+TANGENT_STEP_PHI_RAD = 1e-6
+# Newton on Q_u ends when a step moves no translation by more than this (mm) and no rotation by
+# more than this (rad): ~10x the round-off floor of u (closure 1e-12 mm over the arms' lengths).
+INNER_STEP_T_MM = 1e-11
+INNER_STEP_PHI_RAD = 1e-13
+MAX_INNER_ITERATIONS = 40
+CHORD_ITERATIONS = 8            # chord steps tried before Newton on the full tangent
+CHORD_CONTRACTION = 0.3         # a chord step must shrink by this factor, else full Newton
+_MEMO = 8
+
+
+class CompliantHalfCar:
+    """Both sides' compliant mechanisms with the bar, on the solver's laws and load mode."""
+
+    def __init__(self, solver):
+        self.solver = solver
+        self.sides = {s: CompliantSide(solver, s) for s in ("left", "right")}
+        self.m = m = self.sides["left"].m
+        self.z_index = np.array([0, 1 + m])
+        self.u_index = np.array([i for i in range(2 + 2 * m) if i not in (0, 1 + m)])
+        j0 = np.zeros((2 * m, 2 * m))
+        for s, off in (("left", 0), ("right", m)):
+            for k, ch in enumerate(self.sides[s].chains):
+                i = off + NU * k
+                j0[i:i + NU, i:i + NU] = ch.design_stiffness
+        self.j0 = j0
+        step = [TANGENT_STEP_T_MM] * 3 + [TANGENT_STEP_PHI_RAD] * 2
+        self.steps = np.array([TANGENT_STEP_Z_MM] + step * (m // NU))
+        self.is_t = np.array(([True] * 3 + [False] * 2) * (2 * m // NU), dtype=bool)
+        self._memo: OrderedDict = OrderedDict()
+
+    # -- Q over (z, u) ------------------------------------------------------------------------
+    def combine(self, el, er) -> np.ndarray:
+        """Q (2 + 2m) from both sides' evaluations: their own terms plus the bar's (eq. 13's bar
+        term along every coordinate: twist t = a_l - c a_r about the left lever's axis)."""
+        ql, qr = el.g.copy(), er.g.copy()
+        vw = self.solver.vw
+        for bar in self.solver.bars:
+            c = vw.bar_factors[bar.target]
+            al, dal = el.levers[bar.target]
+            ar, dar = er.levers[bar.target]
+            torque = bar.k * (al - c * ar)
+            ql -= torque * dal
+            qr += torque * c * dar
+        return np.concatenate([ql, qr])
+
+    def _evaluate(self, z, u, forces, starts=(None, None)):
+        m = self.m
+        el = self.sides["left"].evaluate(float(z[0]), u[0:m], forces[0], starts[0])
+        er = self.sides["right"].evaluate(float(z[1]), u[m:], forces[1], starts[1])
+        return el, er
+
+    def tangent(self, z, u, forces, el, er) -> np.ndarray:
+        """K = -dQ/dx over x = (Z_Gs, u_l, Z_Gd, u_r) by central differences of the exact Q (eq. C13),
+        each side's coordinates moving that side's evaluation only."""
+        m, n = self.m, 2 + 2 * self.m
+        k = np.empty((n, n))
+        for s, base in ((0, el), (1, er)):
+            side = self.sides["left" if s == 0 else "right"]
+            x0 = np.concatenate([[z[s]], u[s * m:(s + 1) * m]])
+            for j in range(1 + m):
+                h = self.steps[j]
+                q = []
+                for sign in (1.0, -1.0):
+                    x = x0.copy()
+                    x[j] += sign * h
+                    e = side.evaluate(float(x[0]), x[1:], forces[s], base.walk)
+                    q.append(self.combine(e, er) if s == 0 else self.combine(el, e))
+                k[:, s * (1 + m) + j] = -(q[0] - q[1]) / (2.0 * h)
+        return k
+
+    # -- the inner solve (eq. C12) -------------------------------------------------------------
+    def inner(self, z: np.ndarray, forces):
+        """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0: (u, left and right evaluations, iterations)."""
+        u = np.zeros(2 * self.m)
+        el, er = self._evaluate(z, u, forces)
+        jac, last = self.j0, np.inf
+        for it in range(1, MAX_INNER_ITERATIONS + 1):
+            qu = self.combine(el, er)[self.u_index]
+            du = np.linalg.solve(jac, qu)          # K_uu du = Q_u  (K_uu = -dQ_u/du)
+            size = float(np.max(np.abs(du) / np.where(self.is_t, INNER_STEP_T_MM, INNER_STEP_PHI_RAD)))
+            u = u + du
+            el, er = self._evaluate(z, u, forces, (el.walk, er.walk))
+            if size <= 1.0:
+                return u, el, er, it
+            if jac is self.j0 and (it > CHORD_ITERATIONS or size > CHORD_CONTRACTION * last):
+                jac = self.tangent(z, u, forces, el, er)[np.ix_(self.u_index, self.u_index)]
+            last = size
+        raise ConvergenceError(f"analytic: the bushings' deflections did not converge at Z_G = {z.tolist()} mm in "
+                               f"{MAX_INNER_ITERATIONS} Newton iterations (last step {last:.3g} x the tolerance)")
+
+    # -- the condensed state (eq. C14) ---------------------------------------------------------
+    def solved(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> dict:
+        """Everything at z under the loads (fl, fr) (memoised on them): u*, both evaluations,
+        Q and K over (z, u), the condensed Q, K, dQ/dlam per unit load, K_uu's eigenvalues."""
+        key = (z.tobytes(), fl.tobytes(), fr.tobytes())
+        if key in self._memo:
+            self._memo.move_to_end(key)
+            return self._memo[key]
+        forces = (fl, fr)
+        u, el, er, its = self.inner(z, forces)
+        q = self.combine(el, er)
+        k = self.tangent(z, u, forces, el, er)
+        zi, ui = self.z_index, self.u_index
+        kuu = k[np.ix_(ui, ui)]
+        kzu = k[np.ix_(zi, ui)]
+        kc = k[np.ix_(zi, zi)] - kzu @ np.linalg.solve(kuu, k[np.ix_(ui, zi)])
+        out = {"u": u, "left": el, "right": er, "q": q, "k": k, "q_n": q[zi], "k_n_per_mm": kc,
+               "kuu_eigenvalues": np.linalg.eigvals(kuu), "iterations": its}
+        self._memo[key] = out
+        while len(self._memo) > _MEMO:
+            self._memo.popitem(last=False)
+        return out
+
+    def state(self, z, fl, fr, lam: float | None = None) -> ReducedState:
+        """The condensed Q and K at z under lam (fl, fr) (or (fl, fr)): the solver's ReducedState,
+        with dQ/dlam when lam is given."""
+        z = np.asarray(z, dtype=float)
+        s = 1.0 if lam is None else float(lam)
+        got = self.solved(z, s * fl, s * fr)
+        closure = max(got["left"].state.closure_mm, got["right"].state.closure_mm)
+        dq = None
+        if lam is not None:
+            load = np.concatenate([fl @ got["left"].dk, fr @ got["right"].dk])
+            zi, ui = self.z_index, self.u_index
+            k = got["k"]
+            dq = load[zi] - k[np.ix_(zi, ui)] @ np.linalg.solve(k[np.ix_(ui, ui)], load[ui])
+        return ReducedState(z_mm=z.copy(), q_n=got["q_n"].copy(), k_n_per_mm=got["k_n_per_mm"].copy(),
+                            closure_mm=float(closure), dq_dlam_n=dq)
+
+    def inner_stable(self, z, fl, fr) -> bool:
+        """K_uu's eigenvalues all have a positive real part at z (the bushings hold)."""
+        got = self.solved(np.asarray(z, float), fl, fr)
+        return bool(np.min(got["kuu_eigenvalues"].real) > 0.0)
+
+    # -- what a result reports -----------------------------------------------------------------
+    def report(self, z, fl, fr):
+        """(column rows left and right at u*, closure, the condensed Q, the bushings' element
+        states, their virtual-work rates along Z_G per side) for analytic/results.result."""
+        got = self.solved(np.asarray(z, float), fl, fr)
+        cols, cp = self.solver.cols, self.solver.model.contact_point
+        rows, elements, work = {}, {}, {}
+        for side in ("left", "right"):
+            ev = got[side]
+            rows[side] = cols.row(ev.state, cp)[None]
+            work[side] = {}
+            for law, d, theta, f_e, t_e, w in ev.bushings:
+                elements[law.name] = ElementState(
+                    law.name, law.element, "bushing6", side, float(np.linalg.norm(d)), float(np.linalg.norm(f_e)),
+                    law.energy(d, theta), True, deformation_mm=d.tolist(), deformation_rad=theta.tolist(),
+                    force_n=f_e.tolist(), torque_nmm=t_e.tolist())
+                work[side][law.element] = w
+        closure = max(got["left"].state.closure_mm, got["right"].state.closure_mm)
+        return rows["left"], rows["right"], float(closure), got["q_n"].copy(), elements, work

@@ -41,3 +41,12 @@ def analytic(model):
     from analytic.equilibrium import AnalyticSolver
 
     return AnalyticSolver(model)
+
+
+COMPLIANT = ROOT / "assets" / "alexandru2022_2sr1ss_compliant"
+
+
+@pytest.fixture(scope="session")
+def compliant_model():
+    """The reference model with both SR arms on bushing6 elements (docs/compliance.md)."""
+    return load_model(COMPLIANT)

@@ -24,7 +24,9 @@ from comparison.model import load_model, model_from_dict
 from tests.test_kernels import _check_batch, _check_residuals, _check_solves, _random_loads
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-ALL = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file())
+ALL_ASSETS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file())
+# the kernels' models: the rigid ones (a compliant model is not the kernels', see below)
+ALL = [n for n in ALL_ASSETS if not load_model(ASSETS / n).compliant]
 NEW_CHAINS = ["multilink_rear", "semi_trailing_arm", "three_link_irs"]
 SPREAD_STEPS = 3
 
@@ -93,9 +95,12 @@ def _check_positions(model, sides=("left",), n=25, edge_margin_mm=1.0):
 
 
 def test_every_asset_runs_on_the_kernel():
-    """supported() knows every chain type of every asset: tables, fast path and solve_batch compile."""
-    for name in ALL:
-        assert supported(load_model(ASSETS / name)), name
+    """supported() knows every chain type of every rigid asset: tables, fast path and solve_batch
+    compile.  A compliant model (bushing6 elements) is not the kernels' (they tabulate a 1-DOF
+    mechanism per wheel): supported() says so, and the solvers take their exact route."""
+    for name in ALL_ASSETS:
+        m = load_model(ASSETS / name)
+        assert supported(m) is (not m.compliant), name
     assert supported(_spherical_with_sr_arm())
 
 

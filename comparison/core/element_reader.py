@@ -13,12 +13,14 @@ from typing import Any
 
 import numpy as np
 
+from .bushing6_reader import check_compliant_chains, read_bushing6
 from .errors import ModelError
 from .records import (
     ELEMENT_RECORDS,
     AntiRollBar,
     BumpStop,
     Bushing,
+    Bushing6,
     Chain,
     Element,
     Lever,
@@ -54,6 +56,7 @@ ELEMENT_KEYS = {
                      "force_n"),
     "bushing": ("chain", "torsional_stiffness_nmm_per_rad"),
     "anti_roll_bar": ("lever", "torsional_stiffness_nmm_per_rad"),
+    "bushing6": ("chain", "point", "axes", "stiffness_n_per_mm", "stiffness_nmm_per_rad", "preload_n", "preload_nmm"),
 }
 # The keys of each law: a spring's (default "linear") and a stop's (default "eq42").  "table" is
 # the tabulated piecewise-linear law (docs/model-format.md, "Tabulated laws").
@@ -163,7 +166,7 @@ def element_from_params(name: str, etype: str, params: dict[str, Any], hardpoint
         raise ModelError(f"{what} has unknown type '{etype}', expected one of {ELEMENT_TYPES}")
     sides = sides if sides is not None else [hardpoints]
     between = _between(params, what, hardpoints, sides[0]) if issubclass(ELEMENT_RECORDS[etype], LineElement) else ()
-    element = reader(name, params, what, between, chains, levers)
+    element = reader(name, params, what, between, chains, levers, hardpoints)
     for pts in sides[1:]:
         if between:
             _distinct(between, pts, what)
@@ -207,20 +210,20 @@ def _line_law(p: dict, what: str, *, spring: bool) -> LinearLaw | StopLaw | Tabl
     return TableLaw(tuple(d), tuple(f))
 
 
-def _spring(name, p, what, between, chains, levers) -> Spring:
+def _spring(name, p, what, between, chains, levers, hardpoints) -> Spring:
     law = _line_law(p, what, spring=True)
     free = read_number(p, "free_length_mm", what, positive=True)
     return Spring(name=name, between=between, law=law, free_length_mm=free)
 
 
 def _stop(cls):
-    def read(name, p, what, between, chains, levers):
+    def read(name, p, what, between, chains, levers, hardpoints):
         contact = read_number(p, "contact_length_mm", what, positive=True)   # before the law, as always
         return cls(name=name, between=between, law=_line_law(p, what, spring=False), contact_length_mm=contact)
     return read
 
 
-def _bushing(name, p, what, between, chains, levers) -> Bushing:
+def _bushing(name, p, what, between, chains, levers, hardpoints) -> Bushing:
     ch = require(p, "chain", what)
     if ch not in chains or chains[ch].type not in REVOLUTE_CHAIN_TYPES:
         raise ModelError(f"{what} 'chain' is '{ch}', expected the name of an SR or carrier_revolute chain")
@@ -228,7 +231,7 @@ def _bushing(name, p, what, between, chains, levers) -> Bushing:
     return Bushing(name=name, chain=ch, law=TorsionLaw(k))
 
 
-def _bar(name, p, what, between, chains, levers) -> AntiRollBar:
+def _bar(name, p, what, between, chains, levers, hardpoints) -> AntiRollBar:
     lv = require(p, "lever", what)
     if lv not in levers:
         raise ModelError(f"{what} 'lever' is '{lv}', expected one of {sorted(levers)}")
@@ -236,15 +239,22 @@ def _bar(name, p, what, between, chains, levers) -> AntiRollBar:
     return AntiRollBar(name=name, lever=lv, law=TorsionLaw(k))
 
 
-# element type -> reader(name, params, what, between, chains, levers) -> its record
+def _bushing6(name, p, what, between, chains, levers, hardpoints) -> Bushing6:
+    return read_bushing6(name, p, what, chains, hardpoints)
+
+
+# element type -> reader(name, params, what, between, chains, levers, hardpoints) -> its record
 READERS = {"spring": _spring, "bump_stop": _stop(BumpStop), "rebound_stop": _stop(ReboundStop),
-           "bushing": _bushing, "anti_roll_bar": _bar}
+           "bushing": _bushing, "anti_roll_bar": _bar, "bushing6": _bushing6}
 
 
-def check_elements(elements, hardpoints: dict[str, np.ndarray]) -> None:
-    """The checks that span elements: unique names, lengths in metres, overlapping stops."""
+def check_elements(elements, hardpoints: dict[str, np.ndarray], chains: dict[str, Chain] | None = None) -> None:
+    """The checks that span elements: unique names, lengths in metres, overlapping stops, the
+    compliant chains' bushings (``chains``, when given)."""
     names = [e.name for e in elements]
     if len(set(names)) != len(names):
         raise ModelError(f"element names {names} are not unique")
     check_length_slips(elements, hardpoints)
     check_stop_overlap(elements, hardpoints)
+    if chains is not None:
+        check_compliant_chains(elements, chains, hardpoints)

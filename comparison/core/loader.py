@@ -22,6 +22,7 @@ from .model import (
     CHAIN_CHASSIS_POINTS,
     CHAIN_CONSTRAINTS,
     DEFAULT_LOAD_RANGE_N,
+    REVOLUTE_CHAIN_TYPES,
     AntiRollBar,
     Chain,
     CheckCase,
@@ -61,7 +62,7 @@ TOP_KEYS = ("model", "hardpoints", "hardpoints_right", "bodies", "chains", "leve
 MODEL_KEYS = ("name", "description", "source", "wheel_centre", "contact_point", "spindle_axis", "travel_z_g_mm",
               "load_range_n", "tyre_vertical_stiffness_n_per_mm")
 BODY_KEYS = ("chassis", "carrier")
-CHAIN_KEYS = ("name", "type", "chassis_points", "carrier_point", "arm_points", "length_mm", *LINK_KEYS)
+CHAIN_KEYS = ("name", "type", "chassis_points", "carrier_point", "arm_points", "length_mm", "compliant", *LINK_KEYS)
 LEVER_KEYS = ("name", "pivot", "axis", "end", "link_name", "link_point")
 REFERENCE_KEYS = ("regime", "left_n", "right_n", "z_gs_mm", "z_gd_mm")
 CHECK_CASE_KEYS = ("name", "left_n", "right_n")
@@ -208,7 +209,13 @@ def _chain(i: int, c: dict, hardpoints: dict[str, np.ndarray], bodies: dict) -> 
     if car not in bodies["carrier"]:
         raise ModelError(f"{what}: carrier point '{car}' is not listed in [bodies] carrier")
     link, axes = read_link(c, ctype, what, hardpoints, cp[0], car)
-    return Chain(cname, ctype, cp, car, arm, link, axes)
+    compliant = c.get("compliant", False)
+    if not isinstance(compliant, bool):
+        raise ModelError(f"{what} 'compliant' is {compliant!r}, expected true or false")
+    if compliant and ctype not in REVOLUTE_CHAIN_TYPES:
+        raise ModelError(f"{what}: 'compliant' applies to SR and carrier_revolute chains (their revolute joint to the "
+                         f"body replaced by bushing6 elements), not to an {ctype} chain")
+    return Chain(cname, ctype, cp, car, arm, link, axes, compliant)
 
 
 def _levers(data: dict, hardpoints: dict[str, np.ndarray], bodies: dict) -> tuple[Lever, ...]:
@@ -289,7 +296,7 @@ def _elements(data: dict, hardpoints: dict, hardpoints_right: dict, chains: tupl
     sides = [hardpoints, {**_mirror(hardpoints), **hardpoints_right}] if hardpoints_right else None
     elements = tuple(read_element(e, i, hardpoints, chain_map, lever_map, sides)
                      for i, e in enumerate(table_array(data, "elements", "model file", required=True)))
-    check_elements(elements, hardpoints)
+    check_elements(elements, hardpoints, chain_map)
     for lv in levers:
         if not any(isinstance(e, AntiRollBar) and e.lever == lv.name for e in elements):
             raise ModelError(f"lever '{lv.name}' has no anti_roll_bar element")

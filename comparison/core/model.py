@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .bushing6_reader import bushing6_frame as _bushing6_frame
 from .element_reader import check_element, check_stop_overlap, element_from_params  # noqa: F401 (re-exported)
 from .errors import ModelError
 from .records import (  # noqa: F401 (re-exported)
@@ -24,6 +25,8 @@ from .records import (  # noqa: F401 (re-exported)
     AntiRollBar,
     BumpStop,
     Bushing,
+    Bushing6,
+    Bushing6Frame,
     Chain,
     Element,
     Lever,
@@ -141,6 +144,23 @@ class SuspensionModel:
             if e.name == name:
                 return e
         raise KeyError(f"element '{name}' not in model '{self.name}'")
+
+    def bushings6(self, chain: str) -> list[Bushing6]:
+        """The bushing6 elements of compliant chain ``chain`` (file order; empty for a rigid one)."""
+        return [e for e in self.elements if isinstance(e, Bushing6) and e.chain == chain]
+
+    def bushing6_frame(self, name: str, side: str) -> Bushing6Frame:
+        """Bushing6 ``name``'s data on ``side`` (docs/compliance.md, section 2: the right side's
+        centre from its points, its frame mirrored right-handed, its preloads' components)."""
+        e = self.element(name)
+        if not isinstance(e, Bushing6):
+            raise KeyError(f"element '{name}' of model '{self.name}' is a {e.type}, not a bushing6")
+        return _bushing6_frame(e, side, self.side(side).points)
+
+    @property
+    def compliant(self) -> bool:
+        """True if any chain is compliant (its joint to the body replaced by bushing6 elements)."""
+        return any(c.compliant for c in self.chains)
 
     def chain(self, name: str) -> Chain:
         for c in self.chains:

@@ -58,6 +58,9 @@ class Chain:
     link_points: tuple[str, ...] = ()
     # (chassis-fixed axis, link-fixed axis) of the universal joint, left side, unit; SS with link_points only
     universal_axes: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    # compliant: the chain's joint to the body (an SR arm's or a carrier_revolute's revolute) is
+    # removed and its Bushing6 elements hold the body instead (docs/compliance.md)
+    compliant: bool = False
 
     @property
     def n_constraints(self) -> int:
@@ -124,8 +127,7 @@ class TableLaw:
 
 @dataclass(frozen=True)
 class TorsionLaw:
-    """A linear torsional spring: torque = k * angle (bushings, anti-roll bars).  A new rotational
-    law (e.g. a 6-component bushing's, issue 22) is a new record beside it."""
+    """A linear torsional spring: torque = k * angle (bushings, anti-roll bars)."""
 
     stiffness_nmm_per_rad: float
 
@@ -262,8 +264,56 @@ class AntiRollBar(Element):
         return {"lever": self.lever, "torsional_stiffness_nmm_per_rad": self.law.stiffness_nmm_per_rad}
 
 
+Vector3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bushing6(Element):
+    """A 6-component bushing (docs/compliance.md): between the chassis and the body a compliant
+    chain joins to it (``chain``: its SR arm, or the carrier of a carrier_revolute chain), centred
+    at the hardpoint ``point`` on the chain's joint axis, in the frame ``axes`` (rows x, y, z;
+    global, left side, orthonormal, right-handed), with a linear stiffness per translational axis
+    (N/mm) and per rotational axis (N*mm/rad) and a preload (the load on the body at zero
+    deflection: force in the chassis-fixed frame, torque in the body's frame).  The law (eq.
+    C1-C3) is written by each solver its own way."""
+
+    chain: str
+    point: str
+    axes: tuple[Vector3, Vector3, Vector3]
+    stiffness_n_per_mm: Vector3
+    stiffness_nmm_per_rad: Vector3
+    preload_n: Vector3 = (0.0, 0.0, 0.0)
+    preload_nmm: Vector3 = (0.0, 0.0, 0.0)
+    type: ClassVar[str] = "bushing6"
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"chain": self.chain, "point": self.point, "axes": [list(a) for a in self.axes],
+                "stiffness_n_per_mm": list(self.stiffness_n_per_mm),
+                "stiffness_nmm_per_rad": list(self.stiffness_nmm_per_rad),
+                "preload_n": list(self.preload_n), "preload_nmm": list(self.preload_nmm)}
+
+
+@dataclass(frozen=True)
+class Bushing6Frame:
+    """One side's data of a :class:`Bushing6` (``SuspensionModel.bushing6_frame``): the centre
+    ``origin_mm`` (global, that side), the frame ``axes`` (3x3, ROWS the unit axes x, y, z, global,
+    right-handed: the right side's is (M x, -M y, M z), M the mirror Y -> -Y), the stiffnesses, and
+    the preloads in that frame (right side: force (f_x, -f_y, f_z), torque (-t_x, t_y, -t_z))."""
+
+    name: str
+    side: str
+    origin_mm: np.ndarray
+    axes: np.ndarray
+    k_n_per_mm: np.ndarray
+    k_nmm_per_rad: np.ndarray
+    preload_n: np.ndarray
+    preload_nmm: np.ndarray
+
+
 # element type (the file's ``type``) -> its record
-ELEMENT_RECORDS: dict[str, type[Element]] = {c.type: c for c in (Spring, BumpStop, ReboundStop, Bushing, AntiRollBar)}
+ELEMENT_RECORDS: dict[str, type[Element]] = {c.type: c for c in (Spring, BumpStop, ReboundStop, Bushing, AntiRollBar,
+                                                                 Bushing6)}
 
 
 @dataclass(frozen=True)

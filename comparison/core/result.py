@@ -38,23 +38,33 @@ import numpy as np
 class ElementState:
     name: str                 # key, e.g. "spring_left"
     element: str              # element name in the model, e.g. "spring"
-    type: str                 # spring | bump_stop | rebound_stop | bushing | anti_roll_bar
+    type: str                 # spring | bump_stop | rebound_stop | bushing | anti_roll_bar | bushing6
     side: str | None          # "left" | "right" | None (anti-roll bar)
     deformation: float        # mm or rad, see table above
     force: float              # N or N*mm, see table above
     energy: float             # N*mm
     active: bool              # False for a stop out of contact
     length_mm: float | None = None
+    # a bushing6 (docs/compliance.md, section 4), in its own frame: the deflection of the body
+    # (translation, rotation vector) and the load on it; None for every other type
+    deformation_mm: list[float] | None = None
+    deformation_rad: list[float] | None = None
+    force_n: list[float] | None = None
+    torque_nmm: list[float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
+        if self.deformation_mm is None:      # the other types' JSON stays as it was
+            for k in ("deformation_mm", "deformation_rad", "force_n", "torque_nmm"):
+                out.pop(k)
         out["deformation_unit"], out["force_unit"] = ELEMENT_UNITS[self.type]
         return out
 
 
 # The unit of ``deformation`` and ``force`` by element type (the JSON says it next to each value).
 ELEMENT_UNITS = {"spring": ("mm", "N"), "bump_stop": ("mm", "N"), "rebound_stop": ("mm", "N"),
-                 "bushing": ("rad", "N*mm"), "anti_roll_bar": ("rad", "N*mm")}
+                 "bushing": ("rad", "N*mm"), "anti_roll_bar": ("rad", "N*mm"),
+                 "bushing6": ("mm", "N")}   # |deformation_mm|, |force_n|
 
 
 @dataclass

@@ -12,7 +12,7 @@ import numpy as np
 from .errors import ModelError
 
 LINE_ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop")
-ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar")
+ELEMENT_TYPES = ("spring", "bump_stop", "rebound_stop", "bushing", "anti_roll_bar", "bushing6")
 # chain types that join the carrier itself to the body (docs/model-format.md): at most one per model
 CARRIER_JOINT_TYPES = ("carrier_revolute", "carrier_spherical")
 # chain types that turn about a fixed chassis axis: a bushing acts about that axis

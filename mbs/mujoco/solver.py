@@ -18,9 +18,8 @@ applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco.kernels`), a
 finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
 one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
 the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
-(``extra["path_route"]`` says which).  Reactions (``EquilibriumResult.defer``), multipliers
-(:class:`comparison.core.lazy.LazyExtra`), element and side states (:class:`comparison.core.lazy.LazyResult`)
-are computed when first read.
+(``extra["path_route"]`` says which).  Reactions (``EquilibriumResult.defer``), multipliers (``LazyExtra``),
+element and side states (``LazyResult``, :mod:`comparison.core.lazy`) are computed when first read.
 
 Methods
 -------
@@ -44,7 +43,7 @@ from types import SimpleNamespace
 import mujoco
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
 from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
 from comparison.core.lazy import LazyExtra, LazyResult
@@ -89,6 +88,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         """``tree_root``: see mbs.mujoco.model.build_mjcf (a test of the MJCF, not a user option).
         ``settle_*``: the settle mode's defaults for this solver (mbs.mujoco.settle.SettleOptions);
         ``solve(..., settle={...})`` overrides them per call."""
+        refuse_compliant(model, "mujoco")
         self.model = model
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)

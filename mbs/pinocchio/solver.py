@@ -47,7 +47,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
 from comparison.core.errors import TravelRangeError
 from comparison.core.lazy import LazyExtra
 from comparison.core.loading_path import PathResult, eigenvalues
@@ -81,6 +81,7 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", rack_mm: float = 0.0):
         """``rack_mm``: the steering rack held at this travel (mbs/pinocchio/rack.py)."""
         self.model = model
+        refuse_compliant(model, "pinocchio")
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
         self.car = PinocchioHalfCar(model)

@@ -159,6 +159,29 @@ def _worse(d: float, worst: float) -> bool:
     return math.isnan(d) or d > worst
 
 
+def _bushing6_failures(case: str, pair: list[str], ra: EquilibriumResult, rb: EquilibriumResult,
+                       keys: list[str]) -> list[Failure]:
+    """A 6-component bushing's force and torque components (its own frame, docs/compliance.md)."""
+    a, b = pair
+    out = []
+    for fld, limit, unit in (("force_n", tol.ELEMENT_FORCE_AGREEMENT_N, "N"),
+                             ("torque_nmm", tol.BUSHING_TORQUE_AGREEMENT_NMM, "N*mm")):
+        worst, where = 0.0, None
+        for k in keys:
+            va, vb = getattr(ra.elements[k], fld, None), getattr(rb.elements[k], fld, None)
+            if va is None or vb is None:
+                continue
+            d = float(np.max(np.abs(np.subtract(va, vb))))
+            if _worse(d, worst):
+                worst, where = d, k
+        if where is not None and not worst <= limit:
+            out.append(Failure(case, pair, ELEMENT_FORCE, worst, limit,
+                               f"{a} vs {b}: bushing '{where}' {fld} differs by {worst:.3e} {unit} > {limit:g} "
+                               f"({getattr(ra.elements[where], fld)} vs {getattr(rb.elements[where], fld)})",
+                               item=f"{where}.{fld}"))
+    return out
+
+
 def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: EquilibriumResult,
                   z_tol: float = tol.Z_AGREEMENT_MM) -> list[Failure]:
     """Two solvers' answers: Z_G, every common element force, every common joint reaction."""
@@ -190,6 +213,7 @@ def pair_failures(case: str, a: str, ra: EquilibriumResult, b: str, rb: Equilibr
                            f"{a} vs {b}: element '{where}' force differs by {worst:.3e} {unit} > "
                            f"{tol.ELEMENT_FORCE_AGREEMENT_N:g} ({ra.elements[where].force:.6f} vs "
                            f"{rb.elements[where].force:.6f})", item=where))
+    out += _bushing6_failures(case, pair, ra, rb, sorted(ka & kb))
     worst, where = 0.0, None
     xa, xb = ra.reactions or {}, rb.reactions or {}
     for key in sorted(set(xa) & set(xb)):

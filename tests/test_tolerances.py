@@ -112,6 +112,11 @@ def test_element_force_agreement_is_the_stiffest_slope_times_the_practical_z_agr
     assert derived <= tol.ELEMENT_FORCE_AGREEMENT_N <= 10 * derived, derived
 
 
+def test_bushing_torque_agreement_is_the_force_agreement_over_the_lever_scale():
+    # a 6-component bushing's torque balances forces over lever arms of the coordinate scale
+    assert tol.BUSHING_TORQUE_AGREEMENT_NMM == tol.ELEMENT_FORCE_AGREEMENT_N * tol.COORDINATE_SCALE_FLOOR_MM
+
+
 def test_reaction_and_body_equilibrium_bounds_follow_the_force_scale(table2):
     # reactions are lever-amplified element forces: O(1e4) N (the largest line force at Table 2,
     # measured) times lever ratios up to ~10; the reactions agree to 1e-7 relative of that
@@ -244,3 +249,25 @@ def test_the_rule_evaluation_bound_is_a_few_times_the_packs_costliest_solve():
     from comparison.core.loading_path import MAX_RULE_EVALUATIONS
 
     assert within(MAX_RULE_EVALUATIONS, 8 * 2442, 2.0)
+
+
+@pytest.mark.parametrize(("fld", "fault"), [("force_n", 1e-6), ("torque_nmm", 1e-3)])   # 10x each bound
+def test_a_bushing6_component_fault_fails_the_verdict(table2, fld, fault):
+    """A 6-component bushing's force and torque components are compared, not only |force|."""
+    from comparison.core.result import ElementState
+
+    _, r = table2[0]
+
+    def with_bushing(delta):
+        out = _perturbed(r)
+        vec = [100.0, -20.0, 3.0]
+        state = ElementState("b6_left", "b6", "bushing6", "left", 0.001, 101.0, 0.05, True,
+                             deformation_mm=[0.001, 0.0, 0.0], deformation_rad=[0.0, 0.0, 0.1],
+                             force_n=list(vec), torque_nmm=list(vec))
+        getattr(state, fld)[1] += delta
+        out.elements["b6_left"] = state
+        return out
+
+    assert verdicts.pair_failures("case", "a", with_bushing(0.0), "b", with_bushing(0.0)) == []
+    failures = verdicts.pair_failures("case", "a", with_bushing(0.0), "b", with_bushing(fault))
+    assert [(f.quantity, f.item) for f in failures] == [(check_report.ELEMENT_FORCE, f"b6_left.{fld}")]

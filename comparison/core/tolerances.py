@@ -51,6 +51,10 @@ Z_AGREEMENT_MM = 1e-10
 # agreement (~1e-11 mm) and its motion ratio (~1): ~2e-8 N, inside 1e-7 N.
 ELEMENT_FORCE_AGREEMENT_N = 1e-7
 
+# A 6-component bushing's torque components (N*mm) between any two solvers: torques balance
+# forces of ELEMENT_FORCE_AGREEMENT_N times lever arms of O(1e3) mm (as BODY_EQUILIBRIUM_NMM).
+BUSHING_TORQUE_AGREEMENT_NMM = ELEMENT_FORCE_AGREEMENT_N * COORDINATE_SCALE_FLOOR_MM
+
 # Joint reactions between Pinocchio and MuJoCo multipliers: reactions are O(1e4) N and
 # are lever-arm amplified element forces (lever ratios up to ~10), so 1e-3 N.
 REACTION_AGREEMENT_N = 1e-3

@@ -46,7 +46,7 @@ def rotation_vector(r: np.ndarray) -> np.ndarray:
     # near pi, sin(angle) loses the axis: take it from the symmetric part (1 - cos) n n^T
     b = 0.5 * (r + r.T) - c * _I3
     i = int(np.argmax(np.diag(b)))
-    n = b[:, i] / math.sqrt(b[i, i])
+    n = b[:, i] / math.sqrt(b[i, i] * (1.0 - c))          # b[:, i] = (1 - cos) n_i n
     return (angle if n @ w >= 0.0 else -angle) * n
 
 

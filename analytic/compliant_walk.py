@@ -38,7 +38,7 @@ class SideEvaluation:
     dk: np.ndarray                             # (3, 1 + m) the load point's speeds (the load's part: F . dk)
     levers: dict[str, tuple[float, np.ndarray]]
     state: object                              # analytic/speeds.KinematicState (fixed u)
-    bushings: list                             # (law, d, theta, f_E, t_E, virtual work along z)
+    bushings: list       # (law, d, theta, f_E, t_E, virtual work along z, p_J, f, tau; global)
     walk: _Walk
 
 
@@ -226,6 +226,6 @@ class CompliantSide:
                 dp_j[:, 1 + NU * k:4 + NU * k] += np.eye(3)
                 work = f @ dp_j + tau @ w_body
                 g += work
-                states.append((law, d, theta, f_e, t_e, float(work[0])))
+                states.append((law, d, theta, f_e, t_e, float(work[0]), p_j + v.origin, f, tau))
         levers = {lv.name: (st.rotations[lv.name], rot_rates[lv.name]) for lv in v.levers}
         return SideEvaluation(g, dk, levers, st, states, walk)

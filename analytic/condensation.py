@@ -9,7 +9,9 @@ anti-roll bar's, which couples the sides (eq. 13's bar term along every coordina
   stiffness; where the chord does not contract, Newton on the finite-difference tangent;
 * the tangent K = -dQ/dx by central differences of the exact Q (eq. C13: steps below), then the
   condensed K = K_zz - K_zu K_uu^-1 K_uz and dQ/dlam = Q_load,z - K_zu K_uu^-1 Q_load,u (eq. C14);
-  the state is unstable if an eigenvalue of K_uu has a real part <= 0.
+  the state is unstable if an eigenvalue of K_uu has a real part <= 0.  Where the solver asks
+  for its cheap tangent (the loading path's steps, source "table"), K ~ K_zz at u* (four
+  evaluations instead of 4 (1 + m)); the answer's K and stability are always the exact ones.
 
 An answer depends only on its arguments; the last few are memoised (keyed on them).
 """
@@ -84,15 +86,16 @@ class CompliantHalfCar:
         er = self.sides["right"].evaluate(float(z[1]), u[m:], forces[1], starts[1])
         return el, er
 
-    def tangent(self, z, u, forces, el, er) -> np.ndarray:
+    def tangent(self, z, u, forces, el, er, columns: str = "all") -> np.ndarray:
         """K = -dQ/dx over x = (Z_Gs, u_l, Z_Gd, u_r) by central differences of the exact Q (eq. C13),
-        each side's coordinates moving that side's evaluation only."""
+        each side's coordinates moving that side's evaluation only; ``columns="z"``: the two Z_G
+        columns alone (the others left zero)."""
         m, n = self.m, 2 + 2 * self.m
-        k = np.empty((n, n))
+        k = np.zeros((n, n))
         for s, base in ((0, el), (1, er)):
             side = self.sides["left" if s == 0 else "right"]
             x0 = np.concatenate([[z[s]], u[s * m:(s + 1) * m]])
-            for j in range(1 + m):
+            for j in range(1 + m if columns == "all" else 1):
                 h = self.steps[j]
                 q = []
                 for sign in (1.0, -1.0):
@@ -124,42 +127,50 @@ class CompliantHalfCar:
                                f"{MAX_INNER_ITERATIONS} Newton iterations (last step {last:.3g} x the tolerance)")
 
     # -- the condensed state (eq. C14) ---------------------------------------------------------
-    def solved(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray) -> dict:
-        """Everything at z under the loads (fl, fr) (memoised on them): u*, both evaluations,
-        Q and K over (z, u), the condensed Q, K, dQ/dlam per unit load, K_uu's eigenvalues."""
+    def solved(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, exact: bool = True) -> dict:
+        """Everything at z under the loads (fl, fr) (memoised on them): u*, both evaluations, Q
+        over (z, u), the condensed Q; with ``exact`` the tangent K over (z, u), the condensed K
+        (eq. C14) and K_uu's eigenvalues, else K ~ K_zz (the partial tangent at u*, within
+        ~1e-3 of the condensed one on stiff bushings: what the loading path's steps need)."""
         key = (z.tobytes(), fl.tobytes(), fr.tobytes())
-        if key in self._memo:
-            self._memo.move_to_end(key)
-            return self._memo[key]
-        forces = (fl, fr)
-        u, el, er, its = self.inner(z, forces)
-        q = self.combine(el, er)
-        k = self.tangent(z, u, forces, el, er)
+        got = self._memo.get(key)
+        if got is None:
+            forces = (fl, fr)
+            u, el, er, its = self.inner(z, forces)
+            got = {"u": u, "left": el, "right": er, "q": self.combine(el, er), "iterations": its}
+            got["q_n"] = got["q"][self.z_index]
+            self._memo[key] = got
+            while len(self._memo) > _MEMO:
+                self._memo.popitem(last=False)
+        self._memo.move_to_end(key)
         zi, ui = self.z_index, self.u_index
-        kuu = k[np.ix_(ui, ui)]
-        kzu = k[np.ix_(zi, ui)]
-        kc = k[np.ix_(zi, zi)] - kzu @ np.linalg.solve(kuu, k[np.ix_(ui, zi)])
-        out = {"u": u, "left": el, "right": er, "q": q, "k": k, "q_n": q[zi], "k_n_per_mm": kc,
-               "kuu_eigenvalues": np.linalg.eigvals(kuu), "iterations": its}
-        self._memo[key] = out
-        while len(self._memo) > _MEMO:
-            self._memo.popitem(last=False)
-        return out
+        if "k" not in got and (exact or "k_zz" not in got):
+            k = self.tangent(z, got["u"], (fl, fr), got["left"], got["right"], "all" if exact else "z")
+            if exact:
+                kuu = k[np.ix_(ui, ui)]
+                got["k"], got["kuu_eigenvalues"] = k, np.linalg.eigvals(kuu)
+                got["k_n_per_mm"] = k[np.ix_(zi, zi)] - k[np.ix_(zi, ui)] @ np.linalg.solve(kuu, k[np.ix_(ui, zi)])
+            got["k_zz"], got["k_uz"] = k[np.ix_(zi, zi)], k[np.ix_(ui, zi)]
+        return got
 
-    def state(self, z, fl, fr, lam: float | None = None) -> ReducedState:
+    def state(self, z, fl, fr, lam: float | None = None, exact: bool = True) -> ReducedState:
         """The condensed Q and K at z under lam (fl, fr) (or (fl, fr)): the solver's ReducedState,
-        with dQ/dlam when lam is given."""
+        with dQ/dlam when lam is given and ``exact``; not ``exact``: K ~ K_zz (:meth:`solved`)."""
         z = np.asarray(z, dtype=float)
         s = 1.0 if lam is None else float(lam)
-        got = self.solved(z, s * fl, s * fr)
+        got = self.solved(z, s * fl, s * fr, exact)
         closure = max(got["left"].state.closure_mm, got["right"].state.closure_mm)
         dq = None
         if lam is not None:
             load = np.concatenate([fl @ got["left"].dk, fr @ got["right"].dk])
             zi, ui = self.z_index, self.u_index
-            k = got["k"]
-            dq = load[zi] - k[np.ix_(zi, ui)] @ np.linalg.solve(k[np.ix_(ui, ui)], load[ui])
-        return ReducedState(z_mm=z.copy(), q_n=got["q_n"].copy(), k_n_per_mm=got["k_n_per_mm"].copy(),
+            if exact:
+                k = got["k"]
+                dq = load[zi] - k[np.ix_(zi, ui)] @ np.linalg.solve(k[np.ix_(ui, ui)], load[ui])
+            else:     # K_zu ~ K_uz^T and K_uu ~ eq. C5's (both to ~1e-3 on stiff bushings)
+                dq = load[zi] - got["k_uz"].T @ np.linalg.solve(self.j0, load[ui])
+        k_n = got["k_n_per_mm"] if exact else got["k_zz"]
+        return ReducedState(z_mm=z.copy(), q_n=got["q_n"].copy(), k_n_per_mm=k_n.copy(),
                             closure_mm=float(closure), dq_dlam_n=dq)
 
     def inner_stable(self, z, fl, fr) -> bool:
@@ -178,7 +189,7 @@ class CompliantHalfCar:
             ev = got[side]
             rows[side] = cols.row(ev.state, cp)[None]
             work[side] = {}
-            for law, d, theta, f_e, t_e, w in ev.bushings:
+            for law, d, theta, f_e, t_e, w, *_ in ev.bushings:
                 elements[law.name] = ElementState(
                     law.name, law.element, "bushing6", side, float(np.linalg.norm(d)), float(np.linalg.norm(f_e)),
                     law.energy(d, theta), True, deformation_mm=d.tolist(), deformation_rad=theta.tolist(),

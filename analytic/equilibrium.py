@@ -56,7 +56,7 @@ from collections.abc import Callable
 import numpy as np
 
 from comparison.core import loading_path as lp
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
 from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
@@ -95,7 +95,6 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         kernel knows); False: the readable reference implementation throughout.  ``rack_mm``: the
         steering rack held at this travel (analytic/steering.py; the reference implementation)."""
         self.model = model
-        refuse_compliant(model, "analytic")
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
         # The position analysis depends on the geometry only: a solver for the same geometry with
@@ -436,6 +435,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         path = self._rule(fl, fr, z0, RESIDUAL_N if method == "fast" and tol is None else exact_tol)
         fast_evals = path.evaluations - self.evaluations
         z, st, its, source, message = self._after_the_rule(path, fl, fr, method, z0, tol, exact_tol)
+        if self.compliant:        # the answer's K and stability: the exact condensed tangent
+            st = sources.state(self, z, fl, fr, "exact", "exact")
         if not self._inside(z):
             raise self._travel_error(z)
         mu = lp.eigenvalues(st.k_n_per_mm)

@@ -65,7 +65,7 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.steering import RackTwins, check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N
 
-from . import routing, searches, sources
+from . import compliant_solver, routing, searches, sources
 from ._cache import cached, geometry_key, model_key
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics
@@ -105,11 +105,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
             kernels = os.environ.get("ANALYTIC_KERNELS", "1") != "0"
         # compliant chains (docs/analytic-compliance.md): the exact path only, condensed over the
         # bushings' deflections (analytic/condensation.py); no kernels, no tables
-        self.compliant = bool(getattr(model, "compliant", False))
-        if self.compliant:
-            from .compliance import refuse_unsupported
-
-            refuse_unsupported(model)
+        self.compliant = compliant_solver.is_compliant(model)
         self._compliant_car = None
         self.use_kernels = bool(kernels) and _kernel_supported(model) and not self.rack_mm and not self.compliant
         self._kernel_sides = None
@@ -144,9 +140,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     def compliant_car(self):
         """The compliant half-car (analytic/condensation.CompliantHalfCar), or None for a rigid model."""
         if self._compliant_car is None and self.compliant:
-            from .condensation import CompliantHalfCar
-
-            self._compliant_car = CompliantHalfCar(self)
+            self._compliant_car = compliant_solver.half_car(self)
         return self._compliant_car
 
     @property
@@ -178,9 +172,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     def fast(self):
         """The tabulated fast path (analytic/fast.py), built on first use (~0.1-0.5 s)."""
         if self._fast is None:
-            if self.compliant:
-                raise ModelError(f"model '{self.model.name}': the tabulated path (fast, solve_batch) is not implemented "
-                                 "for compliant chains by the analytic solver; the exact path solves them")
+            compliant_solver.refuse(self, "the tabulated path (fast, solve_batch)")
             from .fast import FastAnalytic
 
             # the kernel-built and the reference-built tables are kept apart (each is its own oracle)
@@ -243,7 +235,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """(F1, F2) of eq. (13) in N at (Z_Gs, Z_Gd) in mm, from the exact position analysis."""
         fl, fr = check_force(left_force, "left"), check_force(right_force, "right")
         if self.compliant:        # the condensed eq. (13): Q_z at u*(z)
-            return self.compliant_car.state(np.array([zs, zd], float), fl, fr).q_n
+            return self.compliant_car.state(np.array([zs, zd], float), fl, fr, exact=False).q_n
         vl, _, vr, _, _ = sources.columns(self, np.array([zs, zd], float), "exact", "none")
         return self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
 
@@ -268,10 +260,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """Total potential energy (N*mm): elastic energy minus the work potential of the loads.
         Its gradient is -(F1, F2) (the virtual work of eq. 10 is -dPotential)."""
         fl, fr = check_force(left_force, "left"), check_force(right_force, "right")
-        if self.compliant:
-            names = [e.name for e in self.model.elements if e.type == "bushing6"]
-            raise ModelError(f"potential: bushing6 elements {names} have no potential (eq. C3's torque with "
-                             "anisotropic K_r is not a gradient); not implemented for compliant models")
+        compliant_solver.refuse(self, "potential (eq. C3's torque with anisotropic K_r is not a gradient)")
         vl, _, vr, _, _ = sources.columns(self, np.array([zs, zd], float), "exact", "none")
         ix = self.cols.index
         kp = "K" if self.load_mode == "geometric" else "Kc"
@@ -297,7 +286,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
 
             return kernel_kinematics(self, side, z_g)
         if self.compliant:
-            st = self._compliant_kinematics(side, float(z_g))
+            st = compliant_solver.kinematic_state(self, side, float(z_g))
         else:
             st = self.kin.side(side).solve(float(z_g))
         g, k = self.model.wheel_centre, self.model.contact_point
@@ -313,18 +302,6 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
             extra={"rotations_rad": dict(st.rotations), "rotation_rates_rad_per_mm": dict(st.rotation_rates),
                    "contact_point_design_name": k, "camber_deg": st.camber_deg, "toe_deg": st.toe_deg},
         )
-
-    def _compliant_kinematics(self, side: str, z_g: float):
-        """A compliant model's position at imposed Z_G without loads is not determined by Z_G alone
-        (the bushings deflect under the elements' forces): it is given at u = u*(z, loads = 0) with
-        both wheels at Z_G = z (no bar twist), its rates along Z_G at that fixed u (the partial
-        speeds whose virtual work eq. C10 uses)."""
-        lo, hi = self.travel
-        if not lo <= z_g <= hi:
-            raise TravelRangeError(f"{side} side: Z_G = {z_g:.6g} mm is outside the travel range [{lo}, {hi}] mm "
-                                   f"of model '{self.model.name}'")
-        zero = np.zeros(3)
-        return self.compliant_car.solved(np.array([z_g, z_g]), zero, zero)[side].state
 
     @rack_input
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -440,7 +417,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         if not self._inside(z):
             raise self._travel_error(z)
         mu = lp.eigenvalues(st.k_n_per_mm)
-        stable = bool(mu[0] > 0) and self._inner_stable(z, fl, fr)
+        stable = bool(mu[0] > 0) and compliant_solver.inner_stable(self, z, fl, fr)
         exact_evals = self.evaluations
         r = result(self, z, fl, fr, method, source, converged=True, state=st, iterations=its,
                    evaluations=fast_evals + exact_evals, elapsed=0.0, message=message)
@@ -483,7 +460,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
             message = ("loading-path rule (tabulated), finished on the exact eq. (13)" if z0 is None
                        else "local Newton from z0 (tabulated), finished on the exact eq. (13)")
             return fin.z_mm, fin.state, path.newton_iterations + fin.newton_iterations, "exact", message
-        self._refuse_compliant_search(f"method '{method}'")
+        compliant_solver.refuse(self, f"method '{method}' (the paper's searches run on the rigid eq. 13)")
         eps = PAPER_EPSILON_N if tol is None else tol
         search = searches.grid if method == "grid" else searches.hooke_jeeves
         z, its, value = search(self, fl, fr, path.z_mm if z0 is None else np.asarray(z0, float), eps)
@@ -491,12 +468,6 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         message = f"{method}: F = |F1| + |F2| = {value:.3g} N <= {eps:g} N, started from " + \
                   ("the loading-path answer" if z0 is None else "z0")
         return z, st, its, "exact", message
-
-    def _refuse_compliant_search(self, what: str) -> None:
-        if self.compliant:
-            names = [e.name for e in self.model.elements if e.type == "bushing6"]
-            raise ModelError(f"analytic {what}: the paper's searches run on the rigid eq. (13); not implemented for "
-                             f"the bushing6 elements {names} of model '{self.model.name}' (use newton)")
 
     @rack_input
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
@@ -514,17 +485,13 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
                    elapsed=0.0, message="evaluated at a given position")
         r.status = Status.EVALUATED
         mu = lp.eigenvalues(st.k_n_per_mm)
-        r.stable, r.stiffness_eigenvalues_n_per_mm = bool(mu[0] > 0) and self._inner_stable(z, fl, fr), mu.tolist()
+        r.stable = bool(mu[0] > 0) and compliant_solver.inner_stable(self, z, fl, fr)
+        r.stiffness_eigenvalues_n_per_mm = mu.tolist()
         return r
-
-    def _inner_stable(self, z, fl, fr) -> bool:
-        """A compliant model: every eigenvalue of K_uu (the bushings' coordinates) has a positive
-        real part (analytic/condensation.py); True for a rigid one."""
-        return not self.compliant or self.compliant_car.inner_stable(z, fl, fr)
 
     def equilibria(self, left, right, *, step_mm: float = SCAN_STEP_MM) -> list[dict]:
         """Every equilibrium inside the travel (analytic/searches.equilibria): a scan of
         F = |F1| + |F2|, Newton from its minima, finished on the exact eq. (13).  Each: ``z_mm``,
         ``stable``, ``stiffness_eigenvalues_n_per_mm``, ``residual_n``."""
-        self._refuse_compliant_search("equilibria")
+        compliant_solver.refuse(self, "equilibria (the paper's scan runs on the rigid eq. 13)")
         return searches.equilibria(self, left, right, step_mm=step_mm)

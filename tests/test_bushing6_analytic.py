@@ -8,7 +8,6 @@ condensed K against central differences of the condensed Q."""
 
 from __future__ import annotations
 
-import copy
 import tomllib
 from pathlib import Path
 
@@ -20,7 +19,7 @@ from analytic.compliance import rotation_vector
 from analytic.equilibrium import AnalyticSolver
 from comparison.core.errors import ModelError
 from comparison.core.tolerances import RESIDUAL_N
-from comparison.model import load_model, model_from_dict
+from comparison.model import model_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPLIANT = ROOT / "assets" / "alexandru2022_2sr1ss_compliant"
@@ -102,8 +101,12 @@ def test_solver_bushing_states_equal_c3_at_a_prescribed_pose(solver):
     t, r, _ = side.chains[0].motion(u[0:5])
     c1, a1 = c + t, r @ a
     m0, m1 = np.array(pts["M1"]), ev.state.points["M1"]
-    frame = lambda c_, a_, x: np.column_stack([a_, (q := (x - c_) - ((x - c_) @ a_) * a_) / np.linalg.norm(q),
-                                               np.cross(a_, q / np.linalg.norm(q))])
+
+    def frame(c_, a_, x):             # the arm's frame: its axis, its radius to M1, their cross product
+        q = (x - c_) - ((x - c_) @ a_) * a_
+        q = q / np.linalg.norm(q)
+        return np.column_stack([a_, q, np.cross(a_, q)])
+
     r_j = frame(c1, a1, m1) @ frame(c, a, m0).T
     assert abs(Rotation.from_matrix(r_j).magnitude()) > 0.1     # a swung arm
     for law, d, theta, f_e, t_e, *_ in ev.bushings:
@@ -156,7 +159,7 @@ def test_reference_loads_solve_and_the_arm_balances(solver, compliant_model, loa
 def test_unrecognised_searches_and_potential_are_refused(solver):
     with pytest.raises(ModelError, match="bushing_lower_arm_a"):
         solver.solve(*STATIONARY, method="grid")
-    with pytest.raises(ModelError, match="bushing6"):
+    with pytest.raises(ModelError, match="potential"):
         solver.potential(111.0, 111.0, *STATIONARY)
 
 

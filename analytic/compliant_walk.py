@@ -29,6 +29,11 @@ from .walk import _Walk
 NU = COORDINATES_PER_CHAIN
 
 
+def _cross_columns(w: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Each column of w (3, n) crossed with x (3,): (3, n) (np.cross's dispatch costs ~0.1 ms)."""
+    return np.array([w[1] * x[2] - w[2] * x[1], w[2] * x[0] - w[0] * x[2], w[0] * x[1] - w[1] * x[0]])
+
+
 @dataclass
 class SideEvaluation:
     """One side at (z, u): generalised forces along (z, u_1..u_m) without the bar, each lever's
@@ -96,7 +101,16 @@ class CompliantSide:
         z = z_g - float(self.kin.origin[2])
         walk = self.kin._walk_near(z) if start is None else _Walk(start.s.copy(), start.ds.copy(),
                                                                   dict(start.lever_phi))
+        kept = {}
+        own = type(self.kin)._state
+
+        def keep(z_g, s, iterations, ev=None, lever_phi=None):     # eq. (19)'s last evaluation, reused
+            kept["ev"] = ev
+            return own(v, z_g, s, iterations, ev, lever_phi)
+
+        v._state = keep
         st = v._solve(z, z_g, None, walk, True)
+        v.last_evaluation = kept.get("ev")
         return v, motions, st, walk
 
     # -- reduced speeds along u (eq. C8) -------------------------------------------------------
@@ -169,7 +183,7 @@ class CompliantSide:
                     bodies[cd.name] = (w_body, c0, st.rotations[cd.name], motions[k])
                 for ap in cd.arm_points:
                     x = pts[ap]
-                    sp = np.cross(w_body.T, x - c0).T
+                    sp = _cross_columns(w_body, x - c0)
                     if k is not None:
                         sp[:, 1 + NU * k:4 + NU * k] += np.eye(3)
                     speeds[ap] = sp
@@ -196,12 +210,11 @@ class CompliantSide:
         point (geometric K or the carrier point, the solver's load mode), the bar excluded."""
         v, motions, st, walk = self.solve(z_g, u, start)
         s = st.s_local
+        ev = v.last_evaluation          # (residuals, Jacobian, carrier points, frame) at s
         if v._revolute is not None:
             frame = carrier_frame(s)
-            ev = None
             cpts = frame[0] + v.carrier_local @ frame[1].T
         else:
-            ev = v._residual_jacobian(s)
             frame, cpts = ev[3], ev[2]
         ds_all = np.column_stack([st.ds, self._ds_u(v, motions, s, ev)])
         pts, speeds, rot_rates, bodies = self._speeds(v, motions, st, ds_all, frame, cpts)
@@ -222,7 +235,7 @@ class CompliantSide:
             for law in ch.bushings:
                 p_j = c1 + r_j @ (law.p0 - v.origin - self._c_local[k])
                 d, theta, f_e, t_e, f, tau = law.load(p_j + v.origin, r_j)
-                dp_j = np.cross(w_body.T, p_j - c0).T
+                dp_j = _cross_columns(w_body, p_j - c0)
                 dp_j[:, 1 + NU * k:4 + NU * k] += np.eye(3)
                 work = f @ dp_j + tau @ w_body
                 g += work

@@ -5,8 +5,9 @@ Coordinates x = (Z_Gs, u_left, Z_Gd, u_right) (each side's block: its Z_G, then 
 chain).  Q(x) is the sides' virtual work (analytic/compliant_walk.CompliantSide.evaluate) plus the
 anti-roll bar's, which couples the sides (eq. 13's bar term along every coordinate).  At a given z:
 
-* Q_u(z, u) = 0 is solved by Newton from u = 0 (eq. C12), its chord Jacobian eq. C5's design
-  stiffness; where the chord does not contract, Newton on the finite-difference tangent;
+* Q_u(z, u) = 0 is solved by Newton from u = 0 (eq. C11), its chord Jacobian the bushings' own
+  stiffness at the arms' angles (eq. C5 with the arms swung); where the chord does not contract,
+  Newton on the finite-difference tangent;
 * the tangent K = -dQ/dx by central differences of the exact Q (eq. C13: steps below), then the
   condensed K = K_zz - K_zu K_uu^-1 K_uz and dQ/dlam = Q_load,z - K_zu K_uu^-1 Q_load,u (eq. C14);
   the state is unstable if an eigenvalue of K_uu has a real part <= 0.  Where the solver asks
@@ -27,6 +28,7 @@ from comparison.core.protocol import ReducedState
 from comparison.core.result import ElementState
 
 from .compliance import COORDINATES_PER_CHAIN as NU
+from .compliance import law_stiffness
 from .compliant_walk import CompliantSide
 
 # Central-difference steps of the tangent (eq. C13): Z_G and t in mm, phi in rad.  Truncation
@@ -35,8 +37,9 @@ from .compliant_walk import CompliantSide
 TANGENT_STEP_Z_MM = 1e-3
 TANGENT_STEP_T_MM = 1e-4
 TANGENT_STEP_PHI_RAD = 1e-6
-# Newton on Q_u ends when a step moves no translation by more than this (mm) and no rotation by
-# more than this (rad): ~10x the round-off floor of u (closure 1e-12 mm over the arms' lengths).
+# Newton on Q_u ends when what remains after a step (the step times rho / (1 - rho), rho the
+# observed contraction) moves no translation by more than this (mm) and no rotation by more than
+# this (rad): ~10x the round-off floor of u (closure 1e-12 mm over the arms' lengths).
 INNER_STEP_T_MM = 1e-11
 INNER_STEP_PHI_RAD = 1e-13
 MAX_INNER_ITERATIONS = 40
@@ -106,21 +109,35 @@ class CompliantHalfCar:
                 k[:, s * (1 + m) + j] = -(q[0] - q[1]) / (2.0 * h)
         return k
 
-    # -- the inner solve (eq. C12) -------------------------------------------------------------
+    # -- the inner solve (eq. C11) -------------------------------------------------------------
+    def chord(self, el, er) -> np.ndarray:
+        """The inner Newton's Jacobian: each chain's bushings' own stiffness (compliance.law_stiffness)
+        at the chain's angle at u = 0, block-diagonal (a function of z and the loads only)."""
+        j = np.zeros_like(self.j0)
+        for off, ev, side in ((0, el, self.sides["left"]), (self.m, er, self.sides["right"])):
+            for k, ch in enumerate(side.chains):
+                i = off + NU * k
+                j[i:i + NU, i:i + NU] = law_stiffness(ch, ev.state.rotations[ch.name])
+        return j
+
     def inner(self, z: np.ndarray, forces):
         """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0: (u, left and right evaluations, iterations)."""
         u = np.zeros(2 * self.m)
         el, er = self._evaluate(z, u, forces)
-        jac, last = self.j0, np.inf
+        jac, last = self.chord(el, er), np.inf
+        chord = jac
         for it in range(1, MAX_INNER_ITERATIONS + 1):
             qu = self.combine(el, er)[self.u_index]
             du = np.linalg.solve(jac, qu)          # K_uu du = Q_u  (K_uu = -dQ_u/du)
             size = float(np.max(np.abs(du) / np.where(self.is_t, INNER_STEP_T_MM, INNER_STEP_PHI_RAD)))
             u = u + du
             el, er = self._evaluate(z, u, forces, (el.walk, er.walk))
-            if size <= 1.0:
+            # linear convergence at the rate rho = size / last: what remains after this step is
+            # ~rho / (1 - rho) of it (the step itself where the rate is not yet seen)
+            rho = size / last if it > 1 else 1.0
+            if size <= 1.0 or (rho < CHORD_CONTRACTION and size * rho / (1.0 - rho) <= 1.0):
                 return u, el, er, it
-            if jac is self.j0 and (it > CHORD_ITERATIONS or size > CHORD_CONTRACTION * last):
+            if jac is chord and (it > CHORD_ITERATIONS or size > CHORD_CONTRACTION * last):
                 jac = self.tangent(z, u, forces, el, er)[np.ix_(self.u_index, self.u_index)]
             last = size
         raise ConvergenceError(f"analytic: the bushings' deflections did not converge at Z_G = {z.tolist()} mm in "

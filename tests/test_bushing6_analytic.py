@@ -187,3 +187,35 @@ def test_infinite_stiffness_is_the_rigid_model(torsion_too):
     r = stiff.solve(*SKIDDING, z0=[rigid.z_gs_mm, rigid.z_gd_mm], tol=tol)
     assert r.converged and r.stable
     assert abs(r.z_gs_mm - rigid.z_gs_mm) <= LIMIT_MM and abs(r.z_gd_mm - rigid.z_gd_mm) <= LIMIT_MM
+
+
+def test_compliant_carrier_revolute_tends_to_the_rigid_carrier():
+    """The semi-trailing arm's carrier on two bushing6 at its axis points, x1e6 stiff but free about
+    the axis (the rigid model has no torsional bushing): its rigid answer to LIMIT_MM."""
+    path = ROOT / "assets" / "semi_trailing_arm"
+    data = tomllib.loads((path / "model.toml").read_text())
+    data["chains"][0]["compliant"] = True
+    for point in ("TA_I", "TA_O"):
+        data["elements"].append({"name": f"bushing_{point}", "type": "bushing6", "chain": "trailing_arm",
+                                 "point": point, "stiffness_n_per_mm": [7e10, 7e10, 7e10],
+                                 "stiffness_nmm_per_rad": [1e14, 1e14, 0.0]})
+    load = [0.0, 0.0, 2613.0]
+    rigid = AnalyticSolver(model_from_dict(tomllib.loads((path / "model.toml").read_text())), kernels=False)
+    want = rigid.solve(load, load)
+    r = AnalyticSolver(model_from_dict(data)).solve(load, load, z0=[want.z_gs_mm, want.z_gd_mm])
+    assert r.converged and r.stable
+    assert abs(r.z_gs_mm - want.z_gs_mm) <= LIMIT_MM and abs(r.z_gd_mm - want.z_gd_mm) <= LIMIT_MM
+    assert {"bushing_TA_I_left", "bushing_TA_O_right"} <= set(r.elements)
+
+
+def test_at_rest_bushings_give_eq_13_of_the_rigid_model(solver):
+    """At u = 0 the compliant chains are the rigid ones and each bushing's load is its torsion about
+    the axis (theta = alpha a, eq. C2): Q_z equals the rigid model's eq. (13) (torsion 2 x 37500
+    = 75000 N*mm/rad per arm), bar included, to round-off."""
+    rigid = _rigid(1.0)
+    fl, fr = np.array(SKIDDING[0]), np.array(SKIDDING[1])
+    car = solver.compliant_car
+    for z in (np.array([150.0, 60.0]), np.array([90.0, 120.0])):
+        el, er = car._evaluate(z, np.zeros(2 * car.m), (fl, fr))
+        q = car.combine(el, er)[car.z_index]
+        assert np.allclose(q, rigid.residuals(*z, fl, fr), rtol=0, atol=1e-9)

@@ -13,6 +13,10 @@ anti-roll bar's, which couples the sides (eq. 13's bar term along every coordina
   the state is unstable if an eigenvalue of K_uu has a real part <= 0.  Where the solver asks
   for its cheap tangent (the loading path's steps, source "table"), K ~ K_zz at u* (four
   evaluations instead of 4 (1 + m)); the answer's K and stability are always the exact ones.
+* the tabulated route's stand-in (source "table" for Q: the loading path's many steps, as the
+  rigid model's tables): Q_z at u after ONE chord step from u = 0 (eq. C16: a smooth function of
+  z and the loads, within ~rho |u*| K_zu of the condensed Q, ~1e-2 N on the reference model);
+  the exact finish then runs on the condensed Q.
 
 An answer depends only on its arguments; the last few are memoised (keyed on them).
 """
@@ -120,8 +124,9 @@ class CompliantHalfCar:
                 j[i:i + NU, i:i + NU] = law_stiffness(ch, ev.state.rotations[ch.name])
         return j
 
-    def inner(self, z: np.ndarray, forces):
-        """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0: (u, left and right evaluations, iterations)."""
+    def inner(self, z: np.ndarray, forces, steps: int = MAX_INNER_ITERATIONS):
+        """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0: (u, left and right evaluations, iterations);
+        ``steps`` = 1: the first chord step alone (the tabulated route's stand-in, eq. C16)."""
         u = np.zeros(2 * self.m)
         el, er = self._evaluate(z, u, forces)
         jac, last = self.chord(el, er), np.inf
@@ -132,6 +137,8 @@ class CompliantHalfCar:
             size = float(np.max(np.abs(du) / np.where(self.is_t, INNER_STEP_T_MM, INNER_STEP_PHI_RAD)))
             u = u + du
             el, er = self._evaluate(z, u, forces, (el.walk, er.walk))
+            if it == steps:
+                return u, el, er, it
             # linear convergence at the rate rho = size / last: what remains after this step is
             # ~rho / (1 - rho) of it (the step itself where the rate is not yet seen)
             rho = size / last if it > 1 else 1.0
@@ -144,16 +151,17 @@ class CompliantHalfCar:
                                f"{MAX_INNER_ITERATIONS} Newton iterations (last step {last:.3g} x the tolerance)")
 
     # -- the condensed state (eq. C14) ---------------------------------------------------------
-    def solved(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, exact: bool = True) -> dict:
+    def solved(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, exact: bool = True, table: bool = False) -> dict:
         """Everything at z under the loads (fl, fr) (memoised on them): u*, both evaluations, Q
         over (z, u), the condensed Q; with ``exact`` the tangent K over (z, u), the condensed K
         (eq. C14) and K_uu's eigenvalues, else K ~ K_zz (the partial tangent at u*, within
-        ~1e-3 of the condensed one on stiff bushings: what the loading path's steps need)."""
-        key = (z.tobytes(), fl.tobytes(), fr.tobytes())
+        ~1e-3 of the condensed one on stiff bushings: what the loading path's steps need).
+        ``table``: u after one chord step instead of u* (eq. C16)."""
+        key = (z.tobytes(), fl.tobytes(), fr.tobytes(), table)
         got = self._memo.get(key)
         if got is None:
             forces = (fl, fr)
-            u, el, er, its = self.inner(z, forces)
+            u, el, er, its = self.inner(z, forces, 1 if table else MAX_INNER_ITERATIONS)
             got = {"u": u, "left": el, "right": er, "q": self.combine(el, er), "iterations": its}
             got["q_n"] = got["q"][self.z_index]
             self._memo[key] = got
@@ -170,12 +178,13 @@ class CompliantHalfCar:
             got["k_zz"], got["k_uz"] = k[np.ix_(zi, zi)], k[np.ix_(ui, zi)]
         return got
 
-    def state(self, z, fl, fr, lam: float | None = None, exact: bool = True) -> ReducedState:
+    def state(self, z, fl, fr, lam: float | None = None, exact: bool = True, table: bool = False) -> ReducedState:
         """The condensed Q and K at z under lam (fl, fr) (or (fl, fr)): the solver's ReducedState,
-        with dQ/dlam when lam is given and ``exact``; not ``exact``: K ~ K_zz (:meth:`solved`)."""
+        with dQ/dlam when lam is given; not ``exact``: K ~ K_zz, ``table``: Q after one chord
+        step (:meth:`solved`)."""
         z = np.asarray(z, dtype=float)
         s = 1.0 if lam is None else float(lam)
-        got = self.solved(z, s * fl, s * fr, exact)
+        got = self.solved(z, s * fl, s * fr, exact, table)
         closure = max(got["left"].state.closure_mm, got["right"].state.closure_mm)
         dq = None
         if lam is not None:

@@ -443,11 +443,11 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """The method's answer from the rule's: (z, state, iterations, source, message).
         ``fast``: the rule's own; ``newton``: Newton on the exact eq. (13) from the path's end;
         ``grid``, ``hooke-jeeves``: the paper's searches (analytic/searches.py) from there."""
-        if method == "fast":
+        if method == "fast" and not self.compliant:    # a compliant "table" is one chord step: finish it
             message = ("loading-path rule on the tabulated position analysis" if z0 is None
                        else "local Newton from z0 on the tables")
             return path.z_mm, path.state, path.newton_iterations, "table", message
-        if method == "newton":
+        if method in ("newton", "fast"):
             fin = lp.local_newton(self.reduced_callback(fl, fr, q="exact", k="table"), path.z_mm, exact_tol)
             if np.max(np.abs(fin.state.q_n)) > exact_tol and not self._inside(fin.z_mm):
                 # an answer outside the travel is refused whatever its last digits (at 1e6 N the

@@ -120,8 +120,8 @@ def state(solver, z, fl, fr, q: str = "exact", k: str = "table", lam: float | No
     """Q and K at z under the loads (fl, fr), or lam (fl, fr) when ``lam`` is given (the kernel
     route then also gives dQ/dlam = Q_load and dK/dlam, for free: eq. 13 is linear in the loads)."""
     z = np.asarray(z, dtype=float)
-    if solver.compliant:          # condensed over the bushings' deflections: Q exact whatever the source
-        return solver.compliant_car.state(z, fl, fr, lam, exact=k == "exact")
+    if solver.compliant:          # condensed over the bushings' deflections (analytic/condensation.py)
+        return solver.compliant_car.state(z, fl, fr, lam, exact=k == "exact", table=q == "table")
     if q == "table" and k == "table" and solver.use_kernels:
         st = _kernel_state(solver, z, fl, fr, lam)
         if st is not None:

@@ -102,33 +102,6 @@ class CompliantChain:
         return t, r1 @ r2, np.array([self.e1, r1 @ self.e2])
 
 
-def law_stiffness(chain: CompliantChain, alpha: float, h_t: float = 1e-4, h_phi: float = 1e-6) -> np.ndarray:
-    """-dQ/du (5 x 5) of the chain's bushings alone (eq. C3-C4 on the pose C7) with the chain's own
-    angle held at ``alpha``, by central differences of the law (no position analysis): eq. C5's
-    design stiffness with the arm swung by alpha (the rotation measure couples phi_1, phi_2 there).
-    The inner Newton's chord (analytic/condensation.py)."""
-    spin = _rotation(chain.axis, alpha)
-
-    def q(u):
-        t, r, om = chain.motion(u)
-        r_j, c1 = r @ spin, chain.c + t
-        out = np.zeros(5)
-        for law in chain.bushings:
-            p_j = c1 + r_j @ (law.p0 - chain.c)
-            f, tau = law.load(p_j, r_j)[4:6]
-            out[0:3] += f
-            out[3] += f @ _cross(om[0], p_j - c1) + tau @ om[0]
-            out[4] += f @ _cross(om[1], p_j - c1) + tau @ om[1]
-        return out
-
-    k = np.empty((5, 5))
-    for j, h in enumerate((h_t, h_t, h_t, h_phi, h_phi)):
-        du = np.zeros(5)
-        du[j] = h
-        k[:, j] = -(q(du) - q(-du)) / (2.0 * h)
-    return k
-
-
 def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors normal to ``axis`` (the rotation coordinates' axes: any pair spans)."""
     helper = _I3[int(np.argmin(np.abs(axis)))]

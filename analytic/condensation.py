@@ -5,9 +5,10 @@ Coordinates x = (Z_Gs, u_left, Z_Gd, u_right) (each side's block: its Z_G, then 
 chain).  Q(x) is the sides' virtual work (analytic/compliant_walk.CompliantSide.evaluate) plus the
 anti-roll bar's, which couples the sides (eq. 13's bar term along every coordinate).  At a given z:
 
-* Q_u(z, u) = 0 is solved by Newton from u = 0 (eq. C11), its chord Jacobian the bushings' own
-  stiffness at the arms' angles (eq. C5 with the arms swung); where the chord does not contract,
-  Newton on the finite-difference tangent;
+* Q_u(z, u) = 0 is solved by Newton from u = 0 (eq. C11), its chord Jacobian eq. C5's design
+  stiffness (the bushings' law at the arms' angles instead gains little: rho 6.5e-3 -> 5.2e-3 on
+  the reference model, the rest is the elements' geometric stiffness); where the chord does not
+  contract, Newton on the finite-difference tangent;
 * the tangent K = -dQ/dx by central differences of the exact Q (eq. C13: steps below), then the
   condensed K = K_zz - K_zu K_uu^-1 K_uz and dQ/dlam = Q_load,z - K_zu K_uu^-1 Q_load,u (eq. C14);
   the state is unstable if an eigenvalue of K_uu has a real part <= 0.  Where the solver asks
@@ -32,7 +33,6 @@ from comparison.core.protocol import ReducedState
 from comparison.core.result import ElementState
 
 from .compliance import COORDINATES_PER_CHAIN as NU
-from .compliance import law_stiffness
 from .compliant_walk import CompliantSide
 
 # Central-difference steps of the tangent (eq. C13): Z_G and t in mm, phi in rad.  Truncation
@@ -96,13 +96,21 @@ class CompliantHalfCar:
     def tangent(self, z, u, forces, el, er, columns: str = "all") -> np.ndarray:
         """K = -dQ/dx over x = (Z_Gs, u_l, Z_Gd, u_r) by central differences of the exact Q (eq. C13),
         each side's coordinates moving that side's evaluation only; ``columns="z"``: the two Z_G
-        columns alone (the others left zero)."""
+        columns alone (the others left zero), by forward differences (the loading path's steps:
+        an O(h) error in a Newton tangent costs nothing but a little contraction)."""
         m, n = self.m, 2 + 2 * self.m
         k = np.zeros((n, n))
+        q0 = self.combine(el, er)
         for s, base in ((0, el), (1, er)):
             side = self.sides["left" if s == 0 else "right"]
             x0 = np.concatenate([[z[s]], u[s * m:(s + 1) * m]])
-            for j in range(1 + m if columns == "all" else 1):
+            if columns == "z":
+                x = x0.copy()
+                x[0] += TANGENT_STEP_Z_MM
+                e = side.evaluate(float(x[0]), x[1:], forces[s], base.walk)
+                k[:, s * (1 + m)] = -((self.combine(e, er) if s == 0 else self.combine(el, e)) - q0) / TANGENT_STEP_Z_MM
+                continue
+            for j in range(1 + m):
                 h = self.steps[j]
                 q = []
                 for sign in (1.0, -1.0):
@@ -114,22 +122,12 @@ class CompliantHalfCar:
         return k
 
     # -- the inner solve (eq. C11) -------------------------------------------------------------
-    def chord(self, el, er) -> np.ndarray:
-        """The inner Newton's Jacobian: each chain's bushings' own stiffness (compliance.law_stiffness)
-        at the chain's angle at u = 0, block-diagonal (a function of z and the loads only)."""
-        j = np.zeros_like(self.j0)
-        for off, ev, side in ((0, el, self.sides["left"]), (self.m, er, self.sides["right"])):
-            for k, ch in enumerate(side.chains):
-                i = off + NU * k
-                j[i:i + NU, i:i + NU] = law_stiffness(ch, ev.state.rotations[ch.name])
-        return j
-
     def inner(self, z: np.ndarray, forces, steps: int = MAX_INNER_ITERATIONS):
         """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0: (u, left and right evaluations, iterations);
         ``steps`` = 1: the first chord step alone (the tabulated route's stand-in, eq. C16)."""
         u = np.zeros(2 * self.m)
         el, er = self._evaluate(z, u, forces)
-        jac, last = self.chord(el, er), np.inf
+        jac, last = self.j0, np.inf
         chord = jac
         for it in range(1, MAX_INNER_ITERATIONS + 1):
             qu = self.combine(el, er)[self.u_index]

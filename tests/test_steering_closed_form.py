@@ -136,6 +136,28 @@ def closed_form(side: str, s: float) -> dict[str, float]:
             "trail_mm": float((p - k) @ h), "spindle_offset_mm": 0.0}
 
 
+def closed_form_ratio_deg_per_mm(side: str, s: float) -> float:
+    """d(steer)/ds (deg/mm) in closed form: d(A cos t + B sin t - D)/ds = 0 gives
+    t' = (D' - A' cos t - B' sin t) / (B cos t - A sin t) with A' = -2 e_y.d_perp, B' = -2 e_y.w,
+    D' = 2 q_y (q = G + d_par - C, C = C0 + s e_y); then d(steer)/dt from a'(t) = n x a."""
+    m = np.array([1.0, 1.0 if side == "left" else -1.0, 1.0])
+    g, u, t0, c = G0 * m, U0 * m, T0 * m, C0 * m + np.array([0.0, s, 0.0])
+    n = u / np.linalg.norm(u)
+    d = t0 - g
+    d_perp, w = d - (d @ n) * n, np.cross(n, d)
+    q = g + (d @ n) * n - c
+    a_, b_ = 2.0 * q @ d_perp, 2.0 * q @ w
+    dd = 300.0 ** 2 - q @ q - d_perp @ d_perp
+    sgn = 1.0 if side == "left" else -1.0
+    t = math.atan2(b_, a_) - sgn * math.acos(max(-1.0, min(1.0, dd / math.hypot(a_, b_))))
+    t_rate = (2.0 * q[1] + 2.0 * d_perp[1] * math.cos(t) + 2.0 * w[1] * math.sin(t)) / (b_ * math.cos(t) - a_ * math.sin(t))
+    a0 = np.array([0.0, 1.0, 0.0]) * m
+    a = math.cos(t) * a0 + math.sin(t) * np.cross(n, a0) + (1.0 - math.cos(t)) * (n @ a0) * n
+    da = np.cross(n, a)
+    h, dh = np.array([a[1], -a[0]]) * sgn, np.array([da[1], -da[0]]) * sgn
+    return math.degrees((h[0] * dh[1] - h[1] * dh[0]) / (h @ h) * t_rate)
+
+
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
     folder = tmp_path_factory.mktemp("closed_form_steer")
@@ -166,3 +188,31 @@ def test_each_solvers_steering_figures_are_the_closed_forms_under_steering(model
                 assert abs(row[key + suffix] - want[key]) < tol.KC_HEAVE_AGREEMENT, (name, s, side, key)
     # the figures move with s (scrub stays -60 mm here: the closed form says so at every s)
     assert abs(rows[-1]["steer_deg"]) > 5.0 and abs(rows[0]["trail_mm"] - rows[1]["trail_mm"]) > 1.0
+
+
+def test_the_closed_form_ratio_is_the_derivative_of_the_closed_form_steer():
+    for side in ("left", "right"):
+        for s in RACKS_MM:
+            h = 1e-4
+            fd = (closed_form(side, s + h)["steer_deg"] - closed_form(side, s - h)["steer_deg"]) / (2 * h)
+            assert abs(closed_form_ratio_deg_per_mm(side, s) - fd) < 1e-6, (side, s)
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_each_solvers_steer_ratio_is_the_closed_form(model, name):
+    """comparison.steering.steer_ratio_deg_per_mm (a central difference of the solver's own steer
+    angle, step h) against the exact derivative: the truncation h^2/6 times the largest third
+    derivative of the steer angle (the closed form's, measured here with 2x margin) plus the
+    round-off of two steer angles that agree to KC_HEAVE_AGREEMENT deg, over 2h."""
+    from comparison.steering import STEER_RATIO_FD_STEP_MM, steer_ratio_deg_per_mm
+
+    solver = make_solver(name, model)
+    h = STEER_RATIO_FD_STEP_MM
+    for side in ("left", "right"):
+        for s in (-20.0, 11.0):
+            e = 0.5
+            third = abs(closed_form_ratio_deg_per_mm(side, s + e) - 2 * closed_form_ratio_deg_per_mm(side, s)
+                        + closed_form_ratio_deg_per_mm(side, s - e)) / e ** 2
+            bound = h ** 2 / 6 * 2 * max(third, 1e-6) + 2 * tol.KC_HEAVE_AGREEMENT / (2 * h)
+            got = steer_ratio_deg_per_mm(solver, side, float(G0[2]), s)
+            assert abs(got - closed_form_ratio_deg_per_mm(side, s)) <= bound, (name, side, s, got, bound)

@@ -83,3 +83,60 @@ def test_other_steering_templates_are_refused_naming_them(tmp_path):
                              steering=DATA / "audi_RackPinion.json", tire=DATA / "audi_RigidTire.json")
     assert explicit.model["steering"]["travel_mm"][1] == pytest.approx(81.157810218, abs=1e-9)
     assert np.isfinite(explicit.model["steering"]["pinion_mm_per_deg"])
+
+
+# McPherson and multi-link fronts (issue 23 item 7): Chrono's generic vehicles steer these axles
+# with a PitmanArm (refused above); with Chrono's generic RackPinion given by --steering they
+# import whole, the rack placed by the vehicle file's steering "Location".
+FRONTS = {"MacPhersonStrut": ("Vehicle_MacPhersonStruts.json", "strut"),
+          "MultiLink": ("Vehicle_MultiLinks.json", "upper_arm")}
+
+
+@pytest.fixture(scope="module", params=sorted(FRONTS))
+def front(request, tmp_path_factory):
+    from comparison.importers import write_import
+
+    vehicle, _ = FRONTS[request.param]
+    draft = import_chrono(DATA / f"{request.param}.json", vehicle=DATA / vehicle, axle=0, tire=DATA / "RigidTire.json",
+                          steering=DATA / "RackPinion.json", name=f"front_{request.param}")
+    out = write_import(draft, tmp_path_factory.mktemp(request.param) / "model")
+    return request.param, draft, load_model(out)
+
+
+def test_a_mcpherson_or_multilink_front_imports_with_its_rack(front):
+    template, draft, model = front
+    st = draft.model["steering"]
+    # the vehicle file's steering Location [1.1, 0, -0.4] m, less the suspension's [1.25, 0, -0.21] m
+    # in X and Z as the importer places the suspension's points; the pinion's radius 0.1 m and
+    # maximum angle 30 deg give the travel +-100 mm * pi/6 and 0.1 m * pi/180 per degree
+    assert st["type"] == "rack" and st["axis"] == [0.0, 1.0, 0.0] and st["tie_rod_points"] == ["TIEROD_C"]
+    assert st["travel_mm"] == pytest.approx([-100.0 * math.pi / 6, 100.0 * math.pi / 6], abs=1e-8)
+    assert st["pinion_mm_per_deg"] == pytest.approx(100.0 * math.pi / 180.0, abs=1e-11)
+    assert st["wheelbase_mm"] == 2500.0
+    assert model.steering.tie_rod_chains == ("tierod",)
+    assert FRONTS[template][1] in {c.name for c in model.chains}
+
+
+@pytest.mark.slow
+def test_a_mcpherson_or_multilink_front_steers_alike_in_all_three_solvers(front):
+    """Every steering figure of both wheels agrees between the three solvers at two rack travels:
+    to 1e-9 (deg, mm) where it is read off one position (steer, toe, camber; the McPherson's strut
+    axis), to 1e-6 where it is the carrier's screw axis under rack motion (the multi-link's axis
+    figures: a central difference over s of each solver's positions, ~1e-12 mm / 2h noise
+    extrapolated to the ground, as tests/test_steering.py's five-link screw axis)."""
+    from comparison.core import tolerances as tol
+    from comparison.steering import steering_rows
+
+    template, _, model = front
+    screw = template == "MultiLink"
+    axis_keys = ("kpi_deg", "caster_deg", "scrub_mm", "trail_mm", "spindle_offset_mm")
+    rows = {n: steering_rows(make_solver(n, model), model, model.design_z_g_mm, (-20.0, 15.0), ratio=False)
+            for n in ("analytic", "pinocchio", "mujoco")}
+    for a in rows["analytic"]:
+        assert abs(a["steer_deg"]) > 1.0 and abs(a["steer_deg_right"]) > 1.0      # the rack turns both wheels
+    for other in ("pinocchio", "mujoco"):
+        for a, b in zip(rows["analytic"], rows[other]):
+            for key, value in a.items():
+                if isinstance(value, float):
+                    limit = 1e-6 if screw and key.removesuffix("_right") in axis_keys else tol.KC_HEAVE_AGREEMENT
+                    assert abs(value - b[key]) < limit, (other, a["rack_mm"], key)

@@ -76,6 +76,7 @@ ROLL_FRACTIONS = (0.10, 0.25)        # dF as a fraction of the load range
 FRICTION_COEFFICIENT = 0.5           # Fx, Fy = mu * Fz: Table 2 goes to 0.8, a dry road's limit ~1
 
 KC_HEAVE_POINTS = 7                  # heave table over the travel (docs/kc.md), ends included
+KC_RACK_HEAVE_STRIDE = 3             # at the rack's travel: the heave table's first, middle and last heights
 
 # A regression-pack folder's expectations (tests/data/regressions/README.md): its default tol_mm,
 # and the error class of each refusal reason.
@@ -90,14 +91,19 @@ def _v(x) -> tuple[float, float, float]:
     return tuple(float(c) for c in x)  # type: ignore[return-value]
 
 
+def rack_travel_mm(model: SuspensionModel, rack_mm: float | None = None) -> float:
+    """The rack cases' travel s > 0: the given one, else half the shorter end of the rack's travel."""
+    lo_s, hi_s = model.steering.travel_mm
+    return abs(float(rack_mm)) if rack_mm is not None else 0.5 * min(-lo_s, hi_s)
+
+
 def rack_cases(model: SuspensionModel, rack_mm: float | None = None) -> list[Case]:
     """A model with a steering rack: the design load and a cornering case at rack travels +-s (s:
     the given one, else half the shorter end of the rack's travel), in mirror pairs (loads
     mirrored and s -> -s).  None without a rack."""
     if model.steering is None:
         return []
-    lo_s, hi_s = model.steering.travel_mm
-    s = abs(float(rack_mm)) if rack_mm is not None else 0.5 * min(-lo_s, hi_s)
+    s = rack_travel_mm(model, rack_mm)
     if s == 0.0:
         return []
     lo, hi = model.load_range_n
@@ -242,17 +248,19 @@ def run_check(model: SuspensionModel, solvers, *, models: dict[str, SuspensionMo
             report.kc = {"skipped": {}, "note": "not run: --compare-model gives solvers different models and the "
                                                 "K&C report takes one"}
         else:
-            report.kc, report.kc_failures = kc_verdicts(model, built)
+            report.kc, report.kc_failures = kc_verdicts(model, built, rack_mm)
             report.checked[CROSS_CHECK] += len(report.kc.get("verdicts", []))
     report.time_s = time.perf_counter() - t0
     return report
 
 
-def kc_verdicts(model: SuspensionModel, built: dict) -> tuple[dict[str, Any], list[Failure]]:
+def kc_verdicts(model: SuspensionModel, built: dict, rack_mm: float | None = None) -> tuple[dict[str, Any], list[Failure]]:
     """The K&C figures (docs/kc.md, issue 14) from every solver that offers them: the heave table
     over the travel (KC_HEAVE_POINTS heights) and the rates at mid, low and high load; each pair
-    within KC_HEAVE_AGREEMENT (absolute, in each figure's unit) and KC_RATE_AGREEMENT_REL. A
-    solver without the protocol's kinematics fails "kc not available"."""
+    within KC_HEAVE_AGREEMENT (absolute, in each figure's unit) and KC_RATE_AGREEMENT_REL; a model
+    with a rack also at the rack cases' travel +s (every KC_RACK_HEAVE_STRIDE-th height, the mid
+    load: the steering figures, steer ratio and rack force off centre).  A solver without the
+    protocol's kinematics fails "kc not available"."""
     from . import kc_report
 
     failures, skipped = [], {}
@@ -276,9 +284,19 @@ def kc_verdicts(model: SuspensionModel, built: dict) -> tuple[dict[str, Any], li
         return summary, failures
     summary["verdicts"] = kc_report.verdicts(rep)
     summary["z_g_mm"], summary["fz_n"] = z.tolist(), fz
+    s = rack_travel_mm(model, rack_mm) if model.steering is not None else 0.0
+    if s != 0.0:                            # the figures again with the rack off centre (steered)
+        try:
+            rep = kc_report.report(model, z[::KC_RACK_HEAVE_STRIDE], fz[1:2], able, rack_mm=s)
+        except SuspensionError as exc:
+            failures.append(Failure(KC_CASE, able, KC_ERROR, None, None,
+                                    f"K&C figures at rack {s:+g} mm failed: {type(exc).__name__}: {exc}"))
+            return summary, failures
+        for v in kc_report.verdicts(rep):
+            summary["verdicts"].append(dict(v, table=f"{v['table']} at rack {s:+g} mm", rack_mm=s))
     for v in summary["verdicts"]:
         if not v["ok"]:
-            quantity = KC_HEAVE if v["table"] == "heave" else KC_RATES
+            quantity = KC_HEAVE if v["table"].startswith("heave") else KC_RATES
             how = " (relative)" if v["table"] == "rates" else ""
             failures.append(Failure(KC_CASE, v["pair"].split("-"), quantity, float(v["value"]), float(v["bound"]),
                                     f"{v['pair'].replace('-', ' vs ')}: K&C {v['table']} figure '{v['key']}' differs by "

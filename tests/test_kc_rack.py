@@ -76,3 +76,23 @@ def test_the_kc_rack_force_is_the_energy_gradient_along_the_rack(capsys):
     pot = [a.potential(p["z_gs_mm"], p["z_gd_mm"], F, F, rack_mm=RACK_MM + k * h) for k in (-2, -1, 1, 2)]
     slope = (pot[0] - 8.0 * pot[1] + 8.0 * pot[2] - pot[3]) / (12.0 * h)
     assert abs(slope - p["rack_force_n"]) < tol.RACK_FORCE_AGREEMENT_N
+
+
+def test_check_judges_the_kc_figures_at_the_rack_travel_too():
+    """``check`` on a model with a rack: the K&C verdicts again at the rack cases' travel +s, each
+    table named with it, and (the oracle) that table's steer angles are the solvers' own at s."""
+    from comparison.check import kc_verdicts
+
+    model = load_model(AUDI)
+    built = {n: make_solver(n, model) for n in ("pinocchio", "mujoco")}
+    summary, failures = kc_verdicts(model, built, rack_mm=RACK_MM)
+    tables = {v["table"] for v in summary["verdicts"]}
+    assert {"heave", "rates", f"heave at rack +{RACK_MM:g} mm", f"rates at rack +{RACK_MM:g} mm",
+            f"rack_force at rack +{RACK_MM:g} mm"} <= tables
+    assert failures == [] and all(v["ok"] for v in summary["verdicts"])
+    at_rack = [v for v in summary["verdicts"] if v.get("rack_mm") == RACK_MM]
+    assert len(at_rack) == 3                                   # one pair, three tables
+    row = kc_report.report(model, [model.design_z_g_mm], None, ["pinocchio"], rack_mm=RACK_MM)["heave"][0]
+    from comparison.steering import steer_deg
+    kin = built["pinocchio"].kinematics("left", model.design_z_g_mm, rack_mm=RACK_MM)
+    assert abs(row["steer_deg"] - steer_deg(kin.spindle_axis, "left")) < tol.KC_HEAVE_AGREEMENT

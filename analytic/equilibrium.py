@@ -493,5 +493,4 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """Every equilibrium inside the travel (analytic/searches.equilibria): a scan of
         F = |F1| + |F2|, Newton from its minima, finished on the exact eq. (13).  Each: ``z_mm``,
         ``stable``, ``stiffness_eigenvalues_n_per_mm``, ``residual_n``."""
-        compliant_solver.refuse(self, "equilibria (the paper's scan runs on the rigid eq. 13)")
         return searches.equilibria(self, left, right, step_mm=step_mm)

@@ -55,6 +55,11 @@ def quick_newton(cb, z: np.ndarray, max_iter: int = 30) -> np.ndarray | None:
 def _scan_minima(solver, fl, fr, step_mm: float):
     """F = |F1| + |F2| over the travel at ``step_mm`` (each side's columns once per height, every
     pair from them): the heights and the (i, j) of its local minima."""
+    if solver.compliant:
+        from .compliant_scan import scan_objective
+
+        zs, obj = scan_objective(solver, fl, fr, step_mm)
+        return zs, _minima(obj)
     lo, hi = solver.travel
     fast = solver._fast_or_none()
     a = max(lo, fast.lo) if fast is not None else lo
@@ -69,11 +74,16 @@ def _scan_minima(solver, fl, fr, step_mm: float):
     n = len(zs)
     i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
     F, _ = solver.vw.residual_jacobian(rows["left"][i.ravel()], None, rows["right"][j.ravel()], None, fl, fr)
-    obj = np.sum(np.abs(F), axis=1).reshape(n, n)
+    return zs, _minima(np.sum(np.abs(F), axis=1).reshape(n, n))
+
+
+def _minima(obj: np.ndarray) -> np.ndarray:
+    """The (i, j) of the local minima of a scan (each against its eight neighbours)."""
+    n = obj.shape[0]
     padded = np.pad(obj, 1, constant_values=np.inf)
     neigh = np.stack([padded[1 + di:n + 1 + di, 1 + dj:n + 1 + dj]
                       for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)])
-    return zs, np.argwhere(obj <= neigh.min(axis=0))
+    return np.argwhere(obj <= neigh.min(axis=0))
 
 
 def equilibria(solver, left, right, *, step_mm: float = SCAN_STEP_MM) -> list[dict]:
@@ -109,8 +119,12 @@ def equilibria(solver, left, right, *, step_mm: float = SCAN_STEP_MM) -> list[di
         if any(np.max(np.abs(r.z_mm - f)) <= SAME_EQUILIBRIUM_MM for f in found):
             continue
         found.append(r.z_mm)
-        out.append({"z_mm": r.z_mm.tolist(), "stable": bool(r.stable),
-                    "stiffness_eigenvalues_n_per_mm": r.eigenvalues_n_per_mm.tolist(),
+        stable, mu = bool(r.stable), r.eigenvalues_n_per_mm
+        if solver.compliant:    # the condensed exact K and K_uu's stability (analytic/condensation.py)
+            mu = lp.eigenvalues(solver.compliant_car.state(r.z_mm, fl, fr).k_n_per_mm)
+            stable = bool(mu[0] > 0) and solver.compliant_car.inner_stable(r.z_mm, fl, fr)
+        out.append({"z_mm": r.z_mm.tolist(), "stable": stable,
+                    "stiffness_eigenvalues_n_per_mm": mu.tolist(),
                     "residual_n": float(np.max(np.abs(r.state.q_n)))})
     return sorted(out, key=lambda e: e["z_mm"])
 

@@ -156,6 +156,14 @@ def test_reference_loads_solve_and_the_arm_balances(solver, compliant_model, loa
         assert np.max(np.abs(moment)) <= 1e-9 * scale
 
 
+def test_find_all_sees_the_one_equilibrium(solver):
+    """The scan of the travel (analytic/compliant_scan.py; a 2 mm step to keep it cheap) finds the
+    loading path's answer and no other."""
+    r = solver.solve(*SKIDDING)
+    (only,) = solver.equilibria(*SKIDDING, step_mm=2.0)
+    assert np.max(np.abs(np.array(only["z_mm"]) - [r.z_gs_mm, r.z_gd_mm])) <= 1e-9 and only["stable"]
+
+
 def test_unrecognised_searches_and_potential_are_refused(solver):
     with pytest.raises(ModelError, match="bushing_lower_arm_a"):
         solver.solve(*STATIONARY, method="grid")

@@ -121,7 +121,9 @@ def state(solver, z, fl, fr, q: str = "exact", k: str = "table", lam: float | No
     route then also gives dQ/dlam = Q_load and dK/dlam, for free: eq. 13 is linear in the loads)."""
     z = np.asarray(z, dtype=float)
     if solver.compliant:          # condensed over the bushings' deflections (analytic/condensation.py)
-        return solver.compliant_car.state(z, fl, fr, lam, exact=k == "exact", table=q == "table")
+        # lam = 1 without one: the condensed dQ/dlam (eq. C14) comes with the state
+        return solver.compliant_car.state(z, fl, fr, 1.0 if lam is None else lam, exact=k == "exact",
+                                          table=q == "table")
     if q == "table" and k == "table" and solver.use_kernels:
         st = _kernel_state(solver, z, fl, fr, lam)
         if st is not None:

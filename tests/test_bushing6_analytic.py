@@ -227,3 +227,12 @@ def test_at_rest_bushings_give_eq_13_of_the_rigid_model(solver):
         el, er = car._evaluate(z, np.zeros(2 * car.m), (fl, fr))
         q = car.combine(el, er)[car.z_index]
         assert np.allclose(q, rigid.residuals(*z, fl, fr), rtol=0, atol=1e-9)
+
+
+def test_condensed_dq_dlam_against_differences_of_the_load(solver):
+    """eq. C14's dQ/dlam (the load also deflects the bushings: not F . dK/dZ_G alone)."""
+    fl, fr = np.array(SKIDDING[0]), np.array(SKIDDING[1])
+    z, h = np.array([140.0, 60.0]), 1e-4
+    dq = solver.reduced(*z, fl, fr).dq_dlam_n
+    fd = (solver.reduced(*z, (1 + h) * fl, (1 + h) * fr).q_n - solver.reduced(*z, (1 - h) * fl, (1 - h) * fr).q_n) / (2 * h)
+    assert np.max(np.abs(dq - fd)) <= 1e-6 * np.max(np.abs(dq))

@@ -280,7 +280,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The position analysis of section 4 for ``side`` at Z_G = ``z_g`` (eq. 19), with the reduced
         speeds of eq. (39) as ``rates``, the arm and lever angles (rad, "up" > 0) as ``angles_rad``.
-        On the kernel where it applies (analytic/kernel_kinematics.py, the same report)."""
+        On the kernel where it applies (analytic/kernel_kinematics.py, the same report).  A compliant
+        model: at u = u*(z, loads = 0), both wheels at z (analytic/compliant_solver.kinematic_state)."""
         if self.use_kernels:
             from .kernel_kinematics import kernel_kinematics
 

@@ -7,6 +7,10 @@ design branch.  It starts from a heave grid of assembled configurations (node k 
 z_design + k HEAVE_STEP_MM, built outwards from the design position, each from its neighbour),
 interpolated per side by cubic Hermite in the log coordinates of a node: a function of the model
 only, so the start (and the answer) depends on z alone.
+
+On a model with compliant chains the rows also hold each removed revolute (bushing6.pin_rows, after
+the closures): the assembly is the rigid twin's configuration at z, the condensation's start
+(u = 0, mbs/pinocchio/condense.py).
 """
 
 from __future__ import annotations
@@ -87,6 +91,9 @@ class Assembler:
         car = self.car
         car.update(q)
         c, J = car.constraints()
+        if car.compliance.active:   # the removed revolutes held: the rigid twin (bushing6.py)
+            cp, Jp = car.compliance.pin_rows(q)
+            c, J = np.concatenate([c, cp]), np.vstack([J, Jp])
         g = self.g_frames
         z = np.array([car.position(g[s])[2] for s in SIDES])
         Jz = np.vstack([car.jacobian(g[s])[2] for s in SIDES])

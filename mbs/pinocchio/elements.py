@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
 from comparison.core.records import AntiRollBar, Bushing, LinearLaw, ReboundStop, Spring, StopLaw, TableLaw
 from comparison.core.records import LineElement as LineRecord
@@ -163,6 +164,8 @@ class Forces:
         self.lines: list[LineElement] = []
         self.bushings = []   # (key, element, side, chain, vidx)
         self.bars = []       # (key, element, lever, {side: vidx})
+        self.compliance = car.compliance
+        compliant = {c.name for c in m.chains if getattr(c, "compliant", False)}
         for e in m.elements:
             if isinstance(e, LineRecord):
                 for side in SIDES:
@@ -173,12 +176,25 @@ class Forces:
                                                   (side, m.body_of(a)), (side, m.body_of(b))))
             elif isinstance(e, Bushing):
                 ch = e.chain
+                if ch in compliant:
+                    raise ModelError(f"element '{e.name}': a torsional bushing on the compliant chain '{ch}' has no "
+                                     f"revolute angle in the Pinocchio solver (expected bushing6 elements there)")
                 for side in SIDES:
                     body = car.sides[side].chain_body[ch]     # the arm, or a revolute carrier
                     self.bushings.append((f"{e.name}_{side}", e, side, body, car.vidx(side, body)))
             elif isinstance(e, AntiRollBar):
                 lv = e.lever
                 self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
+            elif e.type == "bushing6":   # bushing6.py, through car.compliance
+                if e.chain not in compliant:
+                    raise ModelError(f"element '{e.name}': a bushing6 on chain '{e.chain}', which is not compliant, "
+                                     f"is not implemented by the Pinocchio solver (expected a compliant chain)")
+                extra = [k for k in ("law", "table") if getattr(e, k, None) not in (None, "linear")]
+                if extra:
+                    raise ModelError(f"element '{e.name}': bushing6 {extra} is not implemented by the Pinocchio solver "
+                                     f"(expected the linear law of docs/compliance.md)")
+            else:
+                raise ModelError(f"element '{e.name}': type '{e.type}' is not implemented by the Pinocchio solver")
         self.g_frames = {s: car.sides[s].frames[(CARRIER, m.wheel_centre)] for s in SIDES}
         self.spindle_design = {s: m.side(s).spindle_axis for s in SIDES}
         self._index()
@@ -326,9 +342,12 @@ class Forces:
         return W[:self._nb]
 
     def joint_torques(self, q: np.ndarray) -> np.ndarray:
-        """Generalised force of the torsional elements (bushings, anti-roll bars), nv."""
+        """Generalised force of the elements that act on joints (torsional bushings, anti-roll bars;
+        the 6-component bushings on their bodies' free flyers), nv."""
         Q = np.zeros(self.car.nv)
         Q[self._tv] = -self._Kt @ q[self._tq]
+        if self.compliance.active:
+            Q += self.compliance.generalised(q)
         return Q
 
     def generalised(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
@@ -344,10 +363,11 @@ class Forces:
         return (p @ self._skew).reshape(-1, 3, 3)
 
     def stiffness(self, q: np.ndarray, loads: dict[str, np.ndarray], lam: np.ndarray, V: np.ndarray,
-                  g_forces: dict[str, np.ndarray] | None = None) -> np.ndarray:
-        """K V, K = d(Q + J_c^T lam + sum_s J_Gs^T f_s)/dq at fixed lam and f_s (nv x nv), along
-        the m columns of V; ``g_forces`` f_s (N, world) act at the wheel centres G as material
-        points of the carriers (the solver's reduced stiffness uses f_s = -Q_s e_z).
+                  g_forces: dict[str, np.ndarray] | None = None, pin_forces: np.ndarray | None = None) -> np.ndarray:
+        """K V, K = d(Q + J_c^T lam + sum_s J_Gs^T f_s + P^T w)/dq at fixed lam, f_s and w (nv x nv),
+        along the m columns of V; ``g_forces`` f_s (N, world) act at the wheel centres G as material
+        points of the carriers (the solver's reduced stiffness uses f_s = -Q_s e_z); ``pin_forces``
+        w on the compliant bodies' pin rows P (bushing6.py; the condensation's -F_u).
 
         Exact, from Pinocchio's Jacobian time variation (reusing the frame positions, element
         forces and wrenches of :meth:`generalised` at the same q and loads).  Everything is a
@@ -386,6 +406,10 @@ class Forces:
             x = np.hstack([vcross(m2[:, 3:], m1[:, :3]) + vcross(m2[:, :3], m1[:, 3:]), vcross(m2[:, 3:], m1[:, 3:])])
             out[self._u1] -= (x * Y[:, self._u1].T).sum(axis=1)[:, None] * V[self._u2]
         out[self._tv] -= self._Kt @ V[self._tv]
+        if self.compliance.active:   # the 6-component bushings' exact tangent (bushing6.py)
+            out += self.compliance.tangent(q, V)
+            if pin_forces is not None:
+                out += self.compliance.row_curvature(q, pin_forces, V)
         return out
 
     def _held_wrenches(self, W: np.ndarray, lam: np.ndarray, g_forces: dict[str, np.ndarray]) -> tuple:
@@ -484,4 +508,6 @@ class Forces:
             Q[iv["left"]] = -torque * c_l
             Q[iv["right"]] = torque * c_r
             out[(None, e.name)] = Q
+        if self.compliance.active:
+            out.update(self.compliance.items(q))
         return out

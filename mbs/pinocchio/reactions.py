@@ -15,6 +15,9 @@ forces and load (tested).
   the pivot axis (the bushing's torque, reported under ``elements``); an SS link that carries
   points also ``moment_nmm``, its universal joint's moment about ``point_mm`` (normal to both
   cross axes: the joint is free about them).
+* a compliant chain (docs/compliance.md): its ``_chassis_`` entry is the whole load its bushings
+  apply to its body (the free flyer's RNEA force at ``chassis_points[0]``'s current position on the
+  body), ``moment_nmm`` with its axial component (no revolute takes it).
 * ``{lever}_chassis_{side}``: the same for an anti-roll-bar lever (its axial moment is the
   bar's torque).
 * carrier_revolute / carrier_spherical chains: ``{chain}_carrier_{side}`` and
@@ -104,6 +107,8 @@ class Reactions:
                     chassis["axial_n"] = entry["axial_n"]
                     if c.link_points:   # a link that carries points: its universal joint's moment too
                         chassis["moment_nmm"] = mom.tolist()
+                elif getattr(c, "compliant", False):   # the bushings' whole load, axial moment included
+                    chassis["moment_nmm"] = mom.tolist()
                 else:
                     u = car.sides[s].axes[c.name]
                     chassis["moment_nmm"] = (mom - (mom @ u) * u).tolist()
@@ -134,7 +139,9 @@ class Reactions:
         entries = []
         for _ in range(2):   # the joint is both the chain's carrier joint and its chassis joint
             entry = {"force_n": f.tolist(), "point_mm": o.tolist()}
-            if c.type == "carrier_revolute":
+            if getattr(c, "compliant", False):   # the bushings' whole load, axial moment included
+                entry["moment_nmm"] = mom.tolist()
+            elif c.type == "carrier_revolute":
                 u = self.car.sides[s].axes[CARRIER]
                 entry["moment_nmm"] = (mom - (mom @ u) * u).tolist()
             entries.append(entry)

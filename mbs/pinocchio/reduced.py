@@ -9,7 +9,10 @@ applied generalised force projected on them, y = A^-T Q_gen, lam = -y_c the clos
 
 evaluated along T by Forces.stiffness (mbs/pinocchio/solver.py has the derivation).  The
 loading-path rule (comparison.core.loading_path) runs on these: on the tabulated route
-(mbs/pinocchio/tabulated.py) with the exact finish, or on exact evaluations.
+(mbs/pinocchio/tabulated.py) with the exact finish, or on exact evaluations.  A model with
+compliant chains: the bushings balanced at each z and Q, K condensed over their deflections
+(mbs/pinocchio/condense.py), on the exact route only (the tables and the compiled path serve
+one-degree-of-freedom sides).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from comparison.core.tolerances import RESIDUAL_N
 from ..assembly import ConstraintEvaluation, free_motions
 from ..tabulated import finish, tabulated_rule
 from .assembler import Assembler
+from .condense import condensed_state
 from .elements import Forces
 from .tabulated import PinocchioTables
 
@@ -52,9 +56,19 @@ class ReducedProblem:
             out = self._last_state[1]
             self.car.at(out[0])  # the callers read car.data at q
             return out
-        out = self._state_at(z, loads)
-        self._last_state = (key, out)
+        margin = None
+        if self.car.compliance.active:   # the bushings balanced at z, Q and K condensed
+            out, margin = condensed_state(self.assembler, self.forces, z, loads)
+        else:
+            out = self._state_at(z, loads)
+        self._last_state = (key, out, margin)
         return out
+
+    def internal_margin(self, z: np.ndarray, loads: dict[str, np.ndarray]) -> float | None:
+        """The smallest real part of the eigenvalues of K_uu (N/mm, the compliant chains' internal
+        stiffness, condense.py) at (z, loads); None on a rigid model."""
+        self.state(z, loads)
+        return self._last_state[2]
 
     def _state_at(self, z: np.ndarray, loads: dict[str, np.ndarray]):
         q, ev = self.assembler.assembled(z)
@@ -100,6 +114,9 @@ class ReducedProblem:
     def tables(self) -> PinocchioTables | None:
         """The tabulated route's checked tables (built on first need, ~70 ms: a function of the
         model), or None where they cannot be built (the exact route then serves every solve)."""
+        if self._tables is None and self.car.compliance.active:
+            # the tables hold one-degree-of-freedom kinematics per side: not a compliant chain's
+            self._tables = ModelError("compliant chains: the exact route only")
         if self._tables is None:
             try:
                 self._tables = PinocchioTables(self.assembler, self.forces, *self.assembler.table_range(self.travel))

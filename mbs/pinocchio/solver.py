@@ -92,7 +92,7 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         # the result's element keys, in _elements' order (their states are computed when read)
         forces = self.forces
         self._element_keys = ([le.key for le in forces.lines] + [b[0] for b in forces.bushings]
-                              + [b[0] for b in forces.bars])
+                              + [b[0] for b in forces.bars] + list(self.car.compliance.keys))
         self.assembler = Assembler(model, self.car, forces.g_frames, self.tol_mm)
         if self.rack_mm:   # the rack held at s: the heave grid starts from the design Z_G there
             self.car.q_design = racked_design(self, self.rack_mm)
@@ -203,8 +203,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             raise ValueError(f"side must be one of {SIDES}, not {side!r}")
         i = SIDES.index(side)
         car, forces, m = self.car, self.forces, self.model
-        q, ev = self.assembler.assembled(np.full(2, float(z_g)))
-        t = free_motions(ev)[:, i]
+        q, ev, t = self._geometry_at(np.full(2, float(z_g)))
+        t = t[:, i]
         si = car.sides[side]
         points, rates = {}, {}
         for (body, p), fid in si.frames.items():
@@ -223,9 +223,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         points["K"], rates["K"] = k, jg[:3] @ t + dk_dth @ omega
         angles, angle_rates = {}, {}
         for b, s_up in si.up.items():
-            iq, iv = car._idx[(side, b)]
             name = si.angle_names.get(b, b)
-            angles[name], angle_rates[name] = s_up * float(q[iq]), s_up * float(t[iv])
+            angles[name], angle_rates[name] = s_up * car.angle(q, side, b), s_up * car.angle_rate(q, side, b, t)
         return WheelKinematics(
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=a.copy(), spindle_axis_rate=-skew(a) @ omega,
@@ -239,8 +238,7 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         ``rates["K"]`` of :meth:`kinematics` for both wheels from one assembly (the sides are
         separate mechanisms) and nothing else (the wheel rate, comparison/kc.py)."""
         car, forces = self.car, self.forces
-        q, ev = self.assembler.assembled(np.array([float(zs), float(zd)]))
-        motions = free_motions(ev)
+        q, ev, motions = self._geometry_at(np.array([float(zs), float(zd)]))
         out = []
         for i, side in enumerate(SIDES):
             t = motions[:, i]
@@ -249,6 +247,16 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             _, dk_dth = contact_point(g, forces.spindle(side), forces.radius)
             out.append(jg[:3] @ t + dk_dth @ (jg[3:] @ t))
         return out[0], out[1]
+
+    def _geometry_at(self, z: np.ndarray) -> tuple:
+        """(q, closure evaluation, dq/dz) of the mechanism held at z with no wheel load: the
+        assembly and its free motions; with compliant chains the bushings balanced under the
+        elements and the free motions along that balance (condense.py: T_c)."""
+        if not self.car.compliance.active:
+            q, ev = self.assembler.assembled(z)
+            return q, ev, free_motions(ev)
+        q, ev, T, *_ = self.problem.state(z, {s: np.zeros(3) for s in SIDES})
+        return q, ev, T
 
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
@@ -301,7 +309,9 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         else:
             q, ev, T, Qg, lam, Q, K = self.problem.state(z, loads)
         mu = eigenvalues(K)
-        stable = bool(mu[0] > 0.0)
+        # compliant chains: the bushings' internal balance must be stable too (condense.py)
+        margin = self.problem.internal_margin(z, loads) if self.car.compliance.active else None
+        stable = bool(mu[0] > 0.0) and (margin is None or margin > 0.0)
         status = Status.of(True, stable)
         result = self._base_result(q, ev, loads, method, Q, converged=True, status=status)
         result.z_gs_mm, result.z_gd_mm = float(z[0]), float(z[1])  # the heights imposed (G at them to closure)
@@ -326,6 +336,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
         result.extra.defer("tree_joint_residual", lambda: reactions()[1])
         result.residuals_n, result.stiffness_n_per_mm = Q.tolist(), K.tolist()
+        if margin is not None:
+            result.extra["internal_stiffness_min_real_n_per_mm"] = margin
         result.extra.update({"path_route": getattr(path, "route", "exact"),
                              "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations))})
         result.time_s = time.perf_counter() - t0
@@ -350,5 +362,10 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             tw = forces.bar_twist(q, lv)
             rep = car.sides["left"].up[lv] * tw   # reported: > 0 when the left lever end is the higher
             out[key] = ElementState(key, e.name, e.type, None, rep, k * rep, 0.5 * k * tw * tw, True)
+        for law, d, th, f, t in car.compliance.states(q):   # docs/compliance.md section 4, in E
+            out[law.key] = ElementState(law.key, law.name, "bushing6", law.side, float(np.linalg.norm(d)),
+                                        float(np.linalg.norm(f)), law.energy(d, th), True,
+                                        deformation_mm=d.tolist(), deformation_rad=th.tolist(),
+                                        force_n=f.tolist(), torque_nmm=t.tolist())
         return out
 

@@ -28,6 +28,10 @@ gravity off, masses irrelevant for statics).  Per side the tree is
   ThreeLinkIRS), where that joint is the carrier's own tree joint: its reaction is the RNEA
   joint force, and only the other chains (SS links, drop links) close loops.
 
+A compliant chain (``compliant = true``: an SR arm or a carrier_revolute carrier) has a free
+flyer at ``chassis_points[0]`` instead of its revolute, held by its 6-component bushings
+(mbs/pinocchio/bushing6.py); its closures to the carrier stay.
+
 The tree is the same for every mechanism (5SS, 1SR-3SS, 2SR-1SS, McPherson, ...): each chain
 type maps to its own sub-tree and closure, so a model needs no code of its own, and models
 with no levers, no anti-roll bar or no stops simply have fewer bodies and elements.
@@ -54,9 +58,16 @@ import pinocchio as pin
 from comparison.core.conventions import unit, up_sign
 from comparison.core.model import CARRIER_JOINT_TYPES, SIDES, SuspensionModel
 
+from .bushing6 import Compliance
+
 Z = np.array([0.0, 0.0, 1.0])
 CHASSIS = "chassis"
 CARRIER = "carrier"
+
+
+def is_compliant(chain) -> bool:
+    """A chain whose joint to the body is replaced by its bushings (docs/compliance.md section 1)."""
+    return bool(getattr(chain, "compliant", False))
 
 
 def normals_to(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -150,6 +161,8 @@ class PinocchioHalfCar:
         # (first, second) velocity columns of every universal joint: its first axis is fixed
         # in the parent, which Pinocchio's Jacobian time variation does not account for
         self.universal_cols = [(jm.idx_v, jm.idx_v + 1) for jm in joints if jm.shortname() == "JointModelUniversal"]
+        # the compliant chains' bodies and bushings (empty for a rigid model)
+        self.compliance = Compliance(self)
 
     # -- building ---------------------------------------------------------------------
     def _body(self, si: SideIndex, key: str, parent: str, jmodel, origin: np.ndarray) -> None:
@@ -183,7 +196,9 @@ class PinocchioHalfCar:
             elif c.type == "SR":
                 a, b = (pts[p] for p in c.chassis_points)
                 u = unit(b - a, f"chain '{c.name}' axis {c.chassis_points}")
-                self._body(si, c.name, CHASSIS, pin.JointModelRevoluteUnaligned(u), a)
+                # a compliant arm: free in six directions, held by its bushings (bushing6.py)
+                joint = pin.JointModelFreeFlyer() if is_compliant(c) else pin.JointModelRevoluteUnaligned(u)
+                self._body(si, c.name, CHASSIS, joint, a)
                 si.axes[c.name] = u
                 si.up[c.name] = up_sign(u, a, pts[c.carrier_point], f"chain '{c.name}' ({side})")
                 for p in (c.carrier_point, *c.arm_points):
@@ -236,7 +251,8 @@ class PinocchioHalfCar:
         a = pts[joint.chassis_points[0]]
         if joint.type == "carrier_revolute":
             u = unit(pts[joint.chassis_points[1]] - a, f"chain '{joint.name}' axis {joint.chassis_points}")
-            self._body(si, CARRIER, CHASSIS, pin.JointModelRevoluteUnaligned(u), a)
+            jm = pin.JointModelFreeFlyer() if is_compliant(joint) else pin.JointModelRevoluteUnaligned(u)
+            self._body(si, CARRIER, CHASSIS, jm, a)
             si.axes[CARRIER] = u
             si.up[CARRIER] = up_sign(u, a, pts[joint.carrier_point], f"chain '{joint.name}' ({si.side})")
             si.angle_names[CARRIER] = joint.name
@@ -302,8 +318,19 @@ class PinocchioHalfCar:
         return self._idx[(side, body)][1]
 
     def angle(self, q: np.ndarray, side: str, body: str) -> float:
-        """Angle of a revolute body (rad, right-hand about its axis) at q."""
+        """Angle of a revolute body (rad, right-hand about its axis) at q; of a compliant body,
+        its rotation about the design axis (axis . log3 R)."""
+        cb = self.compliance.body(side, body) if self.compliance.active else None
+        if cb is not None:
+            return self.compliance.angle(q, cb)
         return float(q[self._idx[(side, body)][0]])
+
+    def angle_rate(self, q: np.ndarray, side: str, body: str, t: np.ndarray) -> float:
+        """d angle(q, side, body) along the velocity t."""
+        cb = self.compliance.body(side, body) if self.compliance.active else None
+        if cb is not None:
+            return self.compliance.angle_rate(q, cb, t)
+        return float(t[self._idx[(side, body)][1]])
 
     def constraints(self, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
         """Stacked closure residuals (mm, each in its joint-1 frame) and their Jacobian."""

@@ -216,6 +216,11 @@ class Assembler:
                 dv[vc] = node[1][vc, i] * (z[i] - (self.z_design + j * HEAVE_STEP_MM))
         return self.retract(base, dv)
 
+    def start(self, z: np.ndarray) -> np.ndarray:
+        """The assembly's start at z (the heave grid's interpolant: a function of z and the model
+        only), for a caller that closes the rows itself (condense.py)."""
+        return self._start(np.asarray(z, dtype=float))
+
     def assembled(self, z: np.ndarray) -> tuple[np.ndarray, ConstraintEvaluation]:
         """(q, its constraint evaluation) assembled at z, the tree left at q; the last one kept."""
         key = z.tobytes()

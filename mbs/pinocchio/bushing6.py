@@ -53,6 +53,20 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
+def skews(a: np.ndarray) -> np.ndarray:
+    """The skew matrices of the rows of a (n x 3 -> n x 3 x 3)."""
+    out = np.zeros((len(a), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
+    return out
+
+
+def rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b row by row (n x 3; numpy's cross costs more than the arithmetic at these sizes)."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
 def rotation_parts(qff: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(R, R - I, t) of a free flyer's configuration (t, quaternion x y z w), R - I without
     cancellation."""
@@ -70,45 +84,13 @@ class BushingLaw:
     key: str            # "<element>_<side>"
     name: str
     side: str
+    body: int           # index of its body in Compliance.bodies
     r: np.ndarray       # p0 - c0, mm (design, global)
     E: np.ndarray       # 3 x 3, columns the bushing's axes (global, this side)
     k: np.ndarray       # N/mm (3)
     kr: np.ndarray      # N*mm/rad (3)
     f0: np.ndarray      # N (3), in E
     t0: np.ndarray      # N*mm (3), in E
-
-    def deflection(self, qff: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(d mm, th rad) in E (eq. C1, C2)."""
-        R, RmI, t = rotation_parts(qff)
-        return self.E.T @ (t + RmI @ self.r), self.E.T @ pin.log3(R)
-
-    def loads(self, qff: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(d, th, force in E, torque in E): eq. C3's -K d + f0 and -K_r th + t0."""
-        d, th = self.deflection(qff)
-        return d, th, -self.k * d + self.f0, -self.kr * th + self.t0
-
-    def wrench(self, qff: np.ndarray) -> np.ndarray:
-        """The generalised force on the body's free flyer (its local wrench about c0, 6)."""
-        R = rotation_parts(qff)[0]
-        _, _, fe, te = self.loads(qff)
-        g = R.T @ (self.E @ fe)
-        return np.concatenate([g, self.E @ te + np.cross(self.r, g)])
-
-    def tangent(self, qff: np.ndarray) -> np.ndarray:
-        """dQ/d(v, w) (6 x 6, module docstring): the exact derivative of :meth:`wrench` along the
-        free flyer's local twist."""
-        R = rotation_parts(qff)[0]
-        _, _, fe, _ = self.loads(qff)
-        g = R.T @ (self.E @ fe)
-        ER = self.E.T @ R
-        C = -ER.T @ (self.k[:, None] * ER)
-        Sr, Sg = skew(self.r), skew(g)
-        Cw = Sg - C @ Sr
-        H = np.empty((6, 6))
-        H[:3, :3], H[:3, 3:] = C, Cw
-        H[3:, :3] = Sr @ C
-        H[3:, 3:] = -(self.E * self.kr) @ self.E.T @ pin.Jlog3(R) + Sr @ Cw
-        return H
 
     def energy(self, d: np.ndarray, th: np.ndarray) -> float:
         """docs/compliance.md section 4 (for reading only with anisotropic K_r)."""
@@ -128,16 +110,16 @@ class CompliantBody:
     r1: np.ndarray       # c1 - c0
     normals: np.ndarray  # 2 x 3, normal to the axis
     rows: slice          # its pin rows in Compliance's stack
-    laws: list[BushingLaw] = field(default_factory=list)
 
 
 class Compliance:
-    """Every compliant body of the car, its bushings and the pin rows (module docstring).  Keeps
-    nothing between calls: functions of q."""
+    """Every compliant body of the car, its bushings (as arrays, one row per bushing) and the pin
+    rows (module docstring).  Keeps the last configuration's rotations (memoisation, keyed on q)."""
 
     def __init__(self, car):
         m = car.susp
         self.bodies: list[CompliantBody] = []
+        self.laws: list[BushingLaw] = []
         self.nv = car.model.nv
         compliant = [c for c in m.chains if getattr(c, "compliant", False)]
         for c in compliant:
@@ -147,96 +129,155 @@ class Compliance:
         for side in SIDES:
             si = car.sides[side]
             for c in compliant:
-                body = si.chain_body[c.name]
-                iq, iv = car._idx[(side, body)]
-                pts = si.geometry.points
-                c0, c1 = (pts[p] for p in c.chassis_points)
-                u = unit(c1 - c0, f"chain '{c.name}' axis {c.chassis_points}")
-                n1 = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [1.0, 0.0, 0.0])
-                n1 /= np.linalg.norm(n1)
-                start = PIN_ROWS * len(self.bodies)
-                cb = CompliantBody(side, body, c.name, iq, iv, u, c1 - c0, np.array([n1, np.cross(u, n1)]),
-                                   slice(start, start + PIN_ROWS))
-                for e in m.bushings6(c.name):
-                    fr = m.bushing6_frame(e.name, side)
-                    cb.laws.append(BushingLaw(f"{e.name}_{side}", e.name, side, np.asarray(fr.origin_mm) - c0,
-                                              np.asarray(fr.axes, dtype=float).T, *(np.asarray(x, dtype=float) for x in (
-                                                  fr.k_n_per_mm, fr.k_nmm_per_rad, fr.preload_n, fr.preload_nmm))))
-                self.bodies.append(cb)
+                self._add_body(car, m, si, side, c)
         self.n_rows = PIN_ROWS * len(self.bodies)
         self.active = bool(self.bodies)
-        self.keys = [law.key for cb in self.bodies for law in cb.laws]
-        self.body_keys = {(cb.side, cb.body) for cb in self.bodies}
+        self.keys = [law.key for law in self.laws]
+        self._arrays()
+        self._last: tuple[bytes, tuple] | None = None
 
-    @staticmethod
-    def _ff(cb: CompliantBody, q: np.ndarray) -> np.ndarray:
-        return q[cb.iq:cb.iq + 7]
+    def _add_body(self, car, m, si, side: str, c) -> None:
+        body = si.chain_body[c.name]
+        iq, iv = car._idx[(side, body)]
+        c0, c1 = (si.geometry.points[p] for p in c.chassis_points)
+        u = unit(c1 - c0, f"chain '{c.name}' axis {c.chassis_points}")
+        n1 = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [1.0, 0.0, 0.0])
+        n1 /= np.linalg.norm(n1)
+        start = PIN_ROWS * len(self.bodies)
+        self.bodies.append(CompliantBody(side, body, c.name, iq, iv, u, c1 - c0, np.array([n1, np.cross(u, n1)]),
+                                         slice(start, start + PIN_ROWS)))
+        for e in m.bushings6(c.name):
+            fr = m.bushing6_frame(e.name, side)
+            arrays = (np.asarray(x, dtype=float) for x in (fr.k_n_per_mm, fr.k_nmm_per_rad, fr.preload_n,
+                                                            fr.preload_nmm))
+            self.laws.append(BushingLaw(f"{e.name}_{side}", e.name, side, len(self.bodies) - 1,
+                                        np.asarray(fr.origin_mm, dtype=float) - c0,
+                                        np.asarray(fr.axes, dtype=float).T, *arrays))
+
+    def _arrays(self) -> None:
+        L = self.laws
+        self._bi = np.array([law.body for law in L], dtype=int)
+        self._r = np.array([law.r for law in L]).reshape(-1, 3)
+        self._E = np.array([law.E for law in L]).reshape(-1, 3, 3)
+        self._k, self._kr, self._f0, self._t0 = (np.array([getattr(law, a) for law in L]).reshape(-1, 3)
+                                                 for a in ("k", "kr", "f0", "t0"))
+        self._EKrE = np.einsum("nij,nj,nkj->nik", self._E, self._kr, self._E)   # E K_r E^T
+        self._Sr = skews(self._r)
+        self._iq = np.array([cb.iq for cb in self.bodies], dtype=int)
+        self._iv = [cb.iv for cb in self.bodies]
+
+    def _rotations(self, q: np.ndarray) -> tuple:
+        """(R, R - I, t, log3 R, Jlog3 R) of every compliant body at q (kept for the last q)."""
+        key = q.tobytes()
+        if self._last is None or self._last[0] != key:
+            parts = [rotation_parts(q[i:i + 7]) for i in self._iq]
+            R = np.array([p[0] for p in parts]).reshape(-1, 3, 3)
+            self._last = (key, (R, np.array([p[1] for p in parts]).reshape(-1, 3, 3),
+                                np.array([p[2] for p in parts]).reshape(-1, 3),
+                                np.array([pin.log3(x) for x in R]).reshape(-1, 3),
+                                np.array([pin.Jlog3(x) for x in R]).reshape(-1, 3, 3)))
+        return self._last[1]
+
+    def deflections(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(d, th, force, torque) of every bushing at q, rows in ``laws`` order, in each one's E
+        (eq. C1-C3)."""
+        _, RmI, t, w, _ = self._rotations(q)
+        b = self._bi
+        gap = t[b] + np.einsum("nij,nj->ni", RmI[b], self._r)
+        d = np.einsum("nji,nj->ni", self._E, gap)
+        th = np.einsum("nji,nj->ni", self._E, w[b])
+        return d, th, -self._k * d + self._f0, -self._kr * th + self._t0
+
+    def _wrenches(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(each bushing's local wrench about its body's c0 (n x 6), g = R^T f (n x 3))."""
+        R = self._rotations(q)[0][self._bi]
+        _, _, fe, te = self.deflections(q)
+        g = np.einsum("nji,njk,nk->ni", R, self._E, fe)
+        W = np.empty((len(g), 6))
+        W[:, :3] = g
+        W[:, 3:] = np.einsum("nij,nj->ni", self._E, te) + rows_cross(self._r, g)
+        return W, g
+
+    def generalised(self, q: np.ndarray) -> np.ndarray:
+        """The bushings' generalised force (nv)."""
+        Q = np.zeros(self.nv)
+        W = self._wrenches(q)[0]
+        for n, b in enumerate(self._bi):
+            iv = self._iv[b]
+            Q[iv:iv + 6] += W[n]
+        return Q
+
+    def items(self, q: np.ndarray) -> dict[tuple[str, str], np.ndarray]:
+        """Each bushing's generalised force by (side, element name) (virtual-work rows)."""
+        out = {}
+        W = self._wrenches(q)[0]
+        for n, law in enumerate(self.laws):
+            Q = np.zeros(self.nv)
+            iv = self._iv[law.body]
+            Q[iv:iv + 6] = W[n]
+            out[(law.side, law.name)] = Q
+        return out
+
+    def tangents(self, q: np.ndarray) -> np.ndarray:
+        """dQ/d(v, w) of each bushing's wrench (n x 6 x 6, module docstring), exact."""
+        Rb, _, _, _, Jl = self._rotations(q)
+        R, Jl = Rb[self._bi], Jl[self._bi]
+        g = self._wrenches(q)[1]
+        ER = np.einsum("nji,njk->nik", self._E, R)            # E^T R
+        C = -np.einsum("nji,nj,njk->nik", ER, self._k, ER)    # -R^T E K E^T R
+        Sr = self._Sr
+        Cw = skews(g) - C @ Sr
+        H = np.empty((len(g), 6, 6))
+        H[:, :3, :3], H[:, :3, 3:] = C, Cw
+        H[:, 3:, :3] = Sr @ C
+        H[:, 3:, 3:] = -self._EKrE @ Jl + Sr @ Cw
+        return H
+
+    def tangent(self, q: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """dQ/dq V of the bushings' generalised force (nv x m), exact."""
+        out = np.zeros((self.nv, V.shape[1]))
+        if not self.laws:
+            return out
+        H = self.tangents(q)
+        Hb = np.zeros((len(self.bodies), 6, 6))
+        np.add.at(Hb, self._bi, H)
+        for b, iv in enumerate(self._iv):
+            out[iv:iv + 6] += Hb[b] @ V[iv:iv + 6]
+        return out
 
     def pin_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(the removed revolutes' conditions (n_rows, mm), their Jacobian n_rows x nv)."""
         c, J = np.zeros(self.n_rows), np.zeros((self.n_rows, self.nv))
-        for cb in self.bodies:
-            R, RmI, t = rotation_parts(self._ff(cb, q))
+        R, RmI, t, _, _ = self._rotations(q)
+        for b, cb in enumerate(self.bodies):
             i, v = cb.rows.start, cb.iv
-            c[i:i + 3] = t
-            J[i:i + 3, v:v + 3] = R
-            c[i + 3:i + 5] = cb.normals @ (t + RmI @ cb.r1)
-            J[i + 3:i + 5, v:v + 3] = cb.normals @ R
-            J[i + 3:i + 5, v + 3:v + 6] = -cb.normals @ R @ skew(cb.r1)
+            c[i:i + 3] = t[b]
+            J[i:i + 3, v:v + 3] = R[b]
+            c[i + 3:i + 5] = cb.normals @ (t[b] + RmI[b] @ cb.r1)
+            J[i + 3:i + 5, v:v + 3] = cb.normals @ R[b]
+            J[i + 3:i + 5, v + 3:v + 6] = -cb.normals @ R[b] @ skew(cb.r1)
         return c, J
 
     def row_curvature(self, q: np.ndarray, w: np.ndarray, V: np.ndarray) -> np.ndarray:
         """d/dq [P^T w] V at fixed w (nv x m): w's world forces at c0 and c1 as material points
         of each body (their local components turn: d(R^T f) = [R^T f]x w_local)."""
         out = np.zeros((self.nv, V.shape[1]))
-        for cb in self.bodies:
-            R = rotation_parts(self._ff(cb, q))[0]
+        R = self._rotations(q)[0]
+        for b, cb in enumerate(self.bodies):
             i, v = cb.rows.start, cb.iv
-            g0, g1 = R.T @ w[i:i + 3], R.T @ (cb.normals.T @ w[i + 3:i + 5])
+            g0, g1 = R[b].T @ w[i:i + 3], R[b].T @ (cb.normals.T @ w[i + 3:i + 5])
             Vw = V[v + 3:v + 6]
             out[v:v + 3] += (skew(g0) + skew(g1)) @ Vw
             out[v + 3:v + 6] += skew(cb.r1) @ skew(g1) @ Vw
         return out
-
-    def generalised(self, q: np.ndarray) -> np.ndarray:
-        """The bushings' generalised force (nv)."""
-        Q = np.zeros(self.nv)
-        for cb in self.bodies:
-            for law in cb.laws:
-                Q[cb.iv:cb.iv + 6] += law.wrench(self._ff(cb, q))
-        return Q
-
-    def items(self, q: np.ndarray) -> dict[tuple[str, str], np.ndarray]:
-        """Each bushing's generalised force by (side, element name) (virtual-work rows)."""
-        out = {}
-        for cb in self.bodies:
-            for law in cb.laws:
-                Q = np.zeros(self.nv)
-                Q[cb.iv:cb.iv + 6] = law.wrench(self._ff(cb, q))
-                out[(cb.side, law.name)] = Q
-        return out
-
-    def tangent(self, q: np.ndarray, V: np.ndarray) -> np.ndarray:
-        """dQ/dq V of the bushings' generalised force (nv x m), exact."""
-        out = np.zeros((self.nv, V.shape[1]))
-        for cb in self.bodies:
-            H = sum(law.tangent(self._ff(cb, q)) for law in cb.laws)
-            if cb.laws:
-                out[cb.iv:cb.iv + 6] += H @ V[cb.iv:cb.iv + 6]
-        return out
-
-    def states(self, q: np.ndarray) -> list[tuple[BushingLaw, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-        """(law, d, th, force in E, torque in E) of every bushing at q."""
-        return [(law, *law.loads(self._ff(cb, q))) for cb in self.bodies for law in cb.laws]
 
     def body(self, side: str, body: str) -> CompliantBody | None:
         return next((cb for cb in self.bodies if cb.side == side and cb.body == body), None)
 
     def angle(self, q: np.ndarray, cb: CompliantBody) -> float:
         """The body's rotation about its design axis, axis . log3(R) (rad; reporting)."""
-        return float(cb.axis @ pin.log3(rotation_parts(self._ff(cb, q))[0]))
+        return float(cb.axis @ self._rotations(q)[3][self.bodies.index(cb)])
 
     def angle_rate(self, q: np.ndarray, cb: CompliantBody, t: np.ndarray) -> float:
         """d angle along the velocity t (nv)."""
-        R = rotation_parts(self._ff(cb, q))[0]
-        return float(cb.axis @ pin.Jlog3(R) @ t[cb.iv + 3:cb.iv + 6])
+        return float(cb.axis @ self._rotations(q)[4][self.bodies.index(cb)] @ t[cb.iv + 3:cb.iv + 6])

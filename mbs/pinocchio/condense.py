@@ -16,7 +16,8 @@ rigid twin (a function of z only, never of the last call):
 
     dq = dq0 + N du,   dq0 = -A^-1 [c; 0; z(q) - z],   du = K_uu^-1 (F_u + N^T S dq0),
 
-to a step below STEP_TOL.  Then (at the last q, without taking its last step) the condensed
+to a step below STEP_TOL.  Then (at the last q, its last step then taken on the configuration
+alone) the condensed
 
     Q = Q_z + T^T S dq          (the first-order value at the balanced u: a stiff bushing's
                                  rounding in F_u cancels against its effect on Q_z)
@@ -34,22 +35,33 @@ import pinocchio as pin
 from comparison.core.errors import ConvergenceError
 from comparison.core.model import SIDES
 
+from ..assembly import MAX_STEP_MM as MAX_STEP
 from ..assembly import ConstraintEvaluation
 
 MAX_ITERATIONS = 30
-# A Newton step this small (mm, rad) ends the solve: the next one would be ~its square.
-STEP_TOL = 1e-10
+# A Newton step this small (mm, rad) ends the solve: its first-order effect is added to Q and the
+# step taken once more on the configuration; what is left is ~ its square (measured: a step of
+# 2e-3 then 1e-9 on the compliant reference model, c ~ 3e-4 / mm).
+STEP_TOL = 1e-7
 # A step that no longer shrinks but is this small is the rounding floor of stiff bushings
 # (k 7e10 N/mm: 1e-13 mm of position rounding is 7e-3 N of F_u): accepted.
-NOISE_STEP = 1e-8
+NOISE_STEP = 1e-6
 
 
 def condensed_state(assembler, forces, z: np.ndarray, loads: dict[str, np.ndarray]):
     """((q, ev, T_c, Q_gen, lam, Q, K), min real part of eig K_uu) at z under ``loads`` (module
-    docstring); ev holds the closure rows only.  ConvergenceError when the internal Newton fails."""
+    docstring); ev holds the closure rows only.  Newton starts from the heave grid's rigid-twin
+    start at z, or where that fails from the rigid twin assembled at z (AssemblyError where it does
+    not assemble); ConvergenceError when the internal Newton fails from there too."""
+    try:
+        return _newton(assembler, forces, z, loads, assembler.start(z))
+    except ConvergenceError:
+        return _newton(assembler, forces, z, loads, assembler.assembled(z)[0].copy())
+
+
+def _newton(assembler, forces, z, loads, q):
     car = assembler.car
     nc, npin = car.nc, car.compliance.n_rows
-    q = assembler.assembled(z)[0].copy()
     prev = np.inf
     for it in range(MAX_ITERATIONS):
         ev = assembler.constraint_evaluation(q)
@@ -67,7 +79,7 @@ def condensed_state(assembler, forces, z: np.ndarray, loads: dict[str, np.ndarra
         du = np.linalg.solve(Kuu, Fu + s0[:npin])
         step = dq0 + B[:, :npin] @ du
         size = float(np.max(np.abs(step)))
-        if not np.isfinite(size):
+        if not np.isfinite(size) or size > MAX_STEP:
             break
         if size <= STEP_TOL or (size <= NOISE_STEP and size >= 0.5 * prev):
             X = np.linalg.solve(Kuu, Kuz)
@@ -75,6 +87,10 @@ def condensed_state(assembler, forces, z: np.ndarray, loads: dict[str, np.ndarra
             K = Kf[npin:, npin:] - Kf[npin:, :npin] @ X
             Tc = B[:, npin:] - B[:, :npin] @ X
             margin = float(np.min(np.linalg.eigvals(Kuu).real))
+            q = pin.integrate(car.model, q, step)     # the last step, on the configuration
+            ev = assembler.constraint_evaluation(q)   # (the tree left at q)
+            if not assembler.on_branch(q):
+                break
             closures = ConstraintEvaluation(ev.c[:nc].copy(), ev.J[:nc].copy(), ev.z.copy(), ev.Jz.copy())
             return (q, closures, Tc, Qg, lam, Q, K), margin
         prev = size

@@ -47,7 +47,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import TravelRangeError
 from comparison.core.lazy import LazyExtra
 from comparison.core.loading_path import PathResult, eigenvalues
@@ -81,7 +81,6 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", rack_mm: float = 0.0):
         """``rack_mm``: the steering rack held at this travel (mbs/pinocchio/rack.py)."""
         self.model = model
-        refuse_compliant(model, "pinocchio")
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
         self.car = PinocchioHalfCar(model)
@@ -363,7 +362,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             tw = forces.bar_twist(q, lv)
             rep = car.sides["left"].up[lv] * tw   # reported: > 0 when the left lever end is the higher
             out[key] = ElementState(key, e.name, e.type, None, rep, k * rep, 0.5 * k * tw * tw, True)
-        for law, d, th, f, t in car.compliance.states(q):   # docs/compliance.md section 4, in E
+        comp = car.compliance
+        for law, d, th, f, t in zip(comp.laws, *comp.deflections(q)):   # docs/compliance.md section 4, in E
             out[law.key] = ElementState(law.key, law.name, "bushing6", law.side, float(np.linalg.norm(d)),
                                         float(np.linalg.norm(f)), law.energy(d, th), True,
                                         deformation_mm=d.tolist(), deformation_rad=th.tolist(),

@@ -197,3 +197,14 @@ def test_torsional_bushing_on_a_compliant_chain_is_refused():
         return
     with pytest.raises(ModelError, match="old_bushing"):
         PinocchioSolver(model)
+
+
+def test_tree_frees_each_compliant_body(solver, compliant_model):
+    """A compliant arm is a free flyer (6 coordinates instead of the revolute's 1) and its removed
+    revolute's five conditions are the pin rows: closures + pins + 2 heights = coordinates."""
+    car, m = solver.car, compliant_model
+    n = sum(c.compliant for c in m.chains)
+    assert len(car.compliance.bodies) == 2 * n and car.compliance.n_rows == 2 * 5 * n
+    assert car.nv == car.nc + car.compliance.n_rows + 2
+    c, J = car.compliance.pin_rows(car.q_design)
+    assert np.abs(c).max() == 0.0 and np.linalg.matrix_rank(J) == car.compliance.n_rows

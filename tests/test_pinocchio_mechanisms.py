@@ -117,7 +117,10 @@ def spring_only(k: float = 40.0) -> dict:
 
 
 VARIANTS = {f.__name__: f for f in (fivelink, sr3ss, mcpherson, spring_only)}
-FOLDERS = sorted(p.parent.name for p in (ROOT / "assets").glob("*/model.toml") if p.parent != REFERENCE)
+# compliant models (bushing6, their own tests: tests/test_bushing6_pinocchio.py) take the exact route
+# only, too slow for these sweeps
+FOLDERS = sorted(p.parent.name for p in (ROOT / "assets").glob("*/model.toml")
+                 if p.parent != REFERENCE and not load_model(p.parent).compliant)
 
 
 def build(name: str):

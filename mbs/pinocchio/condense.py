@@ -39,6 +39,12 @@ from ..assembly import MAX_STEP_MM as MAX_STEP
 from ..assembly import ConstraintEvaluation
 
 MAX_ITERATIONS = 30
+# The first steps are chord steps on the bushings' own tangent (the closures' and pin rows'
+# curvature left out: ~F/L ~ 20 N/mm against a bushing's 7e4 N/mm, a contraction ~1e-3 per step),
+# until a step is this small (mm, rad) or contracts by less than CHORD_CONTRACTION; then Newton on
+# the exact tangent (measured on the reference: chord steps 1e-2, 3e-5, 4e-8, then one exact step).
+CHORD_TO_FULL = 1e-5
+CHORD_CONTRACTION = 0.1
 # A Newton step this small (mm, rad) ends the solve: its first-order effect is added to Q and the
 # step taken once more on the configuration; what is left is ~ its square (measured: a step of
 # 2e-3 then 1e-9 on the compliant reference model, c ~ 3e-4 / mm).
@@ -62,7 +68,7 @@ def condensed_state(assembler, forces, z: np.ndarray, loads: dict[str, np.ndarra
 def _newton(assembler, forces, z, loads, q):
     car = assembler.car
     nc, npin = car.nc, car.compliance.n_rows
-    prev = np.inf
+    prev, chord = np.inf, True
     for it in range(MAX_ITERATIONS):
         ev = assembler.constraint_evaluation(q)
         Qg = forces.generalised(q, loads)
@@ -71,6 +77,16 @@ def _newton(assembler, forces, z, loads, q):
         lam, Fu, Qz = -y[:nc], y[nc:nc + npin], y[nc + npin:]
         B = Ai[:, nc:]                       # [N | T]
         dq0 = -(Ai[:, :nc] @ ev.c[:nc] + B[:, npin:] @ (ev.z - z))
+        if chord:   # the bushings' own K_uu only (CHORD_*): no stiffness along 23 columns
+            N = B[:, :npin]
+            step = dq0 + N @ np.linalg.solve(-N.T @ car.compliance.tangent(q, N), Fu)
+            size = float(np.max(np.abs(step)))
+            if not np.isfinite(size) or size > MAX_STEP:
+                break
+            chord = size > CHORD_TO_FULL and size < CHORD_CONTRACTION * prev
+            prev = size
+            q = pin.integrate(car.model, q, step)
+            continue
         g = {s: np.array([0.0, 0.0, -Qz[i]]) for i, s in enumerate(SIDES)}
         S = forces.stiffness(q, loads, lam, np.hstack([B, dq0[:, None]]), g, pin_forces=-Fu)
         D = B.T @ S                           # d(F_u, Q_z) along [N | T | dq0]

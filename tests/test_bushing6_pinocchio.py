@@ -208,3 +208,35 @@ def test_tree_frees_each_compliant_body(solver, compliant_model):
     assert car.nv == car.nc + car.compliance.n_rows + 2
     c, J = car.compliance.pin_rows(car.q_design)
     assert np.abs(c).max() == 0.0 and np.linalg.matrix_rank(J) == car.compliance.n_rows
+
+
+def test_compliant_carrier_revolute_tends_to_the_rigid_joint():
+    """A carrier_revolute carrier (the semi-trailing arm) on two stiff bushings at its axis points,
+    free about the axis: the rigid joint's equilibrium to 1e-6 mm."""
+    folder = ROOT / "assets" / "semi_trailing_arm"
+    data = raw(folder)
+    data["chains"][0]["compliant"] = True
+    for p in ("TA_I", "TA_O"):
+        data["elements"].append({"name": f"bush_{p}", "type": "bushing6", "chain": "trailing_arm", "point": p,
+                                 "stiffness_n_per_mm": [7e10] * 3, "stiffness_nmm_per_rad": [1e14, 1e14, 0.0]})
+    left, right = [0.0, 0.0, 2600.0], [300.0, -500.0, 1300.0]
+    model = model_from_dict(data)
+    a = PinocchioSolver(model).solve(left, right)
+    b = PinocchioSolver(load_model(folder)).solve(left, right)
+    assert a.stable and abs(a.z_gs_mm - b.z_gs_mm) <= 1e-6 and abs(a.z_gd_mm - b.z_gd_mm) <= 1e-6
+    # the joint's reaction is the bushings' load, to their balance's rounding floor: a rotation
+    # represented to 1e-16 rad, 300 mm from the axis point, is 2e-3 N at 7e10 N/mm
+    for side in ("left", "right"):
+        f = sum(world_force(model, f"bush_{p}_{side}", side, a.elements[f"bush_{p}_{side}"].force_n)
+                for p in ("TA_I", "TA_O"))
+        np.testing.assert_allclose(a.reactions[f"trailing_arm_chassis_{side}"]["force_n"], f, rtol=1e-6)
+
+
+def test_evaluate_rows_add_up_along_the_balanced_motion(solver):
+    """evaluate(): each bushing is a virtual-work row, and the rows add up to the condensed Q."""
+    left, right = CASES["skidding to the left"]
+    r = solver.evaluate(125.0, 98.0, left, right)
+    for i, side in enumerate(("left", "right")):
+        rows = r.virtual_work_n[side]
+        assert "bushing_lower_arm_a" in rows and "bushing_upper_arm_b" in rows
+        assert abs(sum(rows.values()) - r.residuals_n[i]) <= 1e-8 * max(abs(v) for v in rows.values())

@@ -16,8 +16,8 @@ rigid twin (a function of z only, never of the last call):
 
     dq = dq0 + N du,   dq0 = -A^-1 [c; 0; z(q) - z],   du = K_uu^-1 (F_u + N^T S dq0),
 
-to a step below STEP_TOL.  Then (at the last q, its last step then taken on the configuration
-alone) the condensed
+to a step below STEP_TOL.  Then (at the last q, its last step then taken on the configuration, where
+Q_gen and the multipliers are evaluated once more for the element states and reactions) the condensed
 
     Q = Q_z + T^T S dq          (the first-order value at the balanced u: a stiff bushing's
                                  rounding in F_u cancels against its effect on Q_z)
@@ -107,6 +107,9 @@ def _newton(assembler, forces, z, loads, q):
             ev = assembler.constraint_evaluation(q)   # (the tree left at q)
             if not assembler.on_branch(q):
                 break
+            # the multipliers (the reactions) at q: a stiff bushing's load moves by k |step|
+            Qg = forces.generalised(q, loads)
+            lam = -np.linalg.solve(np.vstack([ev.J, ev.Jz]).T, Qg)[:nc]
             closures = ConstraintEvaluation(ev.c[:nc].copy(), ev.J[:nc].copy(), ev.z.copy(), ev.Jz.copy())
             return (q, closures, Tc, Qg, lam, Q, K), margin
         prev = size

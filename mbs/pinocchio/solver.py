@@ -172,7 +172,9 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
-        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n``;
+        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n`` (compliant chains:
+        along the balanced motion T_c, which moves the other side's bushings too through the bar, so
+        each row adds both sides' items of that name);
         ``residuals_n`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
         t0 = time.perf_counter()
         loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
@@ -180,11 +182,14 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         q, ev, T, _, _, Q, K = self.problem.state(z, loads)
         result = self._base_result(q, ev, loads, "evaluate", Q, converged=False, status=Status.EVALUATED)
         vw: dict[str, dict[str, float]] = {s: {} for s in SIDES}
+        coupled = self.car.compliance.active   # T_c moves the other side's bushings too (the bar)
         for (side, item), Qi in self.forces.contributions(q, loads).items():
             rates = T.T @ Qi
             for i, s in enumerate(SIDES):
                 if side in (None, s):
-                    vw[s][item] = float(rates[i])
+                    vw[s][item] = vw[s].get(item, 0.0) + float(rates[i])
+                elif coupled:   # the other side's item of the same name, along this wheel's motion
+                    vw[s][item] = vw[s].get(item, 0.0) + float(rates[i])
         mu = eigenvalues(K)
         result.residuals_n, result.virtual_work_n, result.stiffness_n_per_mm = Q.tolist(), vw, K.tolist()
         result.stiffness_eigenvalues_n_per_mm = mu.tolist()

@@ -37,7 +37,7 @@ condense.py).  Units mm, N, N*mm, rad.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +45,7 @@ import pinocchio as pin
 from comparison.core.conventions import unit
 from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
+from comparison.core.records import Bushing, Bushing6
 
 PIN_ROWS = 5   # the removed revolute's conditions per compliant body
 
@@ -75,6 +76,23 @@ def rotation_parts(qff: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     S = skew(u)
     RmI = (2.0 / n2) * (w * S + S @ S)
     return np.eye(3) + RmI, RmI, qff[:3]
+
+
+def refuse_unsupported(m, compliant: set[str]) -> None:
+    """ModelError naming what this solver does not implement: a compliant chain other than SR or
+    carrier_revolute, a torsional bushing on a compliant chain (it has no revolute angle here), a
+    bushing6 on a rigid chain."""
+    for c in m.chains:
+        if c.name in compliant and c.type not in ("SR", "carrier_revolute"):
+            raise ModelError(f"chain '{c.name}': a compliant {c.type} chain is not implemented by the Pinocchio "
+                             f"solver (expected SR or carrier_revolute)")
+    for e in m.elements:
+        if isinstance(e, Bushing) and e.chain in compliant:
+            raise ModelError(f"element '{e.name}': a torsional bushing on the compliant chain '{e.chain}' has no "
+                             f"revolute angle in the Pinocchio solver (expected bushing6 elements there)")
+        if isinstance(e, Bushing6) and e.chain not in compliant:
+            raise ModelError(f"element '{e.name}': a bushing6 on chain '{e.chain}', which is not compliant, is not "
+                             f"implemented by the Pinocchio solver (expected a compliant chain)")
 
 
 @dataclass(frozen=True)
@@ -122,10 +140,7 @@ class Compliance:
         self.laws: list[BushingLaw] = []
         self.nv = car.model.nv
         compliant = [c for c in m.chains if getattr(c, "compliant", False)]
-        for c in compliant:
-            if c.type not in ("SR", "carrier_revolute"):
-                raise ModelError(f"chain '{c.name}': a compliant {c.type} chain is not implemented by the Pinocchio "
-                                 f"solver (expected SR or carrier_revolute)")
+        refuse_unsupported(m, {c.name for c in compliant})
         for side in SIDES:
             si = car.sides[side]
             for c in compliant:
@@ -244,6 +259,11 @@ class Compliance:
         for b, iv in enumerate(self._iv):
             out[iv:iv + 6] += Hb[b] @ V[iv:iv + 6]
         return out
+
+    def stiffness(self, q: np.ndarray, V: np.ndarray, pin_forces: np.ndarray | None) -> np.ndarray:
+        """:meth:`tangent`, plus :meth:`row_curvature` under ``pin_forces`` when given (nv x m)."""
+        out = self.tangent(q, V)
+        return out if pin_forces is None else out + self.row_curvature(q, pin_forces, V)
 
     def pin_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(the removed revolutes' conditions (n_rows, mm), their Jacobian n_rows x nv)."""

@@ -68,8 +68,9 @@ def condensed_state(assembler, forces, z: np.ndarray, loads: dict[str, np.ndarra
 def _newton(assembler, forces, z, loads, q):
     car = assembler.car
     nc, npin = car.nc, car.compliance.n_rows
-    prev, chord = np.inf, True
-    for it in range(MAX_ITERATIONS):
+    prev, chord, done = np.inf, True, 0
+    for _ in range(MAX_ITERATIONS):
+        done += 1
         ev = assembler.constraint_evaluation(q)
         Qg = forces.generalised(q, loads)
         Ai = np.linalg.inv(np.vstack([ev.J, ev.Jz]))
@@ -115,4 +116,4 @@ def _newton(assembler, forces, z, loads, q):
         prev = size
         q = pin.integrate(car.model, q, step)
     raise ConvergenceError(f"model '{car.susp.name}' (Pinocchio): the compliant chains' bushings do not balance at "
-                           f"Z_G = ({z[0]:.6f}, {z[1]:.6f}) mm (Newton step {size:.3g} after {it + 1} iterations)")
+                           f"Z_G = ({z[0]:.6f}, {z[1]:.6f}) mm (Newton step {size:.3g} after {done} iterations)")

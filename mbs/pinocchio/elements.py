@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
-from comparison.core.records import AntiRollBar, Bushing, LinearLaw, ReboundStop, Spring, StopLaw, TableLaw
+from comparison.core.records import AntiRollBar, Bushing, Bushing6, LinearLaw, ReboundStop, Spring, StopLaw, TableLaw
 from comparison.core.records import LineElement as LineRecord
 
 from .contact import contact_moment_rate, contact_point, cross, skew, vcross
@@ -165,7 +165,6 @@ class Forces:
         self.bushings = []   # (key, element, side, chain, vidx)
         self.bars = []       # (key, element, lever, {side: vidx})
         self.compliance = car.compliance
-        compliant = {c.name for c in m.chains if getattr(c, "compliant", False)}
         for e in m.elements:
             if isinstance(e, LineRecord):
                 for side in SIDES:
@@ -176,24 +175,14 @@ class Forces:
                                                   (side, m.body_of(a)), (side, m.body_of(b))))
             elif isinstance(e, Bushing):
                 ch = e.chain
-                if ch in compliant:
-                    raise ModelError(f"element '{e.name}': a torsional bushing on the compliant chain '{ch}' has no "
-                                     f"revolute angle in the Pinocchio solver (expected bushing6 elements there)")
                 for side in SIDES:
                     body = car.sides[side].chain_body[ch]     # the arm, or a revolute carrier
                     self.bushings.append((f"{e.name}_{side}", e, side, body, car.vidx(side, body)))
             elif isinstance(e, AntiRollBar):
                 lv = e.lever
                 self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
-            elif e.type == "bushing6":   # bushing6.py, through car.compliance
-                if e.chain not in compliant:
-                    raise ModelError(f"element '{e.name}': a bushing6 on chain '{e.chain}', which is not compliant, "
-                                     f"is not implemented by the Pinocchio solver (expected a compliant chain)")
-                extra = [k for k in ("law", "table") if getattr(e, k, None) not in (None, "linear")]
-                if extra:
-                    raise ModelError(f"element '{e.name}': bushing6 {extra} is not implemented by the Pinocchio solver "
-                                     f"(expected the linear law of docs/compliance.md)")
-            else:
+            elif not isinstance(e, Bushing6):   # a Bushing6: car.compliance (bushing6.py)
+
                 raise ModelError(f"element '{e.name}': type '{e.type}' is not implemented by the Pinocchio solver")
         self.g_frames = {s: car.sides[s].frames[(CARRIER, m.wheel_centre)] for s in SIDES}
         self.spindle_design = {s: m.side(s).spindle_axis for s in SIDES}
@@ -342,8 +331,7 @@ class Forces:
         return W[:self._nb]
 
     def joint_torques(self, q: np.ndarray) -> np.ndarray:
-        """Generalised force of the elements that act on joints (torsional bushings, anti-roll bars;
-        the 6-component bushings on their bodies' free flyers), nv."""
+        """Generalised force of the torsional elements and the 6-component bushings (on free flyers), nv."""
         Q = np.zeros(self.car.nv)
         Q[self._tv] = -self._Kt @ q[self._tq]
         if self.compliance.active:
@@ -406,10 +394,8 @@ class Forces:
             x = np.hstack([vcross(m2[:, 3:], m1[:, :3]) + vcross(m2[:, :3], m1[:, 3:]), vcross(m2[:, 3:], m1[:, 3:])])
             out[self._u1] -= (x * Y[:, self._u1].T).sum(axis=1)[:, None] * V[self._u2]
         out[self._tv] -= self._Kt @ V[self._tv]
-        if self.compliance.active:   # the 6-component bushings' exact tangent (bushing6.py)
-            out += self.compliance.tangent(q, V)
-            if pin_forces is not None:
-                out += self.compliance.row_curvature(q, pin_forces, V)
+        if self.compliance.active:   # the 6-component bushings' exact tangent, the pin rows' curvature
+            out += self.compliance.stiffness(q, V, pin_forces)
         return out
 
     def _held_wrenches(self, W: np.ndarray, lam: np.ndarray, g_forces: dict[str, np.ndarray]) -> tuple:
@@ -508,6 +494,5 @@ class Forces:
             Q[iv["left"]] = -torque * c_l
             Q[iv["right"]] = torque * c_r
             out[(None, e.name)] = Q
-        if self.compliance.active:
-            out.update(self.compliance.items(q))
+        out.update(self.compliance.items(q))   # the 6-component bushings (none on a rigid model)
         return out

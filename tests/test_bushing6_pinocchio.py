@@ -240,3 +240,33 @@ def test_evaluate_rows_add_up_along_the_balanced_motion(solver):
         rows = r.virtual_work_n[side]
         assert "bushing_lower_arm_a" in rows and "bushing_upper_arm_b" in rows
         assert abs(sum(rows.values()) - r.residuals_n[i]) <= 1e-8 * max(abs(v) for v in rows.values())
+
+
+def test_mirrored_loads_swap_the_sides(solver):
+    """The right side's bushings are the left's mirror (section 2): mirrored loads swap Z_Gs, Z_Gd
+    and the bushings' reported components mirror as a vector (force) and a pseudo-vector (torque)."""
+    left, right = CASES["skidding to the left"]
+    a = solver.solve(left, right)
+    mirror = np.array([1.0, -1.0, 1.0])
+    b = solver.solve(list(mirror * right), list(mirror * left))
+    assert abs(a.z_gs_mm - b.z_gd_mm) <= 1e-9 and abs(a.z_gd_mm - b.z_gs_mm) <= 1e-9
+    for name in ("bushing_lower_arm_a", "bushing_upper_arm_b"):
+        sa, sb = a.elements[f"{name}_left"], b.elements[f"{name}_right"]
+        np.testing.assert_allclose(sb.force_n, mirror * sa.force_n, atol=1e-6)
+        np.testing.assert_allclose(sb.torque_nmm, -mirror * sa.torque_nmm, atol=1e-5)
+
+
+def test_preload_is_the_load_at_zero_deflection():
+    """At the design placement (zero deflection) each bushing exerts its preload, mirrored on the
+    right side as section 2 says: (f_x, -f_y, f_z) and (-t_x, t_y, -t_z)."""
+    data = copy.deepcopy(raw(COMPLIANT))
+    b = next(e for e in data["elements"] if e["type"] == "bushing6")
+    b["preload_n"], b["preload_nmm"] = [10.0, 20.0, 30.0], [1.0, 2.0, 3.0]
+    s = PinocchioSolver(model_from_dict(data))
+    q = s.car.q_design
+    s.car.update(q)
+    st = s._elements(q)
+    np.testing.assert_allclose(st[f"{b['name']}_left"].force_n, [10.0, 20.0, 30.0], atol=1e-12)
+    np.testing.assert_allclose(st[f"{b['name']}_left"].torque_nmm, [1.0, 2.0, 3.0], atol=1e-12)
+    np.testing.assert_allclose(st[f"{b['name']}_right"].force_n, [10.0, -20.0, 30.0], atol=1e-12)
+    np.testing.assert_allclose(st[f"{b['name']}_right"].torque_nmm, [-1.0, 2.0, -3.0], atol=1e-12)

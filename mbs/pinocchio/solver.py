@@ -34,6 +34,10 @@ stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says wh
 on the tables runs compiled in its regular case (mbs/path_kernel.py on mbs/pinocchio/path_kernels.py: step for step the
 reference's, the same answer to the bit), the reference wherever the kernel declines.
 
+Compliant chains (6-component bushings, docs/compliance.md): the chain's body on a free flyer, the
+bushings' deflections balanced at each z and Q, K condensed over them (mbs/pinocchio/bushing6.py,
+condense.py; the derivation in docs/pinocchio-compliance.md), on the exact route only.
+
 The solver is split along its seams: mbs/pinocchio/assembler.py (assembly at imposed z and its
 heave grid), mbs/pinocchio/reduced.py (Q, K and the rule on them), mbs/pinocchio/reactions.py
 (joint reactions from the multipliers: ``result.reactions``, computed when first read, its keys

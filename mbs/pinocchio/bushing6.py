@@ -68,16 +68,6 @@ def rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
-def rotation_parts(qff: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(R, R - I, t) of a free flyer's configuration (t, quaternion x y z w), R - I without
-    cancellation."""
-    u, w = qff[3:6], qff[6]
-    n2 = float(qff[3:7] @ qff[3:7])   # Pinocchio keeps it unit; divide anyway (exact for n2 = 1)
-    S = skew(u)
-    RmI = (2.0 / n2) * (w * S + S @ S)
-    return np.eye(3) + RmI, RmI, qff[:3]
-
-
 def refuse_unsupported(m, compliant: set[str]) -> None:
     """ModelError naming what this solver does not implement: a compliant chain other than SR or
     carrier_revolute, a torsional bushing on a compliant chain (it has no revolute angle here), a
@@ -150,6 +140,7 @@ class Compliance:
         self.keys = [law.key for law in self.laws]
         self._arrays()
         self._last: tuple[bytes, tuple] | None = None
+        self._last_wrenches: tuple[bytes, tuple] | None = None
 
     def _add_body(self, car, m, si, side: str, c) -> None:
         body = si.chain_body[c.name]
@@ -180,16 +171,21 @@ class Compliance:
         self._Sr = skews(self._r)
         self._iq = np.array([cb.iq for cb in self.bodies], dtype=int)
         self._iv = [cb.iv for cb in self.bodies]
+        self._normals = np.array([cb.normals for cb in self.bodies]).reshape(-1, 2, 3)
+        self._r1 = np.array([cb.r1 for cb in self.bodies]).reshape(-1, 3)
+        self._Sr1 = skews(self._r1)
 
     def _rotations(self, q: np.ndarray) -> tuple:
         """(R, R - I, t, log3 R, Jlog3 R) of every compliant body at q (kept for the last q)."""
         key = q.tobytes()
         if self._last is None or self._last[0] != key:
-            parts = [rotation_parts(q[i:i + 7]) for i in self._iq]
-            R = np.array([p[0] for p in parts]).reshape(-1, 3, 3)
-            self._last = (key, (R, np.array([p[1] for p in parts]).reshape(-1, 3, 3),
-                                np.array([p[2] for p in parts]).reshape(-1, 3),
-                                np.array([pin.log3(x) for x in R]).reshape(-1, 3),
+            ff = q[self._iq[:, None] + np.arange(7)]            # nb x 7: (t, quaternion x y z w)
+            # n2 = 1 (Pinocchio keeps quaternions unit); divided anyway
+            S = skews(ff[:, 3:6])
+            n2 = np.einsum("bi,bi->b", ff[:, 3:7], ff[:, 3:7])
+            RmI = (2.0 / n2)[:, None, None] * (ff[:, 6, None, None] * S + S @ S)   # R - I = 2w[u]x + 2[u]x^2
+            R = RmI + np.eye(3)
+            self._last = (key, (R, RmI, ff[:, :3], np.array([pin.log3(x) for x in R]).reshape(-1, 3),
                                 np.array([pin.Jlog3(x) for x in R]).reshape(-1, 3, 3)))
         return self._last[1]
 
@@ -204,7 +200,14 @@ class Compliance:
         return d, th, -self._k * d + self._f0, -self._kr * th + self._t0
 
     def _wrenches(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(each bushing's local wrench about its body's c0 (n x 6), g = R^T f (n x 3))."""
+        """(each bushing's local wrench about its body's c0 (n x 6), g = R^T f (n x 3)); kept for the
+        last q (memoisation)."""
+        key = q.tobytes()
+        if self._last_wrenches is None or self._last_wrenches[0] != key:
+            self._last_wrenches = (key, self._wrenches_at(q))
+        return self._last_wrenches[1]
+
+    def _wrenches_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         R = self._rotations(q)[0][self._bi]
         _, _, fe, te = self.deflections(q)
         g = np.einsum("nji,njk,nk->ni", R, self._E, fe)
@@ -267,16 +270,19 @@ class Compliance:
 
     def pin_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(the removed revolutes' conditions (n_rows, mm), their Jacobian n_rows x nv)."""
-        c, J = np.zeros(self.n_rows), np.zeros((self.n_rows, self.nv))
         R, RmI, t, _, _ = self._rotations(q)
-        for b, cb in enumerate(self.bodies):
-            i, v = cb.rows.start, cb.iv
-            c[i:i + 3] = t[b]
-            J[i:i + 3, v:v + 3] = R[b]
-            c[i + 3:i + 5] = cb.normals @ (t[b] + RmI[b] @ cb.r1)
-            J[i + 3:i + 5, v:v + 3] = cb.normals @ R[b]
-            J[i + 3:i + 5, v + 3:v + 6] = -cb.normals @ R[b] @ skew(cb.r1)
-        return c, J
+        n = self._normals                                        # nb x 2 x 3
+        c = np.empty((len(R), PIN_ROWS))
+        c[:, :3] = t
+        c[:, 3:] = np.einsum("bki,bi->bk", n, t + np.einsum("bij,bj->bi", RmI, self._r1))
+        nR = n @ R
+        J = np.zeros((self.n_rows, self.nv))
+        for b, iv in enumerate(self._iv):
+            i = PIN_ROWS * b
+            J[i:i + 3, iv:iv + 3] = R[b]
+            J[i + 3:i + 5, iv:iv + 3] = nR[b]
+            J[i + 3:i + 5, iv + 3:iv + 6] = -nR[b] @ self._Sr1[b]
+        return c.ravel(), J
 
     def row_curvature(self, q: np.ndarray, w: np.ndarray, V: np.ndarray) -> np.ndarray:
         """d/dq [P^T w] V at fixed w (nv x m): w's world forces at c0 and c1 as material points

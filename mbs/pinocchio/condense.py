@@ -50,8 +50,8 @@ CHORD_CONTRACTION = 0.1
 # 2e-3 then 1e-9 on the compliant reference model, c ~ 3e-4 / mm).
 STEP_TOL = 1e-7
 # A step that no longer shrinks but is this small is the rounding floor of stiff bushings
-# (k 7e10 N/mm: 1e-13 mm of position rounding is 7e-3 N of F_u): accepted.
-NOISE_STEP = 1e-6
+# (k 7e10 N/mm: 1e-13 mm of position rounding is 7e-3 N of F_u, a step ~1e-13): accepted.
+NOISE_STEP = 1e-9
 
 
 def condensed_state(assembler, forces, z: np.ndarray, loads: dict[str, np.ndarray]):
@@ -82,8 +82,9 @@ def _newton(assembler, forces, z, loads, q):
             N = B[:, :npin]
             step = dq0 + N @ np.linalg.solve(-N.T @ car.compliance.tangent(q, N), Fu)
             size = float(np.max(np.abs(step)))
-            if not np.isfinite(size) or size > MAX_STEP:
-                break
+            if not np.isfinite(size) or size > MAX_STEP or size >= prev:
+                chord = False     # not contracting: the exact tangent from this q instead
+                continue
             chord = size > CHORD_TO_FULL and size < CHORD_CONTRACTION * prev
             prev = size
             q = pin.integrate(car.model, q, step)

@@ -84,8 +84,9 @@ def solve_min_norm(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def free_motions(ev: ConstraintEvaluation) -> np.ndarray:
     """T (nv x 2): the velocities with J T = 0 and Jz T = I, i.e. dx/dZ_G of each wheel (the
-    engine's counterpart of the paper's reduced speeds, eq. 39)."""
-    nc = ev.J.shape[0]
+    engine's counterpart of the paper's reduced speeds, eq. 39); with more rows in Jz (an engine's
+    internal coordinates after the two heights) one column per row."""
+    nc, nz = ev.J.shape[0], ev.Jz.shape[0]
     A = np.vstack([ev.J, ev.Jz])
-    rhs = np.vstack([np.zeros((nc, 2)), np.eye(2)])
+    rhs = np.vstack([np.zeros((nc, nz)), np.eye(nz)])
     return solve_min_norm(A, rhs)

@@ -16,6 +16,8 @@ from comparison.core.conventions import unit, up_sign
 from comparison.core.errors import ModelError
 from comparison.core.model import CARRIER_JOINT_TYPES, SuspensionModel
 
+from .bushing6 import mount
+
 # Masses (t) and radii (mm) of the visual/inertial geometry: plausible, not identified.
 ARM_MASS_T = 3e-3
 LEVER_MASS_T = 1e-3
@@ -77,6 +79,7 @@ class Half:
     root: object
     bushing_k: dict[str, float]
     sides: dict = field(default_factory=dict)
+    origin: dict = field(default_factory=dict)    # body name -> its origin (mm, design, world frame)
 
 
 def _capsule(body, name: str, a, b, mass: float) -> None:
@@ -99,21 +102,27 @@ def _ball(h: Half, body, name: str, owner: str) -> None:
 
 
 def _arm(h: Half, c, P: dict, side: str, is_root: bool):
-    """Body of an SR arm: hinge about its chassis axis (stiffness = its bushings)."""
+    """Body of an SR arm: hinge about its chassis axis (stiffness = its bushings), or, for a
+    compliant chain, on its bushing6 elements (mbs/mujoco/bushing6.py) at its first one's point."""
     sfx, what = f"_{side}", f"chain '{c.name}'"
     a, bb = P[c.chassis_points[0]], P[c.chassis_points[1]]
-    u = _chain_axis(c, P)
     jn = f"{c.name}{sfx}"
-    body = h.spec.worldbody.add_body(name=jn, pos=list(a))
-    _hinge(h, body, jn, u, what, (a, P[c.carrier_point], f"{what} ({side})"), h.bushing_k.get(c.name, 0.0))
-    cp = P[c.carrier_point] - a
-    _capsule(body, f"{jn}_front", np.zeros(3), cp, ARM_MASS_T / 2)
-    _capsule(body, f"{jn}_rear", bb - a, cp, ARM_MASS_T / 2)
+    if getattr(c, "compliant", False):
+        body, o = mount(h, c, P, side, jn, equality)
+    else:
+        o = a
+        body = h.spec.worldbody.add_body(name=jn, pos=list(a))
+        _hinge(h, body, jn, _chain_axis(c, P), what, (a, P[c.carrier_point], f"{what} ({side})"),
+               h.bushing_k.get(c.name, 0.0))
+    h.origin[jn] = o
+    cp = P[c.carrier_point] - o
+    _capsule(body, f"{jn}_front", a - o, cp, ARM_MASS_T / 2)
+    _capsule(body, f"{jn}_rear", bb - o, cp, ARM_MASS_T / 2)
     h.b.owner[f"{jn}_front"] = h.b.owner[f"{jn}_rear"] = what
     if not is_root:
         body.add_site(name=f"{c.name}_{c.carrier_point}{sfx}", pos=list(cp))
     for p in c.arm_points:
-        body.add_site(name=f"{p}{sfx}", pos=list(P[p] - a))
+        body.add_site(name=f"{p}{sfx}", pos=list(P[p] - o))
     return body
 
 
@@ -170,13 +179,15 @@ def _carrier_root(h: Half, P: dict, side: str):
         h.b.owner[f"{carrier}_free"] = "the carrier (free joint, closed by the SS links)"
         return body, P[h.model.wheel_centre]
     if root.type in CARRIER_JOINT_TYPES:
+        if getattr(root, "compliant", False):   # on its bushing6 elements (mbs/mujoco/bushing6.py)
+            return mount(h, root, P, side, carrier, equality)
         o = P[root.chassis_points[0]]
         body = h.spec.worldbody.add_body(name=carrier, pos=list(o))
         _carrier_joint(h, body, root, P, side)
         return body, o
     o = P[root.carrier_point]
     parent = _arm(h, root, P, side, True) if root.type == "SR" else _strut(h, root, P, side, True)
-    body = parent.add_body(name=carrier, pos=list(o - P[root.chassis_points[0]]))
+    body = parent.add_body(name=carrier, pos=list(o - h.origin.get(parent.name, P[root.chassis_points[0]])))
     if root.type == "SR":
         body.add_joint(name=f"{root.name}_ball{sfx}", type=mujoco.mjtJoint.mjJNT_BALL)
     else:

@@ -34,6 +34,7 @@ from comparison.core.result import ElementState, SideState
 from comparison.core.tolerances import CLOSURE_ROUNDOFF_ULPS, FD_STEP_MM, closure_mm
 
 from ..assembly import ConstraintEvaluation, assemble, free_motions
+from .bushing6 import Bushings6
 from .kernels import balance_algebra, geometric_load_qfrc
 from .model import build_mjcf, compile_mjcf
 from .rack import racked_design
@@ -77,6 +78,9 @@ class MujocoEngine:
         self.m = compile_mjcf(self.build, model.name)
         self.d = mujoco.MjData(self.m)
         m = self.m
+        # the bushing6 springs and the compliant bodies' internal coordinates (mbs/mujoco/bushing6.py)
+        self.b6 = Bushings6(m, self.build)
+        self.n_internal = self.b6.nu
         self.carrier = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, self.build.carrier_body[s])
                          for s in SIDES}
         self.site = {m.site(i).name: i for i in range(m.nsite)}
@@ -127,6 +131,19 @@ class MujocoEngine:
         d.qpos[:] = q
         mujoco.mj_fwdPosition(m, d)
         mujoco.mj_passive(m, d)
+        if m.nu:        # the bushings' actuators (qvel is zero: their velocity term too)
+            mujoco.mj_fwdActuation(m, d)
+
+    def forces(self, d=None) -> np.ndarray:
+        """MuJoCo's element forces at the evaluated point: qfrc_passive (+ qfrc_actuator, the
+        bushings' rotational springs)."""
+        d = d or self.d
+        return d.qfrc_passive + d.qfrc_actuator if self.m.nu else d.qfrc_passive.copy()
+
+    def full_z(self, z: np.ndarray) -> np.ndarray:
+        """(Z_Gs, Z_Gd) completed with u = 0 (the rigid chain's configuration) on a compliant model."""
+        z = np.asarray(z, dtype=float)
+        return np.concatenate([z, np.zeros(self.n_internal)]) if len(z) == 2 and self.n_internal else z
 
     def z_now(self, d=None) -> np.ndarray:
         d = d or self.d
@@ -141,8 +158,12 @@ class MujocoEngine:
         for i, s in enumerate(SIDES):
             mujoco.mj_jacSite(m, d, self._jacp, None, self.g_site[s])
             jz[i] = self._jacp[2]
+        z = self.z_now()
+        if self.n_internal:     # the compliant bodies' internal coordinates and their rows
+            u, rows = self.b6.values(d.qpos)
+            z, jz = np.concatenate([z, u]), np.vstack([jz, rows])
         return ConstraintEvaluation(c=d.efc_pos[:nc].copy(), J=d.efc_J[: nc * nv].reshape(nc, nv).copy(),
-                                    z=self.z_now(), Jz=jz)
+                                    z=z, Jz=jz)
 
     def retract(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         out = q.copy()
@@ -163,9 +184,9 @@ class MujocoEngine:
             last = max(self._table) if step > 0 else min(self._table)
             prev = self._table[last]
             nxt = last + step
-            z = self.design_z + nxt * START_TABLE_STEP_MM
+            z = self.full_z(self.design_z + nxt * START_TABLE_STEP_MM)
             try:
-                start = self.retract(prev[0], prev[1] @ np.full(2, step * START_TABLE_STEP_MM))
+                start = self.retract(prev[0], prev[1][:, :2] @ np.full(2, step * START_TABLE_STEP_MM))
                 q, ev, _ = assemble(start, z, self.constraints, self.retract, self.closure_tol_mm, "half-car")
                 self._table[nxt] = (q, free_motions(ev))
             except AssemblyError:
@@ -182,6 +203,9 @@ class MujocoEngine:
             dz = z[i] - (self.design_z[i] + k * START_TABLE_STEP_MM)
             dz = float(np.clip(dz, -2 * START_TABLE_STEP_MM, 2 * START_TABLE_STEP_MM))   # a start, not a leap
             q[self.side_qpos[s]] = self.retract(qk, tk[:, i] * dz)[self.side_qpos[s]]
+        if len(z) > 2 and np.any(z[2:]):    # along the internal free motions to the deflections asked
+            ev = self.constraints(q)
+            q = self.retract(q, free_motions(ev)[:, 2:] @ (z[2:] - ev.z[2:]))
         return q
 
     def assemble_at(self, z: np.ndarray, start: np.ndarray | None = None) -> tuple[np.ndarray, ConstraintEvaluation, int]:
@@ -189,13 +213,12 @@ class MujocoEngine:
         MuJoCo's closures cannot be met.  ``start``: where Gauss-Newton starts (a function of z
         and the model only, e.g. the tabulated route's qpos; default the start table's).  Leaves
         ``self.d`` evaluated at q."""
-        z = np.asarray(z, dtype=float)
+        z = self.full_z(z)
+        nz = len(z)
         if start is not None:   # a start at round-off already (the tables' qpos): nothing to do
             ev = self.constraints(start)
-            z0, z1 = z.tolist()
-            e0, e1 = ev.z.tolist()
-            err = max(max(map(abs, ev.c.tolist()), default=0.0), abs(e0 - z0), abs(e1 - z1))
-            if err <= max(1e-2 * self.closure_tol_mm, self.roundoff_mm) and ev.J.shape[0] + 2 == self.m.nv:
+            err = max(max(map(abs, ev.c.tolist()), default=0.0), max(map(abs, (ev.z - z).tolist())))
+            if err <= max(1e-2 * self.closure_tol_mm, self.roundoff_mm) and ev.J.shape[0] + nz == self.m.nv:
                 return start, ev, 0
         q, ev, it = assemble(self._start(z) if start is None else start, z, self.constraints, self.retract,
                              self.closure_tol_mm, "the MuJoCo half-car")
@@ -214,9 +237,9 @@ class MujocoEngine:
                     self.eval(q)
             except np.linalg.LinAlgError:
                 pass
-        if ev.J.shape[0] + 2 != self.m.nv:
+        if ev.J.shape[0] + nz != self.m.nv:
             raise AssemblyError(f"the closures leave {self.m.nv - ev.J.shape[0]} free motions at Z_G = "
-                                f"{z.tolist()} mm, not one per wheel")
+                                f"{z[:2].tolist()} mm, not {nz} (one per wheel and the bushings' deflections)")
         return q, ev, it
 
     # -- forces ---------------------------------------------------------------------------------
@@ -280,16 +303,16 @@ class MujocoEngine:
         return out
 
     def total_force(self, loads, d=None) -> np.ndarray:
-        """r = qfrc_passive + Q_load at the evaluated point of ``d``."""
+        """r = qfrc_passive (+ qfrc_actuator) + Q_load at the evaluated point of ``d``."""
         d = d or self.d
-        return d.qfrc_passive + self.load_qfrc(loads, d)
+        return self.forces(d) + self.load_qfrc(loads, d)
 
     # -- the reduced problem --------------------------------------------------------------------
     def balance(self, z: np.ndarray, loads, start: np.ndarray | None = None) -> Balance:
         """Q = T^T r at Z_G = z (assembled from ``start``, see :meth:`assemble_at`), and the split
         r = J^T alpha + Jz^T g, also of the elements' and the load's parts of r separately (``parts``)."""
         q, ev, it = self.assemble_at(z, start)
-        rp, rl = self.d.qfrc_passive.copy(), self.load_qfrc(loads)
+        rp, rl = self.forces(), self.load_qfrc(loads)
         nc, nv = ev.J.shape
         # B = [J; Jz] square: free_motions(ev) = B^-1 [0; I], and B^T [alpha; g] = r is the exact
         # split r = J^T alpha + Jz^T g, g = T^T r, both from the one inverse (one compiled call)
@@ -340,12 +363,16 @@ class MujocoEngine:
         L0 = b.ten_length
         active = (k_t != 0) & ((L0 < lo) | (L0 > hi) | (lo == hi))   # k < 0: a table's softening
         ref = np.where(L0 < lo, lo, hi)
-        dp, dl = np.empty((nv, 2)), np.empty((nv, 2))
-        for j in range(2):
+        ncol = b.T.shape[1]
+        dp, dl = np.empty((nv, ncol)), np.empty((nv, ncol))
+        for j in range(ncol):
             wp, wl = [], []
+            # an internal coordinate's column (a rotation in rad) moves points by up to max|T_j| mm
+            # per unit: its step keeps their travel at h, as a height's does
+            hj = h if j < 2 else h / max(1.0, float(np.max(np.abs(b.T[:, j]))))
             for sgn in (1.0, -1.0):
                 qj = b.q.copy()
-                mujoco.mj_integratePos(m, qj, b.T[:, j], sgn * h)
+                mujoco.mj_integratePos(m, qj, b.T[:, j], sgn * hj)
                 ev = self.constraints(qj)
                 if d.nefc != nc:
                     raise AssemblyError("the constraint rows changed within the stiffness step")
@@ -356,8 +383,10 @@ class MujocoEngine:
                     fp += self.ten_j.T @ diff
                 wp.append(fp - ev.J.T @ ap - ev.Jz.T @ gp)
                 wl.append(self.load_qfrc(loads, d) - ev.J.T @ al - ev.Jz.T @ gl)
-            dp[:, j] = (wp[0] - wp[1]) / (2.0 * h)
-            dl[:, j] = (wl[0] - wl[1]) / (2.0 * h)
+            dp[:, j] = (wp[0] - wp[1]) / (2.0 * hj)
+            dl[:, j] = (wl[0] - wl[1]) / (2.0 * hj)
+            if m.nu:    # the bushings' actuator torques: their exact rate (bushing6.actuator_tangent)
+                dp[:, j] += self.b6.actuator_tangent(b.q, b.T[:, j])
         return -(b.T.T @ dp), -(b.T.T @ dl)
 
     def multipliers(self, b: Balance) -> np.ndarray:

@@ -75,6 +75,7 @@ from comparison.core.records import AntiRollBar, Bushing
 from comparison.core.records import LineElement as LineRecord
 
 from .bodies import LINK_RADIUS_MM, Half, closed_chains, equality, levers, place_carrier, resolve_root
+from .bushing6 import compliant_chains
 from .laws import line_springs
 from .rack import add_rack, rack_name
 
@@ -96,6 +97,9 @@ class MjcfBuild:
     rotational: dict[str, tuple[str, str]] = field(default_factory=dict)
     # closure name -> (kind, meta): "connect" (chain, side) | "tendon" (link key, ends)
     closures: dict[str, dict] = field(default_factory=dict)
+    # bushing6 key -> its joints and actuators; the compliant bodies' internal coordinates (bushing6.py)
+    bushings6: dict = field(default_factory=dict)
+    internal: list = field(default_factory=list)
     ball_chain: str = ""           # chain whose carrier joint is in the tree ("" for a free carrier)
     root_kind: str = "SR"          # how the tree carries the carrier: "SR" | "strut" | "free" | a carrier joint type
 
@@ -239,6 +243,7 @@ def build_spec(model: SuspensionModel, root: str | None = None, names: MjcfBuild
     :class:`MjcfBuild`), when given, receives the maps from MJCF names to model items.  ``root``:
     see :func:`build_mjcf`."""
     chain = resolve_root(model, root)
+    compliant_chains(model)          # refuses what the MuJoCo build does not implement, naming it
     b = names if names is not None else _empty_build()
     b.ball_chain = chain.name if chain is not None else ""
     b.root_kind = chain.type if chain is not None else "free"

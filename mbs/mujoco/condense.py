@@ -1,0 +1,108 @@
+"""The MuJoCo half-car's bushings condensed at each Z_G (issue 22, docs/compliance.md).
+
+A model with compliant chains has, besides the wheel-centre heights z, internal coordinates u
+(the bushings' deflections, :mod:`mbs.mujoco.bushing6`).  The engine's balance at (z, u) gives the
+generalised forces Q = (Q_z, Q_u) = T^T r conjugate to them and the full tangent
+K = -dQ/d(z, u) (:meth:`MujocoEngine.stiffness_parts`, the actuators' part exact).  Here:
+
+* u is brought to balance at the given z, Q_u(z, u) = 0, by Newton from u = 0 (the rigid chain's
+  configuration from the engine's model-only start table), never from a previous answer: a chord
+  step on the start's K_uu while it contracts, then Newton steps on the exact K_uu;
+* Q(z) = Q_z there, and the condensed tangent is the Schur complement over u,
+  K(z) = K_zz - K_zu K_uu^-1 K_uz (K_uu need not be symmetric: anisotropic K_r, eq. C4), exactly
+  -dQ/dz along the balanced configurations;
+* the balance is internally stable only where every eigenvalue of K_uu has a real part > 0.
+
+Q and K at a load factor lam are those of lam F: the engine's parts (elements, load) at F give
+Q(lam) = Q_e + lam Q_F and K(lam) = K_e + lam K_F at each (z, u), so one balance serves any lam;
+the condensed Q is not affine in lam (u moves with it).  Units: mm, N, N*mm, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from comparison.core.errors import AssemblyError, ConvergenceError
+from comparison.core.tolerances import INTERNAL_ROUNDOFF_MM, INTERNAL_STEP_MM
+
+MAX_ITERATIONS = 30
+
+
+@dataclass
+class Condensed:
+    """The balance at z with the internal coordinates at rest, and the condensed Q and K."""
+
+    b: object                  # the engine's Balance at (z, u*)
+    u: np.ndarray              # u* (mm, rad)
+    q_n: np.ndarray            # Q(z) (2), N
+    k_n_per_mm: np.ndarray     # the condensed K (2 x 2), N/mm
+    k_full: np.ndarray         # the full tangent over (z, u) at u*
+    internal_eigenvalues: np.ndarray   # of K_uu (complex in general)
+    iterations: int
+
+    @property
+    def internally_stable(self) -> bool:
+        return bool(np.all(self.internal_eigenvalues.real > 0.0))
+
+    @property
+    def q_internal(self) -> np.ndarray:
+        """Q_u at u*: the internal imbalance left (N, N*mm/rad)."""
+        return self._q_full[2:]
+
+
+def _combine(b, lam: float) -> np.ndarray:
+    _, ge, _, gl = b.parts
+    return ge + lam * gl
+
+
+def condense(eng, z, loads, lam: float = 1.0) -> Condensed:
+    """Q(z) and the condensed K(z) under lam * loads with the bushings balanced (module docstring);
+    ConvergenceError when the internal Newton does not close (an unstable or singular K_uu)."""
+    z = np.asarray(z, dtype=float)
+    u = np.zeros(eng.n_internal)
+    b = eng.balance(np.concatenate([z, u]), loads)
+    k, k_here, chord, last, size = None, False, True, np.inf, np.inf
+    for it in range(MAX_ITERATIONS):
+        q = _combine(b, lam)
+        if k is None or not chord:
+            k, k_here = _tangent(eng, b, loads, lam), True
+        du = _step(k[2:, 2:], q, z)
+        size = float(np.max(np.abs(du), initial=0.0))
+        if size <= INTERNAL_STEP_MM or (not chord and size > 0.5 * last and size <= INTERNAL_ROUNDOFF_MM):
+            break                  # converged, or exact Newton stalled at the round-off floor
+        chord = chord and size <= 0.5 * last   # the chord no longer contracts fast: exact Newton steps
+        last = size
+        u = u + du
+        try:
+            b = eng.balance(np.concatenate([z, u]), loads, eng.retract(b.q, b.T[:, 2:] @ du))
+        except AssemblyError as exc:
+            raise ConvergenceError(f"the bushings' balance at Z_G = {z.tolist()} mm left the assembly: {exc}") from exc
+        k_here = False
+    else:
+        raise ConvergenceError(f"the bushings' balance at Z_G = {z.tolist()} mm did not converge in "
+                               f"{MAX_ITERATIONS} Newton steps (last step {size:.3g})")
+    if not k_here:                 # the exact tangent at the answer
+        k = _tangent(eng, b, loads, lam)
+        du = _step(k[2:, 2:], q, z)
+    kzz, kzu, kuz, kuu = k[:2, :2], k[:2, 2:], k[2:, :2], k[2:, 2:]
+    kc = kzz - kzu @ np.linalg.solve(kuu, kuz)
+    # Q_z with the last (round-off sized) internal step taken to first order: Q_z - K_zu du
+    out = Condensed(b=b, u=u, q_n=q[:2] - kzu @ du, k_n_per_mm=kc, k_full=k,
+                    internal_eigenvalues=np.linalg.eigvals(kuu), iterations=it)
+    out._q_full = q
+    return out
+
+
+def _tangent(eng, b, loads, lam: float) -> np.ndarray:
+    ke, kl = eng.stiffness_parts(b, loads)
+    return ke + lam * kl
+
+
+def _step(kuu: np.ndarray, q: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The Newton step on u: K_uu du = Q_u (K = -dQ/du)."""
+    try:
+        return np.linalg.solve(kuu, q[2:])
+    except np.linalg.LinAlgError as exc:
+        raise ConvergenceError(f"the bushings' stiffness K_uu is singular at Z_G = {z.tolist()} mm") from exc

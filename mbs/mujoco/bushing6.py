@@ -160,13 +160,53 @@ def rotation_vector(quat) -> np.ndarray:
     return out
 
 
+def rotation_vectors(quats: np.ndarray) -> np.ndarray:
+    """:func:`rotation_vector` of each row of ``quats`` (n x 4), vectorised: the same expression
+    (axis = unit(x, y, z), angle = 2 atan2(|(x, y, z)|, w), less 2 pi above pi)."""
+    q = quats / np.linalg.norm(quats, axis=1)[:, None]
+    s = np.linalg.norm(q[:, 1:], axis=1)
+    ang = 2.0 * np.arctan2(s, q[:, 0])
+    ang = np.where(ang > math.pi, ang - 2.0 * math.pi, ang)
+    return q[:, 1:] * np.where(s > 0.0, ang / np.where(s > 0.0, s, 1.0), 2.0)[:, None]
+
+
+def right_jacobians_inverse(theta: np.ndarray) -> np.ndarray:
+    """J_r^-1(theta) (n x 3 x 3) of each row of ``theta`` (n x 3): d theta = J_r^-1 omega for omega
+    the child-frame angular velocity of R = exp([theta]x), the SO(3) right-Jacobian inverse
+    J_r^-1 = I + [theta]x / 2 + (1/t^2 - (1 + cos t) / (2 t sin t)) [theta]x^2, t = |theta|."""
+    t = np.linalg.norm(theta, axis=1)
+    x, y, z = theta[:, 0], theta[:, 1], theta[:, 2]
+    o = np.zeros_like(x)
+    sk = np.stack([np.stack([o, -z, y], 1), np.stack([z, o, -x], 1), np.stack([-y, x, o], 1)], 1)
+    big = t >= 1e-4        # below: the series 1/12 + t^2/720 (error < 1e-17)
+    tb = np.where(big, t, 1.0)
+    c = np.where(big, 1.0 / (tb * tb) - (1.0 + np.cos(tb)) / (2.0 * tb * np.sin(tb)), 1.0 / 12.0 + t * t / 720.0)
+    return np.eye(3)[None] + 0.5 * sk + c[:, None, None] * (sk @ sk)
+
+
 def right_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
-    """J_r^-1(theta): d theta = J_r^-1 omega for omega the child-frame angular velocity of R = exp(theta)."""
-    t = float(np.linalg.norm(theta))
-    s = np.array([[0.0, -theta[2], theta[1]], [theta[2], 0.0, -theta[0]], [-theta[1], theta[0], 0.0]])
-    # 1/t^2 - (1 + cos t) / (2 t sin t), its series below 1e-4 rad (error < 1e-17)
-    c = 1.0 / 12.0 + t * t / 720.0 if t < 1e-4 else 1.0 / (t * t) - (1.0 + math.cos(t)) / (2.0 * t * math.sin(t))
-    return np.eye(3) + 0.5 * s + c * (s @ s)
+    """J_r^-1(theta) of one rotation vector (:func:`right_jacobians_inverse`)."""
+    return right_jacobians_inverse(np.asarray(theta, dtype=float)[None])[0]
+
+
+def _rotation_and_jr_inv(w: float, x: float, y: float, z: float) -> tuple[tuple, list]:
+    """(theta, J_r^-1(theta) row-major) of the quaternion (w, x, y, z), in plain floats: the
+    expressions of :func:`rotation_vectors` and :func:`right_jacobians_inverse` for one rotation."""
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    s = math.sqrt(x * x + y * y + z * z)
+    ang = 2.0 * math.atan2(s, w)
+    if ang > math.pi:
+        ang -= 2.0 * math.pi
+    f = ang / s if s > 0.0 else 2.0
+    a, b, c = x * f, y * f, z * f
+    t2 = a * a + b * b + c * c
+    t = math.sqrt(t2)
+    k = 1.0 / t2 - (1.0 + math.cos(t)) / (2.0 * t * math.sin(t)) if t >= 1e-4 else 1.0 / 12.0 + t2 / 720.0
+    # I + S/2 + k S^2, S = [theta]x, S^2 = theta theta^T - t^2 I
+    return (a, b, c), [1.0 + k * (a * a - t2), -0.5 * c + k * a * b, 0.5 * b + k * a * c,
+                       0.5 * c + k * a * b, 1.0 + k * (b * b - t2), -0.5 * a + k * b * c,
+                       -0.5 * b + k * a * c, 0.5 * a + k * b * c, 1.0 + k * (c * c - t2)]
 
 
 class Bushings6:
@@ -176,41 +216,88 @@ class Bushings6:
         self.m = m
         jid = {m.joint(i).name: i for i in range(m.njnt)}
         aid = {m.actuator(i).name: i for i in range(m.nu)}
-        self.springs = []
+        self.laws = {}       # key -> (slide qpos, slide dofs, ball qpos, ball dof, k, f0, gears, k_r, tau0)
+        balls, gkg = [], []
         for sp in build.bushings6.values():
             sl = [jid[n] for n in sp.slides]
-            self.springs.append((sp, np.array([m.jnt_qposadr[j] for j in sl]), sl, int(m.jnt_qposadr[jid[sp.ball]]),
-                                 int(m.jnt_dofadr[jid[sp.ball]]), [aid[n] for n in sp.actuators],
-                                 [aid[n] for n in sp.slide_actuators]))
-        # internal rows: (slide qpos addresses, slide dof columns, ball qpos address, ball dof address,
-        # normal rows)
-        self.internal = [(np.array([m.jnt_qposadr[jid[n]] for n in it.slides]),
-                          np.array([m.jnt_dofadr[jid[n]] for n in it.slides]), int(m.jnt_qposadr[jid[it.ball]]),
-                          int(m.jnt_dofadr[jid[it.ball]]), it.normal) for it in build.internal]
-        self.nu = 5 * len(self.internal)
-        # per ball: (dof address, G^T K_r G) for the actuators' exact tangent
-        self.ball_k = []
-        for sp, _, _, _, dof, acts, _ in self.springs:
-            g = m.actuator_gear[acts, :3]
-            self.ball_k.append((dof, sp, g.T @ np.diag(-m.actuator_biasprm[acts, 1]) @ g))
+            acts = [aid[n] for n in sp.actuators]
+            qa, da = int(m.jnt_qposadr[jid[sp.ball]]), int(m.jnt_dofadr[jid[sp.ball]])
+            # MuJoCo's compiled laws: slide force -k (q - springref) (+ a preload actuator's constant),
+            # the actuators' bias0 + bias1 * length on the ball (moment = gear)
+            k = m.jnt_stiffness[sl].copy()
+            pre = np.array([m.actuator_biasprm[aid[f"{n}_preload"], 0] if f"{n}_preload" in aid else 0.0
+                            for n in sp.slides])
+            qs = np.array([m.jnt_qposadr[j] for j in sl])
+            gears, kr = m.actuator_gear[acts, :3].copy(), -m.actuator_biasprm[acts, 1]
+            self.laws[sp.key] = (qs, np.array([m.jnt_dofadr[j] for j in sl]), qa, da, k,
+                                 k * m.qpos_spring[qs] + pre, gears, kr, m.actuator_biasprm[acts, 0].copy())
+            balls.append((qa, da))
+            gkg.append(gears.T @ np.diag(kr) @ gears)
+        # every ball's quaternion and dofs, and G^T K_r G, for the actuators' exact tangent
+        self.ball_q = np.array([[qa + i for i in range(4)] for qa, _ in balls], dtype=int).reshape(-1, 4)
+        self.ball_v = np.array([[da + i for i in range(3)] for _, da in balls], dtype=int).reshape(-1, 3)
+        self.ball_gkg = np.array(gkg).reshape(-1, 3, 3)
+        # internal coordinates, 5 per compliant body: its first bushing's slides (qpos, dof) and its
+        # ball's rotation vector along the two normals to the chain axis
+        n = len(build.internal)
+        self.nu = 5 * n
+        self.int_slide_q = np.array([[m.jnt_qposadr[jid[s]] for s in it.slides] for it in build.internal],
+                                    dtype=int).reshape(-1, 3)
+        self.int_slide_v = np.array([[m.jnt_dofadr[jid[s]] for s in it.slides] for it in build.internal],
+                                    dtype=int).reshape(-1, 3)
+        self.int_ball_q = np.array([[m.jnt_qposadr[jid[it.ball]] + i for i in range(4)] for it in build.internal],
+                                   dtype=int).reshape(-1, 4)
+        self.int_ball_v = np.array([[m.jnt_dofadr[jid[it.ball]] + i for i in range(3)] for it in build.internal],
+                                   dtype=int).reshape(-1, 3)
+        self.normals = np.array([it.normal for it in build.internal]).reshape(-1, 2, 3)
+        self._internal = [(self.int_slide_q[i].tolist(), self.int_slide_v[i].tolist(), int(self.int_ball_q[i, 0]),
+                           int(self.int_ball_v[i, 0]), self.normals[i].tolist()) for i in range(n)]
 
     def values(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The internal coordinates u(q) (nu) and their Jacobian rows (nu x nv)."""
+        """The internal coordinates u(q) (nu) and their Jacobian rows (nu x nv), in plain floats per
+        body (a few bodies: numpy's per-call cost would dominate)."""
         u, rows = np.zeros(self.nu), np.zeros((self.nu, self.m.nv))
-        for i, (qs, cols, qa, da, normal) in enumerate(self.internal):
+        ql = qpos.tolist()
+        for i, (qs, vs, qa, da, nrm) in enumerate(self._internal):
             r = 5 * i
-            u[r:r + 3] = qpos[qs]
-            rows[np.arange(r, r + 3), cols] = 1.0
-            th = rotation_vector(qpos[qa:qa + 4])
-            u[r + 3:r + 5] = normal @ th
-            rows[r + 3:r + 5, da:da + 3] = normal @ right_jacobian_inverse(th)
+            for k in range(3):
+                u[r + k] = ql[qs[k]]
+                rows[r + k, vs[k]] = 1.0
+            th, jr = _rotation_and_jr_inv(*ql[qa:qa + 4])
+            for a in range(2):
+                n0, n1, n2 = nrm[a]
+                u[r + 3 + a] = n0 * th[0] + n1 * th[1] + n2 * th[2]
+                rows[r + 3 + a, da:da + 3] = [n0 * jr[c] + n1 * jr[3 + c] + n2 * jr[6 + c] for c in range(3)]
         return u, rows
 
+    def actuator_stiffness(self, qpos: np.ndarray) -> np.ndarray:
+        """-d qfrc_actuator / dv (nv x nv, v the velocity): per ball the block G^T K_r G J_r^-1(theta),
+        exact (the moments are the constant gears; the lengths' rate is gear . J_r^-1 omega)."""
+        out = np.zeros((self.m.nv, self.m.nv))
+        for qv, dv, gkg in zip(self.ball_q, self.ball_v, self.ball_gkg):
+            _, jr = _rotation_and_jr_inv(*qpos[qv].tolist())
+            out[dv[0]:dv[0] + 3, dv[0]:dv[0] + 3] = gkg @ np.array(jr).reshape(3, 3)
+        return out
+
     def actuator_tangent(self, qpos: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """d qfrc_actuator along the velocity v (nv): per ball -G^T K_r G J_r^-1(theta) v_ball, exact
-        (the moments are the constant gears; the lengths' rate is gear . J_r^-1 omega)."""
+        """d qfrc_actuator along the velocity v (nv): -:meth:`actuator_stiffness` v."""
+        return -(self.actuator_stiffness(qpos) @ v)
+
+    def law(self, key: str, qpos: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(d, theta, force_n, torque_nmm, energy) of bushing ``key`` (docs/compliance.md section 4)
+        from the slides' qpos, the ball's rotation vector along the gears and MuJoCo's compiled laws."""
+        qs, _, qa, _, k, f0, gears, kr, tau0 = self.laws[key]
+        d = qpos[qs].copy()
+        th = gears @ rotation_vector(qpos[qa:qa + 4])
+        energy = 0.5 * float(d @ (k * d)) + 0.5 * float(th @ (kr * th)) - float(f0 @ d) - float(tau0 @ th)
+        return d, th, f0 - k * d, tau0 - kr * th, energy
+
+    def qfrc(self, key: str, qpos: np.ndarray) -> np.ndarray:
+        """The generalised force (nv) of bushing ``key`` alone: its slides' forces and its ball's
+        torque sum_i gear_i torque_i (MuJoCo's moment = gear)."""
+        _, cols, _, dof, _, _, gears, _, _ = self.laws[key]
+        _, _, f, t, _ = self.law(key, qpos)
         out = np.zeros(self.m.nv)
-        for (dof, _, gkg), (_, _, _, qa, _, _, _) in zip(self.ball_k, self.springs):
-            th = rotation_vector(qpos[qa:qa + 4])
-            out[dof:dof + 3] = -gkg @ (right_jacobian_inverse(th) @ v[dof:dof + 3])
+        out[cols] = f
+        out[dof:dof + 3] = gears.T @ t
         return out

@@ -6,8 +6,9 @@ generalised forces Q = (Q_z, Q_u) = T^T r conjugate to them and the full tangent
 K = -dQ/d(z, u) (:meth:`MujocoEngine.stiffness_parts`, the actuators' part exact).  Here:
 
 * u is brought to balance at the given z, Q_u(z, u) = 0, by Newton from u = 0 (the rigid chain's
-  configuration from the engine's model-only start table), never from a previous answer: a chord
-  step on the start's K_uu while it contracts, then Newton steps on the exact K_uu;
+  configuration from the engine's model-only start table), never from a previous answer: chord
+  steps on the model-only K_uu of the design (:func:`chord_matrix`) while they contract fast,
+  then Newton steps on the exact K_uu;
 * Q(z) = Q_z there, and the condensed tangent is the Schur complement over u,
   K(z) = K_zz - K_zu K_uu^-1 K_uz (K_uu need not be symmetric: anisotropic K_r, eq. C4), exactly
   -dQ/dz along the balanced configurations;
@@ -63,17 +64,17 @@ def condense(eng, z, loads, lam: float = 1.0) -> Condensed:
     z = np.asarray(z, dtype=float)
     u = np.zeros(eng.n_internal)
     b = eng.balance(np.concatenate([z, u]), loads)
-    k, k_here, chord, last, size = None, False, True, np.inf, np.inf
-    for it in range(MAX_ITERATIONS):
+    k, k_here, chord, last, size, steps = chord_matrix(eng), False, True, np.inf, np.inf, 0
+    for _ in range(MAX_ITERATIONS):
         q = _combine(b, lam)
-        if k is None or not chord:
+        if not chord:
             k, k_here = _tangent(eng, b, loads, lam), True
         du = _step(k[2:, 2:], q, z)
         size = float(np.max(np.abs(du), initial=0.0))
         if size <= INTERNAL_STEP_MM or (not chord and size > 0.5 * last and size <= INTERNAL_ROUNDOFF_MM):
             break                  # converged, or exact Newton stalled at the round-off floor
         chord = chord and size <= 0.5 * last   # the chord no longer contracts fast: exact Newton steps
-        last = size
+        last, steps = size, steps + 1
         u = u + du
         try:
             b = eng.balance(np.concatenate([z, u]), loads, eng.retract(b.q, b.T[:, 2:] @ du))
@@ -90,9 +91,21 @@ def condense(eng, z, loads, lam: float = 1.0) -> Condensed:
     kc = kzz - kzu @ np.linalg.solve(kuu, kuz)
     # Q_z with the last (round-off sized) internal step taken to first order: Q_z - K_zu du
     out = Condensed(b=b, u=u, q_n=q[:2] - kzu @ du, k_n_per_mm=kc, k_full=k,
-                    internal_eigenvalues=np.linalg.eigvals(kuu), iterations=it)
+                    internal_eigenvalues=np.linalg.eigvals(kuu), iterations=steps)
     out._q_full = q
+    eng.eval(b.q)                  # the engine's data at the answer (the tangent left it perturbed)
     return out
+
+
+def chord_matrix(eng) -> np.ndarray:
+    """The full tangent at the design with u = 0 and no load (kept on the engine: a function of the
+    model only), the chord steps' matrix: its K_uu is the bushings' stiffness, which dominates the
+    load's geometric terms (~1e-4 relative on the reference model), so the chord contracts fast."""
+    if getattr(eng, "_chord", None) is None:
+        zero = {"left": np.zeros(3), "right": np.zeros(3)}
+        b = eng.balance(np.concatenate([eng.design_z, np.zeros(eng.n_internal)]), zero)
+        eng._chord = _tangent(eng, b, zero, 1.0)
+    return eng._chord
 
 
 def _tangent(eng, b, loads, lam: float) -> np.ndarray:

@@ -385,8 +385,8 @@ class MujocoEngine:
                 wl.append(self.load_qfrc(loads, d) - ev.J.T @ al - ev.Jz.T @ gl)
             dp[:, j] = (wp[0] - wp[1]) / (2.0 * hj)
             dl[:, j] = (wl[0] - wl[1]) / (2.0 * hj)
-            if m.nu:    # the bushings' actuator torques: their exact rate (bushing6.actuator_tangent)
-                dp[:, j] += self.b6.actuator_tangent(b.q, b.T[:, j])
+        if m.nu:    # the bushings' actuator torques: their exact rate (bushing6.actuator_stiffness)
+            dp -= self.b6.actuator_stiffness(b.q) @ b.T
         return -(b.T.T @ dp), -(b.T.T @ dl)
 
     def multipliers(self, b: Balance) -> np.ndarray:
@@ -415,6 +415,8 @@ class MujocoEngine:
                     key = e.name if side is None else f"{e.name}_{side}"
                     if e.type in ("spring", "bump_stop", "rebound_stop"):
                         src = [self.ten[t] for t in b.line_tendons[key]]
+                    elif e.type == "bushing6":
+                        src = key
                     else:
                         _, obj = b.rotational[key]
                         if e.type == "bushing":
@@ -457,6 +459,11 @@ class MujocoEngine:
                     force, active = 0.0 - f, defo > 0   # 0.0 - : no -0.0 out of contact
                 out[key] = ElementState(key, e.name, e.type, side, float(defo), float(force), float(energy),
                                         bool(active), length)
+            elif e.type == "bushing6":
+                dd, th, f, t, energy = self.b6.law(key, d.qpos)
+                out[key] = ElementState(key, e.name, e.type, side, float(np.linalg.norm(dd)), float(np.linalg.norm(f)),
+                                        energy, True, deformation_mm=dd.tolist(), deformation_rad=th.tolist(),
+                                        force_n=f.tolist(), torque_nmm=t.tolist())
             else:
                 k = e.torsional_stiffness_nmm_per_rad
                 defo = src[1] * (float(d.qpos[src[0]]) if e.type == "bushing" else tl[src[0]])
@@ -488,7 +495,9 @@ class MujocoEngine:
         for e in self.model.elements:
             for i, side in enumerate(SIDES if e.per_side else (None,)):
                 key = e.name if side is None else f"{e.name}_{side}"
-                if e.type == "bushing":
+                if e.type == "bushing6":
+                    qf = self.b6.qfrc(key, d.qpos)
+                elif e.type == "bushing":
                     j = m.joint(self.build.rotational[key][1])
                     qf = np.zeros(m.nv)
                     qf[j.dofadr[0]] = -m.jnt_stiffness[j.id] * (d.qpos[j.qposadr[0]] - m.qpos_spring[j.qposadr[0]])

@@ -58,7 +58,7 @@ class Reactions:
                 self.carrier_lines.append((side, [eng.ten[t] for t in tendons], f"{p0}_{side}", f"{p1}_{side}",
                                            1.0 if ends[1] == "carrier" else -1.0))
         pairs = [(f"{meta['ends'][0]}_{meta['side']}", f"{meta['ends'][1]}_{meta['side']}")
-                 for _, _, meta in self.eq_rows if meta["kind"] not in ("connect", "weld", "rack")]
+                 for _, _, meta in self.eq_rows if meta["kind"] not in ("connect", "weld", "rack", "bushing_weld")]
         pairs += [(s0, s1) for _, _, s0, s1, _ in self.carrier_lines]
         self.pairs = pairs
         self.i0 = np.array([eng.site[a] for a, _ in pairs], dtype=int)
@@ -93,6 +93,9 @@ class Reactions:
             if meta["kind"] == "rack":   # the rack's holding equality (mbs/mujoco/rack.py): on no carrier
                 lam_i = lam_l[rows[0]]    # along the slide: the force that holds the half rack
                 out[name] = {"force_n": [lam_i * c for c in self.rack_axis], "force_along_axis_n": lam_i}
+            elif meta["kind"] == "bushing_weld":   # a further bushing's ghost welded to its chain's body
+                # (mbs/mujoco/bushing6.py): on no carrier; its rows' multipliers as they come
+                out[name] = {"force_n": [lam_l[i] for i in rows[:3]], "torque_rows": [lam_l[i] for i in rows[3:]]}
             elif meta["kind"] in ("connect", "weld"):
                 # body1/site1 on the carrier: the first three multipliers are the force on it
                 # (a weld's last three are its torque rows, reported as they come)

@@ -40,11 +40,9 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-import mujoco
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
-from comparison.core.conventions import camber_deg, toe_deg
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
 from comparison.core.lazy import LazyExtra, LazyResult
 from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium
@@ -54,9 +52,10 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.steering import RackTwins, check_rack, rack_methods
 from comparison.core.tolerances import RESIDUAL_N
 
-from ..assembly import free_motions
 from ..rays import ray_sweep
 from ..tabulated import sweep_route, tabulated_rule
+from . import wheel
+from .condense import condense
 from .eval import START_TABLE_STEP_MM, MujocoEngine
 from .model import MJCF_FILENAME
 from .rack import solver_rack_force_n
@@ -88,7 +87,6 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         """``tree_root``: see mbs.mujoco.model.build_mjcf (a test of the MJCF, not a user option).
         ``settle_*``: the settle mode's defaults for this solver (mbs.mujoco.settle.SettleOptions);
         ``solve(..., settle={...})`` overrides them per call."""
-        refuse_compliant(model, "mujoco")
         self.model = model
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
@@ -148,15 +146,38 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
 
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Q (N) and K = -dQ/dz (N/mm) at Z_G = (zs, zd) under the loads; AssemblyError where the
-        mechanism does not assemble (no travel check: the loading path may leave the travel)."""
+        mechanism does not assemble (no travel check: the loading path may leave the travel).
+        With compliant chains the condensed ones (mbs/mujoco/condense.py)."""
         z = np.array([zs, zd], dtype=float)
+        if self.engine.n_internal:
+            return self._condensed_state(z, self._loads(left, right), 1.0)
         return self._combine(z, self._parts(z, self._loads(left, right)), 1.0)
+
+    def _condensed_state(self, z, loads, lam: float) -> ReducedState:
+        """The condensed Q and K at z under lam * loads; an internal balance that does not close is
+        an AssemblyError to the loading path (no configuration there)."""
+        try:
+            c = condense(self.engine, z, loads, lam)
+        except ConvergenceError as exc:
+            raise AssemblyError(str(exc)) from exc
+        return ReducedState(z_mm=np.array(z, dtype=float), q_n=c.q_n, k_n_per_mm=c.k_n_per_mm,
+                            closure_mm=_max_abs(c.b.ev.c))
+
+    def _balance_at(self, z, loads):
+        """(the Balance at z, its condensation or None): with compliant chains the bushings balanced
+        (self.d evaluated there either way)."""
+        if not self.engine.n_internal:
+            return self.engine.balance(z, loads, self._start(z)), None
+        c = condense(self.engine, z, loads)
+        return c.b, c
 
     def _callback(self, loads):
         """reduced(z, lam) for the loading path.  The elements' and the load's parts at each z
         are kept for this one solve (the predictor asks for lam = 0 and 1 where the corrector
         stopped): a function of (z, lam, loads) only, the same whatever was asked before."""
         memo: dict[bytes, tuple | AssemblyError] = {}
+        if self.engine.n_internal:     # condensed: not affine in lam (the bushings move with it)
+            return self._condensed_callback(loads)
 
         def cb(z: np.ndarray, lam: float) -> ReducedState:
             z = np.asarray(z, dtype=float)
@@ -170,6 +191,24 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             if isinstance(parts, AssemblyError):
                 raise parts
             return self._combine(z, parts, lam)
+        return cb
+
+    def _condensed_callback(self, loads):
+        """reduced(z, lam) for the loading path on a compliant model: the condensed state at each
+        (z, lam), kept for this one solve (a function of its arguments only)."""
+        memo: dict[bytes, ReducedState | AssemblyError] = {}
+
+        def cb(z: np.ndarray, lam: float) -> ReducedState:
+            z = np.asarray(z, dtype=float)
+            key = z.tobytes() + np.float64(lam).tobytes()
+            if key not in memo:
+                try:
+                    memo[key] = self._condensed_state(z, loads, lam)
+                except AssemblyError as exc:
+                    memo[key] = exc
+            if isinstance(memo[key], AssemblyError):
+                raise memo[key]
+            return memo[key]
         return cb
 
     # -- the tabulated route (mbs/mujoco/tabulated.py) ---------------------------------------
@@ -189,6 +228,10 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
     def tables(self) -> MujocoTables | None:
         """The tabulated route's checked tables (built on first need: a function of the model),
         or None where they cannot be built (the exact route then serves every solve)."""
+        if self._tables is None and self.engine.n_internal:
+            # the tables hold the rigid chains' kinematics, not the bushings' balance under a load:
+            # compliant models take the exact route (mbs/mujoco/condense.py)
+            self._tables = ModelError("compliant chains: no tabulated route")
         if self._tables is None:
             if abs(float(self.engine.design_z[0]) - float(self.engine.design_z[1])) > 1e-9:
                 self._tables = ModelError("the two sides' design heights differ: no heave table")
@@ -264,6 +307,10 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         mbs.mujoco.settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4})."""
         t0 = time.perf_counter()
         method = check_method(self, method)
+        if method == "settle" and self.engine.n_internal:
+            raise ModelError(f"model '{self.model.name}': the MuJoCo settle mode does not implement compliant chains "
+                             f"(bushing6 elements: their stiff rotational springs on light bodies need an implicit "
+                             f"treatment it does not have); use method 'newton'")
         loads = self._loads(left, right)
         z0 = check_z0(z0)
         if z0 is None:
@@ -306,8 +353,8 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             for end, sign, where in ((zmax, 1.0, "above"), (zmin, -1.0, "below")):
                 z = np.full(2, end)
                 try:
-                    g = self.engine.balance(z, loads).g[i]
-                except AssemblyError:
+                    g = self._balance_at(z, loads)[0].g[i]
+                except (AssemblyError, ConvergenceError):
                     continue
                 if sign * g > 0:
                     return (f"{side} wheel: the equilibrium lies {where} the travel {list(self.model.travel_z_g_mm)} "
@@ -321,14 +368,15 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
                 raise TravelRangeError(f"the equilibrium of the {s} wheel at Z_G = {z:.6f} mm (MuJoCo) is outside "
                                        f"the travel [{zmin}, {zmax}] mm under loads "
                                        f"{ {k: v.tolist() for k, v in loads.items()} }")
-        fin = self._finished
+        fin, cond = self._finished, None
         if fin is not None and fin[0] == self._key(path.z_mm, loads) and self.d.qpos.tobytes() == fin[1].q.tobytes():
             b = fin[1]   # the exact finish's last evaluation, at the answer (self.d holds it)
         else:
-            b = self.engine.balance(path.z_mm, loads, self._start(path.z_mm))   # self.d holds the answer from here
+            b, cond = self._balance_at(path.z_mm, loads)   # self.d holds the answer from here
         st = path.state
         mu = path.eigenvalues_n_per_mm
-        res = self._result(self.d, lambda: self.engine.multipliers(b), loads, method, True, Status.of(True, path.stable),
+        stable = bool(path.stable) and (cond is None or cond.internally_stable)
+        res = self._result(self.d, lambda: self.engine.multipliers(b), loads, method, True, Status.of(True, stable),
                            _max_abs(st.q_n), _max_abs(b.ev.c),
                            path.newton_iterations + path.lambda_steps + path.flow_steps, path.evaluations, dt,
                            {"path_route": getattr(path, "route", "exact"),
@@ -336,11 +384,16 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
                             "loading_path": {"lambda_steps": path.lambda_steps, "flow_steps": path.flow_steps,
                                              "newton_iterations": path.newton_iterations}})
         res.stiffness_n_per_mm, res.residuals_n = st.k_n_per_mm.tolist(), st.q_n.tolist()
-        res.stable = bool(path.stable)
+        res.stable = stable
         res.stiffness_eigenvalues_n_per_mm = [float(v) for v in mu]
         res.snap_through = list(path.snap_through)
         res.zero_load_z_mm = None if path.zero_load_z_mm is None else [float(v) for v in path.zero_load_z_mm]
         res.message = how + ("" if path.stable else "; the equilibrium is unstable (K not positive definite)")
+        if cond is not None:   # the bushings' own balance (mbs/mujoco/condense.py)
+            res.extra["internal_eigenvalue_min_real"] = float(np.min(cond.internal_eigenvalues.real))
+            res.extra["internal_newton_steps"] = cond.iterations
+            if not cond.internally_stable:
+                res.message += "; the bushings' balance is unstable (K_uu has an eigenvalue with real part <= 0)"
         return res, b.q.copy()
 
     def _result(self, d, lam, loads, method, converged, status, residual_n, closure_mm, iterations, evaluations,
@@ -415,86 +468,25 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         t0 = time.perf_counter()
         loads = self._loads(left, right)
         z = np.array([zs, zd], dtype=float)
-        b = self.engine.balance(z, loads, self._start(z))
+        b, cond = self._balance_at(z, loads)    # with compliant chains: the bushings balanced at z
         vw = self.engine.virtual_work(b, loads)
         res = self._result(self.d, self.engine.multipliers(b), loads, "evaluate", False, Status.EVALUATED,
-                           float(np.max(np.abs(b.g))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,
+                           float(np.max(np.abs(b.g[:2]))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,
                            b.iterations + 1, time.perf_counter() - t0)
-        res.residuals_n, res.virtual_work_n = b.g.tolist(), vw
+        res.residuals_n, res.virtual_work_n = (b.g if cond is None else cond.q_n)[:2].tolist(), vw
         res.message = "evaluated at a given position"
         return res
 
-    # -- kinematics ------------------------------------------------------------------------------
+    # -- kinematics (mbs/mujoco/wheel.py) ---------------------------------------------------------
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
-        """The mechanism of ``side`` with Z_G = z_g imposed (both wheels at z_g: the two sides are
-        separate mechanisms): every moving hardpoint (MuJoCo sites), "G", "K" (eq. 38), and their
-        rates d/dZ_G = J_site T from MuJoCo's Jacobians and the free motions T."""
-        if side not in SIDES:
-            raise ValueError(f"side '{side}' is unknown, expected one of {list(SIDES)}")
-        eng, m, d = self.engine, self.m, self.d
-        i = SIDES.index(side)
-        zz = np.array([z_g, z_g], dtype=float)
-        q, ev, _ = eng.assemble_at(zz, self._start(zz))
-        t = free_motions(ev)[:, i]
-        names = set(self.model.side(side).points)
-        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-        points, rates = {}, {}
-        sfx = "_" + side
-        for sid in range(m.nsite):
-            n = m.site(sid).name
-            if not n.endswith(sfx) or n[: -len(sfx)] not in names or m.site_bodyid[sid] == 0:
-                continue
-            mujoco.mj_jacSite(m, d, jacp, None, sid)
-            points[n[: -len(sfx)]] = d.site_xpos[sid].copy()
-            rates[n[: -len(sfx)]] = jacp @ t
-        # spindle axis a and its rate omega x a, omega = the carrier's angular Jacobian T
-        cb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, self.build.carrier_body[side])
-        mujoco.mj_jacBody(m, d, jacp, jacr, cb)
-        a = eng.spindle(side)
-        da = np.cross(jacr @ t, a)
-        # K = G - r n, n = v/|v|, v = z - (z.a)a: dv = -(da_z) a - a_z da, dn = (I - n n^T) dv / |v|
-        zhat = np.array([0.0, 0.0, 1.0])
-        v = zhat - a[2] * a
-        vn = float(np.linalg.norm(v))
-        n = v / vn
-        dv = -da[2] * a - a[2] * da
-        dn = (dv - n * (n @ dv)) / vn
-        gname = self.model.wheel_centre
-        g, dg = points[gname], rates[gname]
-        k, dk = g - eng.radius * n, dg - eng.radius * dn
-        points.update({"G": g, "K": k, self.model.contact_point: k})
-        rates.update({"G": dg, "K": dk, self.model.contact_point: dk})
-        camber, toe = camber_deg(a), toe_deg(a)
-        return WheelKinematics(solver=self.name, side=side, z_g_mm=float(g[2]), points_mm=points, rates=rates,
-                               spindle_axis=a, spindle_axis_rate=da, closure_mm=float(np.max(np.abs(ev.c), initial=0.0)),
-                               extra={"camber_deg": camber, "toe_deg": toe})
-
+        """The mechanism of ``side`` with Z_G = z_g imposed: every moving hardpoint, "G", "K" (eq.
+        38) and their rates d/dZ_G (:func:`mbs.mujoco.wheel.kinematics`)."""
+        return wheel.kinematics(self, side, z_g)
 
     def contact_point_rates(self, zs: float, zd: float) -> tuple[np.ndarray, np.ndarray]:
-        """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd): the
-        ``rates["K"]`` of :meth:`kinematics` (the same Jacobians and free motions) for both wheels
-        from one assembly (the sides are separate mechanisms) and nothing else (the wheel rate)."""
-        eng, m, d = self.engine, self.m, self.d
-        z = np.array([zs, zd], dtype=float)
-        _, ev, _ = eng.assemble_at(z, self._start(z))      # from the tables' qpos, as kinematics()
-        motions = free_motions(ev)
-        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-        zhat = np.array([0.0, 0.0, 1.0])
-        out = []
-        for i, side in enumerate(SIDES):
-            t = motions[:, i]
-            mujoco.mj_jacSite(m, d, jacp, None, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE,
-                                                                  f"{self.model.wheel_centre}_{side}"))
-            dg = jacp @ t
-            mujoco.mj_jacBody(m, d, jacp, jacr, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
-                                                                  self.build.carrier_body[side]))
-            a = eng.spindle(side)
-            da = np.cross(jacr @ t, a)
-            v = zhat - a[2] * a
-            vn = float(np.linalg.norm(v))
-            n = v / vn
-            dv = -da[2] * a - a[2] * da
-            out.append(dg - eng.radius * (dv - n * (n @ dv)) / vn)
-        return out[0], out[1]
+        """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd)
+        (:func:`mbs.mujoco.wheel.contact_point_rates`)."""
+        return wheel.contact_point_rates(self, zs, zd)
+
 
 __all__ = ["MujocoSolver", "ModelError", "AssemblyError"]

@@ -29,7 +29,9 @@ from comparison.model import load_model
 from comparison.solvers import make_solver
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-MODELS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file() and (p / "half_car.xml").is_file())
+# compliant models (bushing6 elements) are cross-checked on their own (issue 22), not fuzzed here
+MODELS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file() and (p / "half_car.xml").is_file()
+                and "compliant = true" not in (p / "model.toml").read_text())
 SOLVERS = ("analytic", "pinocchio", "mujoco")
 LAW_SCALE = 1.001                    # a 0.1 % stiffer spring: Z_G moves by ~1e-2 mm, 1e8 x Z_AGREEMENT_MM
 

@@ -29,7 +29,9 @@ from comparison.model import load_model, model_from_dict
 from comparison.solvers import SOLVERS, make_solver
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-MODELS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file() and (p / "half_car.xml").is_file())
+# compliant models (bushing6 elements) are cross-checked on their own (issue 22), not fuzzed here
+MODELS = sorted(p.name for p in ASSETS.iterdir() if (p / "model.toml").is_file() and (p / "half_car.xml").is_file()
+                and "compliant = true" not in (p / "model.toml").read_text())
 AMPLITUDES_MM = (2.0, 10.0, 30.0)
 FUZZ_VARIANTS = 12
 FUZZ_VARIANTS_SLOW = 1000

@@ -127,7 +127,9 @@ def _variant(name: str):
     return model_from_dict(copy.deepcopy(d))
 
 
-CASES = [f"variant:{n}" for n in VARIANTS] + [f"asset:{p.name}" for p in ASSET_DIRS]
+# compliant assets (bushing6 elements) have their own tests: tests/test_bushing6_mujoco.py
+CASES = [f"variant:{n}" for n in VARIANTS] + [f"asset:{p.name}" for p in ASSET_DIRS if "compliant = true" not in
+                                               (p / "model.toml").read_text()]
 
 
 @pytest.fixture(scope="module", params=CASES)
@@ -156,7 +158,7 @@ def _site(solver, name):
 
 def test_one_dof_per_wheel_and_design_closes(case):
     model, _, s = case
-    assert s.m.nv - s.d.nefc == 2, (s.m.nv, s.d.nefc)
+    assert s.m.nv - s.d.nefc == 2 + s.engine.n_internal, (s.m.nv, s.d.nefc)   # + the bushings' deflections
     assert np.max(np.abs(s.d.efc_pos[: s.d.nefc]), initial=0.0) <= CLOSURE_MM   # a revolute carrier: no rows
     root = tree_root(model)
     assert s.build.root_kind == (root.type if root is not None else "free")
@@ -174,6 +176,8 @@ def _closure_errors(model, s, side) -> dict[str, float]:
 
     err = {}
     for c in model.chains:
+        if c.compliant:     # its joint to the body is bushings, not a closure: its radii move
+            continue
         cp = x(c.carrier_point)
         if c.type == "SS":
             err[c.name] = np.linalg.norm(cp - x(c.chassis_points[0])) - np.linalg.norm(P[c.carrier_point]

@@ -250,25 +250,28 @@ class Bushings6:
         self.int_ball_v = np.array([[m.jnt_dofadr[jid[it.ball]] + i for i in range(3)] for it in build.internal],
                                    dtype=int).reshape(-1, 3)
         self.normals = np.array([it.normal for it in build.internal]).reshape(-1, 2, 3)
+        self._slide_rows = np.zeros((self.nu, m.nv))
+        for i in range(n):
+            self._slide_rows[5 * i + np.arange(3), self.int_slide_v[i]] = 1.0
         self._internal = [(self.int_slide_q[i].tolist(), self.int_slide_v[i].tolist(), int(self.int_ball_q[i, 0]),
                            int(self.int_ball_v[i, 0]), self.normals[i].tolist()) for i in range(n)]
 
     def values(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The internal coordinates u(q) (nu) and their Jacobian rows (nu x nv), in plain floats per
         body (a few bodies: numpy's per-call cost would dominate)."""
-        u, rows = np.zeros(self.nu), np.zeros((self.nu, self.m.nv))
+        rows = self._slide_rows.copy()      # the slides' unit rows (constant)
         ql = qpos.tolist()
-        for i, (qs, vs, qa, da, nrm) in enumerate(self._internal):
+        u = []
+        for i, (qs, _, qa, da, nrm) in enumerate(self._internal):
             r = 5 * i
-            for k in range(3):
-                u[r + k] = ql[qs[k]]
-                rows[r + k, vs[k]] = 1.0
             th, jr = _rotation_and_jr_inv(*ql[qa:qa + 4])
+            u += [ql[qs[0]], ql[qs[1]], ql[qs[2]]]
             for a in range(2):
                 n0, n1, n2 = nrm[a]
-                u[r + 3 + a] = n0 * th[0] + n1 * th[1] + n2 * th[2]
-                rows[r + 3 + a, da:da + 3] = [n0 * jr[c] + n1 * jr[3 + c] + n2 * jr[6 + c] for c in range(3)]
-        return u, rows
+                u.append(n0 * th[0] + n1 * th[1] + n2 * th[2])
+                rows[r + 3 + a, da:da + 3] = (n0 * jr[0] + n1 * jr[3] + n2 * jr[6], n0 * jr[1] + n1 * jr[4] + n2 * jr[7],
+                                              n0 * jr[2] + n1 * jr[5] + n2 * jr[8])
+        return np.array(u), rows
 
     def actuator_stiffness(self, qpos: np.ndarray) -> np.ndarray:
         """-d qfrc_actuator / dv (nv x nv, v the velocity): per ball the block G^T K_r G J_r^-1(theta),

@@ -270,3 +270,24 @@ def test_mjcf_is_deterministic_and_native():
 def test_refusals_name_what_is_missing(solver):
     with pytest.raises(ModelError, match="settle mode does not implement compliant chains"):
         solver.solve(*STATIONARY, method="settle")
+
+
+def test_an_unstable_bushing_balance_is_reported_so(monkeypatch):
+    """A balance whose K_uu has an eigenvalue with real part <= 0 is not a plain success: the
+    answer is reported unstable, with the bushings named as the cause (the condensation's
+    eigenvalues flipped at the answer, the rest of the solve untouched)."""
+    import mbs.mujoco.solver as mjs
+
+    s = make_solver("mujoco", load_model(COMPLIANT))
+    real = mjs.condense
+
+    def flipped(*args, **kw):
+        c = real(*args, **kw)
+        c.internal_eigenvalues = c.internal_eigenvalues.copy()
+        c.internal_eigenvalues[0] = -abs(c.internal_eigenvalues[0])
+        return c
+
+    monkeypatch.setattr(mjs, "condense", flipped)
+    r = s.solve(*STATIONARY)
+    assert r.converged and not r.stable and r.status == "unstable"
+    assert "bushings' balance is unstable" in r.message and r.extra["internal_eigenvalue_min_real"] < 0

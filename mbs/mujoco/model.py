@@ -43,6 +43,9 @@ Everything is built generically from :class:`comparison.model.SuspensionModel`:
     length; a flat first piece is a constant force, a pair of springs of stiffness +1 and -1 whose
     lengths differ by F_0), see :func:`table_tendons`;
   - bushing: hinge ``stiffness`` with ``springref`` 0 (the design);
+  - bushing6 (a compliant chain's body on 6-component bushings): slides with joint stiffness and a
+    ball driven by affine actuators, further bushings on ghost bodies welded to it
+    (:mod:`mbs.mujoco.bushing6`, docs/compliance_mujoco.md);
   - anti-roll bar: fixed tendon q_l - (u_r . u_l) q_r over the two lever hinges (u the
     lever axes): the relative rotation of the lever ends about the left lever's axis, one
     global direction, stiffness k (``up_sign`` only reports its sign, ``joint_sign``).

@@ -38,6 +38,7 @@ from .bushing6 import Bushings6
 from .kernels import balance_algebra, geometric_load_qfrc
 from .model import build_mjcf, compile_mjcf
 from .rack import racked_design
+from .work import virtual_work
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
 # the nearest entry moved along its free motion to the target (a first-order predictor, error
@@ -481,34 +482,6 @@ class MujocoEngine:
         return out
 
     def virtual_work(self, b: Balance, loads) -> dict[str, dict[str, float]]:
-        """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at the configuration
-        b.q (evaluated here: the answer depends on ``b`` and ``loads`` only, not on what ``self.d``
-        last held)."""
-        self.eval(b.q)
-        m, d, t = self.m, self.d, b.T
-        ten_f, _ = self.tendon_springs(d)
-        mujoco.mju_sparse2dense(self.ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
-        vw: dict[str, dict[str, float]] = {s_: {} for s_ in SIDES}
-        for i, side in enumerate(SIDES):
-            other = {s_: (np.asarray(loads[s_], float) if s_ == side else np.zeros(3)) for s_ in SIDES}
-            vw[side]["load"] = float((t.T @ self.load_qfrc(other))[i])
-        for e in self.model.elements:
-            for i, side in enumerate(SIDES if e.per_side else (None,)):
-                key = e.name if side is None else f"{e.name}_{side}"
-                if e.type == "bushing6":
-                    qf = self.b6.qfrc(key, d.qpos)
-                elif e.type == "bushing":
-                    j = m.joint(self.build.rotational[key][1])
-                    qf = np.zeros(m.nv)
-                    qf[j.dofadr[0]] = -m.jnt_stiffness[j.id] * (d.qpos[j.qposadr[0]] - m.qpos_spring[j.qposadr[0]])
-                else:
-                    tendons = self.build.line_tendons.get(key) or [self.build.rotational[key][1]]
-                    ids = [self.ten[n] for n in tendons]
-                    qf = self.ten_j[ids].T @ ten_f[ids]
-                rates = t.T @ qf
-                if side is None:
-                    for k, s_ in enumerate(SIDES):
-                        vw[s_][e.name] = float(rates[k])
-                else:
-                    vw[side][e.name] = float(rates[i])
-        return vw
+        """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at b.q
+        (:func:`mbs.mujoco.work.virtual_work`)."""
+        return virtual_work(self, b, loads)

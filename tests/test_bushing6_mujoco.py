@@ -291,3 +291,21 @@ def test_an_unstable_bushing_balance_is_reported_so(monkeypatch):
     r = s.solve(*STATIONARY)
     assert r.converged and not r.stable and r.status == "unstable"
     assert "bushings' balance is unstable" in r.message and r.extra["internal_eigenvalue_min_real"] < 0
+
+
+def test_compliant_carrier_revolute_stiff_is_the_rigid_chain():
+    """A carrier_revolute chain (the semi-trailing arm: the carrier itself on two bushings at its
+    pivots, free about the axis, the spring holding it) stiff x1e6 is the rigid chain to 1e-6 mm,
+    and its bushings are reported on both sides."""
+    base = load_model(REFERENCE.parent / "semi_trailing_arm")
+    raw = copy.deepcopy(base.raw)
+    raw["chains"][0]["compliant"] = True
+    raw["elements"] += [{"name": f"bushing_{p}", "type": "bushing6", "chain": "trailing_arm", "point": p,
+                         "stiffness_n_per_mm": [7e10] * 3, "stiffness_nmm_per_rad": [1e14, 1e14, 0.0]}
+                        for p in ("TA_I", "TA_O")]
+    loads = ([0.0, -1500.0, 2600.0], [0.0, -300.0, 1200.0])
+    stiff = make_solver("mujoco", model_from_dict(raw)).solve(*loads)
+    rigid = make_solver("mujoco", base).solve(*loads)
+    assert stiff.converged and stiff.stable
+    assert abs(stiff.z_gs_mm - rigid.z_gs_mm) <= RIGID_MM and abs(stiff.z_gd_mm - rigid.z_gd_mm) <= RIGID_MM
+    assert {f"bushing_{p}_{s}" for p in ("TA_I", "TA_O") for s in ("left", "right")} <= set(stiff.elements)

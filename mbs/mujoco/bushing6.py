@@ -249,6 +249,9 @@ class Bushings6:
                                    dtype=int).reshape(-1, 4)
         self.int_ball_v = np.array([[m.jnt_dofadr[jid[it.ball]] + i for i in range(3)] for it in build.internal],
                                    dtype=int).reshape(-1, 3)
+        # the internal coordinates of each side (u indices), in SIDES order
+        self.side_rows = [[5 * i + k for i, it in enumerate(build.internal) if it.side == side for k in range(5)]
+                          for side in ("left", "right")]
         self.normals = np.array([it.normal for it in build.internal]).reshape(-1, 2, 3)
         self._slide_rows = np.zeros((self.nu, m.nv))
         for i in range(n):

@@ -29,6 +29,8 @@ from comparison.core.errors import AssemblyError, ConvergenceError
 from comparison.core.tolerances import INTERNAL_ROUNDOFF_MM, INTERNAL_STEP_MM
 
 MAX_ITERATIONS = 30
+ROW_WEIGHT_FLOOR = 1e-4     # N or N*mm/rad (see _tangent)
+CHORD_STEP_MM = 5.0         # the chord table's spacing in Z_G (see chord_matrix)
 
 
 @dataclass
@@ -64,12 +66,13 @@ def condense(eng, z, loads, lam: float = 1.0) -> Condensed:
     z = np.asarray(z, dtype=float)
     u = np.zeros(eng.n_internal)
     b = eng.balance(np.concatenate([z, u]), loads)
-    k, k_here, chord, last, size, steps = chord_matrix(eng), False, True, np.inf, np.inf, 0
+    kuu, k, k_here, chord, last, size, steps = chord_matrix(eng, z), None, False, True, np.inf, np.inf, 0
     for _ in range(MAX_ITERATIONS):
         q = _combine(b, lam)
         if not chord:
             k, k_here = _tangent(eng, b, loads, lam), True
-        du = _step(k[2:, 2:], q, z)
+            kuu = k[2:, 2:]
+        du = _step(kuu, q, z)
         size = float(np.max(np.abs(du), initial=0.0))
         if size <= INTERNAL_STEP_MM or (not chord and size > 0.5 * last and size <= INTERNAL_ROUNDOFF_MM):
             break                  # converged, or exact Newton stalled at the round-off floor
@@ -97,19 +100,41 @@ def condense(eng, z, loads, lam: float = 1.0) -> Condensed:
     return out
 
 
-def chord_matrix(eng) -> np.ndarray:
-    """The full tangent at the design with u = 0 and no load (kept on the engine: a function of the
-    model only), the chord steps' matrix: its K_uu is the bushings' stiffness, which dominates the
-    load's geometric terms (~1e-4 relative on the reference model), so the chord contracts fast."""
-    if getattr(eng, "_chord", None) is None:
-        zero = {"left": np.zeros(3), "right": np.zeros(3)}
-        b = eng.balance(np.concatenate([eng.design_z, np.zeros(eng.n_internal)]), zero)
-        eng._chord = _tangent(eng, b, zero, 1.0)
-    return eng._chord
+def chord_matrix(eng, z: np.ndarray) -> np.ndarray:
+    """The chord steps' K_uu at z: per side, the block of K_uu at the heave node nearest that
+    side's Z_G (every CHORD_STEP_MM from the design, u = 0, no load), from a table kept on the
+    engine (a function of the model only).  It is the bushings' stiffness seen from the arm's pose
+    there, which dominates the load's geometric terms (~1e-4 relative on the reference model), so
+    the chord contracts fast; the sides' coupling (the bar) is left to the iteration."""
+    table = eng.__dict__.setdefault("_chord_table", {})
+    n = eng.n_internal
+    out = np.zeros((n, n))
+    for i, rows in enumerate(eng.b6.side_rows):
+        node = int(round((z[i] - eng.design_z[i]) / CHORD_STEP_MM)) if np.isfinite(z[i]) else 0
+        if node not in table:
+            table[node] = _heave_kuu(eng, node)
+        out[np.ix_(rows, rows)] = table[node][np.ix_(rows, rows)]
+    return out
+
+
+def _heave_kuu(eng, node: int) -> np.ndarray:
+    """K_uu at the heave node (both wheels at design + node * CHORD_STEP_MM, u = 0, no load), or the
+    design's where the mechanism does not assemble there."""
+    zero = {"left": np.zeros(3), "right": np.zeros(3)}
+    try:
+        b = eng.balance(np.concatenate([eng.design_z + node * CHORD_STEP_MM, np.zeros(eng.n_internal)]), zero)
+    except AssemblyError:
+        return _heave_kuu(eng, 0) if node else np.eye(eng.n_internal)
+    return _tangent(eng, b, zero, 1.0)[2:, 2:]
 
 
 def _tangent(eng, b, loads, lam: float) -> np.ndarray:
-    ke, kl = eng.stiffness_parts(b, loads)
+    """The full tangent over (z, u) under lam * loads.  The internal coordinates' curvature term
+    (their rows' rate weighted by the unbalanced Q_u) is left out where |Q_u| <= ROW_WEIGHT_FLOOR:
+    its share of K is then below ROW_WEIGHT_FLOOR * |d J_r^-1 / d theta| (1/2) / lever (~300 mm), i.e.
+    < 2e-7 N/mm against K ~ 20 N/mm (1e-8 relative)."""
+    q = _combine(b, lam)
+    ke, kl = eng.stiffness_parts(b, loads, internal_rows=float(np.max(np.abs(q[2:]), initial=0.0)) > ROW_WEIGHT_FLOOR)
     return ke + lam * kl
 
 

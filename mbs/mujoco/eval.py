@@ -37,6 +37,7 @@ from ..assembly import ConstraintEvaluation, assemble, free_motions
 from .bushing6 import Bushings6
 from .kernels import balance_algebra, geometric_load_qfrc
 from .model import build_mjcf, compile_mjcf
+from .pairs import ColumnPairs
 from .rack import racked_design
 from .work import virtual_work
 
@@ -112,6 +113,7 @@ class MujocoEngine:
             n = {0: 7, 1: 4, 2: 1, 3: 1}[int(m.jnt_type[j])]
             self.side_qpos[side] += list(range(a, a + n))
         self.side_qpos = {s: np.array(v, dtype=int) for s, v in self.side_qpos.items()}
+        self.pairs = ColumnPairs(self, self.b6.side_rows if self.n_internal else None)
         self.eval(self.qpos0)
         self.nc = int(self.d.nefc)
         self.design_z = self.z_now()
@@ -150,8 +152,9 @@ class MujocoEngine:
         d = d or self.d
         return np.array([d.site_xpos[self.g_site[s]][2] for s in SIDES])
 
-    def constraints(self, q: np.ndarray) -> ConstraintEvaluation:
-        """MuJoCo's closure rows and the wheel-centre heights at q (for mbs.assembly)."""
+    def constraints(self, q: np.ndarray, internal: bool = True) -> ConstraintEvaluation:
+        """MuJoCo's closure rows and the wheel-centre heights at q (for mbs.assembly), followed by
+        the bushings' internal coordinates unless ``internal`` is False."""
         m, d = self.m, self.d
         self.eval(q)
         nc, nv = d.nefc, m.nv
@@ -160,7 +163,7 @@ class MujocoEngine:
             mujoco.mj_jacSite(m, d, self._jacp, None, self.g_site[s])
             jz[i] = self._jacp[2]
         z = self.z_now()
-        if self.n_internal:     # the compliant bodies' internal coordinates and their rows
+        if self.n_internal and internal:     # the compliant bodies' internal coordinates and their rows
             u, rows = self.b6.values(d.qpos)
             z, jz = np.concatenate([z, u]), np.vstack([jz, rows])
         return ConstraintEvaluation(c=d.efc_pos[:nc].copy(), J=d.efc_J[: nc * nv].reshape(nc, nv).copy(),
@@ -333,7 +336,7 @@ class MujocoEngine:
         kp, kl = self.stiffness_parts(b, loads)
         return kp + kl
 
-    def stiffness_parts(self, b: Balance, loads) -> tuple[np.ndarray, np.ndarray]:
+    def stiffness_parts(self, b: Balance, loads, internal_rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """K = -dQ/dz at an assembled configuration, split into the elements' part and the load's
         (each linear in its force: the load's part scales with the load factor).
 
@@ -350,6 +353,8 @@ class MujocoEngine:
         equilibrium too, and linear in r, so it splits into the elements' part and the load's.
         The directional derivatives of w are central differences of MuJoCo's own evaluations along
         the tangent T_j (mj_integratePos), STIFFNESS_STEP_MM.
+        ``internal_rows`` False leaves out the curvature of the bushings' internal coordinates
+        (weighted by their unbalanced forces: negligible at their balance, mbs/mujoco/condense.py).
         Leaves ``self.d`` evaluated at a perturbed point: re-evaluate before reading it."""
         m, d = self.m, self.d
         h = STIFFNESS_STEP_MM
@@ -366,15 +371,17 @@ class MujocoEngine:
         ref = np.where(L0 < lo, lo, hi)
         ncol = b.T.shape[1]
         dp, dl = np.empty((nv, ncol)), np.empty((nv, ncol))
-        for j in range(ncol):
+        for cols in self.pairs.groups(ncol):
             wp, wl = [], []
             # an internal coordinate's column (a rotation in rad) moves points by up to max|T_j| mm
             # per unit: its step keeps their travel at h, as a height's does
-            hj = h if j < 2 else h / max(1.0, float(np.max(np.abs(b.T[:, j]))))
+            steps = [h if j < 2 else h / max(1.0, float(np.max(np.abs(b.T[:, j])))) for j in cols]
+            v = self.pairs.direction(b.T, cols, steps)
             for sgn in (1.0, -1.0):
                 qj = b.q.copy()
-                mujoco.mj_integratePos(m, qj, b.T[:, j], sgn * hj)
-                ev = self.constraints(qj)
+                mujoco.mj_integratePos(m, qj, v, sgn)
+                ev = self.constraints(qj, internal_rows)
+                nz = ev.Jz.shape[0]
                 if d.nefc != nc:
                     raise AssemblyError("the constraint rows changed within the stiffness step")
                 fp = d.qfrc_passive.copy()
@@ -382,10 +389,9 @@ class MujocoEngine:
                 if np.any(diff != 0.0):   # a kink crossed within h: MuJoCo's force on the other segment
                     mujoco.mju_sparse2dense(self.ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
                     fp += self.ten_j.T @ diff
-                wp.append(fp - ev.J.T @ ap - ev.Jz.T @ gp)
-                wl.append(self.load_qfrc(loads, d) - ev.J.T @ al - ev.Jz.T @ gl)
-            dp[:, j] = (wp[0] - wp[1]) / (2.0 * hj)
-            dl[:, j] = (wl[0] - wl[1]) / (2.0 * hj)
+                wp.append(fp - ev.J.T @ ap - ev.Jz.T @ gp[:nz])
+                wl.append(self.load_qfrc(loads, d) - ev.J.T @ al - ev.Jz.T @ gl[:nz])
+            self.pairs.split((wp[0] - wp[1]) / 2.0, (wl[0] - wl[1]) / 2.0, b.T, cols, steps, dp, dl)
         if m.nu:    # the bushings' actuator torques: their exact rate (bushing6.actuator_stiffness)
             dp -= self.b6.actuator_stiffness(b.q) @ b.T
         return -(b.T.T @ dp), -(b.T.T @ dl)

@@ -79,6 +79,9 @@ def prescribed():
             e["stiffness_nmm_per_rad"] = [1e8, 6e7 + 1e6 * i, 37500.0]
             e["preload_n"] = [10.0, -20.0, 30.0 + i]
             e["preload_nmm"] = [-400.0, 500.0, 60.0 * i]
+        # no stiffness along one axis of the lower arm's second bushing (its first holds the arm
+        # there): its preload is then a constant-force actuator on that slide
+        _bushings(raw)[1]["stiffness_n_per_mm"][0] = 0.0
     return make_solver("mujoco", _edited(edit))
 
 
@@ -115,6 +118,8 @@ def test_prescribed_rigid_motion_gives_eq_c3(prescribed, side):
     phi = 0.5 * axis + 0.01 * tilt / np.linalg.norm(tilt)
     t = np.array([0.3, -0.2, 0.15])
     q, R = _move_arm(eng, "lower_arm", side, t, phi)
+    pre = eng.m.actuator(f"bushing_lower_arm_b_{side}_x_preload")     # k_x = 0: the preload's actuator
+    assert eng.m.actuator_biasprm[pre.id, 0] == model.bushing6_frame("bushing_lower_arm_b", side).preload_n[0]
     eng.eval(q)
     d = eng.d
     states = eng.elements(d)

@@ -314,3 +314,33 @@ def test_compliant_carrier_revolute_stiff_is_the_rigid_chain():
     assert stiff.converged and stiff.stable
     assert abs(stiff.z_gs_mm - rigid.z_gs_mm) <= RIGID_MM and abs(stiff.z_gd_mm - rigid.z_gd_mm) <= RIGID_MM
     assert {f"bushing_{p}_{s}" for p in ("TA_I", "TA_O") for s in ("left", "right")} <= set(stiff.elements)
+
+
+def test_kinematics_along_the_balanced_bushings(solver):
+    """kinematics(side, z) holds the mechanism with no wheel load and its bushings balanced under the
+    spring and the bar: the rates are d/dZ_Gs along that balance (central differences of the sites
+    of balanced configurations, the left wheel moved alone: through the bar the right one's
+    bushings move a little too), the wheel centre's own rate is 1, contact_point_rates the same."""
+    eng, zero, z, h = solver.engine, _loads([0.0] * 3, [0.0] * 3), 125.0, 1e-2
+    k = solver.kinematics("left", z)
+    assert k.rates["G"][2] == pytest.approx(1.0, abs=1e-9)
+    sites = {p: eng.site[f"{p}_left"] for p in ("G", "M3", "R")}
+    at = []
+    for dz in (h, -h):
+        condense(eng, [z + dz, z], zero)
+        at.append({p: eng.d.site_xpos[i].copy() for p, i in sites.items()})
+    for p in sites:
+        fd = (at[0][p] - at[1][p]) / (2 * h)
+        assert np.abs(fd - k.rates[p]).max() <= 1e-8, p
+    left, _ = solver.contact_point_rates(z, z)
+    assert np.abs(np.asarray(left) - k.rates["K"]).max() <= 1e-12
+
+
+def test_evaluate_rows_add_up_to_q(solver):
+    """evaluate's virtual-work rows (along the balanced motion T_c, both sides' items of a name in
+    one row) add up to its residuals, the condensed Q."""
+    r = solver.evaluate(120.0, 100.0, [0.0, 0.0, 2000.0], [0.0, -500.0, 1000.0])
+    for i, side in enumerate(("left", "right")):
+        assert sum(r.virtual_work_n[side].values()) == pytest.approx(r.residuals_n[i], abs=1e-8)
+    assert r.residuals_n == pytest.approx(solver.reduced(120.0, 100.0, [0.0, 0.0, 2000.0], [0.0, -500.0, 1000.0])
+                                          .q_n.tolist(), abs=1e-9)

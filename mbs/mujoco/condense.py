@@ -50,6 +50,12 @@ class Condensed:
         return bool(np.all(self.internal_eigenvalues.real > 0.0))
 
     @property
+    def motions(self) -> np.ndarray:
+        """T_c = T_z - T_u K_uu^-1 K_uz (nv x 2): dq/dz along the balanced configurations."""
+        k = self.k_full
+        return self.b.T[:, :2] - self.b.T[:, 2:] @ np.linalg.solve(k[2:, 2:], k[2:, :2])
+
+    @property
     def q_internal(self) -> np.ndarray:
         """Q_u at u*: the internal imbalance left (N, N*mm/rad)."""
         return self._q_full[2:]

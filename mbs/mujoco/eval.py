@@ -487,7 +487,7 @@ class MujocoEngine:
             out[s] = SideState(float(g[2]), g.tolist(), k.tolist(), camber_deg(a), toe_deg(a))
         return out
 
-    def virtual_work(self, b: Balance, loads) -> dict[str, dict[str, float]]:
+    def virtual_work(self, b: Balance, loads, motions=None) -> dict[str, dict[str, float]]:
         """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at b.q
         (:func:`mbs.mujoco.work.virtual_work`)."""
-        return virtual_work(self, b, loads)
+        return virtual_work(self, b, loads, motions)

@@ -469,7 +469,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         loads = self._loads(left, right)
         z = np.array([zs, zd], dtype=float)
         b, cond = self._balance_at(z, loads)    # with compliant chains: the bushings balanced at z
-        vw = self.engine.virtual_work(b, loads)
+        vw = self.engine.virtual_work(b, loads, None if cond is None else cond.motions)
         res = self._result(self.d, self.engine.multipliers(b), loads, "evaluate", False, Status.EVALUATED,
                            float(np.max(np.abs(b.g[:2]))), float(np.max(np.abs(b.ev.c), initial=0.0)), b.iterations,
                            b.iterations + 1, time.perf_counter() - t0)

@@ -1,9 +1,9 @@
 """The MuJoCo solver's wheel kinematics at imposed Z_G (the protocol's ``kinematics`` and
 ``contact_point_rates``): MuJoCo's sites and Jacobians along the free motions T = dq/dZ_G.
 
-On a model with compliant chains the free motions are those with the bushings' deflections held
-at zero (the rigid chain's kinematics, mbs/mujoco/bushing6.py): the geometry the bushings
-deflect from, not the elastokinematics under a load.  Units: mm, rad.
+On a model with compliant chains the mechanism is held at Z_G with no wheel load and its bushings
+balanced under the elements (the spring, the bar, the preloads), the rates along that balance
+(:func:`_held`), as the other solvers give them.  Units: mm, rad.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from comparison.core.model import SIDES
 from comparison.core.protocol import WheelKinematics
 
 from ..assembly import free_motions
+from .condense import condense
 
 
 def kinematics(solver, side: str, z_g: float) -> WheelKinematics:
@@ -27,8 +28,8 @@ def kinematics(solver, side: str, z_g: float) -> WheelKinematics:
     eng, m, d = solver.engine, solver.m, solver.d
     i = SIDES.index(side)
     zz = np.array([z_g, z_g], dtype=float)
-    q, ev, _ = eng.assemble_at(zz, solver._start(zz))
-    t = free_motions(ev)[:, i]
+    ev, motions = _held(solver, zz)
+    t = motions[:, i]
     names = set(solver.model.side(side).points)
     jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     points, rates = {}, {}
@@ -69,8 +70,7 @@ def contact_point_rates(solver, zs: float, zd: float) -> tuple[np.ndarray, np.nd
     from one assembly (the sides are separate mechanisms) and nothing else (the wheel rate)."""
     eng, m, d = solver.engine, solver.m, solver.d
     z = np.array([zs, zd], dtype=float)
-    _, ev, _ = eng.assemble_at(z, solver._start(z))      # from the tables' qpos, as kinematics()
-    motions = free_motions(ev)
+    _, motions = _held(solver, z)      # from the tables' qpos, as kinematics()
     jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     zhat = np.array([0.0, 0.0, 1.0])
     out = []
@@ -89,3 +89,16 @@ def contact_point_rates(solver, zs: float, zd: float) -> tuple[np.ndarray, np.nd
         dv = -da[2] * a - a[2] * da
         out.append(dg - eng.radius * (dv - n * (n @ dv)) / vn)
     return out[0], out[1]
+
+
+def _held(solver, z: np.ndarray):
+    """(the constraint evaluation, the free motions dq/dZ_G (nv x 2)) with Z_G = z imposed and no
+    wheel load, ``solver.d`` evaluated there: on a compliant model with the bushings balanced under
+    the elements (spring, bar, preloads: mbs/mujoco/condense.py) and the motions along that balance,
+    T_c = T_z - T_u K_uu^-1 K_uz."""
+    eng = solver.engine
+    if not eng.n_internal:
+        _, ev, _ = eng.assemble_at(z, solver._start(z))
+        return ev, free_motions(ev)
+    c = condense(eng, z, {s: np.zeros(3) for s in SIDES})
+    return c.b.ev, c.motions

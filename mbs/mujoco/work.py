@@ -12,17 +12,20 @@ import numpy as np
 from comparison.core.model import SIDES
 
 
-def virtual_work(eng, b, loads) -> dict[str, dict[str, float]]:
+def virtual_work(eng, b, loads, motions: np.ndarray | None = None) -> dict[str, dict[str, float]]:
     """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at the configuration
     b.q (evaluated here: the answer depends on ``b`` and ``loads`` only, not on what ``eng.d``
-    last held)."""
+    last held).  ``motions``: the two columns to use instead of b.T's (a compliant model's T_c,
+    the motion of the balanced bushings, mbs/mujoco/condense.py, which moves both sides a little
+    through the bar: each row then adds both sides' items of its name, so the rows add up to Q)."""
     eng.eval(b.q)
-    m, d, t = eng.m, eng.d, b.T
+    coupled = motions is not None
+    m, d, t = eng.m, eng.d, (b.T[:, :2] if motions is None else motions)
     ten_f, _ = eng.tendon_springs(d)
     mujoco.mju_sparse2dense(eng.ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
     vw: dict[str, dict[str, float]] = {s_: {} for s_ in SIDES}
     for i, side in enumerate(SIDES):
-        other = {s_: (np.asarray(loads[s_], float) if s_ == side else np.zeros(3)) for s_ in SIDES}
+        other = {s_: (np.asarray(loads[s_], float) if s_ == side or coupled else np.zeros(3)) for s_ in SIDES}
         vw[side]["load"] = float((t.T @ eng.load_qfrc(other))[i])
     for e in eng.model.elements:
         for i, side in enumerate(SIDES if e.per_side else (None,)):
@@ -41,6 +44,9 @@ def virtual_work(eng, b, loads) -> dict[str, dict[str, float]]:
             if side is None:
                 for k, s_ in enumerate(SIDES):
                     vw[s_][e.name] = float(rates[k])
+            elif coupled:
+                for k, s_ in enumerate(SIDES):
+                    vw[s_][e.name] = vw[s_].get(e.name, 0.0) + float(rates[k])
             else:
                 vw[side][e.name] = float(rates[i])
     return vw

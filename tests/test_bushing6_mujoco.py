@@ -277,13 +277,12 @@ def test_refusals_name_what_is_missing(solver):
         solver.solve(*STATIONARY, method="settle")
 
 
-def test_an_unstable_bushing_balance_is_reported_so(monkeypatch):
+def test_an_unstable_bushing_balance_is_reported_so(solver, monkeypatch):
     """A balance whose K_uu has an eigenvalue with real part <= 0 is not a plain success: the
     answer is reported unstable, with the bushings named as the cause (the condensation's
     eigenvalues flipped at the answer, the rest of the solve untouched)."""
     import mbs.mujoco.solver as mjs
 
-    s = make_solver("mujoco", load_model(COMPLIANT))
     real = mjs.condense
 
     def flipped(*args, **kw):
@@ -293,7 +292,7 @@ def test_an_unstable_bushing_balance_is_reported_so(monkeypatch):
         return c
 
     monkeypatch.setattr(mjs, "condense", flipped)
-    r = s.solve(*STATIONARY)
+    r = solver.solve(*STATIONARY)
     assert r.converged and not r.stable and r.status == "unstable"
     assert "bushings' balance is unstable" in r.message and r.extra["internal_eigenvalue_min_real"] < 0
 

@@ -343,3 +343,20 @@ def test_evaluate_rows_add_up_to_q(solver):
         assert sum(r.virtual_work_n[side].values()) == pytest.approx(r.residuals_n[i], abs=1e-8)
     assert r.residuals_n == pytest.approx(solver.reduced(120.0, 100.0, [0.0, 0.0, 2000.0], [0.0, -500.0, 1000.0])
                                           .q_n.tolist(), abs=1e-9)
+
+
+def test_compliant_steered_front_at_a_rack_travel():
+    """A steered double wishbone whose arms are on bushings solves with its rack held off centre
+    (the rack's twin assembles at u = 0 from the design), its bushings balanced on both sides."""
+    raw = copy.deepcopy(load_model(REFERENCE.parent / "audi_front_double_wishbone").raw)
+    for c in raw["chains"]:
+        if c["type"] == "SR":
+            c["compliant"] = True
+            raw["elements"] += [{"name": f"b6_{c['name']}_{i}", "type": "bushing6", "chain": c["name"], "point": p,
+                                 "stiffness_n_per_mm": [7e4] * 3, "stiffness_nmm_per_rad": [1e8, 1e8, 1e3]}
+                                for i, p in enumerate(c["chassis_points"])]
+    raw["elements"] = [e for e in raw["elements"] if e["type"] != "bushing"]
+    r = make_solver("mujoco", model_from_dict(raw)).solve([0.0, 0.0, 3000.0], [0.0, 0.0, 3000.0], rack_mm=10.0)
+    assert r.converged and r.stable and r.residual_n <= RESIDUAL_N
+    assert r.left.toe_deg * r.right.toe_deg < 0         # the rack steers the wheels opposite ways
+    assert all(len(r.elements[f"b6_lower_arm_{i}_{s}"].force_n) == 3 for i in (0, 1) for s in ("left", "right"))

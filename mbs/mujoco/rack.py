@@ -62,7 +62,8 @@ def racked_design(eng, rack_mm: float, assemble) -> np.ndarray:
     for k in range(1, n + 1):
         hold(eng, rack_mm * k / n)
         try:
-            q, _, _ = assemble(q, eng.design_z, eng.constraints, eng.retract, eng.closure_tol_mm, "the MuJoCo half-car")
+            q, _, _ = assemble(q, eng.full_z(eng.design_z), eng.constraints, eng.retract, eng.closure_tol_mm,
+                               "the MuJoCo half-car")
         except AssemblyError as exc:
             raise ModelError(f"model '{eng.model.name}' (MuJoCo): the mechanism does not assemble at rack travel "
                              f"{rack_mm * k / n:.6g} mm at its design Z_G: {exc}") from exc

@@ -231,10 +231,11 @@ def kernel_agreement_mm(spread_mm: float = 0.0) -> float:
 KERNEL_RESIDUAL_REL = 1e-13
 
 # --- Compliant chains: the bushings' internal balance (issue 22) ----------------------------
-# The MuJoCo solver's Newton on the bushings' deflections u at a fixed Z_G stops at a step of
-# INTERNAL_STEP_MM (mm for translations, rad for rotations): a 7e4 N/mm bushing then carries
-# < 7e-8 N of error (inside ELEMENT_FORCE agreement 1e-7 N), and Q_z, corrected by the last step
-# to first order, is off by O(K du^2), ~1e-19 N.  Exact Newton steps that stop contracting below
+# The MuJoCo solver's Newton on the bushings' deflections u at a fixed Z_G stops once a step is
+# below INTERNAL_STEP_MM (mm for translations, rad for rotations), that step taken: the error left
+# is the next step, contracted from it (measured <= 2.6e-14 on the compliant reference's loading
+# paths), so a 7e4 N/mm bushing carries < 7e-8 N of error even uncontracted (inside
+# ELEMENT_FORCE_AGREEMENT_N), and Q_z, corrected by that next step to first order, O(K du^2).  Exact Newton steps that stop contracting below
 # INTERNAL_ROUNDOFF_MM are at the round-off floor of the configuration (1e-14 relative of O(1e3)
 # mm coordinates over O(1e2) mm levers, ~1e-13 rad) and end the iteration too.
 INTERNAL_STEP_MM = 1e-12

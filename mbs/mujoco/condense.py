@@ -80,16 +80,17 @@ def condense(eng, z, loads, lam: float = 1.0) -> Condensed:
             kuu = k[2:, 2:]
         du = _step(kuu, q, z)
         size = float(np.max(np.abs(du), initial=0.0))
-        if size <= INTERNAL_STEP_MM or (not chord and size > 0.5 * last and size <= INTERNAL_ROUNDOFF_MM):
-            break                  # converged, or exact Newton stalled at the round-off floor
+        if not chord and size > 0.5 * last and size <= INTERNAL_ROUNDOFF_MM:
+            break                  # exact Newton stalled at the round-off floor
+        converged = size <= INTERNAL_STEP_MM
         chord = chord and size <= 0.5 * last   # the chord no longer contracts fast: exact Newton steps
         last, steps = size, steps + 1
         u = u + du
-        try:
-            b = eng.balance(np.concatenate([z, u]), loads, eng.retract(b.q, b.T[:, 2:] @ du))
-        except AssemblyError as exc:
-            raise ConvergenceError(f"the bushings' balance at Z_G = {z.tolist()} mm left the assembly: {exc}") from exc
+        b = _balance(eng, z, u, loads, b, du)
         k_here = False
+        if converged:              # the last (tiny) step taken: the bushings' forces to ~k * 1e-14
+            q = _combine(b, lam)
+            break
     else:
         raise ConvergenceError(f"the bushings' balance at Z_G = {z.tolist()} mm did not converge in "
                                f"{MAX_ITERATIONS} Newton steps (last step {size:.3g})")
@@ -132,6 +133,14 @@ def _heave_kuu(eng, node: int) -> np.ndarray:
     except AssemblyError:
         return _heave_kuu(eng, 0) if node else np.eye(eng.n_internal)
     return _tangent(eng, b, zero, 1.0)[2:, 2:]
+
+
+def _balance(eng, z, u, loads, b, du):
+    """The engine's balance at (z, u), started from b moved along the internal free motions by du."""
+    try:
+        return eng.balance(np.concatenate([z, u]), loads, eng.retract(b.q, b.T[:, 2:] @ du))
+    except AssemblyError as exc:
+        raise ConvergenceError(f"the bushings' balance at Z_G = {z.tolist()} mm left the assembly: {exc}") from exc
 
 
 def _tangent(eng, b, loads, lam: float) -> np.ndarray:

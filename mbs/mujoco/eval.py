@@ -34,9 +34,12 @@ from comparison.core.result import ElementState, SideState
 from comparison.core.tolerances import CLOSURE_ROUNDOFF_ULPS, FD_STEP_MM, closure_mm
 
 from ..assembly import ConstraintEvaluation, assemble, free_motions
+from .bushing6 import Bushings6
 from .kernels import balance_algebra, geometric_load_qfrc
 from .model import build_mjcf, compile_mjcf
+from .pairs import ColumnPairs
 from .rack import racked_design
+from .work import virtual_work
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
 # the nearest entry moved along its free motion to the target (a first-order predictor, error
@@ -77,6 +80,9 @@ class MujocoEngine:
         self.m = compile_mjcf(self.build, model.name)
         self.d = mujoco.MjData(self.m)
         m = self.m
+        # the bushing6 springs and the compliant bodies' internal coordinates (mbs/mujoco/bushing6.py)
+        self.b6 = Bushings6(m, self.build)
+        self.n_internal = self.b6.nu
         self.carrier = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, self.build.carrier_body[s])
                          for s in SIDES}
         self.site = {m.site(i).name: i for i in range(m.nsite)}
@@ -107,6 +113,7 @@ class MujocoEngine:
             n = {0: 7, 1: 4, 2: 1, 3: 1}[int(m.jnt_type[j])]
             self.side_qpos[side] += list(range(a, a + n))
         self.side_qpos = {s: np.array(v, dtype=int) for s, v in self.side_qpos.items()}
+        self.pairs = ColumnPairs(self, self.b6.side_rows if self.n_internal else None)
         self.eval(self.qpos0)
         self.nc = int(self.d.nefc)
         self.design_z = self.z_now()
@@ -127,13 +134,27 @@ class MujocoEngine:
         d.qpos[:] = q
         mujoco.mj_fwdPosition(m, d)
         mujoco.mj_passive(m, d)
+        if m.nu:        # the bushings' actuators (qvel is zero: their velocity term too)
+            mujoco.mj_fwdActuation(m, d)
+
+    def forces(self, d=None) -> np.ndarray:
+        """MuJoCo's element forces at the evaluated point: qfrc_passive (+ qfrc_actuator, the
+        bushings' rotational springs)."""
+        d = d or self.d
+        return d.qfrc_passive + d.qfrc_actuator if self.m.nu else d.qfrc_passive.copy()
+
+    def full_z(self, z: np.ndarray) -> np.ndarray:
+        """(Z_Gs, Z_Gd) completed with u = 0 (the rigid chain's configuration) on a compliant model."""
+        z = np.asarray(z, dtype=float)
+        return np.concatenate([z, np.zeros(self.n_internal)]) if len(z) == 2 and self.n_internal else z
 
     def z_now(self, d=None) -> np.ndarray:
         d = d or self.d
         return np.array([d.site_xpos[self.g_site[s]][2] for s in SIDES])
 
-    def constraints(self, q: np.ndarray) -> ConstraintEvaluation:
-        """MuJoCo's closure rows and the wheel-centre heights at q (for mbs.assembly)."""
+    def constraints(self, q: np.ndarray, internal: bool = True) -> ConstraintEvaluation:
+        """MuJoCo's closure rows and the wheel-centre heights at q (for mbs.assembly), followed by
+        the bushings' internal coordinates unless ``internal`` is False."""
         m, d = self.m, self.d
         self.eval(q)
         nc, nv = d.nefc, m.nv
@@ -141,8 +162,12 @@ class MujocoEngine:
         for i, s in enumerate(SIDES):
             mujoco.mj_jacSite(m, d, self._jacp, None, self.g_site[s])
             jz[i] = self._jacp[2]
+        z = self.z_now()
+        if self.n_internal and internal:     # the compliant bodies' internal coordinates and their rows
+            u, rows = self.b6.values(d.qpos)
+            z, jz = np.concatenate([z, u]), np.vstack([jz, rows])
         return ConstraintEvaluation(c=d.efc_pos[:nc].copy(), J=d.efc_J[: nc * nv].reshape(nc, nv).copy(),
-                                    z=self.z_now(), Jz=jz)
+                                    z=z, Jz=jz)
 
     def retract(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         out = q.copy()
@@ -163,9 +188,9 @@ class MujocoEngine:
             last = max(self._table) if step > 0 else min(self._table)
             prev = self._table[last]
             nxt = last + step
-            z = self.design_z + nxt * START_TABLE_STEP_MM
+            z = self.full_z(self.design_z + nxt * START_TABLE_STEP_MM)
             try:
-                start = self.retract(prev[0], prev[1] @ np.full(2, step * START_TABLE_STEP_MM))
+                start = self.retract(prev[0], prev[1][:, :2] @ np.full(2, step * START_TABLE_STEP_MM))
                 q, ev, _ = assemble(start, z, self.constraints, self.retract, self.closure_tol_mm, "half-car")
                 self._table[nxt] = (q, free_motions(ev))
             except AssemblyError:
@@ -182,6 +207,9 @@ class MujocoEngine:
             dz = z[i] - (self.design_z[i] + k * START_TABLE_STEP_MM)
             dz = float(np.clip(dz, -2 * START_TABLE_STEP_MM, 2 * START_TABLE_STEP_MM))   # a start, not a leap
             q[self.side_qpos[s]] = self.retract(qk, tk[:, i] * dz)[self.side_qpos[s]]
+        if len(z) > 2 and np.any(z[2:]):    # along the internal free motions to the deflections asked
+            ev = self.constraints(q)
+            q = self.retract(q, free_motions(ev)[:, 2:] @ (z[2:] - ev.z[2:]))
         return q
 
     def assemble_at(self, z: np.ndarray, start: np.ndarray | None = None) -> tuple[np.ndarray, ConstraintEvaluation, int]:
@@ -189,13 +217,12 @@ class MujocoEngine:
         MuJoCo's closures cannot be met.  ``start``: where Gauss-Newton starts (a function of z
         and the model only, e.g. the tabulated route's qpos; default the start table's).  Leaves
         ``self.d`` evaluated at q."""
-        z = np.asarray(z, dtype=float)
+        z = self.full_z(z)
+        nz = len(z)
         if start is not None:   # a start at round-off already (the tables' qpos): nothing to do
             ev = self.constraints(start)
-            z0, z1 = z.tolist()
-            e0, e1 = ev.z.tolist()
-            err = max(max(map(abs, ev.c.tolist()), default=0.0), abs(e0 - z0), abs(e1 - z1))
-            if err <= max(1e-2 * self.closure_tol_mm, self.roundoff_mm) and ev.J.shape[0] + 2 == self.m.nv:
+            err = max(max(map(abs, ev.c.tolist()), default=0.0), max(map(abs, (ev.z - z).tolist())))
+            if err <= max(1e-2 * self.closure_tol_mm, self.roundoff_mm) and ev.J.shape[0] + nz == self.m.nv:
                 return start, ev, 0
         q, ev, it = assemble(self._start(z) if start is None else start, z, self.constraints, self.retract,
                              self.closure_tol_mm, "the MuJoCo half-car")
@@ -214,9 +241,9 @@ class MujocoEngine:
                     self.eval(q)
             except np.linalg.LinAlgError:
                 pass
-        if ev.J.shape[0] + 2 != self.m.nv:
+        if ev.J.shape[0] + nz != self.m.nv:
             raise AssemblyError(f"the closures leave {self.m.nv - ev.J.shape[0]} free motions at Z_G = "
-                                f"{z.tolist()} mm, not one per wheel")
+                                f"{z[:2].tolist()} mm, not {nz} (one per wheel and the bushings' deflections)")
         return q, ev, it
 
     # -- forces ---------------------------------------------------------------------------------
@@ -280,16 +307,16 @@ class MujocoEngine:
         return out
 
     def total_force(self, loads, d=None) -> np.ndarray:
-        """r = qfrc_passive + Q_load at the evaluated point of ``d``."""
+        """r = qfrc_passive (+ qfrc_actuator) + Q_load at the evaluated point of ``d``."""
         d = d or self.d
-        return d.qfrc_passive + self.load_qfrc(loads, d)
+        return self.forces(d) + self.load_qfrc(loads, d)
 
     # -- the reduced problem --------------------------------------------------------------------
     def balance(self, z: np.ndarray, loads, start: np.ndarray | None = None) -> Balance:
         """Q = T^T r at Z_G = z (assembled from ``start``, see :meth:`assemble_at`), and the split
         r = J^T alpha + Jz^T g, also of the elements' and the load's parts of r separately (``parts``)."""
         q, ev, it = self.assemble_at(z, start)
-        rp, rl = self.d.qfrc_passive.copy(), self.load_qfrc(loads)
+        rp, rl = self.forces(), self.load_qfrc(loads)
         nc, nv = ev.J.shape
         # B = [J; Jz] square: free_motions(ev) = B^-1 [0; I], and B^T [alpha; g] = r is the exact
         # split r = J^T alpha + Jz^T g, g = T^T r, both from the one inverse (one compiled call)
@@ -309,7 +336,7 @@ class MujocoEngine:
         kp, kl = self.stiffness_parts(b, loads)
         return kp + kl
 
-    def stiffness_parts(self, b: Balance, loads) -> tuple[np.ndarray, np.ndarray]:
+    def stiffness_parts(self, b: Balance, loads, internal_rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """K = -dQ/dz at an assembled configuration, split into the elements' part and the load's
         (each linear in its force: the load's part scales with the load factor).
 
@@ -326,6 +353,8 @@ class MujocoEngine:
         equilibrium too, and linear in r, so it splits into the elements' part and the load's.
         The directional derivatives of w are central differences of MuJoCo's own evaluations along
         the tangent T_j (mj_integratePos), STIFFNESS_STEP_MM.
+        ``internal_rows`` False leaves out the curvature of the bushings' internal coordinates
+        (weighted by their unbalanced forces: negligible at their balance, mbs/mujoco/condense.py).
         Leaves ``self.d`` evaluated at a perturbed point: re-evaluate before reading it."""
         m, d = self.m, self.d
         h = STIFFNESS_STEP_MM
@@ -340,13 +369,19 @@ class MujocoEngine:
         L0 = b.ten_length
         active = (k_t != 0) & ((L0 < lo) | (L0 > hi) | (lo == hi))   # k < 0: a table's softening
         ref = np.where(L0 < lo, lo, hi)
-        dp, dl = np.empty((nv, 2)), np.empty((nv, 2))
-        for j in range(2):
+        ncol = b.T.shape[1]
+        dp, dl = np.empty((nv, ncol)), np.empty((nv, ncol))
+        for cols in self.pairs.groups(ncol):
             wp, wl = [], []
+            # an internal coordinate's column (a rotation in rad) moves points by up to max|T_j| mm
+            # per unit: its step keeps their travel at h, as a height's does
+            steps = [h if j < 2 else h / max(1.0, float(np.max(np.abs(b.T[:, j])))) for j in cols]
+            v = self.pairs.direction(b.T, cols, steps)
             for sgn in (1.0, -1.0):
                 qj = b.q.copy()
-                mujoco.mj_integratePos(m, qj, b.T[:, j], sgn * h)
-                ev = self.constraints(qj)
+                mujoco.mj_integratePos(m, qj, v, sgn)
+                ev = self.constraints(qj, internal_rows)
+                nz = ev.Jz.shape[0]
                 if d.nefc != nc:
                     raise AssemblyError("the constraint rows changed within the stiffness step")
                 fp = d.qfrc_passive.copy()
@@ -354,10 +389,11 @@ class MujocoEngine:
                 if np.any(diff != 0.0):   # a kink crossed within h: MuJoCo's force on the other segment
                     mujoco.mju_sparse2dense(self.ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
                     fp += self.ten_j.T @ diff
-                wp.append(fp - ev.J.T @ ap - ev.Jz.T @ gp)
-                wl.append(self.load_qfrc(loads, d) - ev.J.T @ al - ev.Jz.T @ gl)
-            dp[:, j] = (wp[0] - wp[1]) / (2.0 * h)
-            dl[:, j] = (wl[0] - wl[1]) / (2.0 * h)
+                wp.append(fp - ev.J.T @ ap - ev.Jz.T @ gp[:nz])
+                wl.append(self.load_qfrc(loads, d) - ev.J.T @ al - ev.Jz.T @ gl[:nz])
+            self.pairs.split((wp[0] - wp[1]) / 2.0, (wl[0] - wl[1]) / 2.0, b.T, cols, steps, dp, dl)
+        if m.nu:    # the bushings' actuator torques: their exact rate (bushing6.actuator_stiffness)
+            dp -= self.b6.actuator_stiffness(b.q) @ b.T
         return -(b.T.T @ dp), -(b.T.T @ dl)
 
     def multipliers(self, b: Balance) -> np.ndarray:
@@ -386,6 +422,8 @@ class MujocoEngine:
                     key = e.name if side is None else f"{e.name}_{side}"
                     if e.type in ("spring", "bump_stop", "rebound_stop"):
                         src = [self.ten[t] for t in b.line_tendons[key]]
+                    elif e.type == "bushing6":
+                        src = key
                     else:
                         _, obj = b.rotational[key]
                         if e.type == "bushing":
@@ -428,6 +466,11 @@ class MujocoEngine:
                     force, active = 0.0 - f, defo > 0   # 0.0 - : no -0.0 out of contact
                 out[key] = ElementState(key, e.name, e.type, side, float(defo), float(force), float(energy),
                                         bool(active), length)
+            elif e.type == "bushing6":
+                dd, th, f, t, energy = self.b6.law(key, d.qpos)
+                out[key] = ElementState(key, e.name, e.type, side, float(np.linalg.norm(dd)), float(np.linalg.norm(f)),
+                                        energy, True, deformation_mm=dd.tolist(), deformation_rad=th.tolist(),
+                                        force_n=f.tolist(), torque_nmm=t.tolist())
             else:
                 k = e.torsional_stiffness_nmm_per_rad
                 defo = src[1] * (float(d.qpos[src[0]]) if e.type == "bushing" else tl[src[0]])
@@ -444,33 +487,7 @@ class MujocoEngine:
             out[s] = SideState(float(g[2]), g.tolist(), k.tolist(), camber_deg(a), toe_deg(a))
         return out
 
-    def virtual_work(self, b: Balance, loads) -> dict[str, dict[str, float]]:
-        """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at the configuration
-        b.q (evaluated here: the answer depends on ``b`` and ``loads`` only, not on what ``self.d``
-        last held)."""
-        self.eval(b.q)
-        m, d, t = self.m, self.d, b.T
-        ten_f, _ = self.tendon_springs(d)
-        mujoco.mju_sparse2dense(self.ten_j, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
-        vw: dict[str, dict[str, float]] = {s_: {} for s_ in SIDES}
-        for i, side in enumerate(SIDES):
-            other = {s_: (np.asarray(loads[s_], float) if s_ == side else np.zeros(3)) for s_ in SIDES}
-            vw[side]["load"] = float((t.T @ self.load_qfrc(other))[i])
-        for e in self.model.elements:
-            for i, side in enumerate(SIDES if e.per_side else (None,)):
-                key = e.name if side is None else f"{e.name}_{side}"
-                if e.type == "bushing":
-                    j = m.joint(self.build.rotational[key][1])
-                    qf = np.zeros(m.nv)
-                    qf[j.dofadr[0]] = -m.jnt_stiffness[j.id] * (d.qpos[j.qposadr[0]] - m.qpos_spring[j.qposadr[0]])
-                else:
-                    tendons = self.build.line_tendons.get(key) or [self.build.rotational[key][1]]
-                    ids = [self.ten[n] for n in tendons]
-                    qf = self.ten_j[ids].T @ ten_f[ids]
-                rates = t.T @ qf
-                if side is None:
-                    for k, s_ in enumerate(SIDES):
-                        vw[s_][e.name] = float(rates[k])
-                else:
-                    vw[side][e.name] = float(rates[i])
-        return vw
+    def virtual_work(self, b: Balance, loads, motions=None) -> dict[str, dict[str, float]]:
+        """Each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) at b.q
+        (:func:`mbs.mujoco.work.virtual_work`)."""
+        return virtual_work(self, b, loads, motions)

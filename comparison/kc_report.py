@@ -30,13 +30,27 @@ def _numeric(v) -> np.ndarray | None:
 # its element states, which the load-case cross-check compares in their own units.
 RATE_KEY_PREFIXES = ("wheel_rate", "single_wheel_rate", "roll_stiffness", "compliance", "toe_deg_per_kn",
                      "camber_deg_per_kn", "roll_camber", "roll_steer", "stiffness_n_per_mm", "bar_roll_stiffness_share",
-                     "ride_rate")
+                     "ride_rate", "lateral_compliance", "braking_compliance", "contact_compliance",
+                     "wheel_centre_compliance")
+# A scalar compliance figure is one direction of a wheel's steer (camber) per kN; where it is near
+# zero (a direction the wheel barely steers in) it is judged relative to the wheel's steer (camber)
+# per kN in its largest direction, the key named here (the same wheel: "_right" keys take "_right").
+RELATIVE_SCALE_OF = {"lateral_compliance_steer_deg_per_kn": "toe_deg_per_kn",
+                     "braking_compliance_steer_deg_per_kn": "toe_deg_per_kn",
+                     "lateral_compliance_camber_deg_per_kn": "camber_deg_per_kn"}
+
+
+def _scale_key(key: str) -> str | None:
+    base, right = (key[:-6], "_right") if key.endswith("_right") else (key, "")
+    other = RELATIVE_SCALE_OF.get(base)
+    return other + right if other is not None else None
 
 
 def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: bool) -> dict[str, dict[str, float]]:
     """Largest difference of every numeric key between each pair of solvers: absolute (in the
     key's unit), or, for the rate figures only (RATE_KEY_PREFIXES), relative to the larger
-    magnitude of the key's values (a matrix relative to its largest entry)."""
+    magnitude of the key's values (a matrix relative to its largest entry; a key of
+    RELATIVE_SCALE_OF at least relative to the largest entry of the key it names)."""
     out: dict[str, dict[str, float]] = {}
     for a, b in itertools.combinations(per_solver, 2):
         d = {}
@@ -49,6 +63,9 @@ def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: boo
             diff = float(np.max(np.abs(xa - xb))) if xa.size else 0.0
             if relative:
                 scale = float(max(np.max(np.abs(xa)), np.max(np.abs(xb)))) if xa.size else 0.0
+                for ref in (per_solver[a].get(_scale_key(key)), per_solver[b].get(_scale_key(key))):
+                    if _numeric(ref) is not None and np.size(ref):
+                        scale = max(scale, float(np.max(np.abs(np.asarray(ref, float)))))
                 diff = diff / scale if scale > 0 else diff
             d[key] = diff
         out[f"{a}-{b}"] = d
@@ -57,12 +74,15 @@ def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: boo
 
 def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequence[float] | None,
            solvers: Sequence[str] = ("analytic", "pinocchio", "mujoco"), *, vehicle=None,
-           bar_share: bool = True, notes: Sequence[str] = (), rack_mm: float = 0.0) -> dict[str, Any]:
+           bar_share: bool = True, notes: Sequence[str] = (), rack_mm: float = 0.0,
+           compliance: bool = True) -> dict[str, Any]:
     """``{"heave": [...], "rates": [...]}`` of issue 14: each solver's figures under
     ``"solvers"`` (heave) or its own name (rates); the heave keys also at the row's top level
     from the first solver (the analytic one by default); the largest pairwise differences.
     ``fz_values`` None: the model's own loads (:func:`default_loads_n`, from the first solver),
-    said in ``"notes"`` and ``"defaults"``."""
+    said in ``"notes"`` and ``"defaults"``.  ``compliance``: the rates also carry the compliance
+    figures of comparison/kc_compliance.py (issue 22) at each load case's equilibrium."""
+    from .kc_compliance import at_equilibrium
     from .solvers import make_solver
 
     built, skipped = {}, {}
@@ -105,6 +125,10 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
         row: dict[str, Any] = {"fz_n": float(fz)}
         for name, s in built.items():
             row[name] = rates(held(s), model, fz, solver_factory=factory_for(name))
+            if compliance:
+                f = np.array([0.0, 0.0, float(fz)])
+                z0 = (row[name]["z_gs_mm"], row[name]["z_gd_mm"])
+                row[name].update(at_equilibrium(held(s), model, f, f, z0))
         rate_rows.append(row)
     heave_diff = [pairwise_differences(r["solvers"], relative=False) for r in heave_rows]
     rate_diff = [pairwise_differences({n: r[n] for n in solvers}, relative=True) for r in rate_rows]

@@ -23,6 +23,9 @@ def add_arguments(p):
                    "the figures are left out with a note; 'none': off)")
     p.add_argument("--no-bar-share", action="store_true", help="skip the anti-roll bar's share of the roll stiffness")
     p.add_argument("--out", default=None, help="write the PNGs into this folder")
+    p.add_argument("--compliance-plot", default=None, metavar="PNG",
+                   help="write the compliance-steer plot (toe and camber of the left wheel against a lateral force "
+                   "of -5..+5 kN at its contact point, at the middle load case, every solver) to this file")
     add_rack(p)
     add_json(p)
 
@@ -42,6 +45,8 @@ def run(args) -> int:
     if args.out is not None:       # the output places, before the work
         out = check_output_dir(args.out, "--out")
         pngs = [check_output_file(out / f"kc_{kind}_{model.name}.png", "the plot") for kind in ("heave", "forces")]
+    if args.compliance_plot is not None:
+        compliance_png = check_output_file(args.compliance_plot, "--compliance-plot")
     given = args.vehicle is not None and args.vehicle.lower() != "none"
     vehicle = load_vehicle(args.vehicle) if given else None
     notes = [kc_report.no_vehicle_note(model)] if args.vehicle is None else []
@@ -60,11 +65,31 @@ def run(args) -> int:
         with atomic_path(forces_png) as tmp:
             kc_forces_png(curves, model.name, tmp)
         print(f"wrote {heave_png}\nwrote {forces_png}", file=sys.stderr)
+    if args.compliance_plot is not None:
+        write_compliance_plot(model, rep, compliance_png, parse_rack(args.rack_mm)[0])
+        print(f"wrote {compliance_png}", file=sys.stderr)
     if args.json:
         print_json(rep)
         return 0
     print_tables(rep)
     return 0
+
+
+def write_compliance_plot(model, rep: dict, path, rack_mm: float) -> None:
+    """The compliance-steer PNG (comparison/kc_compliance_plot.py) at the report's middle load case,
+    each solver of the report solving its own equilibria along the lateral force; written whole."""
+    from comparison.kc_compliance import lateral_curve
+    from comparison.kc_compliance_plot import compliance_steer_png
+    from comparison.solvers import make_solver
+
+    row = rep["rates"][len(rep["rates"]) // 2]
+    curves = {}
+    for name in rep["solvers"]:
+        s = make_solver(name, model)
+        curves[name] = lateral_curve(s.at_rack(rack_mm) if model.steering is not None else s, row["fz_n"])
+    ensure_dir(path.parent)
+    with atomic_path(path) as tmp:
+        compliance_steer_png(curves, model.name, row["fz_n"], tmp, slopes={n: row[n] for n in rep["solvers"]})
 
 
 HEAVE_COLUMNS = [("z_g_mm", "Z_G mm", ".1f"), ("travel_mm", "travel", ".1f"), ("camber_deg", "camber°", ".4f"),
@@ -107,6 +132,10 @@ def print_tables(rep: dict) -> None:
         print(f"{'':8s}  compliance K_L/F_L (mm/kN): x {c[0, 0]:.4g}  y {c[1, 1]:.4g}  z {c[2, 2]:.4g};  "
               f"toe/F_L (deg/kN) {np.round(row['toe_deg_per_kn'], 5).tolist()}  "
               f"camber/F_L {np.round(row['camber_deg_per_kn'], 5).tolist()}")
+        if "lateral_compliance_steer_deg_per_kn" in row:
+            print(f"{'':8s}  compliance steer (deg/kN at K): lateral {row['lateral_compliance_steer_deg_per_kn']:.5g}  "
+                  f"braking {row['braking_compliance_steer_deg_per_kn']:.5g};  lateral camber "
+                  f"{row['lateral_compliance_camber_deg_per_kn']:.5g} deg/kN")
     for pair in rep["max_pairwise"]["heave_abs"]:
         h = max(rep["max_pairwise"]["heave_abs"][pair].values(), default=0.0)
         q = max(rep["max_pairwise"]["rates_rel"][pair].values(), default=0.0)

@@ -1,0 +1,163 @@
+"""Compliance K&C (issue 22, items 5-6): how the wheel moves, steers and cambers per kN of a force
+at its contact point K, at a load case's equilibrium, from one solver's own equilibria.
+
+The figures are derivatives d(state)/dF of one wheel at the equilibrium under (left, right), the
+wheel free to move and every other load component held.  For every model they are the central
+differences of the solver's own re-solved equilibria (``solver.solve(..., z0=)`` from the load
+case's equilibrium), so they include whatever the solver condenses at each Z_G (the bushings'
+deflections of a compliant chain).  For a rigid model the same figures also follow from the
+solver's reduced K and its kinematic rates without any re-solve (:func:`implicit`, docs/kc.md
+"Compliance"): dz/dF = K^-1 B, every state of a wheel a function of its Z_G alone.
+tests/test_kc_compliance.py asserts the two agree.
+
+Frame and signs: the body's ISO 8855 axes on both wheels (a force along +Y is the same body
+direction on the right wheel: inward there); toe + toe-in, camber + top outward
+(comparison/core/conventions.py).  Units: mm, N, deg; the figures are per kN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .core.errors import ModelError
+from .core.model import SuspensionModel
+from .core.tolerances import KC_COMPLIANCE_FD_STEP_N
+from .kc import camber_rate_deg_per_mm, reduced_state, toe_rate_deg_per_mm
+
+SIDES = ("left", "right")
+# Per wheel (the right wheel's carry ``_right``): the keys added to ``kc --json`` rates.
+COMPLIANCE_KEYS = ("lateral_compliance_steer_deg_per_kn", "lateral_compliance_camber_deg_per_kn",
+                   "braking_compliance_steer_deg_per_kn", "contact_compliance_mm_per_kn",
+                   "wheel_centre_compliance_mm_per_kn")
+X, Y = 0, 1     # force components along the body's X (braking at K) and Y (lateral)
+
+
+@dataclass(frozen=True)
+class WheelDerivatives:
+    """One wheel's state per N of a force at its own contact point K, column j = the force
+    along the body's axis j (X, Y, Z): toe and camber (deg/N), K and G (mm/N, rows X, Y, Z)."""
+
+    toe_deg_per_n: np.ndarray
+    camber_deg_per_n: np.ndarray
+    k_mm_per_n: np.ndarray
+    g_mm_per_n: np.ndarray
+
+
+def is_compliant(model: SuspensionModel) -> bool:
+    """Whether a chain of ``model`` sits on 6-component bushings (docs/compliance.md): its wheel's
+    state then depends on the bushings' deflections, not on its Z_G alone."""
+    return (any(getattr(c, "compliant", False) for c in model.chains)
+            or any(e.type == "bushing6" for e in model.elements))
+
+
+def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
+    """The keys of ``kc --json`` rates (per kN) from both wheels' derivatives."""
+    out: dict[str, object] = {}
+    for side in SIDES:
+        w, suffix = d[side], "" if side == "left" else "_right"
+        out["lateral_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[Y] * 1e3)
+        out["lateral_compliance_camber_deg_per_kn" + suffix] = float(w.camber_deg_per_n[Y] * 1e3)
+        out["braking_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[X] * 1e3)
+        out["contact_compliance_mm_per_kn" + suffix] = (w.k_mm_per_n * 1e3).tolist()
+        out["wheel_centre_compliance_mm_per_kn" + suffix] = (w.g_mm_per_n * 1e3).tolist()
+    return out
+
+
+# ---------------------------------------------------------------------------
+# central differences of re-solved equilibria (every model)
+
+
+def _state(result, side: str) -> tuple[float, float, np.ndarray, np.ndarray]:
+    s = result.left if side == "left" else result.right
+    return s.toe_deg, s.camber_deg, np.asarray(s.k_mm, float), np.asarray(s.g_mm, float)
+
+
+def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N) -> dict[str, WheelDerivatives]:
+    """Both wheels' derivatives by central differences: each force component of one wheel
+    stepped by +-``step_n`` (N), the other wheel's load and the other components held, each
+    equilibrium the solver's own local solve from ``z0`` (the load case's equilibrium).  Step and
+    error budget: ``KC_COMPLIANCE_FD_STEP_N`` in comparison/core/tolerances.py."""
+    loads = {"left": np.asarray(left, float), "right": np.asarray(right, float)}
+    z0 = (float(z0[0]), float(z0[1]))
+    out = {}
+    for side in SIDES:
+        cols = []
+        for j in range(3):
+            step = np.zeros(3)
+            step[j] = step_n
+            states = []
+            for sign in (1.0, -1.0):
+                held = dict(loads)
+                held[side] = loads[side] + sign * step
+                states.append(_state(solver.solve(held["left"], held["right"], z0=z0), side))
+            (tp, cp, kp, gp), (tm, cm, km, gm) = states
+            cols.append(((tp - tm), (cp - cm), kp - km, gp - gm))
+        h2 = 2.0 * step_n
+        out[side] = WheelDerivatives(np.array([c[0] for c in cols]) / h2, np.array([c[1] for c in cols]) / h2,
+                                     np.column_stack([c[2] for c in cols]) / h2,
+                                     np.column_stack([c[3] for c in cols]) / h2)
+    return out
+
+
+def at_equilibrium(solver, model: SuspensionModel, left, right, z0) -> dict[str, object]:
+    """The compliance figures (:func:`figures`) at the equilibrium ``z0`` of the loads (left,
+    right): central differences of the solver's own equilibria, every model."""
+    if getattr(solver, "load_mode", "geometric") != "geometric":
+        raise ValueError("compliance K&C figures need the geometric load mode (the load at K, eq. 38)")
+    return figures(by_differences(solver, left, right, z0))
+
+
+# ---------------------------------------------------------------------------
+# the implicit form (rigid models): the reduced K and the kinematic rates, no re-solve
+
+
+def implicit(solver, model: SuspensionModel, zs: float, zd: float, left, right) -> dict[str, WheelDerivatives]:
+    """Both wheels' derivatives at (zs, zd) from the solver's reduced K = -dQ/dz and its own
+    kinematics: Q = Q_el(z) + B F with B = diag(r_L^T, r_R^T), r = dK/dZ_G (eq. 13), so along
+    Q = 0 dz/dF = K^-1 B and each wheel's state moves with its own Z_G only (docs/kc.md).  A
+    rigid model only: on a compliant one a wheel's state also moves with the bushings'
+    deflections, which the kinematics at an imposed Z_G do not carry (ModelError)."""
+    if is_compliant(model):
+        raise ModelError(f"model '{model.name}' has compliant chains: the implicit compliance needs a rigid "
+                         "model (its wheels' states functions of Z_G alone); use the differences")
+    kmat = np.asarray(reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm,
+                      float)
+    kins = {"left": solver.kinematics("left", zs), "right": solver.kinematics("right", zd)}
+    b = np.zeros((2, 6))
+    b[0, 0:3], b[1, 3:6] = kins["left"].rates["K"], kins["right"].rates["K"]
+    dz_df = np.linalg.solve(kmat, b)                  # 2x6, mm/N
+    out = {}
+    for i, side in enumerate(SIDES):
+        kin = kins[side]
+        dz = dz_df[i, 3 * i:3 * i + 3]                # this wheel's Z_G per N of its own load
+        out[side] = WheelDerivatives(
+            toe_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
+            camber_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
+            np.outer(kin.rates["K"], dz), np.outer(kin.rates["G"], dz))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# the compliance-steer curve (kc --compliance-plot)
+
+LATERAL_FORCES_N = np.linspace(-5000.0, 5000.0, 41)
+
+
+def lateral_curve(solver, fz: float, fy_values=LATERAL_FORCES_N, side: str = "left") -> dict[str, list]:
+    """Toe and camber of the ``side`` wheel against a force along the body's +Y at its contact
+    point, the vertical load ``fz`` (N) on both wheels held: each point the solver's own
+    equilibrium (its ``sweep``: each result equals ``solve`` of that pair).  {"fy_n", "toe_deg",
+    "camber_deg", "stable"}."""
+    if side not in SIDES:
+        raise ValueError(f"side '{side}' is not 'left' or 'right'")
+    base = np.array([0.0, 0.0, float(fz)])
+    loads = []
+    for fy in fy_values:
+        lateral = base + np.array([0.0, float(fy), 0.0])
+        loads.append((lateral, base) if side == "left" else (base, lateral))
+    results = solver.sweep(loads)
+    states = [r.left if side == "left" else r.right for r in results]
+    return {"fy_n": [float(f) for f in fy_values], "toe_deg": [s.toe_deg for s in states],
+            "camber_deg": [s.camber_deg for s in states], "stable": [r.stable is not False for r in results]}

@@ -1,0 +1,270 @@
+"""Compliance K&C (issue 22, comparison/kc_compliance.py) against independent oracles.
+
+* Rigid models: the central differences of each solver's re-solved equilibria against the implicit
+  form from the same solver's reduced K and kinematic rates (KC_RATE_FD_REL), every solver.
+* The three solvers agree pairwise in the kc report (KC_RATE_AGREEMENT_REL, its verdict rows).
+* A mechanism known in closed form (tests/data/parallel_wishbones at design: a translating carrier
+  whose contact point has no lateral or longitudinal rate): no compliance steer or camber, K and G
+  move only vertically, by 1/wheel rate.
+* The mirror: on a symmetric model the right wheel's figures under the same body-direction force.
+* The command: JSON keys per solver, the plot written whole, a bad plot path refused before work.
+* The compliant reference model (once on main and solved): differences at h and h/2 agree (the
+  step's truncation), the solvers agree, and bushings stiffened x1e6 give the rigid model's figures.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from comparison import kc, kc_compliance, kc_report
+from comparison.core import tolerances as tol
+from comparison.core.errors import ModelError
+from comparison.model import load_model
+from comparison.solvers import SOLVERS, make_solver
+
+from .conftest import REFERENCE, ROOT
+
+PARALLEL = Path(__file__).resolve().parent / "data" / "parallel_wishbones"
+COMPLIANT = ROOT / "assets" / "alexandru2022_2sr1ss_compliant"
+FZ = 2620.0              # the reference model's design load (stationary empty, paper Table 2)
+ARM_MM = 300.0           # tests/data/parallel_wishbones: the arms' length
+
+
+@pytest.fixture(scope="module")
+def solvers(model):
+    return {name: make_solver(name, model) for name in SOLVERS}
+
+
+def _equilibrium(solver, fz):
+    f = np.array([0.0, 0.0, fz])
+    r = solver.solve(f, f)
+    return f, (r.z_gs_mm, r.z_gd_mm)
+
+
+def _rel(a, b) -> float:
+    """Largest |a - b| relative to b's largest entry: each derivative at the scale of its wheel's
+    largest response (a direction the wheel barely steers in is judged at its steer's scale)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def _assert_close(got: dict, want: dict, bound: float, what) -> None:
+    for side in kc_compliance.SIDES:
+        for field in ("toe_deg_per_n", "camber_deg_per_n", "k_mm_per_n", "g_mm_per_n"):
+            err = _rel(getattr(got[side], field), getattr(want[side], field))
+            assert err <= bound, (what, side, field, err)
+
+
+# ---------------------------------------------------------------------------
+# rigid models: differences against the implicit form
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_differences_equal_the_implicit_form(model, solvers, name):
+    s = solvers[name]
+    f, z0 = _equilibrium(s, FZ)
+    fd = kc_compliance.by_differences(s, f, f, z0)
+    _assert_close(fd, kc_compliance.implicit(s, model, *z0, f, f), tol.KC_RATE_FD_REL, name)
+    # the figures are the derivatives' entries per kN
+    figs = kc_compliance.figures(fd)
+    assert figs["lateral_compliance_steer_deg_per_kn"] == pytest.approx(fd["left"].toe_deg_per_n[1] * 1e3, rel=1e-15)
+    assert figs["braking_compliance_steer_deg_per_kn_right"] == pytest.approx(fd["right"].toe_deg_per_n[0] * 1e3,
+                                                                              rel=1e-15)
+    assert np.allclose(figs["contact_compliance_mm_per_kn"], fd["left"].k_mm_per_n * 1e3, rtol=1e-15, atol=0)
+
+
+def test_differences_equal_the_implicit_form_on_another_mechanism():
+    m = load_model(ROOT / "assets" / "fivelink_rear")
+    s = make_solver("analytic", m)
+    lo, hi = m.load_range_n
+    f, z0 = _equilibrium(s, 0.5 * (lo + hi))
+    _assert_close(kc_compliance.by_differences(s, f, f, z0), kc_compliance.implicit(s, m, *z0, f, f),
+                  tol.KC_RATE_FD_REL, "fivelink_rear")
+
+
+def test_implicit_form_refuses_a_compliant_model():
+    compliant = SimpleNamespace(name="soft", chains=(SimpleNamespace(compliant=True),), elements=())
+    assert kc_compliance.is_compliant(compliant)
+    with pytest.raises(ModelError, match="model 'soft' has compliant chains"):
+        kc_compliance.implicit(None, compliant, 111.0, 111.0, [0, 0, FZ], [0, 0, FZ])
+
+
+# ---------------------------------------------------------------------------
+# the closed-form mechanism and the mirror
+
+
+def test_parallel_wishbones_closed_form():
+    """At design K has the rate (0, 0, 1): a force at K along X or Y does no work to first order and
+    the carrier translates, so no steer, no camber and no horizontal motion; vertically K and G move
+    by 1 / wheel rate, the wheel rate k L'^2 - k (L_free - L) L'' of tests/test_kc.py."""
+    m = load_model(PARALLEL)
+    s = make_solver("analytic", m)
+    spring = m.element("spring").params
+    k, free = spring["stiffness_n_per_mm"], spring["free_length_mm"]
+    w = m.hardpoints_left["S"] - m.hardpoints_left["S0"]
+    length = float(np.linalg.norm(w))
+    d1 = w[2] / length
+    d2 = (1.0 - w[1] / ARM_MM) / length - w[2] ** 2 / length**3
+    fz = -k * (free - length) * d1                  # the load that holds the design position
+    wheel = k * d1**2 - k * (free - length) * d2
+    z = m.design_z_g_mm
+    f = np.array([0.0, 0.0, fz])
+    figs = kc_compliance.at_equilibrium(s, m, f, f, (z, z))
+    want = np.zeros((3, 3))
+    want[2, 2] = 1e3 / wheel                        # mm/kN; no anti-roll bar: the other wheel is free
+    for suffix in ("", "_right"):
+        for key in ("lateral_compliance_steer_deg_per_kn", "lateral_compliance_camber_deg_per_kn",
+                    "braking_compliance_steer_deg_per_kn"):
+            assert abs(figs[key + suffix]) <= 1e-9, (key + suffix, figs[key + suffix])
+        for key in ("contact_compliance_mm_per_kn", "wheel_centre_compliance_mm_per_kn"):
+            got = np.asarray(figs[key + suffix])
+            assert np.max(np.abs(got - want)) <= tol.KC_RATE_FD_REL * want[2, 2], (key + suffix, got)
+
+
+def test_right_wheel_is_the_left_mirrored(model, solvers):
+    """A force along the body's +Y is outward on the left wheel and inward on the right: on a
+    symmetric model the right wheel's lateral steer and camber are the left's with the sign
+    flipped, its braking steer the same, its compliance matrices M C M (M = diag(1, -1, 1))."""
+    s = solvers["analytic"]
+    f, z0 = _equilibrium(s, FZ)
+    figs = kc_compliance.at_equilibrium(s, model, f, f, z0)
+    bound = tol.KC_RATE_FD_REL * abs(figs["lateral_compliance_steer_deg_per_kn"])
+    for key, sign in (("lateral_compliance_steer_deg_per_kn", -1.0), ("lateral_compliance_camber_deg_per_kn", -1.0),
+                      ("braking_compliance_steer_deg_per_kn", 1.0)):
+        assert abs(figs[key + "_right"] - sign * figs[key]) <= bound, key
+    mirror = np.diag([1.0, -1.0, 1.0])
+    for key in ("contact_compliance_mm_per_kn", "wheel_centre_compliance_mm_per_kn"):
+        left, right = np.asarray(figs[key]), np.asarray(figs[key + "_right"])
+        assert _rel(right, mirror @ left @ mirror) <= tol.KC_RATE_FD_REL, key
+
+
+# ---------------------------------------------------------------------------
+# the solvers agree, in the report's verdict rows
+
+
+def test_solvers_agree_in_the_report(model):
+    rep = kc_report.report(model, [model.design_z_g_mm], [FZ], SOLVERS, bar_share=False)
+    keys = [k + suffix for k in kc_compliance.COMPLIANCE_KEYS for suffix in ("", "_right")]
+    for name in SOLVERS:
+        assert set(keys) <= set(rep["rates"][0][name]), name
+    for pair, diffs in rep["max_pairwise"]["rates_rel"].items():
+        for key in keys:
+            assert diffs[key] <= tol.KC_RATE_AGREEMENT_REL, (pair, key, diffs[key])
+    assert all(v["ok"] for v in kc_report.verdicts(rep) if v["table"] == "rates")
+
+
+def test_a_near_zero_figure_is_judged_at_its_wheel_s_scale():
+    """braking steer 1e-6 deg/kN in two solvers that differ by 1e-12: relative to itself that is
+    1e-6, relative to the wheel's largest steer per kN (0.3 deg/kN vertically) 3e-12."""
+    a = {"braking_compliance_steer_deg_per_kn": 1e-6, "toe_deg_per_kn": [1e-6, 0.01, 0.3]}
+    b = {"braking_compliance_steer_deg_per_kn": 1e-6 + 1e-12, "toe_deg_per_kn": [1e-6, 0.01, 0.3]}
+    d = kc_report.pairwise_differences({"a": a, "b": b}, relative=True)["a-b"]
+    assert d["braking_compliance_steer_deg_per_kn"] == pytest.approx(1e-12 / 0.3, rel=1e-3)
+
+
+# ---------------------------------------------------------------------------
+# the command
+
+
+def test_kc_command_json_and_compliance_plot(tmp_path, capsys):
+    from comparison.cli import main
+
+    png = tmp_path / "plots" / "compliance_steer.png"
+    assert main(["kc", "--z", "111", "--fz", "2620", "--solvers", "analytic", "--no-bar-share", "--json",
+                 "--vehicle", "none", "--compliance-plot", str(png)]) == 0
+    rates = json.loads(capsys.readouterr().out)["rates"][0]["analytic"]
+    for key in kc_compliance.COMPLIANCE_KEYS:
+        assert key in rates and key + "_right" in rates
+    assert np.shape(rates["contact_compliance_mm_per_kn"]) == (3, 3)
+    assert rates["contact_compliance_mm_per_kn"][2][2] == pytest.approx(rates["compliance_mm_per_kn"][2][2],
+                                                                        rel=tol.KC_RATE_FD_REL)
+    assert png.stat().st_size > 10_000 and [p.name for p in png.parent.iterdir()] == [png.name]
+
+
+def test_kc_command_refuses_a_bad_plot_path_before_the_work(tmp_path, capsys):
+    from comparison.cli import main
+
+    assert main(["kc", "--z", "111", "--fz", "2620", "--solvers", "analytic", "--compliance-plot", str(tmp_path)]) == 2
+    assert "--compliance-plot" in capsys.readouterr().err and list(tmp_path.iterdir()) == []
+
+
+def test_lateral_curve_points_are_the_solver_s_equilibria(solvers):
+    s = solvers["analytic"]
+    curve = kc_compliance.lateral_curve(s, FZ, [-5000.0, 0.0, 2000.0])
+    for fy, toe in zip(curve["fy_n"], curve["toe_deg"]):
+        r = s.solve([0.0, fy, FZ], [0.0, 0.0, FZ])
+        assert abs(r.left.toe_deg - toe) <= 1e-9, fy
+    assert curve["stable"] == [True, True, True]
+
+
+# ---------------------------------------------------------------------------
+# the compliant reference model (issue 22): runs once the model and the solvers support it
+
+
+def _compliant_solver_or_skip(name, model):
+    # TEMPORARY (issue 22): the solvers learn compliant chains in parallel; a solver that refuses
+    # the model (ModelError naming the element, the issue's rule) is skipped, saying so
+    try:
+        s = make_solver(name, model)
+        s.solve([0.0, 0.0, FZ], [0.0, 0.0, FZ])
+    except ModelError as exc:
+        pytest.skip(f"{name} does not solve compliant models yet: {exc}")
+    return s
+
+
+@pytest.fixture(scope="module")
+def compliant():
+    if not (COMPLIANT / "model.toml").is_file():
+        pytest.skip("assets/alexandru2022_2sr1ss_compliant is not on this branch yet")
+    return load_model(COMPLIANT)
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_compliant_figures_step_halved(compliant, name):
+    """The differences at h and h / 2 agree to KC_RATE_FD_REL: the truncation (c h^2) and the
+    re-solves' noise of the step KC_COMPLIANCE_FD_STEP_N are inside the bound on the compliant model."""
+    s = _compliant_solver_or_skip(name, compliant)
+    f, z0 = _equilibrium(s, FZ)
+    h = tol.KC_COMPLIANCE_FD_STEP_N
+    _assert_close(kc_compliance.by_differences(s, f, f, z0, h), kc_compliance.by_differences(s, f, f, z0, h / 2),
+                  tol.KC_RATE_FD_REL, name)
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_stiff_bushings_give_the_rigid_figures(model, solvers, compliant, name):
+    """Every bushing stiffness x1e6: the deflections vanish as 1/k (docs/compliance.md section 5),
+    the figures tend to the rigid model's (its arms' torsional bushings split over two bushings)."""
+    stiff = compliant.with_params({e.name: {"stiffness_n_per_mm": list(np.asarray(e.params["stiffness_n_per_mm"]) * 1e6),
+                                            "stiffness_nmm_per_rad": [
+                                                *(np.asarray(e.params["stiffness_nmm_per_rad"][:2]) * 1e6),
+                                                e.params["stiffness_nmm_per_rad"][2]]}
+                                   for e in compliant.elements if e.type == "bushing6"})
+    s = _compliant_solver_or_skip(name, stiff)
+    f, z0 = _equilibrium(s, FZ)
+    got = kc_compliance.by_differences(s, f, f, z0)
+    rigid = solvers[name]
+    fr, zr = _equilibrium(rigid, FZ)
+    _assert_close(got, kc_compliance.implicit(rigid, model, *zr, fr, fr), tol.KC_RATE_FD_REL, name)
+
+
+def test_compliant_figures_agree_between_solvers(compliant):
+    figs = {}
+    for name in SOLVERS:
+        try:
+            s = make_solver(name, compliant)
+            f, z0 = _equilibrium(s, FZ)
+        except ModelError:
+            continue
+        figs[name] = kc_compliance.at_equilibrium(s, compliant, f, f, z0)
+    if len(figs) < 2:
+        pytest.skip(f"fewer than two solvers solve the compliant model yet: {sorted(figs)}")
+    for pair, diffs in kc_report.pairwise_differences(figs, relative=True).items():
+        for key, d in diffs.items():
+            assert d <= tol.KC_RATE_AGREEMENT_REL, (pair, key, d)
+    assert math.isfinite(figs[next(iter(figs))]["lateral_compliance_steer_deg_per_kn"])

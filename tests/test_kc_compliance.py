@@ -28,7 +28,7 @@ from comparison.core.errors import ModelError
 from comparison.model import load_model
 from comparison.solvers import SOLVERS, make_solver
 
-from .conftest import REFERENCE, ROOT
+from .conftest import ROOT
 
 PARALLEL = Path(__file__).resolve().parent / "data" / "parallel_wishbones"
 COMPLIANT = ROOT / "assets" / "alexandru2022_2sr1ss_compliant"
@@ -77,6 +77,10 @@ def test_differences_equal_the_implicit_form(model, solvers, name):
     assert figs["braking_compliance_steer_deg_per_kn_right"] == pytest.approx(fd["right"].toe_deg_per_n[0] * 1e3,
                                                                               rel=1e-15)
     assert np.allclose(figs["contact_compliance_mm_per_kn"], fd["left"].k_mm_per_n * 1e3, rtol=1e-15, atol=0)
+    # on a rigid model the steer figures are entries of the issue-14 toe rates (the implicit form)
+    toe = np.asarray(kc.rates_at(s, *z0, f, f)["toe_deg_per_kn"])
+    for key, j in (("lateral_compliance_steer_deg_per_kn", 1), ("braking_compliance_steer_deg_per_kn", 0)):
+        assert abs(figs[key] - toe[j]) <= tol.KC_RATE_FD_REL * np.max(np.abs(toe)), (name, key)
 
 
 def test_differences_equal_the_implicit_form_on_another_mechanism():
@@ -240,10 +244,11 @@ def test_compliant_figures_step_halved(compliant, name):
 def test_stiff_bushings_give_the_rigid_figures(model, solvers, compliant, name):
     """Every bushing stiffness x1e6: the deflections vanish as 1/k (docs/compliance.md section 5),
     the figures tend to the rigid model's (its arms' torsional bushings split over two bushings)."""
-    stiff = compliant.with_params({e.name: {"stiffness_n_per_mm": list(np.asarray(e.params["stiffness_n_per_mm"]) * 1e6),
-                                            "stiffness_nmm_per_rad": [
-                                                *(np.asarray(e.params["stiffness_nmm_per_rad"][:2]) * 1e6),
-                                                e.params["stiffness_nmm_per_rad"][2]]}
+    # the asset's bushings: z along the arm's axis (the torsional DOF), 37500 N*mm/rad each, two per arm
+    stiff = compliant.with_params({e.name: {"stiffness_n_per_mm": [k * 1e6 for k in e.stiffness_n_per_mm],
+                                            "stiffness_nmm_per_rad": [e.stiffness_nmm_per_rad[0] * 1e6,
+                                                                      e.stiffness_nmm_per_rad[1] * 1e6,
+                                                                      e.stiffness_nmm_per_rad[2]]}
                                    for e in compliant.elements if e.type == "bushing6"})
     s = _compliant_solver_or_skip(name, stiff)
     f, z0 = _equilibrium(s, FZ)

@@ -141,13 +141,15 @@ KC_RATE_FD_REL = 1e-6
 
 # Compliance figures (comparison/kc_compliance.py: d toe, d camber, dK, dG per N of a force at K)
 # by central differences of re-solved equilibria with a force step h (N) on one component of one
-# wheel.  Truncation c h^2 (the rate's curvature in F, the same for every solver): measured on the
-# reference model c = 2.5e-8 / N^2 relative (2.5e-8 at 1 N, 2.5e-6 at 10 N, 2.5e-4 at 100 N, the h^2
-# law).  Round-off: each re-solve's Z_G is within RESIDUAL_N / K_min ~ 6e-11 mm of its root, over a
-# difference 2 h |dZ_G/dF| (~1e-2 mm at 1 N for the lateral force, |dZ_G/dF_y| ~ 5e-3 mm/N) -> ~1e-8;
-# measured at 0.1 N 1e-8 (analytic), 5e-10 (engines).  h = 1 N puts both at <= 3e-8 relative, 30x
-# inside KC_RATE_FD_REL, which the differences are held to against the implicit form (rigid models).
-KC_COMPLIANCE_FD_STEP_N = 1.0
+# wheel.  Truncation c h^2 relative (the derivative's curvature in F, the same for every solver),
+# measured on seven assets at three loads: c <= 8e-8 / N^2 (reference model: 8e-8 at 1 N, x4 per
+# doubling of h), the largest c = 5e-7 / N^2 for three_link_irs' camber at 3524 N (1.25e-7 at
+# 0.5 N, 2.1e-6 at 2 N: the h^2 law).  Round-off: each re-solve's Z_G is within RESIDUAL_N / K_min
+# ~ 6e-11 mm of its root, over a difference 2 h |dZ_G/dF| (~5e-3 mm at 0.5 N for the lateral force,
+# |dZ_G/dF_y| ~ 5e-3 mm/N on the reference) -> ~1e-8; measured 3e-9 at 0.25 N.  h = 0.5 N: <= 1.3e-7
+# + 1e-8, 7x inside KC_RATE_FD_REL, which the differences are held to against the implicit form
+# (rigid models, each derivative relative to its wheel's largest response).
+KC_COMPLIANCE_FD_STEP_N = 0.5
 
 # --- MuJoCo settle mode (time stepping with soft constraints until at rest) ---------------
 

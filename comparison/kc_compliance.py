@@ -17,7 +17,7 @@ direction on the right wheel: inward there); toe + toe-in, camber + top outward
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,6 +43,10 @@ class WheelDerivatives:
     camber_deg_per_n: np.ndarray
     k_mm_per_n: np.ndarray
     g_mm_per_n: np.ndarray
+    bushings: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """Each 6-component bushing of this wheel's side, by its element key ("<element>_<side>"):
+    (d deformation_mm / dF, d deformation_rad / dF), 3x3 each (rows the bushing's own axes,
+    docs/compliance.md section 4; mm/N, rad/N); from the differences only, empty on rigid models."""
 
 
 def is_compliant(model: SuspensionModel) -> bool:
@@ -62,6 +66,9 @@ def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
         out["braking_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[X] * 1e3)
         out["contact_compliance_mm_per_kn" + suffix] = (w.k_mm_per_n * 1e3).tolist()
         out["wheel_centre_compliance_mm_per_kn" + suffix] = (w.g_mm_per_n * 1e3).tolist()
+        for key, (dd, dr) in w.bushings.items():      # which bushing deflects (and steers) how much
+            out[f"{key}_deformation_mm_per_kn"] = (dd * 1e3).tolist()
+            out[f"{key}_deformation_rad_per_kn"] = (dr * 1e3).tolist()
     return out
 
 
@@ -69,9 +76,11 @@ def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
 # central differences of re-solved equilibria (every model)
 
 
-def _state(result, side: str) -> tuple[float, float, np.ndarray, np.ndarray]:
+def _state(result, side: str) -> tuple[float, float, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     s = result.left if side == "left" else result.right
-    return s.toe_deg, s.camber_deg, np.asarray(s.k_mm, float), np.asarray(s.g_mm, float)
+    bushings = {key: np.r_[e.deformation_mm, e.deformation_rad] for key, e in result.elements.items()
+                if e.side == side and getattr(e, "deformation_mm", None) is not None}
+    return s.toe_deg, s.camber_deg, np.asarray(s.k_mm, float), np.asarray(s.g_mm, float), bushings
 
 
 def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N) -> dict[str, WheelDerivatives]:
@@ -92,12 +101,14 @@ def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STE
                 held = dict(loads)
                 held[side] = loads[side] + sign * step
                 states.append(_state(solver.solve(held["left"], held["right"], z0=z0), side))
-            (tp, cp, kp, gp), (tm, cm, km, gm) = states
-            cols.append(((tp - tm), (cp - cm), kp - km, gp - gm))
+            (tp, cp, kp, gp, bp), (tm, cm, km, gm, bm) = states
+            cols.append(((tp - tm), (cp - cm), kp - km, gp - gm, {key: bp[key] - bm[key] for key in bp}))
         h2 = 2.0 * step_n
+        bushing = {key: np.column_stack([c[4][key] for c in cols]) / h2 for key in cols[0][4]}
         out[side] = WheelDerivatives(np.array([c[0] for c in cols]) / h2, np.array([c[1] for c in cols]) / h2,
                                      np.column_stack([c[2] for c in cols]) / h2,
-                                     np.column_stack([c[3] for c in cols]) / h2)
+                                     np.column_stack([c[3] for c in cols]) / h2,
+                                     {key: (b[:3], b[3:]) for key, b in bushing.items()})
     return out
 
 

@@ -32,6 +32,8 @@ RATE_KEY_PREFIXES = ("wheel_rate", "single_wheel_rate", "roll_stiffness", "compl
                      "camber_deg_per_kn", "roll_camber", "roll_steer", "stiffness_n_per_mm", "bar_roll_stiffness_share",
                      "ride_rate", "lateral_compliance", "braking_compliance", "contact_compliance",
                      "wheel_centre_compliance")
+# ... and by their ending: each 6-component bushing's deflection per kN at K (comparison/kc_compliance.py)
+RATE_KEY_SUFFIXES = ("_deformation_mm_per_kn", "_deformation_rad_per_kn")
 # A scalar compliance figure is one direction of a wheel's steer (camber) per kN; where it is near
 # zero (a direction the wheel barely steers in) it is judged relative to the wheel's steer (camber)
 # per kN in its largest direction, the key named here (the same wheel: "_right" keys take "_right").
@@ -48,14 +50,14 @@ def _scale_key(key: str) -> str | None:
 
 def pairwise_differences(per_solver: dict[str, dict[str, Any]], *, relative: bool) -> dict[str, dict[str, float]]:
     """Largest difference of every numeric key between each pair of solvers: absolute (in the
-    key's unit), or, for the rate figures only (RATE_KEY_PREFIXES), relative to the larger
+    key's unit), or, for the rate figures only (RATE_KEY_PREFIXES, RATE_KEY_SUFFIXES), relative to the larger
     magnitude of the key's values (a matrix relative to its largest entry; a key of
     RELATIVE_SCALE_OF at least relative to the largest entry of the key it names)."""
     out: dict[str, dict[str, float]] = {}
     for a, b in itertools.combinations(per_solver, 2):
         d = {}
         for key, va in per_solver[a].items():
-            if relative and not key.startswith(RATE_KEY_PREFIXES):
+            if relative and not (key.startswith(RATE_KEY_PREFIXES) or key.endswith(RATE_KEY_SUFFIXES)):
                 continue
             xa, xb = _numeric(va), _numeric(per_solver[b].get(key))
             if xa is None or xb is None or xa.shape != xb.shape or xa.dtype == bool:

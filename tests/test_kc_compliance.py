@@ -59,6 +59,9 @@ def _assert_close(got: dict, want: dict, bound: float, what) -> None:
         for field in ("toe_deg_per_n", "camber_deg_per_n", "k_mm_per_n", "g_mm_per_n"):
             err = _rel(getattr(got[side], field), getattr(want[side], field))
             assert err <= bound, (what, side, field, err)
+        for key, mats in want[side].bushings.items():        # compliant models: each bushing's deflection
+            for got_m, want_m in zip(got[side].bushings[key], mats):
+                assert _rel(got_m, want_m) <= bound, (what, side, key, _rel(got_m, want_m))
 
 
 # ---------------------------------------------------------------------------
@@ -146,6 +149,36 @@ def test_right_wheel_is_the_left_mirrored(model, solvers):
     for key in ("contact_compliance_mm_per_kn", "wheel_centre_compliance_mm_per_kn"):
         left, right = np.asarray(figs[key]), np.asarray(figs[key + "_right"])
         assert _rel(right, mirror @ left @ mirror) <= tol.KC_RATE_FD_REL, key
+
+
+def test_bushing_deflection_rates_from_a_linear_stub():
+    """A stub whose bushings deflect linearly in the loaded wheel's force, d = A F (and rotate by
+    B F): the differences give A and B per kN, keyed "<element>_<side>", rows the bushing's axes
+    and columns the force's; elements of other types are left out."""
+    a, b = np.arange(9.0).reshape(3, 3) * 1e-5, np.arange(9.0).reshape(3, 3).T * 1e-8
+
+    class Stub:
+        load_mode = "geometric"
+
+        def solve(self, left, right, *, z0=None):
+            fl, fr = np.asarray(left, float), np.asarray(right, float)
+
+            def side(f):
+                return SimpleNamespace(toe_deg=f[1], camber_deg=f[0], k_mm=f, g_mm=2 * f)
+
+            elements = {f"bush_{s}": SimpleNamespace(side=s, deformation_mm=list(a @ f), deformation_rad=list(b @ f))
+                        for s, f in (("left", fl), ("right", fr))}
+            elements["spring_left"] = SimpleNamespace(side="left", deformation_mm=None)
+            return SimpleNamespace(left=side(fl), right=side(fr), elements=elements)
+
+    f = np.array([0.0, 0.0, FZ])
+    figs = kc_compliance.at_equilibrium(Stub(), None, f, f, (111.0, 111.0))
+    for s in ("left", "right"):
+        assert np.allclose(figs[f"bush_{s}_deformation_mm_per_kn"], a * 1e3, rtol=1e-9, atol=0)
+        assert np.allclose(figs[f"bush_{s}_deformation_rad_per_kn"], b * 1e3, rtol=1e-9, atol=1e-15)
+    assert "spring_left_deformation_mm_per_kn" not in figs
+    assert figs["lateral_compliance_steer_deg_per_kn"] == pytest.approx(1e3, rel=1e-12)
+    assert np.allclose(figs["wheel_centre_compliance_mm_per_kn_right"], 2e3 * np.eye(3), rtol=1e-12)
 
 
 # ---------------------------------------------------------------------------

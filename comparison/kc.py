@@ -284,14 +284,40 @@ def rates_at(solver, zs: float, zd: float, left, right) -> dict[str, Any]:
 
 
 def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd: float, left, right,
-                           element_type: str = "anti_roll_bar") -> float | None:
+                           element_type: str = "anti_roll_bar", *, compliant: bool = False) -> float | None:
     """Roll stiffness (N*m/deg) at the same position with every element of ``element_type`` at
-    zero stiffness, from a solver built by ``solver_factory(model)``; None when the model has none."""
+    zero stiffness, from a solver built by ``solver_factory(model)``; None when the model has none.
+    ``compliant``: by the differences of comparison/kc_compliance.py (from the same position)."""
     bars = [e.name for e in model.elements if e.type == element_type]
     if not bars:
         return None
     m0 = model.with_params({b: {"torsional_stiffness_nmm_per_rad": 0.0} for b in bars})
+    if compliant:
+        from .kc_compliance import rates_by_differences
+
+        return rates_by_differences(solver_factory(m0), left, right, (zs, zd))["roll_stiffness_nm_per_deg"]
     return rates_at(solver_factory(m0), zs, zd, left, right)["roll_stiffness_nm_per_deg"]
+
+
+def _compliant(model: SuspensionModel) -> bool:
+    from .kc_compliance import is_compliant
+
+    return is_compliant(model)
+
+
+def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray) -> dict[str, Any]:
+    """The rates at the equilibrium ``res`` of (f, f): :func:`rates_at` (K^-1 B, every wheel state a
+    function of its Z_G) on a rigid model; on a compliant one the same keys by differences of the
+    solver's own equilibria (comparison/kc_compliance.rates_by_differences: the bushings' deflections
+    move the wheels too) and the solver's condensed K."""
+    if not _compliant(model):
+        return rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
+    from .kc_compliance import rates_by_differences
+
+    k = reduced_state(solver, res.z_gs_mm, res.z_gd_mm, f, f).k_n_per_mm
+    return {"z_gs_mm": float(res.z_gs_mm), "z_gd_mm": float(res.z_gd_mm),
+            **rates_by_differences(solver, f, f, (res.z_gs_mm, res.z_gd_mm)),
+            "stiffness_n_per_mm": np.asarray(k, float).tolist()}
 
 
 def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=None) -> dict[str, Any]:
@@ -302,7 +328,7 @@ def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=
     (``solver.at_rack(s)`` for another travel than 0)."""
     f = np.array([0.0, 0.0, float(fz)])
     res = solver.solve(f, f, z0=z0)
-    out = rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
+    out = _load_rates(solver, model, res, f)
     out["converged"] = bool(res.converged)
     if model.steering is not None:
         # the force along the rack that holds this load case (N, + along the rack's axis): the
@@ -314,7 +340,7 @@ def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=
         kw = out["wheel_rate_n_per_mm"]
         out["ride_rate_n_per_mm"] = kw * kt / (kw + kt)     # wheel rate and tyre in series
     if solver_factory is not None:
-        k0 = roll_stiffness_without(solver_factory, model, res.z_gs_mm, res.z_gd_mm, f, f)
+        k0 = roll_stiffness_without(solver_factory, model, res.z_gs_mm, res.z_gd_mm, f, f, compliant=_compliant(model))
         if k0 is not None:
             out["bar_roll_stiffness_share"] = 1.0 - k0 / out["roll_stiffness_nm_per_deg"]
     out.update(element_columns(res))

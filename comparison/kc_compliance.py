@@ -17,6 +17,7 @@ direction on the right wheel: inward there); toe + toe-in, camber + top outward
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,7 @@ SIDES = ("left", "right")
 COMPLIANCE_KEYS = ("lateral_compliance_steer_deg_per_kn", "lateral_compliance_camber_deg_per_kn",
                    "braking_compliance_steer_deg_per_kn", "contact_compliance_mm_per_kn",
                    "wheel_centre_compliance_mm_per_kn")
+DEG = 180.0 / math.pi
 X, Y = 0, 1     # force components along the body's X (braking at K) and Y (lateral)
 
 
@@ -76,40 +78,54 @@ def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
 # central differences of re-solved equilibria (every model)
 
 
-def _state(result, side: str) -> tuple[float, float, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    s = result.left if side == "left" else result.right
-    bushings = {key: np.r_[e.deformation_mm, e.deformation_rad] for key, e in result.elements.items()
-                if e.side == side and getattr(e, "deformation_mm", None) is not None}
-    return s.toe_deg, s.camber_deg, np.asarray(s.k_mm, float), np.asarray(s.g_mm, float), bushings
+def _state(result) -> dict[str, np.ndarray]:
+    """What the differences differentiate, from one equilibrium: both wheels' Z_G, K, G, toe and
+    camber, and each 6-component bushing's (deformation_mm, deformation_rad)."""
+    out = {"z": np.array([result.z_gs_mm, result.z_gd_mm], float),
+           "k": np.r_[result.left.k_mm, result.right.k_mm].astype(float),
+           "g": np.r_[result.left.g_mm, result.right.g_mm].astype(float),
+           "toe": np.array([result.left.toe_deg, result.right.toe_deg], float),
+           "camber": np.array([result.left.camber_deg, result.right.camber_deg], float)}
+    for key, e in result.elements.items():
+        if getattr(e, "deformation_mm", None) is not None:
+            out[key] = np.r_[e.deformation_mm, e.deformation_rad].astype(float)
+    return out
+
+
+def load_jacobian(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N) -> dict[str, np.ndarray]:
+    """d(state)/dF by central differences, one column per load component (F_L x, y, z; F_R x, y,
+    z): each component stepped by +-``step_n`` (N), every other one held, each equilibrium the
+    solver's own local solve from ``z0`` (the load case's equilibrium).  Keys of :func:`_state`,
+    each (n, 6); units per N.  Step and error budget: ``KC_COMPLIANCE_FD_STEP_N``
+    (comparison/core/tolerances.py)."""
+    base = np.r_[np.asarray(left, float), np.asarray(right, float)]
+    z0 = (float(z0[0]), float(z0[1]))
+    cols: list[dict[str, np.ndarray]] = []
+    for j in range(6):
+        step = np.zeros(6)
+        step[j] = step_n
+        p, m = (_state(solver.solve((base + s)[:3], (base + s)[3:], z0=z0)) for s in (step, -step))
+        cols.append({key: (p[key] - m[key]) / (2.0 * step_n) for key in p})
+    return {key: np.column_stack([c[key] for c in cols]) for key in cols[0]}
+
+
+def wheel_derivatives(jac: dict[str, np.ndarray]) -> dict[str, WheelDerivatives]:
+    """Each wheel's own block of a :func:`load_jacobian` (its state per N of its own load), with
+    the bushings of its side (keys ending ``_<side>``)."""
+    out = {}
+    for i, side in enumerate(SIDES):
+        cols, rows = slice(3 * i, 3 * i + 3), slice(3 * i, 3 * i + 3)
+        bushings = {key: (v[:3, cols], v[3:, cols]) for key, v in jac.items()
+                    if key.endswith("_" + side) and v.shape[0] == 6}
+        out[side] = WheelDerivatives(jac["toe"][i, cols], jac["camber"][i, cols], jac["k"][rows, cols],
+                                     jac["g"][rows, cols], bushings)
+    return out
 
 
 def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N) -> dict[str, WheelDerivatives]:
-    """Both wheels' derivatives by central differences: each force component of one wheel
-    stepped by +-``step_n`` (N), the other wheel's load and the other components held, each
-    equilibrium the solver's own local solve from ``z0`` (the load case's equilibrium).  Step and
-    error budget: ``KC_COMPLIANCE_FD_STEP_N`` in comparison/core/tolerances.py."""
-    loads = {"left": np.asarray(left, float), "right": np.asarray(right, float)}
-    z0 = (float(z0[0]), float(z0[1]))
-    out = {}
-    for side in SIDES:
-        cols = []
-        for j in range(3):
-            step = np.zeros(3)
-            step[j] = step_n
-            states = []
-            for sign in (1.0, -1.0):
-                held = dict(loads)
-                held[side] = loads[side] + sign * step
-                states.append(_state(solver.solve(held["left"], held["right"], z0=z0), side))
-            (tp, cp, kp, gp, bp), (tm, cm, km, gm, bm) = states
-            cols.append(((tp - tm), (cp - cm), kp - km, gp - gm, {key: bp[key] - bm[key] for key in bp}))
-        h2 = 2.0 * step_n
-        bushing = {key: np.column_stack([c[4][key] for c in cols]) / h2 for key in cols[0][4]}
-        out[side] = WheelDerivatives(np.array([c[0] for c in cols]) / h2, np.array([c[1] for c in cols]) / h2,
-                                     np.column_stack([c[2] for c in cols]) / h2,
-                                     np.column_stack([c[3] for c in cols]) / h2,
-                                     {key: (b[:3], b[3:]) for key, b in bushing.items()})
-    return out
+    """Both wheels' derivatives by central differences of the solver's own equilibria
+    (:func:`load_jacobian`)."""
+    return wheel_derivatives(load_jacobian(solver, left, right, z0, step_n))
 
 
 def at_equilibrium(solver, model: SuspensionModel, left, right, z0) -> dict[str, object]:
@@ -118,6 +134,39 @@ def at_equilibrium(solver, model: SuspensionModel, left, right, z0) -> dict[str,
     if getattr(solver, "load_mode", "geometric") != "geometric":
         raise ValueError("compliance K&C figures need the geometric load mode (the load at K, eq. 38)")
     return figures(by_differences(solver, left, right, z0))
+
+
+def rates_by_differences(solver, left, right, z0) -> dict[str, object]:
+    """The issue-14 rates that are derivatives along the loads (comparison.kc.rates_at: wheel
+    rates, roll stiffness, roll camber and steer, the 6x6 compliance of K, toe and camber per kN),
+    from :func:`load_jacobian` instead of K^-1 B and the kinematic rates: what a compliant model
+    needs (its wheels' states move with the bushings too), the same formulas (docs/kc.md) with each
+    rate of z, K and G taken along the load directly.  Equal to rates_at's on rigid models
+    (tests/test_kc_compliance.py)."""
+    fl, fr = np.asarray(left, float), np.asarray(right, float)
+    jac = load_jacobian(solver, fl, fr, z0)
+    res = solver.solve(fl, fr, z0=z0)
+    dz, dk = jac["z"], jac["k"]
+    sym, roll = dz[:, 2] + dz[:, 5], np.r_[0, 0, 1.0, 0, 0, -1.0]      # dF = (0,0,1; 0,0,+-1)
+    d_roll = {key: v @ roll for key, v in jac.items()}
+    gl, gr = np.asarray(res.left.g_mm, float), np.asarray(res.right.g_mm, float)
+    ykl, ykr = float(res.left.k_mm[1]), float(res.right.k_mm[1])
+    dmx = (ykl - ykr + fl[2] * d_roll["k"][1] + fr[2] * d_roll["k"][4]) / 1000.0       # N*m per N
+    dy, dzg = float(gl[1] - gr[1]), float(gl[2] - gr[2])
+    d_dy, d_dz = d_roll["g"][1] - d_roll["g"][4], d_roll["g"][2] - d_roll["g"][5]
+    dphi = (dy * d_dz - dzg * d_dy) / (dy * dy + dzg * dzg) * DEG                      # deg per N
+    return {
+        "wheel_rate_n_per_mm": float(1.0 / sym[0]), "wheel_rate_n_per_mm_right": float(1.0 / sym[1]),
+        "single_wheel_rate_n_per_mm": float(1.0 / dz[0, 2]), "single_wheel_rate_n_per_mm_right": float(1.0 / dz[1, 5]),
+        "roll_stiffness_nm_per_deg": float(dmx / dphi),
+        "compliance_mm_per_kn": (dk * 1e3).tolist(),
+        "toe_deg_per_kn": (jac["toe"][0, 0:3] * 1e3).tolist(), "camber_deg_per_kn": (jac["camber"][0, 0:3] * 1e3).tolist(),
+        "toe_deg_per_kn_right": (jac["toe"][1, 3:6] * 1e3).tolist(),
+        "camber_deg_per_kn_right": (jac["camber"][1, 3:6] * 1e3).tolist(),
+        "roll_camber_body_deg_per_deg": float(d_roll["camber"][0] / dphi),
+        "roll_camber_deg_per_deg": float(d_roll["camber"][0] / dphi + 1.0),
+        "roll_steer_deg_per_deg": float(d_roll["toe"][0] / dphi),
+    }
 
 
 # ---------------------------------------------------------------------------

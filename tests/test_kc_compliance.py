@@ -95,6 +95,26 @@ def test_differences_equal_the_implicit_form_on_another_mechanism():
                   tol.KC_RATE_FD_REL, "fivelink_rear")
 
 
+LOAD_RATE_KEYS = ("wheel_rate_n_per_mm", "wheel_rate_n_per_mm_right", "single_wheel_rate_n_per_mm",
+                  "single_wheel_rate_n_per_mm_right", "roll_stiffness_nm_per_deg", "compliance_mm_per_kn",
+                  "toe_deg_per_kn", "camber_deg_per_kn", "toe_deg_per_kn_right", "camber_deg_per_kn_right",
+                  "roll_camber_body_deg_per_deg", "roll_camber_deg_per_deg", "roll_steer_deg_per_deg")
+
+
+@pytest.mark.parametrize(("name", "fz"), [("analytic", 1310.0), ("analytic", 3810.0), *((n, FZ) for n in SOLVERS)])
+def test_rates_by_differences_equal_the_issue_14_rates(model, solvers, name, fz):
+    """The route a compliant model's rates take (differences of the solver's own equilibria)
+    against kc.rates_at (K^-1 B and the kinematic rates) on the rigid model: the same figures."""
+    s = solvers[name]
+    f, z0 = _equilibrium(s, fz)
+    got, want = kc_compliance.rates_by_differences(s, f, f, z0), kc.rates_at(s, *z0, f, f)
+    for key in LOAD_RATE_KEYS:
+        assert _rel(got[key], want[key]) <= tol.KC_RATE_FD_REL, (name, fz, key, got[key], want[key])
+    factory = lambda m: make_solver(name, m)     # noqa: E731
+    bar = [kc.roll_stiffness_without(factory, model, *z0, f, f, compliant=c) for c in (True, False)]
+    assert bar[0] == pytest.approx(bar[1], rel=tol.KC_RATE_FD_REL)
+
+
 def test_implicit_form_refuses_a_compliant_model():
     compliant = SimpleNamespace(name="soft", chains=(SimpleNamespace(compliant=True),), elements=())
     assert kc_compliance.is_compliant(compliant)
@@ -169,7 +189,7 @@ def test_bushing_deflection_rates_from_a_linear_stub():
             elements = {f"bush_{s}": SimpleNamespace(side=s, deformation_mm=list(a @ f), deformation_rad=list(b @ f))
                         for s, f in (("left", fl), ("right", fr))}
             elements["spring_left"] = SimpleNamespace(side="left", deformation_mm=None)
-            return SimpleNamespace(left=side(fl), right=side(fr), elements=elements)
+            return SimpleNamespace(left=side(fl), right=side(fr), elements=elements, z_gs_mm=fl[2], z_gd_mm=fr[2])
 
     f = np.array([0.0, 0.0, FZ])
     figs = kc_compliance.at_equilibrium(Stub(), None, f, f, (111.0, 111.0))
@@ -289,6 +309,9 @@ def test_stiff_bushings_give_the_rigid_figures(model, solvers, compliant, name):
     rigid = solvers[name]
     fr, zr = _equilibrium(rigid, FZ)
     _assert_close(got, kc_compliance.implicit(rigid, model, *zr, fr, fr), tol.KC_RATE_FD_REL, name)
+    soft, hard = kc.rates(s, stiff, FZ), kc.rates_at(rigid, *zr, fr, fr)      # the compliant route of kc.rates
+    for key in LOAD_RATE_KEYS:
+        assert _rel(soft[key], hard[key]) <= tol.KC_RATE_FD_REL, (name, key, soft[key], hard[key])
 
 
 def test_compliant_figures_agree_between_solvers(compliant):
@@ -299,7 +322,7 @@ def test_compliant_figures_agree_between_solvers(compliant):
             f, z0 = _equilibrium(s, FZ)
         except ModelError:
             continue
-        figs[name] = kc_compliance.at_equilibrium(s, compliant, f, f, z0)
+        figs[name] = kc_compliance.at_equilibrium(s, compliant, f, f, z0) | kc.rates(s, compliant, FZ)
     if len(figs) < 2:
         pytest.skip(f"fewer than two solvers solve the compliant model yet: {sorted(figs)}")
     for pair, diffs in kc_report.pairwise_differences(figs, relative=True).items():

@@ -115,6 +115,19 @@ def test_rates_by_differences_equal_the_issue_14_rates(model, solvers, name, fz)
     assert bar[0] == pytest.approx(bar[1], rel=tol.KC_RATE_FD_REL)
 
 
+def test_compliant_route_of_kc_rates_gives_every_key(model, solvers, monkeypatch):
+    """kc.rates on a model taken as compliant: the same keys as on the rigid route (the JSON
+    contract), the same values within the differences' bound, the bar's share included."""
+    s = solvers["analytic"]
+    factory = lambda m: make_solver("analytic", m)     # noqa: E731
+    rigid = kc.rates(s, model, FZ, solver_factory=factory)
+    monkeypatch.setattr(kc_compliance, "is_compliant", lambda m: True)
+    routed = kc.rates(s, model, FZ, solver_factory=factory)
+    assert set(routed) == set(rigid)
+    for key in (*LOAD_RATE_KEYS, "bar_roll_stiffness_share", "z_gs_mm", "stiffness_n_per_mm"):
+        assert _rel(routed[key], rigid[key]) <= tol.KC_RATE_FD_REL, key
+
+
 def test_implicit_form_refuses_a_compliant_model():
     compliant = SimpleNamespace(name="soft", chains=(SimpleNamespace(compliant=True),), elements=())
     assert kc_compliance.is_compliant(compliant)

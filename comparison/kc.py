@@ -26,6 +26,7 @@ from .core.errors import ModelError
 from .core.model import SuspensionModel
 from .core.protocol import ReducedState, WheelKinematics
 from .core.result import ELEMENT_UNITS, EquilibriumResult
+from .kc_compliance import SIDES, WheelDerivatives, is_compliant, rates_by_differences
 
 DEG = 180.0 / math.pi
 
@@ -283,6 +284,28 @@ def rates_at(solver, zs: float, zd: float, left, right) -> dict[str, Any]:
     return out
 
 
+def compliance_implicit(solver, model: SuspensionModel, zs: float, zd: float, left, right) -> dict[str, Any]:
+    """Both wheels' compliance derivatives (comparison.kc_compliance.WheelDerivatives: each wheel's
+    toe, camber, K and G per N of its own load at K) at (zs, zd) from the solver's reduced K and its
+    own kinematics, no re-solve: dz/dF = K^-1 B as in :func:`rates_at`, each wheel's state moving
+    with its own Z_G only (docs/kc.md "Compliance").  A rigid model only: on a compliant one a
+    wheel's state also moves with the bushings' deflections, which the kinematics at an imposed Z_G
+    do not carry (ModelError; its figures are the differences of comparison/kc_compliance.py)."""
+    if is_compliant(model):
+        raise ModelError(f"model '{model.name}' has compliant chains: the implicit compliance needs a rigid "
+                         "model (its wheels' states functions of Z_G alone); use the differences")
+    k = np.asarray(reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm, float)
+    kins = (solver.kinematics("left", zs), solver.kinematics("right", zd))
+    dz_df = np.linalg.solve(k, _load_matrix(kins[0].rates["K"], kins[1].rates["K"]))      # 2x6, mm/N
+    out = {}
+    for i, (side, kin) in enumerate(zip(SIDES, kins)):
+        dz = dz_df[i, 3 * i:3 * i + 3]                # this wheel's Z_G per N of its own load
+        out[side] = WheelDerivatives(toe_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
+                                     camber_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
+                                     np.outer(kin.rates["K"], dz), np.outer(kin.rates["G"], dz))
+    return out
+
+
 def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd: float, left, right,
                            element_type: str = "anti_roll_bar", *, compliant: bool = False) -> float | None:
     """Roll stiffness (N*m/deg) at the same position with every element of ``element_type`` at
@@ -293,16 +316,8 @@ def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd
         return None
     m0 = model.with_params({b: {"torsional_stiffness_nmm_per_rad": 0.0} for b in bars})
     if compliant:
-        from .kc_compliance import rates_by_differences
-
         return rates_by_differences(solver_factory(m0), left, right, (zs, zd))["roll_stiffness_nm_per_deg"]
     return rates_at(solver_factory(m0), zs, zd, left, right)["roll_stiffness_nm_per_deg"]
-
-
-def _compliant(model: SuspensionModel) -> bool:
-    from .kc_compliance import is_compliant
-
-    return is_compliant(model)
 
 
 def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray) -> dict[str, Any]:
@@ -310,10 +325,8 @@ def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.nd
     function of its Z_G) on a rigid model; on a compliant one the same keys by differences of the
     solver's own equilibria (comparison/kc_compliance.rates_by_differences: the bushings' deflections
     move the wheels too) and the solver's condensed K."""
-    if not _compliant(model):
+    if not is_compliant(model):
         return rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
-    from .kc_compliance import rates_by_differences
-
     k = reduced_state(solver, res.z_gs_mm, res.z_gd_mm, f, f).k_n_per_mm
     return {"z_gs_mm": float(res.z_gs_mm), "z_gd_mm": float(res.z_gd_mm),
             **rates_by_differences(solver, f, f, (res.z_gs_mm, res.z_gd_mm)),
@@ -340,7 +353,7 @@ def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=
         kw = out["wheel_rate_n_per_mm"]
         out["ride_rate_n_per_mm"] = kw * kt / (kw + kt)     # wheel rate and tyre in series
     if solver_factory is not None:
-        k0 = roll_stiffness_without(solver_factory, model, res.z_gs_mm, res.z_gd_mm, f, f, compliant=_compliant(model))
+        k0 = roll_stiffness_without(solver_factory, model, res.z_gs_mm, res.z_gd_mm, f, f, compliant=is_compliant(model))
         if k0 is not None:
             out["bar_roll_stiffness_share"] = 1.0 - k0 / out["roll_stiffness_nm_per_deg"]
     out.update(element_columns(res))

@@ -6,8 +6,8 @@ wheel free to move and every other load component held.  For every model they ar
 differences of the solver's own re-solved equilibria (``solver.solve(..., z0=)`` from the load
 case's equilibrium), so they include whatever the solver condenses at each Z_G (the bushings'
 deflections of a compliant chain).  For a rigid model the same figures also follow from the
-solver's reduced K and its kinematic rates without any re-solve (:func:`implicit`, docs/kc.md
-"Compliance"): dz/dF = K^-1 B, every state of a wheel a function of its Z_G alone.
+solver's reduced K and its kinematic rates without any re-solve (comparison.kc.compliance_implicit,
+docs/kc.md "Compliance"): dz/dF = K^-1 B, every state of a wheel a function of its Z_G alone.
 tests/test_kc_compliance.py asserts the two agree.
 
 Frame and signs: the body's ISO 8855 axes on both wheels (a force along +Y is the same body
@@ -22,10 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .core.errors import ModelError
 from .core.model import SuspensionModel
 from .core.tolerances import KC_COMPLIANCE_FD_STEP_N
-from .kc import camber_rate_deg_per_mm, reduced_state, toe_rate_deg_per_mm
 
 SIDES = ("left", "right")
 # Per wheel (the right wheel's carry ``_right``): the keys added to ``kc --json`` rates.
@@ -167,36 +165,6 @@ def rates_by_differences(solver, left, right, z0) -> dict[str, object]:
         "roll_camber_deg_per_deg": float(d_roll["camber"][0] / dphi + 1.0),
         "roll_steer_deg_per_deg": float(d_roll["toe"][0] / dphi),
     }
-
-
-# ---------------------------------------------------------------------------
-# the implicit form (rigid models): the reduced K and the kinematic rates, no re-solve
-
-
-def implicit(solver, model: SuspensionModel, zs: float, zd: float, left, right) -> dict[str, WheelDerivatives]:
-    """Both wheels' derivatives at (zs, zd) from the solver's reduced K = -dQ/dz and its own
-    kinematics: Q = Q_el(z) + B F with B = diag(r_L^T, r_R^T), r = dK/dZ_G (eq. 13), so along
-    Q = 0 dz/dF = K^-1 B and each wheel's state moves with its own Z_G only (docs/kc.md).  A
-    rigid model only: on a compliant one a wheel's state also moves with the bushings'
-    deflections, which the kinematics at an imposed Z_G do not carry (ModelError)."""
-    if is_compliant(model):
-        raise ModelError(f"model '{model.name}' has compliant chains: the implicit compliance needs a rigid "
-                         "model (its wheels' states functions of Z_G alone); use the differences")
-    kmat = np.asarray(reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm,
-                      float)
-    kins = {"left": solver.kinematics("left", zs), "right": solver.kinematics("right", zd)}
-    b = np.zeros((2, 6))
-    b[0, 0:3], b[1, 3:6] = kins["left"].rates["K"], kins["right"].rates["K"]
-    dz_df = np.linalg.solve(kmat, b)                  # 2x6, mm/N
-    out = {}
-    for i, side in enumerate(SIDES):
-        kin = kins[side]
-        dz = dz_df[i, 3 * i:3 * i + 3]                # this wheel's Z_G per N of its own load
-        out[side] = WheelDerivatives(
-            toe_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
-            camber_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
-            np.outer(kin.rates["K"], dz), np.outer(kin.rates["G"], dz))
-    return out
 
 
 # ---------------------------------------------------------------------------

@@ -73,7 +73,7 @@ def test_differences_equal_the_implicit_form(model, solvers, name):
     s = solvers[name]
     f, z0 = _equilibrium(s, FZ)
     fd = kc_compliance.by_differences(s, f, f, z0)
-    _assert_close(fd, kc_compliance.implicit(s, model, *z0, f, f), tol.KC_RATE_FD_REL, name)
+    _assert_close(fd, kc.compliance_implicit(s, model, *z0, f, f), tol.KC_RATE_FD_REL, name)
     # the figures are the derivatives' entries per kN
     figs = kc_compliance.figures(fd)
     assert figs["lateral_compliance_steer_deg_per_kn"] == pytest.approx(fd["left"].toe_deg_per_n[1] * 1e3, rel=1e-15)
@@ -91,7 +91,7 @@ def test_differences_equal_the_implicit_form_on_another_mechanism():
     s = make_solver("analytic", m)
     lo, hi = m.load_range_n
     f, z0 = _equilibrium(s, 0.5 * (lo + hi))
-    _assert_close(kc_compliance.by_differences(s, f, f, z0), kc_compliance.implicit(s, m, *z0, f, f),
+    _assert_close(kc_compliance.by_differences(s, f, f, z0), kc.compliance_implicit(s, m, *z0, f, f),
                   tol.KC_RATE_FD_REL, "fivelink_rear")
 
 
@@ -121,7 +121,7 @@ def test_compliant_route_of_kc_rates_gives_every_key(model, solvers, monkeypatch
     s = solvers["analytic"]
     factory = lambda m: make_solver("analytic", m)     # noqa: E731
     rigid = kc.rates(s, model, FZ, solver_factory=factory)
-    monkeypatch.setattr(kc_compliance, "is_compliant", lambda m: True)
+    monkeypatch.setattr(kc, "is_compliant", lambda m: True)
     routed = kc.rates(s, model, FZ, solver_factory=factory)
     assert set(routed) == set(rigid)
     for key in (*LOAD_RATE_KEYS, "bar_roll_stiffness_share", "z_gs_mm", "stiffness_n_per_mm"):
@@ -132,7 +132,7 @@ def test_implicit_form_refuses_a_compliant_model():
     compliant = SimpleNamespace(name="soft", chains=(SimpleNamespace(compliant=True),), elements=())
     assert kc_compliance.is_compliant(compliant)
     with pytest.raises(ModelError, match="model 'soft' has compliant chains"):
-        kc_compliance.implicit(None, compliant, 111.0, 111.0, [0, 0, FZ], [0, 0, FZ])
+        kc.compliance_implicit(None, compliant, 111.0, 111.0, [0, 0, FZ], [0, 0, FZ])
 
 
 # ---------------------------------------------------------------------------
@@ -321,7 +321,7 @@ def test_stiff_bushings_give_the_rigid_figures(model, solvers, compliant, name):
     got = kc_compliance.by_differences(s, f, f, z0)
     rigid = solvers[name]
     fr, zr = _equilibrium(rigid, FZ)
-    _assert_close(got, kc_compliance.implicit(rigid, model, *zr, fr, fr), tol.KC_RATE_FD_REL, name)
+    _assert_close(got, kc.compliance_implicit(rigid, model, *zr, fr, fr), tol.KC_RATE_FD_REL, name)
     soft, hard = kc.rates(s, stiff, FZ), kc.rates_at(rigid, *zr, fr, fr)      # the compliant route of kc.rates
     for key in LOAD_RATE_KEYS:
         assert _rel(soft[key], hard[key]) <= tol.KC_RATE_FD_REL, (name, key, soft[key], hard[key])

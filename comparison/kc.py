@@ -284,7 +284,8 @@ def rates_at(solver, zs: float, zd: float, left, right) -> dict[str, Any]:
     return out
 
 
-def compliance_implicit(solver, model: SuspensionModel, zs: float, zd: float, left, right) -> dict[str, Any]:
+def compliance_implicit(solver, model: SuspensionModel, zs: float, zd: float, left,
+                        right) -> dict[str, WheelDerivatives]:
     """Both wheels' compliance derivatives (comparison.kc_compliance.WheelDerivatives: each wheel's
     toe, camber, K and G per N of its own load at K) at (zs, zd) from the solver's reduced K and its
     own kinematics, no re-solve: dz/dF = K^-1 B as in :func:`rates_at`, each wheel's state moving

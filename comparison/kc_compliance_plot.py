@@ -13,9 +13,10 @@ from .plots import STYLES, _pyplot
 
 
 def compliance_steer_figure(curves: dict[str, dict], model_name: str, fz_n: float,
-                            slopes: dict[str, dict] | None = None):
+                            slopes: dict[str, dict] | None = None, rack_mm: float | None = None):
     """The figure (not saved): ``curves`` {solver: lateral_curve(...)}, ``slopes`` {solver: its
-    rate row} for the tangents at F_y = 0 (deg/kN)."""
+    rate row} for the tangents at F_y = 0 (deg/kN); ``rack_mm``: the rack travel held (a steered
+    model), said in the title."""
     plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(8, 7.5), sharex=True)
     panels = (("toe_deg", "lateral_compliance_steer_deg_per_kn", "toe [deg] (+ toe-in)"),
@@ -38,16 +39,18 @@ def compliance_steer_figure(curves: dict[str, dict], model_name: str, fz_n: floa
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("lateral force at the contact point K [kN] (along the body's +Y: outward on the left wheel)")
     axes[0].set_title(f"{model_name}: compliance steer and camber, left wheel\n"
-                      f"(vertical load {fz_n:g} N on both wheels held, each point the solver's own equilibrium)",
+                      f"(vertical load {fz_n:g} N on both wheels held"
+                      + ("" if rack_mm is None else f", rack at {rack_mm:g} mm")
+                      + ", each point the solver's own equilibrium)",
                       fontsize=9)
     fig.tight_layout()
     return fig
 
 
 def compliance_steer_png(curves: dict[str, dict], model_name: str, fz_n: float, path: Path,
-                         slopes: dict[str, dict] | None = None) -> Path:
+                         slopes: dict[str, dict] | None = None, rack_mm: float | None = None) -> Path:
     """:func:`compliance_steer_figure` written to ``path`` (PNG)."""
-    fig = compliance_steer_figure(curves, model_name, fz_n, slopes)
+    fig = compliance_steer_figure(curves, model_name, fz_n, slopes, rack_mm)
     fig.savefig(path, dpi=110, format="png")
     _pyplot().close(fig)
     return path

@@ -89,7 +89,8 @@ def write_compliance_plot(model, rep: dict, path, rack_mm: float) -> None:
         curves[name] = lateral_curve(s.at_rack(rack_mm) if model.steering is not None else s, row["fz_n"])
     ensure_dir(path.parent)
     with atomic_path(path) as tmp:
-        compliance_steer_png(curves, model.name, row["fz_n"], tmp, slopes={n: row[n] for n in rep["solvers"]})
+        compliance_steer_png(curves, model.name, row["fz_n"], tmp, slopes={n: row[n] for n in rep["solvers"]},
+                             rack_mm=rack_mm if model.steering is not None else None)
 
 
 HEAVE_COLUMNS = [("z_g_mm", "Z_G mm", ".1f"), ("travel_mm", "travel", ".1f"), ("camber_deg", "camber°", ".4f"),

@@ -26,7 +26,7 @@ from .core.errors import ModelError
 from .core.model import SuspensionModel
 from .core.protocol import ReducedState, WheelKinematics
 from .core.result import ELEMENT_UNITS, EquilibriumResult
-from .kc_compliance import SIDES, WheelDerivatives, is_compliant, rates_by_differences
+from .kc_compliance import SIDES, WheelDerivatives, at_equilibrium, is_compliant, load_jacobian, rates_by_differences
 
 DEG = 180.0 / math.pi
 
@@ -321,28 +321,35 @@ def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd
     return rates_at(solver_factory(m0), zs, zd, left, right)["roll_stiffness_nm_per_deg"]
 
 
-def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray) -> dict[str, Any]:
+def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray, jac) -> dict[str, Any]:
     """The rates at the equilibrium ``res`` of (f, f): :func:`rates_at` (K^-1 B, every wheel state a
     function of its Z_G) on a rigid model; on a compliant one the same keys by differences of the
-    solver's own equilibria (comparison/kc_compliance.rates_by_differences: the bushings' deflections
-    move the wheels too) and the solver's condensed K."""
+    solver's own equilibria (comparison/kc_compliance.rates_by_differences over ``jac``, their
+    load_jacobian: the bushings' deflections move the wheels too) and the solver's condensed K."""
     if not is_compliant(model):
         return rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
     k = reduced_state(solver, res.z_gs_mm, res.z_gd_mm, f, f).k_n_per_mm
     return {"z_gs_mm": float(res.z_gs_mm), "z_gd_mm": float(res.z_gd_mm),
-            **rates_by_differences(solver, f, f, (res.z_gs_mm, res.z_gd_mm)),
+            **rates_by_differences(solver, f, f, (res.z_gs_mm, res.z_gd_mm), jac=jac, result=res),
             "stiffness_n_per_mm": np.asarray(k, float).tolist()}
 
 
-def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=None) -> dict[str, Any]:
+def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=None,
+          compliance: bool = False) -> dict[str, Any]:
     """The rates at the symmetric equilibrium under (0, 0, fz) on both wheels (the solver's own
     equilibrium), plus the ride rate (with the model's optional tyre stiffness) and the bar's
     share of the roll stiffness (when ``solver_factory(model) -> solver`` is given).  A model with
     a rack: also ``rack_mm`` and ``rack_force_n`` at the rack travel the solver holds
-    (``solver.at_rack(s)`` for another travel than 0)."""
+    (``solver.at_rack(s)`` for another travel than 0).  ``compliance``: also the compliance
+    figures of comparison/kc_compliance.py (issue 22), from the same re-solves as a compliant
+    model's rates."""
     f = np.array([0.0, 0.0, float(fz)])
     res = solver.solve(f, f, z0=z0)
-    out = _load_rates(solver, model, res, f)
+    zeq = (res.z_gs_mm, res.z_gd_mm)
+    jac = load_jacobian(solver, f, f, zeq) if compliance or is_compliant(model) else None
+    out = _load_rates(solver, model, res, f, jac)
+    if compliance:
+        out.update(at_equilibrium(solver, model, f, f, zeq, jac=jac))
     out["converged"] = bool(res.converged)
     if model.steering is not None:
         # the force along the rack that holds this load case (N, + along the rack's axis): the

@@ -126,24 +126,26 @@ def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STE
     return wheel_derivatives(load_jacobian(solver, left, right, z0, step_n))
 
 
-def at_equilibrium(solver, model: SuspensionModel, left, right, z0) -> dict[str, object]:
+def at_equilibrium(solver, model: SuspensionModel, left, right, z0, *, jac=None) -> dict[str, object]:
     """The compliance figures (:func:`figures`) at the equilibrium ``z0`` of the loads (left,
-    right): central differences of the solver's own equilibria, every model."""
+    right): central differences of the solver's own equilibria, every model (``jac``: their
+    :func:`load_jacobian` there, when already computed)."""
     if getattr(solver, "load_mode", "geometric") != "geometric":
         raise ValueError("compliance K&C figures need the geometric load mode (the load at K, eq. 38)")
-    return figures(by_differences(solver, left, right, z0))
+    return figures(wheel_derivatives(jac if jac is not None else load_jacobian(solver, left, right, z0)))
 
 
-def rates_by_differences(solver, left, right, z0) -> dict[str, object]:
+def rates_by_differences(solver, left, right, z0, *, jac=None, result=None) -> dict[str, object]:
     """The issue-14 rates that are derivatives along the loads (comparison.kc.rates_at: wheel
     rates, roll stiffness, roll camber and steer, the 6x6 compliance of K, toe and camber per kN),
     from :func:`load_jacobian` instead of K^-1 B and the kinematic rates: what a compliant model
     needs (its wheels' states move with the bushings too), the same formulas (docs/kc.md) with each
     rate of z, K and G taken along the load directly.  Equal to rates_at's on rigid models
-    (tests/test_kc_compliance.py)."""
+    (tests/test_kc_compliance.py).  ``jac``, ``result``: the load_jacobian and the equilibrium at
+    ``z0`` when already computed."""
     fl, fr = np.asarray(left, float), np.asarray(right, float)
-    jac = load_jacobian(solver, fl, fr, z0)
-    res = solver.solve(fl, fr, z0=z0)
+    jac = jac if jac is not None else load_jacobian(solver, fl, fr, z0)
+    res = result if result is not None else solver.solve(fl, fr, z0=z0)
     dz, dk = jac["z"], jac["k"]
     sym, roll = dz[:, 2] + dz[:, 5], np.r_[0, 0, 1.0, 0, 0, -1.0]      # dF = (0,0,1; 0,0,+-1)
     d_roll = {key: v @ roll for key, v in jac.items()}

@@ -84,7 +84,6 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     ``fz_values`` None: the model's own loads (:func:`default_loads_n`, from the first solver),
     said in ``"notes"`` and ``"defaults"``.  ``compliance``: the rates also carry the compliance
     figures of comparison/kc_compliance.py (issue 22) at each load case's equilibrium."""
-    from .kc_compliance import at_equilibrium
     from .solvers import make_solver
 
     built, skipped = {}, {}
@@ -126,11 +125,7 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     for fz in fz_values:
         row: dict[str, Any] = {"fz_n": float(fz)}
         for name, s in built.items():
-            row[name] = rates(held(s), model, fz, solver_factory=factory_for(name))
-            if compliance:
-                f = np.array([0.0, 0.0, float(fz)])
-                z0 = (row[name]["z_gs_mm"], row[name]["z_gd_mm"])
-                row[name].update(at_equilibrium(held(s), model, f, f, z0))
+            row[name] = rates(held(s), model, fz, solver_factory=factory_for(name), compliance=compliance)
         rate_rows.append(row)
     heave_diff = [pairwise_differences(r["solvers"], relative=False) for r in heave_rows]
     rate_diff = [pairwise_differences({n: r[n] for n in solvers}, relative=True) for r in rate_rows]

@@ -15,7 +15,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -277,17 +276,6 @@ def test_lateral_curve_points_are_the_solver_s_equilibria(solvers):
 # the compliant reference model (issue 22): runs once the model and the solvers support it
 
 
-def _compliant_solver_or_skip(name, model):
-    # TEMPORARY (issue 22): the solvers learn compliant chains in parallel; a solver that refuses
-    # the model (ModelError naming the element, the issue's rule) is skipped, saying so
-    try:
-        s = make_solver(name, model)
-        s.solve([0.0, 0.0, FZ], [0.0, 0.0, FZ])
-    except ModelError as exc:
-        pytest.skip(f"{name} does not solve compliant models yet: {exc}")
-    return s
-
-
 @pytest.fixture(scope="module")
 def compliant():
     if not (COMPLIANT / "model.toml").is_file():
@@ -295,50 +283,99 @@ def compliant():
     return load_model(COMPLIANT)
 
 
-@pytest.mark.parametrize("name", SOLVERS)
-def test_compliant_figures_step_halved(compliant, name):
-    """The differences at h and h / 2 agree to KC_RATE_FD_REL: the truncation (c h^2) and the
-    re-solves' noise of the step KC_COMPLIANCE_FD_STEP_N are inside the bound on the compliant model."""
-    s = _compliant_solver_or_skip(name, compliant)
-    f, z0 = _equilibrium(s, FZ)
+def _compliant_case(name, model):
+    """(solver, loads, equilibrium, load_jacobian at KC_COMPLIANCE_FD_STEP_N) of one solver on a
+    compliant model; the solver skipped while it refuses the model.  TEMPORARY (issue 22): the
+    solvers learn compliant chains in parallel; a refusal is a ModelError naming the element (the
+    issue's rule), anything else fails."""
+    try:
+        s = make_solver(name, model)
+        f, z0 = _equilibrium(s, FZ)
+    except ModelError as exc:
+        pytest.skip(f"{name} does not solve compliant models yet: {exc}")
+    return s, f, z0, kc_compliance.load_jacobian(s, f, f, z0)
+
+
+@pytest.fixture(scope="module")
+def compliant_cases(compliant):
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = _compliant_case(name, compliant)
+        return cache[name]
+
+    return get
+
+
+def test_compliant_figures_agree_between_solvers(compliant, compliant_cases):
+    """Every solver's compliance figures and rates (the differences route) on the compliant model,
+    pairwise within KC_RATE_AGREEMENT_REL (as the kc report judges them); bushing deflections per
+    kN among them."""
+    figs = {}
+    for name in SOLVERS:
+        try:
+            s, f, z0, jac = compliant_cases(name)
+        except pytest.skip.Exception:
+            continue
+        figs[name] = (kc_compliance.figures(kc_compliance.wheel_derivatives(jac))
+                      | kc_compliance.rates_by_differences(s, f, f, z0, jac=jac))
+    if len(figs) < 2:
+        pytest.skip(f"fewer than two solvers solve the compliant model yet: {sorted(figs)}")
+    assert any(k.endswith("_deformation_rad_per_kn") for k in figs[next(iter(figs))])
+    for pair, diffs in kc_report.pairwise_differences(figs, relative=True).items():
+        for key, d in diffs.items():
+            assert d <= tol.KC_RATE_AGREEMENT_REL, (pair, key, d)
+
+
+def _step_halved(name, model, cases):
+    s, f, z0, jac = cases(name)
     h = tol.KC_COMPLIANCE_FD_STEP_N
-    _assert_close(kc_compliance.by_differences(s, f, f, z0, h), kc_compliance.by_differences(s, f, f, z0, h / 2),
-                  tol.KC_RATE_FD_REL, name)
+    _assert_close(kc_compliance.wheel_derivatives(jac),
+                  kc_compliance.by_differences(s, f, f, z0, h / 2), tol.KC_RATE_FD_REL, name)
 
 
+def test_compliant_figures_step_halved(compliant, compliant_cases):
+    """The differences at h and h / 2 agree to KC_RATE_FD_REL: the truncation (c h^2) and the
+    re-solves' noise of KC_COMPLIANCE_FD_STEP_N are inside the bound on the compliant model too
+    (one solver here, the others in the slow test)."""
+    _step_halved("pinocchio", compliant, compliant_cases)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ("analytic", "mujoco"))
+def test_compliant_figures_step_halved_other_solvers(compliant, compliant_cases, name):
+    _step_halved(name, compliant, compliant_cases)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SOLVERS)
 def test_stiff_bushings_give_the_rigid_figures(model, solvers, compliant, name):
-    """Every bushing stiffness x1e6: the deflections vanish as 1/k (docs/compliance.md section 5),
-    the figures tend to the rigid model's (its arms' torsional bushings split over two bushings)."""
-    # the asset's bushings: z along the arm's axis (the torsional DOF), 37500 N*mm/rad each, two per arm
+    """Every bushing stiffness x1e6 but the torsional one: the deflections vanish as 1/k
+    (docs/compliance.md section 5) and the figures tend to the rigid model's, whose arms' torsional
+    bushings the compliant asset splits over two bushings per arm (z along the arm's axis)."""
     stiff = compliant.with_params({e.name: {"stiffness_n_per_mm": [k * 1e6 for k in e.stiffness_n_per_mm],
                                             "stiffness_nmm_per_rad": [e.stiffness_nmm_per_rad[0] * 1e6,
                                                                       e.stiffness_nmm_per_rad[1] * 1e6,
                                                                       e.stiffness_nmm_per_rad[2]]}
                                    for e in compliant.elements if e.type == "bushing6"})
-    s = _compliant_solver_or_skip(name, stiff)
-    f, z0 = _equilibrium(s, FZ)
-    got = kc_compliance.by_differences(s, f, f, z0)
+    s, f, z0, jac = _compliant_case(name, stiff)
     rigid = solvers[name]
     fr, zr = _equilibrium(rigid, FZ)
-    _assert_close(got, kc.compliance_implicit(rigid, model, *zr, fr, fr), tol.KC_RATE_FD_REL, name)
-    soft, hard = kc.rates(s, stiff, FZ), kc.rates_at(rigid, *zr, fr, fr)      # the compliant route of kc.rates
+    _assert_close(kc_compliance.wheel_derivatives(jac), kc.compliance_implicit(rigid, model, *zr, fr, fr),
+                  tol.KC_RATE_FD_REL, name)
+    soft, hard = kc_compliance.rates_by_differences(s, f, f, z0, jac=jac), kc.rates_at(rigid, *zr, fr, fr)
     for key in LOAD_RATE_KEYS:
         assert _rel(soft[key], hard[key]) <= tol.KC_RATE_FD_REL, (name, key, soft[key], hard[key])
 
 
-def test_compliant_figures_agree_between_solvers(compliant):
-    figs = {}
-    for name in SOLVERS:
-        try:
-            s = make_solver(name, compliant)
-            f, z0 = _equilibrium(s, FZ)
-        except ModelError:
-            continue
-        figs[name] = kc_compliance.at_equilibrium(s, compliant, f, f, z0) | kc.rates(s, compliant, FZ)
-    if len(figs) < 2:
-        pytest.skip(f"fewer than two solvers solve the compliant model yet: {sorted(figs)}")
-    for pair, diffs in kc_report.pairwise_differences(figs, relative=True).items():
-        for key, d in diffs.items():
-            assert d <= tol.KC_RATE_AGREEMENT_REL, (pair, key, d)
-    assert math.isfinite(figs[next(iter(figs))]["lateral_compliance_steer_deg_per_kn"])
+def test_kc_rates_on_the_compliant_model_take_the_differences(compliant, compliant_cases):
+    """kc.rates on the compliant model: the differences route (its rates equal
+    rates_by_differences of the same solver) with the compliance figures, in one call."""
+    s, f, z0, jac = compliant_cases("pinocchio")
+    got = kc.rates(s, compliant, FZ, compliance=True)
+    want = kc_compliance.rates_by_differences(s, f, f, z0, jac=jac)
+    for key in LOAD_RATE_KEYS:
+        assert _rel(got[key], want[key]) <= 1e-12, key
+    assert got["lateral_compliance_steer_deg_per_kn"] == pytest.approx(
+        kc_compliance.figures(kc_compliance.wheel_derivatives(jac))["lateral_compliance_steer_deg_per_kn"], rel=1e-12)

@@ -26,7 +26,15 @@ from .core.errors import ModelError
 from .core.model import SuspensionModel
 from .core.protocol import ReducedState, WheelKinematics
 from .core.result import ELEMENT_UNITS, EquilibriumResult
-from .kc_compliance import SIDES, WheelDerivatives, at_equilibrium, is_compliant, load_jacobian, rates_by_differences
+from .kc_compliance import (
+    SIDES,
+    WheelDerivatives,
+    at_equilibrium,
+    is_compliant,
+    load_jacobian,
+    rates_by_differences,
+    roll_stiffness_by_differences,
+)
 
 DEG = 180.0 / math.pi
 
@@ -317,7 +325,7 @@ def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd
         return None
     m0 = model.with_params({b: {"torsional_stiffness_nmm_per_rad": 0.0} for b in bars})
     if compliant:
-        return rates_by_differences(solver_factory(m0), left, right, (zs, zd))["roll_stiffness_nm_per_deg"]
+        return roll_stiffness_by_differences(solver_factory(m0), left, right, (zs, zd))
     return rates_at(solver_factory(m0), zs, zd, left, right)["roll_stiffness_nm_per_deg"]
 
 

@@ -90,18 +90,20 @@ def _state(result) -> dict[str, np.ndarray]:
     return out
 
 
-def load_jacobian(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N) -> dict[str, np.ndarray]:
+def load_jacobian(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N,
+                  directions: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """d(state)/dF by central differences, one column per load component (F_L x, y, z; F_R x, y,
     z): each component stepped by +-``step_n`` (N), every other one held, each equilibrium the
     solver's own local solve from ``z0`` (the load case's equilibrium).  Keys of :func:`_state`,
     each (n, 6); units per N.  Step and error budget: ``KC_COMPLIANCE_FD_STEP_N``
-    (comparison/core/tolerances.py)."""
+    (comparison/core/tolerances.py).  ``directions`` (6, m): the derivatives along these load
+    directions instead (columns; the step ``step_n`` times each), e.g. the roll load case alone."""
     base = np.r_[np.asarray(left, float), np.asarray(right, float)]
     z0 = (float(z0[0]), float(z0[1]))
+    directions = np.eye(6) if directions is None else np.asarray(directions, float).reshape(6, -1)
     cols: list[dict[str, np.ndarray]] = []
-    for j in range(6):
-        step = np.zeros(6)
-        step[j] = step_n
+    for d in directions.T:
+        step = step_n * d
         p, m = (_state(solver.solve((base + s)[:3], (base + s)[3:], z0=z0)) for s in (step, -step))
         cols.append({key: (p[key] - m[key]) / (2.0 * step_n) for key in p})
     return {key: np.column_stack([c[key] for c in cols]) for key in cols[0]}
@@ -147,14 +149,9 @@ def rates_by_differences(solver, left, right, z0, *, jac=None, result=None) -> d
     jac = jac if jac is not None else load_jacobian(solver, fl, fr, z0)
     res = result if result is not None else solver.solve(fl, fr, z0=z0)
     dz, dk = jac["z"], jac["k"]
-    sym, roll = dz[:, 2] + dz[:, 5], np.r_[0, 0, 1.0, 0, 0, -1.0]      # dF = (0,0,1; 0,0,+-1)
-    d_roll = {key: v @ roll for key, v in jac.items()}
-    gl, gr = np.asarray(res.left.g_mm, float), np.asarray(res.right.g_mm, float)
-    ykl, ykr = float(res.left.k_mm[1]), float(res.right.k_mm[1])
-    dmx = (ykl - ykr + fl[2] * d_roll["k"][1] + fr[2] * d_roll["k"][4]) / 1000.0       # N*m per N
-    dy, dzg = float(gl[1] - gr[1]), float(gl[2] - gr[2])
-    d_dy, d_dz = d_roll["g"][1] - d_roll["g"][4], d_roll["g"][2] - d_roll["g"][5]
-    dphi = (dy * d_dz - dzg * d_dy) / (dy * dy + dzg * dzg) * DEG                      # deg per N
+    sym = dz[:, 2] + dz[:, 5]                                          # dF = (0,0,1; 0,0,1)
+    d_roll = {key: (v @ ROLL)[:, None] for key, v in jac.items()}
+    dmx, dphi = _roll_rates(res, fl, fr, d_roll)
     return {
         "wheel_rate_n_per_mm": float(1.0 / sym[0]), "wheel_rate_n_per_mm_right": float(1.0 / sym[1]),
         "single_wheel_rate_n_per_mm": float(1.0 / dz[0, 2]), "single_wheel_rate_n_per_mm_right": float(1.0 / dz[1, 5]),
@@ -163,10 +160,34 @@ def rates_by_differences(solver, left, right, z0, *, jac=None, result=None) -> d
         "toe_deg_per_kn": (jac["toe"][0, 0:3] * 1e3).tolist(), "camber_deg_per_kn": (jac["camber"][0, 0:3] * 1e3).tolist(),
         "toe_deg_per_kn_right": (jac["toe"][1, 3:6] * 1e3).tolist(),
         "camber_deg_per_kn_right": (jac["camber"][1, 3:6] * 1e3).tolist(),
-        "roll_camber_body_deg_per_deg": float(d_roll["camber"][0] / dphi),
-        "roll_camber_deg_per_deg": float(d_roll["camber"][0] / dphi + 1.0),
-        "roll_steer_deg_per_deg": float(d_roll["toe"][0] / dphi),
+        "roll_camber_body_deg_per_deg": float(d_roll["camber"][0, 0] / dphi),
+        "roll_camber_deg_per_deg": float(d_roll["camber"][0, 0] / dphi + 1.0),
+        "roll_steer_deg_per_deg": float(d_roll["toe"][0, 0] / dphi),
     }
+
+
+ROLL = np.r_[0.0, 0.0, 1.0, 0.0, 0.0, -1.0]     # the roll load case: dF = (0, 0, +1; 0, 0, -1)
+
+
+def _roll_rates(res, fl: np.ndarray, fr: np.ndarray, d_roll: dict[str, np.ndarray]) -> tuple[float, float]:
+    """dM_x (N*m per N) and dphi (deg per N) along the roll load case at the equilibrium ``res``,
+    from the rates of K and G along it (``d_roll``: load_jacobian keys, one column): docs/kc.md."""
+    gl, gr = np.asarray(res.left.g_mm, float), np.asarray(res.right.g_mm, float)
+    ykl, ykr = float(res.left.k_mm[1]), float(res.right.k_mm[1])
+    dk, dg = d_roll["k"][:, 0], d_roll["g"][:, 0]
+    dmx = (ykl - ykr + fl[2] * dk[1] + fr[2] * dk[4]) / 1000.0
+    dy, dzg = float(gl[1] - gr[1]), float(gl[2] - gr[2])
+    d_dy, d_dz = dg[1] - dg[4], dg[2] - dg[5]
+    return float(dmx), float((dy * d_dz - dzg * d_dy) / (dy * dy + dzg * dzg) * DEG)
+
+
+def roll_stiffness_by_differences(solver, left, right, z0) -> float:
+    """``roll_stiffness_nm_per_deg`` of :func:`rates_by_differences` alone: the roll load case's
+    derivative only (two re-solves and the equilibrium, not thirteen)."""
+    fl, fr = np.asarray(left, float), np.asarray(right, float)
+    d_roll = load_jacobian(solver, fl, fr, z0, directions=ROLL)
+    dmx, dphi = _roll_rates(solver.solve(fl, fr, z0=z0), fl, fr, d_roll)
+    return dmx / dphi
 
 
 # ---------------------------------------------------------------------------

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .core.errors import ConvergenceError
 from .core.model import SuspensionModel
 from .core.tolerances import KC_COMPLIANCE_FD_STEP_N
 
@@ -198,17 +199,33 @@ LATERAL_FORCES_N = np.linspace(-5000.0, 5000.0, 41)
 
 def lateral_curve(solver, fz: float, fy_values=LATERAL_FORCES_N, side: str = "left") -> dict[str, list]:
     """Toe and camber of the ``side`` wheel against a force along the body's +Y at its contact
-    point, the vertical load ``fz`` (N) on both wheels held: each point the solver's own
-    equilibrium (its ``sweep``: each result equals ``solve`` of that pair).  {"fy_n", "toe_deg",
-    "camber_deg", "stable"}."""
+    point, the vertical load ``fz`` (N) on both wheels held: a K&C rig's lateral ramp.  The load
+    case's equilibrium (the solver's loading path), then outwards to either end of ``fy_values``
+    each point the solver's local solve from its neighbour's equilibrium (``z0``: the protocol's
+    explicit start); a point where that finds none is solved on the loading path instead.
+    {"fy_n", "toe_deg", "camber_deg", "stable"} in the order of ``fy_values``."""
     if side not in SIDES:
         raise ValueError(f"side '{side}' is not 'left' or 'right'")
     base = np.array([0.0, 0.0, float(fz)])
-    loads = []
-    for fy in fy_values:
+
+    def solve(fy, z0):
         lateral = base + np.array([0.0, float(fy), 0.0])
-        loads.append((lateral, base) if side == "left" else (base, lateral))
-    results = solver.sweep(loads)
-    states = [r.left if side == "left" else r.right for r in results]
-    return {"fy_n": [float(f) for f in fy_values], "toe_deg": [s.toe_deg for s in states],
-            "camber_deg": [s.camber_deg for s in states], "stable": [r.stable is not False for r in results]}
+        loads = (lateral, base) if side == "left" else (base, lateral)
+        try:
+            return solver.solve(*loads, z0=z0)
+        except ConvergenceError:
+            return solver.solve(*loads)
+
+    start = solver.solve(base, base)
+    fy = np.asarray(fy_values, float)
+    order = np.argsort(fy, kind="stable")
+    mid = int(np.searchsorted(fy[order], 0.0))
+    results: dict[int, object] = {}
+    for run in (order[mid:], order[:mid][::-1]):        # from F_y = 0 outwards, each way
+        z0 = (start.z_gs_mm, start.z_gd_mm)
+        for i in run:
+            results[i] = r = solve(fy[i], z0)
+            z0 = (r.z_gs_mm, r.z_gd_mm)
+    states = [(results[i].left if side == "left" else results[i].right) for i in range(len(fy))]
+    return {"fy_n": fy.tolist(), "toe_deg": [s.toe_deg for s in states], "camber_deg": [s.camber_deg for s in states],
+            "stable": [results[i].stable is not False for i in range(len(fy))]}

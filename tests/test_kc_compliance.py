@@ -263,13 +263,38 @@ def test_kc_command_refuses_a_bad_plot_path_before_the_work(tmp_path, capsys):
     assert "--compliance-plot" in capsys.readouterr().err and list(tmp_path.iterdir()) == []
 
 
-def test_lateral_curve_points_are_the_solver_s_equilibria(solvers):
+@pytest.mark.parametrize("side", kc_compliance.SIDES)
+def test_lateral_curve_points_are_the_solver_s_equilibria(solvers, side):
+    """The ramp of local solves from the load case gives, at every point, the loading-path
+    equilibrium of that load (the solver's sweep), in the order given."""
     s = solvers["analytic"]
-    curve = kc_compliance.lateral_curve(s, FZ, [-5000.0, 0.0, 2000.0])
-    for fy, toe in zip(curve["fy_n"], curve["toe_deg"]):
-        r = s.solve([0.0, fy, FZ], [0.0, 0.0, FZ])
-        assert abs(r.left.toe_deg - toe) <= 1e-9, fy
-    assert curve["stable"] == [True, True, True]
+    fy = np.r_[kc_compliance.LATERAL_FORCES_N[::-1][:20], kc_compliance.LATERAL_FORCES_N[:21]]     # any order
+    curve = kc_compliance.lateral_curve(s, FZ, fy, side)
+    base = np.array([0.0, 0.0, FZ])
+    loads = [((base + [0, f, 0], base) if side == "left" else (base, base + [0, f, 0])) for f in fy]
+    for f, toe, camber, r in zip(curve["fy_n"], curve["toe_deg"], curve["camber_deg"], s.sweep(loads)):
+        state = r.left if side == "left" else r.right
+        assert abs(state.toe_deg - toe) <= 1e-9 and abs(state.camber_deg - camber) <= 1e-9, f
+    assert curve["fy_n"] == fy.tolist() and all(curve["stable"])
+
+
+def test_lateral_curve_falls_back_to_the_loading_path_where_a_local_solve_fails():
+    from comparison.core.errors import ConvergenceError
+
+    calls = []
+
+    class Stub:             # a fold beyond 3 kN: no local solution there from the neighbour
+        def solve(self, left, right, *, z0=None):
+            fy = float(left[1])
+            calls.append((fy, z0 is None))
+            if z0 is not None and fy > 3000.0:
+                raise ConvergenceError(f"no equilibrium near {z0}")
+            side = SimpleNamespace(toe_deg=fy * 1e-5, camber_deg=-fy * 1e-5)
+            return SimpleNamespace(left=side, right=side, z_gs_mm=fy, z_gd_mm=0.0, stable=fy <= 3000.0)
+
+    curve = kc_compliance.lateral_curve(Stub(), FZ, [-1000.0, 0.0, 2000.0, 4000.0])
+    assert curve["toe_deg"] == [-1e-2, 0.0, 2e-2, 4e-2] and curve["stable"] == [True, True, True, False]
+    assert (4000.0, True) in calls and (2000.0, False) in calls      # the loading path only where needed
 
 
 # ---------------------------------------------------------------------------

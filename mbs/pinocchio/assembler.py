@@ -7,6 +7,10 @@ design branch.  It starts from a heave grid of assembled configurations (node k 
 z_design + k HEAVE_STEP_MM, built outwards from the design position, each from its neighbour),
 interpolated per side by cubic Hermite in the log coordinates of a node: a function of the model
 only, so the start (and the answer) depends on z alone.
+
+On a model with compliant chains the rows also hold each removed revolute (bushing6.pin_rows, after
+the closures): the assembly is the rigid twin's configuration at z, the condensation's start
+(u = 0, mbs/pinocchio/condense.py).
 """
 
 from __future__ import annotations
@@ -87,6 +91,9 @@ class Assembler:
         car = self.car
         car.update(q)
         c, J = car.constraints()
+        if car.compliance.active:   # the removed revolutes held: the rigid twin (bushing6.py)
+            cp, Jp = car.compliance.pin_rows(q)
+            c, J = np.concatenate([c, cp]), np.vstack([J, Jp])
         g = self.g_frames
         z = np.array([car.position(g[s])[2] for s in SIDES])
         Jz = np.vstack([car.jacobian(g[s])[2] for s in SIDES])
@@ -208,6 +215,11 @@ class Assembler:
                 base[qc] = node[0][qc]
                 dv[vc] = node[1][vc, i] * (z[i] - (self.z_design + j * HEAVE_STEP_MM))
         return self.retract(base, dv)
+
+    def start(self, z: np.ndarray) -> np.ndarray:
+        """The assembly's start at z (the heave grid's interpolant: a function of z and the model
+        only), for a caller that closes the rows itself (condense.py)."""
+        return self._start(np.asarray(z, dtype=float))
 
     def assembled(self, z: np.ndarray) -> tuple[np.ndarray, ConstraintEvaluation]:
         """(q, its constraint evaluation) assembled at z, the tree left at q; the last one kept."""

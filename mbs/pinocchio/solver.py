@@ -34,6 +34,10 @@ stalls, the same rule runs on exact evaluations (``extra["path_route"]`` says wh
 on the tables runs compiled in its regular case (mbs/path_kernel.py on mbs/pinocchio/path_kernels.py: step for step the
 reference's, the same answer to the bit), the reference wherever the kernel declines.
 
+Compliant chains (6-component bushings, docs/compliance.md): the chain's body on a free flyer, the
+bushings' deflections balanced at each z and Q, K condensed over them (mbs/pinocchio/bushing6.py,
+condense.py; the derivation in docs/pinocchio-compliance.md), on the exact route only.
+
 The solver is split along its seams: mbs/pinocchio/assembler.py (assembly at imposed z and its
 heave grid), mbs/pinocchio/reduced.py (Q, K and the rule on them), mbs/pinocchio/reactions.py
 (joint reactions from the multipliers: ``result.reactions``, computed when first read, its keys
@@ -47,7 +51,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import TravelRangeError
 from comparison.core.lazy import LazyExtra
 from comparison.core.loading_path import PathResult, eigenvalues
@@ -81,7 +85,6 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
     def __init__(self, model: SuspensionModel, *, load_mode: str = "geometric", rack_mm: float = 0.0):
         """``rack_mm``: the steering rack held at this travel (mbs/pinocchio/rack.py)."""
         self.model = model
-        refuse_compliant(model, "pinocchio")
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
         self.car = PinocchioHalfCar(model)
@@ -93,7 +96,7 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         # the result's element keys, in _elements' order (their states are computed when read)
         forces = self.forces
         self._element_keys = ([le.key for le in forces.lines] + [b[0] for b in forces.bushings]
-                              + [b[0] for b in forces.bars])
+                              + [b[0] for b in forces.bars] + list(self.car.compliance.keys))
         self.assembler = Assembler(model, self.car, forces.g_frames, self.tol_mm)
         if self.rack_mm:   # the rack held at s: the heave grid starts from the design Z_G there
             self.car.q_design = racked_design(self, self.rack_mm)
@@ -173,7 +176,9 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
 
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
-        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n``;
+        virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n`` (compliant chains:
+        along the balanced motion T_c, which moves the other side's bushings too through the bar, so
+        each row adds both sides' items of that name);
         ``residuals_n`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
         t0 = time.perf_counter()
         loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
@@ -181,11 +186,14 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         q, ev, T, _, _, Q, K = self.problem.state(z, loads)
         result = self._base_result(q, ev, loads, "evaluate", Q, converged=False, status=Status.EVALUATED)
         vw: dict[str, dict[str, float]] = {s: {} for s in SIDES}
+        coupled = self.car.compliance.active   # T_c moves the other side's bushings too (the bar)
         for (side, item), Qi in self.forces.contributions(q, loads).items():
             rates = T.T @ Qi
             for i, s in enumerate(SIDES):
                 if side in (None, s):
-                    vw[s][item] = float(rates[i])
+                    vw[s][item] = vw[s].get(item, 0.0) + float(rates[i])
+                elif coupled:   # the other side's item of the same name, along this wheel's motion
+                    vw[s][item] = vw[s].get(item, 0.0) + float(rates[i])
         mu = eigenvalues(K)
         result.residuals_n, result.virtual_work_n, result.stiffness_n_per_mm = Q.tolist(), vw, K.tolist()
         result.stiffness_eigenvalues_n_per_mm = mu.tolist()
@@ -204,8 +212,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             raise ValueError(f"side must be one of {SIDES}, not {side!r}")
         i = SIDES.index(side)
         car, forces, m = self.car, self.forces, self.model
-        q, ev = self.assembler.assembled(np.full(2, float(z_g)))
-        t = free_motions(ev)[:, i]
+        q, ev, t = self._geometry_at(np.full(2, float(z_g)))
+        t = t[:, i]
         si = car.sides[side]
         points, rates = {}, {}
         for (body, p), fid in si.frames.items():
@@ -224,9 +232,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         points["K"], rates["K"] = k, jg[:3] @ t + dk_dth @ omega
         angles, angle_rates = {}, {}
         for b, s_up in si.up.items():
-            iq, iv = car._idx[(side, b)]
             name = si.angle_names.get(b, b)
-            angles[name], angle_rates[name] = s_up * float(q[iq]), s_up * float(t[iv])
+            angles[name], angle_rates[name] = s_up * car.angle(q, side, b), s_up * car.angle_rate(q, side, b, t)
         return WheelKinematics(
             solver=self.name, side=side, z_g_mm=float(z_g), points_mm=points, rates=rates,
             spindle_axis=a.copy(), spindle_axis_rate=-skew(a) @ omega,
@@ -240,8 +247,7 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         ``rates["K"]`` of :meth:`kinematics` for both wheels from one assembly (the sides are
         separate mechanisms) and nothing else (the wheel rate, comparison/kc.py)."""
         car, forces = self.car, self.forces
-        q, ev = self.assembler.assembled(np.array([float(zs), float(zd)]))
-        motions = free_motions(ev)
+        q, ev, motions = self._geometry_at(np.array([float(zs), float(zd)]))
         out = []
         for i, side in enumerate(SIDES):
             t = motions[:, i]
@@ -250,6 +256,16 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             _, dk_dth = contact_point(g, forces.spindle(side), forces.radius)
             out.append(jg[:3] @ t + dk_dth @ (jg[3:] @ t))
         return out[0], out[1]
+
+    def _geometry_at(self, z: np.ndarray) -> tuple:
+        """(q, closure evaluation, dq/dz) of the mechanism held at z with no wheel load: the
+        assembly and its free motions; with compliant chains the bushings balanced under the
+        elements and the free motions along that balance (condense.py: T_c)."""
+        if not self.car.compliance.active:
+            q, ev = self.assembler.assembled(z)
+            return q, ev, free_motions(ev)
+        q, ev, T, *_ = self.problem.state(z, {s: np.zeros(3) for s in SIDES})
+        return q, ev, T
 
     # -- results ----------------------------------------------------------------------
     def _base_result(self, q, ev, loads, method, Q, *, converged: bool, status: str) -> EquilibriumResult:
@@ -302,7 +318,9 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         else:
             q, ev, T, Qg, lam, Q, K = self.problem.state(z, loads)
         mu = eigenvalues(K)
-        stable = bool(mu[0] > 0.0)
+        # compliant chains: the bushings' internal balance must be stable too (condense.py)
+        margin = self.problem.internal_margin(z, loads) if self.car.compliance.active else None
+        stable = bool(mu[0] > 0.0) and (margin is None or margin > 0.0)
         status = Status.of(True, stable)
         result = self._base_result(q, ev, loads, method, Q, converged=True, status=status)
         result.z_gs_mm, result.z_gd_mm = float(z[0]), float(z[1])  # the heights imposed (G at them to closure)
@@ -327,6 +345,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         result.extra["multipliers"] = {cl.name: lam[cl.rows].tolist() for cl in self.car.closures}
         result.extra.defer("tree_joint_residual", lambda: reactions()[1])
         result.residuals_n, result.stiffness_n_per_mm = Q.tolist(), K.tolist()
+        if margin is not None:
+            result.extra["internal_stiffness_min_real_n_per_mm"] = margin
         result.extra.update({"path_route": getattr(path, "route", "exact"),
                              "evaluations_exact": int(getattr(path, "exact_evaluations", path.evaluations))})
         result.time_s = time.perf_counter() - t0
@@ -351,5 +371,11 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
             tw = forces.bar_twist(q, lv)
             rep = car.sides["left"].up[lv] * tw   # reported: > 0 when the left lever end is the higher
             out[key] = ElementState(key, e.name, e.type, None, rep, k * rep, 0.5 * k * tw * tw, True)
+        comp = car.compliance
+        for law, d, th, f, t in zip(comp.laws, *comp.deflections(q)):   # docs/compliance.md section 4, in E
+            out[law.key] = ElementState(law.key, law.name, "bushing6", law.side, float(np.linalg.norm(d)),
+                                        float(np.linalg.norm(f)), law.energy(d, th), True,
+                                        deformation_mm=d.tolist(), deformation_rad=th.tolist(),
+                                        force_n=f.tolist(), torque_nmm=t.tolist())
         return out
 

@@ -43,9 +43,13 @@ TANGENT_STEP_T_MM = 1e-4
 TANGENT_STEP_PHI_RAD = 1e-6
 # Newton on Q_u ends when what remains after a step (the step times rho / (1 - rho), rho the
 # observed contraction) moves no translation by more than this (mm) and no rotation by more than
-# this (rad): ~10x the round-off floor of u (closure 1e-12 mm over the arms' lengths).
-INNER_STEP_T_MM = 1e-11
-INNER_STEP_PHI_RAD = 1e-13
+# this (rad): ~5x the round-off floor of the steps measured on the reference model (3e-14 mm,
+# 1e-16 rad), so that the bushing forces (7e4 N/mm x 2e-13 mm ~ 1e-8 N) sit inside the
+# cross-check's 1e-7 N.  A chord step that no longer contracts within FLOOR_FACTOR of it is at
+# that floor: the answer.
+INNER_STEP_T_MM = 2e-13
+INNER_STEP_PHI_RAD = 2e-15
+FLOOR_FACTOR = 100.0
 MAX_INNER_ITERATIONS = 40
 CHORD_ITERATIONS = 8            # chord steps tried before Newton on the full tangent
 CHORD_CONTRACTION = 0.3         # a chord step must shrink by this factor, else full Newton
@@ -140,7 +144,8 @@ class CompliantHalfCar:
             # linear convergence at the rate rho = size / last: what remains after this step is
             # ~rho / (1 - rho) of it (the step itself where the rate is not yet seen)
             rho = size / last if it > 1 else 1.0
-            if size <= 1.0 or (rho < CHORD_CONTRACTION and size * rho / (1.0 - rho) <= 1.0):
+            if size <= 1.0 or (rho < CHORD_CONTRACTION and size * rho / (1.0 - rho) <= 1.0) or \
+                    (rho >= CHORD_CONTRACTION and size <= FLOOR_FACTOR):
                 return u, el, er, it
             if jac is chord and (it > CHORD_ITERATIONS or size > CHORD_CONTRACTION * last):
                 jac = self.tangent(z, u, forces, el, er)[np.ix_(self.u_index, self.u_index)]

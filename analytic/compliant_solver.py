@@ -53,3 +53,49 @@ def kinematic_state(solver, side: str, z_g: float):
                                f"of model '{solver.model.name}'")
     zero = np.zeros(3)
     return solver.compliant_car.solved(np.array([z_g, z_g]), zero, zero, exact=False)[side].state
+
+
+# -- the loading path's routes (analytic/equilibrium.AnalyticSolver._rule) ----------------------
+def twin(solver):
+    """The rigid twin's solver (analytic/compliant_twin.py, eq. C17) on the solver's load mode, or
+    None for a rigid model or where the twin cannot be built (its ModelError: the path then runs
+    on eq. C16)."""
+    if not solver.compliant:
+        return None
+    if getattr(solver, "_twin", None) is None:
+        from .compliant_twin import rigid_twin
+        from .equilibrium import AnalyticSolver
+
+        try:
+            solver._twin = AnalyticSolver(rigid_twin(solver.model), load_mode=solver.load_mode, rack_mm=solver.rack_mm)
+            solver._twin.zero_load_state()
+        except ModelError:
+            solver._twin = False
+    return solver._twin or None
+
+
+def path_routes(solver) -> tuple:
+    """The (Q, K) sources the rule tries in turn: a compliant model's rigid twin first ("twin":
+    its tables and kernels, a start that the exact finish corrects), then the solver's own."""
+    own = (("table", "table"), ("exact", "exact"))
+    return ((("twin", "table"),) + own) if twin(solver) is not None else own
+
+
+def path_callback(solver, fl, fr, q: str, k: str):
+    """``reduced(z, lam)`` of the route (q, k): the twin's tabulated one for q = "twin"."""
+    if q == "twin":
+        return twin(solver).reduced_callback(fl, fr, q="table", k="table")
+    return solver.reduced_callback(fl, fr, q=q, k=k)
+
+
+def path_start(solver, q: str):
+    """Where the route's loading path starts: its own zero-load equilibrium."""
+    return twin(solver).zero_load_state() if q == "twin" else solver.zero_load_state()
+
+
+def one_solve(solver):
+    """The context of one solve: the compliant half-car's warm starts (condensation.one_solve),
+    nothing for a rigid model."""
+    from contextlib import nullcontext
+
+    return solver.compliant_car.one_solve() if solver.compliant else nullcontext()

@@ -25,6 +25,7 @@ An answer depends only on its arguments; the last few are memoised (keyed on the
 from __future__ import annotations
 
 from collections import OrderedDict
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -56,6 +57,25 @@ CHORD_CONTRACTION = 0.3         # a chord step must shrink by this factor, else 
 _MEMO = 8
 
 
+class _WarmStart:
+    """The inner solve's start within one solve: the last u* at z_last plus du*/dz (z - z_last),
+    du*/dz = -K_uu^-1 K_uz from Q_u(z, u*(z)) = 0 with K_uu ~ eq. C5's J (the chord's) where the
+    state's K_uz is known; the Newton of eq. C11 then ends on the same tolerance."""
+
+    def __init__(self):
+        self.z = self.u = self.dudz = None
+
+    def start(self, z: np.ndarray):
+        if self.u is None:
+            return None
+        return self.u if self.dudz is None else self.u + self.dudz @ (z - self.z)
+
+    def seen(self, z: np.ndarray, got: dict, j0: np.ndarray) -> None:
+        if "k_uz" in got and got.get("dudz") is None:
+            got["dudz"] = -np.linalg.solve(j0, got["k_uz"])
+        self.z, self.u, self.dudz = z.copy(), got["u"], got.get("dudz")
+
+
 class CompliantHalfCar:
     """Both sides' compliant mechanisms with the bar, on the solver's laws and load mode."""
 
@@ -75,6 +95,7 @@ class CompliantHalfCar:
         self.steps = np.array([TANGENT_STEP_Z_MM] + step * (m // NU))
         self.is_t = np.array(([True] * 3 + [False] * 2) * (2 * m // NU), dtype=bool)
         self._memo: OrderedDict = OrderedDict()
+        self._warm: _WarmStart | None = None
 
     # -- Q over (z, u) ------------------------------------------------------------------------
     def combine(self, el, er) -> np.ndarray:
@@ -126,10 +147,11 @@ class CompliantHalfCar:
         return k
 
     # -- the inner solve (eq. C11) -------------------------------------------------------------
-    def inner(self, z: np.ndarray, forces, steps: int = MAX_INNER_ITERATIONS):
-        """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0: (u, left and right evaluations, iterations);
-        ``steps`` = 1: the first chord step alone (the tabulated route's stand-in, eq. C16)."""
-        u = np.zeros(2 * self.m)
+    def inner(self, z: np.ndarray, forces, steps: int = MAX_INNER_ITERATIONS, start: np.ndarray | None = None):
+        """u*(z) with Q_u(z, u*) = 0 by Newton from u = 0 (or ``start``): (u, left and right
+        evaluations, iterations); ``steps`` = 1: the first chord step alone (the tabulated route's
+        stand-in, eq. C16)."""
+        u = np.zeros(2 * self.m) if start is None else start.copy()
         el, er = self._evaluate(z, u, forces)
         jac, last = self.j0, np.inf
         chord = jac
@@ -145,7 +167,7 @@ class CompliantHalfCar:
             # ~rho / (1 - rho) of it (the step itself where the rate is not yet seen)
             rho = size / last if it > 1 else 1.0
             if size <= 1.0 or (rho < CHORD_CONTRACTION and size * rho / (1.0 - rho) <= 1.0) or \
-                    (rho >= CHORD_CONTRACTION and size <= FLOOR_FACTOR):
+                    (it > 1 and rho >= CHORD_CONTRACTION and size <= FLOOR_FACTOR):
                 return u, el, er, it
             if jac is chord and (it > CHORD_ITERATIONS or size > CHORD_CONTRACTION * last):
                 jac = self.tangent(z, u, forces, el, er)[np.ix_(self.u_index, self.u_index)]
@@ -164,7 +186,8 @@ class CompliantHalfCar:
         got = self._memo.get(key)
         if got is None:
             forces = (fl, fr)
-            u, el, er, its = self.inner(z, forces, 1 if table else MAX_INNER_ITERATIONS)
+            start = None if table or self._warm is None else self._warm.start(z)
+            u, el, er, its = self.inner(z, forces, 1 if table else MAX_INNER_ITERATIONS, start)
             got = {"u": u, "left": el, "right": er, "q": self.combine(el, er), "iterations": its}
             got["q_n"] = got["q"][self.z_index]
             self._memo[key] = got
@@ -179,7 +202,24 @@ class CompliantHalfCar:
                 got["k"], got["kuu_eigenvalues"] = k, np.linalg.eigvals(kuu)
                 got["k_n_per_mm"] = k[np.ix_(zi, zi)] - k[np.ix_(zi, ui)] @ np.linalg.solve(kuu, k[np.ix_(ui, zi)])
             got["k_zz"], got["k_uz"] = k[np.ix_(zi, zi)], k[np.ix_(ui, zi)]
+        if self._warm is not None and not table:
+            self._warm.seen(z, got, self.j0)
         return got
+
+    # -- one solve's warm starts ---------------------------------------------------------------
+    @contextmanager
+    def one_solve(self):
+        """Within one solve the inner Newton starts from the last u* seen, moved along du*/dz
+        (:class:`_WarmStart`), on a memo of its own: what the solve answers depends on its
+        arguments only, and nothing outside it sees these starts."""
+        if self._warm is not None:          # already inside a solve
+            yield
+            return
+        saved, self._memo, self._warm = self._memo, OrderedDict(), _WarmStart()
+        try:
+            yield
+        finally:
+            self._memo, self._warm = saved, None
 
     def state(self, z, fl, fr, lam: float | None = None, exact: bool = True, table: bool = False) -> ReducedState:
         """The condensed Q and K at z under lam (fl, fr) (or (fl, fr)): the solver's ReducedState,

@@ -369,18 +369,21 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         # travel may be refused there (comparison/core/path_refusal.py)
         no_bar = not self.bars or all(b.k == 0.0 for b in self.bars)
         travel = lp.SeparableTravel(float(self.travel[0]), float(self.travel[1])) if no_bar else None
-        for q, k in (("table", "table"), ("exact", "exact")):
-            cb = self.reduced_callback(fl, fr, q=q, k=k)
+        # a compliant model's path first runs on its rigid twin (analytic/compliant_twin.py)
+        for q, k in compliant_solver.path_routes(self):
+            cb = compliant_solver.path_callback(self, fl, fr, q, k)
             try:
                 if z0 is not None:
                     return lp.local_newton(cb, np.asarray(z0, float), tol)
-                path = lp.loading_path(cb, self.zero_load_state(), tol, separable_travel=travel)
+                path = lp.loading_path(cb, compliant_solver.path_start(self, q), tol, separable_travel=travel)
                 path.route = q
                 return path
             except (TravelRangeError, ConvergenceError) as exc:
                 errors_seen.append((exc, getattr(exc, "exit_z_mm", cb.last_z)))
-                if z0 is not None or isinstance(exc, TravelRangeError):
+                if q != "twin" and (z0 is not None or isinstance(exc, TravelRangeError)):
                     break           # a refusal is the rule's (the path reached the end of assembly)
+                if q == "twin":     # the twin is a start only: its verdict is not the model's
+                    errors_seen.pop()
         exc, last = errors_seen[0]
         if isinstance(exc, ConvergenceError):
             raise exc
@@ -397,6 +400,10 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
         ``find_all`` also lists the other equilibria inside the travel in
         ``other_equilibria`` (:meth:`equilibria`; costs a scan)."""
+        with compliant_solver.one_solve(self):    # a compliant model's warm starts, this solve's only
+            return self._solve(left, right, method, z0, tol, find_all)
+
+    def _solve(self, left, right, method, z0, tol, find_all) -> EquilibriumResult:
         t0 = time.perf_counter()                  # time_s covers the whole call
         method = check_method(self, method)
         fl, fr = sources.force(left, "left"), sources.force(right, "right")

@@ -74,6 +74,12 @@ def twin(solver):
     return solver._twin or None
 
 
+def twin_or_self(solver):
+    """What seeds the scan of equilibria (analytic/searches.equilibria): a compliant model's rigid
+    twin where it has one (each seed is then finished on the condensed eq. 13), else the solver."""
+    return twin(solver) or solver
+
+
 def path_routes(solver) -> tuple:
     """The (Q, K) sources the rule tries in turn: a compliant model's rigid twin first ("twin":
     its tables and kernels, a start that the exact finish corrects), then the solver's own."""

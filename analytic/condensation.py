@@ -55,6 +55,9 @@ MAX_INNER_ITERATIONS = 40
 CHORD_ITERATIONS = 8            # chord steps tried before Newton on the full tangent
 CHORD_CONTRACTION = 0.3         # a chord step must shrink by this factor, else full Newton
 _MEMO = 8
+# the inner solve warm-starts from the last u* only this close to it (mm in either Z_G): farther
+# (another equilibrium of a scan) the linear extrapolation is worth less than u = 0
+WARM_START_MM = 1.0
 
 
 class _WarmStart:
@@ -66,7 +69,7 @@ class _WarmStart:
         self.z = self.u = self.dudz = None
 
     def start(self, z: np.ndarray):
-        if self.u is None:
+        if self.u is None or np.max(np.abs(z - self.z)) > WARM_START_MM:
             return None
         return self.u if self.dudz is None else self.u + self.dudz @ (z - self.z)
 
@@ -238,7 +241,12 @@ class CompliantHalfCar:
                 dq = load[zi] - k[np.ix_(zi, ui)] @ np.linalg.solve(k[np.ix_(ui, ui)], load[ui])
             else:     # K_zu ~ K_uz^T and K_uu ~ eq. C5's (both to ~1e-3 on stiff bushings)
                 dq = load[zi] - got["k_uz"].T @ np.linalg.solve(self.j0, load[ui])
-        k_n = got["k_n_per_mm"] if exact else got["k_zz"]
+        if exact:
+            k_n = got["k_n_per_mm"]
+        else:     # eq. C14 with K_zu ~ K_uz^T, K_uu ~ eq. C5's J: within ~rho of it, not K_zz's 4e-4
+            if "k_c_approx" not in got:
+                got["k_c_approx"] = got["k_zz"] - got["k_uz"].T @ np.linalg.solve(self.j0, got["k_uz"])
+            k_n = got["k_c_approx"]
         return ReducedState(z_mm=z.copy(), q_n=got["q_n"].copy(), k_n_per_mm=k_n.copy(),
                             closure_mm=float(closure), dq_dlam_n=dq)
 

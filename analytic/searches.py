@@ -20,6 +20,7 @@ from comparison.core.checks import check_force
 from comparison.core.errors import AssemblyError, ConvergenceError, TravelRangeError
 from comparison.core.tolerances import RESIDUAL_N
 
+from .compliant_solver import twin_or_self as compliant_twin_or
 from .sources import columns, exact_columns
 
 PAPER_EPSILON_N = 1e-3          # the paper's admissible error, eq. (16)
@@ -91,9 +92,11 @@ def equilibria(solver, left, right, *, step_mm: float = SCAN_STEP_MM) -> list[di
     ``step_mm``, Newton from every local minimum of the scan (tabulated), finished on the exact
     eq. (13); deduplicated.  Each: ``z_mm``, ``stable``, ``stiffness_eigenvalues_n_per_mm``."""
     fl, fr = check_force(left, "left"), check_force(right, "right")
-    zs, minima = _scan_minima(solver, fl, fr, step_mm)
+    # a compliant model's scan and seeds on its rigid twin's tables (analytic/compliant_twin.py)
+    seeds = compliant_twin_or(solver)
+    zs, minima = _scan_minima(seeds, fl, fr, step_mm)
     step_mm = float(zs[1] - zs[0])
-    cb = solver.reduced_callback(fl, fr, q="table", k="table")
+    cb = seeds.reduced_callback(fl, fr, q="table", k="table")
     exact = solver.reduced_callback(fl, fr, q="exact", k="table")
     starts = {(int(mi), int(mj)) for mi, mj in minima}
     tabulated: list[np.ndarray] = []

@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from analytic import compliant_solver
 from analytic.compliance import rotation_vector
 from analytic.equilibrium import AnalyticSolver
 from comparison.core.errors import ModelError
-from comparison.core.tolerances import RESIDUAL_N
+from comparison.core.tolerances import RESIDUAL_N, Z_AGREEMENT_MM
 from comparison.model import model_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -236,3 +237,43 @@ def test_condensed_dq_dlam_against_differences_of_the_load(solver):
     dq = solver.reduced(*z, fl, fr).dq_dlam_n
     fd = (solver.reduced(*z, (1 + h) * fl, (1 + h) * fr).q_n - solver.reduced(*z, (1 - h) * fl, (1 - h) * fr).q_n) / (2 * h)
     assert np.max(np.abs(dq - fd)) <= 1e-6 * np.max(np.abs(dq))
+
+
+# -- the speed-ups (docs/analytic-compliance.md, "What it costs") -----------------------------------
+def test_rigid_twin_is_the_chains_at_rest(solver):
+    """eq. C17: the twin's torsion about each arm's axis is its two bushings' 37500 N*mm/rad, and
+    its eq. (13) is the compliant Q_z at u = 0 (the chains at rest), bar included, to round-off."""
+    twin = compliant_solver.twin(solver)
+    assert twin is not None and twin.use_kernels and not twin.compliant
+    assert sorted((b.target, b.k) for b in twin.bushings) == [("lower_arm", 75000.0), ("upper_arm", 75000.0)]
+    fl, fr = np.array(SKIDDING[0]), np.array(SKIDDING[1])
+    car = solver.compliant_car
+    for z in (np.array([150.0, 60.0]), np.array([90.0, 120.0])):
+        el, er = car._evaluate(z, np.zeros(2 * car.m), (fl, fr))
+        assert np.allclose(car.combine(el, er)[car.z_index], twin.residuals(*z, fl, fr), rtol=0, atol=1e-9)
+
+
+def test_the_answer_depends_on_its_arguments_only(solver):
+    """The inner solve's warm starts live within one solve: the same case after another gives the
+    same answer bit for bit, and reduced() outside a solve does not see them."""
+    z = np.array([140.0, 60.0])
+    before = solver.reduced(*z, *SKIDDING)
+    a = solver.solve(*SKIDDING)
+    solver.solve(*STATIONARY)
+    b = solver.solve(*SKIDDING)
+    assert a.z_gs_mm == b.z_gs_mm and a.z_gd_mm == b.z_gd_mm
+    assert a.stiffness_eigenvalues_n_per_mm == b.stiffness_eigenvalues_n_per_mm
+    after = solver.reduced(*z, *SKIDDING)
+    assert np.array_equal(before.q_n, after.q_n) and np.array_equal(before.k_n_per_mm, after.k_n_per_mm)
+
+
+def test_the_twin_route_finds_the_chord_routes_answer(compliant_model, solver):
+    """The loading path on the rigid twin (eq. C17) and on the chord stand-in (eq. C16) both end,
+    once finished on eq. (C12), on the same equilibrium within the cross-check's bound."""
+    chord = AnalyticSolver(compliant_model)
+    chord._twin = False                      # no twin: the path's steps on eq. C16
+    assert compliant_solver.path_routes(chord)[0] == ("table", "table")
+    want = chord.solve(*STATIONARY)
+    got = solver.solve(*STATIONARY)
+    assert got.extra["path_route"] == "twin" and want.extra["path_route"] == "table"
+    assert abs(got.z_gs_mm - want.z_gs_mm) <= Z_AGREEMENT_MM and abs(got.z_gd_mm - want.z_gd_mm) <= Z_AGREEMENT_MM

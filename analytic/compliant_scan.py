@@ -27,7 +27,7 @@ def _side_rows(solver, side: str, zs: np.ndarray, force: np.ndarray):
     walk = None
     for i, z in enumerate(zs):
         e0 = cs.evaluate(float(z), np.zeros(cs.m), force, walk)
-        e1 = cs.evaluate(float(z), np.linalg.solve(j0, e0.g[1:]), force, e0.walk)
+        e1 = cs.evaluate(float(z), np.linalg.solve(j0, e0.g[1:]), force, e0)
         walk = e0.walk        # the next height starts from this one (one scan, one walk)
         g[i] = e1.g[0]
         for name, (a, da) in levers.items():

@@ -45,6 +45,8 @@ class SideEvaluation:
     state: object                              # analytic/speeds.KinematicState (fixed u)
     bushings: list       # (law, d, theta, f_E, t_E, virtual work along z, p_J, f, tau; global)
     walk: _Walk
+    u: np.ndarray | None = None                # where it was taken, and ds/du there (eq. C8):
+    ds_u: np.ndarray | None = None             # the predictor of a nearby evaluation's walk
 
 
 class CompliantSide:
@@ -94,13 +96,22 @@ class CompliantSide:
         v.chains, v._dist_chassis = chains, dist
         return v, motions
 
-    def solve(self, z_g: float, u: np.ndarray, start: _Walk | None = None):
+    def solve(self, z_g: float, u: np.ndarray, start=None):
         """The position analysis at Z_G = z_g with the chassis points moved by D(u), from the
-        nearest model-only anchor or from ``start`` (a walk of the same call)."""
+        nearest model-only anchor or from ``start`` (a walk of the same call, or an evaluation
+        of it: then from its position moved along u by its speeds, eq. C8)."""
         v, motions = self.view(u)
         z = z_g - float(self.kin.origin[2])
-        walk = self.kin._walk_near(z) if start is None else _Walk(start.s.copy(), start.ds.copy(),
-                                                                  dict(start.lever_phi))
+        if start is None:
+            walk = self.kin._walk_near(z)
+        else:
+            # from a walk of the same call: its position, tangent and chord Jacobian (eq. 19's at
+            # a nearby u: the chord contracts by ~|du|, and the iteration still ends on the closure)
+            w = start.walk if isinstance(start, SideEvaluation) else start
+            s0 = w.s.copy()
+            if isinstance(start, SideEvaluation) and start.ds_u is not None:
+                s0 += start.ds_u @ (u - start.u)          # Z_G held: s0[2] stays
+            walk = _Walk(s0, w.ds.copy(), dict(w.lever_phi), w.frozen_jac)
         kept = {}
         own = type(self.kin)._state
 
@@ -205,9 +216,10 @@ class CompliantSide:
         return pts, speeds, rot_rates, bodies
 
     # -- the side's virtual work (eq. C10) -----------------------------------------------------
-    def evaluate(self, z_g: float, u: np.ndarray, force: np.ndarray, start: _Walk | None = None) -> SideEvaluation:
+    def evaluate(self, z_g: float, u: np.ndarray, force: np.ndarray, start=None) -> SideEvaluation:
         """Generalised forces of this side along (Z_G, u) under the load ``force`` at the contact
-        point (geometric K or the carrier point, the solver's load mode), the bar excluded."""
+        point (geometric K or the carrier point, the solver's load mode), the bar excluded;
+        ``start``: as :meth:`solve`'s."""
         v, motions, st, walk = self.solve(z_g, u, start)
         s = st.s_local
         ev = v.last_evaluation          # (residuals, Jacobian, carrier points, frame) at s
@@ -216,7 +228,8 @@ class CompliantSide:
             cpts = frame[0] + v.carrier_local @ frame[1].T
         else:
             frame, cpts = ev[3], ev[2]
-        ds_all = np.column_stack([st.ds, self._ds_u(v, motions, s, ev)])
+        ds_u = self._ds_u(v, motions, s, ev)
+        ds_all = np.column_stack([st.ds, ds_u])
         pts, speeds, rot_rates, bodies = self._speeds(v, motions, st, ds_all, frame, cpts)
         solver = self.solver
         dk = speeds["__K__"] if solver.load_mode == "geometric" else speeds[self.cp]
@@ -241,4 +254,4 @@ class CompliantSide:
                 g += work
                 states.append((law, d, theta, f_e, t_e, float(work[0]), p_j + v.origin, f, tau))
         levers = {lv.name: (st.rotations[lv.name], rot_rates[lv.name]) for lv in v.levers}
-        return SideEvaluation(g, dk, levers, st, states, walk)
+        return SideEvaluation(g, dk, levers, st, states, walk, np.array(u, float), ds_u)

@@ -135,7 +135,7 @@ class CompliantHalfCar:
             if columns == "z":
                 x = x0.copy()
                 x[0] += TANGENT_STEP_Z_MM
-                e = side.evaluate(float(x[0]), x[1:], forces[s], base.walk)
+                e = side.evaluate(float(x[0]), x[1:], forces[s], base)
                 k[:, s * (1 + m)] = -((self.combine(e, er) if s == 0 else self.combine(el, e)) - q0) / TANGENT_STEP_Z_MM
                 continue
             for j in range(1 + m):
@@ -144,7 +144,7 @@ class CompliantHalfCar:
                 for sign in (1.0, -1.0):
                     x = x0.copy()
                     x[j] += sign * h
-                    e = side.evaluate(float(x[0]), x[1:], forces[s], base.walk)
+                    e = side.evaluate(float(x[0]), x[1:], forces[s], base)
                     q.append(self.combine(e, er) if s == 0 else self.combine(el, e))
                 k[:, s * (1 + m) + j] = -(q[0] - q[1]) / (2.0 * h)
         return k
@@ -163,7 +163,7 @@ class CompliantHalfCar:
             du = np.linalg.solve(jac, qu)          # K_uu du = Q_u  (K_uu = -dQ_u/du)
             size = float(np.max(np.abs(du) / np.where(self.is_t, INNER_STEP_T_MM, INNER_STEP_PHI_RAD)))
             u = u + du
-            el, er = self._evaluate(z, u, forces, (el.walk, er.walk))
+            el, er = self._evaluate(z, u, forces, (el, er))
             if it == steps:
                 return u, el, er, it
             # linear convergence at the rate rho = size / last: what remains after this step is

@@ -134,11 +134,11 @@ class CompliantSide:
         rhs = np.zeros((8, self.m))
         for k, ch in enumerate(self.chains):
             t, r, om, c1, new = motions[k]
-            for i, row in enumerate(self._rows[ch.name]):
-                q = new.chassis[i]
-                w = cpts[v._dist_index[row]] - q
-                dq = np.vstack([np.eye(3), _cross(om[0], q - c1), _cross(om[1], q - c1)])
-                rhs[3 + row, NU * k:NU * k + NU] = 2.0 * dq @ w
+            rows = self._rows[ch.name]
+            w = cpts[v._dist_index[rows]] - new.chassis           # (rows, 3)
+            # dq/dt = I, dq/dphi_i = omega_i x (q - c'): 2 w . dq = 2 (w, omega_i . ((q - c') x w))
+            rhs[3 + rows, NU * k:NU * k + 3] = 2.0 * w
+            rhs[3 + rows, NU * k + 3:NU * k + 5] = 2.0 * np.cross(new.chassis - c1, w) @ om.T
         out[_UNKNOWN] = np.linalg.solve(jac[:, _UNKNOWN], rhs)
         return out
 

@@ -12,8 +12,9 @@ anti-roll bar's, which couples the sides (eq. 13's bar term along every coordina
 * the tangent K = -dQ/dx by central differences of the exact Q (eq. C13: steps below), then the
   condensed K = K_zz - K_zu K_uu^-1 K_uz and dQ/dlam = Q_load,z - K_zu K_uu^-1 Q_load,u (eq. C14);
   the state is unstable if an eigenvalue of K_uu has a real part <= 0.  Where the solver asks
-  for its cheap tangent (the loading path's steps, source "table"), K ~ K_zz at u* (four
-  evaluations instead of 4 (1 + m)); the answer's K and stability are always the exact ones.
+  for its cheap tangent (the finish's Newton steps, source "table"), K ~ K_zz - K_uz^T J^-1 K_uz
+  from the forward-differenced Z_G columns at u* (two evaluations instead of 4 (1 + m)); the
+  answer's K and stability are always the exact ones.
 * the tabulated route's stand-in (source "table" for Q: the loading path's many steps, as the
   rigid model's tables): Q_z at u after ONE chord step from u = 0 (eq. C16: a smooth function of
   z and the loads, within ~rho |u*| K_zu of the condensed Q, ~1e-2 N on the reference model);
@@ -182,8 +183,8 @@ class CompliantHalfCar:
     def solved(self, z: np.ndarray, fl: np.ndarray, fr: np.ndarray, exact: bool = True, table: bool = False) -> dict:
         """Everything at z under the loads (fl, fr) (memoised on them): u*, both evaluations, Q
         over (z, u), the condensed Q; with ``exact`` the tangent K over (z, u), the condensed K
-        (eq. C14) and K_uu's eigenvalues, else K ~ K_zz (the partial tangent at u*, within
-        ~1e-3 of the condensed one on stiff bushings: what the loading path's steps need).
+        (eq. C14) and K_uu's eigenvalues, else the Z_G columns of K alone (forward differences:
+        what the finish's Newton steps need, :meth:`state`).
         ``table``: u after one chord step instead of u* (eq. C16)."""
         key = (z.tobytes(), fl.tobytes(), fr.tobytes(), table)
         got = self._memo.get(key)
@@ -226,7 +227,7 @@ class CompliantHalfCar:
 
     def state(self, z, fl, fr, lam: float | None = None, exact: bool = True, table: bool = False) -> ReducedState:
         """The condensed Q and K at z under lam (fl, fr) (or (fl, fr)): the solver's ReducedState,
-        with dQ/dlam when lam is given; not ``exact``: K ~ K_zz, ``table``: Q after one chord
+        with dQ/dlam when lam is given; not ``exact``: K ~ K_zz - K_uz^T J^-1 K_uz, ``table``: Q after one chord
         step (:meth:`solved`)."""
         z = np.asarray(z, dtype=float)
         s = 1.0 if lam is None else float(lam)

@@ -379,11 +379,11 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
                 path.route = q
                 return path
             except (TravelRangeError, ConvergenceError) as exc:
-                errors_seen.append((exc, getattr(exc, "exit_z_mm", cb.last_z)))
-                if q != "twin" and (z0 is not None or isinstance(exc, TravelRangeError)):
-                    break           # a refusal is the rule's (the path reached the end of assembly)
                 if q == "twin":     # the twin is a start only: its verdict is not the model's
-                    errors_seen.pop()
+                    continue
+                errors_seen.append((exc, getattr(exc, "exit_z_mm", cb.last_z)))
+                if z0 is not None or isinstance(exc, TravelRangeError):
+                    break           # a refusal is the rule's (the path reached the end of assembly)
         exc, last = errors_seen[0]
         if isinstance(exc, ConvergenceError):
             raise exc

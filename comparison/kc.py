@@ -26,6 +26,7 @@ from .core.errors import ModelError
 from .core.model import SuspensionModel
 from .core.protocol import ReducedState, WheelKinematics
 from .core.result import ELEMENT_UNITS, EquilibriumResult
+from .core.tolerances import KC_COMPLIANCE_FD_STEP_N
 from .kc_compliance import (
     SIDES,
     WheelDerivatives,
@@ -249,6 +250,9 @@ def rates_at(solver, zs: float, zd: float, left, right) -> dict[str, Any]:
     if getattr(solver, "load_mode", "geometric") != "geometric":
         raise ValueError("K&C rates need the geometric load mode (the load at K, eq. 38)")
     left, right = np.asarray(left, float), np.asarray(right, float)
+    if is_compliant(solver.model):          # the wheels move with the bushings too: by differences
+        res = solver.solve(left, right, z0=(zs, zd))
+        return _load_rates(solver, solver.model, res, left, right, None)
     red = reduced_state(solver, zs, zd, left, right)
     kmat = np.asarray(red.k_n_per_mm, float)
     kl, kr = solver.kinematics("left", zs), solver.kinematics("right", zd)
@@ -329,16 +333,18 @@ def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd
     return rates_at(solver_factory(m0), zs, zd, left, right)["roll_stiffness_nm_per_deg"]
 
 
-def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray, jac) -> dict[str, Any]:
+def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray, jac,
+                right: np.ndarray | None = None) -> dict[str, Any]:
     """The rates at the equilibrium ``res`` of (f, f): :func:`rates_at` (K^-1 B, every wheel state a
     function of its Z_G) on a rigid model; on a compliant one the same keys by differences of the
     solver's own equilibria (comparison/kc_compliance.rates_by_differences over ``jac``, their
     load_jacobian: the bushings' deflections move the wheels too) and the solver's condensed K."""
+    fr = f if right is None else right
     if not is_compliant(model):
-        return rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
-    k = reduced_state(solver, res.z_gs_mm, res.z_gd_mm, f, f).k_n_per_mm
+        return rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, fr)
+    k = reduced_state(solver, res.z_gs_mm, res.z_gd_mm, f, fr).k_n_per_mm
     return {"z_gs_mm": float(res.z_gs_mm), "z_gd_mm": float(res.z_gd_mm),
-            **rates_by_differences(solver, f, f, (res.z_gs_mm, res.z_gd_mm), jac=jac, result=res),
+            **rates_by_differences(solver, f, fr, (res.z_gs_mm, res.z_gd_mm), jac=jac, result=res),
             "stiffness_n_per_mm": np.asarray(k, float).tolist()}
 
 
@@ -404,6 +410,8 @@ def wheel_rate_at(solver, zs: float, zd: float, left, right, k_n_per_mm=None) ->
     what the wheel rate needs: no compliance, camber or roll figures."""
     if getattr(solver, "load_mode", "geometric") != "geometric":
         raise ValueError("K&C rates need the geometric load mode (the load at K, eq. 38)")
+    if is_compliant(solver.model):
+        return _wheel_rate_by_differences(solver, zs, zd, left, right)
     if k_n_per_mm is None:
         k_n_per_mm = reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm
     k = np.asarray(k_n_per_mm, dtype=float)
@@ -411,6 +419,17 @@ def wheel_rate_at(solver, zs: float, zd: float, left, right, k_n_per_mm=None) ->
     # dz_sym = K^-1 b (Cramer's rule on the 2x2: the first entry only)
     det = float(k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0])
     return det / float(k[1, 1] * bl - k[0, 1] * br)
+
+
+def _wheel_rate_by_differences(solver, zs: float, zd: float, left, right) -> float:
+    """A compliant model's wheel rate (its wheels move with the bushings too, which K^-1 b with
+    the kinematic rates misses): 2h / (Z_Gs(F + h) - Z_Gs(F - h)) along the symmetric vertical
+    load, each the solver's own equilibrium from (zs, zd) (h = KC_COMPLIANCE_FD_STEP_N, the
+    central difference of comparison/kc_compliance.py: truncation and noise in tolerances.py)."""
+    h = np.array([0.0, 0.0, KC_COMPLIANCE_FD_STEP_N])
+    fl, fr = np.asarray(left, float), np.asarray(right, float)
+    up, down = (solver.solve(fl + s * h, fr + s * h, z0=(zs, zd)).z_gs_mm for s in (1.0, -1.0))
+    return float(2.0 * h[2] / (up - down))
 
 
 def wheel_rate(solver, result: EquilibriumResult) -> float:

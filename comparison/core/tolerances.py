@@ -248,7 +248,8 @@ KERNEL_RESIDUAL_REL = 1e-13
 # is the next step, contracted from it (measured <= 2.6e-14 on the compliant reference's loading
 # paths), so a 7e4 N/mm bushing carries < 7e-8 N of error even uncontracted (inside
 # ELEMENT_FORCE_AGREEMENT_N), and Q_z, corrected by that next step to first order, O(K du^2).
-# Exact Newton steps that stop contracting below INTERNAL_ROUNDOFF_MM are at the round-off floor of the configuration (1e-14 relative of O(1e3)
-# mm coordinates over O(1e2) mm levers, ~1e-13 rad) and end the iteration too.
+# Exact Newton steps that stop contracting below INTERNAL_ROUNDOFF_MM are at the round-off floor
+# of the configuration (1e-14 relative of O(1e3) mm coordinates over O(1e2) mm levers, ~1e-13 rad)
+# and end the iteration too.
 INTERNAL_STEP_MM = 1e-12
 INTERNAL_ROUNDOFF_MM = 1e-10

@@ -94,6 +94,22 @@ def path_callback(solver, fl, fr, q: str, k: str):
     return solver.reduced_callback(fl, fr, q=q, k=k)
 
 
+def zero_load(solver):
+    """The compliant zero-load equilibrium: the twin's (its flow from design, eq. P1) finished by
+    Newton on the condensed eq. (13) under zero load (C12), outside any solve's warm starts (a
+    function of the model); the ModelError itself where it does not assemble."""
+    from comparison.core import loading_path as lp
+    from comparison.core.tolerances import RESIDUAL_N
+
+    zero = (0.0, 0.0, 0.0)
+    try:
+        start = twin(solver).zero_load_state().z_mm
+        with solver.compliant_car.cold():
+            return lp.local_newton(solver.reduced_callback(zero, zero, q="exact", k="table"), start, RESIDUAL_N).state
+    except ModelError as exc:
+        return exc
+
+
 def path_start(solver, q: str):
     """Where the route's loading path starts: its own zero-load equilibrium."""
     return twin(solver).zero_load_state() if q == "twin" else solver.zero_load_state()

@@ -212,6 +212,16 @@ class CompliantHalfCar:
 
     # -- one solve's warm starts ---------------------------------------------------------------
     @contextmanager
+    def cold(self):
+        """No warm start, on a memo of its own (a model-only result computed inside a solve)."""
+        saved = self._memo, self._warm
+        self._memo, self._warm = OrderedDict(), None
+        try:
+            yield
+        finally:
+            self._memo, self._warm = saved
+
+    @contextmanager
     def one_solve(self):
         """Within one solve the inner Newton starts from the last u* seen, moved along du*/dz
         (:class:`_WarmStart`), on a memo of its own: what the solve answers depends on its

@@ -324,6 +324,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """The zero-load equilibrium from design: on the kernel's flow in its regular case, else
         the reference's; the ModelError itself where it does not assemble (a property of the model)."""
         d = self.model.design_z_g_mm
+        if compliant_solver.twin(self) is not None:     # the twin's, finished on eq. (C12)
+            return compliant_solver.zero_load(self)
         kt = getattr(self._fast_or_none(), "kernel", None) if self.use_kernels else None
         if kt is not None:
             from .kernels._equilibrium import OK

@@ -277,3 +277,12 @@ def test_the_twin_route_finds_the_chord_routes_answer(compliant_model, solver):
     got = solver.solve(*STATIONARY)
     assert got.extra["path_route"] == "twin" and want.extra["path_route"] == "table"
     assert abs(got.z_gs_mm - want.z_gs_mm) <= Z_AGREEMENT_MM and abs(got.z_gd_mm - want.z_gd_mm) <= Z_AGREEMENT_MM
+
+
+def test_the_zero_load_state_is_the_compliant_equilibrium(solver):
+    """The zero-load state (where the rule starts, reported as zero_load_z_mm) is the twin's
+    finished on eq. (C12): the zero-load solve's own answer, not a stand-in's (eq. C16 put it
+    3.6e-5 mm away)."""
+    r = solver.solve([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    assert np.max(np.abs(np.subtract(r.zero_load_z_mm, [r.z_gs_mm, r.z_gd_mm]))) <= Z_AGREEMENT_MM
+    assert np.max(np.abs(solver.zero_load_state().q_n)) <= RESIDUAL_N

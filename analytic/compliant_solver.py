@@ -5,6 +5,8 @@ Every function takes the solver first."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from comparison.core.errors import ModelError, TravelRangeError
@@ -64,10 +66,9 @@ def twin(solver):
         return None
     if getattr(solver, "_twin", None) is None:
         from .compliant_twin import rigid_twin
-        from .equilibrium import AnalyticSolver
 
-        try:
-            solver._twin = AnalyticSolver(rigid_twin(solver.model), load_mode=solver.load_mode, rack_mm=solver.rack_mm)
+        try:        # the solver's own class (analytic/equilibrium.AnalyticSolver)
+            solver._twin = type(solver)(rigid_twin(solver.model), load_mode=solver.load_mode, rack_mm=solver.rack_mm)
             solver._twin.zero_load_state()
         except ModelError:
             solver._twin = False
@@ -94,6 +95,12 @@ def path_callback(solver, fl, fr, q: str, k: str):
     return solver.reduced_callback(fl, fr, q=q, k=k)
 
 
+def zero_load_build(solver):
+    """What builds a compliant model's zero-load state (:func:`zero_load`), or None: the solver's
+    own flow (a rigid model, or no twin)."""
+    return (lambda: zero_load(solver)) if twin(solver) is not None else None
+
+
 def zero_load(solver):
     """The compliant zero-load equilibrium: the twin's (its flow from design, eq. P1) finished by
     Newton on the condensed eq. (13) under zero load (C12), outside any solve's warm starts (a
@@ -115,9 +122,14 @@ def path_start(solver, q: str):
     return twin(solver).zero_load_state() if q == "twin" else solver.zero_load_state()
 
 
-def one_solve(solver):
-    """The context of one solve: the compliant half-car's warm starts (condensation.one_solve),
-    nothing for a rigid model."""
-    from contextlib import nullcontext
+def one_solve(fn):
+    """A solver method run as one solve: within it the compliant half-car's warm starts
+    (condensation.one_solve); a rigid model's as it is."""
+    @functools.wraps(fn)
+    def wrapper(solver, *args, **kwargs):
+        if not solver.compliant:
+            return fn(solver, *args, **kwargs)
+        with solver.compliant_car.one_solve():
+            return fn(solver, *args, **kwargs)
 
-    return solver.compliant_car.one_solve() if solver.compliant else nullcontext()
+    return wrapper

@@ -324,8 +324,6 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """The zero-load equilibrium from design: on the kernel's flow in its regular case, else
         the reference's; the ModelError itself where it does not assemble (a property of the model)."""
         d = self.model.design_z_g_mm
-        if compliant_solver.twin(self) is not None:     # the twin's, finished on eq. (C12)
-            return compliant_solver.zero_load(self)
         kt = getattr(self._fast_or_none(), "kernel", None) if self.use_kernels else None
         if kt is not None:
             from .kernels._equilibrium import OK
@@ -345,7 +343,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         ModelError when the mechanism does not assemble there."""
         if self._zero_load is None:
             key = model_key(self.model, self.load_mode) + self._geometry_key   # the rack's travel too
-            found = cached(("zero:" if self.use_kernels else "zero-reference:") + key, self._zero_load_build)
+            build = compliant_solver.zero_load_build(self) or self._zero_load_build    # a twin's, or this
+            found = cached(("zero:" if self.use_kernels else "zero-reference:") + key, build)
             if isinstance(found, ModelError):
                 raise ModelError(str(found))
             self._zero_load = found
@@ -371,8 +370,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         # travel may be refused there (comparison/core/path_refusal.py)
         no_bar = not self.bars or all(b.k == 0.0 for b in self.bars)
         travel = lp.SeparableTravel(float(self.travel[0]), float(self.travel[1])) if no_bar else None
-        # a compliant model's path first runs on its rigid twin (analytic/compliant_twin.py)
-        for q, k in compliant_solver.path_routes(self):
+        for q, k in compliant_solver.path_routes(self):   # a compliant model's: its rigid twin first
             cb = compliant_solver.path_callback(self, fl, fr, q, k)
             try:
                 if z0 is not None:
@@ -381,10 +379,9 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
                 path.route = q
                 return path
             except (TravelRangeError, ConvergenceError) as exc:
-                if q == "twin":     # the twin is a start only: its verdict is not the model's
-                    continue
-                errors_seen.append((exc, getattr(exc, "exit_z_mm", cb.last_z)))
-                if z0 is not None or isinstance(exc, TravelRangeError):
+                if q != "twin":     # the twin is a start only: its verdict is not the model's
+                    errors_seen.append((exc, getattr(exc, "exit_z_mm", cb.last_z)))
+                if q != "twin" and (z0 is not None or isinstance(exc, TravelRangeError)):
                     break           # a refusal is the rule's (the path reached the end of assembly)
         exc, last = errors_seen[0]
         if isinstance(exc, ConvergenceError):
@@ -397,15 +394,12 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
 
     # -- the solve --------------------------------------------------------------------------
     @rack_input
+    @compliant_solver.one_solve           # a compliant model's warm starts: this solve's only
     def solve(self, left, right, *, method: str | None = None, z0=None, tol: float | None = None,
               find_all: bool = False) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
         ``find_all`` also lists the other equilibria inside the travel in
         ``other_equilibria`` (:meth:`equilibria`; costs a scan)."""
-        with compliant_solver.one_solve(self):    # a compliant model's warm starts, this solve's only
-            return self._solve(left, right, method, z0, tol, find_all)
-
-    def _solve(self, left, right, method, z0, tol, find_all) -> EquilibriumResult:
         t0 = time.perf_counter()                  # time_s covers the whole call
         method = check_method(self, method)
         fl, fr = sources.force(left, "left"), sources.force(right, "right")

@@ -6,7 +6,10 @@ the rigid reference model in the same process (the ratio), and the ratio to one
 baseline: the machine's speed beside every absolute time).  One solver object per model, warmed by
 one solve (its set-up: tables, zero-load state, kernels); interleaved rounds.
 
-    .venv/bin/python benchmarks/bench_compliant.py [--rounds N] [--solvers analytic,pinocchio,mujoco]
+    .venv/bin/python benchmarks/bench_compliant.py [--rounds N] [--solvers analytic,pinocchio,mujoco] [--chord]
+
+``--chord`` adds the analytic solver with its loading path on the chord stand-in (eq. C16) instead
+of the rigid twin (eq. C17; docs/analytic-compliance.md), as it ran before the twin, in the same run.
 
 Aim: a compliant equilibrium in <= 2 ms median per solver on this machine.  Prints numbers;
 never a test.
@@ -47,20 +50,24 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--solvers", default="analytic,pinocchio,mujoco")
+    p.add_argument("--chord", action="store_true", help="also the analytic path on eq. C16 (no rigid twin)")
     a = p.parse_args()
     rigid = load_model(ASSETS / "alexandru2022_2sr1ss")
     compliant = load_model(ASSETS / "alexandru2022_2sr1ss_compliant")
     cases = _loads(rigid)
     base_ms = scipy_root_ms()
     print(f"baseline: one scipy.optimize.root solve of eq. (13), {base_ms:.3f} ms")
-    print(f"{'solver':10s} {'rigid ms':>9s} {'compliant ms':>13s} {'ratio':>7s} {'x baseline':>10s}  aim <= {AIM_MS} ms")
-    for name in a.solvers.split(","):
+    print(f"{'solver':14s} {'rigid ms':>9s} {'compliant ms':>13s} {'ratio':>7s} {'x baseline':>10s}  aim <= {AIM_MS} ms")
+    for name in a.solvers.split(",") + (["analytic-chord"] if a.chord else []):
         try:
-            solvers = {"rigid": make_solver(name, rigid), "compliant": make_solver(name, compliant)}
+            kind = name.split("-")[0]
+            solvers = {"rigid": make_solver(kind, rigid), "compliant": make_solver(kind, compliant)}
+            if name == "analytic-chord":
+                solvers["compliant"]._twin = False      # no twin: the path's steps on eq. C16
             for s in solvers.values():
                 s.solve(*cases[0])
         except SuspensionError as exc:
-            print(f"{name:10s} not available: {type(exc).__name__}: {exc}")
+            print(f"{name:14s} not available: {type(exc).__name__}: {exc}")
             continue
         times = {k: [] for k in solvers}
         for _ in range(a.rounds):
@@ -68,7 +75,7 @@ def main() -> None:
                 times[k] += _time(s, cases)
         med = {k: 1e3 * statistics.median(v) for k, v in times.items()}
         verdict = "met" if med["compliant"] <= AIM_MS else "not met"
-        print(f"{name:10s} {med['rigid']:9.3f} {med['compliant']:13.3f} {med['compliant'] / med['rigid']:7.2f} "
+        print(f"{name:14s} {med['rigid']:9.3f} {med['compliant']:13.3f} {med['compliant'] / med['rigid']:7.2f} "
               f"{med['compliant'] / base_ms:10.2f}  {verdict}")
 
 

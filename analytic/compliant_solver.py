@@ -5,6 +5,8 @@ Every function takes the solver first."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from comparison.core.errors import ModelError, TravelRangeError
@@ -43,13 +45,34 @@ def inner_stable(solver, z, fl, fr) -> bool:
 
 
 def kinematic_state(solver, side: str, z_g: float):
-    """A compliant side's KinematicState at Z_G = z_g for ``kinematics``.  Without loads the
-    position at an imposed Z_G is not determined by Z_G alone (the bushings deflect under the
-    elements' forces): it is the one at u = u*(z, loads = 0) with both wheels at z (no bar
-    twist); its rates are along Z_G at that fixed u (the partial speeds eq. C10 uses)."""
+    """A compliant side's KinematicState at Z_G = z_g for ``kinematics`` (docs/compliance.md,
+    section 4): without wheel loads, both wheels at z_g (no bar twist), the bushings balanced
+    under the elastic elements, u = u*(z, loads = 0); its rates along the balanced heave of both
+    wheels: every speed along Z_G plus its speeds along u times du*/dZ_G = -K_uu^-1 (K_uz_left +
+    K_uz_right) (eq. C14's tangent; with the bar untwisted by the heave)."""
     lo, hi = solver.travel
     if not lo <= z_g <= hi:
         raise TravelRangeError(f"{side} side: Z_G = {z_g:.6g} mm is outside the travel range [{lo}, {hi}] mm "
                                f"of model '{solver.model.name}'")
     zero = np.zeros(3)
-    return solver.compliant_car.solved(np.array([z_g, z_g]), zero, zero, exact=False)[side].state
+    car = solver.compliant_car
+    got = car.solved(np.array([z_g, z_g]), zero, zero, exact=True)
+    k, ui, m = got["k"], car.u_index, car.m
+    du = -np.linalg.solve(k[np.ix_(ui, ui)], k[np.ix_(ui, car.z_index)].sum(axis=1))
+    du = du[:m] if side == "left" else du[m:]
+    ev = got[side]
+    return _balanced(ev.state, ev.columns, ev.rotation_columns, du, solver.analysis_side(side).up_signs)
+
+
+def _balanced(st, columns: dict, rotations: dict, du: np.ndarray, up_signs: dict):
+    """``st`` (rates along Z_G at fixed u) with every rate taken along the balanced motion du/dZ_G."""
+    def along(col):
+        return col[..., 0] + col[..., 1:] @ du
+
+    speeds = {name: along(columns[name]) if name in columns else rate for name, rate in st.speeds.items()}
+    rot = {name: float(along(rotations[name])) if name in rotations else rate
+           for name, rate in st.rotation_rates.items()}
+    angle_rates = {name: up_signs.get(name, 1.0) * rot[name] if name in rot else rate
+                   for name, rate in st.angle_rates.items()}
+    return replace(st, ds=along(columns["__s__"]), speeds=speeds, rotation_rates=rot, angle_rates=angle_rates,
+                   contact_point_rate=along(columns["__K__"]), spindle_axis_rate=along(columns["__axis__"]))

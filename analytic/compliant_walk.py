@@ -45,6 +45,10 @@ class SideEvaluation:
     state: object                              # analytic/speeds.KinematicState (fixed u)
     bushings: list       # (law, d, theta, f_E, t_E, virtual work along z, p_J, f, tau; global)
     walk: _Walk
+    # every point's speeds (3, 1 + m) along (Z_G, u), "__K__" the contact point's, "__axis__" the
+    # spindle axis', "__s__" eq. (19)'s unknowns' (9, 1 + m), and the rotations' rates (1 + m,)
+    columns: dict | None = None
+    rotation_columns: dict | None = None
 
 
 class CompliantSide:
@@ -202,6 +206,7 @@ class CompliantSide:
         nv, dn_dv, _ = _unit_and_jac(_Z - axis[2] * axis)
         dvv = -np.outer(axis, daxis[2]) - axis[2] * daxis
         speeds["__K__"] = ds_all[0:3] - v.wheel_radius * (dn_dv @ dvv)
+        speeds["__axis__"], speeds["__s__"] = daxis, ds_all
         return pts, speeds, rot_rates, bodies
 
     # -- the side's virtual work (eq. C10) -----------------------------------------------------
@@ -241,4 +246,4 @@ class CompliantSide:
                 g += work
                 states.append((law, d, theta, f_e, t_e, float(work[0]), p_j + v.origin, f, tau))
         levers = {lv.name: (st.rotations[lv.name], rot_rates[lv.name]) for lv in v.levers}
-        return SideEvaluation(g, dk, levers, st, states, walk)
+        return SideEvaluation(g, dk, levers, st, states, walk, speeds, rot_rates)

@@ -133,7 +133,8 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     if model.steering is not None:
         pairwise["rack_force_abs"] = _max_over([rack_force_differences(r, solvers) for r in rate_rows])
     return {"model": model.name, "solvers": list(solvers), "skipped": skipped, "design_z_g_mm": model.design_z_g_mm,
-            "heave": heave_rows, "rates": rate_rows, "max_pairwise": pairwise, "notes": notes, "defaults": defaults}
+            "compliant": bool(model.compliant), "heave": heave_rows, "rates": rate_rows, "max_pairwise": pairwise,
+            "notes": notes, "defaults": defaults}
 
 
 def rack_force_differences(row: dict[str, Any], solvers: Sequence[str]) -> dict[str, dict[str, float]]:
@@ -246,13 +247,19 @@ def missing_protocol(solver, needs: Sequence[str] = ("kinematics",)) -> str | No
 def verdicts(rep: dict[str, Any]) -> list[dict[str, Any]]:
     """The report's pairwise agreement against the issue's bounds, one entry per solver pair and
     table: ``{"pair", "table": "heave"|"rates", "key", "value", "bound", "ok"}`` with the worst
-    key of each (heave: absolute, KC_HEAVE_AGREEMENT; rates: relative, KC_RATE_AGREEMENT_REL; a
-    model with a rack also "rack_force": absolute N, RACK_FORCE_AGREEMENT_N).  For the ``check``
-    command."""
-    from .core.tolerances import KC_HEAVE_AGREEMENT, KC_RATE_AGREEMENT_REL, RACK_FORCE_AGREEMENT_N
+    key of each (heave: absolute, KC_HEAVE_AGREEMENT, a compliant model's KC_HEAVE_AGREEMENT_COMPLIANT;
+    rates: relative, KC_RATE_AGREEMENT_REL; a model with a rack also "rack_force": absolute N,
+    RACK_FORCE_AGREEMENT_N).  For the ``check`` command."""
+    from .core.tolerances import (
+        KC_HEAVE_AGREEMENT,
+        KC_HEAVE_AGREEMENT_COMPLIANT,
+        KC_RATE_AGREEMENT_REL,
+        RACK_FORCE_AGREEMENT_N,
+    )
 
+    heave = KC_HEAVE_AGREEMENT_COMPLIANT if rep.get("compliant") else KC_HEAVE_AGREEMENT
     out = []
-    for table, name, bound in (("heave", "heave_abs", KC_HEAVE_AGREEMENT), ("rates", "rates_rel", KC_RATE_AGREEMENT_REL),
+    for table, name, bound in (("heave", "heave_abs", heave), ("rates", "rates_rel", KC_RATE_AGREEMENT_REL),
                                ("rack_force", "rack_force_abs", RACK_FORCE_AGREEMENT_N)):
         for pair, keys in rep["max_pairwise"].get(name, {}).items():
             key, value = max(keys.items(), key=lambda kv: kv[1], default=("-", 0.0))

@@ -317,16 +317,16 @@ def test_compliant_carrier_revolute_stiff_is_the_rigid_chain():
 
 def test_kinematics_along_the_balanced_bushings(solver):
     """kinematics(side, z) holds the mechanism with no wheel load and its bushings balanced under the
-    spring and the bar: the rates are d/dZ_Gs along that balance (central differences of the sites
-    of balanced configurations, the left wheel moved alone: through the bar the right one's
-    bushings move a little too), the wheel centre's own rate is 1, contact_point_rates the same."""
+    spring and the bar: the rates are d/dZ_G along the balanced heave of both wheels
+    (docs/compliance.md section 4: central differences of the sites of balanced configurations,
+    both wheels moved), the wheel centre's own rate is 1, contact_point_rates the same."""
     eng, zero, z, h = solver.engine, _loads([0.0] * 3, [0.0] * 3), 125.0, 1e-2
     k = solver.kinematics("left", z)
     assert k.rates["G"][2] == pytest.approx(1.0, abs=1e-9)
     sites = {p: eng.site[f"{p}_left"] for p in ("G", "M3", "R")}
     at = []
     for dz in (h, -h):
-        condense(eng, [z + dz, z], zero)
+        condense(eng, [z + dz, z + dz], zero)
         at.append({p: eng.d.site_xpos[i].copy() for p, i in sites.items()})
     for p in sites:
         fd = (at[0][p] - at[1][p]) / (2 * h)

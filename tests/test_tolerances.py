@@ -271,3 +271,29 @@ def test_a_bushing6_component_fault_fails_the_verdict(table2, fld, fault):
     assert verdicts.pair_failures("case", "a", with_bushing(0.0), "b", with_bushing(0.0)) == []
     failures = verdicts.pair_failures("case", "a", with_bushing(0.0), "b", with_bushing(fault))
     assert [(f.quantity, f.item) for f in failures] == [(check_report.ELEMENT_FORCE, f"b6_left.{fld}")]
+
+
+def test_the_compliant_heave_bound_is_the_tangent_error_along_the_balanced_heave(compliant_model):
+    # the derivation's inputs: |du*/dz| over the compliant reference's travel (measured here, under
+    # KC_COMPLIANT_DU_DZ), the analytic tangent's documented relative error, the coordinate scale
+    from comparison.solvers import make_solver
+
+    car = make_solver("analytic", compliant_model).compliant_car
+    worst = 0.0
+    for z in np.linspace(*compliant_model.travel_z_g_mm, 5):
+        k = car.solved(np.array([z, z]), np.zeros(3), np.zeros(3), exact=True)["k"]
+        ui = car.u_index
+        du = -np.linalg.solve(k[np.ix_(ui, ui)], k[np.ix_(ui, car.z_index)].sum(axis=1))
+        worst = max(worst, float(np.max(np.abs(du))))
+    assert worst <= tol.KC_COMPLIANT_DU_DZ <= 2 * worst, worst
+    assert tol.KC_HEAVE_AGREEMENT_COMPLIANT == pytest.approx(
+        tol.KC_HEAVE_AGREEMENT + 2 * tol.KC_COMPLIANT_TANGENT_REL * tol.KC_COMPLIANT_DU_DZ * tol.COORDINATE_SCALE_FLOOR_MM)
+
+
+def test_the_kc_verdicts_take_the_compliant_bound_only_on_a_compliant_model():
+    from comparison import kc_report
+
+    rep = {"max_pairwise": {"heave_abs": {"a-b": {"roll_centre_z_mm": 1e-8}}, "rates_rel": {}}}
+    assert not kc_report.verdicts(dict(rep, compliant=False))[0]["ok"]
+    (v,) = kc_report.verdicts(dict(rep, compliant=True))
+    assert v["ok"] and v["bound"] == tol.KC_HEAVE_AGREEMENT_COMPLIANT

@@ -121,6 +121,18 @@ LOAD_MODES_AT_DESIGN_MM = 1e-7
 # exact velocity analysis, so two correct solvers differ by round-off (~1e-12 in the rates).
 KC_HEAVE_AGREEMENT = 1e-9
 
+# The same on a compliant model (bushing6): its kinematics' rates are taken along the balanced
+# heave, dp/dz + dp/du du*/dz with du*/dz = -K_uu^-1 K_uz (docs/compliance.md, section 4), so they
+# carry the tangent's relative error times |du*/dz|: the analytic solver's tangent is a central
+# difference of its exact Q, ~1e-8 relative (docs/analytic-compliance.md, eq. C13), |du*/dz| is
+# at most 1.6e-2 on the compliant reference (at full rebound, measured; 2e-2 with margin), and a
+# figure can weigh a rate by the coordinate scale (the roll centre: K_z + K_y dK_y/dK_z, K_y ~ 660
+# mm): 2 solvers x 1e-8 x 2e-2 x 1e3 mm, beside the rigid bound.
+KC_COMPLIANT_TANGENT_REL = 1e-8
+KC_COMPLIANT_DU_DZ = 2e-2
+KC_HEAVE_AGREEMENT_COMPLIANT = (KC_HEAVE_AGREEMENT
+                                + 2.0 * KC_COMPLIANT_TANGENT_REL * KC_COMPLIANT_DU_DZ * COORDINATE_SCALE_FLOOR_MM)
+
 # Rates and compliance between two solvers, relative: the issue's bound.  K is exact in each
 # solver (its own equations); the equilibria agree to Z_AGREEMENT_MM, which moves K by
 # dK/dz * 1e-6 mm: < 1e-7 relative in the free zone, and the stops' slopes are continuous.

@@ -2,8 +2,9 @@
 ``contact_point_rates``): MuJoCo's sites and Jacobians along the free motions T = dq/dZ_G.
 
 On a model with compliant chains the mechanism is held at Z_G with no wheel load and its bushings
-balanced under the elements (the spring, the bar, the preloads), the rates along that balance
-(:func:`_held`), as the other solvers give them.  Units: mm, rad.
+balanced under the elements (the spring, the bar, the preloads), ``kinematics``' rates along the
+balanced heave of both wheels (:func:`_held`; docs/compliance.md, section 4), as the other solvers
+give them.  Units: mm, rad.
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ def kinematics(solver, side: str, z_g: float) -> WheelKinematics:
     i = SIDES.index(side)
     zz = np.array([z_g, z_g], dtype=float)
     ev, motions = _held(solver, zz)
-    t = motions[:, i]
+    # a compliant model: along the balanced heave (both wheels, docs/compliance.md section 4); a
+    # rigid one's sides are separate mechanisms, so its own column is the same motion
+    t = motions.sum(axis=1) if eng.n_internal else motions[:, i]
     names = set(solver.model.side(side).points)
     jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     points, rates = {}, {}
@@ -69,6 +72,8 @@ def contact_point_rates(solver, zs: float, zd: float) -> tuple[np.ndarray, np.nd
     ``rates["K"]`` of :meth:`kinematics` (the same Jacobians and free motions) for both wheels
     from one assembly (the sides are separate mechanisms) and nothing else (the wheel rate)."""
     eng, m, d = solver.engine, solver.m, solver.d
+    if eng.n_internal:                 # each side at its own height, along the balanced heave
+        return kinematics(solver, "left", zs).rates["K"], kinematics(solver, "right", zd).rates["K"]
     z = np.array([zs, zd], dtype=float)
     _, motions = _held(solver, z)      # from the tables' qpos, as kinematics()
     jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))

@@ -48,7 +48,7 @@ CHORD_CONTRACTION = 0.1
 # A Newton step this small (mm, rad) ends the solve: its first-order effect is added to Q and the
 # step taken once more on the configuration; what is left is ~ its square (measured: a step of
 # 2e-3 then 1e-9 on the compliant reference model, c ~ 3e-4 / mm).
-STEP_TOL = 1e-7
+STEP_TOL = 1e-10
 # A step that no longer shrinks but is this small is the rounding floor of stiff bushings
 # (k 7e10 N/mm: 1e-13 mm of position rounding is 7e-3 N of F_u, a step ~1e-13): accepted.
 NOISE_STEP = 1e-9

@@ -213,7 +213,9 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         i = SIDES.index(side)
         car, forces, m = self.car, self.forces, self.model
         q, ev, t = self._geometry_at(np.full(2, float(z_g)))
-        t = t[:, i]
+        # compliant: along the balanced heave of both wheels (docs/compliance.md section 4); a rigid
+        # model's sides are separate mechanisms, so its own column is the same motion
+        t = t.sum(axis=1) if self.car.compliance.active else t[:, i]
         si = car.sides[side]
         points, rates = {}, {}
         for (body, p), fid in si.frames.items():
@@ -246,6 +248,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         """dK/dZ_G of the left and right contact points (eq. 38) with Z_G = (zs, zd): the
         ``rates["K"]`` of :meth:`kinematics` for both wheels from one assembly (the sides are
         separate mechanisms) and nothing else (the wheel rate, comparison/kc.py)."""
+        if self.car.compliance.active:        # each side at its own height, along the balanced heave
+            return self.kinematics("left", zs).rates["K"], self.kinematics("right", zd).rates["K"]
         car, forces = self.car, self.forces
         q, ev, motions = self._geometry_at(np.array([float(zs), float(zd)]))
         out = []

@@ -57,3 +57,14 @@ def test_the_bushings_carry_the_arms_and_move_the_wheel(answers, model):
         ref = next(e for e in model.reference_equilibria if e.regime == case)
         moved = abs(r.z_gs_mm - rigid.solve(ref.left_n, ref.right_n).z_gs_mm)
         assert moved > 1e-4, (case, moved)          # far above the agreement: the test sees the bushings
+
+
+@pytest.mark.slow
+def test_check_passes_on_the_compliant_reference(compliant_model):
+    """``check`` runs unchanged on a compliant model and passes: its load cases, invariants and
+    K&C verdicts (~75 s of CPU: the exact compliant route in every solver)."""
+    from comparison.check import run_check
+
+    rep = run_check(compliant_model, list(SOLVERS))
+    assert rep.passed, [f.line() for f in rep.failures]
+    assert rep.kc["verdicts"] and all(v["ok"] for v in rep.kc["verdicts"])

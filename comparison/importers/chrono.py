@@ -42,6 +42,7 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
+from .chrono_bushings import IRS_BUSHINGS, REVOLUTE_BUSHINGS, irs_bushing_approximation, revolute_bushing6
 from .chrono_geometry import M_TO_MM, ChronoGeometry
 from .chrono_json import finite_number, required_key, vector_m
 from .chrono_steering import steering_table
@@ -83,12 +84,6 @@ _TSDA = {
     "SemiTrailingArm": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
     "ThreeLinkIRS": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
 }
-
-# ThreeLinkIRS joint bushings (block, key): Chrono's ChJoint bushings, compliant in every direction
-_IRS_BUSHINGS = [("Trailing Arm", "Bushing Data Chassis"), ("Upper Link", "Bushing Data Arm"),
-                 ("Upper Link", "Bushing Data Chassis"), ("Lower Link", "Bushing Data Arm"),
-                 ("Lower Link", "Bushing Data Chassis")]
-
 
 # -- elements --------------------------------------------------------------------------------
 # Chrono's fixed stop table: SpringForce::enable_stops (src/chrono/utils/ChForceFunctors.cpp, "From
@@ -223,33 +218,40 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
 
 
 def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, Any]]:
+    """The chain's "Bushing Data" where Chrono uses it: a chassis-arm revolute's becomes a bushing6
+    on the chain made compliant (chrono_bushings.py; its centre added to ``geo.points``); a tie
+    rod's is used by Chrono only on a tie-rod body ("Mass"), between two moving bodies: refused;
+    data Chrono does not read is listed as not imported."""
     cname, ctype, _, _, block = chain
     b = geo.doc.get(block)
     if not isinstance(b, dict) or "Bushing Data" not in b:
         return []
     where = f"{geo.what} \"{block}\".\"Bushing Data\""
-    if ctype not in ("SR", "carrier_revolute"):
-        raise ModelError(f"{where}: a bushing on an {ctype} chain; the model's bushing element acts only about an "
-                         "SR arm's or a revolute carrier's axis")
-    bd = b["Bushing Data"]
-    for key in ("Stiffness Linear", "Stiffness Rotational"):
-        finite_number(bd, key, where)
-    draft.approximations.append(f"{where}: Chrono replaces the revolute joint by a 6-component bushing "
-                                f"(\"Stiffness Linear\" {bd['Stiffness Linear']:g} N/m, \"Stiffness Rotational\" "
-                                f"{bd['Stiffness Rotational']:g} N·m/rad in the constrained directions); here those "
-                                "directions are rigid (an ideal revolute joint)")
-    if "DOF" not in bd:
-        draft.notes.append(f"{where} has no \"DOF\" block: the free rotation has no stiffness in Chrono, so no "
-                           "bushing element")
-        return []
-    kr = finite_number(bd["DOF"], "Stiffness Rotational", f"{where} \"DOF\"")
-    draft.conversions.append(f"{where} \"DOF\" \"Stiffness Rotational\" {kr:g} N·m/rad → "
-                             f"torsional_stiffness_nmm_per_rad = {kr * M_TO_MM:g} (about the arm's revolute axis)")
-    if float(bd["DOF"].get("Stiffness Linear", 0.0)) != 0.0:
-        draft.approximations.append(f"{where} \"DOF\" \"Stiffness Linear\": the axial stiffness along the revolute "
-                                    "axis is taken as rigid")
-    return [{"name": f"bushing_{cname}", "type": "bushing", "chain": cname,
-             "torsional_stiffness_nmm_per_rad": kr * M_TO_MM}]
+    if (geo.template, block) in REVOLUTE_BUSHINGS:
+        element, centre, centre_mm = revolute_bushing6(geo, cname, block, draft)
+        _add_chassis_point(geo, centre, centre_mm, REVOLUTE_BUSHINGS[(geo.template, block)][1],
+                           f"({', '.join(REVOLUTE_BUSHINGS[(geo.template, block)][:2])} midpoint: the "
+                           f"\"{block}\" bushing's centre, Chrono's joint frame origin)")
+        return [element]
+    if block == "Tierod" and "Mass" in b:
+        raise ModelError(f"{where}: a bushing on an {ctype} chain (Chrono's tie-rod body, spherical to the upright "
+                         "and universal to the chassis, on bushings): a bushing between two moving bodies is not "
+                         "representable yet (docs/compliance.md, section 1)")
+    draft.ignored.append(f"{where}: not read by Chrono's {geo.template} (" + (
+        "the tie rod is a distance constraint without \"Mass\")" if block == "Tierod" else
+        f"its \"{block}\" joint is never a bushing)"))
+    return []
+
+
+def _add_chassis_point(geo: ChronoGeometry, name: str, xyz: np.ndarray, after: str, source: str) -> None:
+    """Insert a chassis hardpoint after ``after`` (the order of the written [hardpoints])."""
+    if name in geo.points:
+        raise ModelError(f"{geo.what}: the bushing centre's name '{name}' is already a hardpoint")
+    items = list(geo.points.items())
+    i = [p for p, _ in items].index(after) + 1
+    geo.points = dict([*items[:i], (name, xyz), *items[i:]])
+    geo.point_sources[name] = source
+    geo.bodies[name] = "chassis"
 
 
 def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
@@ -265,16 +267,10 @@ def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
                              "lower links (universal joint to the chassis, spherical to the arm) impose one distance "
                              "constraint each on the arm: SS chains (their masses and \"Universal Joint Axis\", which "
                              "only stops the link's spin about its own line, are not used)")
-    for block, key in _IRS_BUSHINGS:
+    for block, key in IRS_BUSHINGS:
         b = geo.doc.get(block)
-        if not isinstance(b, dict) or key not in b:
-            continue
-        where = f"{geo.what} \"{block}\".\"{key}\""
-        if isinstance(b[key], dict) and "DOF" in b[key]:
-            raise ModelError(f"{where} has a \"DOF\" block: a stiffness on the joint's free rotations, which no "
-                             "element of the model format expresses on a spherical joint or a link")
-        draft.approximations.append(f"{where}: Chrono's joint is a bushing, compliant in its constrained directions; "
-                                    "here an ideal joint (rigid)")
+        if isinstance(b, dict) and key in b:
+            irs_bushing_approximation(geo, block, key, draft)
 
 
 def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: Draft) -> dict[str, Any]:
@@ -330,7 +326,9 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     if t in ("SemiTrailingArm", "ThreeLinkIRS"):
         _carrier_joint_notes(geo, draft)
 
+    draft.point_sources = dict(geo.point_sources)      # with the bushings' centres
     used = {"G", "K"} | {p for e in elements for p in e.get("between", [])}
+    used |= {e["point"] for e in elements if e["type"] == "bushing6"}
     for _, _, cps, cp, _ in _CHAINS[t]:
         used |= set(cps) | {cp}
     for p in sorted(set(geo.points) - used):
@@ -339,6 +337,8 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     chains = []
     for cname, ctype, cps, cp, block in _CHAINS[t]:
         c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
+        if any(e["type"] == "bushing6" and e["chain"] == cname for e in elements):
+            c["compliant"] = True        # its revolute replaced by its bushing6 (Chrono's ChJoint bushing)
         arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
         if arm:
             c["arm_points"] = arm

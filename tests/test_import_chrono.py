@@ -284,10 +284,11 @@ def test_spring_preload_stops_and_bushings(tmp_path):
     spring = next(e for e in draft.model["elements"] if e["name"] == "spring")
     k = doc["Spring"]["Spring Coefficient"]
     assert spring["free_length_mm"] == pytest.approx((0.339 + 1000.0 / k) * 1000.0, rel=1e-14)
-    bushing = next(e for e in draft.model["elements"] if e["type"] == "bushing")
-    assert bushing == {"name": "bushing_lower_arm", "type": "bushing", "chain": "lower_arm",
-                       "torsional_stiffness_nmm_per_rad": 500000.0}
-    assert any("constrained directions" in a for a in draft.approximations)
+    # the arm's revolute on bushing data: a bushing6 on the compliant chain (tests/test_import_bushing6.py)
+    bushing = next(e for e in draft.model["elements"] if e["type"] == "bushing6")
+    assert bushing["chain"] == "lower_arm" and bushing["stiffness_nmm_per_rad"] == [1e8, 1e8, 500000.0]
+    assert next(c for c in draft.model["chains"] if c["name"] == "lower_arm")["compliant"] is True
+    assert not draft.approximations
     # "Minimum Length"/"Maximum Length" switch on Chrono's fixed stop table: two table stops
     doc["Spring"]["Minimum Length"], doc["Spring"]["Maximum Length"] = 0.2, 0.4
     draft = import_chrono(_write(tmp_path, doc, "T.json"), tire=TIRE)
@@ -297,8 +298,12 @@ def test_spring_preload_stops_and_bushings(tmp_path):
     assert any("SpringForce::enable_stops" in c for c in draft.conversions)
     doc = _doc("DoubleWishbone.json")
     doc["Tierod"]["Bushing Data"] = {"Stiffness Linear": 1, "Stiffness Rotational": 1}
+    # a distance-constraint tie rod: Chrono does not read its bushing data (DoubleWishbone.cpp)
+    draft = import_chrono(_write(tmp_path, doc, "U.json"), tire=TIRE)
+    assert any("\"Tierod\".\"Bushing Data\": not read by Chrono" in i for i in draft.ignored)
+    doc["Tierod"].update({"Mass": 1.0, "Inertia": [1, 1, 1], "Radius": 0.01})
     with pytest.raises(ModelError, match=r"\"Tierod\".\"Bushing Data\": a bushing on an SS chain"):
-        import_chrono(_write(tmp_path, doc, "U.json"), tire=TIRE)
+        import_chrono(_write(tmp_path, doc, "V.json"), tire=TIRE)
 
 
 def _curve_copy(tmp_path: Path):

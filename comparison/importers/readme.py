@@ -38,7 +38,8 @@ def _source_and_mechanism(draft: Draft, model: dict[str, Any], folder_name: str)
         "",
         "| chain | type | chassis points | carrier point | arm / link points |",
         "|---|---|---|---|---|",
-        *(f"| {c['name']} | {c['type']} | {', '.join(c['chassis_points'])} | {c['carrier_point']} | "
+        *(f"| {c['name']} | {c['type']}{', compliant' if c.get('compliant') else ''} | "
+          f"{', '.join(c['chassis_points'])} | {c['carrier_point']} | "
           f"{', '.join([*c.get('arm_points', []), *c.get('link_points', [])]) or '—'} |" for c in model["chains"]),
         "",
         "| element | type | parameters |",

@@ -21,6 +21,10 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   chassis at ``"Location Chassis"`` (``"Bushing Data Chassis"``) and carries the spindle; the
   upper and lower links are universal to the chassis and spherical to the arm (one distance
   constraint each): a ``carrier_spherical`` chain and two SS chains.
+* A chassis-arm revolute with ``"Bushing Data"`` is Chrono's 6-component bushing: a ``bushing6``
+  on the chain made compliant, at the joint's centre in Chrono's frame (:mod:`.chrono_bushings`);
+  ThreeLinkIRS's joint bushings (spherical, universal) stay ideal joints, each noted as an
+  approximation with its stiffnesses.
 * A TSDA force is F = P - k (L - L0), or F = P - y(L - L0) with the table y of ``"Spring Curve
   Data"`` (> 0 pushes the ends apart; ``NonlinearSpringForce`` in ``src/chrono/utils/
   ChForceFunctors.cpp``), plus, when both ``"Minimum Length"`` and ``"Maximum Length"`` are
@@ -256,7 +260,7 @@ def _add_chassis_point(geo: ChronoGeometry, name: str, xyz: np.ndarray, after: s
 
 def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
     """What the SemiTrailingArm / ThreeLinkIRS conversions take from Chrono and what they leave out
-    (ThreeLinkIRS joint bushings: rigid joints are faithful only without a "DOF" stiffness)."""
+    (ThreeLinkIRS joint bushings: ideal joints, each approximation noted; refused with a "DOF")."""
     if geo.template == "SemiTrailingArm":
         draft.conversions.append("SemiTrailingArm: the trailing arm carries the spindle (a revolute joint for the "
                                  "wheel spin only), so the arm is the carrier; its revolute joint to the chassis about "

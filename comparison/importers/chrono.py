@@ -364,6 +364,9 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
                                  "universal joint at SPRING_C) is the model's strut chain through SPRING_C (eq. 40–41)")
     draft.conversions.append("masses, inertias and visual radii are not used: the model's loads are the contact "
                              "forces (the paper's quasi-static model)")
+    provenance = Path(suspension).parent / "SOURCE.md"
+    if provenance.is_file():     # e.g. tests/data/chrono: where the files come from and their licence
+        draft.notes.append(f"provenance and licence of the source files: `{provenance}`")
     model_name = name or Path(suspension).stem
     draft.model = {
         "model": {

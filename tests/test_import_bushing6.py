@@ -237,3 +237,20 @@ def test_negative_bushing_stiffness_is_refused(tmp_path):
     doc["Lower Control Arm"]["Bushing Data"]["Stiffness Linear"] = -1.0
     with pytest.raises(ModelError, match=r"\"Lower Control Arm\".\"Bushing Data\": k_lin = -1 must be >= 0"):
         import_chrono(_write(tmp_path, doc, "neg.json"), tire=HMMWV_TIRE)
+
+
+def test_the_asset_loads_and_is_the_import(hmmwv):
+    """assets/hmmwv_rear_double_wishbone_bushings: written by `python -m comparison import chrono`
+    from the copied Chrono files; the loader accepts it and it holds the import's bushings."""
+    from comparison.model import load_model
+
+    m = load_model(ASSET)
+    assert m.compliant and [c.compliant for c in m.chains] == [True, True, False]
+    for e in (x for x in hmmwv.model["elements"] if x["type"] == "bushing6"):
+        b = next(x for x in m.elements if x.name == e["name"])
+        assert b.point == e["point"] and list(b.stiffness_n_per_mm) == e["stiffness_n_per_mm"]
+        np.testing.assert_allclose(b.axes, e["axes"], rtol=0, atol=1e-15)
+    text = (ASSET / "README.md").read_text()
+    approximations = text.split("## Approximations")[1].split("##")[0]
+    assert "none: every imported item is the source's own" in approximations
+    assert "HMMWV_DoubleWishboneRear_bushings.json" in text and "SOURCE.md" in text

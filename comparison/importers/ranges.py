@@ -202,6 +202,8 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
                          f"{STATE_MARGIN_MM:g} mm above the bottom of the travel ({lo} mm) and {f_high_state:.1f} N "
                          f"{STATE_MARGIN_MM:g} mm below its top ({hi} mm); the elements give no positive load range "
                          "(a spring missing or acting the wrong way?)")
+    if any(c.get("compliant") for c in model_dict["chains"]):
+        notes.append(_compliant_states_note(solver, (float(load_lo), float(load_hi)), (lo, hi)))
     monotonic = bool(np.all(np.diff(forces) > 0.0))
     if not monotonic:
         notes.append("the force-travel curve is not increasing everywhere over the travel (a snap-through or a "
@@ -209,6 +211,23 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
     return Ranges(zd, limits, why, (lo, hi), (f_lo, f_hi), vertical_force_n(solver, zd),
                   (float(load_lo), float(load_hi)), float(max_travel_mm), monotonic, probes, notes,
                   (f_low_state, f_high_state))
+
+
+def _compliant_states_note(solver, load_range: tuple[float, float], travel: tuple[float, float]) -> str:
+    """A compliant model's residual is not linear in the load (the bushings deflect under it), so the
+    forces above are those of the bushings' state under a unit load: the analytic solver's own
+    equilibria at the range's two ends say where the wheels settle (ModelError outside the travel)."""
+    settled = []
+    for f in load_range:
+        r = solver.solve([0.0, 0.0, f], [0.0, 0.0, f])
+        if not (r.converged and travel[0] <= r.z_gs_mm <= travel[1]):
+            raise ModelError(f"compliant model: at the load range's end {f:g} N the analytic solver's equilibrium is "
+                             f"{r.status} at Z_G = {r.z_gs_mm:.3f} mm, not inside the travel {list(travel)} mm")
+        settled.append(r.z_gs_mm)
+    return (f"compliant chains: the bushings' deflection depends on the load, so the residual is not linear in it and "
+            f"the forces above assume the bushings' state under a unit load; solved, the wheels settle at Z_G = "
+            f"{settled[0]:.3f} mm under {load_range[0]:g} N and {settled[1]:.3f} mm under {load_range[1]:g} N "
+            f"(the analytic solver's equilibria), inside the travel")
 
 
 def load_range_for_mode(model, load_mode: str) -> tuple[float, float]:

@@ -305,6 +305,24 @@ def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: 
             "universal_axis_link": [float(x) + 0.0 for x in on_link]}
 
 
+def _chains(geo: ChronoGeometry, points: dict, elements: list[dict[str, Any]], draft: Draft) -> list[dict[str, Any]]:
+    """The template's chains as model entries: compliant where a bushing6 replaces the revolute,
+    with their arm points, and the link points (and universal axes) of a link that carries any."""
+    chains = []
+    for cname, ctype, cps, cp, block in _CHAINS[geo.template]:
+        c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
+        if any(e["type"] == "bushing6" and e["chain"] == cname for e in elements):
+            c["compliant"] = True        # its revolute replaced by its bushing6 (Chrono's ChJoint bushing)
+        arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
+        if arm:
+            c["arm_points"] = arm
+        link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
+        if link:
+            c.update(_link_chain(geo, block, link, draft))
+        chains.append(c)
+    return chains
+
+
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
@@ -338,18 +356,7 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     for p in sorted(set(geo.points) - used):
         draft.ignored.append(f"point {p} ({geo.point_sources[p]}): carries no static element")
     points = {p: v for p, v in geo.points.items() if p in used}
-    chains = []
-    for cname, ctype, cps, cp, block in _CHAINS[t]:
-        c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
-        if any(e["type"] == "bushing6" and e["chain"] == cname for e in elements):
-            c["compliant"] = True        # its revolute replaced by its bushing6 (Chrono's ChJoint bushing)
-        arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
-        if arm:
-            c["arm_points"] = arm
-        link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
-        if link:
-            c.update(_link_chain(geo, block, link, draft))
-        chains.append(c)
+    chains = _chains(geo, points, elements, draft)
     tierod = geo.doc.get("Tierod")
     if isinstance(tierod, dict) and "Mass" in tierod:
         draft.conversions.append("\"Tierod\" has a \"Mass\": Chrono builds it as a body, universal joint to the "

@@ -203,7 +203,7 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
                          f"{STATE_MARGIN_MM:g} mm below its top ({hi} mm); the elements give no positive load range "
                          "(a spring missing or acting the wrong way?)")
     if any(c.get("compliant") for c in model_dict["chains"]):
-        notes.append(_compliant_states_note(solver, (float(load_lo), float(load_hi)), (lo, hi)))
+        notes += _compliant_notes(solver, (float(load_lo), float(load_hi)), (lo, hi), why)
     monotonic = bool(np.all(np.diff(forces) > 0.0))
     if not monotonic:
         notes.append("the force-travel curve is not increasing everywhere over the travel (a snap-through or a "
@@ -213,10 +213,12 @@ def derive_ranges(model_dict: dict[str, Any], *, max_travel_mm: float = MAX_TRAV
                   (f_low_state, f_high_state))
 
 
-def _compliant_states_note(solver, load_range: tuple[float, float], travel: tuple[float, float]) -> str:
+def _compliant_notes(solver, load_range: tuple[float, float], travel: tuple[float, float],
+                     why: tuple[str, str]) -> list[str]:
     """A compliant model's residual is not linear in the load (the bushings deflect under it), so the
     forces above are those of the bushings' state under a unit load: the analytic solver's own
-    equilibria at the range's two ends say where the wheels settle (ModelError outside the travel)."""
+    equilibria at the range's two ends say where the wheels settle (ModelError outside the travel).
+    The branch walk's rates hold the bushings' deflection fixed: said where it cut the travel."""
     settled = []
     for f in load_range:
         r = solver.solve([0.0, 0.0, f], [0.0, 0.0, f])
@@ -224,10 +226,16 @@ def _compliant_states_note(solver, load_range: tuple[float, float], travel: tupl
             raise ModelError(f"compliant model: at the load range's end {f:g} N the analytic solver's equilibrium is "
                              f"{r.status} at Z_G = {r.z_gs_mm:.3f} mm, not inside the travel {list(travel)} mm")
         settled.append(r.z_gs_mm)
-    return (f"compliant chains: the bushings' deflection depends on the load, so the residual is not linear in it and "
-            f"the forces above assume the bushings' state under a unit load; solved, the wheels settle at Z_G = "
-            f"{settled[0]:.3f} mm under {load_range[0]:g} N and {settled[1]:.3f} mm under {load_range[1]:g} N "
-            f"(the analytic solver's equilibria), inside the travel")
+    notes = [f"compliant chains: the bushings' deflection depends on the load, so the residual is not linear in it "
+             f"and the forces above assume the bushings' state under a unit load; solved, the wheels settle at Z_G = "
+             f"{settled[0]:.3f} mm under {load_range[0]:g} N and {settled[1]:.3f} mm under {load_range[1]:g} N "
+             f"(the analytic solver's equilibria), inside the travel"]
+    if "branch change" in why:
+        notes.append("compliant chains: the positions walked are those of the unloaded wheel held at each height (the "
+                     "bushings deflected by the elements' forces alone) and the rates compared hold that deflection "
+                     "fixed, so a 'branch change' may also be where the bushings yield fast under the elements' "
+                     "forces at the imposed height")
+    return notes
 
 
 def load_range_for_mode(model, load_mode: str) -> tuple[float, float]:

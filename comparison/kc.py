@@ -26,6 +26,15 @@ from .core.errors import ModelError
 from .core.model import SuspensionModel
 from .core.protocol import ReducedState, WheelKinematics
 from .core.result import ELEMENT_UNITS, EquilibriumResult
+from .kc_compliance import (
+    SIDES,
+    WheelDerivatives,
+    at_equilibrium,
+    is_compliant,
+    load_jacobian,
+    rates_by_differences,
+    roll_stiffness_by_differences,
+)
 
 DEG = 180.0 / math.pi
 
@@ -283,26 +292,72 @@ def rates_at(solver, zs: float, zd: float, left, right) -> dict[str, Any]:
     return out
 
 
+def compliance_implicit(solver, model: SuspensionModel, zs: float, zd: float, left,
+                        right) -> dict[str, WheelDerivatives]:
+    """Both wheels' compliance derivatives (comparison.kc_compliance.WheelDerivatives: each wheel's
+    toe, camber, K and G per N of its own load at K) at (zs, zd) from the solver's reduced K and its
+    own kinematics, no re-solve: dz/dF = K^-1 B as in :func:`rates_at`, each wheel's state moving
+    with its own Z_G only (docs/kc.md "Compliance").  A rigid model only: on a compliant one a
+    wheel's state also moves with the bushings' deflections, which the kinematics at an imposed Z_G
+    do not carry (ModelError; its figures are the differences of comparison/kc_compliance.py)."""
+    if is_compliant(model):
+        raise ModelError(f"model '{model.name}' has compliant chains: the implicit compliance needs a rigid "
+                         "model (its wheels' states functions of Z_G alone); use the differences")
+    k = np.asarray(reduced_state(solver, zs, zd, np.asarray(left, float), np.asarray(right, float)).k_n_per_mm, float)
+    kins = (solver.kinematics("left", zs), solver.kinematics("right", zd))
+    dz_df = np.linalg.solve(k, _load_matrix(kins[0].rates["K"], kins[1].rates["K"]))      # 2x6, mm/N
+    out = {}
+    for i, (side, kin) in enumerate(zip(SIDES, kins)):
+        dz = dz_df[i, 3 * i:3 * i + 3]                # this wheel's Z_G per N of its own load
+        out[side] = WheelDerivatives(toe_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
+                                     camber_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate) * dz,
+                                     np.outer(kin.rates["K"], dz), np.outer(kin.rates["G"], dz))
+    return out
+
+
 def roll_stiffness_without(solver_factory, model: SuspensionModel, zs: float, zd: float, left, right,
-                           element_type: str = "anti_roll_bar") -> float | None:
+                           element_type: str = "anti_roll_bar", *, compliant: bool = False) -> float | None:
     """Roll stiffness (N*m/deg) at the same position with every element of ``element_type`` at
-    zero stiffness, from a solver built by ``solver_factory(model)``; None when the model has none."""
+    zero stiffness, from a solver built by ``solver_factory(model)``; None when the model has none.
+    ``compliant``: by the differences of comparison/kc_compliance.py (from the same position)."""
     bars = [e.name for e in model.elements if e.type == element_type]
     if not bars:
         return None
     m0 = model.with_params({b: {"torsional_stiffness_nmm_per_rad": 0.0} for b in bars})
+    if compliant:
+        return roll_stiffness_by_differences(solver_factory(m0), left, right, (zs, zd))
     return rates_at(solver_factory(m0), zs, zd, left, right)["roll_stiffness_nm_per_deg"]
 
 
-def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=None) -> dict[str, Any]:
+def _load_rates(solver, model: SuspensionModel, res: EquilibriumResult, f: np.ndarray, jac) -> dict[str, Any]:
+    """The rates at the equilibrium ``res`` of (f, f): :func:`rates_at` (K^-1 B, every wheel state a
+    function of its Z_G) on a rigid model; on a compliant one the same keys by differences of the
+    solver's own equilibria (comparison/kc_compliance.rates_by_differences over ``jac``, their
+    load_jacobian: the bushings' deflections move the wheels too) and the solver's condensed K."""
+    if not is_compliant(model):
+        return rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
+    k = reduced_state(solver, res.z_gs_mm, res.z_gd_mm, f, f).k_n_per_mm
+    return {"z_gs_mm": float(res.z_gs_mm), "z_gd_mm": float(res.z_gd_mm),
+            **rates_by_differences(solver, f, f, (res.z_gs_mm, res.z_gd_mm), jac=jac, result=res),
+            "stiffness_n_per_mm": np.asarray(k, float).tolist()}
+
+
+def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=None,
+          compliance: bool = False) -> dict[str, Any]:
     """The rates at the symmetric equilibrium under (0, 0, fz) on both wheels (the solver's own
     equilibrium), plus the ride rate (with the model's optional tyre stiffness) and the bar's
     share of the roll stiffness (when ``solver_factory(model) -> solver`` is given).  A model with
     a rack: also ``rack_mm`` and ``rack_force_n`` at the rack travel the solver holds
-    (``solver.at_rack(s)`` for another travel than 0)."""
+    (``solver.at_rack(s)`` for another travel than 0).  ``compliance``: also the compliance
+    figures of comparison/kc_compliance.py (issue 22), from the same re-solves as a compliant
+    model's rates."""
     f = np.array([0.0, 0.0, float(fz)])
     res = solver.solve(f, f, z0=z0)
-    out = rates_at(solver, res.z_gs_mm, res.z_gd_mm, f, f)
+    zeq = (res.z_gs_mm, res.z_gd_mm)
+    jac = load_jacobian(solver, f, f, zeq) if compliance or is_compliant(model) else None
+    out = _load_rates(solver, model, res, f, jac)
+    if compliance:
+        out.update(at_equilibrium(solver, model, f, f, zeq, jac=jac))
     out["converged"] = bool(res.converged)
     if model.steering is not None:
         # the force along the rack that holds this load case (N, + along the rack's axis): the
@@ -314,7 +369,7 @@ def rates(solver, model: SuspensionModel, fz: float, *, solver_factory=None, z0=
         kw = out["wheel_rate_n_per_mm"]
         out["ride_rate_n_per_mm"] = kw * kt / (kw + kt)     # wheel rate and tyre in series
     if solver_factory is not None:
-        k0 = roll_stiffness_without(solver_factory, model, res.z_gs_mm, res.z_gd_mm, f, f)
+        k0 = roll_stiffness_without(solver_factory, model, res.z_gs_mm, res.z_gd_mm, f, f, compliant=is_compliant(model))
         if k0 is not None:
             out["bar_roll_stiffness_share"] = 1.0 - k0 / out["roll_stiffness_nm_per_deg"]
     out.update(element_columns(res))

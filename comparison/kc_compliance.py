@@ -1,0 +1,231 @@
+"""Compliance K&C (issue 22, items 5-6): how the wheel moves, steers and cambers per kN of a force
+at its contact point K, at a load case's equilibrium, from one solver's own equilibria.
+
+The figures are derivatives d(state)/dF of one wheel at the equilibrium under (left, right), the
+wheel free to move and every other load component held.  For every model they are the central
+differences of the solver's own re-solved equilibria (``solver.solve(..., z0=)`` from the load
+case's equilibrium), so they include whatever the solver condenses at each Z_G (the bushings'
+deflections of a compliant chain).  For a rigid model the same figures also follow from the
+solver's reduced K and its kinematic rates without any re-solve (comparison.kc.compliance_implicit,
+docs/kc.md "Compliance"): dz/dF = K^-1 B, every state of a wheel a function of its Z_G alone.
+tests/test_kc_compliance.py asserts the two agree.
+
+Frame and signs: the body's ISO 8855 axes on both wheels (a force along +Y is the same body
+direction on the right wheel: inward there); toe + toe-in, camber + top outward
+(comparison/core/conventions.py).  Units: mm, N, deg; the figures are per kN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .core.errors import ConvergenceError
+from .core.model import SuspensionModel
+from .core.tolerances import KC_COMPLIANCE_FD_STEP_N
+
+SIDES = ("left", "right")
+# Per wheel (the right wheel's carry ``_right``): the keys added to ``kc --json`` rates.
+COMPLIANCE_KEYS = ("lateral_compliance_steer_deg_per_kn", "lateral_compliance_camber_deg_per_kn",
+                   "braking_compliance_steer_deg_per_kn", "contact_compliance_mm_per_kn",
+                   "wheel_centre_compliance_mm_per_kn")
+DEG = 180.0 / math.pi
+X, Y = 0, 1     # force components along the body's X (braking at K) and Y (lateral)
+
+
+@dataclass(frozen=True)
+class WheelDerivatives:
+    """One wheel's state per N of a force at its own contact point K, column j = the force
+    along the body's axis j (X, Y, Z): toe and camber (deg/N), K and G (mm/N, rows X, Y, Z)."""
+
+    toe_deg_per_n: np.ndarray
+    camber_deg_per_n: np.ndarray
+    k_mm_per_n: np.ndarray
+    g_mm_per_n: np.ndarray
+    bushings: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """Each 6-component bushing of this wheel's side, by its element key ("<element>_<side>"):
+    (d deformation_mm / dF, d deformation_rad / dF), 3x3 each (rows the bushing's own axes,
+    docs/compliance.md section 4; mm/N, rad/N); from the differences only, empty on rigid models."""
+
+
+def is_compliant(model: SuspensionModel) -> bool:
+    """Whether a chain of ``model`` sits on 6-component bushings (docs/compliance.md): its wheel's
+    state then depends on the bushings' deflections, not on its Z_G alone."""
+    return (any(getattr(c, "compliant", False) for c in model.chains)
+            or any(e.type == "bushing6" for e in model.elements))
+
+
+def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
+    """The keys of ``kc --json`` rates (per kN) from both wheels' derivatives."""
+    out: dict[str, object] = {}
+    for side in SIDES:
+        w, suffix = d[side], "" if side == "left" else "_right"
+        out["lateral_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[Y] * 1e3)
+        out["lateral_compliance_camber_deg_per_kn" + suffix] = float(w.camber_deg_per_n[Y] * 1e3)
+        out["braking_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[X] * 1e3)
+        out["contact_compliance_mm_per_kn" + suffix] = (w.k_mm_per_n * 1e3).tolist()
+        out["wheel_centre_compliance_mm_per_kn" + suffix] = (w.g_mm_per_n * 1e3).tolist()
+        for key, (dd, dr) in w.bushings.items():      # which bushing deflects (and steers) how much
+            out[f"{key}_deformation_mm_per_kn"] = (dd * 1e3).tolist()
+            out[f"{key}_deformation_rad_per_kn"] = (dr * 1e3).tolist()
+    return out
+
+
+# ---------------------------------------------------------------------------
+# central differences of re-solved equilibria (every model)
+
+
+def _state(result) -> dict[str, np.ndarray]:
+    """What the differences differentiate, from one equilibrium: both wheels' Z_G, K, G, toe and
+    camber, and each 6-component bushing's (deformation_mm, deformation_rad)."""
+    out = {"z": np.array([result.z_gs_mm, result.z_gd_mm], float),
+           "k": np.r_[result.left.k_mm, result.right.k_mm].astype(float),
+           "g": np.r_[result.left.g_mm, result.right.g_mm].astype(float),
+           "toe": np.array([result.left.toe_deg, result.right.toe_deg], float),
+           "camber": np.array([result.left.camber_deg, result.right.camber_deg], float)}
+    for key, e in result.elements.items():
+        if getattr(e, "deformation_mm", None) is not None:
+            out[key] = np.r_[e.deformation_mm, e.deformation_rad].astype(float)
+    return out
+
+
+def load_jacobian(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N,
+                  directions: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """d(state)/dF by central differences, one column per load component (F_L x, y, z; F_R x, y,
+    z): each component stepped by +-``step_n`` (N), every other one held, each equilibrium the
+    solver's own local solve from ``z0`` (the load case's equilibrium).  Keys of :func:`_state`,
+    each (n, 6); units per N.  Step and error budget: ``KC_COMPLIANCE_FD_STEP_N``
+    (comparison/core/tolerances.py).  ``directions`` (6, m): the derivatives along these load
+    directions instead (columns; the step ``step_n`` times each), e.g. the roll load case alone."""
+    base = np.r_[np.asarray(left, float), np.asarray(right, float)]
+    z0 = (float(z0[0]), float(z0[1]))
+    directions = np.eye(6) if directions is None else np.asarray(directions, float).reshape(6, -1)
+    cols: list[dict[str, np.ndarray]] = []
+    for d in directions.T:
+        step = step_n * d
+        p, m = (_state(solver.solve((base + s)[:3], (base + s)[3:], z0=z0)) for s in (step, -step))
+        cols.append({key: (p[key] - m[key]) / (2.0 * step_n) for key in p})
+    return {key: np.column_stack([c[key] for c in cols]) for key in cols[0]}
+
+
+def wheel_derivatives(jac: dict[str, np.ndarray]) -> dict[str, WheelDerivatives]:
+    """Each wheel's own block of a :func:`load_jacobian` (its state per N of its own load), with
+    the bushings of its side (keys ending ``_<side>``)."""
+    out = {}
+    for i, side in enumerate(SIDES):
+        cols, rows = slice(3 * i, 3 * i + 3), slice(3 * i, 3 * i + 3)
+        bushings = {key: (v[:3, cols], v[3:, cols]) for key, v in jac.items()
+                    if key.endswith("_" + side) and v.shape[0] == 6}
+        out[side] = WheelDerivatives(jac["toe"][i, cols], jac["camber"][i, cols], jac["k"][rows, cols],
+                                     jac["g"][rows, cols], bushings)
+    return out
+
+
+def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP_N) -> dict[str, WheelDerivatives]:
+    """Both wheels' derivatives by central differences of the solver's own equilibria
+    (:func:`load_jacobian`)."""
+    return wheel_derivatives(load_jacobian(solver, left, right, z0, step_n))
+
+
+def at_equilibrium(solver, model: SuspensionModel, left, right, z0, *, jac=None) -> dict[str, object]:
+    """The compliance figures (:func:`figures`) at the equilibrium ``z0`` of the loads (left,
+    right): central differences of the solver's own equilibria, every model (``jac``: their
+    :func:`load_jacobian` there, when already computed)."""
+    if getattr(solver, "load_mode", "geometric") != "geometric":
+        raise ValueError("compliance K&C figures need the geometric load mode (the load at K, eq. 38)")
+    return figures(wheel_derivatives(jac if jac is not None else load_jacobian(solver, left, right, z0)))
+
+
+def rates_by_differences(solver, left, right, z0, *, jac=None, result=None) -> dict[str, object]:
+    """The issue-14 rates that are derivatives along the loads (comparison.kc.rates_at: wheel
+    rates, roll stiffness, roll camber and steer, the 6x6 compliance of K, toe and camber per kN),
+    from :func:`load_jacobian` instead of K^-1 B and the kinematic rates: what a compliant model
+    needs (its wheels' states move with the bushings too), the same formulas (docs/kc.md) with each
+    rate of z, K and G taken along the load directly.  Equal to rates_at's on rigid models
+    (tests/test_kc_compliance.py).  ``jac``, ``result``: the load_jacobian and the equilibrium at
+    ``z0`` when already computed."""
+    fl, fr = np.asarray(left, float), np.asarray(right, float)
+    jac = jac if jac is not None else load_jacobian(solver, fl, fr, z0)
+    res = result if result is not None else solver.solve(fl, fr, z0=z0)
+    dz, dk = jac["z"], jac["k"]
+    sym = dz[:, 2] + dz[:, 5]                                          # dF = (0,0,1; 0,0,1)
+    d_roll = {key: (v @ ROLL)[:, None] for key, v in jac.items()}
+    dmx, dphi = _roll_rates(res, fl, fr, d_roll)
+    return {
+        "wheel_rate_n_per_mm": float(1.0 / sym[0]), "wheel_rate_n_per_mm_right": float(1.0 / sym[1]),
+        "single_wheel_rate_n_per_mm": float(1.0 / dz[0, 2]), "single_wheel_rate_n_per_mm_right": float(1.0 / dz[1, 5]),
+        "roll_stiffness_nm_per_deg": float(dmx / dphi),
+        "compliance_mm_per_kn": (dk * 1e3).tolist(),
+        "toe_deg_per_kn": (jac["toe"][0, 0:3] * 1e3).tolist(), "camber_deg_per_kn": (jac["camber"][0, 0:3] * 1e3).tolist(),
+        "toe_deg_per_kn_right": (jac["toe"][1, 3:6] * 1e3).tolist(),
+        "camber_deg_per_kn_right": (jac["camber"][1, 3:6] * 1e3).tolist(),
+        "roll_camber_body_deg_per_deg": float(d_roll["camber"][0, 0] / dphi),
+        "roll_camber_deg_per_deg": float(d_roll["camber"][0, 0] / dphi + 1.0),
+        "roll_steer_deg_per_deg": float(d_roll["toe"][0, 0] / dphi),
+    }
+
+
+ROLL = np.r_[0.0, 0.0, 1.0, 0.0, 0.0, -1.0]     # the roll load case: dF = (0, 0, +1; 0, 0, -1)
+
+
+def _roll_rates(res, fl: np.ndarray, fr: np.ndarray, d_roll: dict[str, np.ndarray]) -> tuple[float, float]:
+    """dM_x (N*m per N) and dphi (deg per N) along the roll load case at the equilibrium ``res``,
+    from the rates of K and G along it (``d_roll``: load_jacobian keys, one column): docs/kc.md."""
+    gl, gr = np.asarray(res.left.g_mm, float), np.asarray(res.right.g_mm, float)
+    ykl, ykr = float(res.left.k_mm[1]), float(res.right.k_mm[1])
+    dk, dg = d_roll["k"][:, 0], d_roll["g"][:, 0]
+    dmx = (ykl - ykr + fl[2] * dk[1] + fr[2] * dk[4]) / 1000.0
+    dy, dzg = float(gl[1] - gr[1]), float(gl[2] - gr[2])
+    d_dy, d_dz = dg[1] - dg[4], dg[2] - dg[5]
+    return float(dmx), float((dy * d_dz - dzg * d_dy) / (dy * dy + dzg * dzg) * DEG)
+
+
+def roll_stiffness_by_differences(solver, left, right, z0) -> float:
+    """``roll_stiffness_nm_per_deg`` of :func:`rates_by_differences` alone: the roll load case's
+    derivative only (two re-solves and the equilibrium, not thirteen)."""
+    fl, fr = np.asarray(left, float), np.asarray(right, float)
+    d_roll = load_jacobian(solver, fl, fr, z0, directions=ROLL)
+    dmx, dphi = _roll_rates(solver.solve(fl, fr, z0=z0), fl, fr, d_roll)
+    return dmx / dphi
+
+
+# ---------------------------------------------------------------------------
+# the compliance-steer curve (kc --compliance-plot)
+
+LATERAL_FORCES_N = np.linspace(-5000.0, 5000.0, 41)
+
+
+def lateral_curve(solver, fz: float, fy_values=LATERAL_FORCES_N, side: str = "left") -> dict[str, list]:
+    """Toe and camber of the ``side`` wheel against a force along the body's +Y at its contact
+    point, the vertical load ``fz`` (N) on both wheels held: a K&C rig's lateral ramp.  The load
+    case's equilibrium (the solver's loading path), then outwards to either end of ``fy_values``
+    each point the solver's local solve from its neighbour's equilibrium (``z0``: the protocol's
+    explicit start); a point where that finds none is solved on the loading path instead.
+    {"fy_n", "toe_deg", "camber_deg", "stable"} in the order of ``fy_values``."""
+    if side not in SIDES:
+        raise ValueError(f"side '{side}' is not 'left' or 'right'")
+    base = np.array([0.0, 0.0, float(fz)])
+
+    def solve(fy, z0):
+        lateral = base + np.array([0.0, float(fy), 0.0])
+        loads = (lateral, base) if side == "left" else (base, lateral)
+        try:
+            return solver.solve(*loads, z0=z0)
+        except ConvergenceError:
+            return solver.solve(*loads)
+
+    start = solver.solve(base, base)
+    fy = np.asarray(fy_values, float)
+    order = np.argsort(fy, kind="stable")
+    mid = int(np.searchsorted(fy[order], 0.0))
+    results: dict[int, object] = {}
+    for run in (order[mid:], order[:mid][::-1]):        # from F_y = 0 outwards, each way
+        z0 = (start.z_gs_mm, start.z_gd_mm)
+        for i in run:
+            results[i] = r = solve(fy[i], z0)
+            z0 = (r.z_gs_mm, r.z_gd_mm)
+    states = [(results[i].left if side == "left" else results[i].right) for i in range(len(fy))]
+    return {"fy_n": fy.tolist(), "toe_deg": [s.toe_deg for s in states], "camber_deg": [s.camber_deg for s in states],
+            "stable": [results[i].stable is not False for i in range(len(fy))]}

@@ -56,7 +56,7 @@ from collections.abc import Callable
 import numpy as np
 
 from comparison.core import loading_path as lp
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0, refuse_compliant
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
 from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
@@ -65,7 +65,7 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.steering import RackTwins, check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N
 
-from . import routing, searches, sources
+from . import compliant_solver, routing, searches, sources
 from ._cache import cached, geometry_key, model_key
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics
@@ -95,7 +95,6 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         kernel knows); False: the readable reference implementation throughout.  ``rack_mm``: the
         steering rack held at this travel (analytic/steering.py; the reference implementation)."""
         self.model = model
-        refuse_compliant(model, "analytic")
         self.load_mode = check_load_mode(load_mode)
         self.rack_mm = check_rack(model, rack_mm)
         # The position analysis depends on the geometry only: a solver for the same geometry with
@@ -104,7 +103,11 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         self._kin = kinematics            # the reference position analysis, built on first use
         if kernels is None:
             kernels = os.environ.get("ANALYTIC_KERNELS", "1") != "0"
-        self.use_kernels = bool(kernels) and _kernel_supported(model) and not self.rack_mm
+        # compliant chains (docs/analytic-compliance.md): the exact path only, condensed over the
+        # bushings' deflections (analytic/condensation.py); no kernels, no tables
+        self.compliant = compliant_solver.is_compliant(model)
+        self._compliant_car = None
+        self.use_kernels = bool(kernels) and _kernel_supported(model) and not self.rack_mm and not self.compliant
         self._kernel_sides = None
         self.line_elements: list[LineElement] = [line_element(e) for e in model.elements
                                                  if e.type in ("spring", "bump_stop", "rebound_stop")]
@@ -132,6 +135,13 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         if self._kin is None:
             self._kin = cached("kin:" + self._geometry_key, lambda: HalfCarKinematics(self.model, self.rack_mm))
         return self._kin
+
+    @property
+    def compliant_car(self):
+        """The compliant half-car (analytic/condensation.CompliantHalfCar), or None for a rigid model."""
+        if self._compliant_car is None and self.compliant:
+            self._compliant_car = compliant_solver.half_car(self)
+        return self._compliant_car
 
     @property
     def kernel_sides(self):
@@ -162,6 +172,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     def fast(self):
         """The tabulated fast path (analytic/fast.py), built on first use (~0.1-0.5 s)."""
         if self._fast is None:
+            compliant_solver.refuse(self, "the tabulated path (fast, solve_batch)")
             from .fast import FastAnalytic
 
             # the kernel-built and the reference-built tables are kept apart (each is its own oracle)
@@ -189,6 +200,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         where the model has none."""
         from .batch import VariantBatch
 
+        if self.compliant:
+            return None              # no batch of compliant variants: the per-sample route
         return VariantBatch.of(self, parameters, cases)
 
     # -- the steering rack (analytic/steering.py; at_rack from RackTwins) ------------------------
@@ -221,6 +234,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     def residuals(self, zs: float, zd: float, left_force, right_force) -> np.ndarray:
         """(F1, F2) of eq. (13) in N at (Z_Gs, Z_Gd) in mm, from the exact position analysis."""
         fl, fr = check_force(left_force, "left"), check_force(right_force, "right")
+        if self.compliant:        # the condensed eq. (13): Q_z at u*(z)
+            return self.compliant_car.state(np.array([zs, zd], float), fl, fr, exact=False).q_n
         vl, _, vr, _, _ = sources.columns(self, np.array([zs, zd], float), "exact", "none")
         return self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
 
@@ -245,6 +260,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """Total potential energy (N*mm): elastic energy minus the work potential of the loads.
         Its gradient is -(F1, F2) (the virtual work of eq. 10 is -dPotential)."""
         fl, fr = check_force(left_force, "left"), check_force(right_force, "right")
+        compliant_solver.refuse(self, "potential (eq. C3's torque with anisotropic K_r is not a gradient)")
         vl, _, vr, _, _ = sources.columns(self, np.array([zs, zd], float), "exact", "none")
         ix = self.cols.index
         kp = "K" if self.load_mode == "geometric" else "Kc"
@@ -264,12 +280,16 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     def kinematics(self, side: str, z_g: float) -> WheelKinematics:
         """The position analysis of section 4 for ``side`` at Z_G = ``z_g`` (eq. 19), with the reduced
         speeds of eq. (39) as ``rates``, the arm and lever angles (rad, "up" > 0) as ``angles_rad``.
-        On the kernel where it applies (analytic/kernel_kinematics.py, the same report)."""
+        On the kernel where it applies (analytic/kernel_kinematics.py, the same report).  A compliant
+        model: at u = u*(z, loads = 0), both wheels at z (analytic/compliant_solver.kinematic_state)."""
         if self.use_kernels:
             from .kernel_kinematics import kernel_kinematics
 
             return kernel_kinematics(self, side, z_g)
-        st = self.kin.side(side).solve(float(z_g))
+        if self.compliant:
+            st = compliant_solver.kinematic_state(self, side, float(z_g))
+        else:
+            st = self.kin.side(side).solve(float(z_g))
         g, k = self.model.wheel_centre, self.model.contact_point
         points = dict(st.points)
         rates = dict(st.speeds)
@@ -393,10 +413,12 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         path = self._rule(fl, fr, z0, RESIDUAL_N if method == "fast" and tol is None else exact_tol)
         fast_evals = path.evaluations - self.evaluations
         z, st, its, source, message = self._after_the_rule(path, fl, fr, method, z0, tol, exact_tol)
+        if self.compliant:        # the answer's K and stability: the exact condensed tangent
+            st = sources.state(self, z, fl, fr, "exact", "exact")
         if not self._inside(z):
             raise self._travel_error(z)
         mu = lp.eigenvalues(st.k_n_per_mm)
-        stable = bool(mu[0] > 0)
+        stable = bool(mu[0] > 0) and compliant_solver.inner_stable(self, z, fl, fr)
         exact_evals = self.evaluations
         r = result(self, z, fl, fr, method, source, converged=True, state=st, iterations=its,
                    evaluations=fast_evals + exact_evals, elapsed=0.0, message=message)
@@ -422,11 +444,11 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         """The method's answer from the rule's: (z, state, iterations, source, message).
         ``fast``: the rule's own; ``newton``: Newton on the exact eq. (13) from the path's end;
         ``grid``, ``hooke-jeeves``: the paper's searches (analytic/searches.py) from there."""
-        if method == "fast":
+        if method == "fast" and not self.compliant:    # a compliant "table" is one chord step: finish it
             message = ("loading-path rule on the tabulated position analysis" if z0 is None
                        else "local Newton from z0 on the tables")
             return path.z_mm, path.state, path.newton_iterations, "table", message
-        if method == "newton":
+        if method in ("newton", "fast"):
             fin = lp.local_newton(self.reduced_callback(fl, fr, q="exact", k="table"), path.z_mm, exact_tol)
             if np.max(np.abs(fin.state.q_n)) > exact_tol and not self._inside(fin.z_mm):
                 # an answer outside the travel is refused whatever its last digits (at 1e6 N the
@@ -439,6 +461,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
             message = ("loading-path rule (tabulated), finished on the exact eq. (13)" if z0 is None
                        else "local Newton from z0 (tabulated), finished on the exact eq. (13)")
             return fin.z_mm, fin.state, path.newton_iterations + fin.newton_iterations, "exact", message
+        compliant_solver.refuse(self, f"method '{method}' (the paper's searches run on the rigid eq. 13)")
         eps = PAPER_EPSILON_N if tol is None else tol
         search = searches.grid if method == "grid" else searches.hooke_jeeves
         z, its, value = search(self, fl, fr, path.z_mm if z0 is None else np.asarray(z0, float), eps)
@@ -463,7 +486,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
                    elapsed=0.0, message="evaluated at a given position")
         r.status = Status.EVALUATED
         mu = lp.eigenvalues(st.k_n_per_mm)
-        r.stable, r.stiffness_eigenvalues_n_per_mm = bool(mu[0] > 0), mu.tolist()
+        r.stable = bool(mu[0] > 0) and compliant_solver.inner_stable(self, z, fl, fr)
+        r.stiffness_eigenvalues_n_per_mm = mu.tolist()
         return r
 
     def equilibria(self, left, right, *, step_mm: float = SCAN_STEP_MM) -> list[dict]:

@@ -48,6 +48,33 @@ def check_force(force: Sequence[float], side: str) -> np.ndarray:
     return f
 
 
+def check_moment(moment, side: str) -> np.ndarray | None:
+    """A couple on a wheel's carrier as a finite 3-vector (N*mm, global axes), None for None (no
+    couple: the solvers' unchanged path), or a LoadError naming the side."""
+    if moment is None:
+        return None
+    try:
+        m = np.array(moment, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise LoadError(f"{side} wheel moment {moment!r} is not a list of 3 numbers (N*mm)") from exc
+    if m.shape != (3,):
+        raise LoadError(f"{side} wheel moment has {m.size} components, expected 3 (Mx, My, Mz in N*mm)")
+    if not np.all(np.isfinite(m)):
+        raise LoadError(f"{side} wheel moment {m.tolist()} is not finite")
+    return m
+
+
+def check_moments(left_moment, right_moment) -> dict[str, np.ndarray]:
+    """Both wheels' couples as {"left_moment": M, "right_moment": M} for the sides that have one
+    (docs/kc.md "Moment loads"); {} when neither has one."""
+    out = {}
+    for side, value in (("left", left_moment), ("right", right_moment)):
+        m = check_moment(value, side)
+        if m is not None:
+            out[side + "_moment"] = m
+    return out
+
+
 def check_z0(z0) -> tuple[float, float] | None:
     if z0 is None:
         return None

@@ -271,7 +271,18 @@ class MujocoEngine:
         out = np.empty(m.nv)
         geometric_load_qfrc(d.xmat, self._carriers, self._axes, np.array([loads["left"], loads["right"]], dtype=float),
                             self.radius, jac, out)
+        if "left_moment" in loads or "right_moment" in loads:
+            self._moment_qfrc(loads, d, m, out)
         return out
+
+    def _moment_qfrc(self, loads: dict[str, np.ndarray], d, m, out: np.ndarray) -> None:
+        """Adds the couples on the carriers (loads["<side>_moment"], N*mm, global, dead) to ``out``:
+        M . omega with omega the carrier's angular velocity, MuJoCo's mj_jacBody rotational rows."""
+        jacr = self._jac6[3:]
+        for s in SIDES:
+            if s + "_moment" in loads:
+                mujoco.mj_jacBody(m, d, None, jacr, self.carrier[s])
+                out += loads[s + "_moment"] @ jacr
 
     def _load_qfrc_reference(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
         """:meth:`load_qfrc` side by side in Python (the readable reference; the carrier mode's
@@ -304,6 +315,8 @@ class MujocoEngine:
             wrench = np.array([f0, f1, f2, c * (a1 * u2 - a2 * u1), c * (a2 * u0 - a0 * u2), c * (a0 * u1 - a1 * u0)])
             mujoco.mj_jacSite(m, d, jac6[:3], jac6[3:], self.g_site[s])
             out += wrench @ jac6
+        if "left_moment" in loads or "right_moment" in loads:
+            self._moment_qfrc(loads, d, m, out)
         return out
 
     def total_force(self, loads, d=None) -> np.ndarray:

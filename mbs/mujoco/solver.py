@@ -42,8 +42,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
-from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
+from comparison.core.checks import check_force, check_moments, check_load_mode, check_method, check_z0
+from comparison.core.errors import AssemblyError, ConvergenceError, LoadError, ModelError, TravelRangeError
 from comparison.core.lazy import LazyExtra, LazyResult
 from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES, SuspensionModel
@@ -119,8 +119,10 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
 
     # -- the reduced problem ---------------------------------------------------------------------
     @staticmethod
-    def _loads(left, right) -> dict[str, np.ndarray]:
-        return {"left": check_force(left, "left"), "right": check_force(right, "right")}
+    def _loads(left, right, left_moment=None, right_moment=None) -> dict[str, np.ndarray]:
+        """Both forces, and a side's couple on its carrier under "<side>_moment" only when given."""
+        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        return loads | check_moments(left_moment, right_moment)
 
     def _start(self, z: np.ndarray) -> np.ndarray | None:
         """Where the assembly at z starts: the tabulated route's qpos where its tables cover z (at
@@ -144,14 +146,15 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         return ReducedState(z_mm=np.array(z, dtype=float), q_n=qe + lam * qf, k_n_per_mm=ke + lam * kf,
                             closure_mm=closure)
 
-    def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
+    def reduced(self, zs: float, zd: float, left, right, *, left_moment_nmm=None, right_moment_nmm=None) -> ReducedState:
         """Q (N) and K = -dQ/dz (N/mm) at Z_G = (zs, zd) under the loads; AssemblyError where the
         mechanism does not assemble (no travel check: the loading path may leave the travel).
         With compliant chains the condensed ones (mbs/mujoco/condense.py)."""
         z = np.array([zs, zd], dtype=float)
+        loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         if self.engine.n_internal:
-            return self._condensed_state(z, self._loads(left, right), 1.0)
-        return self._combine(z, self._parts(z, self._loads(left, right)), 1.0)
+            return self._condensed_state(z, loads, 1.0)
+        return self._combine(z, self._parts(z, loads), 1.0)
 
     def _condensed_state(self, z, loads, lam: float) -> ReducedState:
         """The condensed Q and K at z under lam * loads; an internal balance that does not close is
@@ -245,7 +248,8 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
     @staticmethod
     def _key(z: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
         return np.asarray(z, dtype=float).tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes()
-                                                                for s in SIDES)
+                                                                for s in SIDES) + \
+            b"".join(k.encode() + loads[k].tobytes() for k in ("left_moment", "right_moment") if k in loads)
 
     def _finish_callback(self, loads, tables: MujocoTables):
         """reduced(z, lam) for the exact finish: MuJoCo's real Q at the assembled z, the tabulated
@@ -272,7 +276,8 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
-        tables = self.tables()
+        # couples on the carriers: the exact route (the tables and the compiled path know forces only)
+        tables = None if ("left_moment" in loads or "right_moment" in loads) else self.tables()
         travel = tables.separable_travel(self.model.travel_z_g_mm) if tables is not None else None
         return tabulated_rule(self._callback(loads), self.zero_load_state, tables,
                               lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N, travel)
@@ -301,17 +306,23 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         return self._zero_load
 
     # -- solve -----------------------------------------------------------------------------------
-    def solve(self, left, right, *, method: str | None = None, z0=None, settle: dict | None = None) -> EquilibriumResult:
+    def solve(self, left, right, *, method: str | None = None, z0=None, settle: dict | None = None,
+              left_moment_nmm=None, right_moment_nmm=None) -> EquilibriumResult:
         """The loading-path equilibrium (or the local Newton from ``z0``) under the wheel forces;
         ``method="settle"`` then settles MuJoCo's dynamic model from it (``settle``: options of
-        mbs.mujoco.settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4})."""
+        mbs.mujoco.settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4}).
+        ``left_moment_nmm``, ``right_moment_nmm``: a dead couple on that carrier (N*mm, global;
+        its generalised force from mj_jacBody's rotational rows, MujocoEngine.load_qfrc)."""
         t0 = time.perf_counter()
         method = check_method(self, method)
         if method == "settle" and self.engine.n_internal:
             raise ModelError(f"model '{self.model.name}': the MuJoCo settle mode does not implement compliant chains "
                              f"(bushing6 elements: their stiff rotational springs on light bodies need an implicit "
                              f"treatment it does not have); use method 'newton'")
-        loads = self._loads(left, right)
+        loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
+        if method == "settle" and len(loads) > 2:
+            raise LoadError("the MuJoCo settle mode applies wheel forces only, not couples on the carriers "
+                            "(left_moment_nmm, right_moment_nmm); use method 'newton'")
         z0 = check_z0(z0)
         if z0 is None:
             try:
@@ -434,6 +445,8 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         res.extra.update({"mjcf_nv": int(self.m.nv), "mjcf_nefc": int(d.nefc)})
         if self.load_mode == "carrier":   # where the load acts: the carrier point at the design K
             res.extra["load_point_mm"] = {s: at.site_xpos[eng.k_site[s]].tolist() for s in SIDES}
+        if len(loads) > 2:   # the couples on the carriers (N*mm, global)
+            res.extra["moments_nmm"] = {s: loads[s + "_moment"].tolist() for s in SIDES if s + "_moment" in loads}
         if extra:
             res.extra.update(extra)
         return res
@@ -461,12 +474,13 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         return ray_sweep(cases, make_reduced, self.zero_load_state,
                          lambda case: self.solve(case["left"], case["right"], method=method), answer, finish_case)
 
-    def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
+    def evaluate(self, zs: float, zd: float, left, right, *, left_moment_nmm=None,
+                 right_moment_nmm=None) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, least-squares
         multipliers, and each item's virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in
         ``virtual_work_n``; ``residuals_n`` = T^T r = Q."""
         t0 = time.perf_counter()
-        loads = self._loads(left, right)
+        loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         z = np.array([zs, zd], dtype=float)
         b, cond = self._balance_at(z, loads)    # with compliant chains: the bushings balanced at z
         vw = self.engine.virtual_work(b, loads, None if cond is None else cond.motions)

@@ -26,6 +26,7 @@ def virtual_work(eng, b, loads, motions: np.ndarray | None = None) -> dict[str, 
     vw: dict[str, dict[str, float]] = {s_: {} for s_ in SIDES}
     for i, side in enumerate(SIDES):
         other = {s_: (np.asarray(loads[s_], float) if s_ == side or coupled else np.zeros(3)) for s_ in SIDES}
+        other |= {k: v for k, v in loads.items() if k.endswith("_moment") and (coupled or k == side + "_moment")}
         vw[side]["load"] = float((t.T @ eng.load_qfrc(other))[i])
     for e in eng.model.elements:
         for i, side in enumerate(SIDES if e.per_side else (None,)):

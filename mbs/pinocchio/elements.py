@@ -153,6 +153,10 @@ def line_energy(e, length: float) -> float:
     return float(sum(0.5 * (fs[i] + fs[i + 1]) * (xs[i + 1] - xs[i]) for i in range(len(xs) - 1)))
 
 
+# the optional couples on the carriers in a loads dict (N*mm, global; comparison.core.checks.check_moments)
+MOMENT_KEYS = ("left_moment", "right_moment")
+
+
 class Forces:
     """Generalised forces of the elements and the wheel loads on a :class:`PinocchioHalfCar`."""
 
@@ -311,7 +315,8 @@ class Forces:
 
     @staticmethod
     def _key(q: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
-        return q.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES)
+        return q.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES) + \
+            b"".join(k.encode() + loads[k].tobytes() for k in MOMENT_KEYS if k in loads)
 
     def body_wrenches(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
         """World wrenches (force; moment about the global origin) of the line elements and
@@ -326,6 +331,9 @@ class Forces:
             np.array([loads[s] for s in SIDES], dtype=float),
             np.array([spindles[s] for s in SIDES]) if geometric else self._no_spindles,
             geometric, float(self.radius), *self.laws)
+        for s in SIDES:   # a couple on the carrier (dead: fixed in the world, so dW = 0 in stiffness)
+            if s + "_moment" in loads:
+                W[self._rc[s], 3:] += loads[s + "_moment"]
         pa, pb = P[self._ia], P[self._ib]
         self._wrenches_at = (self._key(q, loads), (P, pa, pb, u, L, law, fb, W, spindles, loads))
         return W[:self._nb]
@@ -483,6 +491,8 @@ class Forces:
             out[(le.side, le.element.name)] = car.generalised_from_wrenches(W)
         for side in SIDES:
             out[(side, "load")] = self.load_jacobian(side).T @ loads[side]
+            if side + "_moment" in loads:   # the couple: the carrier's angular Jacobian (G's frame's)
+                out[(side, "load")] = out[(side, "load")] + car.jacobian(self.g_frames[side])[3:].T @ loads[side + "_moment"]
         for _, e, side, ch, iv in self.bushings:
             Q = np.zeros(car.nv)
             Q[iv] = -e.torsional_stiffness_nmm_per_rad * car.angle(q, side, ch)

@@ -29,7 +29,7 @@ from ..assembly import ConstraintEvaluation, free_motions
 from ..tabulated import finish, tabulated_rule
 from .assembler import Assembler
 from .condense import condensed_state
-from .elements import Forces
+from .elements import MOMENT_KEYS, Forces
 from .tabulated import PinocchioTables
 
 
@@ -51,7 +51,7 @@ class ReducedProblem:
         """(q, ev, T, Q_gen, lam, Q, K) at the assembled configuration for z (the last one is
         kept: building a result evaluates again where the final Newton stopped; a function of
         (z, loads) only, so the copy is what a new evaluation would give)."""
-        key = z.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES)
+        key = self.key(z, loads)
         if self._last_state is not None and self._last_state[0] == key:
             out = self._last_state[1]
             self.car.at(out[0])  # the callers read car.data at q
@@ -108,7 +108,7 @@ class ReducedProblem:
     def callback(self, loads: dict[str, np.ndarray]):
         """reduced(z, lam) on exact evaluations under lam * loads (the rule's exact route)."""
         def reduced(z: np.ndarray, lam: float) -> ReducedState:
-            return self.reduced_at(np.asarray(z, dtype=float), {s: lam * loads[s] for s in SIDES})
+            return self.reduced_at(np.asarray(z, dtype=float), {k: lam * v for k, v in loads.items()})
         return reduced
 
     def tables(self) -> PinocchioTables | None:
@@ -146,13 +146,15 @@ class ReducedProblem:
     @staticmethod
     def key(z: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
         return np.asarray(z, dtype=float).tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes()
-                                                                for s in SIDES)
+                                                                for s in SIDES) + \
+            b"".join(k.encode() + loads[k].tobytes() for k in MOMENT_KEYS if k in loads)
 
     def rule(self, loads: dict[str, np.ndarray], z0) -> PathResult:
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
-        tables = self.tables()
+        # couples on the carriers: the exact route (the tables and the compiled path know forces only)
+        tables = None if any(k in loads for k in MOMENT_KEYS) else self.tables()
         travel = tables.separable_travel(self.travel) if tables is not None else None
         if z0 is None and tables is not None:    # the regular case compiled, else the reference
             path = tables.compiled_path(loads, self.zero_load(), RESIDUAL_N)

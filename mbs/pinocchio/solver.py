@@ -51,7 +51,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
+from comparison.core.checks import check_moments, check_force, check_load_mode, check_method, check_z0
 from comparison.core.errors import TravelRangeError
 from comparison.core.lazy import LazyExtra
 from comparison.core.loading_path import PathResult, eigenvalues
@@ -123,10 +123,11 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         model), or None where they cannot be built (the exact route then serves every solve)."""
         return self.problem.tables()
 
-    def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
+    def reduced(self, zs: float, zd: float, left, right, *, left_moment_nmm=None, right_moment_nmm=None) -> ReducedState:
         """Q (N, conjugate to Z_Gs, Z_Gd) and K = -dQ/dz (N/mm, exact) at the given heights,
-        whether or not they are an equilibrium; AssemblyError where the loops do not close."""
-        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        whether or not they are an equilibrium; AssemblyError where the loops do not close.
+        ``left_moment_nmm``, ``right_moment_nmm``: a dead couple on that carrier (N*mm, global)."""
+        loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         return self.problem.reduced_at(np.array([float(zs), float(zd)]), loads)
 
     def zero_load(self) -> ReducedState:
@@ -135,12 +136,22 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         return self.problem.zero_load()
 
     # -- solving ----------------------------------------------------------------------
-    def solve(self, left, right, *, method: str | None = None, z0: Sequence[float] | None = None) -> EquilibriumResult:
+    @staticmethod
+    def _loads(left, right, left_moment=None, right_moment=None) -> dict[str, np.ndarray]:
+        """The loads dict: both forces, and a side's couple under "<side>_moment" only when given
+        (none: exactly the force-only path)."""
+        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        return loads | check_moments(left_moment, right_moment)
+
+    def solve(self, left, right, *, method: str | None = None, z0: Sequence[float] | None = None,
+              left_moment_nmm=None, right_moment_nmm=None) -> EquilibriumResult:
         """The loading-path equilibrium under the wheel forces (N, global, at the contact points),
-        or with ``z0`` the local Newton from there (stable or not, reported in the result)."""
+        or with ``z0`` the local Newton from there (stable or not, reported in the result).
+        ``left_moment_nmm``, ``right_moment_nmm``: a dead couple on that carrier (N*mm, global;
+        its generalised force from the carrier's angular Jacobian, Forces.body_wrenches)."""
         t0 = time.perf_counter()
         method = check_method(self, method)
-        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         z0 = check_z0(z0)
         path = self.problem.rule(loads, z0)
         self._check_travel(path.z_mm, loads)
@@ -174,14 +185,15 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         return ray_sweep(cases, make_reduced, self.zero_load,
                          lambda case: self.solve(case["left"], case["right"], method=method), answer, finish_case)
 
-    def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
+    def evaluate(self, zs: float, zd: float, left, right, *, left_moment_nmm=None,
+                 right_moment_nmm=None) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states and each item's
         virtual-work rate T^T Q_item (N per mm of Z_Gs / Z_Gd) in ``virtual_work_n`` (compliant chains:
         along the balanced motion T_c, which moves the other side's bushings too through the bar, so
         each row adds both sides' items of that name);
         ``residuals_n`` = T^T Q_gen.  No reactions: they exist only at an equilibrium."""
         t0 = time.perf_counter()
-        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
+        loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         z = np.array([float(zs), float(zd)])
         q, ev, T, _, _, Q, K = self.problem.state(z, loads)
         result = self._base_result(q, ev, loads, "evaluate", Q, converged=False, status=Status.EVALUATED)
@@ -308,6 +320,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         result.extra = LazyExtra()
         result.extra.defer("points_mm", points)
         result.extra["spindle_axis"] = {s: spindles[s].tolist() for s in SIDES}
+        if any(s + "_moment" in loads for s in SIDES):   # the couples on the carriers (N*mm, global)
+            result.extra["moments_nmm"] = {s: loads[s + "_moment"].tolist() for s in SIDES if s + "_moment" in loads}
         return result
 
     def _equilibrium_result(self, path: PathResult, loads, method, t0) -> EquilibriumResult:

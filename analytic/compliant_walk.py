@@ -45,6 +45,7 @@ class SideEvaluation:
     state: object                              # analytic/speeds.KinematicState (fixed u)
     bushings: list       # (law, d, theta, f_E, t_E, virtual work along z, p_J, f, tau; global)
     walk: _Walk
+    dw: np.ndarray | None = None               # (3, 1 + m) the carrier's angular velocity (a couple's part)
 
 
 class CompliantSide:
@@ -202,6 +203,9 @@ class CompliantSide:
         nv, dn_dv, _ = _unit_and_jac(_Z - axis[2] * axis)
         dvv = -np.outer(axis, daxis[2]) - axis[2] * daxis
         speeds["__K__"] = ds_all[0:3] - v.wheel_radius * (dn_dv @ dvv)
+        # the carrier's angular velocity along each coordinate ([w_n]x = dA/dx_n A^T): a couple's work
+        w = np.einsum("ijn,kj->ikn", dan, a)
+        speeds["__W__"] = 0.5 * np.stack([w[2, 1] - w[1, 2], w[0, 2] - w[2, 0], w[1, 0] - w[0, 1]])
         return pts, speeds, rot_rates, bodies
 
     # -- the side's virtual work (eq. C10) -----------------------------------------------------
@@ -220,7 +224,11 @@ class CompliantSide:
         pts, speeds, rot_rates, bodies = self._speeds(v, motions, st, ds_all, frame, cpts)
         solver = self.solver
         dk = speeds["__K__"] if solver.load_mode == "geometric" else speeds[self.cp]
-        g = force @ dk
+        g = force[:3] @ dk
+        dw = None
+        if force.shape[0] == 6:      # a couple on the carrier (force[3:], N*mm): M . w along each coordinate
+            dw = speeds["__W__"]
+            g = g + force[3:] @ dw
         for e in solver.line_elements:
             w = pts[e.points[1]] - pts[e.points[0]]
             length = math.sqrt(w @ w)
@@ -241,4 +249,4 @@ class CompliantSide:
                 g += work
                 states.append((law, d, theta, f_e, t_e, float(work[0]), p_j + v.origin, f, tau))
         levers = {lv.name: (st.rotations[lv.name], rot_rates[lv.name]) for lv in v.levers}
-        return SideEvaluation(g, dk, levers, st, states, walk)
+        return SideEvaluation(g, dk, levers, st, states, walk, dw)

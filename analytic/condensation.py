@@ -56,6 +56,13 @@ CHORD_CONTRACTION = 0.3         # a chord step must shrink by this factor, else 
 _MEMO = 8
 
 
+def _load_rate(force: np.ndarray, ev) -> np.ndarray:
+    """The load's generalised force along (Z_G, u) of one side: F . dK, plus M . w for a couple
+    (``force`` 6 long: the force and the couple, analytic/moments.py)."""
+    out = force[:3] @ ev.dk
+    return out + force[3:] @ ev.dw if force.shape[0] == 6 else out
+
+
 class CompliantHalfCar:
     """Both sides' compliant mechanisms with the bar, on the solver's laws and load mode."""
 
@@ -191,7 +198,7 @@ class CompliantHalfCar:
         closure = max(got["left"].state.closure_mm, got["right"].state.closure_mm)
         dq = None
         if lam is not None:
-            load = np.concatenate([fl @ got["left"].dk, fr @ got["right"].dk])
+            load = np.concatenate([_load_rate(fl, got["left"]), _load_rate(fr, got["right"])])
             zi, ui = self.z_index, self.u_index
             if exact:
                 k = got["k"]
@@ -224,5 +231,8 @@ class CompliantHalfCar:
                     law.energy(d, theta), True, deformation_mm=d.tolist(), deformation_rad=theta.tolist(),
                     force_n=f_e.tolist(), torque_nmm=t_e.tolist())
                 work[side][law.element] = w
+            f = fl if side == "left" else fr
+            if f.shape[0] == 6:       # the couple on the carrier: its work rate along Z_G at u*
+                work[side]["moment"] = float(f[3:] @ ev.dw[:, 0])
         closure = max(got["left"].state.closure_mm, got["right"].state.closure_mm)
         return rows["left"], rows["right"], float(closure), got["q_n"].copy(), elements, work

@@ -50,6 +50,9 @@ class KinematicState:
     rotations: dict[str, float] = field(default_factory=dict)
     rotation_rates: dict[str, float] = field(default_factory=dict)
     s_local: np.ndarray | None = None     # s in the analysis' own coordinates (eq. 19 runs in them)
+    # the carrier's angular velocity per mm of Z_G (rad/mm, global): [w]x = (dA/dZ_G) A^T with A the
+    # direction cosines of eq. (25) and dA/dZ_G their rate along eq. (39) (eq. 28): a couple's work rate
+    carrier_angular_rate: np.ndarray | None = None
 
     @property
     def camber_deg(self) -> float:
@@ -60,6 +63,13 @@ class KinematicState:
     def toe_deg(self) -> float:
         """+ toe-in (comparison.core.conventions.toe_deg)."""
         return toe_deg(self.spindle_axis)
+
+
+def angular_rate(a: np.ndarray, da: np.ndarray) -> np.ndarray:
+    """The angular velocity w of a frame with direction cosines ``a`` (columns: its axes, global)
+    moving at ``da``: da = [w]x a, so [w]x = da a^T (its skew part: a is orthonormal to round-off)."""
+    w = da @ a.T
+    return 0.5 * np.array([w[2, 1] - w[1, 2], w[0, 2] - w[2, 0], w[1, 0] - w[0, 1]])
 
 
 class ReducedSpeeds:
@@ -144,7 +154,7 @@ class ReducedSpeeds:
         s_g[2] = z_g                          # the imposed coordinate, exactly
         moving = {n: x + o for n, x in points.items() if n not in self.chassis_points}
         state = KinematicState(self.side, z_g, s_g, ds, self.chassis_points | moving, speeds, angles, rates, axis,
-                               daxis, k + o, dk, closure, iterations, rot_a, rot_r, s)
+                               daxis, k + o, dk, closure, iterations, rot_a, rot_r, s, angular_rate(a, da_dz))
         for name, val in (("positions", s), ("reduced speeds", ds)):
             if not np.all(np.isfinite(val)):
                 raise AssemblyError(f"{self.side} side: non-finite {name} at Z_G = {z_g} mm")

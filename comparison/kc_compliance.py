@@ -17,6 +17,7 @@ direction on the right wheel: inward there); toe + toe-in, camber + top outward
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 
@@ -24,13 +25,14 @@ import numpy as np
 
 from .core.errors import ConvergenceError
 from .core.model import SuspensionModel
-from .core.tolerances import KC_COMPLIANCE_FD_STEP_N
+from .core.tolerances import KC_COMPLIANCE_FD_STEP_N, KC_COMPLIANCE_FD_STEP_NMM
 
 SIDES = ("left", "right")
 # Per wheel (the right wheel's carry ``_right``): the keys added to ``kc --json`` rates.
 COMPLIANCE_KEYS = ("lateral_compliance_steer_deg_per_kn", "lateral_compliance_camber_deg_per_kn",
                    "braking_compliance_steer_deg_per_kn", "contact_compliance_mm_per_kn",
-                   "wheel_centre_compliance_mm_per_kn")
+                   "wheel_centre_compliance_mm_per_kn", "longitudinal_compliance_mm_per_kn",
+                   "traction_compliance_steer_deg_per_kn", "aligning_torque_compliance_steer_deg_per_knm")
 DEG = 180.0 / math.pi
 X, Y = 0, 1     # force components along the body's X (braking at K) and Y (lateral)
 
@@ -48,6 +50,26 @@ class WheelDerivatives:
     """Each 6-component bushing of this wheel's side, by its element key ("<element>_<side>"):
     (d deformation_mm / dF, d deformation_rad / dF), 3x3 each (rows the bushing's own axes,
     docs/compliance.md section 4; mm/N, rad/N); from the differences only, empty on rigid models."""
+    moment: MomentDerivatives | None = None
+    """The same wheel per N*mm of a couple on its carrier, and the couple that makes a force at K
+    one at G (:func:`couple_at_g`): what the figures at G and per couple need."""
+
+
+@dataclass(frozen=True)
+class MomentDerivatives:
+    """One wheel's state per N*mm of a couple on its carrier, column j = the couple about the
+    global axis j (X, Y, Z): toe (deg/(N*mm)), G (mm/(N*mm), rows X, Y, Z); and ``to_g`` (3x3,
+    mm): the couple C F that, with the force F at K, is F at G to first order (:func:`couple_at_g`)."""
+
+    toe_deg_per_nmm: np.ndarray
+    g_mm_per_nmm: np.ndarray
+    to_g: np.ndarray
+
+    def at_g(self, w: WheelDerivatives) -> tuple[np.ndarray, np.ndarray]:
+        """(d toe / dF, dG / dF) per N of a force at the wheel centre G: the force at K plus the
+        couple to_g F (docs/kc.md "Forces at G and couples")."""
+        return (w.toe_deg_per_n + self.toe_deg_per_nmm @ self.to_g,
+                w.g_mm_per_n + self.g_mm_per_nmm @ self.to_g)
 
 
 def is_compliant(model: SuspensionModel) -> bool:
@@ -67,6 +89,12 @@ def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
         out["braking_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[X] * 1e3)
         out["contact_compliance_mm_per_kn" + suffix] = (w.k_mm_per_n * 1e3).tolist()
         out["wheel_centre_compliance_mm_per_kn" + suffix] = (w.g_mm_per_n * 1e3).tolist()
+        if w.moment is not None:
+            toe_g, g_g = w.moment.at_g(w)
+            out["longitudinal_compliance_mm_per_kn" + suffix] = float(g_g[X, X] * 1e3)
+            out["traction_compliance_steer_deg_per_kn" + suffix] = float(toe_g[X] * 1e3)
+            # per kN*m = 1e6 N*mm of a couple about the vertical
+            out["aligning_torque_compliance_steer_deg_per_knm" + suffix] = float(w.moment.toe_deg_per_nmm[2] * 1e6)
         for key, (dd, dr) in w.bushings.items():      # which bushing deflects (and steers) how much
             out[f"{key}_deformation_mm_per_kn"] = (dd * 1e3).tolist()
             out[f"{key}_deformation_rad_per_kn"] = (dr * 1e3).tolist()
@@ -110,6 +138,72 @@ def load_jacobian(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STEP
     return {key: np.column_stack([c[key] for c in cols]) for key in cols[0]}
 
 
+def moment_jacobian(solver, left, right, z0, step_nmm: float = KC_COMPLIANCE_FD_STEP_NMM) -> dict[str, np.ndarray]:
+    """d(state)/dM by central differences, one column per couple component (M_L x, y, z; M_R x,
+    y, z; N*mm, global, on that wheel's carrier), each re-solve the solver's local solve from
+    ``z0`` under the loads (left, right) and the couple +-``step_nmm``: :func:`load_jacobian`'s
+    keys, each (n, 6), per N*mm."""
+    fl, fr = np.asarray(left, float), np.asarray(right, float)
+    z0 = (float(z0[0]), float(z0[1]))
+    cols: list[dict[str, np.ndarray]] = []
+    for side in SIDES:
+        for j in range(3):
+            m = step_nmm * np.eye(3)[j]
+            p, q = (_state(solver.solve(fl, fr, z0=z0, **{f"{side}_moment_nmm": s * m})) for s in (1.0, -1.0))
+            cols.append({key: (p[key] - q[key]) / (2.0 * step_nmm) for key in p})
+    return {key: np.column_stack([c[key] for c in cols]) for key in cols[0]}
+
+
+def takes_couples(solver) -> bool:
+    """Whether ``solver.solve`` takes couples on the carriers (``left_moment_nmm``): the three
+    solvers do; a stand-in without them gives the figures at K only."""
+    try:
+        return "left_moment_nmm" in inspect.signature(solver.solve).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def spindle_axis(side_state, side: str) -> np.ndarray:
+    """The outboard unit spindle axis from a result's camber and toe (their definitions inverted,
+    comparison/core/conventions.py: a_z = -sin camber, a_x = cos camber sin toe, |a_y| = cos camber
+    cos toe, a_y outboard: + on the left, - on the right)."""
+    c, t = math.radians(side_state.camber_deg), math.radians(side_state.toe_deg)
+    return np.array([math.cos(c) * math.sin(t), (1.0 if side == "left" else -1.0) * math.cos(c) * math.cos(t),
+                     -math.sin(c)])
+
+
+def couple_at_g(axis: np.ndarray, radius_mm: float) -> np.ndarray:
+    """C (3x3, mm) with: a force F at the geometric contact point K (eq. 38) plus the couple C F
+    on the carrier does, along every motion, the virtual work of F at the wheel centre G, at the
+    pose of the spindle axis ``axis`` (docs/kc.md "Forces at G and couples").  K - G = -r n(a),
+    n = unit(z - (z.a) a), depends on the carrier's rotation only: d(K - G) = D dtheta with
+    D = -r (I - n n^T)(a z^T + a_z I)[a]x / |z - (z.a) a| (a = theta x a), so F . dK = F . dG +
+    (D^T F) . dtheta and C = -D^T.  (Not (G - K) x F: that makes F at the carrier's material point
+    at K one at G, and the geometric K does not move with the carrier about the spindle axis.)"""
+    a = np.asarray(axis, float)
+    zhat = np.array([0.0, 0.0, 1.0])
+    v = zhat - a[2] * a
+    nv = float(np.linalg.norm(v))
+    n = v / nv
+    skew = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    d = -radius_mm * (np.eye(3) - np.outer(n, n)) @ (np.outer(a, zhat) + a[2] * np.eye(3)) @ skew / nv
+    return -d.T
+
+
+def with_moments(d: dict[str, WheelDerivatives], mjac: dict[str, np.ndarray], result,
+                 radius_mm: float) -> dict[str, WheelDerivatives]:
+    """``d`` with each wheel's :class:`MomentDerivatives` from :func:`moment_jacobian` and the
+    load case's equilibrium ``result`` (its spindle axes: the couple that moves a force to G)."""
+    out = {}
+    for i, side in enumerate(SIDES):
+        cols, rows = slice(3 * i, 3 * i + 3), slice(3 * i, 3 * i + 3)
+        axis = spindle_axis(result.left if side == "left" else result.right, side)
+        m = MomentDerivatives(mjac["toe"][i, cols], mjac["g"][rows, cols], couple_at_g(axis, radius_mm))
+        w = d[side]
+        out[side] = WheelDerivatives(w.toe_deg_per_n, w.camber_deg_per_n, w.k_mm_per_n, w.g_mm_per_n, w.bushings, m)
+    return out
+
+
 def wheel_derivatives(jac: dict[str, np.ndarray]) -> dict[str, WheelDerivatives]:
     """Each wheel's own block of a :func:`load_jacobian` (its state per N of its own load), with
     the bushings of its side (keys ending ``_<side>``)."""
@@ -129,13 +223,20 @@ def by_differences(solver, left, right, z0, step_n: float = KC_COMPLIANCE_FD_STE
     return wheel_derivatives(load_jacobian(solver, left, right, z0, step_n))
 
 
-def at_equilibrium(solver, model: SuspensionModel, left, right, z0, *, jac=None) -> dict[str, object]:
+def at_equilibrium(solver, model: SuspensionModel, left, right, z0, *, jac=None,
+                   moments: bool = True) -> dict[str, object]:
     """The compliance figures (:func:`figures`) at the equilibrium ``z0`` of the loads (left,
     right): central differences of the solver's own equilibria, every model (``jac``: their
-    :func:`load_jacobian` there, when already computed)."""
+    :func:`load_jacobian` there, when already computed).  ``moments``: also the figures at G
+    and per couple (longitudinal and traction compliance, aligning-torque steer:
+    :func:`moment_jacobian`)."""
     if getattr(solver, "load_mode", "geometric") != "geometric":
         raise ValueError("compliance K&C figures need the geometric load mode (the load at K, eq. 38)")
-    return figures(wheel_derivatives(jac if jac is not None else load_jacobian(solver, left, right, z0)))
+    d = wheel_derivatives(jac if jac is not None else load_jacobian(solver, left, right, z0))
+    if moments and takes_couples(solver):        # the figures at G and per couple: six more pairs of re-solves under couples
+        res = solver.solve(np.asarray(left, float), np.asarray(right, float), z0=(float(z0[0]), float(z0[1])))
+        d = with_moments(d, moment_jacobian(solver, left, right, z0), res, model.wheel_radius_mm)
+    return figures(d)
 
 
 def rates_by_differences(solver, left, right, z0, *, jac=None, result=None) -> dict[str, object]:

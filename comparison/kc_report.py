@@ -31,7 +31,8 @@ def _numeric(v) -> np.ndarray | None:
 RATE_KEY_PREFIXES = ("wheel_rate", "single_wheel_rate", "roll_stiffness", "compliance", "toe_deg_per_kn",
                      "camber_deg_per_kn", "roll_camber", "roll_steer", "stiffness_n_per_mm", "bar_roll_stiffness_share",
                      "ride_rate", "lateral_compliance", "braking_compliance", "contact_compliance",
-                     "wheel_centre_compliance")
+                     "wheel_centre_compliance", "longitudinal_compliance", "traction_compliance",
+                     "aligning_torque_compliance")
 # ... and by their ending: each 6-component bushing's deflection per kN at K (comparison/kc_compliance.py)
 RATE_KEY_SUFFIXES = ("_deformation_mm_per_kn", "_deformation_rad_per_kn")
 # A scalar compliance figure is one direction of a wheel's steer (camber) per kN; where it is near
@@ -39,7 +40,11 @@ RATE_KEY_SUFFIXES = ("_deformation_mm_per_kn", "_deformation_rad_per_kn")
 # per kN in its largest direction, the key named here (the same wheel: "_right" keys take "_right").
 RELATIVE_SCALE_OF = {"lateral_compliance_steer_deg_per_kn": "toe_deg_per_kn",
                      "braking_compliance_steer_deg_per_kn": "toe_deg_per_kn",
-                     "lateral_compliance_camber_deg_per_kn": "camber_deg_per_kn"}
+                     "lateral_compliance_camber_deg_per_kn": "camber_deg_per_kn",
+                     "traction_compliance_steer_deg_per_kn": "toe_deg_per_kn",
+                     "longitudinal_compliance_mm_per_kn": "wheel_centre_compliance_mm_per_kn",
+                     # per kN*m of a couple: a kN at a metre, the steer's scale per kN
+                     "aligning_torque_compliance_steer_deg_per_knm": "toe_deg_per_kn"}
 
 
 def _scale_key(key: str) -> str | None:

@@ -404,3 +404,101 @@ def test_kc_rates_on_the_compliant_model_take_the_differences(compliant, complia
         assert _rel(got[key], want[key]) <= 1e-12, key
     assert got["lateral_compliance_steer_deg_per_kn"] == pytest.approx(
         kc_compliance.figures(kc_compliance.wheel_derivatives(jac))["lateral_compliance_steer_deg_per_kn"], rel=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# forces at the wheel centre G and couples on the carrier (longitudinal and traction compliance,
+# aligning-torque steer): comparison/kc_compliance.moment_jacobian, docs/kc.md "Forces at G and couples"
+
+AT_G_KEYS = ("longitudinal_compliance_mm_per_kn", "traction_compliance_steer_deg_per_kn",
+             "aligning_torque_compliance_steer_deg_per_knm")
+
+
+def _carrier_rate(solver, model, side, z):
+    """The carrier's rotation rate (rad/mm): tests/test_moment_loads.py's rigid fit of its points,
+    or the closed form u / (u x (G - A))_z of a revolute carrier (two carrier points only)."""
+    from .test_moment_loads import _rate_by_differences
+
+    ch = next((c for c in model.chains if c.type == "carrier_revolute"), None)
+    if ch is None:
+        return _rate_by_differences(solver, model, side, z)
+    a, b = (np.asarray(model.side(side).points[p], float) for p in ch.chassis_points)
+    u = (b - a) / np.linalg.norm(b - a)
+    g = solver.kinematics(side, z).points_mm["G"]
+    return u / np.cross(u, g - a)[2]
+
+
+def _implicit_at_g(solver, model, f, z0):
+    """The left wheel's figures at G and per couple from the reduced K and the kinematic rates,
+    no re-solve (rigid models): dz/dF_Gx = K^-1 (dx_G/dZ_G, 0), dz/dM_z = K^-1 (w_z, 0)."""
+    k = np.asarray(solver.reduced(*z0, f, f).k_n_per_mm, float)
+    kin = solver.kinematics("left", z0[0])
+    toe_rate = kc.toe_rate_deg_per_mm(kin.spindle_axis, kin.spindle_axis_rate)
+    rg = kin.rates["G"]
+    dz = np.linalg.solve(k, [rg[0], 0.0])[0]
+    dzm = np.linalg.solve(k, [_carrier_rate(solver, model, "left", z0[0])[2], 0.0])[0]
+    return {"longitudinal_compliance_mm_per_kn": rg[0] * dz * 1e3,
+            "traction_compliance_steer_deg_per_kn": toe_rate * dz * 1e3,
+            "aligning_torque_compliance_steer_deg_per_knm": toe_rate * dzm * 1e6}
+
+
+@pytest.mark.parametrize(("asset", "fz"), [("alexandru2022_2sr1ss", FZ), ("semi_trailing_arm", 1500.0)])
+@pytest.mark.parametrize("name", SOLVERS)
+def test_figures_at_g_and_per_couple_equal_the_implicit_form(asset, fz, name):
+    m = load_model(ROOT / "assets" / asset)
+    s = make_solver(name, m)
+    f, z0 = _equilibrium(s, fz)
+    figs = kc_compliance.at_equilibrium(s, m, f, f, z0)
+    want = _implicit_at_g(s, m, f, z0)
+    scale = max(abs(v) for v in want.values() if v is not None)
+    for key in AT_G_KEYS:
+        assert abs(figs[key] - want[key]) <= tol.KC_RATE_FD_REL * max(abs(want[key]), 1e-3 * scale), \
+            (asset, name, key, figs[key], want[key])
+    # the right wheel: the left mirrored (a couple about Z mirrors to minus itself)
+    for key, sign in zip(AT_G_KEYS, (1.0, 1.0, -1.0)):
+        assert abs(figs[key + "_right"] - sign * figs[key]) <= tol.KC_RATE_FD_REL * abs(figs[key]) + 1e-12, key
+
+
+def test_couple_at_g_moves_a_force_from_k_to_g(model, solvers):
+    """F . dK/dZ_G + (C F) . w = F . dG/dZ_G for every F (C = couple_at_g at the spindle axis),
+    each solver's own kinematic rates and the carrier's rotation rate from its points; and the
+    material-point couple (G - K) x F would not do it (the geometric K rolls about the spindle axis)."""
+    for name, s in solvers.items():
+        for side, z in (("left", 120.0), ("right", 100.0)):
+            kin = s.kinematics(side, z)
+            c = kc_compliance.couple_at_g(kin.spindle_axis, model.wheel_radius_mm)
+            w = _carrier_rate(s, model, side, z)
+            for f in np.eye(3):
+                got = f @ kin.rates["K"] + (c @ f) @ w
+                assert abs(got - f @ kin.rates["G"]) <= 1e-7, (name, side, f, got, f @ kin.rates["G"])
+            assert np.allclose(kc_compliance.spindle_axis(SimpleNamespace(
+                camber_deg=camber(kin.spindle_axis), toe_deg=toe(kin.spindle_axis)), side), kin.spindle_axis,
+                rtol=0, atol=1e-14)
+
+
+def camber(a):
+    from comparison.core.conventions import camber_deg
+
+    return camber_deg(a)
+
+
+def toe(a):
+    from comparison.core.conventions import toe_deg
+
+    return toe_deg(a)
+
+
+def test_parallel_wishbones_have_no_compliance_at_g():
+    """At design the translating carrier's G moves vertically only and the carrier does not turn:
+    no longitudinal compliance, no traction or aligning-torque steer."""
+    m = load_model(PARALLEL)
+    s = make_solver("analytic", m)
+    spring = m.element("spring").params
+    w = m.hardpoints_left["S"] - m.hardpoints_left["S0"]
+    length = float(np.linalg.norm(w))
+    fz = -spring["stiffness_n_per_mm"] * (spring["free_length_mm"] - length) * w[2] / length
+    z = m.design_z_g_mm
+    f = np.array([0.0, 0.0, fz])
+    figs = kc_compliance.at_equilibrium(s, m, f, f, (z, z))
+    for key in AT_G_KEYS:
+        assert abs(figs[key]) <= 1e-9 and abs(figs[key + "_right"]) <= 1e-9, (key, figs[key])

@@ -154,6 +154,11 @@ KC_RATE_FD_REL = 1e-6
 # + 1e-8, 7x inside KC_RATE_FD_REL, which the differences are held to against the implicit form
 # (rigid models, each derivative relative to its wheel's largest response).
 KC_COMPLIANCE_FD_STEP_N = 0.5
+# The couple's step (N*mm) of the same differences (d state / dM, a couple on the carrier): a couple
+# M does the work M . w per mm of Z_G, |w| <= ~1e-3 rad/mm on the assets (a wheel turning ~1e-3 rad
+# per mm of travel), so 500 N*mm moves Z_G about as much as 0.5 N at K: the same truncation and
+# round-off budget as KC_COMPLIANCE_FD_STEP_N, in the same KC_RATE_FD_REL.
+KC_COMPLIANCE_FD_STEP_NMM = 500.0
 
 # --- MuJoCo settle mode (time stepping with soft constraints until at rest) ---------------
 

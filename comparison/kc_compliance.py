@@ -32,7 +32,8 @@ SIDES = ("left", "right")
 COMPLIANCE_KEYS = ("lateral_compliance_steer_deg_per_kn", "lateral_compliance_camber_deg_per_kn",
                    "braking_compliance_steer_deg_per_kn", "contact_compliance_mm_per_kn",
                    "wheel_centre_compliance_mm_per_kn", "longitudinal_compliance_mm_per_kn",
-                   "traction_compliance_steer_deg_per_kn", "aligning_torque_compliance_steer_deg_per_knm")
+                   "traction_compliance_steer_deg_per_kn", "aligning_torque_compliance_steer_deg_per_knm",
+                   "wheel_centre_compliance_6x6", "contact_compliance_6x6")
 DEG = 180.0 / math.pi
 X, Y = 0, 1     # force components along the body's X (braking at K) and Y (lateral)
 
@@ -50,6 +51,8 @@ class WheelDerivatives:
     """Each 6-component bushing of this wheel's side, by its element key ("<element>_<side>"):
     (d deformation_mm / dF, d deformation_rad / dF), 3x3 each (rows the bushing's own axes,
     docs/compliance.md section 4; mm/N, rad/N); from the differences only, empty on rigid models."""
+    axis_per_n: np.ndarray | None = None
+    """d(spindle axis)/dF (1/N, 3x3: rows X, Y, Z of the unit axis), for the 6x6 matrices."""
     moment: MomentDerivatives | None = None
     """The same wheel per N*mm of a couple on its carrier, and the couple that makes a force at K
     one at G (:func:`couple_at_g`): what the figures at G and per couple need."""
@@ -64,6 +67,9 @@ class MomentDerivatives:
     toe_deg_per_nmm: np.ndarray
     g_mm_per_nmm: np.ndarray
     to_g: np.ndarray
+    k_mm_per_nmm: np.ndarray | None = None
+    axis_per_nmm: np.ndarray | None = None
+    axis: np.ndarray | None = None          # the unit spindle axis at the equilibrium
 
     def at_g(self, w: WheelDerivatives) -> tuple[np.ndarray, np.ndarray]:
         """(d toe / dF, dG / dF) per N of a force at the wheel centre G: the force at K plus the
@@ -79,6 +85,24 @@ def is_compliant(model: SuspensionModel) -> bool:
             or any(e.type == "bushing6" for e in model.elements))
 
 
+def six_by_six(w: WheelDerivatives, point: str) -> np.ndarray:
+    """The 6x6 compliance of one wheel at its wheel centre ("G") or contact point ("K"): rows the
+    point's displacement X, Y, Z (mm) and the carrier's rotation about X, Y, Z (deg) seen by its
+    spindle axis (a x da: the rotation normal to the axis; the spin about the axle is not among the
+    reported states, so its row is the normal part only); columns a force along X, Y, Z at that point
+    (per kN) and a couple about X, Y, Z on the carrier (per kN*m).  Docs: docs/kc.md."""
+    m = w.moment
+    if point == "K":
+        dp_f, da_f = w.k_mm_per_n, w.axis_per_n
+        dp_m = m.k_mm_per_nmm
+    else:       # a force at G: the force at K plus the couple to_g F
+        dp_f, da_f = w.g_mm_per_n + m.g_mm_per_nmm @ m.to_g, w.axis_per_n + m.axis_per_nmm @ m.to_g
+        dp_m = m.g_mm_per_nmm
+    a = m.axis
+    rot = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]) * DEG   # a x (.), deg
+    return np.block([[dp_f * 1e3, dp_m * 1e6], [rot @ da_f * 1e3, rot @ m.axis_per_nmm * 1e6]])
+
+
 def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
     """The keys of ``kc --json`` rates (per kN) from both wheels' derivatives."""
     out: dict[str, object] = {}
@@ -89,6 +113,9 @@ def figures(d: dict[str, WheelDerivatives]) -> dict[str, object]:
         out["braking_compliance_steer_deg_per_kn" + suffix] = float(w.toe_deg_per_n[X] * 1e3)
         out["contact_compliance_mm_per_kn" + suffix] = (w.k_mm_per_n * 1e3).tolist()
         out["wheel_centre_compliance_mm_per_kn" + suffix] = (w.g_mm_per_n * 1e3).tolist()
+        if w.moment is not None and w.moment.axis is not None and w.axis_per_n is not None:
+            out["wheel_centre_compliance_6x6" + suffix] = six_by_six(w, "G").tolist()
+            out["contact_compliance_6x6" + suffix] = six_by_six(w, "K").tolist()
         if w.moment is not None:
             toe_g, g_g = w.moment.at_g(w)
             out["longitudinal_compliance_mm_per_kn" + suffix] = float(g_g[X, X] * 1e3)
@@ -112,7 +139,8 @@ def _state(result) -> dict[str, np.ndarray]:
            "k": np.r_[result.left.k_mm, result.right.k_mm].astype(float),
            "g": np.r_[result.left.g_mm, result.right.g_mm].astype(float),
            "toe": np.array([result.left.toe_deg, result.right.toe_deg], float),
-           "camber": np.array([result.left.camber_deg, result.right.camber_deg], float)}
+           "camber": np.array([result.left.camber_deg, result.right.camber_deg], float),
+           "axis": np.r_[spindle_axis(result.left, "left"), spindle_axis(result.right, "right")]}
     for key, e in result.elements.items():
         if getattr(e, "deformation_mm", None) is not None:
             out[key] = np.r_[e.deformation_mm, e.deformation_rad].astype(float)
@@ -198,9 +226,11 @@ def with_moments(d: dict[str, WheelDerivatives], mjac: dict[str, np.ndarray], re
     for i, side in enumerate(SIDES):
         cols, rows = slice(3 * i, 3 * i + 3), slice(3 * i, 3 * i + 3)
         axis = spindle_axis(result.left if side == "left" else result.right, side)
-        m = MomentDerivatives(mjac["toe"][i, cols], mjac["g"][rows, cols], couple_at_g(axis, radius_mm))
+        m = MomentDerivatives(mjac["toe"][i, cols], mjac["g"][rows, cols], couple_at_g(axis, radius_mm),
+                              mjac["k"][rows, cols], mjac["axis"][rows, cols], axis)
         w = d[side]
-        out[side] = WheelDerivatives(w.toe_deg_per_n, w.camber_deg_per_n, w.k_mm_per_n, w.g_mm_per_n, w.bushings, m)
+        out[side] = WheelDerivatives(w.toe_deg_per_n, w.camber_deg_per_n, w.k_mm_per_n, w.g_mm_per_n, w.bushings,
+                                     w.axis_per_n, m)
     return out
 
 
@@ -213,7 +243,8 @@ def wheel_derivatives(jac: dict[str, np.ndarray]) -> dict[str, WheelDerivatives]
         bushings = {key: (v[:3, cols], v[3:, cols]) for key, v in jac.items()
                     if key.endswith("_" + side) and v.shape[0] == 6}
         out[side] = WheelDerivatives(jac["toe"][i, cols], jac["camber"][i, cols], jac["k"][rows, cols],
-                                     jac["g"][rows, cols], bushings)
+                                     jac["g"][rows, cols], bushings,
+                                     jac["axis"][rows, cols] if "axis" in jac else None)
     return out
 
 

@@ -502,3 +502,30 @@ def test_parallel_wishbones_have_no_compliance_at_g():
     figs = kc_compliance.at_equilibrium(s, m, f, f, (z, z))
     for key in AT_G_KEYS:
         assert abs(figs[key]) <= 1e-9 and abs(figs[key + "_right"]) <= 1e-9, (key, figs[key])
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_six_by_six_equal_the_implicit_form(model, name):
+    """Each column of the 6x6 matrices at G and at K (a force along X, Y, Z at the point, a couple
+    about X, Y, Z) against the rigid model's implicit form: dz = K^-1 b with b the load's work rate
+    (dG/dZ_G, dK/dZ_G or the carrier's rotation rate w), each row the rate of the point and of the
+    spindle axis' normal rotation a x da/dZ_G (deg) times dz."""
+    s = make_solver(name, model)
+    f, z0 = _equilibrium(s, FZ)
+    figs = kc_compliance.at_equilibrium(s, model, f, f, z0)
+    k = np.asarray(s.reduced(*z0, f, f).k_n_per_mm, float)
+    kin = s.kinematics("left", z0[0])
+    w = _carrier_rate(s, model, "left", z0[0])
+    rot = np.cross(kin.spindle_axis, kin.spindle_axis_rate) * kc_compliance.DEG
+    for key, point in (("wheel_centre_compliance_6x6", "G"), ("contact_compliance_6x6", "K")):
+        r = kin.rates[point]
+        rows = np.r_[r, rot]
+        work = np.r_[r, w]      # b_j: the work rate per unit load j (a force along j at the point, a couple about j)
+        want = np.outer(rows, [np.linalg.solve(k, [b, 0.0])[0] for b in work]) * np.r_[[1e3] * 3, [1e6] * 3]
+        got = np.asarray(figs[key])
+        assert got.shape == (6, 6)
+        assert _rel(got, want) <= tol.KC_RATE_FD_REL, (name, key, got, want)
+    # the blocks of the 3x3 figures and the scalar ones are the 6x6's entries
+    assert _rel(np.asarray(figs["contact_compliance_6x6"])[:3, :3], figs["contact_compliance_mm_per_kn"]) <= 1e-12
+    assert figs["wheel_centre_compliance_6x6"][0][0] == pytest.approx(figs["longitudinal_compliance_mm_per_kn"],
+                                                                      rel=1e-12)

@@ -529,3 +529,31 @@ def test_six_by_six_equal_the_implicit_form(model, name):
     assert _rel(np.asarray(figs["contact_compliance_6x6"])[:3, :3], figs["contact_compliance_mm_per_kn"]) <= 1e-12
     assert figs["wheel_centre_compliance_6x6"][0][0] == pytest.approx(figs["longitudinal_compliance_mm_per_kn"],
                                                                       rel=1e-12)
+
+
+def _compliant_at_g(names, compliant_cases):
+    figs = {}
+    for name in names:
+        s, f, z0, jac = compliant_cases(name)
+        res = s.solve(f, f, z0=z0)
+        d = kc_compliance.with_moments(kc_compliance.wheel_derivatives(jac),
+                                       kc_compliance.moment_jacobian(s, f, f, z0), res, s.model.wheel_radius_mm)
+        figs[name] = kc_compliance.figures(d)
+    keys = [k + sfx for k in (*AT_G_KEYS, "wheel_centre_compliance_6x6", "contact_compliance_6x6") for sfx in ("", "_right")]
+    for pair, diffs in kc_report.pairwise_differences(figs, relative=True).items():
+        for key in keys:
+            assert diffs[key] <= tol.KC_RATE_AGREEMENT_REL, (pair, key, diffs[key])
+    return figs
+
+
+def test_compliant_figures_at_g_agree_between_solvers(compliant, compliant_cases):
+    """The figures at G and per couple on the compliant model (the bushings' recession compliance
+    among them), Pinocchio and MuJoCo pairwise (the analytic solver in the slow test)."""
+    figs = _compliant_at_g(("pinocchio", "mujoco"), compliant_cases)
+    # the bushings move the wheel centre back: far more longitudinal compliance than the rigid model's
+    assert figs["pinocchio"]["longitudinal_compliance_mm_per_kn"] > 5.0 * 0.0024
+
+
+@pytest.mark.slow
+def test_compliant_figures_at_g_agree_between_all_solvers(compliant, compliant_cases):
+    _compliant_at_g(SOLVERS, compliant_cases)

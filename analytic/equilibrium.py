@@ -56,7 +56,7 @@ from collections.abc import Callable
 import numpy as np
 
 from comparison.core import loading_path as lp
-from comparison.core.checks import check_force, check_moments, check_load_mode, check_method, check_z0
+from comparison.core.checks import check_force, check_load_mode, check_method, check_moments, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, LoadError, ModelError, TravelRangeError
 from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics

@@ -10,6 +10,11 @@ solver's reduced K and its kinematic rates without any re-solve (comparison.kc.c
 docs/kc.md "Compliance"): dz/dF = K^-1 B, every state of a wheel a function of its Z_G alone.
 tests/test_kc_compliance.py asserts the two agree.
 
+Forces at the wheel centre G and couples on the carrier (longitudinal and traction compliance,
+aligning-torque steer, the 6x6 matrices): the same differences under the solvers' couples
+(``left_moment_nmm``, :func:`moment_jacobian`); a force at G is the force at K plus the couple
+:func:`couple_at_g` F, exact for the derivative (docs/kc.md "Forces at G and couples").
+
 Frame and signs: the body's ISO 8855 axes on both wheels (a force along +Y is the same body
 direction on the right wheel: inward there); toe + toe-in, camber + top outward
 (comparison/core/conventions.py).  Units: mm, N, deg; the figures are per kN.

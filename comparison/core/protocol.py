@@ -38,6 +38,13 @@ solver holding the rack its own way (``at_rack(s)``: its twin at s); a result of
 carries ``extra["rack_mm"]`` and ``extra["rack_force_n"]`` (N along the rack's +axis that holds it,
 ``rack_force_n(result)``, from the solver's own reaction).
 
+Couples on the carriers (docs/kc.md "Moment loads"): ``solve``, ``evaluate`` and ``reduced`` take
+``left_moment_nmm``, ``right_moment_nmm`` (N*mm, global axes, a couple fixed in the global frame on
+that wheel's carrier; None, the default, is none and exactly the force-only path), checked like the
+forces (comparison.core.checks.check_moment: a finite 3-vector, else a LoadError naming the side);
+each solver computes the couple's generalised force M . w from its own carrier angular velocity w
+and its share -M . dw/dz of K; a result under couples carries ``extra["moments_nmm"]``.
+
 Units: mm, N, N*mm, rad; ISO 8855 axes; z = (Z_Gs, Z_Gd), the wheel-centre heights.
 """
 

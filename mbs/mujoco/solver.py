@@ -42,7 +42,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_moments, check_load_mode, check_method, check_z0
+from comparison.core.checks import check_force, check_load_mode, check_method, check_moments, check_z0
 from comparison.core.errors import AssemblyError, ConvergenceError, LoadError, ModelError, TravelRangeError
 from comparison.core.lazy import LazyExtra, LazyResult
 from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium

@@ -51,7 +51,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from comparison.core.checks import check_moments, check_force, check_load_mode, check_method, check_z0
+from comparison.core.checks import check_force, check_load_mode, check_method, check_moments, check_z0
 from comparison.core.errors import TravelRangeError
 from comparison.core.lazy import LazyExtra
 from comparison.core.loading_path import PathResult, eigenvalues

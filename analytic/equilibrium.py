@@ -56,8 +56,8 @@ from collections.abc import Callable
 import numpy as np
 
 from comparison.core import loading_path as lp
-from comparison.core.checks import check_force, check_load_mode, check_method, check_moments, check_z0
-from comparison.core.errors import AssemblyError, ConvergenceError, LoadError, ModelError, TravelRangeError
+from comparison.core.checks import check_force, check_load_mode, check_method, check_z0
+from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
 from comparison.core.model import MIRROR, REVOLUTE_CHAIN_TYPES, SuspensionModel
 from comparison.core.protocol import ReducedState, WheelKinematics
 from comparison.core.records import AntiRollBar, Bushing
@@ -240,17 +240,13 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         return self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
 
     @rack_input
-    def reduced(self, zs: float, zd: float, left, right, *, left_moment_nmm=None, right_moment_nmm=None) -> ReducedState:
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
+    def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Exact Q = (F1, F2) of eq. (13) and K = -dF/dz by differentiating the exact residuals
         (the element laws exactly, the reduced speeds by central differences), at any (Z_Gs, Z_Gd)
-        where the mechanism assembles (AssemblyError elsewhere; no travel refusal).
-        ``left_moment_nmm``, ``right_moment_nmm``: a dead couple on that carrier (analytic/moments.py)."""
+        where the mechanism assembles (AssemblyError elsewhere; no travel refusal)."""
         fl, fr = check_force(left, "left"), check_force(right, "right")
-        mo = check_moments(left_moment_nmm, right_moment_nmm)
         try:
-            if mo:
-                return moments.state(self, np.array([zs, zd], float), fl, fr, mo.get("left_moment"),
-                                     mo.get("right_moment"))
             return sources.state(self, np.array([zs, zd], float), fl, fr, "exact", "exact")
         except TravelRangeError as exc:      # a non-finite height
             raise AssemblyError(str(exc)) from exc
@@ -397,20 +393,16 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
 
     # -- the solve --------------------------------------------------------------------------
     @rack_input
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def solve(self, left, right, *, method: str | None = None, z0=None, tol: float | None = None,
-              find_all: bool = False, left_moment_nmm=None, right_moment_nmm=None) -> EquilibriumResult:
+              find_all: bool = False) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
         ``find_all`` also lists the other equilibria inside the travel in
-        ``other_equilibria`` (:meth:`equilibria`; costs a scan).  ``left_moment_nmm``,
-        ``right_moment_nmm``: a dead couple on that carrier (N*mm, global; analytic/moments.py)."""
+        ``other_equilibria`` (:meth:`equilibria`; costs a scan)."""
         t0 = time.perf_counter()                  # time_s covers the whole call
         method = check_method(self, method)
         fl, fr = sources.force(left, "left"), sources.force(right, "right")
         z0 = check_z0(z0)
-        mo = check_moments(left_moment_nmm, right_moment_nmm)
-        if mo:
-            return self._solve_moments(fl, fr, mo.get("left_moment"), mo.get("right_moment"), method, z0, tol,
-                                       find_all, t0)
         if tol is not None and not (math.isfinite(tol) and tol > 0):
             raise ValueError(f"tol {tol!r} must be a positive number (N)")
         self.evaluations = 0
@@ -480,71 +472,24 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
                   ("the loading-path answer" if z0 is None else "z0")
         return z, st, its, "exact", message
 
-    def _solve_moments(self, fl, fr, ml, mr, method, z0, tol, find_all, t0) -> EquilibriumResult:
-        """:meth:`solve` under couples on the carriers (analytic/moments.py): the loading path (or
-        Newton from z0) on the exact eq. (13) with the couples' terms; a compliant model's path on
-        its one-chord-step Q, finished on the condensed one, as without couples."""
-        if method not in ("newton", "fast") or find_all:
-            raise LoadError(f"analytic: couples on the carriers (left_moment_nmm, right_moment_nmm) are solved by "
-                            f"the methods 'newton' and 'fast' only, without find_all (asked: method '{method}'"
-                            f"{', find_all' if find_all else ''})")
-        tol = RESIDUAL_N if tol is None else tol
-        lo, hi = self.travel
-        no_bar = not self.bars or all(b.k == 0.0 for b in self.bars)
-        travel = lp.SeparableTravel(float(lo), float(hi)) if no_bar else None
-        src = "table" if self.compliant else "exact"
-        cb = moments.callback(self, fl, fr, ml, mr, q=src, k=src)
-        path = (lp.local_newton(cb, np.asarray(z0, float), tol) if z0 is not None
-                else lp.loading_path(cb, self.zero_load_state(), tol, separable_travel=travel))
-        fin = lp.local_newton(moments.callback(self, fl, fr, ml, mr, q="exact", k=src), path.z_mm, tol)
-        z = fin.z_mm
-        if not self._inside(z):
-            raise self._travel_error(z)
-        st = moments.state(self, z, fl, fr, ml, mr)
-        mu = lp.eigenvalues(st.k_n_per_mm)
-        six = self.compliant
-        stable = bool(mu[0] > 0) and compliant_solver.inner_stable(
-            self, z, moments.six(fl, ml) if six else fl, moments.six(fr, mr) if six else fr)
-        r = result(self, z, fl, fr, method, "exact", converged=True, state=st,
-                   iterations=path.newton_iterations + fin.newton_iterations, evaluations=self.evaluations,
-                   elapsed=0.0, message="loading-path rule on the exact eq. (13) with the couples on the carriers"
-                   if z0 is None else "local Newton from z0 on the exact eq. (13) with the couples on the carriers",
-                   moments=(ml, mr))
-        r.stable, r.stiffness_eigenvalues_n_per_mm = stable, mu.tolist()
-        r.status = Status.of(True, stable)
-        if r.residual_n > tol:
-            r.converged, r.status = False, Status.NOT_CONVERGED
-            raise ConvergenceError(f"analytic newton: exact residual {r.residual_n:.3g} N > {tol:g} N at "
-                                   f"Z_G = {z.tolist()} mm", r)
-        r.snap_through = [dict(s) for s in path.snap_through] if z0 is None else []
-        r.zero_load_z_mm = self.zero_load_state().z_mm.tolist() if z0 is None else None
-        r.extra |= {"path_route": "exact", "lambda_steps": int(path.lambda_steps), "flow_steps": int(path.flow_steps)}
-        r.time_s = time.perf_counter() - t0
-        return r
-
     @rack_input
     def sweep(self, loads, *, method: str | None = None) -> list[EquilibriumResult]:
         """One result per load pair, each equal to ``solve`` of that pair."""
         return [self.solve(left, right, method=method) for left, right in loads]
 
     @rack_input
-    def evaluate(self, zs: float, zd: float, left, right, *, left_moment_nmm=None,
-                 right_moment_nmm=None) -> EquilibriumResult:
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
+    def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, each item's
-        virtual-work rate in ``virtual_work_n``, the residuals.  For discrepancy reports.
-        ``left_moment_nmm``, ``right_moment_nmm``: a dead couple on that carrier (its row "moment")."""
+        virtual-work rate in ``virtual_work_n``, the residuals.  For discrepancy reports."""
         fl, fr = check_force(left, "left"), check_force(right, "right")
-        mo = check_moments(left_moment_nmm, right_moment_nmm)
-        ml, mr = mo.get("left_moment"), mo.get("right_moment")
         z = np.array([zs, zd], dtype=float)
-        st = moments.state(self, z, fl, fr, ml, mr) if mo else sources.state(self, z, fl, fr, "exact", "table")
+        st = sources.state(self, z, fl, fr, "exact", "table")
         r = result(self, z, fl, fr, "evaluate", "exact", converged=False, state=st, iterations=0, evaluations=1,
-                   elapsed=0.0, message="evaluated at a given position", moments=(ml, mr) if mo else None)
+                   elapsed=0.0, message="evaluated at a given position")
         r.status = Status.EVALUATED
         mu = lp.eigenvalues(st.k_n_per_mm)
-        six = bool(mo) and self.compliant
-        r.stable = bool(mu[0] > 0) and compliant_solver.inner_stable(
-            self, z, moments.six(fl, ml) if six else fl, moments.six(fr, mr) if six else fr)
+        r.stable = bool(mu[0] > 0) and compliant_solver.inner_stable(self, z, fl, fr)
         r.stiffness_eigenvalues_n_per_mm = mu.tolist()
         return r
 

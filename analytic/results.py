@@ -17,7 +17,6 @@ from comparison.core.conventions import camber_deg, toe_deg
 from comparison.core.protocol import ReducedState
 from comparison.core.result import ElementState, EquilibriumResult, SideState, Status
 
-from .moments import six, work_rows
 from .sources import columns
 
 
@@ -48,16 +47,17 @@ def _side_state(solver, z_g: float, v) -> SideState:
 
 
 def result(solver, z, fl, fr, method, source, *, converged, state: ReducedState, iterations, evaluations,
-           elapsed, message, moments=None) -> EquilibriumResult:
+           elapsed, message, moments=None, moment_work=None) -> EquilibriumResult:
     """Every element, side and virtual-work row at z, from the columns of ``source``
     ("exact": the position analysis; "table": the checked tables where they cover z).
-    ``moments``: (M_left, M_right), the couples on the carriers (either None), analytic/moments.py:
-    their virtual-work rows "moment" and their share of the residuals."""
+    ``moments``: (M_left, M_right), the couples on the carriers (either None), analytic/moments.py;
+    ``moment_work``: a rigid model's couples' work rates by side (their rows "moment", in the residuals)."""
     z = np.asarray(z, float)
     elements: dict[str, ElementState] = {}
     F = None
     if solver.compliant:      # the rows at u*(z) and the bushings (analytic/condensation.py)
-        loads = (fl, fr) if moments is None else (six(fl, moments[0]), six(fr, moments[1]))
+        loads = (fl, fr) if moments is None else tuple(np.r_[f, np.zeros(3) if m is None else m]
+                                                        for f, m in zip((fl, fr), moments))
         vl, vr, closure, F, elements, bushing_work = solver.compliant_car.report(z, *loads)
     else:
         vl, _, vr, _, closure = columns(solver, z, "table" if source == "table" else "exact", "none")
@@ -78,10 +78,9 @@ def result(solver, z, fl, fr, method, source, *, converged, state: ReducedState,
         vw["left"][bar.name], vw["right"][bar.name] = float(q1[0]), float(q2[0])
     if F is None:
         F = solver.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
-        if moments is not None:     # the couples' work rates (eq. M1), rigid models
-            for side, q in work_rows(solver, z, *moments).items():
-                vw[side]["moment"] = q
-                F = F + np.array([q, 0.0] if side == "left" else [0.0, q])
+        for side, q in (moment_work or {}).items():     # the couples' work rates (eq. M1), rigid models
+            vw[side]["moment"] = q
+            F = F + np.array([q, 0.0] if side == "left" else [0.0, q])
     k = state.k_n_per_mm
     extra = {"wheel_rates_n_per_mm": [float(k[0, 0]), float(k[1, 1])], "decoupled": solver.decoupled(fl, fr)}
     fast = solver._fast

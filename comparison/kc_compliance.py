@@ -190,6 +190,8 @@ def moment_jacobian(solver, left, right, z0, step_nmm: float = KC_COMPLIANCE_FD_
 def takes_couples(solver) -> bool:
     """Whether ``solver.solve`` takes couples on the carriers (``left_moment_nmm``): the three
     solvers do; a stand-in without them gives the figures at K only."""
+    if getattr(solver.solve, "couples", False):
+        return True
     try:
         return "left_moment_nmm" in inspect.signature(solver.solve).parameters
     except (TypeError, ValueError):

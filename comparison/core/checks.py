@@ -75,6 +75,14 @@ def check_moments(left_moment, right_moment) -> dict[str, np.ndarray]:
     return out
 
 
+MOMENT_KEYS = ("left_moment", "right_moment")     # a loads dict's couples (check_moments)
+
+
+def moments_key(loads: dict) -> bytes:
+    """The couples of a loads dict as bytes (memo keys; b"" without couples)."""
+    return b"".join(k.encode() + loads[k].tobytes() for k in MOMENT_KEYS if k in loads)
+
+
 def check_z0(z0) -> tuple[float, float] | None:
     if z0 is None:
         return None

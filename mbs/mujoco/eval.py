@@ -39,7 +39,7 @@ from .kernels import balance_algebra, geometric_load_qfrc
 from .model import build_mjcf, compile_mjcf
 from .pairs import ColumnPairs
 from .rack import racked_design
-from .work import virtual_work
+from .work import couples_qfrc, virtual_work
 
 # Spacing (mm) of the table of assembled heave positions the assembly starts from: the start is
 # the nearest entry moved along its free motion to the target (a first-order predictor, error
@@ -271,18 +271,7 @@ class MujocoEngine:
         out = np.empty(m.nv)
         geometric_load_qfrc(d.xmat, self._carriers, self._axes, np.array([loads["left"], loads["right"]], dtype=float),
                             self.radius, jac, out)
-        if "left_moment" in loads or "right_moment" in loads:
-            self._moment_qfrc(loads, d, m, out)
-        return out
-
-    def _moment_qfrc(self, loads: dict[str, np.ndarray], d, m, out: np.ndarray) -> None:
-        """Adds the couples on the carriers (loads["<side>_moment"], N*mm, global, dead) to ``out``:
-        M . omega with omega the carrier's angular velocity, MuJoCo's mj_jacBody rotational rows."""
-        jacr = self._jac6[3:]
-        for s in SIDES:
-            if s + "_moment" in loads:
-                mujoco.mj_jacBody(m, d, None, jacr, self.carrier[s])
-                out += loads[s + "_moment"] @ jacr
+        return out if len(loads) == 2 else couples_qfrc(self, loads, d, m, out)
 
     def _load_qfrc_reference(self, loads: dict[str, np.ndarray], d=None, m=None) -> np.ndarray:
         """:meth:`load_qfrc` side by side in Python (the readable reference; the carrier mode's
@@ -315,9 +304,7 @@ class MujocoEngine:
             wrench = np.array([f0, f1, f2, c * (a1 * u2 - a2 * u1), c * (a2 * u0 - a0 * u2), c * (a0 * u1 - a1 * u0)])
             mujoco.mj_jacSite(m, d, jac6[:3], jac6[3:], self.g_site[s])
             out += wrench @ jac6
-        if "left_moment" in loads or "right_moment" in loads:
-            self._moment_qfrc(loads, d, m, out)
-        return out
+        return out if len(loads) == 2 else couples_qfrc(self, loads, d, m, out)
 
     def total_force(self, loads, d=None) -> np.ndarray:
         """r = qfrc_passive (+ qfrc_actuator) + Q_load at the evaluated point of ``d``."""

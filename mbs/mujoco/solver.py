@@ -42,7 +42,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from comparison.core.checks import check_force, check_load_mode, check_method, check_moments, check_z0
+from comparison.core.checks import check_force, check_load_mode, check_method, check_moments, check_z0, moments_key
 from comparison.core.errors import AssemblyError, ConvergenceError, LoadError, ModelError, TravelRangeError
 from comparison.core.lazy import LazyExtra, LazyResult
 from comparison.core.loading_path import PathResult, local_newton, zero_load_equilibrium
@@ -119,10 +119,9 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
 
     # -- the reduced problem ---------------------------------------------------------------------
     @staticmethod
-    def _loads(left, right, left_moment=None, right_moment=None) -> dict[str, np.ndarray]:
-        """Both forces, and a side's couple on its carrier under "<side>_moment" only when given."""
-        loads = {"left": check_force(left, "left"), "right": check_force(right, "right")}
-        return loads | check_moments(left_moment, right_moment)
+    def _loads(left, right, left_moment=None, right_moment=None) -> dict[str, np.ndarray]:   # "<side>_moment": a couple
+        return {"left": check_force(left, "left"), "right": check_force(right, "right")} | check_moments(left_moment,
+                                                                                                       right_moment)
 
     def _start(self, z: np.ndarray) -> np.ndarray | None:
         """Where the assembly at z starts: the tabulated route's qpos where its tables cover z (at
@@ -248,8 +247,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
     @staticmethod
     def _key(z: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
         return np.asarray(z, dtype=float).tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes()
-                                                                for s in SIDES) + \
-            b"".join(k.encode() + loads[k].tobytes() for k in ("left_moment", "right_moment") if k in loads)
+                                                                for s in SIDES) + moments_key(loads)
 
     def _finish_callback(self, loads, tables: MujocoTables):
         """reduced(z, lam) for the exact finish: MuJoCo's real Q at the assembled z, the tabulated
@@ -276,8 +274,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
-        # couples on the carriers: the exact route (the tables and the compiled path know forces only)
-        tables = None if ("left_moment" in loads or "right_moment" in loads) else self.tables()
+        tables = None if len(loads) > 2 else self.tables()    # couples: the exact route (the tables know forces only)
         travel = tables.separable_travel(self.model.travel_z_g_mm) if tables is not None else None
         return tabulated_rule(self._callback(loads), self.zero_load_state, tables,
                               lambda: self._finish_callback(loads, tables), loads, z0, RESIDUAL_N, travel)
@@ -310,9 +307,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
               left_moment_nmm=None, right_moment_nmm=None) -> EquilibriumResult:
         """The loading-path equilibrium (or the local Newton from ``z0``) under the wheel forces;
         ``method="settle"`` then settles MuJoCo's dynamic model from it (``settle``: options of
-        mbs.mujoco.settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4}).
-        ``left_moment_nmm``, ``right_moment_nmm``: a dead couple on that carrier (N*mm, global;
-        its generalised force from mj_jacBody's rotational rows, MujocoEngine.load_qfrc)."""
+        mbs.mujoco.settle.SettleOptions overriding the solver's, e.g. {"timestep_s": 1e-4}); couples: docs/kc.md."""
         t0 = time.perf_counter()
         method = check_method(self, method)
         if method == "settle" and self.engine.n_internal:
@@ -321,8 +316,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
                              f"treatment it does not have); use method 'newton'")
         loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         if method == "settle" and len(loads) > 2:
-            raise LoadError("the MuJoCo settle mode applies wheel forces only, not couples on the carriers "
-                            "(left_moment_nmm, right_moment_nmm); use method 'newton'")
+            raise LoadError("the MuJoCo settle mode takes no couples on the carriers (left_moment_nmm); use 'newton'")
         z0 = check_z0(z0)
         if z0 is None:
             try:

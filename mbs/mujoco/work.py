@@ -51,3 +51,14 @@ def virtual_work(eng, b, loads, motions: np.ndarray | None = None) -> dict[str, 
             else:
                 vw[side][e.name] = float(rates[i])
     return vw
+
+
+def couples_qfrc(eng, loads, d, m, out: np.ndarray) -> np.ndarray:
+    """``out`` plus the couples on the carriers (loads["<side>_moment"], N*mm, global, dead): M . w,
+    w the carrier's angular velocity from MuJoCo's mj_jacBody rotational rows (docs/kc.md)."""
+    jacr = eng._jac6[3:]
+    for s in SIDES:
+        if s + "_moment" in loads:
+            mujoco.mj_jacBody(m, d, None, jacr, eng.carrier[s])
+            out += loads[s + "_moment"] @ jacr
+    return out

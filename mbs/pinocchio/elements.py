@@ -1,15 +1,14 @@
 """Element laws and the generalised forces of the Pinocchio half-car (its own evaluation).
 
-Mirrored by: mbs/pinocchio/kernels.py (line_law, Forces.body_wrenches -> _law and line_laws,
-body_wrenches).
+Mirrored by: mbs/pinocchio/kernels.py (line_law, Forces.body_wrenches -> _law and line_laws, body_wrenches).
 
 The elastic elements (springs, stops: line elements between two hardpoints; bushings and the
 anti-roll bar: torsional elements on revolute joint angles) and the wheel loads become
 generalised forces of the tree of :mod:`mbs.pinocchio.tree` through Pinocchio's joint and frame
-Jacobians (``Model`` has no spring elements).  :meth:`Forces.stiffness` is their exact
-derivative along the configuration (Pinocchio's Jacobian time variation), the ingredient of
-the solver's exact reduced stiffness.  The geometric contact point K (eq. 38) and its moment are
-mbs/pinocchio/contact.py.
+Jacobians (``Model`` has no spring elements), couples on the carriers as world wrenches on them
+(docs/kc.md "Moment loads").  :meth:`Forces.stiffness` is their exact derivative along the
+configuration (Pinocchio's Jacobian time variation), the ingredient of the solver's exact reduced
+stiffness.  The geometric contact point K (eq. 38) and its moment are mbs/pinocchio/contact.py.
 
 The anti-roll bar's twist is read from the lever bodies themselves: the rotation of each lever
 about ONE global direction, the left lever's axis u, tau = theta_L (u_L.u) - theta_R (u_R.u)
@@ -27,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from comparison.core.checks import moments_key
 from comparison.core.errors import ModelError
 from comparison.core.model import SIDES
 from comparison.core.records import AntiRollBar, Bushing, Bushing6, LinearLaw, ReboundStop, Spring, StopLaw, TableLaw
@@ -153,10 +153,6 @@ def line_energy(e, length: float) -> float:
     return float(sum(0.5 * (fs[i] + fs[i + 1]) * (xs[i + 1] - xs[i]) for i in range(len(xs) - 1)))
 
 
-# the optional couples on the carriers in a loads dict (N*mm, global; comparison.core.checks.check_moments)
-MOMENT_KEYS = ("left_moment", "right_moment")
-
-
 class Forces:
     """Generalised forces of the elements and the wheel loads on a :class:`PinocchioHalfCar`."""
 
@@ -186,7 +182,6 @@ class Forces:
                 lv = e.lever
                 self.bars.append((e.name, e, lv, {s: car.vidx(s, lv) for s in SIDES}))
             elif not isinstance(e, Bushing6):   # a Bushing6: car.compliance (bushing6.py)
-
                 raise ModelError(f"element '{e.name}': type '{e.type}' is not implemented by the Pinocchio solver")
         self.g_frames = {s: car.sides[s].frames[(CARRIER, m.wheel_centre)] for s in SIDES}
         self.spindle_design = {s: m.side(s).spindle_axis for s in SIDES}
@@ -315,8 +310,7 @@ class Forces:
 
     @staticmethod
     def _key(q: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
-        return q.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES) + \
-            b"".join(k.encode() + loads[k].tobytes() for k in MOMENT_KEYS if k in loads)
+        return q.tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes() for s in SIDES) + moments_key(loads)
 
     def body_wrenches(self, q: np.ndarray, loads: dict[str, np.ndarray]) -> np.ndarray:
         """World wrenches (force; moment about the global origin) of the line elements and
@@ -331,9 +325,8 @@ class Forces:
             np.array([loads[s] for s in SIDES], dtype=float),
             np.array([spindles[s] for s in SIDES]) if geometric else self._no_spindles,
             geometric, float(self.radius), *self.laws)
-        for s in SIDES:   # a couple on the carrier (dead: fixed in the world, so dW = 0 in stiffness)
-            if s + "_moment" in loads:
-                W[self._rc[s], 3:] += loads[s + "_moment"]
+        for s in (s for s in SIDES if s + "_moment" in loads):   # a couple on the carrier: dead, dW = 0 in stiffness()
+            W[self._rc[s], 3:] += loads[s + "_moment"]
         pa, pb = P[self._ia], P[self._ib]
         self._wrenches_at = (self._key(q, loads), (P, pa, pb, u, L, law, fb, W, spindles, loads))
         return W[:self._nb]
@@ -489,10 +482,9 @@ class Forces:
                     W[row, :3] += f
                     W[row, 3:] += cross(p, f)
             out[(le.side, le.element.name)] = car.generalised_from_wrenches(W)
-        for side in SIDES:
-            out[(side, "load")] = self.load_jacobian(side).T @ loads[side]
-            if side + "_moment" in loads:   # the couple: the carrier's angular Jacobian (G's frame's)
-                out[(side, "load")] = out[(side, "load")] + car.jacobian(self.g_frames[side])[3:].T @ loads[side + "_moment"]
+        for side in SIDES:   # with a couple: plus M . the carrier's angular velocity (its G frame's Jacobian)
+            jm = car.jacobian(self.g_frames[side])[3:].T @ loads[side + "_moment"] if side + "_moment" in loads else 0.0
+            out[(side, "load")] = self.load_jacobian(side).T @ loads[side] + jm
         for _, e, side, ch, iv in self.bushings:
             Q = np.zeros(car.nv)
             Q[iv] = -e.torsional_stiffness_nmm_per_rad * car.angle(q, side, ch)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from comparison.core.checks import MOMENT_KEYS, moments_key
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError
 from comparison.core.loading_path import PathResult, loading_path, local_newton, zero_load_equilibrium
 from comparison.core.model import SIDES
@@ -29,7 +30,7 @@ from ..assembly import ConstraintEvaluation, free_motions
 from ..tabulated import finish, tabulated_rule
 from .assembler import Assembler
 from .condense import condensed_state
-from .elements import MOMENT_KEYS, Forces
+from .elements import Forces
 from .tabulated import PinocchioTables
 
 
@@ -146,8 +147,7 @@ class ReducedProblem:
     @staticmethod
     def key(z: np.ndarray, loads: dict[str, np.ndarray]) -> bytes:
         return np.asarray(z, dtype=float).tobytes() + b"".join(np.asarray(loads[s], dtype=float).tobytes()
-                                                                for s in SIDES) + \
-            b"".join(k.encode() + loads[k].tobytes() for k in MOMENT_KEYS if k in loads)
+                                                                for s in SIDES) + moments_key(loads)
 
     def rule(self, loads: dict[str, np.ndarray], z0) -> PathResult:
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact

@@ -174,16 +174,18 @@ def _solve(solver, fl, fr, ml, mr, method, z0, tol, find_all, t0):
     cb = callback(solver, fl, fr, ml, mr, q=src, k=src)
     path = (lp.local_newton(cb, np.asarray(z0, float), tol) if z0 is not None
             else lp.loading_path(cb, solver.zero_load_state(), tol, separable_travel=travel))
-    fin = lp.local_newton(callback(solver, fl, fr, ml, mr, q="exact", k=src), path.z_mm, tol)
+    fin = lp.local_newton(callback(solver, fl, fr, ml, mr, q="exact", k=src), path.z_mm, tol) if solver.compliant \
+        else path          # a rigid model's path already ran on the exact Q and K
     z = fin.z_mm
     if not solver._inside(z):
         raise solver._travel_error(z)
-    st = state(solver, z, fl, fr, ml, mr)
+    st = state(solver, z, fl, fr, ml, mr) if solver.compliant else fin.state
+    iterations = path.newton_iterations + (fin.newton_iterations if solver.compliant else 0)
     mu = lp.eigenvalues(st.k_n_per_mm)
     stable = bool(mu[0] > 0) and compliant_solver.inner_stable(solver, z, *inner_loads(solver, fl, fr, ml, mr))
     how = "loading-path rule" if z0 is None else "local Newton from z0"
     r = result(solver, z, fl, fr, method, "exact", converged=True, state=st,
-               iterations=path.newton_iterations + fin.newton_iterations, evaluations=solver.evaluations,
+               iterations=iterations, evaluations=solver.evaluations,
                elapsed=0.0, message=f"{how} on the exact eq. (13) with the couples on the carriers", moments=(ml, mr),
                moment_work=None if solver.compliant else work_rows(solver, z, ml, mr))
     r.stable, r.stiffness_eigenvalues_n_per_mm = stable, mu.tolist()

@@ -75,4 +75,5 @@ def _balanced(st, columns: dict, rotations: dict, du: np.ndarray, up_signs: dict
     angle_rates = {name: up_signs.get(name, 1.0) * rot[name] if name in rot else rate
                    for name, rate in st.angle_rates.items()}
     return replace(st, ds=along(columns["__s__"]), speeds=speeds, rotation_rates=rot, angle_rates=angle_rates,
-                   contact_point_rate=along(columns["__K__"]), spindle_axis_rate=along(columns["__axis__"]))
+                   contact_point_rate=along(columns["__K__"]), spindle_axis_rate=along(columns["__axis__"]),
+                   carrier_angular_rate=along(columns["__W__"]))

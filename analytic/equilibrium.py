@@ -65,7 +65,7 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.steering import RackTwins, check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N
 
-from . import compliant_solver, routing, searches, sources
+from . import compliant_solver, moments, routing, searches, sources
 from ._cache import cached, geometry_key, model_key
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics
@@ -240,6 +240,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         return self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
 
     @rack_input
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Exact Q = (F1, F2) of eq. (13) and K = -dF/dz by differentiating the exact residuals
         (the element laws exactly, the reduced speeds by central differences), at any (Z_Gs, Z_Gd)
@@ -392,6 +393,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
 
     # -- the solve --------------------------------------------------------------------------
     @rack_input
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def solve(self, left, right, *, method: str | None = None, z0=None, tol: float | None = None,
               find_all: bool = False) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
@@ -476,6 +478,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         return [self.solve(left, right, method=method) for left, right in loads]
 
     @rack_input
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, each item's
         virtual-work rate in ``virtual_work_n``, the residuals.  For discrepancy reports."""

@@ -65,7 +65,7 @@ from comparison.core.result import EquilibriumResult, Status
 from comparison.core.steering import RackTwins, check_rack, rack_input
 from comparison.core.tolerances import RESIDUAL_N
 
-from . import compliant_solver, routing, searches, sources
+from . import compliant_solver, moments, routing, searches, sources
 from ._cache import cached, geometry_key, model_key
 from .elements import LineElement, TorsionElement, line_element
 from .kinematics import HalfCarKinematics
@@ -139,9 +139,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
     @property
     def compliant_car(self):
         """The compliant half-car (analytic/condensation.CompliantHalfCar), or None for a rigid model."""
-        if self._compliant_car is None and self.compliant:
-            self._compliant_car = compliant_solver.half_car(self)
-        return self._compliant_car
+        return compliant_solver.half_car(self)
 
     @property
     def kernel_sides(self):
@@ -240,6 +238,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         return self.vw.residual_jacobian(vl, None, vr, None, fl, fr)[0][0]
 
     @rack_input
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def reduced(self, zs: float, zd: float, left, right) -> ReducedState:
         """Exact Q = (F1, F2) of eq. (13) and K = -dF/dz by differentiating the exact residuals
         (the element laws exactly, the reduced speeds by central differences), at any (Z_Gs, Z_Gd)
@@ -394,7 +393,8 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
 
     # -- the solve --------------------------------------------------------------------------
     @rack_input
-    @compliant_solver.one_solve           # a compliant model's warm starts: this solve's only
+    @compliant_solver.one_solve  # a compliant model's warm starts, this solve's only
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def solve(self, left, right, *, method: str | None = None, z0=None, tol: float | None = None,
               find_all: bool = False) -> EquilibriumResult:
         """Static equilibrium under the wheel forces ``left``, ``right`` (N, at the contact points).
@@ -416,8 +416,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         path = self._rule(fl, fr, z0, RESIDUAL_N if method == "fast" and tol is None else exact_tol)
         fast_evals = path.evaluations - self.evaluations
         z, st, its, source, message = self._after_the_rule(path, fl, fr, method, z0, tol, exact_tol)
-        if self.compliant:        # the answer's K and stability: the exact condensed tangent
-            st = sources.state(self, z, fl, fr, "exact", "exact")
+        st = compliant_solver.answer_state(self, z, fl, fr, st)   # a compliant model's: the exact condensed K
         if not self._inside(z):
             raise self._travel_error(z)
         mu = lp.eigenvalues(st.k_n_per_mm)
@@ -479,6 +478,7 @@ class AnalyticSolver(RackTwins):   # at_rack: the twin with the rack held elsewh
         return [self.solve(left, right, method=method) for left, right in loads]
 
     @rack_input
+    @moments.couples  # left_moment_nmm, right_moment_nmm: analytic/moments.py
     def evaluate(self, zs: float, zd: float, left, right) -> EquilibriumResult:
         """Everything at a given position (not an equilibrium): element states, each item's
         virtual-work rate in ``virtual_work_n``, the residuals.  For discrepancy reports."""

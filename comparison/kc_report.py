@@ -31,7 +31,8 @@ def _numeric(v) -> np.ndarray | None:
 RATE_KEY_PREFIXES = ("wheel_rate", "single_wheel_rate", "roll_stiffness", "compliance", "toe_deg_per_kn",
                      "camber_deg_per_kn", "roll_camber", "roll_steer", "stiffness_n_per_mm", "bar_roll_stiffness_share",
                      "ride_rate", "lateral_compliance", "braking_compliance", "contact_compliance",
-                     "wheel_centre_compliance")
+                     "wheel_centre_compliance", "longitudinal_compliance", "traction_compliance",
+                     "aligning_torque_compliance")
 # ... and by their ending: each 6-component bushing's deflection per kN at K (comparison/kc_compliance.py)
 RATE_KEY_SUFFIXES = ("_deformation_mm_per_kn", "_deformation_rad_per_kn")
 # A scalar compliance figure is one direction of a wheel's steer (camber) per kN; where it is near
@@ -39,7 +40,11 @@ RATE_KEY_SUFFIXES = ("_deformation_mm_per_kn", "_deformation_rad_per_kn")
 # per kN in its largest direction, the key named here (the same wheel: "_right" keys take "_right").
 RELATIVE_SCALE_OF = {"lateral_compliance_steer_deg_per_kn": "toe_deg_per_kn",
                      "braking_compliance_steer_deg_per_kn": "toe_deg_per_kn",
-                     "lateral_compliance_camber_deg_per_kn": "camber_deg_per_kn"}
+                     "lateral_compliance_camber_deg_per_kn": "camber_deg_per_kn",
+                     "traction_compliance_steer_deg_per_kn": "toe_deg_per_kn",
+                     "longitudinal_compliance_mm_per_kn": "wheel_centre_compliance_mm_per_kn",
+                     # per kN*m of a couple: a kN at a metre, the steer's scale per kN
+                     "aligning_torque_compliance_steer_deg_per_knm": "toe_deg_per_kn"}
 
 
 def _scale_key(key: str) -> str | None:
@@ -133,7 +138,8 @@ def report(model: SuspensionModel, z_values: Sequence[float], fz_values: Sequenc
     if model.steering is not None:
         pairwise["rack_force_abs"] = _max_over([rack_force_differences(r, solvers) for r in rate_rows])
     return {"model": model.name, "solvers": list(solvers), "skipped": skipped, "design_z_g_mm": model.design_z_g_mm,
-            "heave": heave_rows, "rates": rate_rows, "max_pairwise": pairwise, "notes": notes, "defaults": defaults}
+            "compliant": bool(model.compliant), "heave": heave_rows, "rates": rate_rows, "max_pairwise": pairwise,
+            "notes": notes, "defaults": defaults}
 
 
 def rack_force_differences(row: dict[str, Any], solvers: Sequence[str]) -> dict[str, dict[str, float]]:
@@ -246,13 +252,19 @@ def missing_protocol(solver, needs: Sequence[str] = ("kinematics",)) -> str | No
 def verdicts(rep: dict[str, Any]) -> list[dict[str, Any]]:
     """The report's pairwise agreement against the issue's bounds, one entry per solver pair and
     table: ``{"pair", "table": "heave"|"rates", "key", "value", "bound", "ok"}`` with the worst
-    key of each (heave: absolute, KC_HEAVE_AGREEMENT; rates: relative, KC_RATE_AGREEMENT_REL; a
-    model with a rack also "rack_force": absolute N, RACK_FORCE_AGREEMENT_N).  For the ``check``
-    command."""
-    from .core.tolerances import KC_HEAVE_AGREEMENT, KC_RATE_AGREEMENT_REL, RACK_FORCE_AGREEMENT_N
+    key of each (heave: absolute, KC_HEAVE_AGREEMENT, a compliant model's KC_HEAVE_AGREEMENT_COMPLIANT;
+    rates: relative, KC_RATE_AGREEMENT_REL; a model with a rack also "rack_force": absolute N,
+    RACK_FORCE_AGREEMENT_N).  For the ``check`` command."""
+    from .core.tolerances import (
+        KC_HEAVE_AGREEMENT,
+        KC_HEAVE_AGREEMENT_COMPLIANT,
+        KC_RATE_AGREEMENT_REL,
+        RACK_FORCE_AGREEMENT_N,
+    )
 
+    heave = KC_HEAVE_AGREEMENT_COMPLIANT if rep.get("compliant") else KC_HEAVE_AGREEMENT
     out = []
-    for table, name, bound in (("heave", "heave_abs", KC_HEAVE_AGREEMENT), ("rates", "rates_rel", KC_RATE_AGREEMENT_REL),
+    for table, name, bound in (("heave", "heave_abs", heave), ("rates", "rates_rel", KC_RATE_AGREEMENT_REL),
                                ("rack_force", "rack_force_abs", RACK_FORCE_AGREEMENT_N)):
         for pair, keys in rep["max_pairwise"].get(name, {}).items():
             key, value = max(keys.items(), key=lambda kv: kv[1], default=("-", 0.0))

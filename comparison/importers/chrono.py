@@ -21,6 +21,10 @@ suspension/*.cpp`` and ``ReadTSDAFunctorJSON`` in ``src/chrono/input_output/ChUt
   chassis at ``"Location Chassis"`` (``"Bushing Data Chassis"``) and carries the spindle; the
   upper and lower links are universal to the chassis and spherical to the arm (one distance
   constraint each): a ``carrier_spherical`` chain and two SS chains.
+* A chassis-arm revolute with ``"Bushing Data"`` is Chrono's 6-component bushing: a ``bushing6``
+  on the chain made compliant, at the joint's centre in Chrono's frame (:mod:`.chrono_bushings`);
+  ThreeLinkIRS's joint bushings (spherical, universal) stay ideal joints, each noted as an
+  approximation with its stiffnesses.
 * A TSDA force is F = P - k (L - L0), or F = P - y(L - L0) with the table y of ``"Spring Curve
   Data"`` (> 0 pushes the ends apart; ``NonlinearSpringForce`` in ``src/chrono/utils/
   ChForceFunctors.cpp``), plus, when both ``"Minimum Length"`` and ``"Maximum Length"`` are
@@ -42,6 +46,7 @@ import numpy as np
 
 from comparison.core.errors import ModelError
 
+from .chrono_bushings import IRS_BUSHINGS, REVOLUTE_BUSHINGS, irs_bushing_approximation, revolute_bushing6
 from .chrono_geometry import M_TO_MM, ChronoGeometry
 from .chrono_json import finite_number, required_key, vector_m
 from .chrono_steering import steering_table
@@ -83,12 +88,6 @@ _TSDA = {
     "SemiTrailingArm": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
     "ThreeLinkIRS": [("spring", "Spring", "SPRING_C", "SPRING_A"), ("shock", "Shock", "SHOCK_C", "SHOCK_A")],
 }
-
-# ThreeLinkIRS joint bushings (block, key): Chrono's ChJoint bushings, compliant in every direction
-_IRS_BUSHINGS = [("Trailing Arm", "Bushing Data Chassis"), ("Upper Link", "Bushing Data Arm"),
-                 ("Upper Link", "Bushing Data Chassis"), ("Lower Link", "Bushing Data Arm"),
-                 ("Lower Link", "Bushing Data Chassis")]
-
 
 # -- elements --------------------------------------------------------------------------------
 # Chrono's fixed stop table: SpringForce::enable_stops (src/chrono/utils/ChForceFunctors.cpp, "From
@@ -223,38 +222,45 @@ def _tsda_elements(geo: ChronoGeometry, name: str, block_name: str, pc: str, po:
 
 
 def _bushing(geo: ChronoGeometry, chain: tuple, draft: Draft) -> list[dict[str, Any]]:
+    """The chain's "Bushing Data" where Chrono uses it: a chassis-arm revolute's becomes a bushing6
+    on the chain made compliant (chrono_bushings.py; its centre added to ``geo.points``); a tie
+    rod's is used by Chrono only on a tie-rod body ("Mass"), between two moving bodies: refused;
+    data Chrono does not read is listed as not imported."""
     cname, ctype, _, _, block = chain
     b = geo.doc.get(block)
     if not isinstance(b, dict) or "Bushing Data" not in b:
         return []
     where = f"{geo.what} \"{block}\".\"Bushing Data\""
-    if ctype not in ("SR", "carrier_revolute"):
-        raise ModelError(f"{where}: a bushing on an {ctype} chain; the model's bushing element acts only about an "
-                         "SR arm's or a revolute carrier's axis")
-    bd = b["Bushing Data"]
-    for key in ("Stiffness Linear", "Stiffness Rotational"):
-        finite_number(bd, key, where)
-    draft.approximations.append(f"{where}: Chrono replaces the revolute joint by a 6-component bushing "
-                                f"(\"Stiffness Linear\" {bd['Stiffness Linear']:g} N/m, \"Stiffness Rotational\" "
-                                f"{bd['Stiffness Rotational']:g} N·m/rad in the constrained directions); here those "
-                                "directions are rigid (an ideal revolute joint)")
-    if "DOF" not in bd:
-        draft.notes.append(f"{where} has no \"DOF\" block: the free rotation has no stiffness in Chrono, so no "
-                           "bushing element")
-        return []
-    kr = finite_number(bd["DOF"], "Stiffness Rotational", f"{where} \"DOF\"")
-    draft.conversions.append(f"{where} \"DOF\" \"Stiffness Rotational\" {kr:g} N·m/rad → "
-                             f"torsional_stiffness_nmm_per_rad = {kr * M_TO_MM:g} (about the arm's revolute axis)")
-    if float(bd["DOF"].get("Stiffness Linear", 0.0)) != 0.0:
-        draft.approximations.append(f"{where} \"DOF\" \"Stiffness Linear\": the axial stiffness along the revolute "
-                                    "axis is taken as rigid")
-    return [{"name": f"bushing_{cname}", "type": "bushing", "chain": cname,
-             "torsional_stiffness_nmm_per_rad": kr * M_TO_MM}]
+    if (geo.template, block) in REVOLUTE_BUSHINGS:
+        element, centre, centre_mm = revolute_bushing6(geo, cname, block, draft)
+        _add_chassis_point(geo, centre, centre_mm, REVOLUTE_BUSHINGS[(geo.template, block)][1],
+                           f"({', '.join(REVOLUTE_BUSHINGS[(geo.template, block)][:2])} midpoint: the "
+                           f"\"{block}\" bushing's centre, Chrono's joint frame origin)")
+        return [element]
+    if block == "Tierod" and "Mass" in b:
+        raise ModelError(f"{where}: a bushing on an {ctype} chain (Chrono's tie-rod body, spherical to the upright "
+                         "and universal to the chassis, on bushings): a bushing between two moving bodies is not "
+                         "representable yet (docs/compliance.md, section 1)")
+    draft.ignored.append(f"{where}: not read by Chrono's {geo.template} (" + (
+        "the tie rod is a distance constraint without \"Mass\")" if block == "Tierod" else
+        f"its \"{block}\" joint is never a bushing)"))
+    return []
+
+
+def _add_chassis_point(geo: ChronoGeometry, name: str, xyz: np.ndarray, after: str, source: str) -> None:
+    """Insert a chassis hardpoint after ``after`` (the order of the written [hardpoints])."""
+    if name in geo.points:
+        raise ModelError(f"{geo.what}: the bushing centre's name '{name}' is already a hardpoint")
+    items = list(geo.points.items())
+    i = [p for p, _ in items].index(after) + 1
+    geo.points = dict([*items[:i], (name, xyz), *items[i:]])
+    geo.point_sources[name] = source
+    geo.bodies[name] = "chassis"
 
 
 def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
     """What the SemiTrailingArm / ThreeLinkIRS conversions take from Chrono and what they leave out
-    (ThreeLinkIRS joint bushings: rigid joints are faithful only without a "DOF" stiffness)."""
+    (ThreeLinkIRS joint bushings: ideal joints, each approximation noted; refused with a "DOF")."""
     if geo.template == "SemiTrailingArm":
         draft.conversions.append("SemiTrailingArm: the trailing arm carries the spindle (a revolute joint for the "
                                  "wheel spin only), so the arm is the carrier; its revolute joint to the chassis about "
@@ -265,16 +271,10 @@ def _carrier_joint_notes(geo: ChronoGeometry, draft: Draft) -> None:
                              "lower links (universal joint to the chassis, spherical to the arm) impose one distance "
                              "constraint each on the arm: SS chains (their masses and \"Universal Joint Axis\", which "
                              "only stops the link's spin about its own line, are not used)")
-    for block, key in _IRS_BUSHINGS:
+    for block, key in IRS_BUSHINGS:
         b = geo.doc.get(block)
-        if not isinstance(b, dict) or key not in b:
-            continue
-        where = f"{geo.what} \"{block}\".\"{key}\""
-        if isinstance(b[key], dict) and "DOF" in b[key]:
-            raise ModelError(f"{where} has a \"DOF\" block: a stiffness on the joint's free rotations, which no "
-                             "element of the model format expresses on a spherical joint or a link")
-        draft.approximations.append(f"{where}: Chrono's joint is a bushing, compliant in its constrained directions; "
-                                    "here an ideal joint (rigid)")
+        if isinstance(b, dict) and key in b:
+            irs_bushing_approximation(geo, block, key, draft)
 
 
 def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: Draft) -> dict[str, Any]:
@@ -305,6 +305,24 @@ def _link_chain(geo: ChronoGeometry, block: str, link_points: list[str], draft: 
             "universal_axis_link": [float(x) + 0.0 for x in on_link]}
 
 
+def _chains(geo: ChronoGeometry, points: dict, elements: list[dict[str, Any]], draft: Draft) -> list[dict[str, Any]]:
+    """The template's chains as model entries: compliant where a bushing6 replaces the revolute,
+    with their arm points, and the link points (and universal axes) of a link that carries any."""
+    chains = []
+    for cname, ctype, cps, cp, block in _CHAINS[geo.template]:
+        c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
+        if any(e["type"] == "bushing6" and e["chain"] == cname for e in elements):
+            c["compliant"] = True        # its revolute replaced by its bushing6 (Chrono's ChJoint bushing)
+        arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
+        if arm:
+            c["arm_points"] = arm
+        link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
+        if link:
+            c.update(_link_chain(geo, block, link, draft))
+        chains.append(c)
+    return chains
+
+
 # -- the import ------------------------------------------------------------------------------
 def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, tire: str | Path | None = None,
                   name: str | None = None, axle: int | None = None, wheel_radius_mm: float | None = None,
@@ -330,22 +348,15 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
     if t in ("SemiTrailingArm", "ThreeLinkIRS"):
         _carrier_joint_notes(geo, draft)
 
+    draft.point_sources = dict(geo.point_sources)      # with the bushings' centres
     used = {"G", "K"} | {p for e in elements for p in e.get("between", [])}
+    used |= {e["point"] for e in elements if e["type"] == "bushing6"}
     for _, _, cps, cp, _ in _CHAINS[t]:
         used |= set(cps) | {cp}
     for p in sorted(set(geo.points) - used):
         draft.ignored.append(f"point {p} ({geo.point_sources[p]}): carries no static element")
     points = {p: v for p, v in geo.points.items() if p in used}
-    chains = []
-    for cname, ctype, cps, cp, block in _CHAINS[t]:
-        c: dict[str, Any] = {"name": cname, "type": ctype, "chassis_points": cps, "carrier_point": cp}
-        arm = [p for p in points if geo.bodies.get(p) == f"arm:{cname}"]
-        if arm:
-            c["arm_points"] = arm
-        link = [p for p in points if geo.bodies.get(p) == f"link:{cname}"]
-        if link:
-            c.update(_link_chain(geo, block, link, draft))
-        chains.append(c)
+    chains = _chains(geo, points, elements, draft)
     tierod = geo.doc.get("Tierod")
     if isinstance(tierod, dict) and "Mass" in tierod:
         draft.conversions.append("\"Tierod\" has a \"Mass\": Chrono builds it as a body, universal joint to the "
@@ -360,6 +371,9 @@ def import_chrono(suspension: str | Path, *, vehicle: str | Path | None = None, 
                                  "universal joint at SPRING_C) is the model's strut chain through SPRING_C (eq. 40–41)")
     draft.conversions.append("masses, inertias and visual radii are not used: the model's loads are the contact "
                              "forces (the paper's quasi-static model)")
+    provenance = Path(suspension).parent / "SOURCE.md"
+    if provenance.is_file():     # e.g. tests/data/chrono: where the files come from and their licence
+        draft.notes.append(f"provenance and licence of the source files: `{provenance}`")
     model_name = name or Path(suspension).stem
     draft.model = {
         "model": {

@@ -12,7 +12,8 @@ loading-path rule (comparison.core.loading_path) runs on these: on the tabulated
 (mbs/pinocchio/tabulated.py) with the exact finish, or on exact evaluations.  A model with
 compliant chains: the bushings balanced at each z and Q, K condensed over their deflections
 (mbs/pinocchio/condense.py), on the exact route only (the tables and the compiled path serve
-one-degree-of-freedom sides).
+one-degree-of-freedom sides); their path and zero-load flow run first on the rigid twin
+(mbs/pinocchio/twin_route.py), finished on the condensed Q.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from .assembler import Assembler
 from .condense import condensed_state
 from .elements import Forces
 from .tabulated import PinocchioTables
+from .twin_route import finish_zero_load
 
 
 class ReducedProblem:
@@ -47,6 +49,8 @@ class ReducedProblem:
         self._last_state: tuple[bytes, tuple] | None = None   # the last state, by (z, loads)
         self._tables: PinocchioTables | Exception | None = None   # the tabulated route (model only)
         self.finished: tuple[bytes, tuple] | None = None   # the exact finish's last evaluation, by (z, loads)
+        # a compliant model's zero-load start from its rigid twin (mbs/pinocchio/twin_route.py; model only)
+        self.zero_start = None
 
     def state(self, z: np.ndarray, loads: dict[str, np.ndarray]):
         """(q, ev, T, Q_gen, lam, Q, K) at the assembled configuration for z (the last one is
@@ -182,5 +186,7 @@ class ReducedProblem:
                     found = local_newton(self.finish_callback(zero, tables), st.z_mm, RESIDUAL_N).state
                 except ConvergenceError:
                     found = None
+            if found is None and self.zero_start is not None:   # the twin's, finished on the condensed Q
+                found = finish_zero_load(self, self.zero_start())
             self._zero = found or zero_load_equilibrium(self.callback(zero), start, RESIDUAL_N)
         return self._zero

@@ -36,7 +36,10 @@ reference's, the same answer to the bit), the reference wherever the kernel decl
 
 Compliant chains (6-component bushings, docs/compliance.md): the chain's body on a free flyer, the
 bushings' deflections balanced at each z and Q, K condensed over them (mbs/pinocchio/bushing6.py,
-condense.py; the derivation in docs/pinocchio-compliance.md), on the exact route only.
+condense.py; the derivation in docs/pinocchio-compliance.md), on the exact route; the loading path
+and the zero-load flow run first on the model's rigid twin (mbs/pinocchio/twin_route.py, eq. C17:
+its tables and compiled path) and are finished there by Newton on the condensed Q, the exact rule
+wherever that fails.
 
 The solver is split along its seams: mbs/pinocchio/assembler.py (assembly at imposed z and its
 heave grid), mbs/pinocchio/reduced.py (Q, K and the rule on them), mbs/pinocchio/reactions.py
@@ -72,6 +75,7 @@ from .reactions import Reactions
 from .reduced import ReducedProblem
 from .tabulated import PinocchioTables
 from .tree import PinocchioHalfCar
+from .twin_route import twin_path, twin_zero_start
 
 
 @rack_methods("reduced", "solve", "sweep", "evaluate", "kinematics", "contact_point_rates")
@@ -104,6 +108,8 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         # the reduced problem keeps what is kept between calls (memoisation, or the model's)
         self.problem = ReducedProblem(self.assembler, forces, self.travel)
         self._reactions = Reactions(model, self.car, forces)
+        if self.car.compliance.active:   # the zero-load flow on the rigid twin first (twin_route.py)
+            self.problem.zero_start = lambda: twin_zero_start(self)
 
     def rack_force_n(self, result: EquilibriumResult) -> float:
         """The force (N, along the rack's +axis) that holds the rack, from the tie rods' reactions."""
@@ -153,7 +159,10 @@ class PinocchioSolver(RackTwins):   # at_rack: the twin with the rack held elsew
         method = check_method(self, method)
         loads = self._loads(left, right, left_moment_nmm, right_moment_nmm)
         z0 = check_z0(z0)
-        path = self.problem.rule(loads, z0)
+        # compliant: the path on the rigid twin, finished on the condensed Q; else (or where that
+        # fails) the exact rule (twin_route.py)
+        path = twin_path(self, loads) if z0 is None and self.car.compliance.active else None
+        path = path or self.problem.rule(loads, z0)
         self._check_travel(path.z_mm, loads)
         return self._equilibrium_result(path, loads, method, t0)
 

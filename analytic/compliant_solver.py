@@ -97,13 +97,13 @@ def _balanced(st, columns: dict, rotations: dict, du: np.ndarray, up_signs: dict
 
 # -- the loading path's routes (analytic/equilibrium.AnalyticSolver._rule) ----------------------
 def twin(solver):
-    """The rigid twin's solver (analytic/compliant_twin.py, eq. C17) on the solver's load mode, or
+    """The rigid twin's solver (comparison/core/rigid_twin.py, eq. C17) on the solver's load mode, or
     None for a rigid model or where the twin cannot be built (its ModelError: the path then runs
     on eq. C16)."""
     if not solver.compliant:
         return None
     if getattr(solver, "_twin", None) is None:
-        from .compliant_twin import rigid_twin
+        from comparison.core.rigid_twin import rigid_twin
 
         try:        # the solver's own class (analytic/equilibrium.AnalyticSolver)
             solver._twin = type(solver)(rigid_twin(solver.model), load_mode=solver.load_mode, rack_mm=solver.rack_mm)

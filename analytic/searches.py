@@ -92,7 +92,7 @@ def equilibria(solver, left, right, *, step_mm: float = SCAN_STEP_MM) -> list[di
     ``step_mm``, Newton from every local minimum of the scan (tabulated), finished on the exact
     eq. (13); deduplicated.  Each: ``z_mm``, ``stable``, ``stiffness_eigenvalues_n_per_mm``."""
     fl, fr = check_force(left, "left"), check_force(right, "right")
-    # a compliant model's scan and seeds on its rigid twin's tables (analytic/compliant_twin.py)
+    # a compliant model's scan and seeds on its rigid twin's tables (comparison/core/rigid_twin.py)
     seeds = compliant_twin_or(solver)
     zs, minima = _scan_minima(seeds, fl, fr, step_mm)
     step_mm = float(zs[1] - zs[0])

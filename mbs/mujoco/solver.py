@@ -62,6 +62,7 @@ from .rack import solver_rack_force_n
 from .reactions import Reactions
 from .settle import SettleOptions, Settler
 from .tabulated import MujocoTables
+from .twin import twin_path
 
 
 def _max_abs(v: np.ndarray) -> float:
@@ -72,6 +73,7 @@ def _max_abs(v: np.ndarray) -> float:
 # The tables of the tabulated route end this far (mm) inside the last start-table entry that
 # assembles next to one that does not (a square-root branch point no series resolves).
 TABLE_EDGE_MARGIN_MM = 2.0
+_ONE = np.float64(1.0).tobytes()     # lam = 1 in a condensation's key
 
 
 @rack_methods("reduced", "solve", "sweep", "evaluate", "kinematics", "contact_point_rates")
@@ -102,6 +104,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         self._zero_load: ReducedState | ModelError | None = None
         self._tables: MujocoTables | Exception | None = None   # the tabulated route (model only)
         self._finished: tuple[bytes, object] | None = None     # the exact finish's last Balance
+        self._condensed: tuple[bytes, object] = (b"", None)    # the last condensation (compliant chains)
 
     rack_force_n = solver_rack_force_n     # the force (N) that holds the rack: its equalities' multipliers
 
@@ -162,6 +165,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             c = condense(self.engine, z, loads, lam)
         except ConvergenceError as exc:
             raise AssemblyError(str(exc)) from exc
+        self._condensed = (self._key(z, loads) + np.float64(lam).tobytes(), c)   # a pure function: kept for _balance_at
         return ReducedState(z_mm=np.array(z, dtype=float), q_n=c.q_n, k_n_per_mm=c.k_n_per_mm,
                             closure_mm=_max_abs(c.b.ev.c))
 
@@ -170,6 +174,9 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         (self.d evaluated there either way)."""
         if not self.engine.n_internal:
             return self.engine.balance(z, loads, self._start(z)), None
+        last = self._condensed      # the path's last condensation, where it is this one and self.d holds it
+        if last[0] == self._key(z, loads) + _ONE and self.d.qpos.tobytes() == last[1].b.q.tobytes():
+            return last[1].b, last[1]
         c = condense(self.engine, z, loads)
         return c.b, c
 
@@ -274,6 +281,8 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
+        if z0 is None and (twin := twin_path(self, loads)) is not None:   # compliant: mbs/mujoco/twin.py
+            return twin
         tables = None if len(loads) > 2 else self.tables()    # couples: the exact route (the tables know forces only)
         travel = tables.separable_travel(self.model.travel_z_g_mm) if tables is not None else None
         return tabulated_rule(self._callback(loads), self.zero_load_state, tables,

@@ -62,7 +62,8 @@ from .rack import solver_rack_force_n
 from .reactions import Reactions
 from .settle import SettleOptions, Settler
 from .tabulated import MujocoTables
-from .twin import twin_path
+from .travel import pushed_out_of_travel
+from .twin import twin_path, twin_zero_load
 
 
 def _max_abs(v: np.ndarray) -> float:
@@ -302,6 +303,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
                     found = local_newton(self._finish_callback(zero, tables), st.z_mm, RESIDUAL_N).state
                 except (ConvergenceError, ModelError):
                     found = None
+            found = found or twin_zero_load(self)   # compliant chains: on the rigid twin (mbs/mujoco/twin.py)
             try:
                 self._zero_load = found or zero_load_equilibrium(self._callback(zero), self.engine.design_z,
                                                                  RESIDUAL_N)
@@ -331,7 +333,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             try:
                 path = self._rule(loads, None)
             except ConvergenceError as exc:
-                outside = self._pushed_out_of_travel(loads)
+                outside = pushed_out_of_travel(self, loads)
                 if outside:
                     raise TravelRangeError(f"{outside} ({exc})") from exc
                 raise
@@ -357,23 +359,6 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             self.engine.eval(q)
             return out
         return res
-
-    def _pushed_out_of_travel(self, loads) -> str:
-        """After a failed loading path: if at an end of the travel the full load still pushes a
-        wheel out of it (e.g. a model without stops past its spring's reach, where the path
-        stalls on a flat residual), say so; "" otherwise."""
-        zmin, zmax = self.model.travel_z_g_mm
-        for i, side in enumerate(SIDES):
-            for end, sign, where in ((zmax, 1.0, "above"), (zmin, -1.0, "below")):
-                z = np.full(2, end)
-                try:
-                    g = self._balance_at(z, loads)[0].g[i]
-                except (AssemblyError, ConvergenceError):
-                    continue
-                if sign * g > 0:
-                    return (f"{side} wheel: the equilibrium lies {where} the travel {list(self.model.travel_z_g_mm)} "
-                            f"mm (residual {g:.6g} N at Z_G = {end} mm still pushes the wheel out of it)")
-        return ""
 
     def _answer(self, path: PathResult, loads, method: str, dt: float, how: str) -> tuple[EquilibriumResult, np.ndarray]:
         zmin, zmax = self.model.travel_z_g_mm

@@ -26,8 +26,8 @@ import dataclasses
 import numpy as np
 
 from comparison.core.errors import AssemblyError, ConvergenceError, ModelError, TravelRangeError
-from comparison.core.loading_path import PathResult
-from comparison.core.model import SuspensionModel
+from comparison.core.loading_path import PathResult, local_newton
+from comparison.core.model import SIDES, SuspensionModel
 from comparison.core.records import Bushing, Bushing6, TorsionLaw
 from comparison.core.tolerances import RESIDUAL_N
 
@@ -98,3 +98,18 @@ def twin_path(solver, loads: dict) -> PathResult | None:
     out.zero_load_z_mm = solver.zero_load_state().z_mm      # the compliant model's, not the twin's
     out.route = "twin"
     return out
+
+
+def twin_zero_load(solver):
+    """The compliant zero-load equilibrium by the twin route: the twin's (its flow from the design),
+    finished by Newton on the solver's exact condensed Q under no load; None where there is no
+    twin, the finish fails, or its answer is unstable (the solver's own flow then answers)."""
+    twin = twin_solver(solver)
+    if twin is None:
+        return None
+    zero = {s: np.zeros(3) for s in SIDES}
+    try:
+        fin = local_newton(solver._callback(zero), twin.zero_load_state().z_mm, RESIDUAL_N)
+    except TWIN_FAILURES:
+        return None
+    return fin.state if fin.stable else None

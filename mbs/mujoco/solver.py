@@ -18,9 +18,10 @@ applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco.kernels`), a
 finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
 one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
 the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
-(``extra["path_route"]`` says which).  Compliant models: the path on the rigid twin's tables, finished on
-the exact condensed Q, else the exact route (:mod:`mbs.mujoco.twin`).  Reactions (``EquilibriumResult.defer``), multipliers (``LazyExtra``),
-element and side states (``LazyResult``, :mod:`comparison.core.lazy`) are computed when first read.
+(``extra["path_route"]`` says which).  Compliant models: the path on the rigid twin's tables,
+finished on the exact condensed Q, else the exact route (:mod:`mbs.mujoco.twin`).  Reactions
+(``EquilibriumResult.defer``), multipliers (``LazyExtra``), element and side states (``LazyResult``,
+:mod:`comparison.core.lazy`) are computed when first read.
 
 Methods
 -------

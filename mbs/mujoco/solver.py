@@ -18,8 +18,10 @@ applied exactly (one compiled call per evaluation, :mod:`mbs.mujoco.kernels`), a
 finished by Newton on MuJoCo's real Q (usually one evaluation, assembled from the tables' qpos:
 one evaluation of MuJoCo's closure rows), so it is MuJoCo's own equilibrium to RESIDUAL_N; where
 the tables cannot be built, or the path on them stalls, the same rule runs on exact evaluations
-(``extra["path_route"]`` says which).  Reactions (``EquilibriumResult.defer``), multipliers (``LazyExtra``),
-element and side states (``LazyResult``, :mod:`comparison.core.lazy`) are computed when first read.
+(``extra["path_route"]`` says which).  Compliant models: the path on the rigid twin's tables,
+finished on the exact condensed Q, else the exact route (:mod:`mbs.mujoco.twin`).  Reactions
+(``EquilibriumResult.defer``), multipliers (``LazyExtra``), element and side states (``LazyResult``,
+:mod:`comparison.core.lazy`) are computed when first read.
 
 Methods
 -------
@@ -62,6 +64,8 @@ from .rack import solver_rack_force_n
 from .reactions import Reactions
 from .settle import SettleOptions, Settler
 from .tabulated import MujocoTables
+from .travel import pushed_out_of_travel
+from .twin import twin_path, twin_zero_load
 
 
 def _max_abs(v: np.ndarray) -> float:
@@ -72,6 +76,7 @@ def _max_abs(v: np.ndarray) -> float:
 # The tables of the tabulated route end this far (mm) inside the last start-table entry that
 # assembles next to one that does not (a square-root branch point no series resolves).
 TABLE_EDGE_MARGIN_MM = 2.0
+_ONE = np.float64(1.0).tobytes()     # lam = 1 in a condensation's key
 
 
 @rack_methods("reduced", "solve", "sweep", "evaluate", "kinematics", "contact_point_rates")
@@ -102,6 +107,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         self._zero_load: ReducedState | ModelError | None = None
         self._tables: MujocoTables | Exception | None = None   # the tabulated route (model only)
         self._finished: tuple[bytes, object] | None = None     # the exact finish's last Balance
+        self._condensed: tuple[bytes, object] = (b"", None)    # the last condensation (compliant chains)
 
     rack_force_n = solver_rack_force_n     # the force (N) that holds the rack: its equalities' multipliers
 
@@ -162,6 +168,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             c = condense(self.engine, z, loads, lam)
         except ConvergenceError as exc:
             raise AssemblyError(str(exc)) from exc
+        self._condensed = (self._key(z, loads) + np.float64(lam).tobytes(), c)   # a pure function: kept for _balance_at
         return ReducedState(z_mm=np.array(z, dtype=float), q_n=c.q_n, k_n_per_mm=c.k_n_per_mm,
                             closure_mm=_max_abs(c.b.ev.c))
 
@@ -170,6 +177,9 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         (self.d evaluated there either way)."""
         if not self.engine.n_internal:
             return self.engine.balance(z, loads, self._start(z)), None
+        last = self._condensed      # the path's last condensation, where it is this one and self.d holds it
+        if last[0] == self._key(z, loads) + _ONE and self.d.qpos.tobytes() == last[1].b.q.tobytes():
+            return last[1].b, last[1]
         c = condense(self.engine, z, loads)
         return c.b, c
 
@@ -274,6 +284,8 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
         """The rule's answer (loading path, or local Newton from z0) on the tables with the exact
         finish; on the exact route where there are no tables or the tabulated path stalls (its
         decisions at folds and kinks may hinge on the last digits).  A refusal is final."""
+        if z0 is None and (twin := twin_path(self, loads)) is not None:   # compliant: mbs/mujoco/twin.py
+            return twin
         tables = None if len(loads) > 2 else self.tables()    # couples: the exact route (the tables know forces only)
         travel = tables.separable_travel(self.model.travel_z_g_mm) if tables is not None else None
         return tabulated_rule(self._callback(loads), self.zero_load_state, tables,
@@ -293,6 +305,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
                     found = local_newton(self._finish_callback(zero, tables), st.z_mm, RESIDUAL_N).state
                 except (ConvergenceError, ModelError):
                     found = None
+            found = found or twin_zero_load(self)   # compliant chains: on the rigid twin (mbs/mujoco/twin.py)
             try:
                 self._zero_load = found or zero_load_equilibrium(self._callback(zero), self.engine.design_z,
                                                                  RESIDUAL_N)
@@ -322,7 +335,7 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             try:
                 path = self._rule(loads, None)
             except ConvergenceError as exc:
-                outside = self._pushed_out_of_travel(loads)
+                outside = pushed_out_of_travel(self, loads)
                 if outside:
                     raise TravelRangeError(f"{outside} ({exc})") from exc
                 raise
@@ -348,23 +361,6 @@ class MujocoSolver(RackTwins):   # at_rack: the twin with the rack held elsewher
             self.engine.eval(q)
             return out
         return res
-
-    def _pushed_out_of_travel(self, loads) -> str:
-        """After a failed loading path: if at an end of the travel the full load still pushes a
-        wheel out of it (e.g. a model without stops past its spring's reach, where the path
-        stalls on a flat residual), say so; "" otherwise."""
-        zmin, zmax = self.model.travel_z_g_mm
-        for i, side in enumerate(SIDES):
-            for end, sign, where in ((zmax, 1.0, "above"), (zmin, -1.0, "below")):
-                z = np.full(2, end)
-                try:
-                    g = self._balance_at(z, loads)[0].g[i]
-                except (AssemblyError, ConvergenceError):
-                    continue
-                if sign * g > 0:
-                    return (f"{side} wheel: the equilibrium lies {where} the travel {list(self.model.travel_z_g_mm)} "
-                            f"mm (residual {g:.6g} N at Z_G = {end} mm still pushes the wheel out of it)")
-        return ""
 
     def _answer(self, path: PathResult, loads, method: str, dt: float, how: str) -> tuple[EquilibriumResult, np.ndarray]:
         zmin, zmax = self.model.travel_z_g_mm

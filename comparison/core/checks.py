@@ -35,33 +35,28 @@ def check_method(solver, method: str | None) -> str:
     return method
 
 
+def _wheel_vector(value, side: str, what: str, components: str) -> np.ndarray:
+    """``value`` as a finite 3-vector, or a LoadError naming the side and ``what`` it is."""
+    try:
+        v = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise LoadError(f"{side} wheel {what} {value!r} is not a list of 3 numbers") from exc
+    if v.shape != (3,):
+        raise LoadError(f"{side} wheel {what} has {v.size} components, expected 3 ({components})")
+    if not np.all(np.isfinite(v)):
+        raise LoadError(f"{side} wheel {what} {v.tolist()} is not finite")
+    return v
+
+
 def check_force(force: Sequence[float], side: str) -> np.ndarray:
     """A wheel force as a finite 3-vector (N), or a LoadError naming the side."""
-    try:
-        f = np.asarray(force, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise LoadError(f"{side} wheel force {force!r} is not a list of 3 numbers") from exc
-    if f.shape != (3,):
-        raise LoadError(f"{side} wheel force has {f.size} components, expected 3 (Fx, Fy, Fz)")
-    if not np.all(np.isfinite(f)):
-        raise LoadError(f"{side} wheel force {f.tolist()} is not finite")
-    return f
+    return _wheel_vector(force, side, "force", "Fx, Fy, Fz")
 
 
 def check_moment(moment, side: str) -> np.ndarray | None:
     """A couple on a wheel's carrier as a finite 3-vector (N*mm, global axes), None for None (no
     couple: the solvers' unchanged path), or a LoadError naming the side."""
-    if moment is None:
-        return None
-    try:
-        m = np.array(moment, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise LoadError(f"{side} wheel moment {moment!r} is not a list of 3 numbers (N*mm)") from exc
-    if m.shape != (3,):
-        raise LoadError(f"{side} wheel moment has {m.size} components, expected 3 (Mx, My, Mz in N*mm)")
-    if not np.all(np.isfinite(m)):
-        raise LoadError(f"{side} wheel moment {m.tolist()} is not finite")
-    return m
+    return None if moment is None else _wheel_vector(moment, side, "moment", "Mx, My, Mz in N*mm")
 
 
 def check_moments(left_moment, right_moment) -> dict[str, np.ndarray]:

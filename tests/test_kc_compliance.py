@@ -298,26 +298,19 @@ def test_lateral_curve_falls_back_to_the_loading_path_where_a_local_solve_fails(
 
 
 # ---------------------------------------------------------------------------
-# the compliant reference model (issue 22): runs once the model and the solvers support it
+# the compliant reference model (issue 22): every solver solves it (a refusal fails)
 
 
 @pytest.fixture(scope="module")
 def compliant():
-    if not (COMPLIANT / "model.toml").is_file():
-        pytest.skip("assets/alexandru2022_2sr1ss_compliant is not on this branch yet")
     return load_model(COMPLIANT)
 
 
 def _compliant_case(name, model):
     """(solver, loads, equilibrium, load_jacobian at KC_COMPLIANCE_FD_STEP_N) of one solver on a
-    compliant model; the solver skipped while it refuses the model.  TEMPORARY (issue 22): the
-    solvers learn compliant chains in parallel; a refusal is a ModelError naming the element (the
-    issue's rule), anything else fails."""
-    try:
-        s = make_solver(name, model)
-        f, z0 = _equilibrium(s, FZ)
-    except ModelError as exc:
-        pytest.skip(f"{name} does not solve compliant models yet: {exc}")
+    compliant model."""
+    s = make_solver(name, model)
+    f, z0 = _equilibrium(s, FZ)
     return s, f, z0, kc_compliance.load_jacobian(s, f, f, z0)
 
 
@@ -339,14 +332,9 @@ def test_compliant_figures_agree_between_solvers(compliant, compliant_cases):
     kN among them."""
     figs = {}
     for name in SOLVERS:
-        try:
-            s, f, z0, jac = compliant_cases(name)
-        except pytest.skip.Exception:
-            continue
+        s, f, z0, jac = compliant_cases(name)
         figs[name] = (kc_compliance.figures(kc_compliance.wheel_derivatives(jac))
                       | kc_compliance.rates_by_differences(s, f, f, z0, jac=jac))
-    if len(figs) < 2:
-        pytest.skip(f"fewer than two solvers solve the compliant model yet: {sorted(figs)}")
     assert any(k.endswith("_deformation_rad_per_kn") for k in figs[next(iter(figs))])
     for pair, diffs in kc_report.pairwise_differences(figs, relative=True).items():
         for key, d in diffs.items():

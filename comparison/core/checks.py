@@ -8,18 +8,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import LoadError, ModelError, UsageError
+from .errors import LoadError, UsageError
 
 LOAD_MODES = ("geometric", "carrier")
-
-
-def refuse_compliant(model, solver: str) -> None:
-    """A solver that does not implement compliant chains (bushing6, docs/compliance.md) refuses
-    such a model rather than solve it as if rigid (a silent wrong answer)."""
-    if model.compliant:
-        names = [c.name for c in model.chains if c.compliant]
-        raise ModelError(f"model '{model.name}': compliant chains {names} (bushing6 elements) are not implemented by "
-                         f"the {solver} solver yet")
 
 
 def check_load_mode(load_mode: str) -> str:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ModelError
-from .records import Bushing, Bushing6, Bushing6Frame, Chain
+from .records import MIRROR, Bushing, Bushing6, Bushing6Frame, Chain
 from .validate import MAX_FORCE_N, REVOLUTE_CHAIN_TYPES, kind_of, require
 
 # A frame's rows are orthonormal to this (they are written with ~7 digits: renormalise, do not refuse).
@@ -29,7 +29,6 @@ RESTRAINT_RATIO = 1e-9
 MAX_STIFFNESS = 1e15   # N/mm or N*mm/rad: beyond, a typo (1e6 x a rubber bushing is ~1e10)
 RIGHT_FORCE_SIGNS = np.array([1.0, -1.0, 1.0])   # a force's components in the mirrored frame (x, -My, z)
 RIGHT_TORQUE_SIGNS = np.array([-1.0, 1.0, -1.0])  # a torque's (a pseudo-vector: -M tau)
-MIRROR = np.diag([1.0, -1.0, 1.0])
 
 
 def _vector(p: dict, key: str, what: str, *, nonneg: bool, limit: float, unit: str,

@@ -22,6 +22,7 @@ from .errors import ModelError
 from .records import (  # noqa: F401 (re-exported)
     CHAIN_CHASSIS_POINTS,
     CHAIN_CONSTRAINTS,
+    MIRROR,
     AntiRollBar,
     BumpStop,
     Bushing,
@@ -47,7 +48,6 @@ from .validate import (  # noqa: F401 (re-exported)
 )
 
 SIDES = ("left", "right")
-MIRROR = np.diag([1.0, -1.0, 1.0])  # ISO 8855 left -> right: Y -> -Y
 
 # Vertical force range per wheel (N) of a model's Figure 8-style sweep when the file gives none.
 DEFAULT_LOAD_RANGE_N = (0.0, 5000.0)

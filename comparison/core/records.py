@@ -26,6 +26,9 @@ import numpy as np
 # trailing / semi-trailing arm) or a spherical joint at one chassis point (3 constraints; with
 # two SS links, Chrono's ThreeLinkIRS).  Their ``carrier_point`` is a carrier point off the
 # joint (its reference: the up sign, the eq. 19 frame), not a joint of its own.
+# ISO 8855 left -> right: Y -> -Y (the loader mirrors every left-side datum with it)
+MIRROR = np.diag([1.0, -1.0, 1.0])
+
 CHAIN_CONSTRAINTS = {"SR": 2, "SS": 1, "strut": 2, "carrier_revolute": 5, "carrier_spherical": 3}
 CHAIN_CHASSIS_POINTS = {"SR": 2, "SS": 1, "strut": 1, "carrier_revolute": 2, "carrier_spherical": 1}
 

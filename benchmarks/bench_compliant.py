@@ -37,11 +37,12 @@ def _loads(rigid) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(np.asarray(r.left_n, float), np.asarray(r.right_n, float)) for r in rigid.reference_equilibria]
 
 
-def _time(solver, cases) -> list[float]:
+def solve_times(solver, cases, **solve_options) -> list[float]:
+    """The wall time (s) of ``solver.solve(left, right, **solve_options)`` for each load case."""
     out = []
     for left, right in cases:
         t0 = time.perf_counter()
-        solver.solve(left, right)
+        solver.solve(left, right, **solve_options)
         out.append(time.perf_counter() - t0)
     return out
 
@@ -72,7 +73,7 @@ def main() -> None:
         times = {k: [] for k in solvers}
         for _ in range(a.rounds):
             for k, s in solvers.items():
-                times[k] += _time(s, cases)
+                times[k] += solve_times(s, cases)
         med = {k: 1e3 * statistics.median(v) for k, v in times.items()}
         verdict = "met" if med["compliant"] <= AIM_MS else "not met"
         print(f"{name:14s} {med['rigid']:9.3f} {med['compliant']:13.3f} {med['compliant'] / med['rigid']:7.2f} "

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
+from bench_compliant import solve_times  # (this folder)
 from bench_figure8 import scipy_root_ms  # the same baseline as figure8's benchmark (this folder)
 
 from comparison.core.errors import SuspensionError
@@ -35,16 +35,6 @@ def _cases(model) -> list[tuple[np.ndarray, np.ndarray]]:
     mid, d = 0.5 * (lo + hi), 0.25 * (hi - lo)
     return [(np.array([0.0, 0.0, mid]), np.array([0.0, 0.0, mid])),
             (np.array([0.0, 0.7 * (mid + d), mid + d]), np.array([0.0, 0.7 * (mid - d), mid - d]))]
-
-
-def _time(solver, cases, rack_mm=None) -> list[float]:
-    out = []
-    for left, right in cases:
-        kw = {} if rack_mm is None else {"rack_mm": rack_mm}
-        t0 = time.perf_counter()
-        solver.solve(left, right, **kw)
-        out.append(time.perf_counter() - t0)
-    return out
 
 
 def main() -> None:
@@ -71,9 +61,9 @@ def main() -> None:
             continue
         times = {"ref": [], **{s: [] for s in RACKS_MM}}
         for _ in range(a.rounds):
-            times["ref"] += _time(ref, rigid_cases)
+            times["ref"] += solve_times(ref, rigid_cases)
             for s in RACKS_MM:
-                times[s] += _time(st, steered_cases, s)
+                times[s] += solve_times(st, steered_cases, rack_mm=s)
         med = {k: 1e3 * statistics.median(v) for k, v in times.items()}
         cols = "  ".join(f"{med[s]:8.3f} ({med[s] / med['ref']:5.1f}, {med[s] / base_ms:5.2f})" for s in RACKS_MM)
         print(f"{name:10s} {med['ref']:12.3f}  {cols}")

@@ -44,8 +44,8 @@ NOT_EXPRESSIBLE = {
 
 
 # (model point, JSON block, JSON key, body) per template; body: chassis | carrier | arm:<chain>
-POINTS = {
-    "DoubleWishbone": [
+# both arms and the tie rod, as DoubleWishbone and DoubleWishboneReduced name them alike
+_DOUBLE_WISHBONE_LINKS = [
         ("UCA_F", "Upper Control Arm", "Location Chassis Front", "chassis"),
         ("UCA_B", "Upper Control Arm", "Location Chassis Back", "chassis"),
         ("UCA_U", "Upper Control Arm", "Location Upright", "carrier"),
@@ -54,20 +54,17 @@ POINTS = {
         ("LCA_U", "Lower Control Arm", "Location Upright", "carrier"),
         ("TIEROD_C", "Tierod", "Location Chassis", "chassis"),
         ("TIEROD_U", "Tierod", "Location Upright", "carrier"),
+]
+POINTS = {
+    "DoubleWishbone": [
+        *_DOUBLE_WISHBONE_LINKS,
         ("SPRING_C", "Spring", "Location Chassis", "chassis"),
         ("SPRING_A", "Spring", "Location Arm", "arm:lower_arm"),
         ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
         ("SHOCK_A", "Shock", "Location Arm", "arm:lower_arm"),
     ],
     "DoubleWishboneReduced": [
-        ("UCA_F", "Upper Control Arm", "Location Chassis Front", "chassis"),
-        ("UCA_B", "Upper Control Arm", "Location Chassis Back", "chassis"),
-        ("UCA_U", "Upper Control Arm", "Location Upright", "carrier"),
-        ("LCA_F", "Lower Control Arm", "Location Chassis Front", "chassis"),
-        ("LCA_B", "Lower Control Arm", "Location Chassis Back", "chassis"),
-        ("LCA_U", "Lower Control Arm", "Location Upright", "carrier"),
-        ("TIEROD_C", "Tierod", "Location Chassis", "chassis"),
-        ("TIEROD_U", "Tierod", "Location Upright", "carrier"),
+        *_DOUBLE_WISHBONE_LINKS,
         ("SHOCK_C", "Shock", "Location Chassis", "chassis"),
         ("SHOCK_U", "Shock", "Location Upright", "carrier"),
     ],

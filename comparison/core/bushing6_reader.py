@@ -11,14 +11,13 @@ Units: mm, N, N*mm, rad.  Axes: ISO 8855, left side.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from .errors import ModelError
 from .records import MIRROR, Bushing, Bushing6, Bushing6Frame, Chain
-from .validate import MAX_FORCE_N, REVOLUTE_CHAIN_TYPES, kind_of, require
+from .validate import MAX_FORCE_N, REVOLUTE_CHAIN_TYPES, finite_list, kind_of, require
 
 # A frame's rows are orthonormal to this (they are written with ~7 digits: renormalise, do not refuse).
 AXES_ORTHONORMAL_TOL = 1e-6
@@ -40,15 +39,10 @@ def _vector(p: dict, key: str, what: str, *, nonneg: bool, limit: float, unit: s
     v = p[key]
     if not (isinstance(v, list) and len(v) == 3):
         raise ModelError(f"{what} '{key}' must be a list of 3 numbers ({unit}), got {kind_of(v)}")
-    out = []
-    for i, x in enumerate(v):
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-            raise ModelError(f"{what} '{key}' value {i} is {x!r}, expected a finite number ({unit})")
+    out = finite_list(v, key, what, limit, unit)
+    for i, x in enumerate(out):
         if nonneg and x < 0:
             raise ModelError(f"{what} '{key}' value {i} is {x}, expected >= 0 ({unit})")
-        if abs(x) > limit:
-            raise ModelError(f"{what} '{key}' value {i} is {x}, beyond the sanity bound {limit:g} {unit}")
-        out.append(float(x))
     return tuple(out)
 
 

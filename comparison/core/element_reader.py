@@ -40,7 +40,7 @@ from .validate import (
     check_keys,
     check_length_slips,
     check_stop_overlap,
-    kind_of,
+    finite_list,
     points_list,
     read_number,
     read_str,
@@ -84,29 +84,13 @@ def check_eq42(d: Any, k: Any, what: str) -> None:
         raise ModelError(f"{what}: forces k_i*d_i {forces} must increase (a stop must stiffen, not give way)")
 
 
-def _finite_list(value: Any, key: str, what: str, limit: float, unit: str) -> list[float]:
-    """``value`` as a list of finite numbers within |v| <= limit (a table column)."""
-    if not isinstance(value, list):
-        raise ModelError(f"{what} '{key}' must be a list of numbers ({unit}), got {kind_of(value)}")
-    out = []
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a number ({unit})")
-        if not math.isfinite(v):
-            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a finite number ({unit})")
-        if abs(v) > limit:
-            raise ModelError(f"{what} '{key}' value {i} is {v!r}, beyond the sanity bound |value| <= {limit:g} {unit}")
-        out.append(float(v))
-    return out
-
-
 def check_table(x: Any, f: Any, what: str, x_key: str, *, stop: bool) -> tuple[list[float], list[float]]:
     """A tabulated piecewise-linear law: knots ``x_key`` (mm, strictly increasing, at least
     MIN_TABLE_KNOTS) and ``force_n`` (N), as many of each.  A stop's table starts at (0, 0)
     (no force at first contact), its forces are >= 0 and its last piece does not fall (continued
     beyond the table, a falling piece would turn the force negative).  Returns the two columns."""
-    xs = _finite_list(x, x_key, what, MAX_COORDINATE_MM, "mm")
-    fs = _finite_list(f, "force_n", what, MAX_FORCE_N, "N")
+    xs = finite_list(x, x_key, what, MAX_COORDINATE_MM, "mm")
+    fs = finite_list(f, "force_n", what, MAX_FORCE_N, "N")
     if len(xs) != len(fs):
         raise ModelError(f"{what}: '{x_key}' has {len(xs)} values but 'force_n' has {len(fs)}; the table needs one "
                          "force per knot")

@@ -94,6 +94,22 @@ def vec3(value: Any, what: str, limit: float = MAX_COORDINATE_MM, unit: str = "m
     return np.array(out)
 
 
+def finite_list(value: Any, key: str, what: str, limit: float, unit: str) -> list[float]:
+    """``value`` as a list of finite numbers within |v| <= limit (a table column)."""
+    if not isinstance(value, list):
+        raise ModelError(f"{what} '{key}' must be a list of numbers ({unit}), got {kind_of(value)}")
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a number ({unit})")
+        if not math.isfinite(v):
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, expected a finite number ({unit})")
+        if abs(v) > limit:
+            raise ModelError(f"{what} '{key}' value {i} is {v!r}, beyond the sanity bound |value| <= {limit:g} {unit}")
+        out.append(float(v))
+    return out
+
+
 def number_pair(value: Any, what: str, limit: float, unit: str, nonneg: bool = False) -> tuple[float, float]:
     """[lo, hi]: two finite numbers, |v| <= limit, lo < hi (and 0 <= lo if ``nonneg``)."""
     if not (isinstance(value, list) and len(value) == 2):
